@@ -1,0 +1,319 @@
+"""The ``CrowdNav-v0`` Gymnasium environment."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, SupportsFloat
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from crowdnav_env import metrics
+from crowdnav_env.config import CrowdNavConfig
+from crowdnav_env.crowd import CrowdSimulator
+from crowdnav_env.scenarios import Scenario, make_scenario
+from crowdnav_env.splits import SPLITS
+from crowdnav_env.tape import CrowdTape
+from crowdnav_env.world import (
+    COLLISION_NAMES,
+    COSTMAP_CHANNELS,
+    NO_COLLISION,
+    PERSON_FEATURES,
+    CrowdWorld,
+)
+
+RESET_OPTIONS = ("scenario_seed",)
+DEFAULT_TIME_LIMIT = 25.0
+
+
+class CrowdNavEnv(gym.Env):
+    """A robot crosses a room among moving people; each step picks the next path point.
+
+    ## Description
+    A disc robot (radius 0.3 m, preferred speed 1 m/s) must reach its goal among people
+    (discs walking to their goals with social-force steering, integrated by pymunk) and
+    static obstacles (walls, furniture). Every step of dt = 0.25 s the agent chooses the next
+    path point among candidate points around the robot. By default people ignore the robot
+    (``robot_visible=False``): the crowd is simulated once per episode as a *tape* and every
+    observation, mask, collision and reward is a pure batched function of
+    (scenario, tape, positions, steps), exposed as ``env.unwrapped.world``
+    (:class:`~crowdnav_env.world.CrowdWorld`) for planners and Monte-Carlo rollouts.
+
+    ## Action Space
+    ``Discrete(n_headings * len(speed_fractions) + 1)``. Action ``i * n_headings + k`` moves
+    ``speed_fractions[i] * robot_speed * dt`` metres along heading ``2 pi k / n_headings``
+    measured counter-clockwise from the robot-to-goal direction; the last action stays.
+    Defaults: 16 headings x (0.5, 1.0) + stay = 33. ``env.unwrapped.candidate_points()`` gives
+    their world coordinates and ``env.unwrapped.action_masks()`` marks with False those that
+    would touch an obstacle or leave the arena (sb3-contrib ``MaskablePPO`` convention).
+    A masked action can still be stepped: the robot moves there and the episode terminates
+    with ``info["collision"] == "obstacle"`` and the collision penalty.
+
+    ## Observation Space
+    ``observation="flat"`` (default): ``Box(obs_dim,)`` float32 in the goal-aligned robot frame
+    (+x from the robot towards the goal, +y to its left), with K = ``k_nearest``,
+    R = ``n_rays`` and n actions; obs_dim = 4 + 6 K + R + n (default 4 + 30 + 16 + 33 = 83).
+
+    | Slot            | Observation                                                  | Unit |
+    |-----------------|--------------------------------------------------------------|------|
+    | 0               | distance to the goal                                         | m    |
+    | 1, 2            | last displacement of the robot (x, y)                        | m    |
+    | 3               | fraction of the episode's time left, 1 -> 0                  | -    |
+    | 4 + 6j + 0, 1   | person j (j-th nearest visible) relative position (x, y)     | m    |
+    | 4 + 6j + 2, 3   | person j velocity (x, y)                                     | m/s  |
+    | 4 + 6j + 4      | person j gap: centre distance minus both radii               | m    |
+    | 4 + 6j + 5      | person j present flag (0 for padding / beyond sensor_range)  | -    |
+    | 4 + 6K + r      | ray r (heading 2 pi r / R from the goal direction): distance  | m    |
+    |                 | to the nearest obstacle or arena side, capped at ray_range   |      |
+    | 4 + 6K + R + a  | action mask of action a (1 = allowed)                        | -    |
+
+    Padded person slots are all zero. ``observation="dict"`` gives
+    ``{"vector": <the Box above>, "costmap": Box(5, S, S)}``: a local goal-aligned image of
+    ``costmap_size`` cells of ``costmap_resolution`` m centred on the robot, channels
+    obstacles / people / people vx / people vy / goal (row index along +x, column along +y).
+
+    ## Rewards
+    CrowdNav's terms: +1 on reaching the goal, -0.25 on a collision, otherwise
+    (gap - 0.2) * 0.5 * dt when the closest gap to a person during the step is below 0.2 m;
+    plus potential-based progress shaping ``progress_coef * (previous - current goal
+    distance)`` (default 0.1 per metre). ``info["reward_terms"]`` holds the named terms.
+
+    ## Starting State
+    ``reset()`` draws a scenario seed from the ``seed_split`` range (default: training seeds)
+    with the env's RNG, or takes ``options={"scenario_seed": s}``; the scenario family makes
+    the obstacles, people, and robot start and goal from it. Same seed, same episode, bit for
+    bit, in any process.
+
+    ## Episode End
+    Terminated on success (goal within the robot radius) or collision (continuous check over
+    the step, people moving too). Truncated by the ``TimeLimit`` wrapper (100 steps = 25 s
+    for the registered ids). ``info`` on every step: ``is_success``, ``collision``
+    (None / "human" / "obstacle"), ``min_human_distance`` (smallest gap during the step, m;
+    inf without people), ``reward_terms``; on the last step of the episode also
+    ``episode_metrics`` (success, collision, timeout, time_to_goal, path_length,
+    min_human_distance, discomfort_frequency, heading_change, jerk).
+
+    ## Arguments
+    ``gym.make("CrowdNav-v0", render_mode=None, **options)``; the options and their units are
+    :class:`crowdnav_env.config.CrowdNavConfig`'s fields. Unknown or invalid options raise
+    ``ValueError`` naming the valid ones.
+
+    >>> import gymnasium as gym, crowdnav_env
+    >>> env = gym.make("CrowdNav-v0", n_humans=3)
+    >>> obs, info = env.reset(seed=0)
+    >>> obs.shape, env.action_space
+    ((83,), Discrete(33))
+
+    ## Version History
+    * v0: initial release.
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 4}
+
+    def __init__(
+        self,
+        render_mode: str | None = None,
+        config: CrowdNavConfig | None = None,
+        **options: Any,
+    ) -> None:
+        if config is None:
+            config = CrowdNavConfig.from_kwargs(options)
+        elif options:
+            CrowdNavConfig.from_kwargs(options)  # validates key names
+            config = dataclasses.replace(config, **options)
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode must be one of {self.metadata['render_modes']} or None, "
+                f"got {render_mode!r}"
+            )
+        self.config = config
+        self.render_mode = render_mode
+        n = config.n_actions
+        self.action_space = spaces.Discrete(n)
+        k, r = config.k_nearest, config.n_rays
+        low = np.full(4 + k * PERSON_FEATURES + r + n, -np.inf, dtype=np.float32)
+        high = np.full_like(low, np.inf)
+        low[0], low[3], high[3] = 0.0, 0.0, 1.0
+        person = 4 + np.arange(k) * PERSON_FEATURES
+        low[person + 5], high[person + 5] = 0.0, 1.0
+        rays = 4 + k * PERSON_FEATURES + np.arange(r)
+        low[rays], high[rays] = 0.0, config.ray_range
+        low[-n:], high[-n:] = 0.0, 1.0
+        vector = spaces.Box(low, high, dtype=np.float32)
+        if config.observation == "dict":
+            s = config.costmap_size
+            img = spaces.Box(-np.inf, np.inf, (len(COSTMAP_CHANNELS), s, s), dtype=np.float32)
+            self.observation_space = spaces.Dict({"vector": vector, "costmap": img})
+        else:
+            self.observation_space = vector
+        self.scenario: Scenario | None = None
+        self.world: CrowdWorld | None = None
+        self._view = None
+
+    # --------------------------------------------------------------------------- helpers
+    @property
+    def horizon(self) -> int:
+        """Episode length in steps: the ``TimeLimit``'s, else ``time_limit / dt``."""
+        c = self.config
+        spec_steps = self.spec.max_episode_steps if self.spec is not None else None
+        if c.time_limit is None:
+            return spec_steps or int(round(DEFAULT_TIME_LIMIT / c.dt))
+        steps = int(round(c.time_limit / c.dt))
+        if spec_steps is not None and spec_steps != steps:
+            raise ValueError(
+                f"time_limit={c.time_limit} s is {steps} steps but the TimeLimit wrapper "
+                f"truncates at max_episode_steps={spec_steps}; pass max_episode_steps={steps} "
+                "to gym.make (or leave time_limit unset)"
+            )
+        return steps
+
+    def _check_ready(self) -> CrowdWorld:
+        if self.world is None:
+            raise gym.error.ResetNeeded("call reset() before using the env")
+        return self.world
+
+    def action_masks(self) -> np.ndarray:
+        """(n,) bool: True for actions that keep the robot clear of obstacles and in the arena."""
+        self._check_ready()
+        return self._mask.copy()
+
+    def candidate_points(self) -> np.ndarray:
+        """(n, 2) world coordinates of every action's end point from the current position."""
+        return self._check_ready().candidate_points(self._pos[None])[0]
+
+    @property
+    def robot_position(self) -> np.ndarray:
+        return self._pos.copy()
+
+    @property
+    def step_count(self) -> int:
+        return self._t
+
+    @property
+    def robot_path(self) -> np.ndarray:
+        """(t + 1, 2) robot positions since reset."""
+        return np.asarray(self._path)
+
+    # ------------------------------------------------------------------------------ API
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Any, dict[str, Any]]:
+        super().reset(seed=seed)
+        options = dict(options or {})
+        unknown = sorted(set(options) - set(RESET_OPTIONS))
+        if unknown:
+            raise ValueError(f"unknown reset option(s) {unknown}; valid: {list(RESET_OPTIONS)}")
+        c = self.config
+        if options.get("scenario_seed") is not None:
+            scenario_seed = int(options["scenario_seed"])
+        else:
+            split = SPLITS[c.seed_split]
+            scenario_seed = int(self.np_random.integers(split.start, split.stop))
+        horizon = self.horizon
+        self.scenario = make_scenario(c.scenario, scenario_seed, c.human_params, c.scenario_options)
+        sim = CrowdSimulator(self.scenario, c.dt)
+        self._sim = sim
+        tape = CrowdTape(sim, chunk=0 if c.robot_visible else c.tape_chunk)
+        self.world = CrowdWorld(self.scenario, tape, c, horizon)
+        self._pos = np.array(self.scenario.robot_start, dtype=np.float64)
+        self._t = 0
+        self._disp = np.zeros(2)
+        self._path = [self._pos.copy()]
+        self._goal_dist = float(np.linalg.norm(self.scenario.robot_goal - self._pos))
+        self._min_gap = np.inf
+        self._discomfort_steps = 0
+        self._done = False
+        obs = self._observe()
+        info = {"scenario_seed": scenario_seed, "scenario": self.scenario.family}
+        if self.render_mode == "human":
+            self.render()
+        return obs, info
+
+    def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
+        world = self._check_ready()
+        a = int(action)
+        if not 0 <= a < self.action_space.n:
+            raise ValueError(f"action must be in [0, {self.action_space.n}), got {action!r}")
+        c = self.config
+        if c.robot_visible:
+            world.tape.append(*self._sim.step(robot_position=self._pos,
+                                              robot_radius=self.scenario.robot_radius))
+        pos = self._pos[None]
+        tr = world.transition(pos, np.array([a]), np.array([self._t]))
+        reward, terms = world.rewards(np.array([self._goal_dist]), tr)
+        new_pos = tr.positions[0]
+        self._disp = new_pos - self._pos
+        self._pos = new_pos
+        self._t += 1
+        self._path.append(new_pos)
+        self._goal_dist = float(tr.goal_distance[0])
+        gap = float(tr.min_gap[0])
+        self._min_gap = min(self._min_gap, gap)
+        self._discomfort_steps += gap < c.discomfort_dist
+        collision = COLLISION_NAMES[int(tr.collision[0])]
+        success = bool(tr.success[0])
+        terminated = success or collision is not None
+        obs = self._observe()
+        info: dict[str, Any] = {
+            "is_success": success,
+            "collision": collision,
+            "min_human_distance": gap,
+            "reward_terms": {k: float(v[0]) for k, v in terms.items()},
+        }
+        if terminated or self._t >= world.horizon:
+            info["episode_metrics"] = self.episode_metrics(success, collision)
+        if self.render_mode == "human":
+            self.render()
+        return obs, float(reward[0]), terminated, False, info
+
+    def episode_metrics(self, success: bool, collision: str | None) -> dict[str, Any]:
+        """Navigation metrics of the episode so far."""
+        path = self.robot_path
+        dt = self.config.dt
+        return {
+            "success": success,
+            "collision": collision,
+            "timeout": not success and collision is None,
+            "time_to_goal": self._t * dt if success else float("nan"),
+            "path_length": metrics.path_length(path),
+            "min_human_distance": self._min_gap,
+            "discomfort_frequency": self._discomfort_steps / max(self._t, 1),
+            "heading_change": metrics.heading_change(path),
+            "jerk": metrics.mean_jerk(path, dt),
+            "steps": self._t,
+        }
+
+    def _observe(self) -> Any:
+        world = self.world
+        assert world is not None
+        pos, steps = self._pos[None], np.array([self._t])
+        vec, mask = world.observe(pos, self._disp[None], steps)
+        self._mask = mask[0]
+        if self.config.observation == "dict":
+            return {"vector": vec[0], "costmap": world.costmap(pos, steps)[0]}
+        return vec[0]
+
+    # ------------------------------------------------------------------------- rendering
+    def render(self) -> np.ndarray | None:
+        if self.render_mode is None:
+            gym.logger.warn(
+                "render() called without a render_mode; use gym.make(..., render_mode='rgb_array')"
+            )
+            return None
+        world = self._check_ready()
+        from crowdnav_env.rendering import PygameView
+
+        if self._view is None or self._view.scenario is not self.scenario:
+            if self._view is not None:
+                self._view.close()
+            self._view = PygameView(self.scenario, self.render_mode,
+                                    fps=self.metadata["render_fps"])
+        pos, _, head = world.tape.frames(np.array([self._t]))
+        return self._view.draw(pos[0], head[0], self.scenario.human_radii, self._pos,
+                               self.robot_path, self._t * self.config.dt)
+
+    def close(self) -> None:
+        if self._view is not None:
+            self._view.close()
+            self._view = None

@@ -1,0 +1,151 @@
+"""The immutable :class:`Scenario`, the common parameters and the scenario registry."""
+
+from __future__ import annotations
+
+import inspect
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from crowdnav_env.static_map import StaticMap
+
+ON_GOAL_CHOICES = ("stop", "new_goal")
+
+
+class HumanParams(NamedTuple):
+    """Parameters shared by every scenario family.
+
+    :param n_humans: number of people (0..50).
+    :param human_radius: disc radius of a person, m.
+    :param human_speed: preferred walking speed, m/s.
+    :param randomize_attributes: draw each person's speed from U(0.5, 1.5) m/s and radius
+        from U(0.3, 0.5) m (CrowdNav's ``randomize_attributes``).
+    :param on_goal: ``"stop"`` (stand at the goal) or ``"new_goal"`` (walk on to a new one);
+        ``None`` takes the family's default.
+    :param robot_radius: robot disc radius, m.
+    :param robot_speed: robot preferred speed, m/s.
+    """
+
+    n_humans: int = 5
+    human_radius: float = 0.3
+    human_speed: float = 1.0
+    randomize_attributes: bool = False
+    on_goal: str | None = None
+    robot_radius: float = 0.3
+    robot_speed: float = 1.0
+
+
+def _readonly(a: Any, dtype: Any = np.float64) -> np.ndarray:
+    arr = np.array(a, dtype=dtype)
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class Scenario:
+    """One episode's world, fully determined by (family, seed, options).
+
+    Obstacles are convex polygons (counter-clockwise corner arrays). People walk through
+    their ``human_waypoints`` in order (``on_goal="new_goal"`` cycles through them;
+    ``"stop"`` halts at the first); a person with speed 0 stands still. All arrays are
+    read-only.
+    """
+
+    family: str
+    seed: int
+    bounds: np.ndarray  # (4,) xmin, ymin, xmax, ymax of the region the robot may occupy
+    obstacles: tuple[np.ndarray, ...]
+    robot_start: np.ndarray
+    robot_goal: np.ndarray
+    robot_radius: float
+    robot_speed: float
+    human_starts: np.ndarray  # (H, 2)
+    human_waypoints: np.ndarray  # (H, W, 2)
+    human_radii: np.ndarray  # (H,)
+    human_speeds: np.ndarray  # (H,)
+    on_goal: str
+    options: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        set_(self, "bounds", _readonly(self.bounds))
+        set_(self, "obstacles", tuple(_readonly(p) for p in self.obstacles))
+        for name in ("robot_start", "robot_goal", "human_starts", "human_waypoints"):
+            set_(self, name, _readonly(getattr(self, name)))
+        set_(self, "human_radii", _readonly(self.human_radii))
+        set_(self, "human_speeds", _readonly(self.human_speeds))
+        h = len(self.human_starts)
+        if self.human_starts.shape != (h, 2) or self.human_waypoints.shape[::2] != (h, 2):
+            raise ValueError("human_starts must be (H, 2) and human_waypoints (H, W, 2)")
+        if self.on_goal not in ON_GOAL_CHOICES:
+            raise ValueError(f"on_goal must be one of {ON_GOAL_CHOICES}, got {self.on_goal!r}")
+        for poly in self.obstacles:
+            if poly.ndim != 2 or poly.shape[1] != 2 or len(poly) < 3:
+                raise ValueError("each obstacle must be a (k >= 3, 2) polygon")
+
+    @property
+    def n_humans(self) -> int:
+        return len(self.human_starts)
+
+    @cached_property
+    def static_map(self) -> StaticMap:
+        """The obstacles and arena box with vectorised clearance queries."""
+        return StaticMap(self.obstacles, self.bounds)
+
+
+ScenarioGenerator = Callable[..., Scenario]
+SCENARIOS: dict[str, ScenarioGenerator] = {}
+
+
+def register_scenario(name: str) -> Callable[[ScenarioGenerator], ScenarioGenerator]:
+    """Decorator adding a generator ``fn(rng, seed, params, **options) -> Scenario``."""
+
+    def deco(fn: ScenarioGenerator) -> ScenarioGenerator:
+        SCENARIOS[name] = fn
+        return fn
+
+    return deco
+
+
+def scenario_option_names(family: str) -> list[str]:
+    """The keyword options a scenario family accepts."""
+    sig = inspect.signature(SCENARIOS[family])
+    return [n for n, p in sig.parameters.items() if p.kind is inspect.Parameter.KEYWORD_ONLY]
+
+
+def validate_scenario_options(family: str, options: Mapping[str, Any]) -> None:
+    """Raise ``ValueError`` for an unknown family or option, naming the valid ones."""
+    if family not in SCENARIOS:
+        raise ValueError(f"unknown scenario {family!r}; valid: {sorted(SCENARIOS)}")
+    valid = scenario_option_names(family)
+    unknown = sorted(set(options) - set(valid))
+    if unknown:
+        raise ValueError(
+            f"unknown option(s) {unknown} for scenario {family!r}; valid: {valid}"
+        )
+
+
+def make_scenario(
+    family: str,
+    seed: int,
+    params: HumanParams | None = None,
+    options: Mapping[str, Any] | None = None,
+) -> Scenario:
+    """Generate the scenario of ``family`` for ``seed`` (deterministic)."""
+    options = dict(options or {})
+    validate_scenario_options(family, options)
+    params = params or HumanParams()
+    if not 0 <= params.n_humans <= 50:
+        raise ValueError(f"n_humans must be in 0..50, got {params.n_humans}")
+    if params.on_goal is not None and params.on_goal not in ON_GOAL_CHOICES:
+        raise ValueError(f"on_goal must be one of {ON_GOAL_CHOICES} or None, got {params.on_goal!r}")
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), _family_key(family)]))
+    return SCENARIOS[family](rng, int(seed), params, **options)
+
+
+def _family_key(family: str) -> int:
+    # A stable (process-independent) integer per family; Python's str hash is salted.
+    return int.from_bytes(family.encode()[:8].ljust(8, b"\0"), "little")

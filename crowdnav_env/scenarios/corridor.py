@@ -1,0 +1,75 @@
+"""``corridor``: a walled corridor with two-way pedestrian flow; the robot walks its length."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from crowdnav_env.geometry import box_polygon
+from crowdnav_env.scenarios.base import HumanParams, Scenario, register_scenario
+from crowdnav_env.scenarios.sampling import human_attributes, place_people
+
+WALL_THICKNESS = 0.2
+
+
+@register_scenario("corridor")
+def corridor(
+    rng: np.random.Generator,
+    seed: int,
+    params: HumanParams,
+    *,
+    length: float = 14.0,
+    width: float = 4.0,
+) -> Scenario:
+    """Walls at y = +-width/2; people walk along x in both directions (alternating).
+
+    The robot goes from (-length/2 + 1, 0) to (length/2 - 1, 0). With the default
+    ``on_goal="new_goal"`` people turn round at the end and walk back.
+
+    :param length: corridor length, m (>= 6); grown automatically so that the people fit
+        (about 1.6 m^2 each).
+    :param width: corridor width, m (>= 1.5).
+    """
+    if length < 6.0 or width < 1.5:
+        raise ValueError(f"corridor needs length >= 6 and width >= 1.5, got {length}, {width}")
+    length = max(length, 4.0 + 1.6 * params.n_humans / max(width - 0.8, 0.7))
+    half_l, half_w = length / 2, width / 2
+    robot_start = np.array([-half_l + 1.0, 0.0])
+    robot_goal = np.array([half_l - 1.0, 0.0])
+    radii, speeds = human_attributes(rng, params)
+    directions = np.where(np.arange(params.n_humans) % 2 == 0, 1.0, -1.0)
+    rmax = radii.max(initial=0.3)
+
+    def pair(r: np.random.Generator, i: int) -> tuple[np.ndarray, np.ndarray]:
+        y = r.uniform(-half_w + rmax + 0.05, half_w - rmax - 0.05, 2)
+        x = r.uniform(-half_l + 0.5, half_l - 0.5)
+        end = directions[i] * (half_l - r.uniform(0.4, 0.4 * half_l))
+        return np.array([x, y[0]]), np.array([end, y[1]])
+
+    on_goal = params.on_goal or "new_goal"
+    # People who walk on may share goal areas; people who stop there may not.
+    starts, goals = place_people(
+        rng, radii, pair, robot_start, robot_goal, params.robot_radius, "corridor",
+        separate_goals=on_goal == "stop",
+    )
+    back = goals.copy()
+    back[:, 0] = -goals[:, 0]
+    walls = (
+        box_polygon(0.0, half_w + WALL_THICKNESS / 2, length, WALL_THICKNESS),
+        box_polygon(0.0, -half_w - WALL_THICKNESS / 2, length, WALL_THICKNESS),
+    )
+    return Scenario(
+        family="corridor",
+        seed=seed,
+        bounds=np.array([-half_l, -half_w, half_l, half_w]),
+        obstacles=walls,
+        robot_start=robot_start,
+        robot_goal=robot_goal,
+        robot_radius=params.robot_radius,
+        robot_speed=params.robot_speed,
+        human_starts=starts,
+        human_waypoints=np.stack([goals, back], axis=1),
+        human_radii=radii,
+        human_speeds=speeds,
+        on_goal=on_goal,
+        options={"length": length, "width": width},
+    )

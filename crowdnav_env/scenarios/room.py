@@ -1,0 +1,191 @@
+"""``room``: a walled room with random furniture and people walking between random points."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from crowdnav_env.geometry import box_polygon
+from crowdnav_env.scenarios.base import HumanParams, Scenario, register_scenario
+from crowdnav_env.scenarios.sampling import (
+    MAX_TRIES,
+    SPAWN_GAP,
+    ScenarioGenerationError,
+    connected,
+    human_attributes,
+    place_people,
+)
+from crowdnav_env.static_map import StaticMap
+
+WALL_THICKNESS = 0.2
+N_WAYPOINTS = 6
+GROUP_RADIUS = 0.6
+
+
+def _walls(half: float) -> tuple[np.ndarray, ...]:
+    t, size = WALL_THICKNESS, 2 * half + 2 * WALL_THICKNESS
+    return (
+        box_polygon(0.0, half + t / 2, size, t),
+        box_polygon(0.0, -half - t / 2, size, t),
+        box_polygon(half + t / 2, 0.0, t, size),
+        box_polygon(-half - t / 2, 0.0, t, size),
+    )
+
+
+def _free_point(rng: np.random.Generator, smap: StaticMap, clearance: float) -> np.ndarray:
+    x0, y0, x1, y1 = smap.bounds
+    for _ in range(MAX_TRIES // 32):
+        # Propose a batch at once and take the first that fits (one vectorised check).
+        p = rng.uniform([x0, y0], [x1, y1], size=(32, 2))
+        ok = np.flatnonzero(smap.clearance(p) >= clearance)
+        if len(ok):
+            return p[ok[0]]
+    raise ScenarioGenerationError("no free point with the required clearance in the room")
+
+
+@register_scenario("room")
+def room(
+    rng: np.random.Generator,
+    seed: int,
+    params: HumanParams,
+    *,
+    room_size: float = 10.0,
+    n_furniture: tuple[int, int] = (2, 5),
+    furniture_size: tuple[float, float] = (0.4, 2.0),
+    min_separation: float = 6.0,
+    group_fraction: float = 0.0,
+) -> Scenario:
+    """Square walled room, random boxes (furniture), random robot start and goal.
+
+    Layouts are redrawn until a path for the robot (a disc of its radius) exists from start
+    to goal. Walking people move in straight, obstacle-free legs between random free
+    waypoints (``on_goal="new_goal"`` by default: they keep walking).
+
+    :param room_size: inner side of the room, m (>= 4).
+    :param n_furniture: inclusive range of the number of boxes.
+    :param furniture_size: range of box side lengths, m.
+    :param min_separation: minimum robot start-to-goal distance, m.
+    :param group_fraction: fraction of the people standing still in groups of 2-3.
+    """
+    if room_size < 4.0:
+        raise ValueError(f"room_size must be >= 4, got {room_size}")
+    if not 0.0 <= group_fraction <= 1.0:
+        raise ValueError(f"group_fraction must be in [0, 1], got {group_fraction}")
+    lo, hi = n_furniture
+    if not 0 <= lo <= hi:
+        raise ValueError(f"n_furniture must be a range (lo, hi) with 0 <= lo <= hi, got {n_furniture}")
+    if min_separation > 0.9 * room_size * np.sqrt(2):
+        raise ValueError(f"min_separation={min_separation} cannot fit in a {room_size} m room")
+    half = room_size / 2
+    bounds = np.array([-half, -half, half, half])
+    rr = params.robot_radius
+    radii, speeds = human_attributes(rng, params)
+    for _ in range(100):
+        furniture = []
+        for _ in range(int(rng.integers(lo, hi + 1))):
+            w, h = rng.uniform(*furniture_size, 2)
+            c = rng.uniform(-half + 1.0, half - 1.0, 2)
+            furniture.append(box_polygon(c[0], c[1], w, h, rng.uniform(0, np.pi)))
+        furniture_t = tuple(furniture)
+        smap = StaticMap(furniture_t, bounds)
+        start = _free_point(rng, smap, rr + 0.3)
+        goal = _free_point(rng, smap, rr + 0.3)
+        if np.linalg.norm(goal - start) < min_separation:
+            continue
+        free, xs, ys = smap.free_grid(rr + 0.05, resolution=0.15)
+        if connected(free, xs, ys, np.stack([start, goal]))[1]:
+            break
+    else:
+        raise ScenarioGenerationError("could not draw a room layout with a feasible robot path")
+
+    n_standing = int(round(group_fraction * params.n_humans))
+    standing = _standing_groups(rng, n_standing, smap, start, goal, rr)
+    walkers = radii[n_standing:]
+
+    def pair(r: np.random.Generator, i: int) -> tuple[np.ndarray, np.ndarray]:
+        p = _free_point(r, smap, walkers[i] + 0.1)
+        return p, p
+
+    w_starts, _ = place_people(
+        rng, walkers, pair, start, goal, rr, "room", occupied=standing, occupied_radii=radii[:n_standing]
+    )
+    waypoints = np.empty((params.n_humans, N_WAYPOINTS, 2))
+    waypoints[:n_standing] = standing[:, None, :]
+    for i, (p, r) in enumerate(zip(w_starts, walkers, strict=True)):
+        waypoints[n_standing + i] = _waypoint_chain(rng, p, r, smap)
+    speeds = speeds.copy()
+    speeds[:n_standing] = 0.0
+    return Scenario(
+        family="room",
+        seed=seed,
+        bounds=bounds,
+        obstacles=_walls(half) + furniture_t,
+        robot_start=start,
+        robot_goal=goal,
+        robot_radius=rr,
+        robot_speed=params.robot_speed,
+        human_starts=np.concatenate([standing, w_starts]).reshape(-1, 2),
+        human_waypoints=waypoints,
+        human_radii=radii,
+        human_speeds=speeds,
+        on_goal=params.on_goal or "new_goal",
+        options={
+            "room_size": room_size, "n_furniture": tuple(n_furniture),
+            "furniture_size": tuple(furniture_size), "min_separation": min_separation,
+            "group_fraction": group_fraction,
+        },
+    )
+
+
+def _waypoint_chain(
+    rng: np.random.Generator,
+    start: np.ndarray,
+    radius: float,
+    smap: StaticMap,
+) -> np.ndarray:
+    """Waypoints reachable from each other by straight legs clear of the furniture."""
+    chain, prev = [], start
+    x0, y0, x1, y1 = smap.bounds
+    for _ in range(N_WAYPOINTS):
+        q = prev  # Boxed in: stand still rather than walk through furniture.
+        for _ in range(MAX_TRIES // 32):
+            cand = rng.uniform([x0, y0], [x1, y1], size=(32, 2))
+            ok = (
+                (smap.clearance(cand) >= radius + 0.1)
+                & (np.linalg.norm(cand - prev, axis=1) >= 2.0)
+                & (smap.segment_clearance(np.broadcast_to(prev, cand.shape), cand) > radius + 0.05)
+            )
+            if ok.any():
+                q = cand[np.argmax(ok)]
+                break
+        chain.append(q)
+        prev = q
+    return np.asarray(chain)
+
+
+def _standing_groups(
+    rng: np.random.Generator,
+    n: int,
+    smap: StaticMap,
+    robot_start: np.ndarray,
+    robot_goal: np.ndarray,
+    robot_radius: float,
+) -> np.ndarray:
+    """Positions (n, 2) of people standing in groups of 2-3 on circles of GROUP_RADIUS."""
+    out: list[np.ndarray] = []
+    while len(out) < n:
+        size = min(n - len(out), int(rng.integers(2, 4)))
+        for _ in range(MAX_TRIES):
+            c = _free_point(rng, smap, GROUP_RADIUS + 0.6)
+            far = min(np.linalg.norm(c - robot_start), np.linalg.norm(c - robot_goal))
+            if far < GROUP_RADIUS + robot_radius + 0.5 + SPAWN_GAP:
+                continue
+            if out and np.min(np.linalg.norm(np.asarray(out) - c, axis=1)) < 2 * GROUP_RADIUS + 0.8:
+                continue
+            phase = rng.uniform(0, 2 * np.pi)
+            angles = phase + 2 * np.pi * np.arange(size) / max(size, 1)
+            radius = GROUP_RADIUS if size > 1 else 0.0
+            out.extend(c + radius * np.stack([np.cos(angles), np.sin(angles)], axis=1))
+            break
+        else:
+            raise ScenarioGenerationError(f"could not place {n} standing people in the room")
+    return np.reshape(out, (-1, 2))

@@ -1,0 +1,102 @@
+"""The crowd tape: the crowd's trajectory as arrays, extended lazily in chunks.
+
+With ``robot_visible=False`` people ignore the robot, so the crowd's whole future is known
+at reset. :class:`CrowdTape` simulates it on demand (``chunk`` frames at a time, so short
+episodes do not pay for the whole horizon) and keeps frames x people arrays of positions,
+velocities and headings. Frame ``t`` is the crowd at time ``t * dt``.
+
+With ``robot_visible=True`` the tape is *recorded* instead: the env appends one frame per
+step (people react to the robot), and frames beyond the last recorded one do not exist.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from crowdnav_env.crowd import CrowdSimulator
+
+
+class CrowdTape:
+    """Frames of the crowd. Read with :meth:`frames`; arrays are (T, H, 2) / (T, H).
+
+    :param simulator: the crowd simulator at frame 0.
+    :param chunk: frames simulated per lazy extension (0 = recorded tape, see module doc).
+    """
+
+    def __init__(self, simulator: CrowdSimulator, chunk: int = 16) -> None:
+        self.simulator = simulator
+        self.chunk = int(chunk)
+        n = len(simulator.position)
+        cap = max(self.chunk, 1) + 1
+        self._pos = np.empty((cap, n, 2))
+        self._vel = np.empty((cap, n, 2))
+        self._head = np.empty((cap, n))
+        self._pos[0] = simulator.position
+        self._vel[0] = simulator.velocity
+        self._head[0] = simulator.heading
+        self.length = 1
+
+    @property
+    def recorded(self) -> bool:
+        """True for a tape that only grows by :meth:`append` (robot-visible crowds)."""
+        return self.chunk == 0
+
+    @property
+    def positions(self) -> np.ndarray:
+        """(T, H, 2) positions of the frames simulated so far (a read-only view)."""
+        return self._readonly(self._pos)
+
+    @property
+    def velocities(self) -> np.ndarray:
+        """(T, H, 2) velocities of the frames simulated so far (a read-only view)."""
+        return self._readonly(self._vel)
+
+    @property
+    def headings(self) -> np.ndarray:
+        """(T, H) walking directions (rad) of the frames simulated so far (a read-only view)."""
+        return self._readonly(self._head)
+
+    def _readonly(self, a: np.ndarray) -> np.ndarray:
+        view = a[: self.length]
+        view.flags.writeable = False
+        return view
+
+    def ensure(self, last_frame: int) -> None:
+        """Make sure frames ``0..last_frame`` exist (simulating whole chunks as needed)."""
+        if last_frame < self.length:
+            return
+        if self.recorded:
+            raise IndexError(
+                f"frame {last_frame} is not recorded yet (robot_visible=True: people react to "
+                f"the robot, so the crowd's future is unknown); recorded frames: 0..{self.length - 1}"
+            )
+        target = last_frame + 1
+        target += (-(target - 1)) % self.chunk  # round up to whole chunks
+        self._grow(target)
+        sim = self.simulator
+        for t in range(self.length, target):
+            self._pos[t], self._vel[t], self._head[t] = sim.step()
+        self.length = target
+
+    def append(self, position: np.ndarray, velocity: np.ndarray, heading: np.ndarray) -> None:
+        """Record the next frame (robot-visible crowds)."""
+        self._grow(self.length + 1)
+        t = self.length
+        self._pos[t], self._vel[t], self._head[t] = position, velocity, heading
+        self.length += 1
+
+    def _grow(self, size: int) -> None:
+        if size <= len(self._pos):
+            return
+        cap = max(size, 2 * len(self._pos))
+        for name in ("_pos", "_vel", "_head"):
+            old = getattr(self, name)
+            new = np.empty((cap, *old.shape[1:]))
+            new[: self.length] = old[: self.length]
+            setattr(self, name, new)
+
+    def frames(self, steps: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Positions (B, H, 2), velocities (B, H, 2), headings (B, H) at frames ``steps`` (B,)."""
+        steps = np.asarray(steps)
+        self.ensure(int(steps.max(initial=0)))
+        return self._pos[steps], self._vel[steps], self._head[steps]
