@@ -101,7 +101,7 @@ class CrowdNavConfig:
         if errors:
             raise ValueError("invalid CrowdNav config: " + "; ".join(errors))
 
-    def _errors(self):  # noqa: ANN202 - a generator of messages
+    def _errors(self):
         if self.scenario not in SCENARIOS:
             yield f"scenario must be one of {sorted(SCENARIOS)}, got {self.scenario!r}"
         else:
@@ -111,16 +111,29 @@ class CrowdNavConfig:
                 yield str(e)
         if not isinstance(self.n_humans, int) or not 0 <= self.n_humans <= 50:
             yield f"n_humans must be an int in 0..50, got {self.n_humans!r}"
-        for name in ("human_radius", "human_speed", "robot_radius", "robot_speed", "dt",
-                     "ray_range", "costmap_resolution", "sensor_range"):
+        for name in (
+            "human_radius",
+            "human_speed",
+            "robot_radius",
+            "robot_speed",
+            "dt",
+            "ray_range",
+            "costmap_resolution",
+            "sensor_range",
+        ):
             if not getattr(self, name) > 0:
                 yield f"{name} must be > 0, got {getattr(self, name)!r}"
         if self.on_goal is not None and self.on_goal not in ON_GOAL_CHOICES:
             yield f"on_goal must be one of {ON_GOAL_CHOICES} or None, got {self.on_goal!r}"
         if self.time_limit is not None and not self.time_limit >= self.dt:
             yield f"time_limit must be >= dt ({self.dt} s) or None, got {self.time_limit!r}"
-        for name, lo in (("n_headings", 1), ("k_nearest", 0), ("n_rays", 0),
-                         ("costmap_size", 4), ("tape_chunk", 1)):
+        for name, lo in (
+            ("n_headings", 1),
+            ("k_nearest", 0),
+            ("n_rays", 0),
+            ("costmap_size", 4),
+            ("tape_chunk", 1),
+        ):
             v = getattr(self, name)
             if not isinstance(v, int) or v < lo:
                 yield f"{name} must be an int >= {lo}, got {v!r}"

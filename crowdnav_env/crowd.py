@@ -16,7 +16,7 @@ import numpy as np
 import pymunk
 import pymunk.batch
 
-from crowdnav_env import geometry
+from crowdnav_env import kernels
 from crowdnav_env.scenarios.base import Scenario
 
 
@@ -75,7 +75,8 @@ class CrowdSimulator:
         self.heading = np.arctan2(*(goal0 - self.position).T[::-1]) if n else np.zeros(0)
         self._obs_a = scenario.static_map.edge_a
         self._obs_b = scenario.static_map.edge_b
-        self._pair_mask = ~np.eye(n, dtype=bool)
+        # Speed cap; people who stand (speed 0) are never steered, only pushed by contacts.
+        self._cap = self.params.max_speed_factor * self.speeds
         self._space = self._build_space()
         # Two batch buffers: one bound once to ``_record`` (written in place every frame),
         # one pymunk fills on reads. Records follow pymunk's native body order, which
@@ -107,7 +108,9 @@ class CrowdSimulator:
     def _person_rows(self) -> np.ndarray:
         """Record row of each person in pymunk's batch order."""
         self._get_buffer.clear()
-        pymunk.batch.get_space_bodies(self._space, pymunk.batch.BodyFields.BODY_ID, self._get_buffer)
+        pymunk.batch.get_space_bodies(
+            self._space, pymunk.batch.BodyFields.BODY_ID, self._get_buffer
+        )
         ids = list(memoryview(self._get_buffer.int_buf()).cast("P"))
         row = {body_id: i for i, body_id in enumerate(ids)}
         return np.array([row[b.id] for b in self._person_bodies], dtype=np.int64)
@@ -121,56 +124,43 @@ class CrowdSimulator:
         self, robot_position: np.ndarray | None = None, robot_radius: float = 0.3
     ) -> np.ndarray:
         """Velocity each person steers to this frame (social force, one explicit step)."""
-        p, v, prm = self.position, self.velocity, self.params
-        n = len(p)
-        goal = self.waypoints[np.arange(n), self.waypoint_index]
-        to_goal = goal - p
-        dist_goal = np.linalg.norm(to_goal, axis=1)
-        e = to_goal / np.maximum(dist_goal, 1e-9)[:, None]
-        target_speed = np.where(self.stopped, 0.0, self.speeds)
-        # Slow down when arriving so people who stop do so at their goal.
-        target_speed = np.minimum(target_speed, dist_goal / prm.tau)
-        force = (target_speed[:, None] * e - v) / prm.tau
-
-        others, others_r = p, self.radii
-        if robot_position is not None:
-            others = np.concatenate([p, robot_position[None]])
-            others_r = np.concatenate([self.radii, [robot_radius]])
-        diff = p[:, None, :] - others[None, :, :]  # (n, m, 2) from other to self
-        dist = np.linalg.norm(diff, axis=-1)
-        nrm = diff / np.maximum(dist, 1e-9)[..., None]
-        gap = self.radii[:, None] + others_r[None, :] - dist
-        mag = prm.human_strength * np.exp(gap / prm.human_range)
-        # Anisotropy: people ahead (along my desired direction) repel more than those behind.
-        cos_phi = -np.einsum("nd,nmd->nm", e, nrm)
-        mag = mag * (prm.anisotropy + (1 - prm.anisotropy) * (1 + cos_phi) / 2)
-        mask = np.ones_like(dist, dtype=bool)
-        mask[:, :n] = self._pair_mask
-        force += np.einsum("nm,nmd->nd", np.where(mask, mag, 0.0), nrm)
-
-        if len(self._obs_a):
-            q, d_obs = geometry.closest_point_on_segments(p, self._obs_a, self._obs_b)
-            away = (p[:, None, :] - q) / np.maximum(d_obs, 1e-9)[..., None]
-            mag_o = prm.obstacle_strength * np.exp((self.radii[:, None] - d_obs) / prm.obstacle_range)
-            force += np.einsum("ns,nsd->nd", mag_o, away)
-
-        v_new = v + force * self.dt
-        speed = np.linalg.norm(v_new, axis=1)
-        cap = np.where(self.stopped & (self.speeds <= 0), 0.0, prm.max_speed_factor * self.speeds)
-        cap = np.maximum(cap, 1e-9)
-        return v_new * np.minimum(1.0, cap / np.maximum(speed, 1e-9))[:, None]
+        prm = self.params
+        has_robot = robot_position is not None
+        robot = np.asarray(robot_position if has_robot else (0.0, 0.0), dtype=np.float64)
+        return kernels.social_force_velocity(
+            self.position,
+            self.velocity,
+            self.waypoints,
+            self.waypoint_index,
+            self.speeds,
+            self.stopped,
+            self._cap,
+            self.radii,
+            robot,
+            float(robot_radius),
+            has_robot,
+            self._obs_a,
+            self._obs_b,
+            prm.tau,
+            prm.human_strength,
+            prm.human_range,
+            prm.anisotropy,
+            prm.obstacle_strength,
+            prm.obstacle_range,
+            self.dt,
+            self._record,
+            self._rows,
+        )
 
     def step(
         self, robot_position: np.ndarray | None = None, robot_radius: float = 0.3
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Advance one frame; returns copies of (positions, velocities, headings)."""
+        """Advance one frame; returns the simulator's own (positions, velocities, headings)
+        arrays, which the next call overwrites: copy them to keep them."""
         n = len(self.position)
         if n == 0:
-            return self.position.copy(), self.velocity.copy(), self.heading.copy()
-        v_des = self.desired_velocity(robot_position, robot_radius)
-        rec, rows = self._record, self._rows
-        rec[rows, 0:2] = self.position
-        rec[rows, 2:4] = v_des
+            return self.position, self.velocity, self.heading
+        self.desired_velocity(robot_position, robot_radius)  # fills self._record
         pymunk.batch.set_space_bodies(self._space, _FIELDS, self._set_buffer)
         h = self.dt / self.params.substeps
         for _ in range(self.params.substeps):
@@ -178,23 +168,17 @@ class CrowdSimulator:
         self._get_buffer.clear()
         pymunk.batch.get_space_bodies(self._space, _FIELDS, self._get_buffer)
         out = np.frombuffer(self._get_buffer.float_buf(), dtype=np.float64).reshape(-1, 4)
-        new_pos = out[rows, 0:2]
-        # The frame's velocity is the displacement it actually made (contacts included).
-        self.velocity = (new_pos - self.position) / self.dt
-        self.position = new_pos
-        moving = np.linalg.norm(self.velocity, axis=1) > 0.05
-        self.heading = np.where(
-            moving, np.arctan2(self.velocity[:, 1], self.velocity[:, 0]), self.heading
+        kernels.crowd_update(
+            out,
+            self._rows,
+            self.position,
+            self.velocity,
+            self.heading,
+            self.waypoints,
+            self.waypoint_index,
+            self.stopped,
+            self.dt,
+            self.params.goal_tolerance,
+            self.scenario.on_goal == "new_goal",
         )
-        self._advance_waypoints()
-        return self.position.copy(), self.velocity.copy(), self.heading.copy()
-
-    def _advance_waypoints(self) -> None:
-        n = len(self.position)
-        goal = self.waypoints[np.arange(n), self.waypoint_index]
-        arrived = np.linalg.norm(goal - self.position, axis=1) < self.params.goal_tolerance
-        if self.scenario.on_goal == "new_goal":
-            w = self.waypoints.shape[1]
-            self.waypoint_index = np.where(arrived, (self.waypoint_index + 1) % w, self.waypoint_index)
-        else:
-            self.stopped |= arrived
+        return self.position, self.velocity, self.heading

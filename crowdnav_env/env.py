@@ -18,7 +18,6 @@ from crowdnav_env.tape import CrowdTape
 from crowdnav_env.world import (
     COLLISION_NAMES,
     COSTMAP_CHANNELS,
-    NO_COLLISION,
     PERSON_FEATURES,
     CrowdWorld,
 )
@@ -158,8 +157,8 @@ class CrowdNavEnv(gym.Env):
         c = self.config
         spec_steps = self.spec.max_episode_steps if self.spec is not None else None
         if c.time_limit is None:
-            return spec_steps or int(round(DEFAULT_TIME_LIMIT / c.dt))
-        steps = int(round(c.time_limit / c.dt))
+            return spec_steps or round(DEFAULT_TIME_LIMIT / c.dt)
+        steps = round(c.time_limit / c.dt)
         if spec_steps is not None and spec_steps != steps:
             raise ValueError(
                 f"time_limit={c.time_limit} s is {steps} steps but the TimeLimit wrapper "
@@ -237,10 +236,12 @@ class CrowdNavEnv(gym.Env):
             raise ValueError(f"action must be in [0, {self.action_space.n}), got {action!r}")
         c = self.config
         if c.robot_visible:
-            world.tape.append(*self._sim.step(robot_position=self._pos,
-                                              robot_radius=self.scenario.robot_radius))
-        pos = self._pos[None]
-        tr = world.transition(pos, np.array([a]), np.array([self._t]))
+            world.tape.append(
+                *self._sim.step(robot_position=self._pos, robot_radius=self.scenario.robot_radius)
+            )
+        t = self._t
+        world.tape.ensure(t + 1)
+        tr = world._transition(self._pos[None], np.array([a]), np.array([t]))
         reward, terms = world.rewards(np.array([self._goal_dist]), tr)
         new_pos = tr.positions[0]
         self._disp = new_pos - self._pos
@@ -288,7 +289,8 @@ class CrowdNavEnv(gym.Env):
         world = self.world
         assert world is not None
         pos, steps = self._pos[None], np.array([self._t])
-        vec, mask = world.observe(pos, self._disp[None], steps)
+        world.tape.ensure(self._t)
+        vec, mask = world._observe(pos, self._disp[None], steps)
         self._mask = mask[0]
         if self.config.observation == "dict":
             return {"vector": vec[0], "costmap": world.costmap(pos, steps)[0]}
@@ -307,11 +309,18 @@ class CrowdNavEnv(gym.Env):
         if self._view is None or self._view.scenario is not self.scenario:
             if self._view is not None:
                 self._view.close()
-            self._view = PygameView(self.scenario, self.render_mode,
-                                    fps=self.metadata["render_fps"])
+            self._view = PygameView(
+                self.scenario, self.render_mode, fps=self.metadata["render_fps"]
+            )
         pos, _, head = world.tape.frames(np.array([self._t]))
-        return self._view.draw(pos[0], head[0], self.scenario.human_radii, self._pos,
-                               self.robot_path, self._t * self.config.dt)
+        return self._view.draw(
+            pos[0],
+            head[0],
+            self.scenario.human_radii,
+            self._pos,
+            self.robot_path,
+            self._t * self.config.dt,
+        )
 
     def close(self) -> None:
         if self._view is not None:

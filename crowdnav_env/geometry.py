@@ -31,7 +31,7 @@ def point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.nd
 def closest_point_on_segments(
     p: np.ndarray, a: np.ndarray, b: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Closest points (..., S, 2) on each segment to ``p`` (..., 2), and their distances (..., S)."""
+    """Closest points (..., S, 2) on each segment to ``p`` (..., 2) and distances (..., S)."""
     pe = p[..., None, :]
     ab = b - a
     denom = np.maximum(np.einsum("sd,sd->s", ab, ab), _EPS)
@@ -41,9 +41,7 @@ def closest_point_on_segments(
     return q, np.sqrt(np.einsum("...d,...d->...", d, d))
 
 
-def segments_intersect(
-    p0: np.ndarray, p1: np.ndarray, a: np.ndarray, b: np.ndarray
-) -> np.ndarray:
+def segments_intersect(p0: np.ndarray, p1: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Whether segments ``p0``-``p1`` (..., 2) properly cross segments ``a``-``b`` (S, 2)."""
     r = (p1 - p0)[..., None, :]
     s = b - a
@@ -112,9 +110,7 @@ def ray_segment_distance(
     return np.minimum(t.min(axis=-1), max_range)
 
 
-def moving_points_min_distance(
-    rel0: np.ndarray, rel1: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
+def moving_points_min_distance(rel0: np.ndarray, rel1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Closest approach of two points moving linearly over one step.
 
     :param rel0: (..., 2) relative position (other minus self) at the start of the step.

@@ -6,7 +6,7 @@ from functools import cached_property
 
 import numpy as np
 
-from crowdnav_env import geometry
+from crowdnav_env import geometry, kernels
 
 
 class StaticMap:
@@ -20,6 +20,8 @@ class StaticMap:
         self.obstacles = obstacles
         self.bounds = np.asarray(bounds, dtype=np.float64)
         self.edge_a, self.edge_b, self.edge_ids = geometry.polygon_edges(obstacles)
+        sizes = [len(p) for p in obstacles]
+        self._poly_start = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
         x0, y0, x1, y1 = self.bounds
         box = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
         #: Every static segment: obstacle edges then the four sides of the box.
@@ -28,26 +30,35 @@ class StaticMap:
 
     def blocked(self, points: np.ndarray) -> np.ndarray:
         """Whether points (..., 2) lie inside an obstacle or outside the box."""
-        x0, y0, x1, y1 = self.bounds
-        px, py = points[..., 0], points[..., 1]
-        out = (px < x0) | (px > x1) | (py < y0) | (py > y1)
-        if self.obstacles:
-            inside = geometry.points_in_polygons(
-                points, self.edge_a, self.edge_b, self.edge_ids, len(self.obstacles)
-            )
-            out = out | inside.any(axis=-1)
-        return out
+        pts = np.asarray(points, dtype=np.float64)
+        flat = np.ascontiguousarray(pts.reshape(-1, 2))
+        out = kernels.points_blocked(flat, self.bounds, self.edge_a, self.edge_b, self._poly_start)
+        return out.reshape(pts.shape[:-1])
 
     def clearance(self, points: np.ndarray) -> np.ndarray:
         """Distance from points (..., 2) to the nearest static segment; 0 where blocked."""
-        d = geometry.point_segment_distance(points, self.seg_a, self.seg_b).min(axis=-1)
-        return np.where(self.blocked(points), 0.0, d)
+        pts = np.asarray(points, dtype=np.float64)
+        flat = np.ascontiguousarray(pts.reshape(-1, 2))
+        d = kernels.point_clearance(flat, self.seg_a, self.seg_b).reshape(pts.shape[:-1])
+        return np.where(self.blocked(pts), 0.0, d)
 
     def segment_clearance(self, p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
         """Clearance of segments ``p0``-``p1`` (..., 2) from every static segment: (...)."""
-        return geometry.segment_segment_distance(p0, p1, self.seg_a, self.seg_b).min(axis=-1)
+        q0, q1 = np.broadcast_arrays(
+            np.asarray(p0, dtype=np.float64), np.asarray(p1, dtype=np.float64)
+        )
+        shape = q0.shape[:-1]
+        d = kernels.segment_clearance(
+            np.ascontiguousarray(q0.reshape(-1, 2)),
+            np.ascontiguousarray(q1.reshape(-1, 2)),
+            self.seg_a,
+            self.seg_b,
+        )
+        return d.reshape(shape)
 
-    def free_grid(self, inflate: float, resolution: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def free_grid(
+        self, inflate: float, resolution: float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Cells whose centre a disc of radius ``inflate`` may occupy: (free (ny, nx), xs, ys)."""
         x0, y0, x1, y1 = (float(v) for v in self.bounds)
         nx = max(int((x1 - x0) / resolution), 1)

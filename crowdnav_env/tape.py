@@ -68,7 +68,8 @@ class CrowdTape:
         if self.recorded:
             raise IndexError(
                 f"frame {last_frame} is not recorded yet (robot_visible=True: people react to "
-                f"the robot, so the crowd's future is unknown); recorded frames: 0..{self.length - 1}"
+                "the robot, so the crowd's future is unknown); recorded frames: "
+                f"0..{self.length - 1}"
             )
         target = last_frame + 1
         target += (-(target - 1)) % self.chunk  # round up to whole chunks

@@ -16,7 +16,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from crowdnav_env import geometry
+from crowdnav_env import geometry, kernels
 from crowdnav_env.config import CrowdNavConfig
 from crowdnav_env.scenarios import Scenario
 from crowdnav_env.tape import CrowdTape
@@ -75,39 +75,27 @@ class CrowdWorld:
 
     # ----------------------------------------------------------------- frames and lattice
     def goal_frame(self, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """cos and sin of the robot-to-goal direction and the goal distance, each (B,)."""
-        g = self._goal - positions
-        dist = np.sqrt(g[:, 0] ** 2 + g[:, 1] ** 2)
-        safe = np.where(dist > 1e-9, dist, 1.0)
-        cos = np.where(dist > 1e-9, g[:, 0] / safe, 1.0)
-        return cos, g[:, 1] / safe, dist
+        """cos and sin of the robot-to-goal direction and the goal distance, each (B,).
+
+        At the goal itself (distance below 1e-9 m) the direction is +x of the world.
+        """
+        return kernels.goal_frames(_points(positions), self._goal)
 
     def candidate_points(self, positions: np.ndarray) -> np.ndarray:
         """World coordinates (B, n, 2) of every lattice action from ``positions``."""
-        cos, sin, _ = self.goal_frame(positions)
-        return positions[:, None, :] + geometry.rotate(self.lattice[None], cos[:, None], sin[:, None])
-
-    def action_points(self, positions: np.ndarray, actions: np.ndarray) -> np.ndarray:
-        """End points (B, 2) of ``actions`` (B,) taken from ``positions``."""
-        cos, sin, _ = self.goal_frame(positions)
-        return positions + geometry.rotate(self.lattice[np.asarray(actions)], cos, sin)
-
-    def _static_clear(self, p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
-        """Whether the robot disc swept from ``p0`` (B, 2) to ``p1`` (B, ..., 2) stays clear."""
-        r = self._robot_r
-        near = geometry.point_segment_distance(p0, self._seg_a, self._seg_b).min(-1)
-        ok = np.ones(p1.shape[:-1], dtype=bool)
-        rows = np.flatnonzero(near <= self.max_step + r)  # broad phase: only near walls
-        if len(rows):
-            q0 = np.broadcast_to(p0[rows].reshape((len(rows),) + (1,) * (p1.ndim - 2) + (2,)),
-                                 p1[rows].shape)
-            d = geometry.segment_segment_distance(q0, p1[rows], self._seg_a, self._seg_b)
-            ok[rows] = d.min(-1) >= r
-        return ok
+        return kernels.candidate_points(_points(positions), self._goal, self.lattice)
 
     def action_masks(self, positions: np.ndarray) -> np.ndarray:
         """(B, n) bool: False where the swept robot disc would touch an obstacle or leave."""
-        return self._static_clear(positions, self.candidate_points(positions))
+        return kernels.action_masks(
+            _points(positions),
+            self._goal,
+            self.lattice,
+            self._seg_a,
+            self._seg_b,
+            self._robot_r,
+            self.max_step,
+        )
 
     # ----------------------------------------------------------------------- transitions
     def transition(
@@ -119,44 +107,66 @@ class CrowdWorld:
         moves linearly between their tape frames, and the closest approach is checked.
         A static collision (a masked action) takes precedence over a human one.
         """
-        steps = np.asarray(steps)
-        p1 = self.action_points(positions, actions)
-        n = len(positions)
-        collision = np.zeros(n, dtype=np.int8)
-        if self.scenario.n_humans:
-            self.tape.ensure(int(steps.max(initial=0)) + 1)
-            h0 = self.tape._pos[steps]
-            h1 = self.tape._pos[steps + 1]
-            dmin, _ = geometry.moving_points_min_distance(
-                h0 - positions[:, None, :], h1 - p1[:, None, :]
+        positions = _points(positions)
+        steps = self._steps(steps, len(positions), ahead=1)
+        actions = np.asarray(actions, dtype=np.int64)
+        if actions.shape != (len(positions),) or (
+            len(actions) and not 0 <= actions.min() <= actions.max() < len(self.lattice)
+        ):
+            raise ValueError(
+                f"actions must be ({len(positions)},) ints in [0, {len(self.lattice)}), "
+                f"got shape {actions.shape}"
             )
-            gap = (dmin - self._human_r - self._robot_r).min(-1)
-            collision[gap < 0] = HUMAN_COLLISION
-        else:
-            gap = np.full(n, np.inf)
-        static_ok = self._static_clear(positions, p1[:, None, :])[:, 0]
-        collision[~static_ok] = OBSTACLE_COLLISION
-        g = self._goal - p1
-        dist = np.sqrt(g[:, 0] ** 2 + g[:, 1] ** 2)
-        success = (dist < self._robot_r) & (collision == NO_COLLISION)
-        return Transition(p1, collision, gap, success, dist)
+        return self._transition(positions, actions, steps)
+
+    def _transition(
+        self, positions: np.ndarray, actions: np.ndarray, steps: np.ndarray
+    ) -> Transition:
+        """:meth:`transition` on validated arrays (tape already extended)."""
+        p1, code, gap, dist = kernels.transition(
+            positions,
+            actions,
+            steps,
+            self._goal,
+            self.lattice,
+            self.tape._pos,
+            self._human_r,
+            self._robot_r,
+            self._seg_a,
+            self._seg_b,
+        )
+        success = (dist < self._robot_r) & (code == NO_COLLISION)
+        return Transition(p1, code, gap, success, dist)
+
+    def _steps(self, steps: np.ndarray, n: int, ahead: int = 0) -> np.ndarray:
+        steps = np.asarray(steps, dtype=np.int64)
+        if steps.shape != (n,):
+            raise ValueError(f"steps must have shape ({n},), got {steps.shape}")
+        if n and steps.min() < 0:
+            raise ValueError("steps must be >= 0")
+        if n:
+            self.tape.ensure(int(steps.max()) + ahead)
+        return steps
 
     def rewards(
         self, prev_goal_distance: np.ndarray, tr: Transition
     ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         """CrowdNav's reward plus progress shaping: (total (B,), named terms)."""
         c = self.config
-        collided = tr.collision != NO_COLLISION
-        success = np.where(tr.success, c.success_reward, 0.0)
-        collision = np.where(collided, c.collision_penalty, 0.0)
-        uncomfortable = (tr.min_gap < c.discomfort_dist) & ~collided & ~tr.success
-        discomfort = np.where(
-            uncomfortable, (tr.min_gap - c.discomfort_dist) * c.discomfort_penalty_factor * c.dt, 0.0
+        total, terms = kernels.rewards(
+            np.asarray(prev_goal_distance, dtype=np.float64),
+            tr.goal_distance,
+            tr.collision,
+            tr.success,
+            tr.min_gap,
+            c.success_reward,
+            c.collision_penalty,
+            c.discomfort_dist,
+            c.discomfort_penalty_factor,
+            c.dt,
+            c.progress_coef,
         )
-        progress = c.progress_coef * (prev_goal_distance - tr.goal_distance)
-        terms = {"success": success, "collision": collision, "discomfort": discomfort,
-                 "progress": progress}
-        return success + collision + discomfort + progress, terms
+        return total, dict(zip(REWARD_TERMS, terms.T, strict=True))
 
     # ---------------------------------------------------------------------- observations
     def observe(
@@ -166,61 +176,37 @@ class CrowdWorld:
 
         See :class:`crowdnav_env.env.CrowdNavEnv` for the slot table.
         """
-        c = self.config
-        steps = np.asarray(steps)
-        b = len(positions)
-        cos, sin, dist = self.goal_frame(positions)
-        out = np.zeros((b, self.obs_dim), dtype=np.float32)
-        out[:, 0] = dist
-        d = last_displacements
-        out[:, 1] = d[:, 0] * cos + d[:, 1] * sin
-        out[:, 2] = -d[:, 0] * sin + d[:, 1] * cos
-        out[:, 3] = np.clip(1.0 - steps / self.horizon, 0.0, 1.0)
-        k = c.k_nearest
-        col = 4
-        if k and self.scenario.n_humans:
-            out[:, col : col + k * PERSON_FEATURES] = self._people_slots(
-                positions, steps, cos, sin
-            ).reshape(b, -1)
-        col += k * PERSON_FEATURES
-        if c.n_rays:
-            dirs = geometry.rotate(self._ray_local[None], cos[:, None], sin[:, None])
-            out[:, col : col + c.n_rays] = geometry.ray_segment_distance(
-                positions, dirs, self._seg_a, self._seg_b, c.ray_range
-            )
-        col += c.n_rays
-        masks = self.action_masks(positions)
-        out[:, col:] = masks
-        return out, masks
+        positions = _points(positions)
+        disp = _points(last_displacements)
+        if disp.shape != positions.shape:
+            raise ValueError(f"last_displacements must be {positions.shape}, got {disp.shape}")
+        steps = self._steps(steps, len(positions))
+        return self._observe(positions, disp, steps)
 
-    def _people_slots(
-        self, positions: np.ndarray, steps: np.ndarray, cos: np.ndarray, sin: np.ndarray
-    ) -> np.ndarray:
+    def _observe(
+        self, positions: np.ndarray, disp: np.ndarray, steps: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`observe` on validated arrays (tape already extended)."""
         c = self.config
-        k = c.k_nearest
-        self.tape.ensure(int(steps.max(initial=0)))
-        rel = self.tape._pos[steps] - positions[:, None, :]  # (B, H, 2)
-        vel = self.tape._vel[steps]
-        dist = np.sqrt(rel[..., 0] ** 2 + rel[..., 1] ** 2)
-        visible = dist <= c.sensor_range
-        key = np.where(visible, dist, np.inf)
-        h = key.shape[1]
-        order = np.argsort(key, axis=1, kind="stable")[:, : min(k, h)]
-        take = lambda a: np.take_along_axis(a, order, axis=1)  # noqa: E731
-        rx, ry = take(rel[..., 0]), take(rel[..., 1])
-        vx, vy = take(vel[..., 0]), take(vel[..., 1])
-        present = take(visible)
-        cs, sn = cos[:, None], sin[:, None]
-        slots = np.zeros((len(positions), k, PERSON_FEATURES))
-        m = order.shape[1]
-        slots[:, :m, 0] = rx * cs + ry * sn
-        slots[:, :m, 1] = -rx * sn + ry * cs
-        slots[:, :m, 2] = vx * cs + vy * sn
-        slots[:, :m, 3] = -vx * sn + vy * cs
-        slots[:, :m, 4] = take(dist) - self._human_r[order] - self._robot_r
-        slots[:, :m, 5] = 1.0
-        slots[:, :m] *= present[..., None]
-        return slots
+        return kernels.observe(
+            positions,
+            disp,
+            steps,
+            float(self.horizon),
+            self._goal,
+            self.tape._pos,
+            self.tape._vel,
+            self._human_r,
+            self._robot_r,
+            float(c.sensor_range),
+            c.k_nearest,
+            self._ray_local,
+            float(c.ray_range),
+            self._seg_a,
+            self._seg_b,
+            self.lattice,
+            self.max_step,
+        )
 
     def costmap(self, positions: np.ndarray, steps: np.ndarray) -> np.ndarray:
         """Local goal-aligned image (B, 5, S, S) float32, channels :data:`COSTMAP_CHANNELS`.
@@ -230,8 +216,9 @@ class CrowdWorld:
         """
         c = self.config
         s, res = c.costmap_size, c.costmap_resolution
-        steps = np.asarray(steps)
+        positions = _points(positions)
         b = len(positions)
+        steps = self._steps(steps, b)
         cos, sin, _ = self.goal_frame(positions)
         ax = (np.arange(s) - (s - 1) / 2) * res
         gx, gy = np.meshgrid(ax, ax, indexing="ij")
@@ -242,14 +229,16 @@ class CrowdWorld:
         out = np.zeros((b, len(COSTMAP_CHANNELS), s, s), dtype=np.float32)
         grid, gres, origin = self.scenario.static_map.occupancy
         idx = np.floor((world - origin) / gres).astype(np.int64)
-        inside = (idx[..., 0] >= 0) & (idx[..., 0] < grid.shape[1]) & (idx[..., 1] >= 0) & (
-            idx[..., 1] < grid.shape[0]
+        inside = (
+            (idx[..., 0] >= 0)
+            & (idx[..., 0] < grid.shape[1])
+            & (idx[..., 1] >= 0)
+            & (idx[..., 1] < grid.shape[0])
         )
         occ = np.ones(world.shape[:-1], dtype=bool)
         occ[inside] = grid[idx[..., 1][inside], idx[..., 0][inside]]
         out[:, 0] = occ
         if self.scenario.n_humans:
-            self.tape.ensure(int(steps.max(initial=0)))
             hp, hv = self.tape._pos[steps], self.tape._vel[steps]  # (B, H, 2)
             rel = world[:, :, :, None, :] - hp[:, None, None, :, :]
             on = np.sqrt((rel**2).sum(-1)) < self._human_r  # (B, S, S, H)
@@ -262,3 +251,11 @@ class CrowdWorld:
             out[:, 3] = np.einsum("bijh,bh->bij", on, vy)
         out[:, 4] = np.linalg.norm(world - self._goal, axis=-1) < self._robot_r
         return out
+
+
+def _points(a: np.ndarray) -> np.ndarray:
+    """Validate and convert a (B, 2) array of points to contiguous float64."""
+    arr = np.ascontiguousarray(a, dtype=np.float64)
+    if arr.ndim != 2 or arr.shape[1] != 2:
+        raise ValueError(f"expected an array of 2-D points with shape (B, 2), got {arr.shape}")
+    return arr

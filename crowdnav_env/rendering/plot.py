@@ -64,22 +64,38 @@ def plot_episode(
 
     if demo_path is not None:
         demo = np.asarray(demo_path, dtype=float).reshape(-1, 2)
-        (line,) = ax.plot(demo[:, 0], demo[:, 1], "--", color=DEMO_COLOR, lw=1.8, zorder=4,
-                          label=demo_label)
+        (line,) = ax.plot(
+            demo[:, 0], demo[:, 1], "--", color=DEMO_COLOR, lw=1.8, zorder=4, label=demo_label
+        )
         handles.append(line)
 
     path = np.asarray(robot_path, dtype=float).reshape(-1, 2)
-    (line,) = ax.plot(path[:, 0], path[:, 1], "-o", color=ROBOT_COLOR, lw=1.8, ms=3, zorder=5,
-                      label=path_label)
+    (line,) = ax.plot(
+        path[:, 0], path[:, 1], "-o", color=ROBOT_COLOR, lw=1.8, ms=3, zorder=5, label=path_label
+    )
     handles.append(line)
     if len(path):
-        ax.add_patch(Circle(path[-1], scenario.robot_radius, fc=ROBOT_COLOR, ec="darkred",
-                            alpha=0.5, zorder=5))
+        ax.add_patch(
+            Circle(
+                path[-1], scenario.robot_radius, fc=ROBOT_COLOR, ec="darkred", alpha=0.5, zorder=5
+            )
+        )
 
-    handles.append(ax.scatter(*scenario.robot_start, marker="s", s=60, c="k", zorder=6,
-                              label="start"))
-    handles.append(ax.scatter(*scenario.robot_goal, marker="*", s=220, c="gold", ec="k",
-                              lw=0.8, zorder=6, label="goal"))
+    handles.append(
+        ax.scatter(*scenario.robot_start, marker="s", s=60, c="k", zorder=6, label="start")
+    )
+    handles.append(
+        ax.scatter(
+            *scenario.robot_goal,
+            marker="*",
+            s=220,
+            c="gold",
+            ec="k",
+            lw=0.8,
+            zorder=6,
+            label="goal",
+        )
+    )
 
     pad = 0.03 * max(xmax - xmin, ymax - ymin)
     ax.set_xlim(xmin - pad, xmax + pad)
@@ -89,8 +105,14 @@ def plot_episode(
     ax.set_ylabel("y [m]")
     if title is not None:
         ax.set_title(title)
-    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small",
-              frameon=False, borderaxespad=0.0)
+    ax.legend(
+        handles=handles,
+        loc="upper left",
+        bbox_to_anchor=(1.01, 1.0),
+        fontsize="small",
+        frameon=False,
+        borderaxespad=0.0,
+    )
     return ax
 
 
@@ -110,20 +132,45 @@ def _plot_people(ax: Axes, scenario: Scenario, positions: np.ndarray) -> list[An
 
     tracks = positions.transpose(1, 0, 2)  # (H, T, 2)
     ax.add_collection(LineCollection(tracks, colors=colors, linewidths=0.9, alpha=0.35, zorder=2))
-    ax.scatter(tracks[:, 0, 0], tracks[:, 0, 1], s=10, c=colors, marker="o", alpha=0.6,
-               lw=0, zorder=2)
-    ax.add_collection(EllipseCollection(
-        2 * radii, 2 * radii, np.zeros(n), units="xy", offsets=tracks[:, -1],
-        offset_transform=ax.transData, facecolors=colors, edgecolors="k", linewidths=0.6,
-        alpha=0.6, zorder=3,
-    ))
+    ax.scatter(
+        tracks[:, 0, 0], tracks[:, 0, 1], s=10, c=colors, marker="o", alpha=0.6, lw=0, zorder=2
+    )
+    ax.add_collection(
+        EllipseCollection(
+            2 * radii,
+            2 * radii,
+            np.zeros(n),
+            units="xy",
+            offsets=tracks[:, -1],
+            offset_transform=ax.transData,
+            facecolors=colors,
+            edgecolors="k",
+            linewidths=0.6,
+            alpha=0.6,
+            zorder=3,
+        )
+    )
 
     handles = []
-    for still, label, color in ((False, "people", WALKING_COLOR),
-                                (True, "standing people", STANDING_COLOR)):
+    for still, label, color in (
+        (False, "people", WALKING_COLOR),
+        (True, "standing people", STANDING_COLOR),
+    ):
         if np.any(standing == still):
-            handles.append(Line2D([], [], color=color, lw=1, alpha=0.6, marker="o", ms=8,
-                                  mec="k", mew=0.6, label=label))
+            handles.append(
+                Line2D(
+                    [],
+                    [],
+                    color=color,
+                    lw=1,
+                    alpha=0.6,
+                    marker="o",
+                    ms=8,
+                    mec="k",
+                    mew=0.6,
+                    label=label,
+                )
+            )
     return handles
 
 
@@ -151,5 +198,5 @@ def save_episode_figure(
     fig = Figure(figsize=figsize or _default_figsize(scenario), layout="constrained")
     plot_episode(*args, ax=fig.add_subplot(), **kwargs)
     out = Path(path)
-    fig.savefig(out, dpi=dpi)
+    fig.savefig(out, dpi=dpi, bbox_inches="tight", pad_inches=0.1)
     return out

@@ -44,9 +44,7 @@ def _import_pygame() -> Any:
     return pygame
 
 
-def star_polygon(
-    center: np.ndarray, outer: float, inner: float, points: int = 5
-) -> np.ndarray:
+def star_polygon(center: np.ndarray, outer: float, inner: float, points: int = 5) -> np.ndarray:
     """(2 * points, 2) corners of a star centred on ``center`` with one tip pointing up (+y)."""
     ang = np.pi / 2 + np.arange(2 * points) * np.pi / points
     rad = np.where(np.arange(2 * points) % 2 == 0, outer, inner)
@@ -160,7 +158,7 @@ class PygameView:
 
         path = self.to_pixels(np.asarray(robot_path, dtype=float).reshape(-1, 2))
         if len(path) >= 2:
-            pygame.draw.lines(canvas, PATH, False, path.tolist(), width=2)
+            pygame.draw.lines(canvas, PATH, False, path.tolist(), width=3)
 
         pos = np.asarray(human_positions, dtype=float).reshape(-1, 2)
         n = len(pos)

@@ -123,9 +123,7 @@ def validate_scenario_options(family: str, options: Mapping[str, Any]) -> None:
     valid = scenario_option_names(family)
     unknown = sorted(set(options) - set(valid))
     if unknown:
-        raise ValueError(
-            f"unknown option(s) {unknown} for scenario {family!r}; valid: {valid}"
-        )
+        raise ValueError(f"unknown option(s) {unknown} for scenario {family!r}; valid: {valid}")
 
 
 def make_scenario(
@@ -141,7 +139,9 @@ def make_scenario(
     if not 0 <= params.n_humans <= 50:
         raise ValueError(f"n_humans must be in 0..50, got {params.n_humans}")
     if params.on_goal is not None and params.on_goal not in ON_GOAL_CHOICES:
-        raise ValueError(f"on_goal must be one of {ON_GOAL_CHOICES} or None, got {params.on_goal!r}")
+        raise ValueError(
+            f"on_goal must be one of {ON_GOAL_CHOICES} or None, got {params.on_goal!r}"
+        )
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), _family_key(family)]))
     return SCENARIOS[family](rng, int(seed), params, **options)
 

@@ -39,16 +39,22 @@ def corridor(
     directions = np.where(np.arange(params.n_humans) % 2 == 0, 1.0, -1.0)
     rmax = radii.max(initial=0.3)
 
-    def pair(r: np.random.Generator, i: int) -> tuple[np.ndarray, np.ndarray]:
-        y = r.uniform(-half_w + rmax + 0.05, half_w - rmax - 0.05, 2)
-        x = r.uniform(-half_l + 0.5, half_l - 0.5)
-        end = directions[i] * (half_l - r.uniform(0.4, 0.4 * half_l))
-        return np.array([x, y[0]]), np.array([end, y[1]])
+    def pair(r: np.random.Generator, i: int, k: int) -> tuple[np.ndarray, np.ndarray]:
+        y = r.uniform(-half_w + rmax + 0.05, half_w - rmax - 0.05, (k, 2))
+        x = r.uniform(-half_l + 0.5, half_l - 0.5, k)
+        end = directions[i] * (half_l - r.uniform(0.4, 0.4 * half_l, k))
+        return np.stack([x, y[:, 0]], 1), np.stack([end, y[:, 1]], 1)
 
     on_goal = params.on_goal or "new_goal"
     # People who walk on may share goal areas; people who stop there may not.
     starts, goals = place_people(
-        rng, radii, pair, robot_start, robot_goal, params.robot_radius, "corridor",
+        rng,
+        radii,
+        pair,
+        robot_start,
+        robot_goal,
+        params.robot_radius,
+        "corridor",
         separate_goals=on_goal == "stop",
     )
     back = goals.copy()

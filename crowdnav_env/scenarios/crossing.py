@@ -65,10 +65,10 @@ def circle_crossing(
     radius = max(circle_radius, needed)
     arena_half_size = max(arena_half_size, radius + 2.0)
 
-    def pair(r: np.random.Generator, _: int) -> tuple[np.ndarray, np.ndarray]:
-        angle = r.random() * 2 * np.pi
-        noise = (r.random(2) - 0.5) * params.human_speed
-        start = radius * np.array([np.cos(angle), np.sin(angle)]) + noise
+    def pair(r: np.random.Generator, _: int, k: int) -> tuple[np.ndarray, np.ndarray]:
+        angle = r.random(k) * 2 * np.pi
+        noise = (r.random((k, 2)) - 0.5) * params.human_speed
+        start = radius * np.stack([np.cos(angle), np.sin(angle)], axis=1) + noise
         return start, -start
 
     starts, goals = place_people(
@@ -98,10 +98,11 @@ def square_crossing(
         raise ValueError("square_width / 2 must not exceed arena_half_size")
     radii, speeds = human_attributes(rng, params)
 
-    def pair(r: np.random.Generator, _: int) -> tuple[np.ndarray, np.ndarray]:
-        sign = -1.0 if r.random() > 0.5 else 1.0
-        start = np.array([r.random() * square_width * 0.5 * sign, (r.random() - 0.5) * square_width])
-        goal = np.array([r.random() * square_width * 0.5 * -sign, (r.random() - 0.5) * square_width])
+    def pair(r: np.random.Generator, _: int, k: int) -> tuple[np.ndarray, np.ndarray]:
+        sign = np.where(r.random(k) > 0.5, -1.0, 1.0)
+        u = r.random((k, 4))
+        start = np.stack([u[:, 0] * square_width * 0.5 * sign, (u[:, 1] - 0.5) * square_width], 1)
+        goal = np.stack([u[:, 2] * square_width * 0.5 * -sign, (u[:, 3] - 0.5) * square_width], 1)
         return start, goal
 
     starts, goals = place_people(

@@ -72,7 +72,9 @@ def room(
         raise ValueError(f"group_fraction must be in [0, 1], got {group_fraction}")
     lo, hi = n_furniture
     if not 0 <= lo <= hi:
-        raise ValueError(f"n_furniture must be a range (lo, hi) with 0 <= lo <= hi, got {n_furniture}")
+        raise ValueError(
+            f"n_furniture must be a range (lo, hi) with 0 <= lo <= hi, got {n_furniture}"
+        )
     if min_separation > 0.9 * room_size * np.sqrt(2):
         raise ValueError(f"min_separation={min_separation} cannot fit in a {room_size} m room")
     half = room_size / 2
@@ -97,16 +99,25 @@ def room(
     else:
         raise ScenarioGenerationError("could not draw a room layout with a feasible robot path")
 
-    n_standing = int(round(group_fraction * params.n_humans))
+    n_standing = round(group_fraction * params.n_humans)
     standing = _standing_groups(rng, n_standing, smap, start, goal, rr)
     walkers = radii[n_standing:]
 
-    def pair(r: np.random.Generator, i: int) -> tuple[np.ndarray, np.ndarray]:
-        p = _free_point(r, smap, walkers[i] + 0.1)
+    def pair(r: np.random.Generator, i: int, k: int) -> tuple[np.ndarray, np.ndarray]:
+        p = r.uniform(bounds[:2], bounds[2:], size=(k, 2))
+        p = p[smap.clearance(p) >= walkers[i] + 0.1]
         return p, p
 
     w_starts, _ = place_people(
-        rng, walkers, pair, start, goal, rr, "room", occupied=standing, occupied_radii=radii[:n_standing]
+        rng,
+        walkers,
+        pair,
+        start,
+        goal,
+        rr,
+        "room",
+        occupied=standing,
+        occupied_radii=radii[:n_standing],
     )
     waypoints = np.empty((params.n_humans, N_WAYPOINTS, 2))
     waypoints[:n_standing] = standing[:, None, :]
@@ -129,8 +140,10 @@ def room(
         human_speeds=speeds,
         on_goal=params.on_goal or "new_goal",
         options={
-            "room_size": room_size, "n_furniture": tuple(n_furniture),
-            "furniture_size": tuple(furniture_size), "min_separation": min_separation,
+            "room_size": room_size,
+            "n_furniture": tuple(n_furniture),
+            "furniture_size": tuple(furniture_size),
+            "min_separation": min_separation,
             "group_fraction": group_fraction,
         },
     )
@@ -170,10 +183,18 @@ def _standing_groups(
     robot_goal: np.ndarray,
     robot_radius: float,
 ) -> np.ndarray:
-    """Positions (n, 2) of people standing in groups of 2-3 on circles of GROUP_RADIUS."""
+    """Positions (n, 2) of people standing in groups of 2-3 on circles of GROUP_RADIUS.
+
+    Only ``n == 1`` gives a lone standing person; otherwise the sizes are chosen so that no
+    single person is left over for a last "group" of one.
+    """
     out: list[np.ndarray] = []
     while len(out) < n:
-        size = min(n - len(out), int(rng.integers(2, 4)))
+        remaining = n - len(out)
+        size = min(remaining, int(rng.integers(2, 4)))
+        if remaining - size == 1:
+            size = 5 - size  # 3 left: one group of 3; 4 left: 2 + 2
+
         for _ in range(MAX_TRIES):
             c = _free_point(rng, smap, GROUP_RADIUS + 0.6)
             far = min(np.linalg.norm(c - robot_start), np.linalg.norm(c - robot_goal))

@@ -18,7 +18,9 @@ class ScenarioGenerationError(RuntimeError):
     """A generator could not place everything (e.g. too many people for the space)."""
 
 
-def human_attributes(rng: np.random.Generator, params: HumanParams) -> tuple[np.ndarray, np.ndarray]:
+def human_attributes(
+    rng: np.random.Generator, params: HumanParams
+) -> tuple[np.ndarray, np.ndarray]:
     """Radii and preferred speeds of ``params.n_humans`` people."""
     n = params.n_humans
     if params.randomize_attributes:
@@ -26,10 +28,24 @@ def human_attributes(rng: np.random.Generator, params: HumanParams) -> tuple[np.
     return np.full(n, params.human_radius), np.full(n, params.human_speed)
 
 
+#: Proposals drawn per rejection round (checked in one vectorised expression).
+BATCH = 16
+
+PairSampler = Callable[[np.random.Generator, int, int], tuple[np.ndarray, np.ndarray]]
+
+
+def _clear_of(points: np.ndarray, others: np.ndarray, need: np.ndarray) -> np.ndarray:
+    """(k,) whether each point keeps ``need[j]`` from every ``others[j]``."""
+    if not len(others):
+        return np.ones(len(points), dtype=bool)
+    d = np.linalg.norm(points[:, None, :] - others[None, :, :], axis=-1)
+    return (d >= need[None, :]).all(axis=1)
+
+
 def place_people(
     rng: np.random.Generator,
     radii: np.ndarray,
-    sample_pair: Callable[[np.random.Generator, int], tuple[np.ndarray, np.ndarray]],
+    sample_pairs: PairSampler,
     robot_start: np.ndarray,
     robot_goal: np.ndarray,
     robot_radius: float,
@@ -40,45 +56,41 @@ def place_people(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Rejection-sample a (start, goal) pair per person, CrowdNav style.
 
-    ``sample_pair(rng, i)`` proposes a (start, goal) for person ``i``.
+    ``sample_pairs(rng, i, k)`` proposes up to ``k`` (start, goal) pairs for person ``i`` as
+    two (k', 2) arrays; the first acceptable one is taken.
 
     A start must keep ``r_i + r_j + SPAWN_GAP`` from every other start, from the robot's
     start and from the ``occupied`` discs (e.g. people standing still), and a goal the same
     from every other goal (if ``separate_goals``) and the robot's goal.
     """
-    starts: list[np.ndarray] = []
-    goals: list[np.ndarray] = []
-    placed_r: list[float] = []
+    n = len(radii)
+    starts, goals = np.zeros((n, 2)), np.zeros((n, 2))
     occ = np.zeros((0, 2)) if occupied is None else np.asarray(occupied, dtype=float)
     occ_r = np.zeros(0) if occupied_radii is None else np.asarray(occupied_radii, dtype=float)
     for i, r in enumerate(radii):
-        for _ in range(MAX_TRIES):
-            s, g = sample_pair(rng, i)
-            ok_s = np.linalg.norm(s - robot_start) >= r + robot_radius + SPAWN_GAP
-            ok_g = np.linalg.norm(g - robot_goal) >= r + robot_radius + SPAWN_GAP
-            if ok_s and len(occ):
-                ok_s = bool(np.all(np.linalg.norm(occ - s, axis=1) >= occ_r + r + SPAWN_GAP))
-            if ok_s and ok_g and starts:
-                need = np.asarray(placed_r) + r + SPAWN_GAP
-                ok_s = bool(np.all(np.linalg.norm(np.asarray(starts) - s, axis=1) >= need))
-                if separate_goals:
-                    ok_g = bool(np.all(np.linalg.norm(np.asarray(goals) - g, axis=1) >= need))
-            if ok_s and ok_g:
-                starts.append(s)
-                goals.append(g)
-                placed_r.append(float(r))
+        robot_gap = r + robot_radius + SPAWN_GAP
+        need = radii[:i] + r + SPAWN_GAP
+        for _ in range(MAX_TRIES // BATCH):
+            s, g = sample_pairs(rng, i, BATCH)
+            ok = (np.linalg.norm(s - robot_start, axis=1) >= robot_gap) & (
+                np.linalg.norm(g - robot_goal, axis=1) >= robot_gap
+            )
+            ok &= _clear_of(s, occ, occ_r + r + SPAWN_GAP) & _clear_of(s, starts[:i], need)
+            if separate_goals:
+                ok &= _clear_of(g, goals[:i], need)
+            hit = np.flatnonzero(ok)
+            if len(hit):
+                starts[i], goals[i] = s[hit[0]], g[hit[0]]
                 break
         else:
             raise ScenarioGenerationError(
-                f"could not place {len(radii)} people in {what} without overlaps "
-                f"(placed {len(starts)}); use fewer people or a larger space"
+                f"could not place {n} people in {what} without overlaps "
+                f"(placed {i}); use fewer people or a larger space"
             )
-    return np.reshape(starts, (-1, 2)), np.reshape(goals, (-1, 2))
+    return starts, goals
 
 
-def connected(
-    free: np.ndarray, xs: np.ndarray, ys: np.ndarray, points: np.ndarray
-) -> np.ndarray:
+def connected(free: np.ndarray, xs: np.ndarray, ys: np.ndarray, points: np.ndarray) -> np.ndarray:
     """For points (P, 2): whether each lies in the free component of the first point."""
     labels, _ = ndimage.label(free)
     res = xs[1] - xs[0] if len(xs) > 1 else 1.0
@@ -86,4 +98,3 @@ def connected(
     iy = np.clip(np.rint((points[:, 1] - ys[0]) / res).astype(int), 0, len(ys) - 1)
     lab = labels[iy, ix]
     return (lab == lab[0]) & (lab > 0)
-

@@ -1,0 +1,40 @@
+# The project's set-up and checks. `make run` and `make test` are the README's two commands.
+PYTHON ?= python3
+VENV ?= .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed-stamp
+
+.PHONY: setup run test lint format bench clean
+
+# Idempotent: a second run only re-installs when pyproject.toml changed.
+# torch is pinned to the CPU build on disk first, so nothing pulls a CUDA build.
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --disable-pip-version-check --upgrade pip
+	$(PY) -m pip install -q --disable-pip-version-check torch==2.13.0
+	$(PY) -m pip install -q --disable-pip-version-check -e ".[dev]"
+	$(PY) -c "import crowdnav_env, gymnasium as gym; gym.make('CrowdNav-v0').reset(seed=0)"
+	touch $(STAMP)
+
+setup: $(STAMP)
+
+# The main job (until the benchmark lands): a rendered episode, reference policies on test
+# scenarios and the env's throughput, written to results/quickstart/.
+run: setup
+	$(VENV)/bin/crowdnav quickstart --out results/quickstart
+
+test: setup lint
+	$(PY) -m pytest -q -n 2
+
+lint: setup
+	$(VENV)/bin/ruff check .
+
+format: setup
+	$(VENV)/bin/ruff format .
+	$(VENV)/bin/ruff check --fix .
+
+bench: setup
+	$(PY) benchmarks/env_throughput.py
+
+clean:
+	rm -rf $(VENV) results .pytest_cache .ruff_cache

@@ -1,0 +1,206 @@
+"""The ``crowdnav`` command line.
+
+crowdnav render goal-seeking --scenario room --seed 3 --out episode.gif
+crowdnav quickstart --out results/quickstart
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+import crowdnav_env
+from crowdnav_env.episodes import EpisodeRecord, run_episode, save_gif
+from crowdnav_env.policies import GoalSeekingPolicy
+
+POLICIES = ("goal-seeking", "straight", "random")
+
+
+class _RandomMaskedPolicy:
+    """Uniformly random among the allowed actions (reads the mask from the observation)."""
+
+    def __init__(self, n_actions: int, seed: int) -> None:
+        self.n = n_actions
+        self.rng = np.random.default_rng(seed)
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        valid = np.flatnonzero(np.asarray(observation)[-self.n :] > 0.5)
+        return (self.rng.choice(valid) if len(valid) else self.n - 1), None
+
+
+def _make_policy(name: str, env: gym.Env, seed: int):
+    config = env.unwrapped.config
+    if name == "goal-seeking":
+        return GoalSeekingPolicy(config, avoid_people=True)
+    if name == "straight":
+        return GoalSeekingPolicy(config, avoid_people=False)
+    return _RandomMaskedPolicy(config.n_actions, seed)
+
+
+def _env_options(args: argparse.Namespace) -> dict:
+    options = {"scenario": args.scenario, "n_humans": args.n_humans}
+    if args.robot_visible:
+        options["robot_visible"] = True
+    return options
+
+
+def render_episode(args: argparse.Namespace) -> EpisodeRecord:
+    """``crowdnav render``: play one episode, write a GIF and (optionally) a PNG figure."""
+    from crowdnav_env.rendering import save_episode_figure
+
+    env = gym.make("CrowdNav-v0", render_mode="rgb_array", **_env_options(args))
+    policy = _make_policy(args.policy, env, args.seed)
+    record = run_episode(env, policy, scenario_seed=args.seed, record_frames=True)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    save_gif(record.frames, str(out), fps=env.metadata["render_fps"])
+    figure = Path(args.figure) if args.figure else out.with_suffix(".png")
+    save_episode_figure(
+        figure,
+        record.scenario,
+        record.robot_path,
+        record.human_positions,
+        title=f"{args.policy} policy, {args.scenario}, seed {args.seed}",
+    )
+    env.close()
+    print(f"{args.policy} on {args.scenario} (seed {args.seed}): {_outcome(record)}")
+    print(f"wrote {out} ({len(record.frames)} frames) and {figure}")
+    return record
+
+
+def _outcome(record: EpisodeRecord) -> str:
+    m = record.metrics
+    what = (
+        "success"
+        if m["success"]
+        else (f"collision ({m['collision']})" if m["collision"] else "timeout")
+    )
+    return (
+        f"{what} after {m['steps']} steps, path {m['path_length']:.2f} m, "
+        f"min gap to people {m['min_human_distance']:.2f} m"
+    )
+
+
+def quickstart(args: argparse.Namespace) -> None:
+    """``crowdnav quickstart``: a rendered episode, a small evaluation and env throughput."""
+    from crowdnav_env.throughput import batched_observation_rate, random_valid_steps
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    started = time.perf_counter()
+    ns = argparse.Namespace(
+        policy="goal-seeking",
+        scenario=args.scenario,
+        n_humans=args.n_humans,
+        seed=args.seed,
+        out=str(out / "episode.gif"),
+        figure=str(out / "episode.png"),
+        robot_visible=False,
+    )
+    render_episode(ns)
+
+    print(f"\nReference policies over {args.episodes} test-split scenarios per id:")
+    test = crowdnav_env.SPLITS["test"]
+    rows = []
+    for env_id in ("CrowdNav-CircleCrossing-v0", "CrowdNav-v0", "CrowdNav-Corridor-v0"):
+        env = gym.make(env_id)
+        for name in ("goal-seeking", "straight"):
+            policy = _make_policy(name, env, 0)
+            recs = [
+                run_episode(env, policy, scenario_seed=test.start + i) for i in range(args.episodes)
+            ]
+            row = {"env": env_id, "policy": name}
+            for key in ("success", "collision", "timeout"):
+                row[key] = float(np.mean([bool(r.metrics[key]) for r in recs]))
+            rows.append(row)
+            print(
+                f"  {env_id:<28} {name:<13} success {rows[-1]['success']:.0%}  "
+                f"collision {rows[-1]['collision']:.0%}  timeout {rows[-1]['timeout']:.0%}"
+            )
+
+    print(f"\nThroughput ({args.steps} random valid steps per row, one process):")
+    cart = random_valid_steps(gym.make("CartPole-v1"), args.steps)["steps_per_s"]
+    perf = {"CartPole-v1": cart}
+    for n in (5, 20):
+        r = random_valid_steps(gym.make("CrowdNav-CircleCrossing-v0", n_humans=n), args.steps)
+        perf[f"circle_crossing_{n}"] = r["steps_per_s"]
+        print(
+            f"  circle_crossing, {n:>2} people: {r['steps_per_s']:>8,.0f} steps/s "
+            f"({r['steps_per_s'] / cart:.2f}x CartPole-v1 at {cart:,.0f})"
+        )
+    rate = batched_observation_rate("CrowdNav-v0", batch=10_000)
+    perf["batched_observe_room_5"] = rate
+    print(f"  batched observe (room, 5 people, batch 10,000): {rate:,.0f} positions/s")
+    (out / "summary.json").write_text(json.dumps({"reference": rows, "throughput": perf}, indent=2))
+    print(
+        f"\nwrote {out}/episode.gif, episode.png, summary.json "
+        f"in {time.perf_counter() - started:.0f} s"
+    )
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="crowdnav", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    def add_world(p: argparse.ArgumentParser) -> None:
+        p.add_argument(
+            "--scenario",
+            default="room",
+            choices=sorted(crowdnav_env.SCENARIOS),
+            help="scenario family (default: room)",
+        )
+        p.add_argument("--n-humans", type=int, default=5, help="number of people (0..50)")
+        p.add_argument(
+            "--seed",
+            type=int,
+            default=crowdnav_env.SPLITS["test"].start,
+            help="scenario seed (default: the first test seed)",
+        )
+
+    r = sub.add_parser("render", help="animate one episode of a policy to a GIF (+ PNG)")
+    r.add_argument(
+        "policy",
+        choices=POLICIES,
+        help="goal-seeking: straight to the goal dodging people predicted at "
+        "constant velocity; straight: straight to the goal through the mask; "
+        "random: uniform among allowed actions",
+    )
+    add_world(r)
+    r.add_argument("--robot-visible", action="store_true", help="people react to the robot")
+    r.add_argument("--out", default="episode.gif", help="GIF path (default: episode.gif)")
+    r.add_argument(
+        "--figure",
+        default=None,
+        help="PNG figure of the whole episode (default: the GIF path with .png)",
+    )
+    r.set_defaults(func=render_episode)
+
+    q = sub.add_parser(
+        "quickstart", help="render an episode, evaluate reference policies, measure throughput"
+    )
+    add_world(q)
+    q.add_argument("--out", default="results/quickstart", help="output folder")
+    q.add_argument("--episodes", type=int, default=50, help="test scenarios per env id")
+    q.add_argument("--steps", type=int, default=10_000, help="env steps per throughput row")
+    q.set_defaults(func=quickstart)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        args.func(args)
+    except ValueError as e:  # bad options: say what is wrong, no traceback
+        print(f"crowdnav: error: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
