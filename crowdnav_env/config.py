@@ -3,15 +3,42 @@
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
+import math
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
+
+import numpy as np
 
 from crowdnav_env.scenarios import ON_GOAL_CHOICES, SCENARIOS, HumanParams
 from crowdnav_env.scenarios.base import validate_scenario_options
 from crowdnav_env.splits import SPLITS
 
 OBSERVATION_MODES = ("flat", "dict")
+_POSITIVE = (
+    "human_radius",
+    "human_speed",
+    "robot_radius",
+    "robot_speed",
+    "dt",
+    "ray_range",
+    "costmap_resolution",
+    "sensor_range",
+)
+_FLOATS = (
+    *_POSITIVE,
+    "success_reward",
+    "collision_penalty",
+    "discomfort_dist",
+    "discomfort_penalty_factor",
+    "progress_coef",
+)
+#: Integer options and their minimum.
+_INTS = {"n_headings": 1, "k_nearest": 0, "n_rays": 0, "costmap_size": 4, "tape_chunk": 1}
+
+
+def _is_real(v: Any) -> bool:
+    return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool)
 
 
 @dataclass(frozen=True)
@@ -31,8 +58,9 @@ class CrowdNavConfig:
     :param robot_radius: robot disc radius, m.
     :param robot_speed: robot preferred speed, m/s.
     :param dt: time step, s.
-    :param time_limit: episode length, s. ``None``: taken from the ``TimeLimit`` wrapper's
-        ``max_episode_steps`` (100 steps = 25 s for the registered ids).
+    :param time_limit: episode length, s (the time-left slot and the end-of-episode metrics
+        use it). ``None``: the registered ``max_episode_steps`` (100 steps = 25 s). To change
+        the length pass it together with ``max_episode_steps`` (``time_limit / dt`` steps).
     :param n_headings: headings of the action lattice, evenly spaced from the goal direction.
     :param speed_fractions: step lengths of the lattice as fractions of ``robot_speed * dt``.
     :param sensor_range: people farther than this (m, centre to centre) are not observed.
@@ -73,7 +101,7 @@ class CrowdNavConfig:
     n_rays: int = 16
     ray_range: float = 4.0
     observation: str = "flat"
-    costmap_size: int = 32
+    costmap_size: int = 40
     costmap_resolution: float = 0.2
     success_reward: float = 1.0
     collision_penalty: float = -0.25
@@ -90,18 +118,55 @@ class CrowdNavConfig:
         unknown = sorted(set(kwargs) - set(valid))
         if unknown:
             raise ValueError(f"unknown CrowdNav option(s) {unknown}; valid options: {valid}")
-        kw = dict(kwargs)
-        if "speed_fractions" in kw:
-            kw["speed_fractions"] = tuple(float(v) for v in kw["speed_fractions"])
-        return cls(**kw)
+        return cls(**kwargs)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "scenario_options", dict(self.scenario_options))
+        type_errors = list(self._type_errors())
+        if type_errors:
+            raise ValueError("invalid CrowdNav config: " + "; ".join(type_errors))
+        set_ = object.__setattr__
+        set_(self, "scenario_options", dict(self.scenario_options))
+        set_(self, "speed_fractions", tuple(float(f) for f in self.speed_fractions))
+        for name in _FLOATS:
+            set_(self, name, float(getattr(self, name)))
+        if self.time_limit is not None:
+            set_(self, "time_limit", float(self.time_limit))
         errors = list(self._errors())
         if errors:
             raise ValueError("invalid CrowdNav config: " + "; ".join(errors))
 
-    def _errors(self):
+    def _type_errors(self) -> Iterator[str]:
+        for name in _FLOATS:
+            if not _is_real(getattr(self, name)):
+                yield f"{name} must be a number, got {getattr(self, name)!r}"
+        if self.time_limit is not None and not _is_real(self.time_limit):
+            yield f"time_limit must be a number of seconds or None, got {self.time_limit!r}"
+        if not isinstance(self.n_humans, (int, np.integer)) or isinstance(self.n_humans, bool):
+            yield f"n_humans must be an int in 0..50, got {self.n_humans!r}"
+        for name, lo in _INTS.items():
+            v = getattr(self, name)
+            if not isinstance(v, (int, np.integer)) or isinstance(v, bool):
+                yield f"{name} must be an int >= {lo}, got {v!r}"
+        for name in ("randomize_attributes", "robot_visible"):
+            if not isinstance(getattr(self, name), (bool, np.bool_)):
+                yield f"{name} must be True or False, got {getattr(self, name)!r}"
+        for name in ("scenario", "observation", "seed_split"):
+            if not isinstance(getattr(self, name), str):
+                yield f"{name} must be a string, got {getattr(self, name)!r}"
+        if not isinstance(self.scenario_options, Mapping):
+            yield f"scenario_options must be a dict, got {self.scenario_options!r}"
+        fr = self.speed_fractions
+        if (
+            isinstance(fr, (str, bytes))
+            or not isinstance(fr, Sequence | np.ndarray)
+            or not all(_is_real(f) for f in fr)
+        ):
+            yield f"speed_fractions must be a sequence of numbers, got {fr!r}"
+
+    def _errors(self) -> Iterator[str]:
+        for name in _FLOATS:
+            if not math.isfinite(getattr(self, name)) and name != "sensor_range":
+                yield f"{name} must be finite, got {getattr(self, name)!r}"
         if self.scenario not in SCENARIOS:
             yield f"scenario must be one of {sorted(SCENARIOS)}, got {self.scenario!r}"
         else:
@@ -109,34 +174,18 @@ class CrowdNavConfig:
                 validate_scenario_options(self.scenario, self.scenario_options)
             except ValueError as e:
                 yield str(e)
-        if not isinstance(self.n_humans, int) or not 0 <= self.n_humans <= 50:
+        if not 0 <= self.n_humans <= 50:
             yield f"n_humans must be an int in 0..50, got {self.n_humans!r}"
-        for name in (
-            "human_radius",
-            "human_speed",
-            "robot_radius",
-            "robot_speed",
-            "dt",
-            "ray_range",
-            "costmap_resolution",
-            "sensor_range",
-        ):
+        for name in _POSITIVE:
             if not getattr(self, name) > 0:
                 yield f"{name} must be > 0, got {getattr(self, name)!r}"
         if self.on_goal is not None and self.on_goal not in ON_GOAL_CHOICES:
             yield f"on_goal must be one of {ON_GOAL_CHOICES} or None, got {self.on_goal!r}"
-        if self.time_limit is not None and not self.time_limit >= self.dt:
+        if self.time_limit is not None and not self.dt <= self.time_limit < math.inf:
             yield f"time_limit must be >= dt ({self.dt} s) or None, got {self.time_limit!r}"
-        for name, lo in (
-            ("n_headings", 1),
-            ("k_nearest", 0),
-            ("n_rays", 0),
-            ("costmap_size", 4),
-            ("tape_chunk", 1),
-        ):
-            v = getattr(self, name)
-            if not isinstance(v, int) or v < lo:
-                yield f"{name} must be an int >= {lo}, got {v!r}"
+        for name, lo in _INTS.items():
+            if getattr(self, name) < lo:
+                yield f"{name} must be an int >= {lo}, got {getattr(self, name)!r}"
         fr = self.speed_fractions
         if not fr or any(not 0 < f <= 2 for f in fr) or len(set(fr)) != len(fr):
             yield f"speed_fractions must be distinct values in (0, 2], got {fr!r}"
@@ -144,8 +193,9 @@ class CrowdNavConfig:
             yield f"observation must be one of {OBSERVATION_MODES}, got {self.observation!r}"
         if self.collision_penalty > 0:
             yield f"collision_penalty must be <= 0, got {self.collision_penalty}"
-        if self.discomfort_dist < 0 or self.discomfort_penalty_factor < 0 or self.progress_coef < 0:
-            yield "discomfort_dist, discomfort_penalty_factor and progress_coef must be >= 0"
+        for name in ("discomfort_dist", "discomfort_penalty_factor", "progress_coef"):
+            if getattr(self, name) < 0:
+                yield f"{name} must be >= 0, got {getattr(self, name)}"
         if self.seed_split not in SPLITS:
             yield f"seed_split must be one of {sorted(SPLITS)}, got {self.seed_split!r}"
 

@@ -12,6 +12,7 @@ from gymnasium import spaces
 from crowdnav_env import metrics
 from crowdnav_env.config import CrowdNavConfig
 from crowdnav_env.crowd import CrowdSimulator
+from crowdnav_env.kernels import OBS_MAX_DISTANCE, OBS_MAX_SPEED
 from crowdnav_env.scenarios import Scenario, make_scenario
 from crowdnav_env.splits import SPLITS
 from crowdnav_env.tape import CrowdTape
@@ -67,10 +68,14 @@ class CrowdNavEnv(gym.Env):
     |                 | to the nearest obstacle or arena side, capped at ray_range   |      |
     | 4 + 6K + R + a  | action mask of action a (1 = allowed)                        | -    |
 
-    Padded person slots are all zero. ``observation="dict"`` gives
+    Distances and positions are clipped to +-100 m and velocities to +-10 m/s (never reached
+    in the shipped scenarios; they make the Box finite). Padded person slots are all zero.
+    ``observation="dict"`` gives
     ``{"vector": <the Box above>, "costmap": Box(5, S, S)}``: a local goal-aligned image of
     ``costmap_size`` cells of ``costmap_resolution`` m centred on the robot, channels
-    obstacles / people / people vx / people vy / goal (row index along +x, column along +y).
+    obstacles / people / people vx / people vy / goal (row index along +x, column along +y;
+    float32, so SB3 treats it as a vector unless given a CNN features extractor with
+    ``normalize_images=False``).
 
     ## Rewards
     CrowdNav's terms: +1 on reaching the goal, -0.25 on a collision, otherwise
@@ -87,9 +92,11 @@ class CrowdNavEnv(gym.Env):
     ## Episode End
     Terminated on success (goal within the robot radius) or collision (continuous check over
     the step, people moving too). Truncated by the ``TimeLimit`` wrapper (100 steps = 25 s
-    for the registered ids). ``info`` on every step: ``is_success``, ``collision``
-    (None / "human" / "obstacle"), ``min_human_distance`` (smallest gap during the step, m;
-    inf without people), ``reward_terms``; on the last step of the episode also
+    for the registered ids; for other lengths pass both ``max_episode_steps=N`` and
+    ``time_limit=N * dt``, which the time-left slot uses). ``info`` on every step:
+    ``is_success``, ``collision`` (None / "human" / "obstacle"), ``min_human_distance``
+    (smallest gap during the step, m; inf without people), ``reward_terms``; on the last
+    step of the episode also
     ``episode_metrics`` (success, collision, timeout, time_to_goal, path_length,
     min_human_distance, discomfort_frequency, heading_change, jerk).
 
@@ -131,10 +138,14 @@ class CrowdNavEnv(gym.Env):
         n = config.n_actions
         self.action_space = spaces.Discrete(n)
         k, r = config.k_nearest, config.n_rays
-        low = np.full(4 + k * PERSON_FEATURES + r + n, -np.inf, dtype=np.float32)
-        high = np.full_like(low, np.inf)
-        low[0], low[3], high[3] = 0.0, 0.0, 1.0
+        high = np.full(4 + k * PERSON_FEATURES + r + n, OBS_MAX_DISTANCE, dtype=np.float32)
+        # A step is at most the longest lattice step (float32 rounding margin added).
+        high[1:3] = max(config.speed_fractions) * config.robot_speed * config.dt * 1.001 + 1e-6
+        high[3] = 1.0
         person = 4 + np.arange(k) * PERSON_FEATURES
+        high[person + 2] = high[person + 3] = OBS_MAX_SPEED
+        low = -high
+        low[0] = low[3] = 0.0
         low[person + 5], high[person + 5] = 0.0, 1.0
         rays = 4 + k * PERSON_FEATURES + np.arange(r)
         low[rays], high[rays] = 0.0, config.ray_range
@@ -142,7 +153,11 @@ class CrowdNavEnv(gym.Env):
         vector = spaces.Box(low, high, dtype=np.float32)
         if config.observation == "dict":
             s = config.costmap_size
-            img = spaces.Box(-np.inf, np.inf, (len(COSTMAP_CHANNELS), s, s), dtype=np.float32)
+            shape = (len(COSTMAP_CHANNELS), s, s)
+            img_high = np.ones(shape, dtype=np.float32)
+            img_high[2:4] = OBS_MAX_SPEED  # summed person velocities, clipped
+            img_low = np.where(img_high > 1, -img_high, 0.0).astype(np.float32)
+            img = spaces.Box(img_low, img_high, dtype=np.float32)
             self.observation_space = spaces.Dict({"vector": vector, "costmap": img})
         else:
             self.observation_space = vector
@@ -153,19 +168,21 @@ class CrowdNavEnv(gym.Env):
     # --------------------------------------------------------------------------- helpers
     @property
     def horizon(self) -> int:
-        """Episode length in steps: the ``TimeLimit``'s, else ``time_limit / dt``."""
+        """Episode length in steps: ``time_limit / dt``, or without ``time_limit`` the
+        ``max_episode_steps`` this id was registered with (100 for the shipped ids).
+
+        The env cannot see the ``TimeLimit`` wrapper, so an episode running past the
+        horizon (e.g. ``gym.make(id, max_episode_steps=200)`` without ``time_limit=50``)
+        raises in ``step()`` with the fix in the message.
+        """
         c = self.config
-        spec_steps = self.spec.max_episode_steps if self.spec is not None else None
-        if c.time_limit is None:
-            return spec_steps or round(DEFAULT_TIME_LIMIT / c.dt)
-        steps = round(c.time_limit / c.dt)
-        if spec_steps is not None and spec_steps != steps:
-            raise ValueError(
-                f"time_limit={c.time_limit} s is {steps} steps but the TimeLimit wrapper "
-                f"truncates at max_episode_steps={spec_steps}; pass max_episode_steps={steps} "
-                "to gym.make (or leave time_limit unset)"
-            )
-        return steps
+        if c.time_limit is not None:
+            return round(c.time_limit / c.dt)
+        if self.spec is not None and self.spec.id in gym.registry:
+            registered = gym.registry[self.spec.id].max_episode_steps
+            if registered:
+                return registered
+        return round(DEFAULT_TIME_LIMIT / c.dt)
 
     def _check_ready(self) -> CrowdWorld:
         if self.world is None:
@@ -235,6 +252,13 @@ class CrowdNavEnv(gym.Env):
         if not 0 <= a < self.action_space.n:
             raise ValueError(f"action must be in [0, {self.action_space.n}), got {action!r}")
         c = self.config
+        if self._t >= world.horizon:
+            raise RuntimeError(
+                f"the episode ran past its horizon of {world.horizon} steps "
+                f"({world.horizon * c.dt:g} s): the TimeLimit wrapper and the env's "
+                "time_limit disagree. Pass both, e.g. gym.make(id, max_episode_steps=N, "
+                f"time_limit=N * {c.dt:g})"
+            )
         if c.robot_visible:
             world.tape.append(
                 *self._sim.step(robot_position=self._pos, robot_radius=self.scenario.robot_radius)
@@ -306,12 +330,12 @@ class CrowdNavEnv(gym.Env):
         world = self._check_ready()
         from crowdnav_env.rendering import PygameView
 
-        if self._view is None or self._view.scenario is not self.scenario:
-            if self._view is not None:
-                self._view.close()
+        if self._view is None:
             self._view = PygameView(
                 self.scenario, self.render_mode, fps=self.metadata["render_fps"]
             )
+        elif self._view.scenario is not self.scenario:
+            self._view.set_scenario(self.scenario)
         pos, _, head = world.tape.frames(np.array([self._t]))
         return self._view.draw(
             pos[0],

@@ -119,7 +119,9 @@ def moving_points_min_distance(rel0: np.ndarray, rel1: np.ndarray) -> tuple[np.n
     """
     dv = rel1 - rel0
     vv = np.einsum("...d,...d->...", dv, dv)
-    s = np.clip(-np.einsum("...d,...d->...", rel0, dv) / np.maximum(vv, _EPS), 0.0, 1.0)
+    moving = vv > 0.0
+    s = np.where(moving, -np.einsum("...d,...d->...", rel0, dv) / np.where(moving, vv, 1.0), 0.0)
+    s = np.clip(s, 0.0, 1.0)
     closest = rel0 + s[..., None] * dv
     return np.sqrt(np.einsum("...d,...d->...", closest, closest)), s
 

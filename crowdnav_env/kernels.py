@@ -17,6 +17,9 @@ import numba
 import numpy as np
 
 _EPS = 1e-12
+#: Observation clipping (loose physical bounds that make the Box finite): metres, m/s.
+OBS_MAX_DISTANCE = 100.0
+OBS_MAX_SPEED = 10.0
 _jit = numba.njit(cache=True, nogil=True)
 _inline = numba.njit(cache=True, nogil=True, inline="always")
 
@@ -76,6 +79,11 @@ def _min_point_distance(px, py, seg_a, seg_b):
             _point_segment_distance(px, py, seg_a[s, 0], seg_a[s, 1], seg_b[s, 0], seg_b[s, 1]),
         )
     return best
+
+
+@_inline
+def _clip(x, limit):
+    return min(max(x, -limit), limit)
 
 
 @_inline
@@ -226,7 +234,7 @@ def observe(
         px, py = positions[i, 0], positions[i, 1]
         c, s, dist = _goal_frame(px, py, goal[0], goal[1])
         dx, dy = displacements[i, 0], displacements[i, 1]
-        out[i, 0] = dist
+        out[i, 0] = min(dist, OBS_MAX_DISTANCE)
         out[i, 1] = dx * c + dy * s
         out[i, 2] = -dx * s + dy * c
         out[i, 3] = min(max(1.0 - steps[i] / horizon, 0.0), 1.0)
@@ -255,11 +263,11 @@ def observe(
                 rx, ry = tape_pos[t, h, 0] - px, tape_pos[t, h, 1] - py
                 vx, vy = tape_vel[t, h, 0], tape_vel[t, h, 1]
                 col = 4 + 6 * slot
-                out[i, col] = rx * c + ry * s
-                out[i, col + 1] = -rx * s + ry * c
-                out[i, col + 2] = vx * c + vy * s
-                out[i, col + 3] = -vx * s + vy * c
-                out[i, col + 4] = best_d[slot] - human_r[h] - robot_r
+                out[i, col] = _clip(rx * c + ry * s, OBS_MAX_DISTANCE)
+                out[i, col + 1] = _clip(-rx * s + ry * c, OBS_MAX_DISTANCE)
+                out[i, col + 2] = _clip(vx * c + vy * s, OBS_MAX_SPEED)
+                out[i, col + 3] = _clip(-vx * s + vy * c, OBS_MAX_SPEED)
+                out[i, col + 4] = _clip(best_d[slot] - human_r[h] - robot_r, OBS_MAX_DISTANCE)
                 out[i, col + 5] = 1.0
         col = 4 + 6 * k_nearest
         for r in range(n_rays):
@@ -320,7 +328,7 @@ def transition(
             r1x, r1y = tape_pos[t + 1, h, 0] - qx, tape_pos[t + 1, h, 1] - qy
             dvx, dvy = r1x - r0x, r1y - r0y
             vv = dvx * dvx + dvy * dvy
-            u = -(r0x * dvx + r0y * dvy) / vv if vv > _EPS else 0.0
+            u = -(r0x * dvx + r0y * dvy) / vv if vv > 0.0 else 0.0
             u = min(max(u, 0.0), 1.0)
             cx, cy = r0x + u * dvx, r0y + u * dvy
             g = math.sqrt(cx * cx + cy * cy) - human_r[h] - robot_r

@@ -247,8 +247,9 @@ class CrowdWorld:
             out[:, 1] = on.any(-1)
             vx = hv[..., 0] * cos[:, None] + hv[..., 1] * sin[:, None]
             vy = -hv[..., 0] * sin[:, None] + hv[..., 1] * cos[:, None]
-            out[:, 2] = np.einsum("bijh,bh->bij", on, vx)
-            out[:, 3] = np.einsum("bijh,bh->bij", on, vy)
+            lim = kernels.OBS_MAX_SPEED
+            out[:, 2] = np.clip(np.einsum("bijh,bh->bij", on, vx), -lim, lim)
+            out[:, 3] = np.clip(np.einsum("bijh,bh->bij", on, vy), -lim, lim)
         out[:, 4] = np.linalg.norm(world - self._goal, axis=-1) < self._robot_r
         return out
 

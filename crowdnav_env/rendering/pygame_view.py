@@ -77,22 +77,27 @@ class PygameView:
         self.fps = int(fps)
 
         size = self.window_size
-        xmin, ymin, xmax, ymax = (float(v) for v in scenario.bounds)
-        self.margin = max(8, round(0.06 * size))
-        span = max(xmax - xmin, ymax - ymin, 1e-9)
-        self.scale = (size - 2 * self.margin) / span  # px per metre
-        self._center_world = np.array([(xmin + xmax) / 2, (ymin + ymax) / 2])
-
         self.window: Any = None
         self.clock: Any = None
         if render_mode == "human":
             pygame = self.pygame
             pygame.display.init()
             self.window = pygame.display.set_mode((size, size))
-            pygame.display.set_caption(f"CrowdNav - {scenario.family} (seed {scenario.seed})")
             self.clock = pygame.time.Clock()
         self.canvas = self.pygame.Surface((size, size))
+        self.margin = max(8, round(0.06 * size))
         self.font = self._make_font(max(12, round(0.8 * self.margin)))
+        self.set_scenario(scenario)
+
+    def set_scenario(self, scenario: Scenario) -> None:
+        """Show another scenario in the same window (a new episode)."""
+        self.scenario = scenario
+        xmin, ymin, xmax, ymax = (float(v) for v in scenario.bounds)
+        span = max(xmax - xmin, ymax - ymin, 1e-9)
+        self.scale = (self.window_size - 2 * self.margin) / span  # px per metre
+        self._center_world = np.array([(xmin + xmax) / 2, (ymin + ymax) / 2])
+        if self.window is not None:
+            self.pygame.display.set_caption(f"CrowdNav - {scenario.family} (seed {scenario.seed})")
         self._background = self._draw_static()
 
     # ------------------------------------------------------------------------- helpers
