@@ -5,7 +5,7 @@ Importing this package registers the environment ids (see :data:`ENV_IDS`).
 
 from __future__ import annotations
 
-from gymnasium.envs.registration import register
+from gymnasium.envs.registration import WrapperSpec, register
 
 from crowdnav_env.config import CrowdNavConfig
 from crowdnav_env.env import CrowdNavEnv
@@ -25,12 +25,16 @@ ENV_IDS: dict[str, dict] = {
     "CrowdNav-Mixed-v0": {"scenario": "mixed", "n_humans": 5},
 }
 
+#: Applied by gym.make outside the TimeLimit: tells the env its episode length.
+_SYNC_HORIZON = WrapperSpec("SyncHorizon", "crowdnav_env.wrappers:SyncHorizon", {})
+
 for _id, _kwargs in ENV_IDS.items():
     register(
         id=_id,
         entry_point="crowdnav_env.env:CrowdNavEnv",
         max_episode_steps=100,
         kwargs=_kwargs,
+        additional_wrappers=(_SYNC_HORIZON,),
     )
 
 __all__ = [

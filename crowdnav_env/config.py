@@ -58,9 +58,9 @@ class CrowdNavConfig:
     :param robot_radius: robot disc radius, m.
     :param robot_speed: robot preferred speed, m/s.
     :param dt: time step, s.
-    :param time_limit: episode length, s (the time-left slot and the end-of-episode metrics
-        use it). ``None``: the registered ``max_episode_steps`` (100 steps = 25 s). To change
-        the length pass it together with ``max_episode_steps`` (``time_limit / dt`` steps).
+    :param time_limit: episode length, s, for a ``CrowdNavEnv`` built directly (``None``:
+        25 s). Under ``gym.make`` the ``TimeLimit``'s ``max_episode_steps`` sets the length
+        (100 steps for the registered ids); a ``time_limit`` that contradicts it raises.
     :param n_headings: headings of the action lattice, evenly spaced from the goal direction.
     :param speed_fractions: step lengths of the lattice as fractions of ``robot_speed * dt``.
     :param sensor_range: people farther than this (m, centre to centre) are not observed.
@@ -74,9 +74,11 @@ class CrowdNavConfig:
     :param collision_penalty: reward on a collision (negative).
     :param discomfort_dist: gap below which the discomfort penalty applies, m.
     :param discomfort_penalty_factor: discomfort reward is (gap - discomfort_dist) * factor * dt.
-    :param progress_coef: potential-based shaping: coef * (previous - current goal distance),
-        per metre. 0.1 lets PPO learn (the progress terms of a straight run total about the
-        success reward times 0.8 on the 8 m crossing).
+    :param progress_coef: progress shaping, per metre: coef * (previous - current goal
+        distance), the difference of the potential -coef * distance (the undiscounted form:
+        an episode's terms add up to coef * (start - final distance)). Default 0.25: with it
+        MaskablePPO reaches the goal in 73% of test crossings after 150k steps (3 seeds),
+        against 59% at 0.1 and 0% without shaping (``benchmarks/ppo_shaping.py``).
     :param seed_split: seed range ``reset()`` draws scenario seeds from when no
         ``options={"scenario_seed": ...}`` is given: ``train``, ``validation`` or ``test``.
     :param tape_chunk: frames of crowd simulated per lazy extension of the tape.
@@ -107,7 +109,7 @@ class CrowdNavConfig:
     collision_penalty: float = -0.25
     discomfort_dist: float = 0.2
     discomfort_penalty_factor: float = 0.5
-    progress_coef: float = 0.1
+    progress_coef: float = 0.25
     seed_split: str = "train"
     tape_chunk: int = 16
 

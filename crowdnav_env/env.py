@@ -81,7 +81,8 @@ class CrowdNavEnv(gym.Env):
     CrowdNav's terms: +1 on reaching the goal, -0.25 on a collision, otherwise
     (gap - 0.2) * 0.5 * dt when the closest gap to a person during the step is below 0.2 m;
     plus potential-based progress shaping ``progress_coef * (previous - current goal
-    distance)`` (default 0.1 per metre). ``info["reward_terms"]`` holds the named terms.
+    distance)`` (default 0.25 per metre, chosen so that PPO learns: see
+    ``CrowdNavConfig.progress_coef``). ``info["reward_terms"]`` holds the named terms.
 
     ## Starting State
     ``reset()`` draws a scenario seed from the ``seed_split`` range (default: training seeds)
@@ -92,13 +93,13 @@ class CrowdNavEnv(gym.Env):
     ## Episode End
     Terminated on success (goal within the robot radius) or collision (continuous check over
     the step, people moving too). Truncated by the ``TimeLimit`` wrapper (100 steps = 25 s
-    for the registered ids; for other lengths pass both ``max_episode_steps=N`` and
-    ``time_limit=N * dt``, which the time-left slot uses). ``info`` on every step:
-    ``is_success``, ``collision`` (None / "human" / "obstacle"), ``min_human_distance``
-    (smallest gap during the step, m; inf without people), ``reward_terms``; on the last
-    step of the episode also
-    ``episode_metrics`` (success, collision, timeout, time_to_goal, path_length,
-    min_human_distance, discomfort_frequency, heading_change, jerk).
+    for the registered ids; ``gym.make(id, max_episode_steps=N)`` changes it, and the env's
+    time-left slot and metrics follow; a ``CrowdNavEnv`` built directly uses ``time_limit``).
+    ``info`` on every step: ``is_success``, ``collision`` (None / "human" / "obstacle"),
+    ``min_human_distance`` (smallest gap during the step, m; inf without people),
+    ``reward_terms``; on the last step of the episode also ``episode_metrics`` (success,
+    collision, timeout, time_to_goal, path_length, min_human_distance, discomfort_frequency,
+    heading_change, jerk, steps). Stepping a finished episode raises ``ResetNeeded``.
 
     ## Arguments
     ``gym.make("CrowdNav-v0", render_mode=None, **options)``; the options and their units are
@@ -163,26 +164,36 @@ class CrowdNavEnv(gym.Env):
             self.observation_space = vector
         self.scenario: Scenario | None = None
         self.world: CrowdWorld | None = None
+        self._horizon: int | None = None
         self._view = None
 
     # --------------------------------------------------------------------------- helpers
     @property
     def horizon(self) -> int:
-        """Episode length in steps: ``time_limit / dt``, or without ``time_limit`` the
-        ``max_episode_steps`` this id was registered with (100 for the shipped ids).
+        """Episode length in steps: the ``TimeLimit``'s ``max_episode_steps`` under
+        ``gym.make`` (told by :class:`~crowdnav_env.wrappers.SyncHorizon`), else
+        ``time_limit / dt`` (default 25 s = 100 steps)."""
+        if self._horizon is not None:
+            return self._horizon
+        c = self.config
+        return round((c.time_limit or DEFAULT_TIME_LIMIT) / c.dt)
 
-        The env cannot see the ``TimeLimit`` wrapper, so an episode running past the
-        horizon (e.g. ``gym.make(id, max_episode_steps=200)`` without ``time_limit=50``)
-        raises in ``step()`` with the fix in the message.
+    def set_horizon(self, steps: int) -> None:
+        """Set the episode length in steps (``gym.make`` does it from its ``TimeLimit``).
+
+        Raises ``ValueError`` when it contradicts an explicit ``time_limit`` option.
         """
         c = self.config
-        if c.time_limit is not None:
-            return round(c.time_limit / c.dt)
-        if self.spec is not None and self.spec.id in gym.registry:
-            registered = gym.registry[self.spec.id].max_episode_steps
-            if registered:
-                return registered
-        return round(DEFAULT_TIME_LIMIT / c.dt)
+        if steps < 1:
+            raise ValueError(f"the episode length must be >= 1 step, got {steps}")
+        if c.time_limit is not None and round(c.time_limit / c.dt) != steps:
+            raise ValueError(
+                f"time_limit={c.time_limit:g} s is {round(c.time_limit / c.dt)} steps of "
+                f"{c.dt:g} s but the TimeLimit wrapper truncates at max_episode_steps={steps}: "
+                "with gym.make, set the length with max_episode_steps="
+                f"{round(c.time_limit / c.dt)} (time_limit is for a CrowdNavEnv built directly)"
+            )
+        self._horizon = int(steps)
 
     def _check_ready(self) -> CrowdWorld:
         if self.world is None:
@@ -252,12 +263,13 @@ class CrowdNavEnv(gym.Env):
         if not 0 <= a < self.action_space.n:
             raise ValueError(f"action must be in [0, {self.action_space.n}), got {action!r}")
         c = self.config
+        if self._done:
+            raise gym.error.ResetNeeded("the episode has terminated; call reset()")
         if self._t >= world.horizon:
-            raise RuntimeError(
-                f"the episode ran past its horizon of {world.horizon} steps "
-                f"({world.horizon * c.dt:g} s): the TimeLimit wrapper and the env's "
-                "time_limit disagree. Pass both, e.g. gym.make(id, max_episode_steps=N, "
-                f"time_limit=N * {c.dt:g})"
+            raise gym.error.ResetNeeded(
+                f"the episode reached its length of {world.horizon} steps; call reset() (a "
+                "CrowdNavEnv built without gym.make has no TimeLimit: wrap it in one, or "
+                "use gym.make, which also keeps the env's horizon in sync)"
             )
         if c.robot_visible:
             world.tape.append(
@@ -279,6 +291,7 @@ class CrowdNavEnv(gym.Env):
         collision = COLLISION_NAMES[int(tr.collision[0])]
         success = bool(tr.success[0])
         terminated = success or collision is not None
+        self._done = terminated
         obs = self._observe()
         info: dict[str, Any] = {
             "is_success": success,

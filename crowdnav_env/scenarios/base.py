@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import inspect
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -112,8 +113,13 @@ def register_scenario(name: str) -> Callable[[ScenarioGenerator], ScenarioGenera
 
 def scenario_option_names(family: str) -> list[str]:
     """The keyword options a scenario family accepts."""
-    sig = inspect.signature(SCENARIOS[family])
-    return [n for n, p in sig.parameters.items() if p.kind is inspect.Parameter.KEYWORD_ONLY]
+    return list(_option_names(SCENARIOS[family]))
+
+
+@functools.cache
+def _option_names(fn: ScenarioGenerator) -> tuple[str, ...]:
+    sig = inspect.signature(fn)
+    return tuple(n for n, p in sig.parameters.items() if p.kind is inspect.Parameter.KEYWORD_ONLY)
 
 
 def validate_scenario_options(family: str, options: Mapping[str, Any]) -> None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from crowdnav_env import kernels
 from crowdnav_env.geometry import box_polygon
 from crowdnav_env.scenarios.base import HumanParams, Scenario, register_scenario
 from crowdnav_env.scenarios.sampling import (
@@ -19,6 +20,7 @@ from crowdnav_env.static_map import StaticMap
 WALL_THICKNESS = 0.2
 N_WAYPOINTS = 6
 GROUP_RADIUS = 0.6
+PATH_GRID = 0.15  # m, resolution of the path-existence check
 
 
 def _walls(half: float) -> tuple[np.ndarray, ...]:
@@ -31,15 +33,26 @@ def _walls(half: float) -> tuple[np.ndarray, ...]:
     )
 
 
-def _free_point(rng: np.random.Generator, smap: StaticMap, clearance: float) -> np.ndarray:
+def _free_point(
+    rng: np.random.Generator,
+    smap: StaticMap,
+    clearance: float,
+    away_from: np.ndarray | None = None,
+    min_distance: float = 0.0,
+) -> np.ndarray | None:
+    """A uniform point with ``clearance`` from the static map (and ``min_distance`` from
+    ``away_from``), or None after MAX_TRIES proposals."""
     x0, y0, x1, y1 = smap.bounds
     for _ in range(MAX_TRIES // 32):
         # Propose a batch at once and take the first that fits (one vectorised check).
         p = rng.uniform([x0, y0], [x1, y1], size=(32, 2))
-        ok = np.flatnonzero(smap.clearance(p) >= clearance)
-        if len(ok):
-            return p[ok[0]]
-    raise ScenarioGenerationError("no free point with the required clearance in the room")
+        ok = smap.clearance(p) >= clearance
+        if away_from is not None:
+            ok &= np.linalg.norm(p - away_from, axis=1) >= min_distance
+        hit = np.flatnonzero(ok)
+        if len(hit):
+            return p[hit[0]]
+    return None
 
 
 @register_scenario("room")
@@ -90,10 +103,12 @@ def room(
         furniture_t = tuple(furniture)
         smap = StaticMap(furniture_t, bounds)
         start = _free_point(rng, smap, rr + 0.3)
-        goal = _free_point(rng, smap, rr + 0.3)
-        if np.linalg.norm(goal - start) < min_separation:
+        goal = None if start is None else _free_point(rng, smap, rr + 0.3, start, min_separation)
+        if goal is None:
             continue
-        free, xs, ys = smap.free_grid(rr + 0.05, resolution=0.15)
+        # 4-connected cells a disc of radius rr + res / 2 can occupy: any two neighbours are
+        # joined by a segment with clearance >= rr, so a connected pair proves a real path.
+        free, xs, ys = smap.free_grid(rr + PATH_GRID / 2, resolution=PATH_GRID)
         if connected(free, xs, ys, np.stack([start, goal]))[1]:
             break
     else:
@@ -156,23 +171,18 @@ def _waypoint_chain(
     smap: StaticMap,
 ) -> np.ndarray:
     """Waypoints reachable from each other by straight legs clear of the furniture."""
-    chain, prev = [], start
-    x0, y0, x1, y1 = smap.bounds
-    for _ in range(N_WAYPOINTS):
-        q = prev  # Boxed in: stand still rather than walk through furniture.
-        for _ in range(MAX_TRIES // 32):
-            cand = rng.uniform([x0, y0], [x1, y1], size=(32, 2))
-            ok = (
-                (smap.clearance(cand) >= radius + 0.1)
-                & (np.linalg.norm(cand - prev, axis=1) >= 2.0)
-                & (smap.segment_clearance(np.broadcast_to(prev, cand.shape), cand) > radius + 0.05)
-            )
-            if ok.any():
-                q = cand[np.argmax(ok)]
-                break
-        chain.append(q)
-        prev = q
-    return np.asarray(chain)
+    cand = rng.uniform(smap.bounds[:2], smap.bounds[2:], size=(N_WAYPOINTS * 48, 2))
+    usable = smap.clearance(cand) >= radius + 0.1
+    return kernels.waypoint_chain(
+        cand,
+        usable,
+        np.asarray(start, dtype=np.float64),
+        N_WAYPOINTS,
+        2.0,
+        radius + 0.05,
+        smap.seg_a,
+        smap.seg_b,
+    )
 
 
 def _standing_groups(
@@ -194,9 +204,10 @@ def _standing_groups(
         size = min(remaining, int(rng.integers(2, 4)))
         if remaining - size == 1:
             size = 5 - size  # 3 left: one group of 3; 4 left: 2 + 2
-
         for _ in range(MAX_TRIES):
             c = _free_point(rng, smap, GROUP_RADIUS + 0.6)
+            if c is None:
+                raise ScenarioGenerationError("no free space for a standing group in the room")
             far = min(np.linalg.norm(c - robot_start), np.linalg.norm(c - robot_goal))
             if far < GROUP_RADIUS + robot_radius + 0.5 + SPAWN_GAP:
                 continue

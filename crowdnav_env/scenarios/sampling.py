@@ -7,6 +7,7 @@ from collections.abc import Callable
 import numpy as np
 from scipy import ndimage
 
+from crowdnav_env import kernels
 from crowdnav_env.scenarios.base import HumanParams
 
 #: Extra gap kept between spawned discs (CrowdNav's discomfort distance), m.
@@ -34,14 +35,6 @@ BATCH = 16
 PairSampler = Callable[[np.random.Generator, int, int], tuple[np.ndarray, np.ndarray]]
 
 
-def _clear_of(points: np.ndarray, others: np.ndarray, need: np.ndarray) -> np.ndarray:
-    """(k,) whether each point keeps ``need[j]`` from every ``others[j]``."""
-    if not len(others):
-        return np.ones(len(points), dtype=bool)
-    d = np.linalg.norm(points[:, None, :] - others[None, :, :], axis=-1)
-    return (d >= need[None, :]).all(axis=1)
-
-
 def place_people(
     rng: np.random.Generator,
     radii: np.ndarray,
@@ -65,22 +58,32 @@ def place_people(
     """
     n = len(radii)
     starts, goals = np.zeros((n, 2)), np.zeros((n, 2))
-    occ = np.zeros((0, 2)) if occupied is None else np.asarray(occupied, dtype=float)
-    occ_r = np.zeros(0) if occupied_radii is None else np.asarray(occupied_radii, dtype=float)
+    occ = np.zeros((0, 2)) if occupied is None else np.asarray(occupied, dtype=np.float64)
+    occ_r = np.zeros(0) if occupied_radii is None else np.asarray(occupied_radii, dtype=np.float64)
+    radii = np.asarray(radii, dtype=np.float64)
+    robot_start = np.asarray(robot_start, dtype=np.float64)
+    robot_goal = np.asarray(robot_goal, dtype=np.float64)
     for i, r in enumerate(radii):
         robot_gap = r + robot_radius + SPAWN_GAP
         need = radii[:i] + r + SPAWN_GAP
+        occ_need = occ_r + r + SPAWN_GAP
         for _ in range(MAX_TRIES // BATCH):
             s, g = sample_pairs(rng, i, BATCH)
-            ok = (np.linalg.norm(s - robot_start, axis=1) >= robot_gap) & (
-                np.linalg.norm(g - robot_goal, axis=1) >= robot_gap
+            hit = kernels.first_clear_pair(
+                np.ascontiguousarray(s, dtype=np.float64),
+                np.ascontiguousarray(g, dtype=np.float64),
+                starts[:i],
+                goals[:i],
+                need,
+                robot_start,
+                robot_goal,
+                robot_gap,
+                occ,
+                occ_need,
+                separate_goals,
             )
-            ok &= _clear_of(s, occ, occ_r + r + SPAWN_GAP) & _clear_of(s, starts[:i], need)
-            if separate_goals:
-                ok &= _clear_of(g, goals[:i], need)
-            hit = np.flatnonzero(ok)
-            if len(hit):
-                starts[i], goals[i] = s[hit[0]], g[hit[0]]
+            if hit >= 0:
+                starts[i], goals[i] = s[hit], g[hit]
                 break
         else:
             raise ScenarioGenerationError(

@@ -1,0 +1,47 @@
+"""Shared fixtures of the CrowdNav test suite.
+
+Headless rendering back-ends are selected before anything imports pygame or matplotlib.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ["SDL_VIDEODRIVER"] = "dummy"
+os.environ["SDL_AUDIODRIVER"] = "dummy"
+os.environ["MPLBACKEND"] = "Agg"
+
+import gymnasium as gym
+import pytest
+from hypothesis import settings
+
+import crowdnav_env  # noqa: F401  (registers the ids)
+
+# Property tests: no deadline (xdist workers share 2 cores); CROWDNAV_HYPOTHESIS=thorough
+# runs many more examples.
+settings.register_profile("default", deadline=None, max_examples=150)
+settings.register_profile("thorough", deadline=None, max_examples=4000)
+settings.load_profile(os.environ.get("CROWDNAV_HYPOTHESIS", "default"))
+
+
+@pytest.fixture
+def make_env():
+    """Factory ``make_env(env_id="CrowdNav-v0", **options)``; every env is closed afterwards."""
+    envs: list[gym.Env] = []
+
+    def factory(env_id: str = "CrowdNav-v0", **options):
+        env = gym.make(env_id, **options)
+        envs.append(env)
+        return env
+
+    yield factory
+    for env in envs:
+        env.close()
+
+
+@pytest.fixture
+def small_env(make_env):
+    """A reset ``CrowdNav-v0`` with three people (scenario seed 3)."""
+    env = make_env("CrowdNav-v0", n_humans=3)
+    env.reset(seed=0, options={"scenario_seed": 3})
+    return env

@@ -1,0 +1,246 @@
+"""Scenario generators: valid, deterministic, read-only worlds."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from crowdnav_env import geometry
+from crowdnav_env.scenarios import SCENARIOS, HumanParams, Scenario, make_scenario
+from crowdnav_env.scenarios.sampling import connected
+
+FAMILIES = ("circle_crossing", "square_crossing", "corridor", "room", "mixed")
+DENSE_FAMILIES = ("circle_crossing", "square_crossing", "room")
+SEEDS = (0, 1, 7, 123_456)
+
+CASES = [(f, n) for f in FAMILIES for n in (0, 5, 20)] + [(f, 50) for f in DENSE_FAMILIES]
+
+
+def test_registry_holds_every_family():
+    assert set(FAMILIES) <= set(SCENARIOS)
+
+
+def assert_valid(s: Scenario) -> None:
+    smap = s.static_map
+    r, rr = s.human_radii, s.robot_radius
+    starts = s.human_starts
+    h = s.n_humans
+    assert starts.shape == (h, 2)
+    assert s.human_waypoints.ndim == 3
+    assert s.human_waypoints.shape[0] == h and s.human_waypoints.shape[2] == 2
+    assert r.shape == (h,) and s.human_speeds.shape == (h,)
+    assert np.all(r > 0) and np.all(s.human_speeds >= 0)
+    x0, y0, x1, y1 = s.bounds
+    assert x0 < x1 and y0 < y1
+
+    def inside_bounds(p: np.ndarray) -> np.ndarray:
+        return (p[..., 0] >= x0) & (p[..., 0] <= x1) & (p[..., 1] >= y0) & (p[..., 1] <= y1)
+
+    # People starts: no overlap with each other or with the robot start.
+    if h:
+        d = np.linalg.norm(starts[:, None] - starts[None], axis=-1)
+        np.fill_diagonal(d, np.inf)
+        need = r[:, None] + r[None, :]
+        assert np.all(d >= need), f"people overlap by {np.max(need - d):.3f} m"
+        dr = np.linalg.norm(starts - s.robot_start, axis=1)
+        assert np.all(dr >= r + rr), "a person overlaps the robot start"
+        # Starts and waypoints inside the bounds and not inside an obstacle.
+        assert np.all(inside_bounds(starts))
+        assert np.all(inside_bounds(s.human_waypoints))
+        assert not smap.blocked(starts).any()
+        assert not smap.blocked(s.human_waypoints).any()
+        if s.obstacles:
+            # A person's disc must not overlap an obstacle at its start.
+            clear = geometry.point_segment_distance(starts, smap.edge_a, smap.edge_b).min(-1)
+            assert np.all(clear >= r - 1e-9)
+    # Robot start and goal: inside, free, with clearance of at least the robot radius.
+    ends = np.stack([s.robot_start, s.robot_goal])
+    assert np.all(inside_bounds(ends))
+    assert not smap.blocked(ends).any()
+    assert np.all(smap.clearance(ends) >= rr)
+
+
+@pytest.mark.parametrize(("family", "n"), CASES)
+@pytest.mark.parametrize("seed", SEEDS)
+def test_scenarios_are_valid(family, n, seed):
+    s = make_scenario(family, seed, HumanParams(n_humans=n))
+    assert s.n_humans == n
+    assert s.seed == seed
+    assert_valid(s)
+    if family != "mixed":
+        assert s.family == family
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+def test_scenarios_with_random_attributes_are_valid(family):
+    for seed in range(4):
+        s = make_scenario(family, seed, HumanParams(n_humans=12, randomize_attributes=True))
+        assert_valid(s)
+        assert np.all((s.human_radii >= 0.3) & (s.human_radii <= 0.5))
+        walking = s.human_speeds[s.human_speeds > 0]
+        assert np.all((walking >= 0.5) & (walking <= 1.5))
+        assert len(np.unique(s.human_radii)) > 1
+
+
+def _path_exists(s: Scenario, resolution: float = 0.1) -> bool:
+    free, xs, ys = s.static_map.free_grid(s.robot_radius, resolution)
+    return bool(connected(free, xs, ys, np.stack([s.robot_start, s.robot_goal]))[1])
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_room_has_a_path_from_start_to_goal(seed):
+    s = make_scenario("room", seed, HumanParams(n_humans=5))
+    assert s.obstacles, "a room has walls"
+    assert _path_exists(s)
+    assert np.linalg.norm(s.robot_goal - s.robot_start) >= 6.0  # min_separation
+
+
+def test_path_check_can_fail():
+    # Sanity of the path check itself: a wall across the arena blocks the path.
+    wall = geometry.box_polygon(0.0, 0.0, 0.4, 20.0)
+    s = Scenario(
+        family="hand", seed=0, bounds=np.array([-5.0, -5, 5, 5]), obstacles=(wall,),
+        robot_start=np.array([-3.0, 0]), robot_goal=np.array([3.0, 0]), robot_radius=0.3,
+        robot_speed=1.0, human_starts=np.zeros((0, 2)), human_waypoints=np.zeros((0, 1, 2)),
+        human_radii=np.zeros(0), human_speeds=np.zeros(0), on_goal="stop",
+    )
+    assert not _path_exists(s)
+
+
+def _arrays(s: Scenario) -> dict[str, np.ndarray]:
+    out = {name: getattr(s, name) for name in (
+        "bounds", "robot_start", "robot_goal", "human_starts", "human_waypoints",
+        "human_radii", "human_speeds")}
+    for i, poly in enumerate(s.obstacles):
+        out[f"obstacle{i}"] = poly
+    return out
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+def test_same_seed_same_scenario(family):
+    a = make_scenario(family, 42, HumanParams(n_humans=6))
+    b = make_scenario(family, 42, HumanParams(n_humans=6))
+    assert a.family == b.family and len(a.obstacles) == len(b.obstacles)
+    arrays_a, arrays_b = _arrays(a), _arrays(b)
+    assert arrays_a.keys() == arrays_b.keys()
+    for k in arrays_a:
+        np.testing.assert_array_equal(arrays_a[k], arrays_b[k], err_msg=k)
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+def test_different_seeds_differ(family):
+    a = make_scenario(family, 1, HumanParams(n_humans=6))
+    b = make_scenario(family, 2, HumanParams(n_humans=6))
+    assert not np.array_equal(a.human_starts, b.human_starts)
+
+
+def test_families_with_the_same_seed_differ():
+    starts = [make_scenario(f, 5, HumanParams(n_humans=6)).human_starts for f in FAMILIES[:4]]
+    for i in range(len(starts)):
+        for j in range(i + 1, len(starts)):
+            assert not np.array_equal(starts[i], starts[j])
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+def test_scenario_arrays_are_read_only(family):
+    s = make_scenario(family, 3, HumanParams(n_humans=4))
+    for name, arr in _arrays(s).items():
+        assert not arr.flags.writeable, name
+        with pytest.raises(ValueError, match="read-only"):
+            arr.reshape(-1)[0] = 1.0
+    with pytest.raises(AttributeError):
+        s.robot_start = np.zeros(2)  # frozen dataclass
+
+
+def test_scenario_copies_its_inputs():
+    starts = np.array([[1.0, 1.0]])
+    s = Scenario(
+        family="hand", seed=0, bounds=np.array([-5.0, -5, 5, 5]), obstacles=(),
+        robot_start=np.array([0.0, 0]), robot_goal=np.array([3.0, 0]), robot_radius=0.3,
+        robot_speed=1.0, human_starts=starts, human_waypoints=starts[:, None],
+        human_radii=np.array([0.3]), human_speeds=np.array([1.0]), on_goal="stop",
+    )
+    starts[0, 0] = 99.0
+    assert s.human_starts[0, 0] == 1.0
+
+
+@pytest.mark.parametrize("n", [5, 8, 20])
+def test_room_groups_stand_still(n):
+    for seed in range(4):
+        s = make_scenario("room", seed, HumanParams(n_humans=n), {"group_fraction": 0.5})
+        assert_valid(s)
+        standing = s.human_speeds == 0
+        assert standing.sum() == round(0.5 * n)
+        # Standing people stay where they are: every waypoint is their start.
+        np.testing.assert_array_equal(
+            s.human_waypoints[standing], np.broadcast_to(
+                s.human_starts[standing][:, None], s.human_waypoints[standing].shape)
+        )
+        # ... in groups of 2-3 ("groups of 2-3"): each has a standing neighbour within 1.2 m.
+        p = s.human_starts[standing]
+        d = np.linalg.norm(p[:, None] - p[None], axis=-1)
+        np.fill_diagonal(d, np.inf)
+        assert np.all(d.min(1) <= 1.2 + 1e-9)
+
+
+def test_room_without_groups_has_no_standing_people():
+    s = make_scenario("room", 0, HumanParams(n_humans=10))
+    assert np.all(s.human_speeds > 0)
+
+
+def test_mixed_draws_several_families():
+    fams = [make_scenario("mixed", seed, HumanParams(n_humans=3)).family for seed in range(24)]
+    assert len(set(fams)) >= 3
+    assert set(fams) <= {"circle_crossing", "square_crossing", "corridor", "room"}
+    # deterministic per seed
+    assert fams == [make_scenario("mixed", seed, HumanParams(n_humans=3)).family
+                    for seed in range(24)]
+
+
+def test_mixed_respects_families_option():
+    fams = {make_scenario("mixed", seed, HumanParams(n_humans=2),
+                          {"families": ("corridor", "room")}).family for seed in range(10)}
+    assert fams == {"corridor", "room"}
+
+
+@pytest.mark.parametrize(
+    ("family", "options", "match"),
+    [
+        ("room", {"bogus": 1}, "valid"),
+        ("room", {"room_size": 2.0}, "room_size"),
+        ("room", {"group_fraction": 1.5}, "group_fraction"),
+        ("room", {"n_furniture": (3, 1)}, "n_furniture"),
+        ("corridor", {"width": 1.0}, "width"),
+        ("square_crossing", {"square_width": 20.0}, "square_width"),
+        ("mixed", {"families": ("nope",)}, "nope"),
+        ("mixed", {"families": ("mixed",)}, "mixed"),
+        ("nope", {}, "valid"),
+    ],
+)
+def test_invalid_scenario_options_raise(family, options, match):
+    with pytest.raises(ValueError, match=match):
+        make_scenario(family, 0, HumanParams(n_humans=2), options)
+
+
+def test_invalid_human_params_raise():
+    with pytest.raises(ValueError, match="n_humans"):
+        make_scenario("room", 0, HumanParams(n_humans=51))
+    with pytest.raises(ValueError, match="on_goal"):
+        make_scenario("room", 0, HumanParams(on_goal="dance"))
+
+
+@pytest.mark.parametrize(("family", "default"), [
+    ("circle_crossing", "stop"), ("square_crossing", "stop"), ("corridor", "new_goal"),
+    ("room", "new_goal"),
+])
+def test_on_goal_defaults_and_override(family, default):
+    assert make_scenario(family, 0, HumanParams(n_humans=2)).on_goal == default
+    other = "stop" if default == "new_goal" else "new_goal"
+    assert make_scenario(family, 0, HumanParams(n_humans=2, on_goal=other)).on_goal == other
+
+
+def test_circle_crossing_goals_are_opposite_starts():
+    s = make_scenario("circle_crossing", 9, HumanParams(n_humans=8))
+    np.testing.assert_allclose(s.human_waypoints[:, 0], -s.human_starts)
+    np.testing.assert_allclose(s.robot_start, [0.0, -4.0])
+    np.testing.assert_allclose(s.robot_goal, [0.0, 4.0])
