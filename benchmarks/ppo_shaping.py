@@ -56,24 +56,37 @@ def main() -> None:
     torch.set_num_threads(1)
 
     random = evaluate(None)
-    print(f"{'policy':<22} {'coef':>5} {'seed':>4} {'wall s':>7} {'success':>8} "
-          f"{'collision':>9} {'timeout':>8}")
-    print(f"{'random masked':<22} {'-':>5} {'-':>4} {'-':>7} {random['success']:>8.2f} "
-          f"{random['collision']:>9.2f} {random['timeout']:>8.2f}")
+    print(
+        f"{'policy':<22} {'coef':>5} {'seed':>4} {'wall s':>7} {'success':>8} "
+        f"{'collision':>9} {'timeout':>8}"
+    )
+    print(
+        f"{'random masked':<22} {'-':>5} {'-':>4} {'-':>7} {random['success']:>8.2f} "
+        f"{random['collision']:>9.2f} {random['timeout']:>8.2f}"
+    )
     for coef in args.coefs:
         rates = []
         for seed in args.seeds:
-            venv = make_vec_env(ENV_ID, n_envs=4, seed=seed, vec_env_cls=DummyVecEnv,
-                                env_kwargs={"progress_coef": coef})
-            model = MaskablePPO("MlpPolicy", venv, n_steps=256, batch_size=256, gamma=0.99,
-                                seed=seed, verbose=0)
+            venv = make_vec_env(
+                ENV_ID,
+                n_envs=4,
+                seed=seed,
+                vec_env_cls=DummyVecEnv,
+                env_kwargs={"progress_coef": coef},
+            )
+            model = MaskablePPO(
+                "MlpPolicy", venv, n_steps=256, batch_size=256, gamma=0.99, seed=seed, verbose=0
+            )
             start = time.perf_counter()
             model.learn(total_timesteps=args.steps)
             wall = time.perf_counter() - start
             r = evaluate(model)
             rates.append(r["success"])
-            print(f"{'MaskablePPO':<22} {coef:>5.2f} {seed:>4} {wall:>7.0f} {r['success']:>8.2f} "
-                  f"{r['collision']:>9.2f} {r['timeout']:>8.2f}", flush=True)
+            print(
+                f"{'MaskablePPO':<22} {coef:>5.2f} {seed:>4} {wall:>7.0f} {r['success']:>8.2f} "
+                f"{r['collision']:>9.2f} {r['timeout']:>8.2f}",
+                flush=True,
+            )
         print(f"  coef {coef}: mean test success {np.mean(rates):.2f} over seeds {args.seeds}")
 
 

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import math
+import re
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -216,3 +218,19 @@ class CrowdNavConfig:
     @property
     def n_actions(self) -> int:
         return self.n_headings * len(self.speed_fractions) + 1
+
+
+def options_markdown() -> str:
+    """The README's option table (name, default, meaning), made from this class's docs."""
+    doc = inspect.getdoc(CrowdNavConfig) or ""
+    params = dict(re.findall(r":param (\w+): (.*?)(?=\n:param|\Z)", doc, re.S))
+    rows = ["| option | default | meaning |", "|---|---|---|"]
+    for f in dataclasses.fields(CrowdNavConfig):
+        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+        text = " ".join(params.get(f.name, "").split()).replace("``", "`").replace("|", "\\|")
+        rows.append(f"| `{f.name}` | `{default!r}` | {text} |")
+    return "\n".join(rows)
+
+
+if __name__ == "__main__":
+    print(options_markdown())

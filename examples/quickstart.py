@@ -1,6 +1,6 @@
 """The README's quick start: make the env, step it, query the batched world.
 
-    python examples/quickstart.py
+python examples/quickstart.py
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ def main() -> None:
     policy = GoalSeekingPolicy(env.unwrapped.config)
     while True:
         action, _ = policy.predict(obs)
-        obs, reward, terminated, truncated, info = env.step(action)
+        obs, _reward, terminated, truncated, info = env.step(action)
         if terminated or truncated:
             break
     print("episode metrics:", {k: v for k, v in info["episode_metrics"].items()})
@@ -37,9 +37,11 @@ def main() -> None:
     obs_b, masks = world.observe(pos, np.zeros_like(pos), steps)
     tr = world.transition(pos, np.full(10_000, 16), steps)  # action 16: full step to the goal
     goal_dist = np.linalg.norm(pos - env.unwrapped.scenario.robot_goal, axis=1)
-    reward_b, terms = world.rewards(goal_dist, tr)
-    print(f"batch: obs {obs_b.shape}, {masks.mean():.0%} of moves allowed, "
-          f"{(tr.collision > 0).mean():.1%} collide, mean reward {reward_b.mean():+.4f}")
+    reward_b, _terms = world.rewards(goal_dist, tr)
+    print(
+        f"batch: obs {obs_b.shape}, {masks.mean():.0%} of moves allowed, "
+        f"{(tr.collision > 0).mean():.1%} collide, mean reward {reward_b.mean():+.4f}"
+    )
 
 
 if __name__ == "__main__":

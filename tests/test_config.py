@@ -43,10 +43,14 @@ def test_unknown_option_with_explicit_config():
         ({"n_humans": "5"}, r"n_humans .*got '5'"),
         ({"n_humans": 2.5}, r"n_humans .*got 2\.5"),
         ({"scenario": "nope"}, r"scenario must be one of \[.*'room'.*\], got 'nope'"),
-        ({"scenario_options": {"bogus": 1}},
-         r"unknown option\(s\) \['bogus'\].*valid: \[.*room_size"),
-        ({"scenario": "corridor", "scenario_options": {"room_size": 8}},
-         r"\['room_size'\] for scenario 'corridor'.*length"),
+        (
+            {"scenario_options": {"bogus": 1}},
+            r"unknown option\(s\) \['bogus'\].*valid: \[.*room_size",
+        ),
+        (
+            {"scenario": "corridor", "scenario_options": {"room_size": 8}},
+            r"\['room_size'\] for scenario 'corridor'.*length",
+        ),
         ({"speed_fractions": ()}, r"speed_fractions must be distinct values in \(0, 2\]"),
         ({"speed_fractions": (0.5, 0.5)}, r"speed_fractions .*distinct"),
         ({"speed_fractions": (0.0, 1.0)}, r"speed_fractions"),
@@ -90,8 +94,14 @@ def test_all_errors_are_reported_at_once():
         {"progress_coef": float("nan")},
         {"collision_penalty": float("nan")},
     ],
-    ids=["speed_fractions-scalar", "dt-str", "time_limit-str", "scenario_options-None",
-         "progress_coef-nan", "collision_penalty-nan"],
+    ids=[
+        "speed_fractions-scalar",
+        "dt-str",
+        "time_limit-str",
+        "scenario_options-None",
+        "progress_coef-nan",
+        "collision_penalty-nan",
+    ],
 )
 def test_wrongly_typed_or_nan_values_raise_value_error(options):
     """The env docstring promises ValueError for invalid options, not TypeError or NaN rewards."""

@@ -23,8 +23,17 @@ from crowdnav_env import CrowdNavEnv
 ENV_IDS = list(crowdnav_env.ENV_IDS)
 TESTS_DIR = Path(__file__).resolve().parent
 STEP_KEYS = {"is_success", "collision", "min_human_distance", "reward_terms"}
-METRIC_KEYS = {"success", "collision", "timeout", "time_to_goal", "path_length",
-               "min_human_distance", "discomfort_frequency", "heading_change", "jerk"}
+METRIC_KEYS = {
+    "success",
+    "collision",
+    "timeout",
+    "time_to_goal",
+    "path_length",
+    "min_human_distance",
+    "discomfort_frequency",
+    "heading_change",
+    "jerk",
+}
 STAY = 32
 
 
@@ -116,8 +125,14 @@ def test_same_seed_same_digest_across_processes():
         from _helpers import rollout_digest
         print(json.dumps({{i: rollout_digest(i, 11, 60) for i in {ids!r}}}))
     """)
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         env=_subprocess_env(), timeout=300, check=False)
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        env=_subprocess_env(),
+        timeout=300,
+        check=False,
+    )
     assert out.returncode == 0, out.stderr
     theirs = json.loads(out.stdout.strip().splitlines()[-1])
     assert theirs == {i: rollout_digest(i, 11, 60) for i in ids}
@@ -138,6 +153,7 @@ def test_scenario_seed_option_selects_the_scenario(make_env):
         assert canon(ra) == canon(rb)
     # ... and equals the scenario generator's output for that seed
     from crowdnav_env.scenarios import make_scenario
+
     ref = make_scenario("room", 1234, a.unwrapped.config.human_params)
     np.testing.assert_array_equal(sa.human_starts, ref.human_starts)
     # another seed gives another scenario
@@ -250,8 +266,7 @@ def test_custom_max_episode_steps_sets_the_horizon(make_env, max_steps):
 
 
 def test_time_limit_option_sets_the_horizon(make_env):
-    env = make_env("CrowdNav-CircleCrossing-v0", n_humans=0, time_limit=5.0,
-                   max_episode_steps=20)
+    env = make_env("CrowdNav-CircleCrossing-v0", n_humans=0, time_limit=5.0, max_episode_steps=20)
     obs, _ = env.reset(seed=0)
     for t in range(1, 21):
         obs, _reward, _terminated, truncated, info = env.step(STAY)
@@ -296,7 +311,7 @@ def test_sync_and_async_vector_envs_agree():
     np.testing.assert_array_equal(runs[0], runs[1])
 
 
-SB3_SCRIPT = '''
+SB3_SCRIPT = """
 import crowdnav_env  # noqa: F401  (registration; the forkserver re-imports this module)
 import numpy as np
 from stable_baselines3.common.env_util import make_vec_env
@@ -321,15 +336,22 @@ if __name__ == "__main__":
     assert len(masks) == 4 and masks[0].shape == (33,)
     venv.close()
     print("OK", dones)
-'''
+"""
 
 
 @pytest.mark.slow
 def test_sb3_subproc_vec_env(tmp_path):
     script = tmp_path / "sb3_subproc.py"
     script.write_text(SB3_SCRIPT)
-    out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
-                         env=_subprocess_env(), timeout=300, check=False, cwd=tmp_path)
+    out = subprocess.run(
+        [sys.executable, str(script)],
+        capture_output=True,
+        text=True,
+        env=_subprocess_env(),
+        timeout=300,
+        check=False,
+        cwd=tmp_path,
+    )
     assert out.returncode == 0, out.stderr[-3000:]
     assert out.stdout.startswith("OK"), out.stdout
     assert int(out.stdout.split()[1]) > 0
@@ -338,8 +360,7 @@ def test_sb3_subproc_vec_env(tmp_path):
 def test_sb3_dummy_vec_env_with_monitor():
     from stable_baselines3.common.env_util import make_vec_env
 
-    venv = make_vec_env("CrowdNav-CircleCrossing-v0", n_envs=2, seed=0,
-                        env_kwargs={"n_humans": 0})
+    venv = make_vec_env("CrowdNav-CircleCrossing-v0", n_envs=2, seed=0, env_kwargs={"n_humans": 0})
     obs = venv.reset()
     assert obs.shape == (2, 83)
     for t in range(1, 101):
@@ -402,8 +423,9 @@ def test_robot_invisible_crowd_ignores_the_robot(make_env):
             break
     a.unwrapped.world.tape.ensure(20)
     b.unwrapped.world.tape.ensure(20)
-    np.testing.assert_array_equal(a.unwrapped.world.tape.positions[:21],
-                                  b.unwrapped.world.tape.positions[:21])
+    np.testing.assert_array_equal(
+        a.unwrapped.world.tape.positions[:21], b.unwrapped.world.tape.positions[:21]
+    )
 
 
 def test_robot_visible_episode_runs_to_the_end(make_env):
@@ -418,7 +440,8 @@ def test_robot_visible_episode_runs_to_the_end(make_env):
             break
     assert "episode_metrics" in info
     assert rollout("CrowdNav-v0", 3, 40, robot_visible=True) == rollout(
-        "CrowdNav-v0", 3, 40, robot_visible=True)
+        "CrowdNav-v0", 3, 40, robot_visible=True
+    )
 
 
 # ------------------------------------------------------------------------ dict observation
@@ -442,8 +465,11 @@ def test_dict_observation_mode(make_env):
         c = s // 2
         assert cm[0, c - 1 : c + 1, c - 1 : c + 1].sum() == 0
         np.testing.assert_array_equal(
-            cm, env.unwrapped.world.costmap(env.unwrapped.robot_position[None],
-                                            np.array([env.unwrapped.step_count]))[0])
+            cm,
+            env.unwrapped.world.costmap(
+                env.unwrapped.robot_position[None], np.array([env.unwrapped.step_count])
+            )[0],
+        )
         obs, _, term, trunc, _ = env.step(16)
         fobs, *_ = flat.step(16)
         if term or trunc:

@@ -227,7 +227,10 @@ def test_moving_points_min_distance_head_on_crossing():
 
 # ----------------------------------------------------------------- points_in_polygons / box
 boxes = st.tuples(
-    st.floats(-5, 5), st.floats(-5, 5), st.floats(0.1, 4), st.floats(0.1, 4),
+    st.floats(-5, 5),
+    st.floats(-5, 5),
+    st.floats(0.1, 4),
+    st.floats(0.1, 4),
     st.floats(0, 2 * np.pi),
 )
 
@@ -253,8 +256,14 @@ def test_points_in_polygons_known_and_empty():
     a, b, ids = geometry.polygon_edges((sq, tri))
     pts = np.array([[0.0, 0.0], [0.9, -0.9], [1.1, 0.0], [4.0, 0.5], [4.2, 1.9], [3.1, 1.5]])
     got = geometry.points_in_polygons(pts, a, b, ids, 2)
-    expect = [[True, False], [True, False], [False, False], [False, True], [False, False],
-              [False, False]]
+    expect = [
+        [True, False],
+        [True, False],
+        [False, False],
+        [False, True],
+        [False, False],
+        [False, False],
+    ]
     assert got.tolist() == expect
     ea, eb, eids = geometry.polygon_edges(())
     assert geometry.points_in_polygons(pts, ea, eb, eids, 0).shape == (len(pts), 0)

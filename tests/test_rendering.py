@@ -100,8 +100,9 @@ def test_standing_people_and_zero_humans() -> None:
 
     empty = _scenario(n_humans=0)
     view = PygameView(empty, "rgb_array", window_size=SIZE)
-    img = view.draw(np.zeros((0, 2)), np.zeros(0), np.zeros(0), empty.robot_start,
-                    _robot_path(empty)[:1], 0.0)
+    img = view.draw(
+        np.zeros((0, 2)), np.zeros(0), np.zeros(0), empty.robot_start, _robot_path(empty)[:1], 0.0
+    )
     assert img is not None and img.shape == (SIZE, SIZE, 3)
 
 
@@ -158,8 +159,14 @@ def test_plot_episode_on_given_axes_with_labels() -> None:
 
     sc = _scenario()
     ax = Figure().add_subplot()
-    out = plot_episode(sc, _robot_path(sc), demo_path=_robot_path(sc), ax=ax,
-                       path_label="policy", demo_label="expert")
+    out = plot_episode(
+        sc,
+        _robot_path(sc),
+        demo_path=_robot_path(sc),
+        ax=ax,
+        path_label="policy",
+        demo_label="expert",
+    )
     assert out is ax
     labels = [t.get_text() for t in ax.get_legend().get_texts()]
     assert "policy" in labels and "expert" in labels

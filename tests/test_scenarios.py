@@ -99,18 +99,36 @@ def test_path_check_can_fail():
     # Sanity of the path check itself: a wall across the arena blocks the path.
     wall = geometry.box_polygon(0.0, 0.0, 0.4, 20.0)
     s = Scenario(
-        family="hand", seed=0, bounds=np.array([-5.0, -5, 5, 5]), obstacles=(wall,),
-        robot_start=np.array([-3.0, 0]), robot_goal=np.array([3.0, 0]), robot_radius=0.3,
-        robot_speed=1.0, human_starts=np.zeros((0, 2)), human_waypoints=np.zeros((0, 1, 2)),
-        human_radii=np.zeros(0), human_speeds=np.zeros(0), on_goal="stop",
+        family="hand",
+        seed=0,
+        bounds=np.array([-5.0, -5, 5, 5]),
+        obstacles=(wall,),
+        robot_start=np.array([-3.0, 0]),
+        robot_goal=np.array([3.0, 0]),
+        robot_radius=0.3,
+        robot_speed=1.0,
+        human_starts=np.zeros((0, 2)),
+        human_waypoints=np.zeros((0, 1, 2)),
+        human_radii=np.zeros(0),
+        human_speeds=np.zeros(0),
+        on_goal="stop",
     )
     assert not _path_exists(s)
 
 
 def _arrays(s: Scenario) -> dict[str, np.ndarray]:
-    out = {name: getattr(s, name) for name in (
-        "bounds", "robot_start", "robot_goal", "human_starts", "human_waypoints",
-        "human_radii", "human_speeds")}
+    out = {
+        name: getattr(s, name)
+        for name in (
+            "bounds",
+            "robot_start",
+            "robot_goal",
+            "human_starts",
+            "human_waypoints",
+            "human_radii",
+            "human_speeds",
+        )
+    }
     for i, poly in enumerate(s.obstacles):
         out[f"obstacle{i}"] = poly
     return out
@@ -155,10 +173,19 @@ def test_scenario_arrays_are_read_only(family):
 def test_scenario_copies_its_inputs():
     starts = np.array([[1.0, 1.0]])
     s = Scenario(
-        family="hand", seed=0, bounds=np.array([-5.0, -5, 5, 5]), obstacles=(),
-        robot_start=np.array([0.0, 0]), robot_goal=np.array([3.0, 0]), robot_radius=0.3,
-        robot_speed=1.0, human_starts=starts, human_waypoints=starts[:, None],
-        human_radii=np.array([0.3]), human_speeds=np.array([1.0]), on_goal="stop",
+        family="hand",
+        seed=0,
+        bounds=np.array([-5.0, -5, 5, 5]),
+        obstacles=(),
+        robot_start=np.array([0.0, 0]),
+        robot_goal=np.array([3.0, 0]),
+        robot_radius=0.3,
+        robot_speed=1.0,
+        human_starts=starts,
+        human_waypoints=starts[:, None],
+        human_radii=np.array([0.3]),
+        human_speeds=np.array([1.0]),
+        on_goal="stop",
     )
     starts[0, 0] = 99.0
     assert s.human_starts[0, 0] == 1.0
@@ -173,8 +200,8 @@ def test_room_groups_stand_still(n):
         assert standing.sum() == round(0.5 * n)
         # Standing people stay where they are: every waypoint is their start.
         np.testing.assert_array_equal(
-            s.human_waypoints[standing], np.broadcast_to(
-                s.human_starts[standing][:, None], s.human_waypoints[standing].shape)
+            s.human_waypoints[standing],
+            np.broadcast_to(s.human_starts[standing][:, None], s.human_waypoints[standing].shape),
         )
         # ... in groups of 2-3 ("groups of 2-3"): each has a standing neighbour within 1.2 m.
         p = s.human_starts[standing]
@@ -193,13 +220,18 @@ def test_mixed_draws_several_families():
     assert len(set(fams)) >= 3
     assert set(fams) <= {"circle_crossing", "square_crossing", "corridor", "room"}
     # deterministic per seed
-    assert fams == [make_scenario("mixed", seed, HumanParams(n_humans=3)).family
-                    for seed in range(24)]
+    assert fams == [
+        make_scenario("mixed", seed, HumanParams(n_humans=3)).family for seed in range(24)
+    ]
 
 
 def test_mixed_respects_families_option():
-    fams = {make_scenario("mixed", seed, HumanParams(n_humans=2),
-                          {"families": ("corridor", "room")}).family for seed in range(10)}
+    fams = {
+        make_scenario(
+            "mixed", seed, HumanParams(n_humans=2), {"families": ("corridor", "room")}
+        ).family
+        for seed in range(10)
+    }
     assert fams == {"corridor", "room"}
 
 
@@ -229,10 +261,15 @@ def test_invalid_human_params_raise():
         make_scenario("room", 0, HumanParams(on_goal="dance"))
 
 
-@pytest.mark.parametrize(("family", "default"), [
-    ("circle_crossing", "stop"), ("square_crossing", "stop"), ("corridor", "new_goal"),
-    ("room", "new_goal"),
-])
+@pytest.mark.parametrize(
+    ("family", "default"),
+    [
+        ("circle_crossing", "stop"),
+        ("square_crossing", "stop"),
+        ("corridor", "new_goal"),
+        ("room", "new_goal"),
+    ],
+)
 def test_on_goal_defaults_and_override(family, default):
     assert make_scenario(family, 0, HumanParams(n_humans=2)).on_goal == default
     other = "stop" if default == "new_goal" else "new_goal"

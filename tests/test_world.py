@@ -42,8 +42,9 @@ def test_candidate_points_follow_the_lattice(make_env, env_id):
     env.reset(seed=1)
     u = env.unwrapped
     rng = np.random.default_rng(0)
-    pos = np.concatenate([u.robot_position[None],
-                          _free_positions(u.world, rng, 10, u.scenario.robot_radius)])
+    pos = np.concatenate(
+        [u.robot_position[None], _free_positions(u.world, rng, 10, u.scenario.robot_radius)]
+    )
     cand = u.world.candidate_points(pos)
     assert cand.shape == (11, 37, 2)
     step = np.array([0.25, 0.5, 1.0]) * u.config.robot_speed * u.config.dt
@@ -147,8 +148,9 @@ def test_thin_wall_between_collision_free_end_points_is_detected():
 # ----------------------------------------------------------------- continuous collisions
 def _crossing_world(person_x: float):
     """A person runs from (x, 2) to (x, -2) in one step; the robot: (-0.125, 0) -> (0.125, 0)."""
-    s = hand_scenario(human_starts=[(person_x, 2.0)], robot_start=(-0.125, 0.0),
-                      robot_goal=(4.0, 0.0))
+    s = hand_scenario(
+        human_starts=[(person_x, 2.0)], robot_start=(-0.125, 0.0), robot_goal=(4.0, 0.0)
+    )
     frames = np.array([[[person_x, 2.0]], [[person_x, -2.0]], [[person_x, -2.0]]])
     return scripted_world(s, frames, speed_fractions=(1.0,), n_headings=16)
 
@@ -235,8 +237,9 @@ def test_continuous_collision_found_on_a_real_tape(make_env):
 
 
 # ------------------------------------------------------------------- batch consistency
-@pytest.mark.parametrize("env_id", ["CrowdNav-v0", "CrowdNav-Corridor-v0",
-                                    "CrowdNav-DenseCrossing-v0"])
+@pytest.mark.parametrize(
+    "env_id", ["CrowdNav-v0", "CrowdNav-Corridor-v0", "CrowdNav-DenseCrossing-v0"]
+)
 def test_batched_calls_equal_row_by_row(make_env, env_id):
     env = make_env(env_id, sensor_range=3.0)
     env.reset(seed=4)
@@ -277,8 +280,9 @@ def test_env_observation_equals_world_observe(make_env, env_id):
     rng = np.random.default_rng(2)
     prev = u.robot_position
     for t in range(25):
-        vec, mask = u.world.observe(u.robot_position[None], (u.robot_position - prev)[None],
-                                    np.array([t]))
+        vec, mask = u.world.observe(
+            u.robot_position[None], (u.robot_position - prev)[None], np.array([t])
+        )
         np.testing.assert_array_equal(obs, vec[0])
         np.testing.assert_array_equal(u.action_masks(), mask[0])
         legal = np.flatnonzero(u.action_masks())
@@ -321,8 +325,7 @@ def test_observation_slots_follow_the_documented_frame(make_env):
 
 
 def test_rays_measure_distance_to_walls():
-    s = hand_scenario(robot_start=(0.0, 0.0), robot_goal=(4.0, 0.0),
-                      bounds=(-1.0, -2.0, 5.0, 3.0))
+    s = hand_scenario(robot_start=(0.0, 0.0), robot_goal=(4.0, 0.0), bounds=(-1.0, -2.0, 5.0, 3.0))
     world = scripted_world(s, n_rays=4, ray_range=10.0, k_nearest=0)
     obs, _ = world.observe(np.array([[0.0, 0.0]]), np.zeros((1, 2)), np.array([0]))
     # rays at 0, 90, 180, 270 degrees from the goal direction (+x): right, up, left, down
@@ -375,8 +378,9 @@ def test_robot_visible_tape_is_recorded(make_env):
     with pytest.raises(IndexError, match="not recorded"):
         tape.frames(np.array([1]))
     with pytest.raises(IndexError):
-        env.unwrapped.world.transition(env.unwrapped.robot_position[None], np.array([STAY]),
-                                       np.array([3]))
+        env.unwrapped.world.transition(
+            env.unwrapped.robot_position[None], np.array([STAY]), np.array([3])
+        )
     for k in range(3):
         env.step(STAY)
         assert tape.length == k + 2
@@ -394,7 +398,7 @@ def test_sensor_range_hides_far_people(make_env):
     for _ in range(20):
         hp, _, _ = u.world.tape.frames(np.array([u.step_count]))
         d = np.linalg.norm(hp[0] - u.robot_position, axis=1)
-        slots = obs[4:4 + 8 * PERSON_FEATURES].reshape(8, PERSON_FEATURES)
+        slots = obs[4 : 4 + 8 * PERSON_FEATURES].reshape(8, PERSON_FEATURES)
         present = slots[:, 5]
         assert set(np.unique(present)) <= {0.0, 1.0}
         assert present.sum() == min(8, int((d <= rng_cut).sum()))
@@ -402,8 +406,9 @@ def test_sensor_range_hides_far_people(make_env):
         assert np.all(np.hypot(vis[:, 0], vis[:, 1]) <= rng_cut + 1e-5)
         assert np.all(slots[present == 0] == 0.0), "hidden or padded slots are all zero"
         # nearest first
-        np.testing.assert_array_equal(np.argsort(np.hypot(vis[:, 0], vis[:, 1]), kind="stable"),
-                                      np.arange(len(vis)))
+        np.testing.assert_array_equal(
+            np.argsort(np.hypot(vis[:, 0], vis[:, 1]), kind="stable"), np.arange(len(vis))
+        )
         seen_some |= bool(present.any())
         hidden_some |= bool((d > rng_cut).any())
         obs, _, terminated, truncated, _ = env.step(FULL_AHEAD)
@@ -413,8 +418,9 @@ def test_sensor_range_hides_far_people(make_env):
 
 
 def test_sensor_range_on_constructed_case():
-    s = hand_scenario(human_starts=[(1.0, 0.0), (0.0, 3.0)], robot_start=(0.0, 0.0),
-                      robot_goal=(4.0, 0.0))
+    s = hand_scenario(
+        human_starts=[(1.0, 0.0), (0.0, 3.0)], robot_start=(0.0, 0.0), robot_goal=(4.0, 0.0)
+    )
     world = scripted_world(s, sensor_range=2.0, k_nearest=3, n_rays=0)
     obs, _ = world.observe(np.zeros((1, 2)), np.zeros((1, 2)), np.array([0]))
     slots = obs[0, 4:22].reshape(3, 6)
@@ -429,12 +435,15 @@ def test_sensor_range_on_constructed_case():
 
 
 def test_sensor_range_hides_far_people_in_costmap():
-    s = hand_scenario(human_starts=[(1.0, 0.0), (-1.5, 0.0)], robot_start=(0.0, 0.0),
-                      robot_goal=(4.0, 0.0))
+    s = hand_scenario(
+        human_starts=[(1.0, 0.0), (-1.5, 0.0)], robot_start=(0.0, 0.0), robot_goal=(4.0, 0.0)
+    )
     cm_all = scripted_world(s, costmap_size=32, costmap_resolution=0.2).costmap(
-        np.zeros((1, 2)), np.array([0]))
-    cm_near = scripted_world(s, costmap_size=32, costmap_resolution=0.2,
-                             sensor_range=1.2).costmap(np.zeros((1, 2)), np.array([0]))
+        np.zeros((1, 2)), np.array([0])
+    )
+    cm_near = scripted_world(s, costmap_size=32, costmap_resolution=0.2, sensor_range=1.2).costmap(
+        np.zeros((1, 2)), np.array([0])
+    )
     ax = (np.arange(32) - 15.5) * 0.2
     rows_ahead = ax > 0
     assert cm_all[0, 1][rows_ahead].any() and cm_all[0, 1][~rows_ahead].any()
@@ -443,31 +452,68 @@ def test_sensor_range_hides_far_people_in_costmap():
 
 # ------------------------------------------------------------------------------ rewards
 def _tr(collision=NO_COLLISION, gap=1.0, success=False, goal_distance=3.0) -> Transition:
-    return Transition(np.zeros((1, 2)), np.array([collision], dtype=np.int8), np.array([gap]),
-                      np.array([success]), np.array([goal_distance]))
+    return Transition(
+        np.zeros((1, 2)),
+        np.array([collision], dtype=np.int8),
+        np.array([gap]),
+        np.array([success]),
+        np.array([goal_distance]),
+    )
 
 
 @pytest.mark.parametrize(
     ("tr", "prev", "terms"),
     [
-        (_tr(success=True, gap=0.5, goal_distance=0.1), 0.3,
-         {"success": 1.0, "collision": 0.0, "discomfort": 0.0, "progress": 0.02}),
-        (_tr(collision=HUMAN_COLLISION, gap=-0.1, goal_distance=3.0), 3.25,
-         {"success": 0.0, "collision": -0.25, "discomfort": 0.0, "progress": 0.025}),
-        (_tr(collision=OBSTACLE_COLLISION, gap=0.05), 3.0,
-         {"success": 0.0, "collision": -0.25, "discomfort": 0.0, "progress": 0.0}),
-        (_tr(gap=0.1, goal_distance=2.0), 2.25,
-         {"success": 0.0, "collision": 0.0, "discomfort": (0.1 - 0.2) * 0.5 * 0.25,
-          "progress": 0.025}),
-        (_tr(gap=0.0, goal_distance=2.5), 2.25,
-         {"success": 0.0, "collision": 0.0, "discomfort": -0.2 * 0.5 * 0.25, "progress": -0.025}),
-        (_tr(gap=0.2, goal_distance=2.0), 2.0,
-         {"success": 0.0, "collision": 0.0, "discomfort": 0.0, "progress": 0.0}),
-        (_tr(gap=np.inf, goal_distance=2.0), 2.5,
-         {"success": 0.0, "collision": 0.0, "discomfort": 0.0, "progress": 0.05}),
+        (
+            _tr(success=True, gap=0.5, goal_distance=0.1),
+            0.3,
+            {"success": 1.0, "collision": 0.0, "discomfort": 0.0, "progress": 0.02},
+        ),
+        (
+            _tr(collision=HUMAN_COLLISION, gap=-0.1, goal_distance=3.0),
+            3.25,
+            {"success": 0.0, "collision": -0.25, "discomfort": 0.0, "progress": 0.025},
+        ),
+        (
+            _tr(collision=OBSTACLE_COLLISION, gap=0.05),
+            3.0,
+            {"success": 0.0, "collision": -0.25, "discomfort": 0.0, "progress": 0.0},
+        ),
+        (
+            _tr(gap=0.1, goal_distance=2.0),
+            2.25,
+            {
+                "success": 0.0,
+                "collision": 0.0,
+                "discomfort": (0.1 - 0.2) * 0.5 * 0.25,
+                "progress": 0.025,
+            },
+        ),
+        (
+            _tr(gap=0.0, goal_distance=2.5),
+            2.25,
+            {"success": 0.0, "collision": 0.0, "discomfort": -0.2 * 0.5 * 0.25, "progress": -0.025},
+        ),
+        (
+            _tr(gap=0.2, goal_distance=2.0),
+            2.0,
+            {"success": 0.0, "collision": 0.0, "discomfort": 0.0, "progress": 0.0},
+        ),
+        (
+            _tr(gap=np.inf, goal_distance=2.0),
+            2.5,
+            {"success": 0.0, "collision": 0.0, "discomfort": 0.0, "progress": 0.05},
+        ),
     ],
-    ids=["success", "human-collision", "obstacle-collision", "discomfort", "touching",
-         "at-threshold", "no-people"],
+    ids=[
+        "success",
+        "human-collision",
+        "obstacle-collision",
+        "discomfort",
+        "touching",
+        "at-threshold",
+        "no-people",
+    ],
 )
 def test_rewards_follow_crowdnav(tr, prev, terms):
     world = scripted_world(hand_scenario(), progress_coef=0.1)  # the formula, not the default
@@ -479,12 +525,25 @@ def test_rewards_follow_crowdnav(tr, prev, terms):
 
 
 def test_reward_options_are_used():
-    world = scripted_world(hand_scenario(), success_reward=10.0, collision_penalty=-1.0,
-                           discomfort_dist=0.5, discomfort_penalty_factor=2.0,
-                           progress_coef=0.0, dt=0.1)
-    total, terms = world.rewards(np.array([3.0, 3.0, 3.0]), Transition(
-        np.zeros((3, 2)), np.array([0, 1, 0], dtype=np.int8), np.array([0.3, -0.1, 1.0]),
-        np.array([False, False, True]), np.array([2.0, 2.0, 0.1])))
+    world = scripted_world(
+        hand_scenario(),
+        success_reward=10.0,
+        collision_penalty=-1.0,
+        discomfort_dist=0.5,
+        discomfort_penalty_factor=2.0,
+        progress_coef=0.0,
+        dt=0.1,
+    )
+    total, terms = world.rewards(
+        np.array([3.0, 3.0, 3.0]),
+        Transition(
+            np.zeros((3, 2)),
+            np.array([0, 1, 0], dtype=np.int8),
+            np.array([0.3, -0.1, 1.0]),
+            np.array([False, False, True]),
+            np.array([2.0, 2.0, 0.1]),
+        ),
+    )
     np.testing.assert_allclose(total, [(0.3 - 0.5) * 2.0 * 0.1, -1.0, 10.0], atol=1e-12)
     np.testing.assert_allclose(terms["progress"], 0.0)
 
@@ -527,8 +586,9 @@ def test_world_is_pure(small_env):
 
 def test_costmap_channels_on_constructed_case():
     wall = geometry.box_polygon(1.5, 0.0, 0.4, 6.0)  # a wall ahead (towards the goal, +x)
-    s = hand_scenario(human_starts=[(0.0, 1.0)], robot_start=(0.0, 0.0), robot_goal=(1.0, 0.0),
-                      obstacles=(wall,))
+    s = hand_scenario(
+        human_starts=[(0.0, 1.0)], robot_start=(0.0, 0.0), robot_goal=(1.0, 0.0), obstacles=(wall,)
+    )
     frames = np.array([[[0.0, 1.0]], [[0.25, 1.0]]])
     world = scripted_world(s, frames, costmap_size=40, costmap_resolution=0.1)
     world.tape.ensure(1)
@@ -546,8 +606,13 @@ def test_costmap_channels_on_constructed_case():
 
 def test_config_defaults_match_crowdnav_reward():
     c = CrowdNavConfig()
-    assert (c.success_reward, c.collision_penalty, c.discomfort_dist,
-            c.discomfort_penalty_factor, c.dt) == (1.0, -0.25, 0.2, 0.5, 0.25)
+    assert (
+        c.success_reward,
+        c.collision_penalty,
+        c.discomfort_dist,
+        c.discomfort_penalty_factor,
+        c.dt,
+    ) == (1.0, -0.25, 0.2, 0.5, 0.25)
 
 
 # ---------------------------------------------- compiled paths vs the numpy references
@@ -563,11 +628,13 @@ def test_static_map_queries_match_geometry_reference(family):
         pts = rng.uniform([x0 - 1, y0 - 1], [x1 + 1, y1 + 1], (400, 2))
         outside = (pts[:, 0] < x0) | (pts[:, 0] > x1) | (pts[:, 1] < y0) | (pts[:, 1] > y1)
         inside_poly = geometry.points_in_polygons(
-            pts, smap.edge_a, smap.edge_b, smap.edge_ids, len(s.obstacles)).any(-1)
+            pts, smap.edge_a, smap.edge_b, smap.edge_ids, len(s.obstacles)
+        ).any(-1)
         np.testing.assert_array_equal(smap.blocked(pts), outside | inside_poly)
         ref = geometry.point_segment_distance(pts, smap.seg_a, smap.seg_b).min(-1)
-        np.testing.assert_allclose(smap.clearance(pts), np.where(outside | inside_poly, 0, ref),
-                                   atol=1e-12)
+        np.testing.assert_allclose(
+            smap.clearance(pts), np.where(outside | inside_poly, 0, ref), atol=1e-12
+        )
         q = pts + rng.uniform(-1, 1, pts.shape)
         ref = geometry.segment_segment_distance(pts, q, smap.seg_a, smap.seg_b).min(-1)
         np.testing.assert_allclose(smap.segment_clearance(pts, q), ref, atol=1e-12)
@@ -610,25 +677,31 @@ def test_transition_gaps_match_geometry_reference(make_env, env_id):
     hp = world.tape.positions
     p1 = _action_points(world, pos, actions)
     np.testing.assert_allclose(tr.positions, p1, atol=1e-12)
-    d, _ = geometry.moving_points_min_distance(hp[steps] - pos[:, None],
-                                               hp[steps + 1] - p1[:, None])
+    d, _ = geometry.moving_points_min_distance(
+        hp[steps] - pos[:, None], hp[steps + 1] - p1[:, None]
+    )
     gap = (d - world.scenario.human_radii - world.scenario.robot_radius).min(-1)
     np.testing.assert_allclose(tr.min_gap, gap, atol=1e-9)
     static_ok = world.scenario.static_map.segment_clearance(pos, p1) >= world.scenario.robot_radius
-    expect = np.where(~static_ok, OBSTACLE_COLLISION, np.where(gap < 0, HUMAN_COLLISION,
-                                                               NO_COLLISION))
+    expect = np.where(
+        ~static_ok, OBSTACLE_COLLISION, np.where(gap < 0, HUMAN_COLLISION, NO_COLLISION)
+    )
     np.testing.assert_array_equal(tr.collision, expect)
-    np.testing.assert_allclose(tr.goal_distance,
-                               np.linalg.norm(world.scenario.robot_goal - p1, axis=1), atol=1e-12)
+    np.testing.assert_allclose(
+        tr.goal_distance, np.linalg.norm(world.scenario.robot_goal - p1, axis=1), atol=1e-12
+    )
     assert (tr.collision == HUMAN_COLLISION).any() and (tr.collision == NO_COLLISION).any()
 
 
 # ------------------------------------------------------------------- the simulated crowd
-@pytest.mark.parametrize(("env_id", "options"), [
-    ("CrowdNav-v0", {"n_humans": 20}),
-    ("CrowdNav-Corridor-v0", {"n_humans": 20}),
-    ("CrowdNav-v0", {"n_humans": 12, "randomize_attributes": True}),
-])
+@pytest.mark.parametrize(
+    ("env_id", "options"),
+    [
+        ("CrowdNav-v0", {"n_humans": 20}),
+        ("CrowdNav-Corridor-v0", {"n_humans": 20}),
+        ("CrowdNav-v0", {"n_humans": 12, "randomize_attributes": True}),
+    ],
+)
 def test_crowd_stays_out_of_walls_and_does_not_pass_through_people(make_env, env_id, options):
     env = make_env(env_id, **options)
     for seed in range(3):
@@ -651,8 +724,9 @@ def test_crowd_stays_out_of_walls_and_does_not_pass_through_people(make_env, env
         assert v.max() > 0.5
         assert np.all(v <= 1.3 * s.human_speeds + 1e-6)
         # velocities are the frame displacements
-        np.testing.assert_allclose(tape.velocities[1:101] * env.unwrapped.config.dt,
-                                   np.diff(pos[:101], axis=0), atol=1e-9)
+        np.testing.assert_allclose(
+            tape.velocities[1:101] * env.unwrapped.config.dt, np.diff(pos[:101], axis=0), atol=1e-9
+        )
 
 
 def test_standing_groups_stay_put(make_env):
