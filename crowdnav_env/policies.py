@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 
 from crowdnav_env.config import CrowdNavConfig
-from crowdnav_env.world import PERSON_FEATURES
+from crowdnav_env.world import PERSON_FEATURES, action_lattice
 
 
 class GoalSeekingPolicy:
@@ -31,12 +31,8 @@ class GoalSeekingPolicy:
         self.config = config
         self.avoid_people = avoid_people
         self.margin = float(margin)
-        c = config
-        angles = 2 * np.pi * np.arange(c.n_headings) / c.n_headings
-        radii = np.asarray(c.speed_fractions) * c.robot_speed * c.dt
-        ring = radii[:, None, None] * np.stack([np.cos(angles), np.sin(angles)], -1)[None]
         #: Candidate offsets in the goal-aligned frame, in action order (last = stay).
-        self.lattice = np.concatenate([ring.reshape(-1, 2), np.zeros((1, 2))])
+        self.lattice = action_lattice(config)
 
     def predict(
         self,

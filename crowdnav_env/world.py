@@ -30,6 +30,19 @@ REWARD_TERMS = ("success", "collision", "discomfort", "progress")
 COSTMAP_CHANNELS = ("obstacles", "people", "people_vx", "people_vy", "goal")
 
 
+def action_lattice(config: CrowdNavConfig) -> np.ndarray:
+    """(n, 2) action end points relative to the robot in the goal-aligned frame (m).
+
+    Action ``i * n_headings + k`` is step length ``speed_fractions[i] * robot_speed * dt``
+    along heading ``2 pi k / n_headings``; the last action (0, 0) is "stay".
+    """
+    c = config
+    angles = 2 * np.pi * np.arange(c.n_headings) / c.n_headings
+    radii = np.asarray(c.speed_fractions) * c.robot_speed * c.dt
+    ring = radii[:, None, None] * np.stack([np.cos(angles), np.sin(angles)], -1)[None]
+    return np.concatenate([ring.reshape(-1, 2), np.zeros((1, 2))])
+
+
 class Transition(NamedTuple):
     """Outcome of moving each robot of a batch along one lattice action for one step."""
 
@@ -57,12 +70,9 @@ class CrowdWorld:
         self.config = config
         self.horizon = int(horizon)
         c = config
-        angles = 2 * np.pi * np.arange(c.n_headings) / c.n_headings
-        radii = np.asarray(c.speed_fractions) * c.robot_speed * c.dt
-        local = radii[:, None, None] * np.stack([np.cos(angles), np.sin(angles)], -1)[None]
-        #: (n, 2) lattice in the goal-aligned frame: speeds-major, then headings; last = stay.
-        self.lattice = np.concatenate([local.reshape(-1, 2), np.zeros((1, 2))])
-        self.max_step = float(radii.max())
+        #: (n, 2) lattice in the goal-aligned frame (see :func:`action_lattice`).
+        self.lattice = action_lattice(config)
+        self.max_step = float(np.linalg.norm(self.lattice, axis=1).max())
         ray_angles = 2 * np.pi * np.arange(c.n_rays) / max(c.n_rays, 1)
         self._ray_local = np.stack([np.cos(ray_angles), np.sin(ray_angles)], -1)
         smap = scenario.static_map
