@@ -20,6 +20,7 @@ from crowdnav_env.world import (
     COLLISION_NAMES,
     COSTMAP_CHANNELS,
     PERSON_FEATURES,
+    REWARD_TERMS,
     CrowdWorld,
 )
 
@@ -247,7 +248,6 @@ class CrowdNavEnv(gym.Env):
         self._t = 0
         self._disp = np.zeros(2)
         self._path = [self._pos.copy()]
-        self._goal_dist = float(np.linalg.norm(self.scenario.robot_goal - self._pos))
         self._min_gap = np.inf
         self._discomfort_steps = 0
         self._done = False
@@ -278,13 +278,11 @@ class CrowdNavEnv(gym.Env):
         t = self._t
         world.tape.ensure(t + 1)
         tr = world._transition(self._pos[None], np.array([a]), np.array([t]))
-        reward, terms = world.rewards(np.array([self._goal_dist]), tr)
         new_pos = tr.positions[0]
         self._disp = new_pos - self._pos
         self._pos = new_pos
         self._t += 1
         self._path.append(new_pos)
-        self._goal_dist = float(tr.goal_distance[0])
         gap = float(tr.min_gap[0])
         self._min_gap = min(self._min_gap, gap)
         self._discomfort_steps += gap < c.discomfort_dist
@@ -297,13 +295,13 @@ class CrowdNavEnv(gym.Env):
             "is_success": success,
             "collision": collision,
             "min_human_distance": gap,
-            "reward_terms": {k: float(v[0]) for k, v in terms.items()},
+            "reward_terms": dict(zip(REWARD_TERMS, tr.reward_terms[0].tolist(), strict=True)),
         }
         if terminated or self._t >= world.horizon:
             info["episode_metrics"] = self.episode_metrics(success, collision)
         if self.render_mode == "human":
             self.render()
-        return obs, float(reward[0]), terminated, False, info
+        return obs, float(tr.reward[0]), terminated, False, info
 
     def episode_metrics(self, success: bool, collision: str | None) -> dict[str, Any]:
         """Navigation metrics of the episode so far."""

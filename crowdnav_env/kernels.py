@@ -292,6 +292,26 @@ def observe(
     return out, masks
 
 
+@_inline
+def _reward_row(prev_dist, dist, code, success, gap, reward_params, terms_row):
+    # CrowdNav's exclusive terms (collision, else success, else discomfort) plus progress.
+    success_reward, collision_penalty, discomfort_dist, discomfort_scale, progress_coef = (
+        reward_params[0],
+        reward_params[1],
+        reward_params[2],
+        reward_params[3],
+        reward_params[4],
+    )
+    if code != 0:
+        terms_row[1] = collision_penalty
+    elif success:
+        terms_row[0] = success_reward
+    elif gap < discomfort_dist:
+        terms_row[2] = (gap - discomfort_dist) * discomfort_scale
+    terms_row[3] = progress_coef * (prev_dist - dist)
+    return terms_row[0] + terms_row[1] + terms_row[2] + terms_row[3]
+
+
 @_jit
 def transition(
     positions,
@@ -304,20 +324,25 @@ def transition(
     robot_r,
     seg_a,
     seg_b,
+    reward_params,
 ):
-    """Move along lattice actions for one step; continuous collision checks.
+    """Move along lattice actions for one step; continuous collision checks; rewards.
 
     Returns end points (B, 2), collision codes (B,) int8 (0 none, 1 human, 2 obstacle),
-    the smallest surface gap to a person during the step (B,) and the final goal distance.
+    the smallest surface gap to a person during the step (B,), success (B,), the final goal
+    distance (B,), the reward (B,) and its terms (B, 4) (see :func:`rewards`).
     """
     b, n_h = positions.shape[0], human_r.shape[0]
     p1 = np.empty((b, 2))
     code = np.zeros(b, dtype=np.int8)
     gap = np.full(b, np.inf)
     dist = np.empty(b)
+    success = np.empty(b, dtype=np.bool_)
+    reward = np.empty(b)
+    terms = np.zeros((b, 4))
     for i in range(b):
         px, py = positions[i, 0], positions[i, 1]
-        c, s, _ = _goal_frame(px, py, goal[0], goal[1])
+        c, s, prev_dist = _goal_frame(px, py, goal[0], goal[1])
         a = actions[i]
         qx = px + lattice[a, 0] * c - lattice[a, 1] * s
         qy = py + lattice[a, 0] * s + lattice[a, 1] * c
@@ -339,7 +364,11 @@ def transition(
             code[i] = 2
         dx, dy = goal[0] - qx, goal[1] - qy
         dist[i] = math.sqrt(dx * dx + dy * dy)
-    return p1, code, gap, dist
+        success[i] = dist[i] < robot_r and code[i] == 0
+        reward[i] = _reward_row(
+            prev_dist, dist[i], code[i], success[i], gap[i], reward_params, terms[i]
+        )
+    return p1, code, gap, success, dist, reward, terms
 
 
 # ------------------------------------------------------------------------------- crowd
@@ -454,33 +483,17 @@ def crowd_update(
 
 
 @_jit
-def rewards(
-    prev_dist,
-    dist,
-    code,
-    success,
-    gap,
-    success_reward,
-    collision_penalty,
-    discomfort_dist,
-    discomfort_factor,
-    dt,
-    progress_coef,
-):
+def rewards(prev_dist, dist, code, success, gap, reward_params):
     """CrowdNav's exclusive terms plus progress shaping: total (B,), terms (B, 4) in the
-    order success, collision, discomfort, progress."""
+    order success, collision, discomfort, progress. ``reward_params``: success reward,
+    collision penalty, discomfort distance, discomfort factor * dt, progress coefficient."""
     b = dist.shape[0]
     total = np.empty(b)
     terms = np.zeros((b, 4))
     for i in range(b):
-        if code[i] != 0:
-            terms[i, 1] = collision_penalty
-        elif success[i]:
-            terms[i, 0] = success_reward
-        elif gap[i] < discomfort_dist:
-            terms[i, 2] = (gap[i] - discomfort_dist) * discomfort_factor * dt
-        terms[i, 3] = progress_coef * (prev_dist[i] - dist[i])
-        total[i] = terms[i, 0] + terms[i, 1] + terms[i, 2] + terms[i, 3]
+        total[i] = _reward_row(
+            prev_dist[i], dist[i], code[i], success[i], gap[i], reward_params, terms[i]
+        )
     return total, terms
 
 

@@ -51,6 +51,13 @@ class Transition(NamedTuple):
     min_gap: np.ndarray  # (B,) smallest surface gap to a person during the step, m
     success: np.ndarray  # (B,) reached the goal without collision
     goal_distance: np.ndarray  # (B,) distance to the goal at the end, m
+    reward: np.ndarray | None = None  # (B,) the env's reward for the step
+    reward_terms: np.ndarray | None = None  # (B, 4) its terms, in REWARD_TERMS order
+
+
+def reward_terms(terms: np.ndarray) -> dict[str, np.ndarray]:
+    """Name the columns of a (B, 4) reward-terms array (:data:`REWARD_TERMS`)."""
+    return dict(zip(REWARD_TERMS, terms.T, strict=True))
 
 
 class CrowdWorld:
@@ -78,6 +85,15 @@ class CrowdWorld:
         smap = scenario.static_map
         self._seg_a, self._seg_b = smap.seg_a, smap.seg_b
         self._goal = np.asarray(scenario.robot_goal)
+        self._reward_params = np.array(
+            [
+                c.success_reward,
+                c.collision_penalty,
+                c.discomfort_dist,
+                c.discomfort_penalty_factor * c.dt,
+                c.progress_coef,
+            ]
+        )
         self._robot_r = float(scenario.robot_radius)
         self._human_r = np.asarray(scenario.human_radii)
         #: Length of the flat observation.
@@ -133,20 +149,21 @@ class CrowdWorld:
         self, positions: np.ndarray, actions: np.ndarray, steps: np.ndarray
     ) -> Transition:
         """:meth:`transition` on validated arrays (tape already extended)."""
-        p1, code, gap, dist = kernels.transition(
-            positions,
-            actions,
-            steps,
-            self._goal,
-            self.lattice,
-            self.tape._pos,
-            self._human_r,
-            self._robot_r,
-            self._seg_a,
-            self._seg_b,
+        return Transition(
+            *kernels.transition(
+                positions,
+                actions,
+                steps,
+                self._goal,
+                self.lattice,
+                self.tape._pos,
+                self._human_r,
+                self._robot_r,
+                self._seg_a,
+                self._seg_b,
+                self._reward_params,
+            )
         )
-        success = (dist < self._robot_r) & (code == NO_COLLISION)
-        return Transition(p1, code, gap, success, dist)
 
     def _steps(self, steps: np.ndarray, n: int, ahead: int = 0) -> np.ndarray:
         steps = np.asarray(steps, dtype=np.int64)
@@ -161,22 +178,18 @@ class CrowdWorld:
     def rewards(
         self, prev_goal_distance: np.ndarray, tr: Transition
     ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-        """CrowdNav's reward plus progress shaping: (total (B,), named terms)."""
-        c = self.config
+        """CrowdNav's reward plus progress shaping from ``prev_goal_distance`` (B,) to the end
+        of ``tr``: (total (B,), named terms). :meth:`transition` already returns both for
+        progress measured from its start positions (``tr.reward``, ``tr.reward_terms``)."""
         total, terms = kernels.rewards(
             np.asarray(prev_goal_distance, dtype=np.float64),
             tr.goal_distance,
             tr.collision,
             tr.success,
             tr.min_gap,
-            c.success_reward,
-            c.collision_penalty,
-            c.discomfort_dist,
-            c.discomfort_penalty_factor,
-            c.dt,
-            c.progress_coef,
+            self._reward_params,
         )
-        return total, dict(zip(REWARD_TERMS, terms.T, strict=True))
+        return total, reward_terms(terms)
 
     # ---------------------------------------------------------------------- observations
     def observe(

@@ -740,3 +740,21 @@ def test_standing_groups_stay_put(make_env):
     assert drift.max() < 0.2
     walked = np.linalg.norm(tape.positions[:, ~standing] - s.human_starts[~standing], axis=-1)
     assert walked.max() > 2.0
+
+
+def test_transition_rewards_equal_rewards_from_start_distance(make_env):
+    """The fused reward of transition() is world.rewards() with progress from the start."""
+    env = make_env("CrowdNav-v0", n_humans=8)
+    env.reset(seed=3)
+    world = env.unwrapped.world
+    rng = np.random.default_rng(0)
+    pos = rng.uniform(-5, 5, size=(500, 2))
+    actions = rng.integers(0, env.action_space.n, size=500)
+    steps = rng.integers(0, 40, size=500)
+    tr = world.transition(pos, actions, steps)
+    start = np.linalg.norm(env.unwrapped.scenario.robot_goal - pos, axis=1)
+    total, terms = world.rewards(start, tr)
+    np.testing.assert_allclose(tr.reward, total, atol=1e-12)
+    for k, name in enumerate(("success", "collision", "discomfort", "progress")):
+        np.testing.assert_allclose(tr.reward_terms[:, k], terms[name], atol=1e-12)
+    assert (tr.collision > 0).any() and (terms["discomfort"] < 0).any()
