@@ -234,7 +234,12 @@ class CrowdNavEnv(gym.Env):
             raise ValueError(f"unknown reset option(s) {unknown}; valid: {list(RESET_OPTIONS)}")
         c = self.config
         if options.get("scenario_seed") is not None:
-            scenario_seed = int(options["scenario_seed"])
+            scenario_seed = options["scenario_seed"]
+            if isinstance(scenario_seed, bool) or not isinstance(scenario_seed, int | np.integer):
+                raise ValueError(f"scenario_seed must be an int, got {scenario_seed!r}")
+            if scenario_seed < 0:
+                raise ValueError(f"scenario_seed must be >= 0, got {scenario_seed}")
+            scenario_seed = int(scenario_seed)
         else:
             split = SPLITS[c.seed_split]
             scenario_seed = int(self.np_random.integers(split.start, split.stop))

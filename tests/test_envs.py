@@ -474,3 +474,10 @@ def test_dict_observation_mode(make_env):
         fobs, *_ = flat.step(16)
         if term or trunc:
             break
+
+
+@pytest.mark.parametrize("bad", [-1, 1.5, "7", True])
+def test_invalid_scenario_seed_raises_value_error(make_env, bad):
+    env = make_env("CrowdNav-v0")
+    with pytest.raises(ValueError, match="scenario_seed"):
+        env.reset(options={"scenario_seed": bad})
