@@ -1,0 +1,72 @@
+"""Why the hot paths are compiled: numba kernels vs the pure-numpy reference, in one run.
+
+Times ``CrowdWorld.observe`` and ``CrowdWorld.transition`` against
+:mod:`crowdnav_env.reference` (the same computations as numpy array expressions) for a batch
+of one (what ``env.step()`` needs) and a batch of 10,000 (Monte-Carlo rollouts), in the
+room (furniture: 40 static segments) and the open crossing (4 segments), and prints ratios.
+
+    python benchmarks/kernels_vs_numpy.py
+"""
+
+from __future__ import annotations
+
+import platform
+import time
+from collections.abc import Callable
+from functools import partial
+
+import gymnasium as gym
+import numpy as np
+
+import crowdnav_env  # noqa: F401  (registers the ids)
+from crowdnav_env import reference
+
+
+def per_call(fn: Callable[[], object], min_time: float = 0.5) -> float:
+    """Mean seconds per call of ``fn`` over at least ``min_time`` seconds."""
+    fn()
+    n, start = 0, time.perf_counter()
+    while (elapsed := time.perf_counter() - start) < min_time:
+        fn()
+        n += 1
+    return elapsed / n
+
+
+def main() -> None:
+    print(f"machine: {platform.machine()}, python {platform.python_version()}")
+    print(
+        f"{'scenario':<16} {'batch':>6} {'function':<11} {'kernel us':>10} {'numpy us':>10}"
+        f" {'ratio':>7}"
+    )
+    for scenario in ("room", "circle_crossing"):
+        env = gym.make("CrowdNav-v0", scenario=scenario, n_humans=5)
+        env.reset(seed=0)
+        world = env.unwrapped.world
+        world.tape.ensure(101)
+        rng = np.random.default_rng(0)
+        x0, y0, x1, y1 = env.unwrapped.scenario.bounds
+        for batch in (1, 10_000):
+            pos = rng.uniform([x0, y0], [x1, y1], size=(batch, 2))
+            disp = rng.normal(0, 0.1, size=(batch, 2))
+            steps = rng.integers(0, 100, size=batch)
+            actions = rng.integers(0, env.action_space.n, size=batch)
+            pairs = {
+                "observe": (
+                    partial(world._observe, pos, disp, steps),
+                    partial(reference.observe, world, pos, disp, steps),
+                ),
+                "transition": (
+                    partial(world._transition, pos, actions, steps),
+                    partial(reference.transition, world, pos, actions, steps),
+                ),
+            }
+            for name, (kern, ref) in pairs.items():
+                k, r = per_call(kern), per_call(ref)
+                print(
+                    f"{scenario:<16} {batch:>6} {name:<11} {1e6 * k:>10.1f} {1e6 * r:>10.1f}"
+                    f" {r / k:>6.1f}x"
+                )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,100 @@
+"""Pure-numpy reference versions of the compiled kernels (:mod:`crowdnav_env.kernels`).
+
+Written with the array functions of :mod:`crowdnav_env.geometry` and no loops, they are
+what the tests check the kernels against and what ``benchmarks/kernels_vs_numpy.py`` times
+them against (the measured reason the hot paths are compiled).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from crowdnav_env import geometry, kernels
+from crowdnav_env.world import PERSON_FEATURES, CrowdWorld, Transition
+
+
+def goal_frame(world: CrowdWorld, positions: np.ndarray) -> tuple[np.ndarray, ...]:
+    g = world._goal - positions
+    dist = np.sqrt(g[:, 0] ** 2 + g[:, 1] ** 2)
+    far = dist > 1e-9
+    safe = np.where(far, dist, 1.0)
+    return np.where(far, g[:, 0] / safe, 1.0), np.where(far, g[:, 1] / safe, 0.0), dist
+
+
+def swept_clear(world: CrowdWorld, p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
+    """Whether the robot disc swept from ``p0`` (B, 2) to ``p1`` (B, M, 2) stays clear."""
+    q0 = np.broadcast_to(p0[:, None, :], p1.shape)
+    d = geometry.segment_segment_distance(q0, p1, world._seg_a, world._seg_b)
+    return d.min(-1) >= world._robot_r
+
+
+def action_masks(world: CrowdWorld, positions: np.ndarray) -> np.ndarray:
+    cos, sin, _ = goal_frame(world, positions)
+    cand = positions[:, None, :] + geometry.rotate(world.lattice[None], cos[:, None], sin[:, None])
+    return swept_clear(world, positions, cand)
+
+
+def observe(
+    world: CrowdWorld, positions: np.ndarray, disp: np.ndarray, steps: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """:meth:`CrowdWorld.observe` in numpy."""
+    c = world.config
+    b, k = len(positions), c.k_nearest
+    cos, sin, dist = goal_frame(world, positions)
+    out = np.zeros((b, world.obs_dim), dtype=np.float32)
+    out[:, 0] = np.minimum(dist, kernels.OBS_MAX_DISTANCE)
+    out[:, 1] = disp[:, 0] * cos + disp[:, 1] * sin
+    out[:, 2] = -disp[:, 0] * sin + disp[:, 1] * cos
+    out[:, 3] = np.clip(1.0 - steps / world.horizon, 0.0, 1.0)
+    if k and world.scenario.n_humans:
+        rel = world.tape._pos[steps] - positions[:, None, :]
+        vel = world.tape._vel[steps]
+        d = np.sqrt(rel[..., 0] ** 2 + rel[..., 1] ** 2)
+        visible = d <= c.sensor_range
+        order = np.argsort(np.where(visible, d, np.inf), axis=1, kind="stable")[:, :k]
+        rows = np.arange(b)[:, None]
+        m = order.shape[1]
+        rx, ry = rel[rows, order, 0], rel[rows, order, 1]
+        vx, vy = vel[rows, order, 0], vel[rows, order, 1]
+        cs, sn = cos[:, None], sin[:, None]
+        lim_d, lim_v = kernels.OBS_MAX_DISTANCE, kernels.OBS_MAX_SPEED
+        slots = np.zeros((b, k, PERSON_FEATURES))
+        slots[:, :m, 0] = np.clip(rx * cs + ry * sn, -lim_d, lim_d)
+        slots[:, :m, 1] = np.clip(-rx * sn + ry * cs, -lim_d, lim_d)
+        slots[:, :m, 2] = np.clip(vx * cs + vy * sn, -lim_v, lim_v)
+        slots[:, :m, 3] = np.clip(-vx * sn + vy * cs, -lim_v, lim_v)
+        gap = d[rows, order] - world._human_r[order] - world._robot_r
+        slots[:, :m, 4] = np.clip(gap, -lim_d, lim_d)
+        slots[:, :m, 5] = 1.0
+        slots[:, :m] *= visible[rows, order][..., None]
+        out[:, 4 : 4 + k * PERSON_FEATURES] = slots.reshape(b, -1)
+    col = 4 + k * PERSON_FEATURES
+    if c.n_rays:
+        dirs = geometry.rotate(world._ray_local[None], cos[:, None], sin[:, None])
+        out[:, col : col + c.n_rays] = geometry.ray_segment_distance(
+            positions, dirs, world._seg_a, world._seg_b, c.ray_range
+        )
+    masks = action_masks(world, positions)
+    out[:, col + c.n_rays :] = masks
+    return out, masks
+
+
+def transition(
+    world: CrowdWorld, positions: np.ndarray, actions: np.ndarray, steps: np.ndarray
+) -> Transition:
+    """:meth:`CrowdWorld.transition` (without rewards) in numpy."""
+    cos, sin, _ = goal_frame(world, positions)
+    p1 = positions + geometry.rotate(world.lattice[actions], cos, sin)
+    code = np.zeros(len(positions), dtype=np.int8)
+    gap = np.full(len(positions), np.inf)
+    if world.scenario.n_humans:
+        h0, h1 = world.tape._pos[steps], world.tape._pos[steps + 1]
+        dmin, _ = geometry.moving_points_min_distance(
+            h0 - positions[:, None, :], h1 - p1[:, None, :]
+        )
+        gap = (dmin - world._human_r - world._robot_r).min(-1)
+        code[gap < 0] = 1
+    code[~swept_clear(world, positions, p1[:, None, :])[:, 0]] = 2
+    g = world._goal - p1
+    dist = np.sqrt(g[:, 0] ** 2 + g[:, 1] ** 2)
+    return Transition(p1, code, gap, (dist < world._robot_r) & (code == 0), dist)

@@ -1,0 +1,50 @@
+"""The compiled kernels agree with the pure-numpy reference (crowdnav_env.reference)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from crowdnav_env import reference
+
+
+def _batch(env, n, seed):
+    rng = np.random.default_rng(seed)
+    x0, y0, x1, y1 = env.unwrapped.scenario.bounds
+    pos = rng.uniform([x0, y0], [x1, y1], size=(n, 2))
+    disp = rng.normal(0.0, 0.15, size=(n, 2))
+    steps = rng.integers(0, 60, size=n)
+    actions = rng.integers(0, env.action_space.n, size=n)
+    return pos, disp, steps, actions
+
+
+@pytest.mark.parametrize(
+    ("scenario", "options"),
+    [
+        ("room", {"n_humans": 8}),
+        ("room", {"n_humans": 3, "k_nearest": 6, "sensor_range": 3.0}),
+        ("circle_crossing", {"n_humans": 12, "k_nearest": 4}),
+        ("corridor", {"n_humans": 10, "n_rays": 7, "ray_range": 2.5}),
+        ("square_crossing", {"n_humans": 0}),
+    ],
+)
+def test_observe_and_transition_match_the_numpy_reference(make_env, scenario, options):
+    env = make_env("CrowdNav-v0", scenario=scenario, **options)
+    env.reset(seed=11)
+    world = env.unwrapped.world
+    pos, disp, steps, actions = _batch(env, 2000, seed=5)
+    world.tape.ensure(61)
+
+    obs, masks = world.observe(pos, disp, steps)
+    ref_obs, ref_masks = reference.observe(world, pos, disp, steps)
+    np.testing.assert_array_equal(masks, ref_masks)
+    np.testing.assert_allclose(obs, ref_obs, atol=1e-5, rtol=1e-6)
+    assert 0.0 < masks.mean() <= 1.0
+
+    tr = world.transition(pos, actions, steps)
+    ref = reference.transition(world, pos, actions, steps)
+    np.testing.assert_allclose(tr.positions, ref.positions, atol=1e-12)
+    np.testing.assert_array_equal(tr.collision, ref.collision)
+    np.testing.assert_allclose(tr.min_gap, ref.min_gap, atol=1e-9)
+    np.testing.assert_array_equal(tr.success, ref.success)
+    np.testing.assert_allclose(tr.goal_distance, ref.goal_distance, atol=1e-12)
