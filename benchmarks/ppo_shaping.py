@@ -25,8 +25,11 @@ import crowdnav_env
 ENV_ID = "CrowdNav-CircleCrossing-v0"
 
 
-def evaluate(model: MaskablePPO | None, n: int = 100, seed: int = 0) -> dict[str, float]:
-    """Outcome rates over the first ``n`` test scenarios (``model=None``: random masked)."""
+def evaluate(model: MaskablePPO | int | None, n: int = 100, seed: int = 0) -> dict[str, float]:
+    """Outcome rates over the first ``n`` test scenarios.
+
+    ``model``: a trained model, an int (that action every step) or None (random masked).
+    """
     env = gym.make(ENV_ID)
     rng = np.random.default_rng(seed)
     counts = {"success": 0, "collision": 0, "timeout": 0}
@@ -36,6 +39,8 @@ def evaluate(model: MaskablePPO | None, n: int = 100, seed: int = 0) -> dict[str
             mask = env.unwrapped.action_masks()
             if model is None:
                 action = rng.choice(np.flatnonzero(mask))
+            elif isinstance(model, int):
+                action = model
             else:
                 action, _ = model.predict(obs, action_masks=mask, deterministic=True)
             obs, _, terminated, truncated, info = env.step(int(action))
@@ -49,21 +54,23 @@ def evaluate(model: MaskablePPO | None, n: int = 100, seed: int = 0) -> dict[str
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--coefs", type=float, nargs="+", default=[0.0, 0.1, 0.25])
+    parser.add_argument("--coefs", type=float, nargs="*", default=[0.0, 0.1, 0.25])
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--steps", type=int, default=150_000, help="env steps per run")
     args = parser.parse_args()
     torch.set_num_threads(1)
 
-    random = evaluate(None)
     print(
-        f"{'policy':<22} {'coef':>5} {'seed':>4} {'wall s':>7} {'success':>8} "
+        f"{'policy':<24} {'coef':>5} {'seed':>4} {'wall s':>7} {'success':>8} "
         f"{'collision':>9} {'timeout':>8}"
     )
-    print(
-        f"{'random masked':<22} {'-':>5} {'-':>4} {'-':>7} {random['success']:>8.2f} "
-        f"{random['collision']:>9.2f} {random['timeout']:>8.2f}"
-    )
+    baselines = {"random masked": None, "always straight (16)": 16, "always 45 deg left (18)": 18}
+    for name, policy in baselines.items():
+        r = evaluate(policy)
+        print(
+            f"{name:<24} {'-':>5} {'-':>4} {'-':>7} {r['success']:>8.2f} "
+            f"{r['collision']:>9.2f} {r['timeout']:>8.2f}"
+        )
     for coef in args.coefs:
         rates = []
         for seed in args.seeds:
@@ -83,7 +90,7 @@ def main() -> None:
             r = evaluate(model)
             rates.append(r["success"])
             print(
-                f"{'MaskablePPO':<22} {coef:>5.2f} {seed:>4} {wall:>7.0f} {r['success']:>8.2f} "
+                f"{'MaskablePPO':<24} {coef:>5.2f} {seed:>4} {wall:>7.0f} {r['success']:>8.2f} "
                 f"{r['collision']:>9.2f} {r['timeout']:>8.2f}",
                 flush=True,
             )
