@@ -1,0 +1,328 @@
+"""Cost features of the RRT* expert (METHOD.md), shared by the expert, metrics and SeqGAIL.
+
+For a point p (and a time t, at which people are placed):
+
+- f1(p) = ||p - goal|| / ``goal_scale``: distance to the goal, scaled by 10 m (the room's
+  side) so that all three features live on comparable [0, ~1] scales; the thesis uses the
+  raw distance, which would let the goal term dwarf the others under the shipped weights.
+- f2(p) = min(prod_h (g_h(p) + 1) - 1, 1): the thesis's combination of an asymmetric
+  Gaussian around each person h, as in the original authors' navigation-features code: in
+  the person's frame (x' along its heading, y' to its left)
+  g = exp(-(x'^2 / (2 sx^2) + y'^2 / (2 sy^2))), sx = 1.2 m in front (x' >= 0) and 0.8 m
+  behind, sy = 0.8 m; the product is clipped to 1 as in their first version.
+- f3(p) = a1 / (gamma * (d + a2)), a1 = 2, a2 = 0.2, gamma = 10, with d the distance from
+  the robot's edge to the nearest static segment (obstacle edge or arena side), floored at 0:
+  1 at contact, 0.09 at 2 m.
+
+The point cost is c(p) = w . f(p) (w >= 0, sum 1) and a path's feature counts
+F(P) = sum_i (f(p_i) + f(p_{i+1})) / 2 * ||p_{i+1} - p_i|| (trapezoidal, each segment
+sub-sampled every ``resolution`` m), so that its cost is C(P) = w . F(P).
+
+People are placed either by constant-velocity prediction from a :class:`CrowdSnapshot`
+(what a robot observes now: the planner's view) or at their actual positions from a crowd
+tape (:func:`path_feature_counts_on_tape`: evaluation of executed paths).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import gymnasium as gym
+import numba
+import numpy as np
+
+from crowdnav_env.scenarios import Scenario
+from crowdnav_env.tape import CrowdTape
+
+FEATURE_NAMES = ("goal", "people", "obstacles")
+#: The "pre-trained" weights: the authors' RRT*-IRL weights (goal 0.26, obstacle 0.29,
+#: person front 0.28 / back 0.07 / right 0.10) folded into this module's three features.
+DEFAULT_WEIGHTS = np.array([0.26, 0.45, 0.29])
+
+
+@dataclass(frozen=True)
+class FeatureParams:
+    """Constants of the features (see the module docstring).
+
+    :param goal_scale: distance that f1 divides by, m.
+    :param front_sigma: sx in front of a person, m. :param back_sigma: sx behind, m.
+    :param side_sigma: sy, m. :param people_clip: upper bound of f2.
+    :param a1: :param a2: (m) :param gamma: f3's constants.
+    """
+
+    goal_scale: float = 10.0
+    front_sigma: float = 1.2
+    back_sigma: float = 0.8
+    side_sigma: float = 0.8
+    people_clip: float = 1.0
+    a1: float = 2.0
+    a2: float = 0.2
+    gamma: float = 10.0
+
+    def as_array(self) -> np.ndarray:
+        return np.array(
+            [
+                self.goal_scale,
+                self.front_sigma,
+                self.back_sigma,
+                self.side_sigma,
+                self.people_clip,
+                self.a1,
+                self.a2,
+                self.gamma,
+            ]
+        )
+
+
+def check_weights(weights: np.ndarray) -> np.ndarray:
+    """Validate cost weights: three non-negative numbers summing to 1."""
+    w = np.asarray(weights, dtype=np.float64)
+    if w.shape != (3,) or not np.all(np.isfinite(w)) or np.any(w < 0):
+        raise ValueError(
+            f"weights must be 3 non-negative numbers (goal, people, obstacles), got {weights!r}"
+        )
+    if not math.isclose(float(w.sum()), 1.0, abs_tol=1e-6):
+        raise ValueError(f"weights must sum to 1, got {w.tolist()} (sum {w.sum():.6g})")
+    return w
+
+
+@dataclass(frozen=True)
+class CrowdSnapshot:
+    """What the robot observes at one instant: the static map, its goal, and the visible
+    people's positions, velocities and headings. Planning predicts people from it at
+    constant velocity; it never reads the crowd's future.
+    """
+
+    goal: np.ndarray  # (2,)
+    robot_radius: float
+    robot_speed: float
+    seg_a: np.ndarray  # (S, 2) static segments (obstacle edges and arena sides)
+    seg_b: np.ndarray
+    bounds: np.ndarray  # (4,)
+    people_pos: np.ndarray  # (H, 2)
+    people_vel: np.ndarray  # (H, 2)
+    people_heading: np.ndarray  # (H,) rad
+    people_radius: np.ndarray  # (H,)
+
+    @classmethod
+    def observe(
+        cls,
+        scenario: Scenario,
+        tape: CrowdTape,
+        step: int,
+        robot_position: np.ndarray,
+        sensor_range: float = math.inf,
+    ) -> CrowdSnapshot:
+        """The snapshot a robot at ``robot_position`` sees at frame ``step``: only the
+        current frame of the tape (people within ``sensor_range``) is read."""
+        pos, vel, head = tape.frames(np.array([step]))
+        pos, vel, head = pos[0], vel[0], head[0]
+        seen = np.linalg.norm(pos - robot_position, axis=1) <= sensor_range
+        smap = scenario.static_map
+        return cls(
+            goal=np.asarray(scenario.robot_goal, dtype=np.float64),
+            robot_radius=float(scenario.robot_radius),
+            robot_speed=float(scenario.robot_speed),
+            seg_a=smap.seg_a,
+            seg_b=smap.seg_b,
+            bounds=smap.bounds,
+            people_pos=np.ascontiguousarray(pos[seen]),
+            people_vel=np.ascontiguousarray(vel[seen]),
+            people_heading=np.ascontiguousarray(head[seen]),
+            people_radius=np.ascontiguousarray(np.asarray(scenario.human_radii)[seen]),
+        )
+
+    @classmethod
+    def from_env(cls, env: gym.Env) -> CrowdSnapshot:
+        """The snapshot of a (wrapped) CrowdNav env's robot now."""
+        u = env.unwrapped
+        return cls.observe(
+            u.scenario, u.world.tape, u.step_count, u.robot_position, u.config.sensor_range
+        )
+
+    def predicted_people(self, t: float) -> np.ndarray:
+        """People positions (H, 2) predicted at constant velocity ``t`` seconds ahead."""
+        return self.people_pos + t * self.people_vel
+
+
+# ---------------------------------------------------------------------------- kernels
+_jit = numba.njit(cache=True, nogil=True)
+_inline = numba.njit(cache=True, nogil=True, inline="always")
+
+
+@_inline
+def _people_cost(px, py, hx, hy, hc, hs, params):
+    # f2 at (px, py) with people at (hx, hy) (arrays) heading (hc, hs) = (cos, sin).
+    front, back, side, clip = params[1], params[2], params[3], params[4]
+    prod = 1.0
+    for h in range(hx.shape[0]):
+        dx, dy = px - hx[h], py - hy[h]
+        xl = dx * hc[h] + dy * hs[h]
+        yl = -dx * hs[h] + dy * hc[h]
+        sx = front if xl >= 0.0 else back
+        prod *= 1.0 + math.exp(-(xl * xl / (2.0 * sx * sx) + yl * yl / (2.0 * side * side)))
+    return min(prod - 1.0, clip)
+
+
+@_inline
+def _obstacle_cost(px, py, seg_a, seg_b, robot_r, params):
+    best = np.inf
+    for s in range(seg_a.shape[0]):
+        ax, ay = seg_a[s, 0], seg_a[s, 1]
+        ex, ey = seg_b[s, 0] - ax, seg_b[s, 1] - ay
+        den = ex * ex + ey * ey
+        u = ((px - ax) * ex + (py - ay) * ey) / den if den > 0.0 else 0.0
+        u = min(max(u, 0.0), 1.0)
+        dx, dy = px - (ax + u * ex), py - (ay + u * ey)
+        best = min(best, math.sqrt(dx * dx + dy * dy))
+    d = max(best - robot_r, 0.0)
+    return params[5] / (params[7] * (d + params[6]))
+
+
+@_jit
+def features_predicted(points, times, goal, ppos, pvel, pcos, psin, seg_a, seg_b, robot_r, params):
+    """(N, 3) features at points (N, 2), people at constant velocity ``times`` (N,) ahead."""
+    n, h = points.shape[0], ppos.shape[0]
+    out = np.empty((n, 3))
+    hx, hy = np.empty(h), np.empty(h)
+    for i in range(n):
+        px, py, t = points[i, 0], points[i, 1], times[i]
+        for k in range(h):
+            hx[k] = ppos[k, 0] + t * pvel[k, 0]
+            hy[k] = ppos[k, 1] + t * pvel[k, 1]
+        out[i, 0] = math.hypot(px - goal[0], py - goal[1]) / params[0]
+        out[i, 1] = _people_cost(px, py, hx, hy, pcos, psin, params)
+        out[i, 2] = _obstacle_cost(px, py, seg_a, seg_b, robot_r, params)
+    return out
+
+
+@_jit
+def features_placed(points, hpos, hcos, hsin, goal, seg_a, seg_b, robot_r, params):
+    """(N, 3) features at points (N, 2) with people placed at ``hpos`` (N, H, 2)."""
+    n = points.shape[0]
+    out = np.empty((n, 3))
+    for i in range(n):
+        px, py = points[i, 0], points[i, 1]
+        out[i, 0] = math.hypot(px - goal[0], py - goal[1]) / params[0]
+        out[i, 1] = _people_cost(px, py, hpos[i, :, 0], hpos[i, :, 1], hcos[i], hsin[i], params)
+        out[i, 2] = _obstacle_cost(px, py, seg_a, seg_b, robot_r, params)
+    return out
+
+
+# ----------------------------------------------------------------------------- public
+def point_features(
+    snapshot: CrowdSnapshot,
+    points: np.ndarray,
+    times: np.ndarray | float = 0.0,
+    params: FeatureParams | None = None,
+) -> np.ndarray:
+    """Features (N, 3) of points (N, 2), people predicted ``times`` (N,) s ahead."""
+    pts = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 2)
+    t = np.ascontiguousarray(np.broadcast_to(np.asarray(times, dtype=np.float64), len(pts)))
+    heading = snapshot.people_heading
+    return features_predicted(
+        pts,
+        t,
+        snapshot.goal,
+        snapshot.people_pos,
+        snapshot.people_vel,
+        np.cos(heading),
+        np.sin(heading),
+        snapshot.seg_a,
+        snapshot.seg_b,
+        snapshot.robot_radius,
+        (params or FeatureParams()).as_array(),
+    )
+
+
+def point_costs(
+    snapshot: CrowdSnapshot,
+    points: np.ndarray,
+    times: np.ndarray | float = 0.0,
+    weights: np.ndarray = DEFAULT_WEIGHTS,
+    params: FeatureParams | None = None,
+) -> np.ndarray:
+    """c(p) = w . f(p) for points (N, 2): (N,)."""
+    return point_features(snapshot, points, times, params) @ check_weights(weights)
+
+
+def subsample_path(
+    path: np.ndarray, times: np.ndarray, resolution: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Insert points so that no segment is longer than ``resolution``: (points, times)."""
+    path = np.asarray(path, dtype=np.float64)
+    times = np.asarray(times, dtype=np.float64)
+    if len(path) < 2:
+        return path.reshape(-1, 2), times.reshape(-1)
+    seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    pieces = np.maximum(np.ceil(seg / resolution).astype(np.int64), 1)
+    idx = np.repeat(np.arange(len(seg)), pieces)
+    start = np.repeat(np.cumsum(pieces) - pieces, pieces)
+    frac = (np.arange(pieces.sum()) - start) / pieces[idx]
+    pts = path[idx] + frac[:, None] * (path[idx + 1] - path[idx])
+    tt = times[idx] + frac * (times[idx + 1] - times[idx])
+    return np.concatenate([pts, path[-1:]]), np.concatenate([tt, times[-1:]])
+
+
+def trapezoid_counts(points: np.ndarray, features: np.ndarray) -> np.ndarray:
+    """sum_i (f_i + f_{i+1}) / 2 * ||p_{i+1} - p_i|| for points (T, 2), features (T, 3)."""
+    if len(points) < 2:
+        return np.zeros(features.shape[1])
+    ds = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    return ((features[1:] + features[:-1]) / 2 * ds[:, None]).sum(axis=0)
+
+
+def path_feature_counts(
+    snapshot: CrowdSnapshot,
+    path: np.ndarray,
+    times: np.ndarray | None = None,
+    resolution: float = 0.1,
+    params: FeatureParams | None = None,
+) -> np.ndarray:
+    """Feature counts F(P) (3,) of a path (T, 2) with people predicted from ``snapshot``.
+
+    :param times: arrival time (s after the snapshot) of each path point; default: arc
+        length / the robot's preferred speed (the planner's assumption).
+    """
+    path = np.asarray(path, dtype=np.float64)
+    if times is None:
+        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+        times = arc / snapshot.robot_speed
+    pts, tt = subsample_path(path, times, resolution)
+    return trapezoid_counts(pts, point_features(snapshot, pts, tt, params))
+
+
+def path_feature_counts_on_tape(
+    scenario: Scenario,
+    tape: CrowdTape,
+    path: np.ndarray,
+    start_step: int = 0,
+    resolution: float = 0.1,
+    params: FeatureParams | None = None,
+) -> np.ndarray:
+    """Feature counts F(P) (3,) of an executed path (T, 2), point k at frame
+    ``start_step + k``, with people at their actual (tape) positions, linearly interpolated
+    between frames."""
+    path = np.asarray(path, dtype=np.float64)
+    frames = start_step + np.arange(len(path), dtype=np.float64)
+    pts, ff = subsample_path(path, frames, resolution)
+    tape.ensure(int(np.ceil(ff.max(initial=0))))
+    lo = np.floor(ff).astype(np.int64)
+    hi = np.minimum(lo + 1, tape.length - 1)
+    a = (ff - lo)[:, None, None]
+    hpos = np.ascontiguousarray((1 - a) * tape._pos[lo] + a * tape._pos[hi])
+    head = tape._head[lo]
+    smap = scenario.static_map
+    feats = features_placed(
+        pts,
+        hpos,
+        np.ascontiguousarray(np.cos(head)),
+        np.ascontiguousarray(np.sin(head)),
+        np.asarray(scenario.robot_goal, dtype=np.float64),
+        smap.seg_a,
+        smap.seg_b,
+        float(scenario.robot_radius),
+        (params or FeatureParams()).as_array(),
+    )
+    return trapezoid_counts(pts, feats)
