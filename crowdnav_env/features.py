@@ -33,6 +33,7 @@ import numba
 import numpy as np
 
 from crowdnav_env.scenarios import Scenario
+from crowdnav_env.static_map import StaticMap
 from crowdnav_env.tape import CrowdTape
 
 FEATURE_NAMES = ("goal", "people", "obstacles")
@@ -87,7 +88,7 @@ def check_weights(weights: np.ndarray) -> np.ndarray:
     return w
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class CrowdSnapshot:
     """What the robot observes at one instant: the static map, its goal, and the visible
     people's positions, velocities and headings. Planning predicts people from it at
@@ -104,6 +105,8 @@ class CrowdSnapshot:
     people_vel: np.ndarray  # (H, 2)
     people_heading: np.ndarray  # (H,) rad
     people_radius: np.ndarray  # (H,)
+    #: The scenario's static map, when known (planners cache clearance grids on it).
+    static_map: StaticMap | None = None
 
     @classmethod
     def observe(
@@ -131,6 +134,7 @@ class CrowdSnapshot:
             people_vel=np.ascontiguousarray(vel[seen]),
             people_heading=np.ascontiguousarray(head[seen]),
             people_radius=np.ascontiguousarray(np.asarray(scenario.human_radii)[seen]),
+            static_map=smap,
         )
 
     @classmethod
@@ -177,6 +181,24 @@ def _obstacle_cost(px, py, seg_a, seg_b, robot_r, params):
         dx, dy = px - (ax + u * ex), py - (ay + u * ey)
         best = min(best, math.sqrt(dx * dx + dy * dy))
     d = max(best - robot_r, 0.0)
+    return params[5] / (params[7] * (d + params[6]))
+
+
+@_inline
+def _obstacle_cost_grid(px, py, grid, origin, res, robot_r, params):
+    # f3 from a clearance grid (bilinear interpolation; outside the grid: clamped).
+    ny, nx = grid.shape
+    fx = min(max((px - origin[0]) / res, 0.0), nx - 1.000001)
+    fy = min(max((py - origin[1]) / res, 0.0), ny - 1.000001)
+    j, i = int(fx), int(fy)
+    ax, ay = fx - j, fy - i
+    clear = (
+        (1 - ax) * (1 - ay) * grid[i, j]
+        + ax * (1 - ay) * grid[i, j + 1]
+        + (1 - ax) * ay * grid[i + 1, j]
+        + ax * ay * grid[i + 1, j + 1]
+    )
+    d = max(clear - robot_r, 0.0)
     return params[5] / (params[7] * (d + params[6]))
 
 

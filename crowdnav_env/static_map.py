@@ -27,6 +27,7 @@ class StaticMap:
         #: Every static segment: obstacle edges then the four sides of the box.
         self.seg_a = np.concatenate([self.edge_a, box])
         self.seg_b = np.concatenate([self.edge_b, np.roll(box, -1, axis=0)])
+        self._grids: dict[float, tuple[np.ndarray, np.ndarray]] = {}
 
     def blocked(self, points: np.ndarray) -> np.ndarray:
         """Whether points (..., 2) lie inside an obstacle or outside the box."""
@@ -67,6 +68,19 @@ class StaticMap:
         ys = y0 + (np.arange(ny) + 0.5) * (y1 - y0) / ny
         pts = np.stack(np.meshgrid(xs, ys), axis=-1)
         return self.clearance(pts) >= inflate, xs, ys
+
+    def clearance_grid(self, resolution: float = 0.05) -> tuple[np.ndarray, np.ndarray]:
+        """Clearance sampled on grid nodes ``origin + (j, i) * resolution`` covering the box:
+        (grid (ny, nx), origin (2,)). Cached per resolution; 1-Lipschitz, so bilinear
+        interpolation errs by at most ``resolution / 2``."""
+        key = float(resolution)
+        if key not in self._grids:
+            x0, y0, x1, y1 = (float(v) for v in self.bounds)
+            nx = int(np.ceil((x1 - x0) / key)) + 1
+            ny = int(np.ceil((y1 - y0) / key)) + 1
+            pts = np.stack(np.meshgrid(x0 + np.arange(nx) * key, y0 + np.arange(ny) * key), -1)
+            self._grids[key] = (self.clearance(pts), np.array([x0, y0]))
+        return self._grids[key]
 
     @cached_property
     def occupancy(self) -> tuple[np.ndarray, float, np.ndarray]:

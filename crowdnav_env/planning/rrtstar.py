@@ -1,0 +1,420 @@
+"""Time-aware RRT* over the cost field of :mod:`crowdnav_env.features`.
+
+The tree lives in the plane; a node's arrival time is its path length / the robot's
+preferred speed, and the people cost f2 and the collision checks use the people predicted at
+constant velocity to that time (from a :class:`~crowdnav_env.features.CrowdSnapshot`: what a
+robot sees now, never the crowd's future). Edges are checked continuously: the robot's disc
+swept along the edge against every static segment, and its closest approach to every person
+moving linearly over the edge's time span (within ``collision_horizon``). Each edge's cost is
+the trapezoidal integral of c = w . f sub-sampled every ``resolution`` m.
+
+Standard RRT* otherwise (Karaman & Frazzoli 2011): uniform samples with a goal bias, steer
+by at most ``step`` m, near neighbours within gamma (log n / n)^(1/2) (capped), choose the
+parent of least cost, rewire the near nodes through the new one. A rewired node's subtree
+gets the cost change added without re-timing it (its people costs keep the old arrival
+times: the usual approximation of time-aware RRT*). All samples are drawn up front from a
+seeded numpy generator, so a plan is deterministic for a seed.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass
+
+import numba
+import numpy as np
+
+from crowdnav_env.features import (
+    DEFAULT_WEIGHTS,
+    CrowdSnapshot,
+    FeatureParams,
+    _obstacle_cost_grid,
+    _people_cost,
+    check_weights,
+    path_feature_counts,
+)
+from crowdnav_env.kernels import _swept_clear, point_clearance
+
+_jit = numba.njit(cache=True, nogil=True)
+#: Resolution of the clearance grid the obstacle cost f3 is interpolated from inside the
+#: planner (the collision checks stay exact), m.
+GRID_RESOLUTION = 0.05
+
+
+@dataclass(frozen=True)
+class RRTStarConfig:
+    """Planner settings.
+
+    :param n_samples: iterations (samples drawn) per plan.
+    :param step: maximum edge length, m.
+    :param goal_bias: probability of sampling the goal itself.
+    :param goal_tolerance: a node this close to the goal reaches it, m.
+    :param near_cap: upper bound of the near-neighbour radius, m.
+    :param resolution: sub-sampling of the edge cost integral, m.
+    :param collision_margin: extra gap kept from predicted people, m.
+    :param collision_horizon: predicted people are collision-checked up to this time, s.
+    """
+
+    n_samples: int = 1200
+    step: float = 0.5
+    goal_bias: float = 0.05
+    goal_tolerance: float = 0.2
+    near_cap: float = 1.0
+    resolution: float = 0.1
+    collision_margin: float = 0.05
+    collision_horizon: float = 4.0
+
+    def __post_init__(self) -> None:
+        if self.n_samples < 1:
+            raise ValueError(f"n_samples must be >= 1, got {self.n_samples}")
+        for name in ("step", "goal_tolerance", "near_cap", "resolution"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        if not 0 <= self.goal_bias < 1:
+            raise ValueError(f"goal_bias must be in [0, 1), got {self.goal_bias}")
+        if self.collision_margin < 0 or self.collision_horizon < 0:
+            raise ValueError("collision_margin and collision_horizon must be >= 0")
+
+
+@dataclass
+class Plan:
+    """A planned path and how it was found."""
+
+    path: np.ndarray  # (T, 2) from the start to the goal (or to the node nearest it)
+    times: np.ndarray  # (T,) arrival times, s
+    cost: float  # the planner's cost of the path
+    reached_goal: bool
+    n_nodes: int
+    planning_time: float  # s (wall clock)
+
+    def true_cost(
+        self,
+        snapshot: CrowdSnapshot,
+        weights: np.ndarray = DEFAULT_WEIGHTS,
+        resolution: float = 0.02,
+        params: FeatureParams | None = None,
+    ) -> float:
+        """The path's cost re-integrated finely (people predicted at the arrival times)."""
+        counts = path_feature_counts(snapshot, self.path, self.times, resolution, params)
+        return float(counts @ check_weights(weights))
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _edge(
+    ax,
+    ay,
+    ta,
+    bx,
+    by,
+    speed,
+    snap_pos,
+    snap_vel,
+    pcos,
+    psin,
+    hx,
+    hy,
+    radii,
+    goal,
+    seg_a,
+    seg_b,
+    grid,
+    origin,
+    grid_res,
+    robot_r,
+    weights,
+    params,
+    resolution,
+    margin,
+    horizon,
+    check,
+):
+    """(feasible, cost, arrival time at b) of the straight edge a -> b leaving at ``ta``."""
+    length = math.hypot(bx - ax, by - ay)
+    tb = ta + length / speed
+    if check:
+        if not _swept_clear(ax, ay, bx, by, seg_a, seg_b, robot_r):
+            return False, 0.0, tb
+        if ta < horizon:
+            for h in range(snap_pos.shape[0]):
+                # Person h from its predicted position at ta to the one at tb (linear).
+                r0x = snap_pos[h, 0] + ta * snap_vel[h, 0] - ax
+                r0y = snap_pos[h, 1] + ta * snap_vel[h, 1] - ay
+                r1x = snap_pos[h, 0] + tb * snap_vel[h, 0] - bx
+                r1y = snap_pos[h, 1] + tb * snap_vel[h, 1] - by
+                dvx, dvy = r1x - r0x, r1y - r0y
+                vv = dvx * dvx + dvy * dvy
+                u = -(r0x * dvx + r0y * dvy) / vv if vv > 0.0 else 0.0
+                u = min(max(u, 0.0), 1.0)
+                if math.hypot(r0x + u * dvx, r0y + u * dvy) < radii[h] + robot_r + margin:
+                    return False, 0.0, tb
+    pieces = max(math.ceil(length / resolution), 1)
+    cost, prev = 0.0, 0.0
+    for k in range(pieces + 1):
+        f = k / pieces
+        px, py, t = ax + f * (bx - ax), ay + f * (by - ay), ta + f * (tb - ta)
+        for h in range(snap_pos.shape[0]):
+            hx[h] = snap_pos[h, 0] + t * snap_vel[h, 0]
+            hy[h] = snap_pos[h, 1] + t * snap_vel[h, 1]
+        c = weights[0] * math.hypot(px - goal[0], py - goal[1]) / params[0]
+        c += weights[1] * _people_cost(px, py, hx, hy, pcos, psin, params)
+        c += weights[2] * _obstacle_cost_grid(px, py, grid, origin, grid_res, robot_r, params)
+        if k > 0:
+            cost += (prev + c) / 2.0 * length / pieces
+        prev = c
+    return True, cost, tb
+
+
+@_jit
+def _grow(
+    samples,
+    start,
+    goal,
+    bounds,
+    speed,
+    snap_pos,
+    snap_vel,
+    pcos,
+    psin,
+    radii,
+    seg_a,
+    seg_b,
+    grid,
+    origin,
+    grid_res,
+    robot_r,
+    weights,
+    params,
+    step,
+    goal_tol,
+    near_cap,
+    gamma,
+    resolution,
+    margin,
+    horizon,
+):
+    n_max = samples.shape[0] + 1
+    xy = np.empty((n_max, 2))
+    parent = np.full(n_max, -1, dtype=np.int64)
+    cost = np.zeros(n_max)
+    arrival = np.zeros(n_max)
+    hx, hy = np.empty(snap_pos.shape[0]), np.empty(snap_pos.shape[0])
+    xy[0, 0], xy[0, 1] = start[0], start[1]
+    n = 1
+    near = np.empty(n_max, dtype=np.int64)
+    best_goal, best_goal_cost = -1, np.inf
+    for it in range(samples.shape[0]):
+        sx, sy = samples[it, 0], samples[it, 1]
+        # Nearest node (brute force: n is at most a few thousand).
+        j_best, d_best = 0, np.inf
+        for j in range(n):
+            d = (xy[j, 0] - sx) ** 2 + (xy[j, 1] - sy) ** 2
+            if d < d_best:
+                j_best, d_best = j, d
+        d_best = math.sqrt(d_best)
+        if d_best < 1e-9:
+            continue
+        f = min(1.0, step / d_best)
+        qx = xy[j_best, 0] + f * (sx - xy[j_best, 0])
+        qy = xy[j_best, 1] + f * (sy - xy[j_best, 1])
+        if qx < bounds[0] or qx > bounds[2] or qy < bounds[1] or qy > bounds[3]:
+            continue
+        radius = min(near_cap, max(gamma * math.sqrt(math.log(n + 1) / (n + 1)), step))
+        m = 0
+        for j in range(n):
+            if (xy[j, 0] - qx) ** 2 + (xy[j, 1] - qy) ** 2 <= radius * radius:
+                near[m] = j
+                m += 1
+        # Choose the parent of least cost among the near nodes (the nearest one included).
+        p_best, c_best, t_best = -1, np.inf, 0.0
+        for k in range(m):
+            j = near[k]
+            ok, c, t = _edge(
+                xy[j, 0],
+                xy[j, 1],
+                arrival[j],
+                qx,
+                qy,
+                speed,
+                snap_pos,
+                snap_vel,
+                pcos,
+                psin,
+                hx,
+                hy,
+                radii,
+                goal,
+                seg_a,
+                seg_b,
+                grid,
+                origin,
+                grid_res,
+                robot_r,
+                weights,
+                params,
+                resolution,
+                margin,
+                horizon,
+                True,
+            )
+            if ok and cost[j] + c < c_best:
+                p_best, c_best, t_best = j, cost[j] + c, t
+        if p_best < 0:
+            continue
+        new = n
+        xy[new, 0], xy[new, 1] = qx, qy
+        parent[new], cost[new], arrival[new] = p_best, c_best, t_best
+        n += 1
+        # Rewire the near nodes through the new one.
+        for k in range(m):
+            j = near[k]
+            if j == p_best:
+                continue
+            ok, c, t = _edge(
+                qx,
+                qy,
+                arrival[new],
+                xy[j, 0],
+                xy[j, 1],
+                speed,
+                snap_pos,
+                snap_vel,
+                pcos,
+                psin,
+                hx,
+                hy,
+                radii,
+                goal,
+                seg_a,
+                seg_b,
+                grid,
+                origin,
+                grid_res,
+                robot_r,
+                weights,
+                params,
+                resolution,
+                margin,
+                horizon,
+                True,
+            )
+            if ok and cost[new] + c < cost[j] - 1e-12:
+                delta = cost[new] + c - cost[j]
+                parent[j], cost[j], arrival[j] = new, cost[new] + c, t
+                # Propagate the cost change to j's subtree (linear scan over children).
+                _shift_subtree(j, delta, parent, cost, n)
+        if math.hypot(qx - goal[0], qy - goal[1]) <= goal_tol and c_best < best_goal_cost:
+            best_goal, best_goal_cost = new, c_best
+    # The best goal node may have been rewired since: pick the cheapest now.
+    best_goal, best_goal_cost = -1, np.inf
+    for j in range(n):
+        if (
+            math.hypot(xy[j, 0] - goal[0], xy[j, 1] - goal[1]) <= goal_tol
+            and cost[j] < best_goal_cost
+        ):
+            best_goal, best_goal_cost = j, cost[j]
+    return xy[:n], parent[:n], cost[:n], arrival[:n], best_goal
+
+
+@_jit
+def _shift_subtree(root, delta, parent, cost, n):
+    stack = np.empty(n, dtype=np.int64)
+    top = 1
+    stack[0] = root
+    while top > 0:
+        top -= 1
+        j = stack[top]
+        for c in range(n):
+            if parent[c] == j:
+                cost[c] += delta
+                stack[top] = c
+                top += 1
+
+
+def plan(
+    snapshot: CrowdSnapshot,
+    start: np.ndarray,
+    config: RRTStarConfig | None = None,
+    weights: np.ndarray = DEFAULT_WEIGHTS,
+    seed: int = 0,
+    params: FeatureParams | None = None,
+) -> Plan:
+    """Plan from ``start`` to the snapshot's goal. Deterministic for ``seed``.
+
+    If no node reaches the goal the path ends at the node nearest to it
+    (``reached_goal=False``).
+    """
+    cfg = config or RRTStarConfig()
+    w = check_weights(weights)
+    prm = (params or FeatureParams()).as_array()
+    t0 = time.perf_counter()
+    rng = np.random.default_rng(seed)
+    x0, y0, x1, y1 = (float(v) for v in snapshot.bounds)
+    samples = rng.uniform([x0, y0], [x1, y1], size=(cfg.n_samples, 2))
+    samples[rng.random(cfg.n_samples) < cfg.goal_bias] = snapshot.goal
+    area = (x1 - x0) * (y1 - y0)
+    gamma = 2.0 * math.sqrt(1.5) * math.sqrt(area / math.pi)
+    heading = snapshot.people_heading
+    start = np.asarray(start, dtype=np.float64)
+    grid, origin = _clearance_grid(snapshot)
+    xy, parent, cost, _, best = _grow(
+        samples,
+        start,
+        snapshot.goal,
+        snapshot.bounds,
+        snapshot.robot_speed,
+        snapshot.people_pos,
+        snapshot.people_vel,
+        np.cos(heading),
+        np.sin(heading),
+        snapshot.people_radius,
+        snapshot.seg_a,
+        snapshot.seg_b,
+        grid,
+        origin,
+        GRID_RESOLUTION,
+        snapshot.robot_radius,
+        w,
+        prm,
+        cfg.step,
+        cfg.goal_tolerance,
+        cfg.near_cap,
+        gamma,
+        cfg.resolution,
+        cfg.collision_margin,
+        cfg.collision_horizon,
+    )
+    reached = best >= 0
+    if not reached:
+        best = int(np.argmin(np.linalg.norm(xy - snapshot.goal, axis=1)))
+    chain = [best]
+    while parent[chain[-1]] >= 0:
+        chain.append(int(parent[chain[-1]]))
+    idx = np.array(chain[::-1])
+    path = xy[idx].copy()
+    # Arrival times along the final path (a rewired subtree keeps stale times in the tree).
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+    return Plan(
+        path=path,
+        times=arc / snapshot.robot_speed,
+        cost=float(cost[best]),
+        reached_goal=bool(reached),
+        n_nodes=len(xy),
+        planning_time=time.perf_counter() - t0,
+    )
+
+
+def _clearance_grid(snapshot: CrowdSnapshot) -> tuple[np.ndarray, np.ndarray]:
+    if snapshot.static_map is not None:
+        return snapshot.static_map.clearance_grid(GRID_RESOLUTION)
+    x0, y0, x1, y1 = (float(v) for v in snapshot.bounds)
+    xs = x0 + np.arange(int(np.ceil((x1 - x0) / GRID_RESOLUTION)) + 1) * GRID_RESOLUTION
+    ys = y0 + np.arange(int(np.ceil((y1 - y0) / GRID_RESOLUTION)) + 1) * GRID_RESOLUTION
+    pts = np.stack(np.meshgrid(xs, ys), -1).reshape(-1, 2)
+    grid = point_clearance(pts, snapshot.seg_a, snapshot.seg_b).reshape(len(ys), len(xs))
+    return grid, np.array([x0, y0])
+
+
+def config_dict(config: RRTStarConfig) -> dict:
+    """JSON-serialisable planner settings (for dataset metadata)."""
+    return asdict(config)
