@@ -1,6 +1,23 @@
-"""The RRT* expert: a time-aware planner over the cost features, and its replanning policy."""
+"""The RRT* expert: a time-aware planner over the cost features, its replanning policy, and
+weight fitting by inverse RL."""
 
 from crowdnav_env.planning.expert import RRTStarExpert, point_along
+from crowdnav_env.planning.irl import (
+    Demonstration,
+    IRLResult,
+    fit_weights,
+    pedestrian_demonstrations,
+)
 from crowdnav_env.planning.rrtstar import Plan, RRTStarConfig, plan
 
-__all__ = ["Plan", "RRTStarConfig", "RRTStarExpert", "plan", "point_along"]
+__all__ = [
+    "Demonstration",
+    "IRLResult",
+    "Plan",
+    "RRTStarConfig",
+    "RRTStarExpert",
+    "fit_weights",
+    "pedestrian_demonstrations",
+    "plan",
+    "point_along",
+]

@@ -1,0 +1,146 @@
+"""RRT* quality and speed: its path cost against the grid optimum, and its planning time.
+
+Quality: on static snapshots (the people of a room scenario frozen at t = 0, so the cost
+field does not change in time) the true cost of the planner's path (re-integrated every
+0.02 m) after its default budget is compared with the optimum of the same cost field found
+by Dijkstra (scipy.sparse.csgraph) on a 0.05 m, 16-connected grid with the same hard
+constraints (robot disc clear of the static map and of every person by the collision
+margin). Gap = C_rrt / C_grid - 1 over ``--scenarios`` room scenarios (test seeds).
+
+Speed: planning time of one default plan (room, 5 people, moving) and how the time per
+iteration grows with the number of samples and of people.
+
+    python benchmarks/planner_quality.py [--scenarios 100]
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import time
+
+import gymnasium as gym
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+import crowdnav_env
+from crowdnav_env.features import DEFAULT_WEIGHTS, CrowdSnapshot, point_costs
+from crowdnav_env.planning import RRTStarConfig, plan
+
+GRID = 0.05
+OFFSETS = np.array(
+    [(1, 0), (0, 1), (1, 1), (1, -1), (1, 2), (2, 1), (1, -2), (2, -1)]
+)  # half of the 16-neighbourhood; edges are added both ways
+
+
+def frozen(snapshot: CrowdSnapshot) -> CrowdSnapshot:
+    """The same snapshot with every person standing still."""
+    return CrowdSnapshot(**{**snapshot.__dict__, "people_vel": np.zeros_like(snapshot.people_vel)})
+
+
+def grid_optimum(snapshot: CrowdSnapshot, start: np.ndarray, cfg: RRTStarConfig) -> float:
+    """Least cost from ``start`` to within ``goal_tolerance`` of the goal on the grid."""
+    x0, y0, x1, y1 = snapshot.bounds
+    xs, ys = np.arange(x0, x1 + 1e-9, GRID), np.arange(y0, y1 + 1e-9, GRID)
+    nx, ny = len(xs), len(ys)
+    pts = np.stack(np.meshgrid(xs, ys), -1).reshape(-1, 2)
+    free = snapshot.static_map.clearance(pts) >= snapshot.robot_radius
+    if len(snapshot.people_pos):
+        d = np.linalg.norm(pts[:, None] - snapshot.people_pos[None], axis=-1)
+        need = snapshot.people_radius + snapshot.robot_radius + cfg.collision_margin
+        free &= (d >= need).all(axis=1)
+    cost = point_costs(snapshot, pts)
+    ij = np.stack(np.meshgrid(np.arange(nx), np.arange(ny)), -1).reshape(-1, 2)  # (i_x, i_y)
+    rows, cols, weights = [], [], []
+    for ox, oy in OFFSETS:
+        tx, ty = ij[:, 0] + ox, ij[:, 1] + oy
+        ok = (tx >= 0) & (tx < nx) & (ty >= 0) & (ty < ny)
+        a = np.flatnonzero(ok)
+        b = ty[ok] * nx + tx[ok]
+        # Both end points free, and the midpoint (knight moves pass between nodes) too.
+        mid = (pts[a] + pts[b]) / 2
+        keep = free[a] & free[b]
+        keep[keep] = snapshot.static_map.clearance(mid[keep]) >= snapshot.robot_radius
+        a, b = a[keep], b[keep]
+        length = GRID * np.hypot(ox, oy)
+        # Trapezoid with the midpoint: (c_a + 2 c_mid + c_b) / 4 * length.
+        c_mid = point_costs(snapshot, mid[keep])
+        w = (cost[a] + 2 * c_mid + cost[b]) / 4 * length
+        rows += [a, b]
+        cols += [b, a]
+        weights += [w, w]
+    graph = coo_matrix(
+        (np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))),
+        shape=(len(pts), len(pts)),
+    ).tocsr()
+    s = int(np.argmin(np.linalg.norm(pts - start, axis=1)))
+    dist = dijkstra(graph, indices=s)
+    goal = np.linalg.norm(pts - snapshot.goal, axis=1) <= cfg.goal_tolerance
+    # The short hop from the real start to its grid node.
+    hop = np.linalg.norm(pts[s] - start) * point_costs(snapshot, start[None])[0]
+    return float(dist[goal].min() + hop)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scenarios", type=int, default=100)
+    args = parser.parse_args()
+    print(f"machine: {platform.machine()}, python {platform.python_version()}")
+    cfg = RRTStarConfig()
+    env = gym.make("CrowdNav-v0")  # room, 5 people
+    test = crowdnav_env.SPLITS["test"].start
+    gaps, t_grid = [], []
+    for i in range(args.scenarios):
+        env.reset(options={"scenario_seed": test + i})
+        snap = frozen(CrowdSnapshot.from_env(env))
+        start = env.unwrapped.robot_position
+        p = plan(snap, start, cfg, DEFAULT_WEIGHTS, seed=i)
+        t0 = time.perf_counter()
+        best = grid_optimum(snap, start, cfg)
+        t_grid.append(time.perf_counter() - t0)
+        if not p.reached_goal or not np.isfinite(best):
+            print(f"  scenario {test + i}: rrt reached goal {p.reached_goal}, grid {best:.3f}")
+            continue
+        gaps.append(p.true_cost(snap) / best - 1)
+    g = np.array(gaps)
+    print(
+        f"quality over {len(g)} room scenarios (static people), default budget "
+        f"{cfg.n_samples} samples: gap median {100 * np.median(g):.1f}%, "
+        f"p90 {100 * np.percentile(g, 90):.1f}%, max {100 * g.max():.1f}% "
+        f"(grid Dijkstra {np.median(t_grid):.2f} s each)"
+    )
+
+    times = []
+    for i in range(50):
+        env.reset(options={"scenario_seed": test + i})
+        snap = CrowdSnapshot.from_env(env)
+        times.append(plan(snap, env.unwrapped.robot_position, cfg, seed=i).planning_time)
+    print(
+        f"planning time, room, 5 moving people, {cfg.n_samples} samples: median "
+        f"{1e3 * np.median(times):.1f} ms, p90 {1e3 * np.percentile(times, 90):.1f} ms"
+    )
+    env.reset(options={"scenario_seed": test})
+    snap = CrowdSnapshot.from_env(env)
+    for n in (300, 600, 1200, 2400):
+        t = np.median(
+            [
+                plan(
+                    snap, env.unwrapped.robot_position, RRTStarConfig(n_samples=n), seed=s
+                ).planning_time
+                for s in range(5)
+            ]
+        )
+        print(f"  {n:>5} samples: {1e3 * t:7.1f} ms, {1e6 * t / n:6.1f} us per iteration")
+    for people in (0, 5, 10, 20):
+        e = gym.make("CrowdNav-v0", n_humans=people)
+        e.reset(options={"scenario_seed": test})
+        snap = CrowdSnapshot.from_env(e)
+        t = np.median(
+            [plan(snap, e.unwrapped.robot_position, cfg, seed=s).planning_time for s in range(5)]
+        )
+        print(f"  {people:>5} people: {1e3 * t:7.1f} ms")
+
+
+if __name__ == "__main__":
+    main()
