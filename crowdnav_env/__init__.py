@@ -8,6 +8,7 @@ from __future__ import annotations
 from gymnasium.envs.registration import WrapperSpec, register
 
 from crowdnav_env.config import CrowdNavConfig
+from crowdnav_env.datasets import generate_demonstrations, load_demonstrations
 from crowdnav_env.env import CrowdNavEnv
 from crowdnav_env.scenarios import SCENARIOS, HumanParams, Scenario, make_scenario
 from crowdnav_env.splits import SPLITS
@@ -47,5 +48,7 @@ __all__ = [
     "HumanParams",
     "Scenario",
     "Transition",
+    "generate_demonstrations",
+    "load_demonstrations",
     "make_scenario",
 ]

@@ -1,0 +1,352 @@
+"""Demonstration datasets: generation (parallel, resumable, atomic), loading and its errors."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+from pathlib import Path
+
+import gymnasium as gym
+import minari
+import numpy as np
+import pytest
+
+import crowdnav_env
+from crowdnav_env import datasets
+from crowdnav_env.datasets import (
+    DatasetExistsError,
+    GenerationInterrupted,
+    dataset_info,
+    episode_plans,
+    episode_seed,
+    generate_demonstrations,
+    list_demonstrations,
+    load_demonstrations,
+)
+from crowdnav_env.demonstrators import (
+    DEMONSTRATORS,
+    Demonstrator,
+    GoalSeekingDemonstrator,
+    make_demonstrator,
+    register_demonstrator,
+)
+from seqgail_algo.cli import main
+
+REPO_DEMOS = datasets.DEMOS_DIR  # before the autouse fixture points it elsewhere
+CIRCLE = "CrowdNav-CircleCrossing-v0"
+REF_ID = "test/circle/goal-seeking-v0"
+GEN = {"scenario": "circle_crossing", "episodes": 6, "policy": "goal-seeking", "progress": False}
+
+
+@pytest.fixture(autouse=True)
+def isolated_paths(tmp_path, monkeypatch):
+    """Minari's path and the shipped demos/ folder both point into tmp_path."""
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "minari"))
+    monkeypatch.setattr(datasets, "DEMOS_DIR", tmp_path / "demos")
+    return tmp_path
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory) -> Path:
+    """6 goal-seeking episodes on circle crossing, 2 worker processes (uninterrupted)."""
+    root = tmp_path_factory.mktemp("reference")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("MINARI_DATASETS_PATH", str(root))
+        return generate_demonstrations(**GEN, workers=2, out=root, dataset_id=REF_ID)
+
+
+def _contents(ds) -> list:
+    """Everything of every episode but the measured (wall-clock) planning times."""
+    meta = list(ds.storage.get_episode_metadata(range(ds.total_episodes)))
+    out = []
+    for ep, m in zip(ds.iterate_episodes(), meta, strict=True):
+        infos = {k: v for k, v in ep.infos.items() if k != "planning_time"}
+        m = {k: v for k, v in m.items() if k != "id"}
+        out.append((ep.observations, ep.actions, ep.rewards, ep.terminations, ep.truncations))
+        out.append((infos, m))
+    return out
+
+
+def _assert_same(a, b) -> None:
+    ca, cb = _contents(a), _contents(b)
+    assert len(ca) == len(cb)
+    for x, y in zip(ca, cb, strict=True):
+        if isinstance(x[0], dict):
+            assert x[0].keys() == y[0].keys()
+            for k in x[0]:
+                np.testing.assert_array_equal(x[0][k], y[0][k], err_msg=k)
+            assert repr(x[1]) == repr(y[1])
+        else:
+            for u, v in zip(x, y, strict=True):
+                assert u.dtype == v.dtype
+                np.testing.assert_array_equal(u, v)
+
+
+def _stop_after_first_new_chunk(event: dict) -> None:
+    if not event["reused"]:
+        raise GenerationInterrupted("simulated interruption")
+
+
+# ------------------------------------------------------------------ generated content
+def test_generated_dataset_content(reference):
+    env = gym.make(CIRCLE)
+    ds = load_demonstrations(reference, env=env, verify="full")
+    assert ds.total_episodes == 6 and ds.id == REF_ID
+    n = env.action_space.n
+    seeds = []
+    for ep, m in zip(ds, ds.storage.get_episode_metadata(range(6)), strict=True):
+        T = len(ep.actions)
+        assert ep.observations.dtype == np.float32
+        assert ep.observations.shape == (T + 1, *env.observation_space.shape)
+        assert all(env.observation_space.contains(o) for o in ep.observations)
+        assert ep.actions.dtype == np.int64 and ((ep.actions >= 0) & (ep.actions < n)).all()
+        s = episode_seed(ep)
+        seeds.append(s)
+        assert (ep.infos["scenario_seed"] == s).all()
+        assert m["seed"] == s and m["options"] == {"scenario_seed": s}
+        assert m["scenario"] == "circle_crossing"
+        # Episode ends: only the last step ends it, terminated on success/collision, else
+        # truncated at the 100-step limit.
+        assert not ep.terminations[:-1].any() and not ep.truncations[:-1].any()
+        success, collision = ep.infos["is_success"][-1], ep.infos["collision"][-1]
+        assert ep.terminations[-1] == (success or collision != 0)
+        assert ep.truncations[-1] == (not ep.terminations[-1] and T == 100)
+        metrics = json.loads(m["metrics"])
+        assert metrics["steps"] == T and metrics["success"] == success
+        # Plans: goal-seeking plans the straight segment robot -> goal at each observation.
+        plans = episode_plans(ep)
+        assert len(plans) == T + 1 and len(plans[-1]) == 0
+        env.reset(options={"scenario_seed": s})
+        goal = env.unwrapped.scenario.robot_goal
+        for t, p in enumerate(plans[:-1]):
+            assert p.shape == (2, 2)
+            np.testing.assert_array_equal(p[0], ep.infos["robot_position"][t])
+            np.testing.assert_array_equal(p[1], goal)
+        assert (ep.infos["planning_time"][:-1] > 0).all() and ep.infos["planning_time"][-1] == 0
+    assert seeds == list(range(6))
+    assert all(s in crowdnav_env.SPLITS["train"] for s in seeds)
+
+    meta = ds.storage.metadata
+    assert meta["algorithm_name"] == "goal-seeking"
+    assert ds.env_spec.id == CIRCLE and ds.env_spec.kwargs["n_humans"] == 5
+    info = dataset_info(ds)
+    assert info["demonstrator"]["metadata"] == {"avoid_people": True, "margin": 0.1}
+    assert info["crowdnav_version"] == crowdnav_env.__version__
+    assert "git_commit" in info and info["seed_split"] == "train"
+    assert info["seeds"] == {"start": 0, "stop": 6}
+    assert info["arguments"]["workers"] == 2 and info["env_config"]["n_headings"] == 16
+    # Minari's own loader reads it too (a standard dataset).
+    recovered = ds.recover_environment()
+    assert recovered.observation_space == env.observation_space
+
+
+def test_replaying_actions_reproduces_observations(reference):
+    ds = load_demonstrations(reference)
+    env = ds.recover_environment()
+    for ep in ds:
+        obs, _ = env.reset(options={"scenario_seed": episode_seed(ep)})
+        replayed, rewards = [obs], []
+        for a in ep.actions:
+            obs, reward, terminated, truncated, _ = env.step(a)
+            replayed.append(obs)
+            rewards.append(reward)
+        np.testing.assert_array_equal(np.stack(replayed), ep.observations)
+        np.testing.assert_array_equal(rewards, ep.rewards)
+        assert (terminated, truncated) == (ep.terminations[-1], ep.truncations[-1])
+
+
+# ------------------------------------------------------- interruption, resume, atomicity
+def test_interrupted_run_resumes_and_matches_uninterrupted(reference, isolated_paths):
+    with pytest.raises(GenerationInterrupted):
+        generate_demonstrations(
+            **GEN, workers=1, dataset_id=REF_ID, on_chunk=_stop_after_first_new_chunk
+        )
+    # A half-finished generation is not a dataset: not loadable, not listed.
+    with pytest.raises(FileNotFoundError):
+        load_demonstrations(REF_ID)
+    assert list_demonstrations() == {}
+    assert REF_ID not in minari.list_local_datasets()
+
+    events: list[dict] = []
+    path = generate_demonstrations(**GEN, workers=2, dataset_id=REF_ID, on_chunk=events.append)
+    reused = sorted((e["start"], e["stop"]) for e in events if e["reused"])
+    played = sorted((e["start"], e["stop"]) for e in events if not e["reused"])
+    assert reused == [(0, 1)] and played == [(s, s + 1) for s in range(1, 6)]
+    assert all(e["pid"] != os.getpid() for e in events if not e["reused"])  # in workers
+    assert path == isolated_paths / "minari" / REF_ID
+    assert not (isolated_paths / "minari" / datasets.WORK_DIRNAME).exists()
+    _assert_same(load_demonstrations(REF_ID), load_demonstrations(reference))
+
+
+def test_different_configuration_refuses_to_mix():
+    gen = {**GEN, "scenario": "room", "episodes": 3, "dataset_id": "test/room/mix-v0"}
+    with pytest.raises(GenerationInterrupted):  # interrupting 2 workers stops both
+        generate_demonstrations(**gen, workers=2, on_chunk=_stop_after_first_new_chunk)
+    with pytest.raises(ValueError, match="different configuration"):
+        generate_demonstrations(**{**gen, "n_humans": 3})
+    ds = load_demonstrations(generate_demonstrations(**{**gen, "n_humans": 3}, overwrite=True))
+    assert ds.total_episodes == 3 and ds.env_spec.kwargs["n_humans"] == 3
+
+
+def test_failed_build_leaves_no_dataset_and_rerun_reuses_all(monkeypatch):
+    real = minari.create_dataset_from_buffers
+
+    def crash_midway(*args, **kwargs):
+        real(*args, **kwargs)  # the hdf5 file is written ...
+        raise RuntimeError("killed while writing")  # ... but the run dies before finishing
+
+    monkeypatch.setattr(minari, "create_dataset_from_buffers", crash_midway)
+    gen = {**GEN, "episodes": 2, "dataset_id": "test/circle/crash-v0"}
+    with pytest.raises(RuntimeError, match="killed"):
+        generate_demonstrations(**gen)
+    with pytest.raises(FileNotFoundError):
+        load_demonstrations("test/circle/crash-v0")
+    assert list_demonstrations() == {}
+    monkeypatch.setattr(minari, "create_dataset_from_buffers", real)
+    events: list[dict] = []
+    generate_demonstrations(**gen, on_chunk=events.append)
+    assert len(events) == 2 and all(e["reused"] for e in events)
+    assert load_demonstrations("test/circle/crash-v0").total_episodes == 2
+
+
+def test_existing_id_is_refused_unless_overwrite():
+    gen = {**GEN, "episodes": 2, "dataset_id": "test/circle/exists-v0"}
+    generate_demonstrations(**gen)
+    with pytest.raises(DatasetExistsError, match="already exists"):
+        generate_demonstrations(**gen)
+    assert issubclass(DatasetExistsError, ValueError)
+    generate_demonstrations(**{**gen, "episodes": 3}, overwrite=True)
+    assert load_demonstrations("test/circle/exists-v0").total_episodes == 3
+
+
+@pytest.mark.parametrize(
+    "seed_start, episodes",
+    [
+        (crowdnav_env.SPLITS["validation"].start, 2),
+        (crowdnav_env.SPLITS["test"].start, 2),
+        (crowdnav_env.SPLITS["train"].stop - 1, 2),
+        (-1, 2),
+    ],
+)
+def test_only_training_seeds(seed_start, episodes, isolated_paths):
+    with pytest.raises(ValueError, match="training split"):
+        generate_demonstrations(**{**GEN, "episodes": episodes}, seed_start=seed_start)
+    assert not (isolated_paths / "minari" / datasets.WORK_DIRNAME).exists()
+
+
+def test_bad_arguments():
+    with pytest.raises(ValueError, match="unknown demonstrator"):
+        generate_demonstrations(**{**GEN, "policy": "nope"})
+    with pytest.raises(ValueError, match="malformed dataset id"):
+        generate_demonstrations(**GEN, dataset_id="no version")
+    with pytest.raises(ValueError, match="unknown scenario"):
+        generate_demonstrations(**{**GEN, "scenario": "moon"})
+
+
+# ---------------------------------------------------------------------------- loading
+def test_ids_are_found_in_demos_first(isolated_paths):
+    assert Path(crowdnav_env.__file__).resolve().parent.parent / "demos" == REPO_DEMOS
+    gen = {**GEN, "episodes": 1, "dataset_id": "crowdnav/circle_crossing/goal-seeking-v0"}
+    generate_demonstrations(**gen, out=isolated_paths / "demos")  # "shipped"
+    generate_demonstrations(**{**gen, "episodes": 2})  # Minari's path
+    assert load_demonstrations("crowdnav/circle_crossing/goal-seeking-v0").total_episodes == 1
+    listed = list_demonstrations()
+    assert listed["crowdnav/circle_crossing/goal-seeking-v0"]["episodes"] == 1
+    # A path (str or Path) opens that dataset.
+    path = isolated_paths / "minari" / "crowdnav/circle_crossing/goal-seeking-v0"
+    assert load_demonstrations(str(path)).total_episodes == 2
+    assert load_demonstrations(path / "data" / "main_data.hdf5").total_episodes == 2
+
+
+def test_missing_id_lists_where_it_looked(reference, isolated_paths):
+    shutil.copytree(reference, isolated_paths / "demos" / REF_ID)
+    with pytest.raises(FileNotFoundError) as e:
+        load_demonstrations("crowdnav/room/nothing-v0")
+    msg = str(e.value)
+    assert "crowdnav/room/nothing-v0" in msg and REF_ID in msg
+    assert str(isolated_paths / "demos") in msg and str(isolated_paths / "minari") in msg
+    with pytest.raises(FileNotFoundError, match="no Minari dataset"):
+        load_demonstrations(isolated_paths)  # an existing folder that is not a dataset
+    with pytest.raises(FileNotFoundError):
+        load_demonstrations(isolated_paths / "nowhere")
+
+
+@pytest.mark.parametrize("damage", ["truncate", "scramble", "metadata", "no-hdf5"])
+def test_corrupt_dataset_is_a_clear_value_error(reference, tmp_path, damage):
+    copy = tmp_path / "copy"
+    shutil.copytree(reference, copy)
+    h5 = copy / "data" / "main_data.hdf5"
+    raw = h5.read_bytes()
+    if damage == "truncate":
+        h5.write_bytes(raw[: len(raw) // 2])
+    elif damage == "scramble":
+        rng = np.random.default_rng(0)
+        h5.write_bytes(rng.integers(0, 256, 4096, dtype=np.uint8).tobytes() + raw[4096:])
+    elif damage == "metadata":
+        (copy / "data" / "metadata.json").write_text('{"total_episodes": 6, ')
+    else:
+        h5.unlink()
+    with pytest.raises(ValueError, match=r"corrupt|unreadable"):
+        load_demonstrations(copy)
+
+
+def test_space_mismatch_is_a_value_error(reference):
+    with pytest.raises(ValueError, match="observation space"):
+        load_demonstrations(reference, env=gym.make(CIRCLE, n_headings=8))
+    other_actions = gym.make(CIRCLE)
+    other_actions.action_space = gym.spaces.Discrete(20)  # same observations, other actions
+    with pytest.raises(ValueError, match="action space is Discrete"):
+        load_demonstrations(reference, env=other_actions)
+    load_demonstrations(reference, env=gym.make(CIRCLE))  # the matching env is fine
+
+
+# ------------------------------------------------------------------- demonstrators, CLI
+def test_demonstrator_registry():
+    demo = make_demonstrator("goal-seeking", margin=0.2)
+    assert isinstance(demo, Demonstrator) and demo.metadata["margin"] == 0.2
+    with pytest.raises(ValueError, match="already registered"):
+        register_demonstrator("goal-seeking", lambda: None)
+    register_demonstrator("lazy-goal", "crowdnav_env.demonstrators:GoalSeekingDemonstrator")
+    try:
+        assert isinstance(make_demonstrator("lazy-goal"), GoalSeekingDemonstrator)
+    finally:
+        del DEMONSTRATORS["lazy-goal"]
+
+
+def test_cli_generate_and_list(capsys, isolated_paths):
+    argv = ["demos", "generate", "--scenario", "room", "--episodes", "3", "--policy"]
+    argv += ["goal-seeking", "--id", "cli/room/gs-v0", "--no-progress"]
+    assert main(argv) == 0
+    assert "wrote cli/room/gs-v0: 3 episodes" in capsys.readouterr().out
+    info = dataset_info(load_demonstrations("cli/room/gs-v0"))
+    assert info["command"].startswith("crowdnav demos generate --scenario room --episodes 3")
+    assert main(argv) == 2
+    assert "already exists" in capsys.readouterr().err
+    assert main(["demos", "list"]) == 0
+    out = capsys.readouterr().out
+    assert "cli/room/gs-v0" in out and "3 episodes" in out
+    test_seeds = ["demos", "generate", "--episodes", "2", "--seed-start", "2000000"]
+    assert main([*test_seeds, "--policy", "goal-seeking", "--no-progress"]) == 2
+    assert "training split" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as e:
+        main(["demos", "generate", "--help"])
+    assert e.value.code == 0
+    help_text = capsys.readouterr().out
+    for flag in ("--scenario", "--episodes", "--workers", "--out", "--id", "--policy"):
+        assert flag in help_text
+    for flag in ("--n-humans", "--seed-start", "--overwrite"):
+        assert flag in help_text
+
+
+def test_a_running_generation_locks_its_id(isolated_paths):
+    gen = {**GEN, "episodes": 1, "dataset_id": "test/circle/locked-v0"}
+    work = isolated_paths / "minari" / datasets.WORK_DIRNAME
+    work.mkdir(parents=True)
+    lock = work / "test__circle__locked-v0.lock"
+    lock.write_text(str(os.getpid()))  # a live process holds it
+    with pytest.raises(RuntimeError, match="another generation"):
+        generate_demonstrations(**gen)
+    lock.write_text("999999999")  # a stale lock (no such process) is taken over
+    generate_demonstrations(**gen)
+    assert not lock.exists()
