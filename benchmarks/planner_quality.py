@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import platform
 import time
+from functools import partial
 
 import gymnasium as gym
 import numpy as np
@@ -25,8 +26,11 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
 import crowdnav_env
-from crowdnav_env.features import DEFAULT_WEIGHTS, CrowdSnapshot, point_costs
+from crowdnav_env import geometry
+from crowdnav_env.features import DEFAULT_WEIGHTS, CrowdSnapshot, FeatureParams, point_costs
 from crowdnav_env.planning import RRTStarConfig, plan
+from crowdnav_env.planning.rrtstar import GRID_RESOLUTION, _clearance_grid
+from crowdnav_env.planning.rrtstar import _edge as _edge_kernel
 
 GRID = 0.05
 OFFSETS = np.array(
@@ -82,6 +86,29 @@ def grid_optimum(snapshot: CrowdSnapshot, start: np.ndarray, cfg: RRTStarConfig)
     return float(dist[goal].min() + hop)
 
 
+def numpy_edge_cost(
+    snapshot: CrowdSnapshot, a: np.ndarray, b: np.ndarray, ta: float, resolution: float = 0.1
+) -> float:
+    """One edge's cost integral in numpy (the planner's inner step, for the speed ratio)."""
+    length = float(np.linalg.norm(b - a))
+    k = max(int(np.ceil(length / resolution)), 1)
+    f = np.linspace(0.0, 1.0, k + 1)
+    pts = a + f[:, None] * (b - a)
+    t = ta + f * length / snapshot.robot_speed
+    people = snapshot.people_pos[None] + t[:, None, None] * snapshot.people_vel[None]
+    rel = pts[:, None, :] - people
+    c, s_ = np.cos(snapshot.people_heading), np.sin(snapshot.people_heading)
+    xl, yl = rel[..., 0] * c + rel[..., 1] * s_, -rel[..., 0] * s_ + rel[..., 1] * c
+    sx = np.where(xl >= 0, 1.2, 0.8)
+    g = np.exp(-(xl**2 / (2 * sx**2) + yl**2 / (2 * 0.8**2)))
+    f2 = np.minimum(np.prod(g + 1, axis=1) - 1, 1.0)
+    d = geometry.point_segment_distance(pts, snapshot.seg_a, snapshot.seg_b).min(axis=1)
+    f3 = 2.0 / (10.0 * (np.maximum(d - snapshot.robot_radius, 0.0) + 0.2))
+    f1 = np.linalg.norm(pts - snapshot.goal, axis=1) / 10.0
+    cost = DEFAULT_WEIGHTS @ np.stack([f1, f2, f3])
+    return float(((cost[1:] + cost[:-1]) / 2).sum() * length / k)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenarios", type=int, default=100)
@@ -132,6 +159,16 @@ def main() -> None:
             ]
         )
         print(f"  {n:>5} samples: {1e3 * t:7.1f} ms, {1e6 * t / n:6.1f} us per iteration")
+    # The planner's inner step, one 0.5 m edge's cost, compiled vs numpy.
+    a, b = env.unwrapped.robot_position, env.unwrapped.robot_position + np.array([0.5, 0.0])
+    edge = partial(_edge_cost_compiled, snap, a, b)
+    t_kernel = _per_call(edge)
+    t_numpy = _per_call(partial(numpy_edge_cost, snap, a, b, 0.0))
+    np.testing.assert_allclose(edge(), numpy_edge_cost(snap, a, b, 0.0), rtol=1e-3)
+    print(
+        f"  one 0.5 m edge cost (room, 5 people): compiled {1e6 * t_kernel:.1f} us, numpy "
+        f"{1e6 * t_numpy:.1f} us ({t_numpy / t_kernel:.0f}x)"
+    )
     for people in (0, 5, 10, 20):
         e = gym.make("CrowdNav-v0", n_humans=people)
         e.reset(options={"scenario_seed": test})
@@ -140,6 +177,49 @@ def main() -> None:
             [plan(snap, e.unwrapped.robot_position, cfg, seed=s).planning_time for s in range(5)]
         )
         print(f"  {people:>5} people: {1e3 * t:7.1f} ms")
+
+
+def _edge_cost_compiled(snapshot: CrowdSnapshot, a: np.ndarray, b: np.ndarray) -> float:
+    grid, origin = _clearance_grid(snapshot)
+    n = len(snapshot.people_pos)
+    _, cost, _ = _edge_kernel(
+        a[0],
+        a[1],
+        0.0,
+        b[0],
+        b[1],
+        snapshot.robot_speed,
+        snapshot.people_pos,
+        snapshot.people_vel,
+        np.cos(snapshot.people_heading),
+        np.sin(snapshot.people_heading),
+        np.empty(n),
+        np.empty(n),
+        snapshot.people_radius,
+        snapshot.goal,
+        snapshot.seg_a,
+        snapshot.seg_b,
+        grid,
+        origin,
+        GRID_RESOLUTION,
+        snapshot.robot_radius,
+        DEFAULT_WEIGHTS,
+        FeatureParams().as_array(),
+        0.1,
+        0.05,
+        4.0,
+        False,
+    )
+    return cost
+
+
+def _per_call(fn, min_time: float = 0.3) -> float:
+    fn()
+    n, start = 0, time.perf_counter()
+    while (elapsed := time.perf_counter() - start) < min_time:
+        fn()
+        n += 1
+    return elapsed / n
 
 
 if __name__ == "__main__":
