@@ -18,8 +18,8 @@ $(STAMP): pyproject.toml
 
 setup: $(STAMP)
 
-# The main job (until the benchmark lands): a rendered episode, reference policies on test
-# scenarios and the env's throughput, written to results/quickstart/.
+# The main job (until the benchmark lands): a rendered episode, the RRT* expert and reference
+# policies on test scenarios and the env's throughput, written to results/quickstart/.
 run: setup
 	$(VENV)/bin/crowdnav quickstart --out results/quickstart
 

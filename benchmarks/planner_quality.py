@@ -112,9 +112,16 @@ def numpy_edge_cost(
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenarios", type=int, default=100)
+    parser.add_argument(
+        "--goal-bias",
+        type=float,
+        default=None,
+        help="override the planner's goal bias (default: its default, 0.05)",
+    )
+    parser.add_argument("--quality-only", action="store_true", help="skip the timing part")
     args = parser.parse_args()
     print(f"machine: {platform.machine()}, python {platform.python_version()}")
-    cfg = RRTStarConfig()
+    cfg = RRTStarConfig() if args.goal_bias is None else RRTStarConfig(goal_bias=args.goal_bias)
     env = gym.make("CrowdNav-v0")  # room, 5 people
     test = crowdnav_env.SPLITS["test"].start
     gaps, t_grid = [], []
@@ -135,8 +142,11 @@ def main() -> None:
         f"quality over {len(g)} room scenarios (static people), default budget "
         f"{cfg.n_samples} samples: gap median {100 * np.median(g):.1f}%, "
         f"p90 {100 * np.percentile(g, 90):.1f}%, max {100 * g.max():.1f}% "
-        f"(grid Dijkstra {np.median(t_grid):.2f} s each)"
+        f"(grid Dijkstra {np.median(t_grid):.2f} s each), goal bias {cfg.goal_bias}, "
+        f"plans reaching the goal {len(g)}/{args.scenarios}"
     )
+    if args.quality_only:
+        return
 
     times = []
     for i in range(50):

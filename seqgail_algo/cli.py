@@ -19,7 +19,7 @@ import crowdnav_env
 from crowdnav_env.episodes import EpisodeRecord, run_episode, save_gif
 from crowdnav_env.policies import GoalSeekingPolicy
 
-POLICIES = ("goal-seeking", "straight", "random")
+POLICIES = ("expert", "goal-seeking", "straight", "random")
 
 
 class _RandomMaskedPolicy:
@@ -36,6 +36,10 @@ class _RandomMaskedPolicy:
 
 def _make_policy(name: str, env: gym.Env, seed: int):
     config = env.unwrapped.config
+    if name == "expert":
+        from crowdnav_env.planning import RRTStarExpert
+
+        return RRTStarExpert(env)
     if name == "goal-seeking":
         return GoalSeekingPolicy(config, avoid_people=True)
     if name == "straight":
@@ -105,16 +109,18 @@ def quickstart(args: argparse.Namespace) -> None:
     )
     render_episode(ns)
 
-    print(f"\nReference policies over {args.episodes} test-split scenarios per id:")
+    print(
+        f"\nThe RRT* expert ({args.expert_episodes} test scenarios per id) and two reference "
+        f"policies ({args.episodes}):"
+    )
     test = crowdnav_env.SPLITS["test"]
     rows = []
     for env_id in ("CrowdNav-CircleCrossing-v0", "CrowdNav-v0", "CrowdNav-Corridor-v0"):
         env = gym.make(env_id)
-        for name in ("goal-seeking", "straight"):
+        for name in ("expert", "goal-seeking", "straight"):
             policy = _make_policy(name, env, 0)
-            recs = [
-                run_episode(env, policy, scenario_seed=test.start + i) for i in range(args.episodes)
-            ]
+            n = args.expert_episodes if name == "expert" else args.episodes
+            recs = [run_episode(env, policy, scenario_seed=test.start + i) for i in range(n)]
             row = {"env": env_id, "policy": name}
             for key in ("success", "collision", "timeout"):
                 row[key] = float(np.mean([bool(r.metrics[key]) for r in recs]))
@@ -316,7 +322,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument(
         "policy",
         choices=POLICIES,
-        help="goal-seeking: straight to the goal dodging people predicted at "
+        help="expert: the replanning RRT* expert (default weights); "
+        "goal-seeking: straight to the goal dodging people predicted at "
         "constant velocity; straight: straight to the goal through the mask; "
         "random: uniform among allowed actions",
     )
@@ -335,7 +342,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     add_world(q)
     q.add_argument("--out", default="results/quickstart", help="output folder")
-    q.add_argument("--episodes", type=int, default=50, help="test scenarios per env id")
+    q.add_argument(
+        "--episodes", type=int, default=50, help="test scenarios per env id, reference policies"
+    )
+    q.add_argument(
+        "--expert-episodes", type=int, default=10, help="test scenarios per env id, the expert"
+    )
     q.add_argument("--steps", type=int, default=10_000, help="env steps per throughput row")
     q.set_defaults(func=quickstart)
 
