@@ -165,6 +165,19 @@ def _edge(
     return True, cost, tb
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _edge_lower_bound(ax, ay, bx, by, goal, weights, params):
+    """A lower bound of an edge's cost: the goal term at the edge's point nearest the goal,
+    times its length (f2, f3 >= 0; the trapezoid of the convex goal distance is above it),
+    shrunk by 1e-9 against rounding. Pruning with it changes no plan."""
+    ex, ey = bx - ax, by - ay
+    length_sq = ex * ex + ey * ey
+    u = ((goal[0] - ax) * ex + (goal[1] - ay) * ey) / length_sq if length_sq > 0.0 else 0.0
+    u = min(max(u, 0.0), 1.0)
+    d = math.hypot(ax + u * ex - goal[0], ay + u * ey - goal[1])
+    return weights[0] * d / params[0] * math.sqrt(length_sq) * (1.0 - 1e-9)
+
+
 @_jit
 def _grow(
     samples,
@@ -229,6 +242,10 @@ def _grow(
         p_best, c_best, t_best = -1, np.inf, 0.0
         for k in range(m):
             j = near[k]
+            # Exact pruning: an edge costs at least its goal term's minimum times its length.
+            lb = _edge_lower_bound(xy[j, 0], xy[j, 1], qx, qy, goal, weights, params)
+            if cost[j] + lb >= c_best:
+                continue
             ok, c, t = _edge(
                 xy[j, 0],
                 xy[j, 1],
@@ -269,6 +286,9 @@ def _grow(
         for k in range(m):
             j = near[k]
             if j == p_best:
+                continue
+            lb = _edge_lower_bound(qx, qy, xy[j, 0], xy[j, 1], goal, weights, params)
+            if cost[new] + lb >= cost[j] - 1e-12:
                 continue
             ok, c, t = _edge(
                 qx,
