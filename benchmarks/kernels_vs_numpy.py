@@ -11,25 +11,14 @@ room (furniture: 40 static segments) and the open crossing (4 segments), and pri
 from __future__ import annotations
 
 import platform
-import time
-from collections.abc import Callable
 from functools import partial
 
 import gymnasium as gym
 import numpy as np
+from timing import per_call
 
 import crowdnav_env  # noqa: F401  (registers the ids)
 from crowdnav_env import reference
-
-
-def per_call(fn: Callable[[], object], min_time: float = 0.5) -> float:
-    """Mean seconds per call of ``fn`` over at least ``min_time`` seconds."""
-    fn()
-    n, start = 0, time.perf_counter()
-    while (elapsed := time.perf_counter() - start) < min_time:
-        fn()
-        n += 1
-    return elapsed / n
 
 
 def main() -> None:

@@ -24,6 +24,7 @@ import gymnasium as gym
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
+from timing import per_call
 
 import crowdnav_env
 from crowdnav_env import geometry
@@ -172,8 +173,8 @@ def main() -> None:
     # The planner's inner step, one 0.5 m edge's cost, compiled vs numpy.
     a, b = env.unwrapped.robot_position, env.unwrapped.robot_position + np.array([0.5, 0.0])
     edge = partial(_edge_cost_compiled, snap, a, b)
-    t_kernel = _per_call(edge)
-    t_numpy = _per_call(partial(numpy_edge_cost, snap, a, b, 0.0))
+    t_kernel = per_call(edge)
+    t_numpy = per_call(partial(numpy_edge_cost, snap, a, b, 0.0))
     np.testing.assert_allclose(edge(), numpy_edge_cost(snap, a, b, 0.0), rtol=1e-3)
     print(
         f"  one 0.5 m edge cost (room, 5 people): compiled {1e6 * t_kernel:.1f} us, numpy "
@@ -221,15 +222,6 @@ def _edge_cost_compiled(snapshot: CrowdSnapshot, a: np.ndarray, b: np.ndarray) -
         False,
     )
     return cost
-
-
-def _per_call(fn, min_time: float = 0.3) -> float:
-    fn()
-    n, start = 0, time.perf_counter()
-    while (elapsed := time.perf_counter() - start) < min_time:
-        fn()
-        n += 1
-    return elapsed / n
 
 
 if __name__ == "__main__":
