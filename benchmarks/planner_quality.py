@@ -175,7 +175,8 @@ def main() -> None:
     edge = partial(_edge_cost_compiled, snap, a, b)
     t_kernel = per_call(edge)
     t_numpy = per_call(partial(numpy_edge_cost, snap, a, b, 0.0))
-    np.testing.assert_allclose(edge(), numpy_edge_cost(snap, a, b, 0.0), rtol=1e-3)
+    # The compiled edge reads f3 from the 0.05 m clearance grid: equal to ~0.5%.
+    np.testing.assert_allclose(edge(), numpy_edge_cost(snap, a, b, 0.0), rtol=5e-3)
     print(
         f"  one 0.5 m edge cost (room, 5 people): compiled {1e6 * t_kernel:.1f} us, numpy "
         f"{1e6 * t_numpy:.1f} us ({t_numpy / t_kernel:.0f}x)"

@@ -35,3 +35,24 @@ def test_shipped_dataset_loads_and_replays(dataset_id, env_id):
     assert len(set(seeds)) == 200
     assert all(s in crowdnav_env.SPLITS["train"] for s in seeds)
     assert ds.observation_space.dtype == np.float32
+
+
+@pytest.mark.parametrize("dataset_id", ["crowdnav/room/rrtstar-v0", "crowdnav/corridor/rrtstar-v0"])
+def test_todays_expert_reproduces_the_shipped_actions(dataset_id):
+    """The expert is deterministic: today's code chooses the shipped datasets' actions."""
+    from crowdnav_env.planning import RRTStarExpert
+
+    env = gym.make(SHIPPED[dataset_id])
+    ds = crowdnav_env.load_demonstrations(dataset_id)
+    for k, ep in enumerate(ds.iterate_episodes()):
+        if k == 2:
+            break
+        seed = episode_seed(ep)
+        obs, _ = env.reset(seed=seed, options={"scenario_seed": seed})
+        expert = RRTStarExpert(env)
+        actions = []
+        for _ in ep.actions:
+            a, _ = expert.predict(obs)
+            actions.append(a)
+            obs, *_ = env.step(a)
+        np.testing.assert_array_equal(actions, ep.actions)
