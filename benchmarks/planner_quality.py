@@ -194,12 +194,7 @@ def main() -> None:
 def _edge_cost_compiled(snapshot: CrowdSnapshot, a: np.ndarray, b: np.ndarray) -> float:
     grid, origin = _clearance_grid(snapshot)
     n = len(snapshot.people_pos)
-    _, cost, _ = _edge_kernel(
-        a[0],
-        a[1],
-        0.0,
-        b[0],
-        b[1],
+    world = (
         snapshot.robot_speed,
         snapshot.people_pos,
         snapshot.people_vel,
@@ -220,8 +215,8 @@ def _edge_cost_compiled(snapshot: CrowdSnapshot, a: np.ndarray, b: np.ndarray) -
         0.1,
         0.05,
         4.0,
-        False,
     )
+    _, cost, _ = _edge_kernel(a[0], a[1], 0.0, b[0], b[1], world, False)
     return cost
 
 

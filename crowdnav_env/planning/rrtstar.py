@@ -101,35 +101,33 @@ class Plan:
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _edge(
-    ax,
-    ay,
-    ta,
-    bx,
-    by,
-    speed,
-    snap_pos,
-    snap_vel,
-    pcos,
-    psin,
-    hx,
-    hy,
-    radii,
-    goal,
-    seg_a,
-    seg_b,
-    grid,
-    origin,
-    grid_res,
-    robot_r,
-    weights,
-    params,
-    resolution,
-    margin,
-    horizon,
-    check,
-):
-    """(feasible, cost, arrival time at b) of the straight edge a -> b leaving at ``ta``."""
+def _edge(ax, ay, ta, bx, by, world, check):
+    """(feasible, cost, arrival time at b) of the straight edge a -> b leaving at ``ta``.
+
+    ``world`` is the tuple built in :func:`_grow` (snapshot, map, weights and settings).
+    """
+    (
+        speed,
+        snap_pos,
+        snap_vel,
+        pcos,
+        psin,
+        hx,
+        hy,
+        radii,
+        goal,
+        seg_a,
+        seg_b,
+        grid,
+        origin,
+        grid_res,
+        robot_r,
+        weights,
+        params,
+        resolution,
+        margin,
+        horizon,
+    ) = world
     length = math.hypot(bx - ax, by - ay)
     tb = ta + length / speed
     if check:
@@ -212,6 +210,28 @@ def _grow(
     cost = np.zeros(n_max)
     arrival = np.zeros(n_max)
     hx, hy = np.empty(snap_pos.shape[0]), np.empty(snap_pos.shape[0])
+    world = (
+        speed,
+        snap_pos,
+        snap_vel,
+        pcos,
+        psin,
+        hx,
+        hy,
+        radii,
+        goal,
+        seg_a,
+        seg_b,
+        grid,
+        origin,
+        grid_res,
+        robot_r,
+        weights,
+        params,
+        resolution,
+        margin,
+        horizon,
+    )
     xy[0, 0], xy[0, 1] = start[0], start[1]
     n = 1
     near = np.empty(n_max, dtype=np.int64)
@@ -246,34 +266,7 @@ def _grow(
             lb = _edge_lower_bound(xy[j, 0], xy[j, 1], qx, qy, goal, weights, params)
             if cost[j] + lb >= c_best:
                 continue
-            ok, c, t = _edge(
-                xy[j, 0],
-                xy[j, 1],
-                arrival[j],
-                qx,
-                qy,
-                speed,
-                snap_pos,
-                snap_vel,
-                pcos,
-                psin,
-                hx,
-                hy,
-                radii,
-                goal,
-                seg_a,
-                seg_b,
-                grid,
-                origin,
-                grid_res,
-                robot_r,
-                weights,
-                params,
-                resolution,
-                margin,
-                horizon,
-                True,
-            )
+            ok, c, t = _edge(xy[j, 0], xy[j, 1], arrival[j], qx, qy, world, True)
             if ok and cost[j] + c < c_best:
                 p_best, c_best, t_best = j, cost[j] + c, t
         if p_best < 0:
@@ -290,34 +283,7 @@ def _grow(
             lb = _edge_lower_bound(qx, qy, xy[j, 0], xy[j, 1], goal, weights, params)
             if cost[new] + lb >= cost[j] - 1e-12:
                 continue
-            ok, c, t = _edge(
-                qx,
-                qy,
-                arrival[new],
-                xy[j, 0],
-                xy[j, 1],
-                speed,
-                snap_pos,
-                snap_vel,
-                pcos,
-                psin,
-                hx,
-                hy,
-                radii,
-                goal,
-                seg_a,
-                seg_b,
-                grid,
-                origin,
-                grid_res,
-                robot_r,
-                weights,
-                params,
-                resolution,
-                margin,
-                horizon,
-                True,
-            )
+            ok, c, t = _edge(qx, qy, arrival[new], xy[j, 0], xy[j, 1], world, True)
             if ok and cost[new] + c < cost[j] - 1e-12:
                 delta = cost[new] + c - cost[j]
                 parent[j], cost[j], arrival[j] = new, cost[new] + c, t
