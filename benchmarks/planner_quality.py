@@ -30,8 +30,8 @@ import crowdnav_env
 from crowdnav_env import geometry
 from crowdnav_env.features import DEFAULT_WEIGHTS, CrowdSnapshot, FeatureParams, point_costs
 from crowdnav_env.planning import RRTStarConfig, plan
-from crowdnav_env.planning.rrtstar import GRID_RESOLUTION, _clearance_grid
 from crowdnav_env.planning.rrtstar import _edge as _edge_kernel
+from crowdnav_env.planning.rrtstar import edge_world
 
 GRID = 0.05
 OFFSETS = np.array(
@@ -192,30 +192,7 @@ def main() -> None:
 
 
 def _edge_cost_compiled(snapshot: CrowdSnapshot, a: np.ndarray, b: np.ndarray) -> float:
-    grid, origin = _clearance_grid(snapshot)
-    n = len(snapshot.people_pos)
-    world = (
-        snapshot.robot_speed,
-        snapshot.people_pos,
-        snapshot.people_vel,
-        np.cos(snapshot.people_heading),
-        np.sin(snapshot.people_heading),
-        np.empty(n),
-        np.empty(n),
-        snapshot.people_radius,
-        snapshot.goal,
-        snapshot.seg_a,
-        snapshot.seg_b,
-        grid,
-        origin,
-        GRID_RESOLUTION,
-        snapshot.robot_radius,
-        DEFAULT_WEIGHTS,
-        FeatureParams().as_array(),
-        0.1,
-        0.05,
-        4.0,
-    )
+    world = edge_world(snapshot, RRTStarConfig(), DEFAULT_WEIGHTS, FeatureParams().as_array())
     _, cost, _ = _edge_kernel(a[0], a[1], 0.0, b[0], b[1], world, False)
     return cost
 

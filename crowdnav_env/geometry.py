@@ -28,19 +28,6 @@ def point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.nd
     return np.sqrt(np.einsum("...d,...d->...", d, d))
 
 
-def closest_point_on_segments(
-    p: np.ndarray, a: np.ndarray, b: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Closest points (..., S, 2) on each segment to ``p`` (..., 2) and distances (..., S)."""
-    pe = p[..., None, :]
-    ab = b - a
-    denom = np.maximum(np.einsum("sd,sd->s", ab, ab), _EPS)
-    t = np.clip(np.einsum("...sd,sd->...s", pe - a, ab) / denom, 0.0, 1.0)
-    q = a + t[..., None] * ab
-    d = pe - q
-    return q, np.sqrt(np.einsum("...d,...d->...", d, d))
-
-
 def segments_intersect(p0: np.ndarray, p1: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Whether segments ``p0``-``p1`` (..., 2) properly cross segments ``a``-``b`` (S, 2)."""
     r = (p1 - p0)[..., None, :]

@@ -104,7 +104,7 @@ class Plan:
 def _edge(ax, ay, ta, bx, by, world, check):
     """(feasible, cost, arrival time at b) of the straight edge a -> b leaving at ``ta``.
 
-    ``world`` is the tuple built in :func:`_grow` (snapshot, map, weights and settings).
+    ``world`` is the tuple :func:`edge_world` builds (snapshot, map, weights, settings).
     """
     (
         speed,
@@ -177,61 +177,13 @@ def _edge_lower_bound(ax, ay, bx, by, goal, weights, params):
 
 
 @_jit
-def _grow(
-    samples,
-    start,
-    goal,
-    bounds,
-    speed,
-    snap_pos,
-    snap_vel,
-    pcos,
-    psin,
-    radii,
-    seg_a,
-    seg_b,
-    grid,
-    origin,
-    grid_res,
-    robot_r,
-    weights,
-    params,
-    step,
-    goal_tol,
-    near_cap,
-    gamma,
-    resolution,
-    margin,
-    horizon,
-):
+def _grow(samples, start, goal, bounds, world, step, goal_tol, near_cap, gamma):
     n_max = samples.shape[0] + 1
     xy = np.empty((n_max, 2))
     parent = np.full(n_max, -1, dtype=np.int64)
     cost = np.zeros(n_max)
     arrival = np.zeros(n_max)
-    hx, hy = np.empty(snap_pos.shape[0]), np.empty(snap_pos.shape[0])
-    world = (
-        speed,
-        snap_pos,
-        snap_vel,
-        pcos,
-        psin,
-        hx,
-        hy,
-        radii,
-        goal,
-        seg_a,
-        seg_b,
-        grid,
-        origin,
-        grid_res,
-        robot_r,
-        weights,
-        params,
-        resolution,
-        margin,
-        horizon,
-    )
+    weights, params = world[15], world[16]  # for the pruning bound
     xy[0, 0], xy[0, 1] = start[0], start[1]
     n = 1
     near = np.empty(n_max, dtype=np.int64)
@@ -340,35 +292,17 @@ def plan(
     samples[rng.random(cfg.n_samples) < cfg.goal_bias] = snapshot.goal
     area = (x1 - x0) * (y1 - y0)
     gamma = 2.0 * math.sqrt(1.5) * math.sqrt(area / math.pi)
-    heading = snapshot.people_heading
     start = np.asarray(start, dtype=np.float64)
-    grid, origin = _clearance_grid(snapshot)
     xy, parent, cost, _, best = _grow(
         samples,
         start,
         snapshot.goal,
         snapshot.bounds,
-        snapshot.robot_speed,
-        snapshot.people_pos,
-        snapshot.people_vel,
-        np.cos(heading),
-        np.sin(heading),
-        snapshot.people_radius,
-        snapshot.seg_a,
-        snapshot.seg_b,
-        grid,
-        origin,
-        GRID_RESOLUTION,
-        snapshot.robot_radius,
-        w,
-        prm,
+        edge_world(snapshot, cfg, w, prm),
         cfg.step,
         cfg.goal_tolerance,
         cfg.near_cap,
         gamma,
-        cfg.resolution,
-        cfg.collision_margin,
-        cfg.collision_horizon,
     )
     reached = best >= 0
     if not reached:
@@ -387,6 +321,39 @@ def plan(
         reached_goal=bool(reached),
         n_nodes=len(xy),
         planning_time=time.perf_counter() - t0,
+    )
+
+
+def edge_world(
+    snapshot: CrowdSnapshot, config: RRTStarConfig, weights: np.ndarray, params: np.ndarray
+) -> tuple:
+    """The tuple :func:`_edge` reads: the snapshot, its clearance grid, the weights, the
+    feature constants (``FeatureParams.as_array()``), the planner's settings and two scratch
+    arrays for predicted people."""
+    grid, origin = _clearance_grid(snapshot)
+    n = len(snapshot.people_pos)
+    heading = snapshot.people_heading
+    return (
+        snapshot.robot_speed,
+        snapshot.people_pos,
+        snapshot.people_vel,
+        np.cos(heading),
+        np.sin(heading),
+        np.empty(n),
+        np.empty(n),
+        snapshot.people_radius,
+        snapshot.goal,
+        snapshot.seg_a,
+        snapshot.seg_b,
+        grid,
+        origin,
+        GRID_RESOLUTION,
+        snapshot.robot_radius,
+        weights,
+        params,
+        config.resolution,
+        config.collision_margin,
+        config.collision_horizon,
     )
 
 
