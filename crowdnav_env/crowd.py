@@ -87,6 +87,20 @@ class CrowdSimulator:
         self._set_buffer = pymunk.batch.Buffer()
         self._set_buffer.set_float_buf(self._record)
 
+    def __getstate__(self) -> dict:
+        """Copy/pickle support (env copies for exact rollouts): pymunk's batch buffers are
+        C objects; they are rebuilt on the copy."""
+        state = self.__dict__.copy()
+        del state["_get_buffer"], state["_set_buffer"]
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._get_buffer = pymunk.batch.Buffer()
+        self._rows = self._person_rows()
+        self._set_buffer = pymunk.batch.Buffer()
+        self._set_buffer.set_float_buf(self._record)
+
     def _build_space(self) -> pymunk.Space:
         space = pymunk.Space()
         space.iterations = 10

@@ -348,3 +348,83 @@ def path_feature_counts_on_tape(
         (params or FeatureParams()).as_array(),
     )
     return trapezoid_counts(pts, feats)
+
+
+@_jit
+def _segment_counts(a, b, steps, tpos, thead, goal, seg_a, seg_b, robot_r, params, resolution):
+    """(R, 3) feature counts of segments a[r] -> b[r] walked from frame steps[r] to +1."""
+    r_count, h = a.shape[0], tpos.shape[1]
+    out = np.zeros((r_count, 3))
+    last = tpos.shape[0] - 1
+    hx, hy = np.empty(h), np.empty(h)
+    hc, hs = np.empty(h), np.empty(h)
+    for r in range(r_count):
+        dx, dy = b[r, 0] - a[r, 0], b[r, 1] - a[r, 1]
+        length = math.hypot(dx, dy)
+        if length == 0.0:
+            continue
+        pieces = max(int(math.ceil(length / resolution)), 1)
+        ds = length / pieces
+        s = steps[r]
+        prev = np.empty(3)
+        for j in range(pieces + 1):
+            f = j / pieces
+            px, py = a[r, 0] + f * dx, a[r, 1] + f * dy
+            lo, w = (s + 1, 0.0) if j == pieces else (s, f)
+            hi = min(lo + 1, last)
+            for k in range(h):
+                hx[k] = (1 - w) * tpos[lo, k, 0] + w * tpos[hi, k, 0]
+                hy[k] = (1 - w) * tpos[lo, k, 1] + w * tpos[hi, k, 1]
+                hc[k] = math.cos(thead[lo, k])
+                hs[k] = math.sin(thead[lo, k])
+            f1 = math.hypot(px - goal[0], py - goal[1]) / params[0]
+            f2 = _people_cost(px, py, hx, hy, hc, hs, params)
+            f3 = _obstacle_cost(px, py, seg_a, seg_b, robot_r, params)
+            if j > 0:
+                out[r, 0] += (prev[0] + f1) / 2 * ds
+                out[r, 1] += (prev[1] + f2) / 2 * ds
+                out[r, 2] += (prev[2] + f3) / 2 * ds
+            prev[0], prev[1], prev[2] = f1, f2, f3
+    return out
+
+
+def segment_feature_counts_on_tape(
+    scenario: Scenario,
+    tape: CrowdTape,
+    starts: np.ndarray,
+    ends: np.ndarray,
+    steps: np.ndarray,
+    resolution: float = 0.1,
+    params: FeatureParams | None = None,
+) -> np.ndarray:
+    """Feature counts (R, 3) of R one-step segments ``starts[r] -> ends[r]`` walked from
+    frame ``steps[r]`` to ``steps[r] + 1``, people at their tape positions.
+
+    Summed over a path's consecutive steps this equals :func:`path_feature_counts_on_tape`
+    (same sub-sampling, same interpolation), so Monte-Carlo rollouts can accumulate a
+    path's feature counts one batched step at a time.
+    """
+    a = np.ascontiguousarray(starts, dtype=np.float64).reshape(-1, 2)
+    b = np.ascontiguousarray(ends, dtype=np.float64).reshape(-1, 2)
+    s = np.ascontiguousarray(steps, dtype=np.int64).reshape(-1)
+    if not len(a) == len(b) == len(s):
+        raise ValueError(f"starts, ends and steps differ in length: {len(a)}, {len(b)}, {len(s)}")
+    if not len(s):
+        return np.zeros((0, 3))
+    if s.min() < 0:
+        raise ValueError("steps must be >= 0")
+    tape.ensure(int(s.max()) + 1)
+    smap = scenario.static_map
+    return _segment_counts(
+        a,
+        b,
+        s,
+        tape._pos,
+        tape._head,
+        np.asarray(scenario.robot_goal, dtype=np.float64),
+        smap.seg_a,
+        smap.seg_b,
+        float(scenario.robot_radius),
+        (params or FeatureParams()).as_array(),
+        float(resolution),
+    )

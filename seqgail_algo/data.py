@@ -155,7 +155,7 @@ def split_episodes(
     or there are fewer than 2 episodes."""
     if not 0.0 <= val_fraction < 1.0:
         raise ValueError(f"val_fraction must be in [0, 1), got {val_fraction}")
-    n_val = int(round(val_fraction * len(episodes))) if len(episodes) > 1 else 0
+    n_val = round(val_fraction * len(episodes)) if len(episodes) > 1 else 0
     order = np.random.default_rng(seed).permutation(len(episodes))
     val = [episodes[i] for i in sorted(order[:n_val])]
     train = [episodes[i] for i in sorted(order[n_val:])]

@@ -1,0 +1,272 @@
+"""SeqGAIL's networks: the LSTM generator policy and the LSTM sequence discriminator.
+
+Both read observations through a fixed normalisation (mean and std of the demonstrations,
+stored as buffers so that ``save``/``load`` keep them) and run a 2-layer LSTM that can be
+stepped one observation at a time (generation, Monte-Carlo completions, ``predict``) or over
+whole padded sequences (maximum-likelihood and policy-gradient updates, discriminator
+training). Stepping and the sequence pass give the same numbers.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.type_aliases import Schedule
+from torch import nn
+
+LSTMState = tuple[th.Tensor, th.Tensor]  # (h, c), each (n_layers, B, hidden)
+
+#: Logit given to masked actions (finite, so that all-masked rows stay well defined).
+MASKED_LOGIT = -1e8
+
+
+class RecurrentCore(nn.Module):
+    """Observation normalisation + a multi-layer LSTM, steppable and batch-first.
+
+    :param input_dim: size of one input vector.
+    :param hidden_size: LSTM units per layer.
+    :param n_layers: LSTM layers.
+    """
+
+    def __init__(self, input_dim: int, hidden_size: int, n_layers: int) -> None:
+        super().__init__()
+        self.hidden_size, self.n_layers = hidden_size, n_layers
+        self.lstm = nn.LSTM(input_dim, hidden_size, num_layers=n_layers, batch_first=True)
+        self.register_buffer("in_mean", th.zeros(input_dim))
+        self.register_buffer("in_std", th.ones(input_dim))
+
+    def set_normalization(self, mean: np.ndarray, std: np.ndarray) -> None:
+        """Fix the input normalisation (std floored at 1e-3)."""
+        self.in_mean.copy_(th.as_tensor(mean, dtype=th.float32))
+        self.in_std.copy_(th.as_tensor(np.maximum(std, 1e-3), dtype=th.float32))
+
+    def initial_state(self, batch: int) -> LSTMState:
+        z = th.zeros(self.n_layers, batch, self.hidden_size, device=self.in_mean.device)
+        return z, z.clone()
+
+    def sequence(self, x: th.Tensor, state: LSTMState | None = None) -> th.Tensor:
+        """Top-layer outputs (B, L, hidden) of inputs (B, L, input_dim)."""
+        out, _ = self.lstm((x - self.in_mean) / self.in_std, state)
+        return out
+
+    def step(self, x: th.Tensor, state: LSTMState) -> tuple[th.Tensor, LSTMState]:
+        """One step for inputs (B, input_dim): (top-layer output (B, hidden), new state)."""
+        out, new = self.lstm(((x - self.in_mean) / self.in_std)[:, None], state)
+        return out[:, 0], new
+
+    def states_along(self, x: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
+        """Every intermediate state of a pass over x (B, L, input_dim): h, c each
+        (L, n_layers, B, hidden); entry t is the state after input t."""
+        state = self.initial_state(x.shape[0])
+        hs, cs = [], []
+        for t in range(x.shape[1]):
+            _, state = self.step(x[:, t], state)
+            hs.append(state[0])
+            cs.append(state[1])
+        return th.stack(hs), th.stack(cs)
+
+
+def masked_logits(logits: th.Tensor, masks: th.Tensor | None) -> th.Tensor:
+    """Logits with disallowed actions pushed to :data:`MASKED_LOGIT` (rows with no allowed
+    action are left unmasked)."""
+    if masks is None:
+        return logits
+    masks = masks.to(th.bool)
+    masks = masks | ~masks.any(-1, keepdim=True)
+    return th.where(masks, logits, th.full_like(logits, MASKED_LOGIT))
+
+
+def sample_actions(
+    logits: th.Tensor, deterministic: bool, generator: th.Generator | None = None
+) -> th.Tensor:
+    """Argmax, or a categorical sample by the Gumbel-max trick (reproducible with a
+    ``generator``)."""
+    if deterministic:
+        return logits.argmax(-1)
+    u = th.rand(logits.shape, generator=generator, device=logits.device).clamp_(1e-10, 1.0)
+    return (logits - th.log(-th.log(u))).argmax(-1)
+
+
+class SeqGAILPolicy(BasePolicy):
+    """The generator G: an LSTM over observations with a softmax over candidate points.
+
+    :param observation_space: a flat ``Box``.
+    :param action_space: ``Discrete(n)``.
+    :param lr_schedule: learning-rate schedule of the optimiser.
+    :param lstm_hidden_size: LSTM units per layer.
+    :param n_lstm_layers: LSTM layers (the thesis uses 2).
+    :param obs_mask: ``(start, stop)`` of the action mask inside the observation (CrowdNav's
+        last n slots), or None when the observation carries no mask.
+    :param optimizer_class: torch optimiser class.
+    :param optimizer_kwargs: its extra keyword arguments.
+    """
+
+    def __init__(
+        self,
+        observation_space: spaces.Box,
+        action_space: spaces.Discrete,
+        lr_schedule: Schedule,
+        lstm_hidden_size: int = 64,
+        n_lstm_layers: int = 2,
+        obs_mask: tuple[int, int] | None = None,
+        optimizer_class: type[th.optim.Optimizer] = th.optim.Adam,
+        optimizer_kwargs: dict[str, Any] | None = None,
+    ) -> None:
+        super().__init__(
+            observation_space,
+            action_space,
+            optimizer_class=optimizer_class,
+            optimizer_kwargs=optimizer_kwargs,
+        )
+        if not isinstance(action_space, spaces.Discrete):
+            raise ValueError(f"SeqGAILPolicy needs a Discrete action space, got {action_space}")
+        if not isinstance(observation_space, spaces.Box) or len(observation_space.shape) != 1:
+            raise ValueError(f"SeqGAILPolicy needs a flat Box observation, got {observation_space}")
+        self.lstm_hidden_size, self.n_lstm_layers = lstm_hidden_size, n_lstm_layers
+        self.obs_mask = tuple(obs_mask) if obs_mask is not None else None
+        self.n_actions = int(action_space.n)
+        self.core = RecurrentCore(observation_space.shape[0], lstm_hidden_size, n_lstm_layers)
+        self.action_net = nn.Linear(lstm_hidden_size, self.n_actions)
+        self.optimizer = self.optimizer_class(
+            self.parameters(), lr=lr_schedule(1), **self.optimizer_kwargs
+        )
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        data.update(
+            lstm_hidden_size=self.lstm_hidden_size,
+            n_lstm_layers=self.n_lstm_layers,
+            obs_mask=self.obs_mask,
+        )
+        return data
+
+    @property
+    def lstm_hidden_state_shape(self) -> tuple[int, int, int]:
+        return (self.n_lstm_layers, 1, self.lstm_hidden_size)
+
+    def observation_masks(self, obs: th.Tensor) -> th.Tensor | None:
+        """Allowed actions read from the observation (None when it carries no mask)."""
+        if self.obs_mask is None:
+            return None
+        return obs[..., self.obs_mask[0] : self.obs_mask[1]] > 0.5
+
+    def sequence_logits(self, obs: th.Tensor, masks: th.Tensor | None = None) -> th.Tensor:
+        """Masked logits (B, L, n) of observation sequences (B, L, D) from a zero state."""
+        if masks is None:
+            masks = self.observation_masks(obs)
+        return masked_logits(self.action_net(self.core.sequence(obs)), masks)
+
+    def step_logits(
+        self, obs: th.Tensor, state: LSTMState, masks: th.Tensor | None = None
+    ) -> tuple[th.Tensor, LSTMState]:
+        """Masked logits (B, n) of one observation per row, and the new LSTM state."""
+        if masks is None:
+            masks = self.observation_masks(obs)
+        out, state = self.core.step(obs, state)
+        return masked_logits(self.action_net(out), masks), state
+
+    def forward(self, obs: th.Tensor, deterministic: bool = False) -> th.Tensor:
+        """Actions for a batch of first observations (a zero LSTM state)."""
+        return self._predict(obs, deterministic)
+
+    def _predict(self, observation: th.Tensor, deterministic: bool = False) -> th.Tensor:
+        logits, _ = self.step_logits(observation, self.core.initial_state(len(observation)))
+        return sample_actions(logits, deterministic)
+
+    def predict(  # type: ignore[override]
+        self,
+        observation: np.ndarray,
+        state: tuple[np.ndarray, np.ndarray] | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = False,
+        action_masks: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray]]:
+        """Actions and the next LSTM state, like sb3-contrib's ``RecurrentPPO``.
+
+        :param observation: one observation (D,) or a VecEnv batch (n_envs, D).
+        :param state: ``(h, c)``, each (n_layers, n_envs, hidden); None for zeros.
+        :param episode_start: (n_envs,) bool, True where the state must be reset.
+        :param deterministic: argmax instead of sampling.
+        :param action_masks: (n,) or (n_envs, n) allowed actions; by default the mask in the
+            observation (CrowdNav) or every action.
+        """
+        self.set_training_mode(False)
+        obs_t, vectorized = self.obs_to_tensor(observation)
+        n_envs = obs_t.shape[0]
+        if state is None:
+            h = np.zeros((self.n_lstm_layers, n_envs, self.lstm_hidden_size), dtype=np.float32)
+            state = (h, h.copy())
+        shape = (self.n_lstm_layers, n_envs, self.lstm_hidden_size)
+        if tuple(np.shape(state[0])) != shape or tuple(np.shape(state[1])) != shape:
+            raise ValueError(
+                f"state must be (h, c), each of shape {shape}, got {np.shape(state[0])}"
+            )
+        with th.no_grad():
+            h = th.as_tensor(state[0], dtype=th.float32, device=self.device)
+            c = th.as_tensor(state[1], dtype=th.float32, device=self.device)
+            if episode_start is not None:
+                keep = 1.0 - th.as_tensor(
+                    np.asarray(episode_start, dtype=np.float32).reshape(n_envs),
+                    device=self.device,
+                )
+                h, c = h * keep[None, :, None], c * keep[None, :, None]
+            masks = None
+            if action_masks is not None:
+                masks = th.as_tensor(
+                    np.asarray(action_masks, dtype=bool).reshape(n_envs, self.n_actions),
+                    device=self.device,
+                )
+            logits, (h, c) = self.step_logits(obs_t, (h, c), masks)
+            actions = sample_actions(logits, deterministic).cpu().numpy()
+        if not vectorized:
+            actions = actions.squeeze(axis=0)
+        return actions, (h.cpu().numpy(), c.cpu().numpy())
+
+
+class SequenceDiscriminator(nn.Module):
+    """D: an LSTM over (observation, one-hot chosen point) pairs; a logit per sequence
+    (sigmoid = probability that the path is a demonstration).
+
+    :param obs_dim: observation size.
+    :param n_actions: number of candidate points.
+    :param hidden_size: LSTM units per layer.
+    :param n_layers: LSTM layers.
+    """
+
+    def __init__(self, obs_dim: int, n_actions: int, hidden_size: int, n_layers: int) -> None:
+        super().__init__()
+        self.obs_dim, self.n_actions = obs_dim, n_actions
+        self.core = RecurrentCore(obs_dim + n_actions, hidden_size, n_layers)
+        self.head = nn.Linear(hidden_size, 1)
+
+    def inputs(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
+        """Concatenate observations (..., D) and one-hot actions (...,)."""
+        onehot = nn.functional.one_hot(actions, self.n_actions).to(obs.dtype)
+        return th.cat([obs, onehot], -1)
+
+    def forward(self, obs: th.Tensor, actions: th.Tensor, lengths: th.Tensor) -> th.Tensor:
+        """Logits (B,) of padded sequences obs (B, L, D), actions (B, L) of ``lengths``."""
+        out = self.core.sequence(self.inputs(obs, actions))
+        last = out[th.arange(len(out)), lengths.long() - 1]
+        return self.head(last)[:, 0]
+
+    def step(self, obs: th.Tensor, actions: th.Tensor, state: LSTMState) -> LSTMState:
+        """Advance the state by one (observation, action) pair per row."""
+        _, state = self.core.step(self.inputs(obs, actions), state)
+        return state
+
+    def logit(self, state: LSTMState) -> th.Tensor:
+        """Logits (B,) of sequences whose final state is ``state``."""
+        return self.head(state[0][-1])[:, 0]
+
+    def clamp_(self, clip_value: float | None) -> None:
+        """Clamp every weight to [-clip_value, clip_value] (no-op for None)."""
+        if clip_value is None:
+            return
+        with th.no_grad():
+            for p in self.parameters():
+                p.clamp_(-clip_value, clip_value)

@@ -1,0 +1,93 @@
+"""SeqGAIL's reward of a completed path (METHOD.md eq. 3.5-3.7) and its refinement checks.
+
+R = lambda * (D - b) + (1 - lambda) * Q, or ``invalid_penalty`` for a path that breaks a
+requirement (collision, too-sharp steering, ending far from the goal). Q is the
+feature-count objective: Q = exp(-sum_j w_j |F_j(P) - F_j(P_demo)| / q_scale), 1 for
+identical feature counts.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from crowdnav_env.features import DEFAULT_WEIGHTS
+
+
+@dataclass(frozen=True)
+class RewardConfig:
+    """How completed paths are scored (see the module docstring).
+
+    :param lambda_: weight of the discriminator term (1 - lambda_ weighs Q).
+    :param baseline: the constant baseline b subtracted from D.
+    :param invalid_penalty: the reward of a path that fails refinement.
+    :param refinement: apply the refinement checks at all.
+    :param q_scale: feature-count error (weighted, m) at which Q = 1/e.
+    :param max_turn: steering angle between consecutive moves above which a path is "too
+        sharp", radians (pi disables the check).
+    :param goal_tolerance: a path that ends (times out) farther than this from the goal, m,
+        is invalid.
+    :param weights: feature weights of the error (the expert's).
+    """
+
+    lambda_: float = 0.5
+    baseline: float = 0.5
+    invalid_penalty: float = -0.5
+    refinement: bool = True
+    q_scale: float = 1.0
+    max_turn: float = math.radians(150.0)
+    goal_tolerance: float = 1.0
+    weights: tuple[float, float, float] = tuple(DEFAULT_WEIGHTS.tolist())
+
+    def q_value(self, counts: np.ndarray, demo_counts: np.ndarray) -> np.ndarray:
+        """Q (B,) of feature counts (B, 3) against the demonstrations' (B, 3)."""
+        err = np.abs(np.asarray(counts) - np.asarray(demo_counts)) @ np.asarray(self.weights)
+        return np.exp(-err / self.q_scale)
+
+    def reward(self, d_prob: np.ndarray, q: np.ndarray, invalid: np.ndarray) -> np.ndarray:
+        """R (B,) from D's probabilities, Q values (NaN allowed when lambda_ = 1) and the
+        refinement flags."""
+        q = np.nan_to_num(np.asarray(q, dtype=np.float64)) if self.lambda_ == 1 else q
+        r = self.lambda_ * (np.asarray(d_prob) - self.baseline) + (1 - self.lambda_) * q
+        if self.refinement:
+            r = np.where(invalid, self.invalid_penalty, r)
+        return r
+
+    @property
+    def bounds(self) -> tuple[float, float]:
+        """The range every reward lies in."""
+        lo = -self.lambda_ * self.baseline
+        hi = self.lambda_ * (1 - self.baseline) + (1 - self.lambda_)
+        if self.refinement:
+            lo, hi = min(lo, self.invalid_penalty), max(hi, self.invalid_penalty)
+        return lo, hi
+
+
+def headings(displacements: np.ndarray) -> np.ndarray:
+    """Heading (rad) of each displacement (..., 2); NaN for zero moves ("stay")."""
+    d = np.asarray(displacements, dtype=np.float64)
+    h = np.arctan2(d[..., 1], d[..., 0])
+    return np.where(np.hypot(d[..., 0], d[..., 1]) > 1e-9, h, np.nan)
+
+
+def turn_angles(prev_heading: np.ndarray, heading: np.ndarray) -> np.ndarray:
+    """|wrapped heading change| (rad); 0 where either heading is NaN."""
+    d = np.abs((heading - prev_heading + np.pi) % (2 * np.pi) - np.pi)
+    return np.nan_to_num(d, nan=0.0)
+
+
+def path_invalid(
+    path: np.ndarray,
+    collided: bool,
+    success: bool,
+    goal_distance: float,
+    config: RewardConfig,
+) -> bool:
+    """The refinement check of one completed path (T + 1, 2) (its start included)."""
+    if collided or (not success and goal_distance > config.goal_tolerance):
+        return True
+    h = headings(np.diff(np.asarray(path, dtype=np.float64), axis=0))
+    h = h[~np.isnan(h)]
+    return bool(len(h) > 1 and turn_angles(h[:-1], h[1:]).max() > config.max_turn)
