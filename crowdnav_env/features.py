@@ -351,11 +351,13 @@ def path_feature_counts_on_tape(
 
 
 @_jit
-def _segment_counts(a, b, steps, tpos, thead, goal, seg_a, seg_b, robot_r, params, resolution):
-    """(R, 3) feature counts of segments a[r] -> b[r] walked from frame steps[r] to +1."""
+def _segment_counts(
+    a, b, steps, tpos, thead, last, goal, seg_a, seg_b, robot_r, params, resolution
+):
+    """(R, 3) feature counts of segments a[r] -> b[r] walked from frame steps[r] to +1;
+    ``last`` is the tape's last simulated frame."""
     r_count, h = a.shape[0], tpos.shape[1]
     out = np.zeros((r_count, 3))
-    last = tpos.shape[0] - 1
     hx, hy = np.empty(h), np.empty(h)
     hc, hs = np.empty(h), np.empty(h)
     for r in range(r_count):
@@ -421,6 +423,7 @@ def segment_feature_counts_on_tape(
         s,
         tape._pos,
         tape._head,
+        tape.length - 1,
         np.asarray(scenario.robot_goal, dtype=np.float64),
         smap.seg_a,
         smap.seg_b,

@@ -1,0 +1,704 @@
+"""SeqGAIL: Sequence Generative Adversarial Imitation Learning (METHOD.md, Algorithm 1)."""
+
+from __future__ import annotations
+
+import copy
+import math
+import os
+import time
+from collections.abc import Sequence
+from typing import Any, ClassVar, TypeVar
+
+import gymnasium as gym
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback
+from stable_baselines3.common.vec_env import DummyVecEnv
+from torch.nn import functional as F
+from tqdm.auto import tqdm
+
+from crowdnav_env.config import CrowdNavConfig
+from crowdnav_env.env import CrowdNavEnv
+from seqgail_algo.data import (
+    Demonstration,
+    SequenceBatch,
+    load_episodes,
+    pad_episodes,
+    split_episodes,
+)
+from seqgail_algo.networks import SeqGAILPolicy, SequenceDiscriminator
+from seqgail_algo.rewards import RewardConfig
+from seqgail_algo.rollouts import CopyRollouts, GeneratedPaths, RolloutEngine, TapeRollouts
+
+SelfSeqGAIL = TypeVar("SelfSeqGAIL", bound="SeqGAIL")
+
+#: Env options that must agree between a CrowdNav dataset and the env SeqGAIL trains in
+#: (they define the scenarios, the crowd, the robot and the action lattice).
+WORLD_OPTIONS = (
+    "scenario",
+    "n_humans",
+    "scenario_options",
+    "human_radius",
+    "human_speed",
+    "randomize_attributes",
+    "on_goal",
+    "robot_visible",
+    "robot_radius",
+    "robot_speed",
+    "dt",
+    "n_headings",
+    "speed_fractions",
+    "sensor_range",
+    "k_nearest",
+    "n_rays",
+    "ray_range",
+)
+
+
+def _crowdnav_of(env: Any) -> tuple[CrowdNavConfig, int] | None:
+    """(config, horizon) when ``env`` (a VecEnv) is CrowdNav, else None."""
+    if env is None:
+        return None
+    try:
+        config = env.get_attr("config", indices=[0])[0]
+        horizon = env.get_attr("horizon", indices=[0])[0]
+    except AttributeError:
+        return None
+    return (config, int(horizon)) if isinstance(config, CrowdNavConfig) else None
+
+
+def _check_world(demonstrations: Any, config: CrowdNavConfig) -> None:
+    """Raise ``ValueError`` when a CrowdNav dataset was made with other world options."""
+    from crowdnav_env.datasets import dataset_info, load_demonstrations
+
+    if isinstance(demonstrations, str | os.PathLike):
+        demonstrations = load_demonstrations(demonstrations, verify="none")
+    if not hasattr(demonstrations, "storage"):
+        return
+    theirs = dataset_info(demonstrations).get("env_config")
+    if not theirs:
+        return
+    ours = config.to_dict() if hasattr(config, "to_dict") else vars(config)
+    diff = {
+        k: (theirs.get(k), ours.get(k))
+        for k in WORLD_OPTIONS
+        if k in theirs and _norm(theirs.get(k)) != _norm(ours.get(k))
+    }
+    if diff:
+        lines = ", ".join(f"{k}: dataset {a!r} vs env {b!r}" for k, (a, b) in diff.items())
+        raise ValueError(
+            "the demonstrations were recorded in a different world than the env ("
+            + lines
+            + "); SeqGAIL resets the env to each demonstration's scenario seed, so they must "
+            "agree: make the env with the dataset's env_kwargs"
+        )
+
+
+def _norm(v: Any) -> Any:
+    if isinstance(v, tuple | list):
+        return [_norm(x) for x in v]
+    if isinstance(v, float) and math.isinf(v):
+        return "inf"
+    return v
+
+
+class SeqGAIL(BaseAlgorithm):
+    """Sequence Generative Adversarial Imitation Learning for path-point generation.
+
+    An LSTM generator G picks the next path point among the env's candidate points; it is
+    pre-trained by maximum likelihood on the demonstrations, then trained by policy gradient
+    on R_t = mean over ``n_rollouts`` Monte-Carlo completions of
+    ``lambda_ * (D - baseline) + (1 - lambda_) * Q`` (``invalid_penalty`` for completions
+    that fail refinement), where D is an LSTM sequence discriminator (weights clamped to
+    ``[-clip_value, clip_value]``) and Q the feature-count agreement with the
+    demonstration of the same scenario. On CrowdNav the completions are batched on the crowd
+    tape; other Discrete envs use env copies (exact, slower).
+
+    :param policy: ``"MlpLstmPolicy"`` (or the :class:`SeqGAILPolicy` class).
+    :param env: the env (a CrowdNav id made with the dataset's options, or any env with a flat
+        Box observation and a Discrete action space), or its id.
+    :param demonstrations: a Minari id, a dataset path, a ``MinariDataset`` or a sequence of
+        episodes (see :mod:`seqgail_algo.data`). Optional only when loading a saved model.
+    :param learning_rate: Adam step size of maximum-likelihood pre-training.
+    :param pg_learning_rate: Adam step size of the policy-gradient updates.
+    :param d_learning_rate: Adam step size of the discriminator.
+    :param batch_size: paths per generator update (and episodes per pre-training minibatch).
+    :param n_rollouts: Monte-Carlo completions N per prefix (SeqGAN: 16).
+    :param lambda_: weight of the discriminator in the reward (1 - lambda_ weighs Q).
+    :param baseline: the constant baseline b subtracted from D (0.5).
+    :param clip_value: discriminator weight clamp (1.0); None disables clamping.
+    :param rollout_update_rate: the rollout network follows G as
+        ``theta_roll <- rate * theta_roll + (1 - rate) * theta_G`` after each update (0.8).
+    :param pretrain_epochs: maximum epochs of MLE pre-training (early-stopped).
+    :param pretrain_patience: epochs without a better validation NLL before stopping.
+    :param d_pretrain_epochs: discriminator pre-training epochs on fresh negatives.
+    :param g_steps: generator updates per adversarial round.
+    :param d_steps: discriminator phases per adversarial round (each on fresh negatives).
+    :param d_epochs: epochs k of each discriminator phase.
+    :param invalid_penalty: reward of completed paths that fail refinement.
+    :param refinement: penalise invalid completions (collision, steering sharper than
+        ``max_turn_deg``, ending farther than ``goal_tolerance`` from the goal).
+    :param q_scale: weighted feature-count error at which Q = 1/e.
+    :param max_turn_deg: sharpest allowed turn between consecutive moves, degrees.
+    :param goal_tolerance: farthest allowed end point from the goal for a timed-out path, m.
+    :param monte_carlo: False gives every step the whole path's reward (ablation).
+    :param ent_coef: entropy bonus of the policy-gradient loss (0 in the thesis).
+    :param max_grad_norm: gradient-norm clip of generator updates (SeqGAN: 5).
+    :param val_fraction: share of demonstrations held out for early stopping.
+    :param max_demos: use only the first demonstrations (None: all).
+    :param policy_kwargs: ``lstm_hidden_size`` (64), ``n_lstm_layers`` (2), optimiser.
+    :param d_hidden_size: discriminator LSTM units per layer.
+    :param d_layers: discriminator LSTM layers.
+    :param tensorboard_log: tensorboard log folder (None: none).
+    :param verbose: 0 silent, 1 progress messages and logs.
+    :param seed: seed of torch, numpy and the env.
+    :param device: torch device ("auto" picks the GPU when there is one).
+    """
+
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpLstmPolicy": SeqGAILPolicy}
+    policy: SeqGAILPolicy
+
+    def __init__(
+        self,
+        policy: str | type[SeqGAILPolicy],
+        env: GymEnv | str | None,
+        demonstrations: Any = None,
+        learning_rate: float = 1e-3,
+        pg_learning_rate: float = 1e-4,
+        d_learning_rate: float = 1e-4,
+        batch_size: int = 32,
+        n_rollouts: int = 16,
+        lambda_: float = 0.5,
+        baseline: float = 0.5,
+        clip_value: float | None = 1.0,
+        rollout_update_rate: float = 0.8,
+        pretrain_epochs: int = 100,
+        pretrain_patience: int = 5,
+        d_pretrain_epochs: int = 3,
+        g_steps: int = 1,
+        d_steps: int = 1,
+        d_epochs: int = 3,
+        invalid_penalty: float = -0.5,
+        refinement: bool = True,
+        q_scale: float = 1.0,
+        max_turn_deg: float = 150.0,
+        goal_tolerance: float = 1.0,
+        monte_carlo: bool = True,
+        ent_coef: float = 0.0,
+        max_grad_norm: float = 5.0,
+        val_fraction: float = 0.1,
+        max_demos: int | None = None,
+        policy_kwargs: dict[str, Any] | None = None,
+        d_hidden_size: int = 64,
+        d_layers: int = 2,
+        tensorboard_log: str | None = None,
+        verbose: int = 0,
+        seed: int | None = None,
+        device: th.device | str = "auto",
+        _init_setup_model: bool = True,
+    ) -> None:
+        super().__init__(
+            policy,
+            env,
+            learning_rate=learning_rate,
+            policy_kwargs=policy_kwargs,
+            tensorboard_log=tensorboard_log,
+            verbose=verbose,
+            device=device,
+            support_multi_env=True,
+            seed=seed,
+            supported_action_spaces=(spaces.Discrete,),
+        )
+        self.demonstrations = demonstrations
+        self.pg_learning_rate = pg_learning_rate
+        self.d_learning_rate = d_learning_rate
+        self.batch_size = batch_size
+        self.n_rollouts = n_rollouts
+        self.lambda_ = lambda_
+        self.baseline = baseline
+        self.clip_value = clip_value
+        self.rollout_update_rate = rollout_update_rate
+        self.pretrain_epochs = pretrain_epochs
+        self.pretrain_patience = pretrain_patience
+        self.d_pretrain_epochs = d_pretrain_epochs
+        self.g_steps = g_steps
+        self.d_steps = d_steps
+        self.d_epochs = d_epochs
+        self.invalid_penalty = invalid_penalty
+        self.refinement = refinement
+        self.q_scale = q_scale
+        self.max_turn_deg = max_turn_deg
+        self.goal_tolerance = goal_tolerance
+        self.monte_carlo = monte_carlo
+        self.ent_coef = ent_coef
+        self.max_grad_norm = max_grad_norm
+        self.val_fraction = val_fraction
+        self.max_demos = max_demos
+        self.d_hidden_size = d_hidden_size
+        self.d_layers = d_layers
+        self._crowdnav = _crowdnav_of(self.env)
+        self._pretrained = False
+        self._d_pretrained = False
+        self._rounds = 0
+        self.mc_timesteps = 0
+        self._train_demos: list[Demonstration] | None = None
+        self._val_demos: list[Demonstration] | None = None
+        self._engine: RolloutEngine | None = None
+        self._validate()
+        if _init_setup_model:
+            if demonstrations is None:
+                raise ValueError(
+                    "SeqGAIL needs demonstrations= (a Minari id such as "
+                    "'crowdnav/room/rrtstar-v0', a path, a MinariDataset or episodes)"
+                )
+            self._setup_model()
+
+    # --------------------------------------------------------------------- validation
+    def _validate(self) -> None:
+        def need(ok: bool, message: str) -> None:
+            if not ok:
+                raise ValueError(message)
+
+        for name in ("batch_size", "n_rollouts", "g_steps", "d_layers", "d_hidden_size"):
+            v = getattr(self, name)
+            need(isinstance(v, int) and v >= 1, f"{name} must be an int >= 1, got {v!r}")
+        for name in ("pretrain_epochs", "d_pretrain_epochs", "d_steps", "d_epochs"):
+            v = getattr(self, name)
+            need(isinstance(v, int) and v >= 0, f"{name} must be an int >= 0, got {v!r}")
+        need(
+            isinstance(self.pretrain_patience, int) and self.pretrain_patience >= 1,
+            f"pretrain_patience must be an int >= 1, got {self.pretrain_patience!r}",
+        )
+        for name in ("lambda_", "baseline", "rollout_update_rate"):
+            v = getattr(self, name)
+            need(_finite(v) and 0.0 <= v <= 1.0, f"{name} must be in [0, 1], got {v!r}")
+        for name in ("learning_rate", "pg_learning_rate", "d_learning_rate", "q_scale"):
+            v = getattr(self, name)
+            if name == "learning_rate" and callable(v):
+                continue
+            need(_finite(v) and v > 0, f"{name} must be > 0, got {v!r}")
+        need(
+            self.clip_value is None or (_finite(self.clip_value) and self.clip_value > 0),
+            f"clip_value must be > 0 or None (no clamping), got {self.clip_value!r}",
+        )
+        need(_finite(self.invalid_penalty), "invalid_penalty must be a finite number")
+        need(
+            _finite(self.max_turn_deg) and 0 < self.max_turn_deg <= 180,
+            f"max_turn_deg must be in (0, 180], got {self.max_turn_deg!r}",
+        )
+        need(
+            _finite(self.goal_tolerance) and self.goal_tolerance > 0,
+            f"goal_tolerance must be > 0 (m), got {self.goal_tolerance!r}",
+        )
+        need(_finite(self.ent_coef) and self.ent_coef >= 0, "ent_coef must be >= 0")
+        need(_finite(self.max_grad_norm) and self.max_grad_norm > 0, "max_grad_norm must be > 0")
+        need(
+            _finite(self.val_fraction) and 0 <= self.val_fraction < 1,
+            f"val_fraction must be in [0, 1), got {self.val_fraction!r}",
+        )
+        need(
+            self.max_demos is None or (isinstance(self.max_demos, int) and self.max_demos >= 1),
+            f"max_demos must be None or an int >= 1, got {self.max_demos!r}",
+        )
+        space = getattr(self, "observation_space", None)
+        if space is not None and (not isinstance(space, spaces.Box) or len(space.shape) != 1):
+            raise ValueError(
+                "SeqGAIL needs a flat Box observation space (CrowdNav: observation='flat'), "
+                f"got {self.observation_space}"
+            )
+        known = {"lstm_hidden_size", "n_lstm_layers", "optimizer_class", "optimizer_kwargs"}
+        unknown = sorted(set(self.policy_kwargs) - known)
+        need(not unknown, f"unknown policy_kwargs {unknown}; valid: {sorted(known)}")
+
+    @property
+    def reward_config(self) -> RewardConfig:
+        """How completed paths are scored (from the hyperparameters)."""
+        return RewardConfig(
+            lambda_=float(self.lambda_),
+            baseline=float(self.baseline),
+            invalid_penalty=float(self.invalid_penalty),
+            refinement=bool(self.refinement),
+            q_scale=float(self.q_scale),
+            max_turn=math.radians(self.max_turn_deg),
+            goal_tolerance=float(self.goal_tolerance),
+        )
+
+    # -------------------------------------------------------------------------- setup
+    def _setup_model(self) -> None:
+        self._setup_lr_schedule()
+        self.set_random_seed(self.seed)
+        n = int(self.action_space.n)  # type: ignore[union-attr]
+        dim = int(self.observation_space.shape[0])  # type: ignore[index]
+        obs_mask = (dim - n, dim) if self._crowdnav is not None else None
+        self.policy = self.policy_class(  # type: ignore[assignment]
+            self.observation_space,
+            self.action_space,
+            self.lr_schedule,
+            obs_mask=obs_mask,
+            **self.policy_kwargs,
+        ).to(self.device)
+        self.rollout_policy = copy.deepcopy(self.policy)
+        self.discriminator = SequenceDiscriminator(dim, n, self.d_hidden_size, self.d_layers).to(
+            self.device
+        )
+        self.d_optimizer = th.optim.Adam(self.discriminator.parameters(), lr=self.d_learning_rate)
+        self._sampler = th.Generator().manual_seed(0 if self.seed is None else int(self.seed))
+        self._rng = np.random.default_rng(self.seed)
+
+    def _excluded_save_params(self) -> list[str]:
+        excluded = [
+            *super()._excluded_save_params(),
+            "rollout_policy",
+            "discriminator",
+            "d_optimizer",
+            "_train_demos",
+            "_val_demos",
+            "_engine",
+            "_sampler",
+            "_rng",
+        ]
+        if not isinstance(self.demonstrations, str | os.PathLike | type(None)):
+            excluded.append("demonstrations")
+        return excluded
+
+    def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
+        return (
+            ["policy", "policy.optimizer", "rollout_policy", "discriminator", "d_optimizer"],
+            [],
+        )
+
+    def _data(self) -> tuple[list[Demonstration], list[Demonstration], RolloutEngine]:
+        """Load the demonstrations and build the rollout engine (once)."""
+        if self._engine is not None:
+            assert self._train_demos is not None and self._val_demos is not None
+            return self._train_demos, self._val_demos, self._engine
+        if self.demonstrations is None:
+            raise ValueError(
+                "this model has no demonstrations to learn from: pass demonstrations= to "
+                "SeqGAIL(...) or to SeqGAIL.load(path, env=..., demonstrations=...)"
+            )
+        if self.env is None:
+            raise ValueError("learn() needs an env: SeqGAIL.load(path, env=...)")
+        if self._crowdnav is not None:
+            _check_world(self.demonstrations, self._crowdnav[0])
+        episodes = load_episodes(self.demonstrations, max_episodes=self.max_demos)
+        from seqgail_algo.data import check_spaces
+
+        check_spaces(episodes, self.observation_space, self.action_space)
+        train, val = split_episodes(episodes, self.val_fraction, seed=0)
+        if not self._pretrained:
+            obs = np.concatenate([e.observations[:-1] for e in train])
+            mean, std = obs.mean(0), obs.std(0)
+            if self.policy.obs_mask is not None:  # leave the 0/1 mask slots as they are
+                a, b = self.policy.obs_mask
+                mean[a:b], std[a:b] = 0.0, 1.0
+            for core in (self.policy.core, self.rollout_policy.core):
+                core.set_normalization(mean, std)
+            self.discriminator.core.set_normalization(
+                np.concatenate([mean, np.zeros(self.action_space.n)]),  # type: ignore[union-attr]
+                np.concatenate([std, np.ones(self.action_space.n)]),  # type: ignore[union-attr]
+            )
+        reward = self.reward_config
+        if self._crowdnav is not None and not self._crowdnav[0].robot_visible:
+            engine: RolloutEngine = TapeRollouts(*self._crowdnav, train, reward)
+        else:
+            engine = CopyRollouts(self._single_env(), train, reward, seed=self.seed or 0)
+        self._train_demos, self._val_demos, self._engine = train, val, engine
+        return train, val, engine
+
+    def _single_env(self) -> gym.Env:
+        """A single env to copy for exact rollouts."""
+        if self._crowdnav is not None:
+            config, horizon = self._crowdnav
+            env = CrowdNavEnv(config=config)
+            env.set_horizon(horizon)
+            return gym.wrappers.TimeLimit(env, horizon)
+        if isinstance(self.env, DummyVecEnv):
+            return self.env.envs[0]
+        raise ValueError(
+            "on non-CrowdNav envs SeqGAIL copies the env for its rollouts: pass a gym.Env or a "
+            f"DummyVecEnv, not a {type(self.env).__name__}"
+        )
+
+    # ----------------------------------------------------------------------- learning
+    def learn(
+        self: SelfSeqGAIL,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        log_interval: int = 1,
+        tb_log_name: str = "SeqGAIL",
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+    ) -> SelfSeqGAIL:
+        """Pre-train G (MLE) and D (first call only), then run adversarial rounds until
+        ``total_timesteps`` generated env steps (Monte-Carlo completions are counted apart,
+        in ``mc_timesteps``).
+
+        :param total_timesteps: generated env steps to train for (0: pre-training only).
+        :param callback: SB3 callback(s); ``on_step`` runs once per generated env step.
+        :param log_interval: dump the logs every this many adversarial rounds.
+        :param tb_log_name: the tensorboard run name.
+        :param reset_num_timesteps: restart the step counter.
+        :param progress_bar: show tqdm bars for pre-training and the adversarial rounds.
+        """
+        if not isinstance(total_timesteps, int | np.integer) or total_timesteps < 0:
+            raise ValueError(f"total_timesteps must be an int >= 0, got {total_timesteps!r}")
+        total_timesteps, callback = self._setup_learn(
+            int(total_timesteps), callback, reset_num_timesteps, tb_log_name, False
+        )
+        callback.on_training_start(locals(), globals())
+        train, val, engine = self._data()
+        if not self._pretrained:
+            self.pretrain_generator(train, val, progress_bar)
+        if not self._d_pretrained:
+            self._train_discriminator(train, engine, self.d_pretrain_epochs, "d_pretrain")
+            self._d_pretrained = True
+            self.logger.dump(self.num_timesteps)
+        bar = tqdm(
+            total=total_timesteps,
+            initial=self.num_timesteps,
+            desc="SeqGAIL adversarial",
+            disable=not progress_bar,
+            unit="step",
+        )
+        stop = False
+        while self.num_timesteps < total_timesteps and not stop:
+            self._rounds += 1
+            callback.on_rollout_start()
+            for _ in range(self.g_steps):
+                before = self.num_timesteps
+                paths = self._generator_step(train, engine)
+                stop = not self._count_steps(paths, callback)
+                bar.update(self.num_timesteps - before)
+                if stop:
+                    break
+            callback.on_rollout_end()
+            for _ in range(self.d_steps):
+                self._train_discriminator(train, engine, self.d_epochs, "discriminator")
+            self.logger.record("time/rounds", self._rounds)
+            self.logger.record("time/total_timesteps", self.num_timesteps)
+            self.logger.record("time/mc_timesteps", self.mc_timesteps)
+            if log_interval and self._rounds % log_interval == 0:
+                self.logger.dump(self.num_timesteps)
+        bar.close()
+        callback.on_training_end()
+        return self
+
+    def _count_steps(self, paths: GeneratedPaths, callback: BaseCallback) -> bool:
+        """Advance num_timesteps by the generated steps, calling the callback per step."""
+        for _ in range(int(paths.lengths.sum())):
+            self.num_timesteps += 1
+            if not callback.on_step():
+                return False
+        return True
+
+    def _set_lr(self, optimizer: th.optim.Optimizer, lr: float) -> None:
+        for group in optimizer.param_groups:
+            group["lr"] = lr
+
+    def _nll(self, batch: SequenceBatch) -> tuple[th.Tensor, th.Tensor]:
+        """Mean masked NLL and accuracy of demonstrated actions."""
+        logits = self.policy.sequence_logits(batch.observations, batch.masks)
+        logp = F.log_softmax(logits, -1).gather(-1, batch.actions[..., None])[..., 0]
+        valid = batch.valid.float()
+        nll = -(logp * valid).sum() / valid.sum()
+        acc = ((logits.argmax(-1) == batch.actions).float() * valid).sum() / valid.sum()
+        return nll, acc
+
+    def pretrain_generator(
+        self,
+        train: Sequence[Demonstration] | None = None,
+        val: Sequence[Demonstration] | None = None,
+        progress_bar: bool = False,
+    ) -> dict[str, float]:
+        """Maximum-likelihood pre-training of G with early stopping on the validation NLL
+        (keeps the best epoch). Returns the final ``train_nll``, ``val_nll``, ``val_accuracy``
+        and ``epochs``. ``learn()`` calls it once."""
+        if train is None or val is None:
+            train, val, _ = self._data()
+        start = time.perf_counter()
+        n, mask = int(self.action_space.n), self.policy.obs_mask  # type: ignore[union-attr]
+        obs_mask = slice(*mask) if mask is not None else None
+        val_batch = pad_episodes(val, n, obs_mask, self.device) if val else None
+        self._set_lr(self.policy.optimizer, self.lr_schedule(1.0))
+        best, best_state, since, stats = math.inf, None, 0, {}
+        bar = tqdm(range(self.pretrain_epochs), desc="SeqGAIL MLE", disable=not progress_bar)
+        for epoch in bar:
+            self.policy.set_training_mode(True)
+            order = self._rng.permutation(len(train))
+            losses = []
+            for i in range(0, len(order), self.batch_size):
+                batch = pad_episodes(
+                    [train[j] for j in order[i : i + self.batch_size]], n, obs_mask
+                )
+                nll, _ = self._nll(batch)
+                self.policy.optimizer.zero_grad()
+                nll.backward()
+                th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
+                self.policy.optimizer.step()
+                losses.append(nll.item())
+            stats = {"train_nll": float(np.mean(losses)), "epochs": epoch + 1}
+            if val_batch is not None:
+                self.policy.set_training_mode(False)
+                with th.no_grad():
+                    v_nll, v_acc = self._nll(val_batch)
+                stats.update(val_nll=float(v_nll), val_accuracy=float(v_acc))
+                bar.set_postfix(val_nll=f"{float(v_nll):.3f}")
+                if float(v_nll) < best - 1e-4:
+                    best, since = float(v_nll), 0
+                    best_state = copy.deepcopy(self.policy.state_dict())
+                else:
+                    since += 1
+                    if since >= self.pretrain_patience:
+                        break
+            for k, v in stats.items():
+                self.logger.record(f"pretrain/{k}", v)
+        if best_state is not None:
+            self.policy.load_state_dict(best_state)
+            stats["val_nll"] = best
+        self.rollout_policy.load_state_dict(self.policy.state_dict())
+        self._pretrained = True
+        self.logger.record("time/pretrain_s", time.perf_counter() - start)
+        self.logger.dump(self.num_timesteps)
+        return stats
+
+    def _generator_step(
+        self, train: Sequence[Demonstration], engine: RolloutEngine
+    ) -> GeneratedPaths:
+        """One g-step: generate, score every step (MC), policy-gradient update."""
+        t0 = time.perf_counter()
+        idx = self._rng.integers(0, len(train), self.batch_size)
+        self.policy.set_training_mode(False)
+        paths = engine.generate(self.policy, self.discriminator, idx, generator=self._sampler)
+        t1 = time.perf_counter()
+        if self.monte_carlo:
+            scored = engine.step_rewards(
+                paths,
+                self.rollout_policy,
+                self.discriminator,
+                self.n_rollouts,
+                generator=self._sampler,
+            )
+        else:
+            scored = engine.sequence_rewards(paths)
+        t2 = time.perf_counter()
+        self.mc_timesteps += scored.mc_steps
+        self.policy.set_training_mode(True)
+        logits = self.policy.sequence_logits(paths.observations)
+        logp_all = F.log_softmax(logits, -1)
+        logp = logp_all.gather(-1, paths.actions[..., None])[..., 0]
+        valid = paths.valid.float()
+        loss = -(scored.rewards * logp * valid).sum() / valid.sum()
+        if self.ent_coef:
+            entropy = -(logp_all.exp() * logp_all).sum(-1)
+            loss = loss - self.ent_coef * (entropy * valid).sum() / valid.sum()
+        self._set_lr(self.policy.optimizer, self.pg_learning_rate)
+        self.policy.optimizer.zero_grad()
+        loss.backward()
+        th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
+        self.policy.optimizer.step()
+        self._update_rollout_policy()
+        lengths = paths.lengths.float()
+        path_len = [
+            float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()) for p in paths.positions
+        ]
+        for key, value in {
+            "train/pg_loss": loss.item(),
+            "train/mean_reward": float((scored.rewards * valid).sum() / valid.sum()),
+            "train/mean_q": scored.mean_q,
+            "train/penalty_rate": scored.invalid_rate,
+            "rollout/success_rate": float(paths.success.mean()),
+            "rollout/collision_rate": float(paths.collision.mean()),
+            "rollout/completion_success_rate": scored.success_rate,
+            "rollout/mean_d": float(paths.d_prob.mean()),
+            "rollout/ep_len_mean": float(lengths.mean()),
+            "rollout/path_length_m": float(np.mean(path_len)) if path_len else float("nan"),
+            "time/generate_s": t1 - t0,
+            "time/mc_s": t2 - t1,
+            "time/g_update_s": time.perf_counter() - t2,
+        }.items():
+            self.logger.record(key, value)
+        return paths
+
+    def _update_rollout_policy(self) -> None:
+        rate = self.rollout_update_rate
+        with th.no_grad():
+            for roll, new in zip(
+                self.rollout_policy.parameters(), self.policy.parameters(), strict=True
+            ):
+                roll.mul_(rate).add_(new, alpha=1 - rate)
+
+    def _train_discriminator(
+        self, train: Sequence[Demonstration], engine: RolloutEngine, epochs: int, tag: str
+    ) -> None:
+        """Train D for ``epochs`` on the demonstrations (label 1) against one fresh
+        generated path per demonstration (label 0); clamp its weights after every update."""
+        if epochs == 0:
+            return
+        t0 = time.perf_counter()
+        n, mask = int(self.action_space.n), self.policy.obs_mask  # type: ignore[union-attr]
+        obs_mask = slice(*mask) if mask is not None else None
+        self.policy.set_training_mode(False)
+        neg = engine.generate(
+            self.policy, self.discriminator, np.arange(len(train)), generator=self._sampler
+        )
+        pos = pad_episodes(train, n, obs_mask)
+        pos_len = pos.lengths
+        losses, acc_e, acc_g = [], [], []
+        for _ in range(epochs):
+            order = self._rng.permutation(len(train))
+            for i in range(0, len(order), self.batch_size):
+                j = th.as_tensor(order[i : i + self.batch_size])
+                le, lg = pos_len[j], neg.lengths[j]
+                top_e, top_g = int(le.max()), int(lg.max())
+                logit_e = self.discriminator(
+                    pos.observations[j, :top_e], pos.actions[j, :top_e], le
+                )
+                logit_g = self.discriminator(
+                    neg.observations[j, :top_g], neg.actions[j, :top_g], lg
+                )
+                loss = F.binary_cross_entropy_with_logits(
+                    logit_e, th.ones_like(logit_e)
+                ) + F.binary_cross_entropy_with_logits(logit_g, th.zeros_like(logit_g))
+                self.d_optimizer.zero_grad()
+                loss.backward()
+                self.d_optimizer.step()
+                self.discriminator.clamp_(self.clip_value)
+                losses.append(loss.item())
+                acc_e.append(float((logit_e > 0).float().mean()))
+                acc_g.append(float((logit_g < 0).float().mean()))
+        self.logger.record(f"{tag}/loss", float(np.mean(losses)))
+        self.logger.record(f"{tag}/accuracy_expert", float(np.mean(acc_e)))
+        self.logger.record(f"{tag}/accuracy_generated", float(np.mean(acc_g)))
+        self.logger.record(f"time/{tag}_s", time.perf_counter() - t0)
+
+    # --------------------------------------------------------------------- prediction
+    def predict(  # type: ignore[override]
+        self,
+        observation: np.ndarray,
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = False,
+        action_masks: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
+        """Actions and the next LSTM state (see :meth:`SeqGAILPolicy.predict`); works with
+        SB3's ``evaluate_policy`` (masks come from CrowdNav's observation)."""
+        return self.policy.predict(
+            observation,
+            state,  # type: ignore[arg-type]
+            episode_start,
+            deterministic,
+            action_masks,
+        )
+
+
+def _finite(v: Any) -> bool:
+    return (
+        isinstance(v, int | float | np.floating | np.integer)
+        and not isinstance(v, bool)
+        and (math.isfinite(float(v)))
+    )

@@ -1,0 +1,354 @@
+"""SeqGAIL: construction and validation, each learning phase on a tiny budget, the two
+rollout engines (batched tape vs env copies), predict on single and vectorised envs,
+save/load, determinism, the generic-env fallback, and a real learning check."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.evaluation import evaluate_policy
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+import crowdnav_env  # noqa: F401
+from crowdnav_env.datasets import load_demonstrations
+from crowdnav_env.splits import SPLITS
+from seqgail_algo import SeqGAIL
+from seqgail_algo.data import load_episodes
+from seqgail_algo.rollouts import CopyRollouts, TapeRollouts
+
+ROOM = "crowdnav/room/rrtstar-v0"
+CIRCLE = "crowdnav/circle_crossing/rrtstar-v0"
+TINY = dict(
+    pretrain_epochs=2,
+    d_pretrain_epochs=1,
+    d_epochs=1,
+    batch_size=4,
+    n_rollouts=2,
+    max_demos=12,
+    seed=0,
+)
+
+
+@pytest.fixture(autouse=True)
+def one_thread():
+    """Torch's default 2 threads thrash under pytest-xdist on 2 cores."""
+    before = th.get_num_threads()
+    th.set_num_threads(1)
+    yield
+    th.set_num_threads(before)
+
+
+@pytest.fixture
+def room_env(make_env):
+    return make_env("CrowdNav-v0")
+
+
+def _state_dicts(model: SeqGAIL) -> dict[str, dict]:
+    return {
+        "policy": model.policy.state_dict(),
+        "rollout": model.rollout_policy.state_dict(),
+        "disc": model.discriminator.state_dict(),
+    }
+
+
+def _equal_state(a: dict, b: dict) -> bool:
+    return a.keys() == b.keys() and all(th.equal(a[k], b[k]) for k in a)
+
+
+# ------------------------------------------------------------------------ construction
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"n_rollouts": 0}, "n_rollouts must be an int >= 1, got 0"),
+        ({"lambda_": 1.5}, r"lambda_ must be in \[0, 1\]"),
+        ({"baseline": -0.1}, r"baseline must be in \[0, 1\]"),
+        ({"clip_value": 0.0}, "clip_value must be > 0 or None"),
+        ({"rollout_update_rate": 2.0}, "rollout_update_rate"),
+        ({"batch_size": 2.5}, "batch_size must be an int"),
+        ({"pg_learning_rate": float("nan")}, "pg_learning_rate must be > 0"),
+        ({"max_turn_deg": 0}, "max_turn_deg"),
+        ({"val_fraction": 1.0}, "val_fraction"),
+        ({"policy_kwargs": {"hidden": 3}}, "unknown policy_kwargs"),
+    ],
+)
+def test_bad_hyperparameters_raise(room_env, kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        SeqGAIL("MlpLstmPolicy", room_env, demonstrations=ROOM, **kwargs)
+
+
+def test_needs_demonstrations_and_flat_observations(make_env):
+    with pytest.raises(ValueError, match="needs demonstrations="):
+        SeqGAIL("MlpLstmPolicy", make_env("CrowdNav-v0"))
+    with pytest.raises(ValueError, match="flat Box observation"):
+        SeqGAIL("MlpLstmPolicy", make_env("CrowdNav-v0", observation="dict"), demonstrations=ROOM)
+
+
+def test_demonstrations_from_another_world_are_refused(make_env):
+    model = SeqGAIL("MlpLstmPolicy", make_env("CrowdNav-CircleCrossing-v0"), ROOM, **TINY)
+    with pytest.raises(ValueError, match=r"different world.*scenario"):
+        model.learn(0)
+
+
+@pytest.mark.parametrize("form", ["id", "path", "dataset", "episodes"])
+def test_demonstrations_in_every_form(room_env, form):
+    ds = load_demonstrations(ROOM)
+    demos = {
+        "id": ROOM,
+        "path": ds.storage.data_path,
+        "dataset": ds,
+        "episodes": list(ds.iterate_episodes())[:12],
+    }[form]
+    model = SeqGAIL("MlpLstmPolicy", room_env, demonstrations=demos, **TINY)
+    model.learn(0)
+    assert model._pretrained and model._d_pretrained
+    assert len(model._train_demos) + len(model._val_demos) == 12
+
+
+# ---------------------------------------------------------------------------- learning
+def test_each_phase_on_a_tiny_budget(room_env):
+    model = SeqGAIL("MlpLstmPolicy", room_env, demonstrations=ROOM, **TINY)
+    before = _state_dicts(model)["policy"]
+    before = {k: v.clone() for k, v in before.items()}
+    model.learn(0)  # MLE pre-training of G, then D's pre-training
+    assert model.num_timesteps == 0 and model.mc_timesteps == 0
+    pretrained = {k: v.clone() for k, v in model.policy.state_dict().items()}
+    assert not _equal_state(before, pretrained)
+    assert _equal_state(pretrained, model.rollout_policy.state_dict())
+    model.learn(60)  # adversarial rounds until 60 generated steps
+    assert model.num_timesteps >= 60
+    assert model.mc_timesteps > model.num_timesteps  # completions are counted apart
+    assert model._rounds >= 1
+    assert not _equal_state(pretrained, model.policy.state_dict())
+    # the rollout network is a delayed copy: between the pre-trained and the current G
+    roll = model.rollout_policy.state_dict()["action_net.weight"]
+    g, g0 = model.policy.state_dict()["action_net.weight"], pretrained["action_net.weight"]
+    assert not th.equal(roll, g) and not th.equal(roll, g0)
+
+
+def test_clamping_holds_after_every_update(room_env):
+    model = SeqGAIL("MlpLstmPolicy", room_env, ROOM, clip_value=0.05, **TINY)
+    model.learn(30)
+    top = max(float(p.detach().abs().max()) for p in model.discriminator.parameters())
+    assert top <= 0.05 + 1e-7
+    unclamped = SeqGAIL("MlpLstmPolicy", room_env, ROOM, clip_value=None, **TINY)
+    unclamped.learn(0)
+    assert max(float(p.detach().abs().max()) for p in unclamped.discriminator.parameters()) > 0.05
+
+
+def test_step_rewards_lie_in_range_and_last_step_is_the_path_reward(room_env):
+    model = SeqGAIL("MlpLstmPolicy", room_env, ROOM, **TINY)
+    model.learn(0)
+    _, _, engine = model._data()
+    paths = engine.generate(model.policy, model.discriminator, np.arange(6))
+    scored = engine.step_rewards(paths, model.rollout_policy, model.discriminator, 3)
+    lo, hi = model.reward_config.bounds
+    r = scored.rewards[paths.valid]
+    assert float(r.min()) >= lo - 1e-6 and float(r.max()) <= hi + 1e-6
+    last = scored.rewards[th.arange(6), paths.lengths - 1].numpy()
+    np.testing.assert_allclose(last, paths.reward, rtol=1e-6)
+    assert float(scored.rewards[~paths.valid].abs().sum()) == 0.0
+
+
+def test_tape_and_copy_engines_agree_exactly(room_env):
+    """Greedy completions: the batched tape engine equals stepping env copies."""
+    model = SeqGAIL("MlpLstmPolicy", room_env, ROOM, **TINY)
+    model.learn(0)
+    demos = model._train_demos[:3]
+    tape = TapeRollouts(room_env.unwrapped.config, 100, demos, model.reward_config)
+    copies = CopyRollouts(gym.make("CrowdNav-v0"), demos, model.reward_config)
+    idx = np.arange(3)
+    a = tape.generate(model.policy, model.discriminator, idx, deterministic=True)
+    b = copies.generate(model.policy, model.discriminator, idx, deterministic=True)
+    assert th.equal(a.actions, b.actions) and th.equal(a.lengths, b.lengths)
+    np.testing.assert_allclose(a.d_prob, b.d_prob, rtol=1e-6)
+    np.testing.assert_allclose(a.q, b.q, rtol=1e-9)
+    ra = tape.step_rewards(a, model.rollout_policy, model.discriminator, 2, deterministic=True)
+    rb = copies.step_rewards(b, model.rollout_policy, model.discriminator, 2, deterministic=True)
+    assert ra.mc_steps == rb.mc_steps > 0
+    th.testing.assert_close(ra.rewards, rb.rewards, rtol=1e-5, atol=1e-6)
+
+
+def test_no_monte_carlo_ablation_gives_every_step_the_path_reward(room_env):
+    model = SeqGAIL("MlpLstmPolicy", room_env, ROOM, monte_carlo=False, **TINY)
+    model.learn(30)
+    assert model.mc_timesteps == 0
+    _, _, engine = model._data()
+    paths = engine.generate(model.policy, model.discriminator, np.arange(4))
+    r = engine.sequence_rewards(paths).rewards
+    for i, n in enumerate(paths.lengths.tolist()):
+        assert th.all(r[i, :n] == float(paths.reward[i]))
+
+
+def test_same_seed_same_model(room_env, make_env):
+    a = SeqGAIL("MlpLstmPolicy", room_env, ROOM, **TINY).learn(30)
+    b = SeqGAIL("MlpLstmPolicy", make_env("CrowdNav-v0"), ROOM, **TINY).learn(30)
+    assert _equal_state(a.policy.state_dict(), b.policy.state_dict())
+    assert _equal_state(a.discriminator.state_dict(), b.discriminator.state_dict())
+
+
+# -------------------------------------------------------------------------- prediction
+def test_predict_on_a_vec_env_with_state_and_episode_start(make_env):
+    venv = DummyVecEnv([lambda: gym.make("CrowdNav-v0")] * 2)
+    model = SeqGAIL("MlpLstmPolicy", venv, ROOM, **TINY)
+    model.learn(0)
+    obs = venv.reset()
+    actions, state = model.predict(obs, deterministic=True)
+    assert actions.shape == (2,) and state[0].shape == (2, 2, 64)
+    obs2, *_ = venv.step(actions)
+    a_reset, s_reset = model.predict(
+        obs2, state=state, episode_start=np.ones(2), deterministic=True
+    )
+    a_fresh, s_fresh = model.predict(obs2, deterministic=True)
+    np.testing.assert_array_equal(a_reset, a_fresh)
+    np.testing.assert_array_equal(s_reset[0], s_fresh[0])
+    assert not np.array_equal(state[0], s_fresh[0])
+    mean, _ = evaluate_policy(model, venv, n_eval_episodes=2, warn=False)
+    assert np.isfinite(mean)
+    single, _ = model.predict(obs[0], deterministic=True)
+    assert np.shape(single) == () and single == actions[0]
+    with pytest.raises(ValueError, match="state must be"):
+        model.predict(obs, state=(np.zeros((2, 1, 64)), np.zeros((2, 1, 64))))
+
+
+def test_masks_are_respected(room_env):
+    model = SeqGAIL("MlpLstmPolicy", room_env, ROOM, **TINY)
+    model.learn(0)
+    obs, _ = room_env.reset(seed=1)
+    only = np.zeros(33, dtype=bool)
+    only[7] = True
+    for deterministic in (True, False):
+        a, _ = model.predict(obs, action_masks=only, deterministic=deterministic)
+        assert a == 7
+    # from the observation's mask slots: never a masked action over a whole episode
+    for seed in range(3):
+        obs, _ = room_env.reset(seed=seed)
+        state, start, done = None, np.ones(1), False
+        while not done:
+            a, state = model.predict(obs, state=state, episode_start=start)
+            assert room_env.unwrapped.action_masks()[a]
+            obs, _, term, trunc, _ = room_env.step(a)
+            start, done = np.zeros(1), term or trunc
+
+
+def test_save_load_round_trip(room_env, tmp_path):
+    model = SeqGAIL("MlpLstmPolicy", room_env, ROOM, **TINY)
+    model.learn(30)
+    model.save(tmp_path / "m.zip")
+    loaded = SeqGAIL.load(tmp_path / "m.zip", env=room_env)
+    for (name, a), b in zip(
+        _state_dicts(model).items(), _state_dicts(loaded).values(), strict=True
+    ):
+        assert _equal_state(a, b), name
+    for opt_a, opt_b in (
+        (model.policy.optimizer, loaded.policy.optimizer),
+        (model.d_optimizer, loaded.d_optimizer),
+    ):
+        sa, sb = opt_a.state_dict()["state"], opt_b.state_dict()["state"]
+        assert sa.keys() == sb.keys() and all(
+            th.equal(sa[k]["exp_avg"], sb[k]["exp_avg"]) for k in sa
+        )
+    obs, _ = room_env.reset(seed=4)
+    a1, s1 = model.predict(obs, deterministic=True)
+    a2, s2 = loaded.predict(obs, deterministic=True)
+    assert a1 == a2 and np.array_equal(s1[0], s2[0])
+    assert loaded._pretrained and loaded.demonstrations == ROOM
+    loaded.learn(20, reset_num_timesteps=False)  # carries on without pre-training again
+    assert loaded.num_timesteps >= model.num_timesteps + 20
+    predict_only = SeqGAIL.load(tmp_path / "m.zip")
+    assert predict_only.predict(obs, deterministic=True)[0] == a1
+
+
+# ---------------------------------------------------------------- generic-env fallback
+class LineWorld(gym.Env):
+    """A tiny Discrete env: walk right along a line of 8 cells to the goal at the end."""
+
+    def __init__(self) -> None:
+        self.observation_space = spaces.Box(0.0, 1.0, (8,), np.float32)
+        self.action_space = spaces.Discrete(3)  # left, stay, right
+
+    def _obs(self) -> np.ndarray:
+        o = np.zeros(8, dtype=np.float32)
+        o[self.x] = 1.0
+        return o
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.x = int(self.np_random.integers(0, 4))
+        return self._obs(), {}
+
+    def step(self, action):
+        self.x = int(np.clip(self.x + int(action) - 1, 0, 7))
+        done = self.x == 7
+        return self._obs(), float(done), done, False, {"is_success": done}
+
+
+def _line_demos(n: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    demos = []
+    for s in range(n):
+        env = LineWorld()
+        obs, _ = env.reset(seed=s)
+        observations, actions = [obs], []
+        done = False
+        while not done:
+            obs, _, done, _, _ = env.step(2)
+            observations.append(obs)
+            actions.append(2)
+        demos.append((np.array(observations), np.array(actions)))
+    return demos
+
+
+def test_generic_env_fallback_copies_the_env_and_learns():
+    env = gym.wrappers.TimeLimit(LineWorld(), 20)
+    with pytest.raises(ValueError, match=r"lambda_=1\.0"):
+        SeqGAIL("MlpLstmPolicy", env, _line_demos(6), seed=0).learn(0)
+    model = SeqGAIL(
+        "MlpLstmPolicy",
+        env,
+        _line_demos(10),
+        lambda_=1.0,
+        pretrain_epochs=0,
+        batch_size=4,
+        n_rollouts=2,
+        pg_learning_rate=1e-2,
+        seed=0,
+    )
+    model.learn(200)
+    assert isinstance(model._engine, CopyRollouts)
+    assert model.mc_timesteps > 0
+    obs, _ = env.reset(seed=0)
+    action, _ = model.predict(obs, deterministic=True)
+    assert action in (0, 1, 2)
+
+
+# ----------------------------------------------------------------------- it does learn
+def test_learning_beats_random_and_approaches_the_expert(make_env):
+    """Circle crossing: after pre-training and a few adversarial rounds SeqGAIL reaches the
+    goal far more often than a random masked policy, and its distance metric to the expert's
+    paths on held-out test seeds is well below the untrained generator's."""
+    from crowdnav_env.planning import RRTStarExpert
+    from seqgail_algo.evaluation import compare, play, summarize
+
+    env = make_env("CrowdNav-CircleCrossing-v0")
+    seeds = [SPLITS["test"].start + i for i in range(12)]
+    expert = play(env, RRTStarExpert(env), seeds)
+    model = SeqGAIL(
+        "MlpLstmPolicy", env, CIRCLE, max_demos=100, batch_size=16, n_rollouts=4, seed=0
+    )
+    untrained = summarize(compare(play(env, model, seeds), expert))
+    model.learn(300)
+    trained = summarize(compare(play(env, model, seeds), expert))
+
+    rng = np.random.default_rng(0)
+
+    class RandomMasked:
+        def predict(self, obs, state=None, episode_start=None, deterministic=True):
+            allowed = np.flatnonzero(env.unwrapped.action_masks())
+            return rng.choice(allowed), None
+
+    random = summarize(compare(play(env, RandomMasked(), seeds), expert))
+    assert trained["success_rate"] >= random["success_rate"] + 0.5
+    assert trained["mean_distance_metric"] < 0.5 * untrained["mean_distance_metric"]
+    assert load_episodes(CIRCLE, max_episodes=1)[0].success is not None
