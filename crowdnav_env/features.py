@@ -365,7 +365,7 @@ def _segment_counts(
         length = math.hypot(dx, dy)
         if length == 0.0:
             continue
-        pieces = max(int(math.ceil(length / resolution)), 1)
+        pieces = max(math.ceil(length / resolution), 1)
         ds = length / pieces
         s = steps[r]
         prev = np.empty(3)

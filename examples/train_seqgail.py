@@ -10,6 +10,7 @@ the adversarial rounds, and saves a figure of generated vs expert paths (thesis 
 from __future__ import annotations
 
 import argparse
+import ast
 import time
 from pathlib import Path
 
@@ -35,6 +36,13 @@ def main() -> None:
     p.add_argument("--threads", type=int, default=1, help="torch threads")
     p.add_argument("--out", type=Path, default=Path("results/seqgail"), help="output folder")
     p.add_argument("--lambda", dest="lambda_", type=float, default=0.5, help="lambda_")
+    p.add_argument(
+        "--set",
+        nargs="*",
+        default=[],
+        metavar="KEY=VALUE",
+        help="other SeqGAIL hyperparameters, e.g. mle_coef=1 n_rollouts=8",
+    )
     args = p.parse_args()
     th.set_num_threads(args.threads)
     args.out.mkdir(parents=True, exist_ok=True)
@@ -50,7 +58,7 @@ def main() -> None:
         demonstrations=args.demos,
         seed=args.seed,
         lambda_=args.lambda_,
-        verbose=0,
+        **{k: ast.literal_eval(v) for k, v in (kv.split("=", 1) for kv in args.set)},
     )
     t0 = time.perf_counter()
     model.learn(0, progress_bar=True)

@@ -162,12 +162,30 @@ def split_episodes(
     return train, val
 
 
-def mask_slice(n_actions: int, observation_dim: int, env: gym.Env | None) -> slice | None:
-    """Where the action mask sits in the flat observation: CrowdNav's last ``n`` slots,
-    ``None`` for other envs (every action allowed unless masks are passed)."""
+def is_crowdnav(env: Any) -> bool:
+    """Whether ``env`` (a Gymnasium env or vector env, or an SB3 VecEnv) is CrowdNav."""
+    from crowdnav_env.config import CrowdNavConfig
     from crowdnav_env.env import CrowdNavEnv
 
-    if env is not None and isinstance(getattr(env, "unwrapped", None), CrowdNavEnv):
+    if env is None:
+        return False
+    if isinstance(getattr(env, "unwrapped", None), CrowdNavEnv):
+        return True
+    try:  # SB3 VecEnv
+        return isinstance(env.get_attr("config", indices=[0])[0], CrowdNavConfig)
+    except (AttributeError, TypeError):
+        pass
+    try:  # Gymnasium vector env
+        return isinstance(env.get_attr("config")[0], CrowdNavConfig)
+    except (AttributeError, TypeError):
+        return False
+
+
+def mask_slice(n_actions: int, observation_dim: int, env: Any) -> slice | None:
+    """Where the action mask sits in the flat observation: CrowdNav's last ``n`` slots,
+    ``None`` for other envs (every action allowed unless masks are passed). ``env`` may
+    be a Gymnasium env or vector env, or an SB3 VecEnv."""
+    if is_crowdnav(env):
         return slice(observation_dim - n_actions, observation_dim)
     return None
 

@@ -161,6 +161,38 @@ class TapeRollouts(RolloutEngine):
         self._env.set_horizon(self.horizon)
         self._worlds: dict[int, CrowdWorld] = {}
         self._demo_counts: dict[int, np.ndarray] = {}
+        #: Completions simulated together (None: all of them, the point of this class; 1
+        #: gives the naive one-completion-at-a-time loop, for benchmarks).
+        self.row_chunk: int | None = None
+
+    def _simulate_chunks(
+        self,
+        starts: tuple,
+        policy: SeqGAILPolicy,
+        discriminator: SequenceDiscriminator,
+        deterministic: bool,
+        generator: th.Generator | None,
+    ) -> dict[str, Any]:
+        """:meth:`_simulate` on all rows at once, or ``row_chunk`` rows at a time."""
+        rows = len(starts[0])
+        size = self.row_chunk or rows
+        if size >= rows:
+            return self._simulate(*starts, policy, discriminator, deterministic, generator)
+        outs = []
+        for a in range(0, rows, size):
+            part = tuple(
+                (x[0][:, a : a + size], x[1][:, a : a + size])
+                if isinstance(x, tuple)
+                else x[a : a + size]
+                for x in starts
+            )
+            # numpy slices are views: the in-place results land in ``starts``
+            outs.append(self._simulate(*part, policy, discriminator, deterministic, generator))
+        merged = {
+            k: np.concatenate([o[k] for o in outs]) for k in outs[0] if k not in ("steps", "record")
+        }
+        merged.update(steps=sum(o["steps"] for o in outs), record=None)
+        return merged
 
     def world(self, i: int) -> CrowdWorld:
         """The world (scenario + tape) of demonstration ``i`` (built once)."""
@@ -390,7 +422,7 @@ class TapeRollouts(RolloutEngine):
         t_of = np.concatenate(
             [np.repeat(np.arange(max(n - 1, 0)), n_rollouts) for n in lengths]
         ).astype(np.int64)
-        rewards = np.zeros((b, int(lengths.max())))
+        rewards = np.zeros(tuple(paths.valid.shape))
         rewards[np.arange(b), lengths - 1] = paths.reward
         mc_steps, q_all, inv_all, succ_all = 0, [paths.q], [paths.invalid], [paths.success]
         if len(path_of):
@@ -403,7 +435,7 @@ class TapeRollouts(RolloutEngine):
                 out_invalid = all_invalid[path_of, t_of + 1].copy()
                 heading = all_heading[path_of, t_of + 1].copy()
                 wid = paths.demo_index[path_of]
-                out = self._simulate(
+                starts = (
                     wid,
                     pos,
                     pos - prev,
@@ -414,10 +446,9 @@ class TapeRollouts(RolloutEngine):
                     out_counts,
                     out_invalid,
                     heading,
-                    rollout_policy,
-                    discriminator,
-                    deterministic,
-                    generator,
+                )
+                out = self._simulate_chunks(
+                    starts, rollout_policy, discriminator, deterministic, generator
                 )
             _, q, r = self._score(wid, out, out_counts, out_invalid)
             mean_r = r.reshape(-1, n_rollouts).mean(1)
@@ -597,7 +628,7 @@ class CopyRollouts(RolloutEngine):
         generator: th.Generator | None = None,
     ) -> StepRewards:
         lengths = paths.lengths.numpy()
-        rewards = np.zeros((len(lengths), int(lengths.max())))
+        rewards = np.zeros(tuple(paths.valid.shape))
         rewards[np.arange(len(lengths)), lengths - 1] = paths.reward
         qs, invalids, successes, mc_steps = [paths.q], [paths.invalid], [paths.success], 0
         with th.no_grad():

@@ -147,6 +147,11 @@ class SeqGAIL(BaseAlgorithm):
     :param goal_tolerance: farthest allowed end point from the goal for a timed-out path, m.
     :param monte_carlo: False gives every step the whole path's reward (ablation).
     :param ent_coef: entropy bonus of the policy-gradient loss (0 in the thesis).
+    :param mle_coef: weight of a maximum-likelihood term on a demonstration minibatch added
+        to every policy-gradient update ("interleaved" training as in LeakGAN; 0 in the
+        thesis).
+    :param normalize_rewards: standardise R_t over each batch before the update (a
+        variance-reduction baseline; the thesis uses only the constant b).
     :param max_grad_norm: gradient-norm clip of generator updates (SeqGAN: 5).
     :param val_fraction: share of demonstrations held out for early stopping.
     :param max_demos: use only the first demonstrations (None: all).
@@ -189,6 +194,8 @@ class SeqGAIL(BaseAlgorithm):
         goal_tolerance: float = 1.0,
         monte_carlo: bool = True,
         ent_coef: float = 0.0,
+        mle_coef: float = 0.0,
+        normalize_rewards: bool = False,
         max_grad_norm: float = 5.0,
         val_fraction: float = 0.1,
         max_demos: int | None = None,
@@ -235,6 +242,8 @@ class SeqGAIL(BaseAlgorithm):
         self.goal_tolerance = goal_tolerance
         self.monte_carlo = monte_carlo
         self.ent_coef = ent_coef
+        self.mle_coef = mle_coef
+        self.normalize_rewards = normalize_rewards
         self.max_grad_norm = max_grad_norm
         self.val_fraction = val_fraction
         self.max_demos = max_demos
@@ -295,6 +304,7 @@ class SeqGAIL(BaseAlgorithm):
             f"goal_tolerance must be > 0 (m), got {self.goal_tolerance!r}",
         )
         need(_finite(self.ent_coef) and self.ent_coef >= 0, "ent_coef must be >= 0")
+        need(_finite(self.mle_coef) and self.mle_coef >= 0, "mle_coef must be >= 0")
         need(_finite(self.max_grad_norm) and self.max_grad_norm > 0, "max_grad_norm must be > 0")
         need(
             _finite(self.val_fraction) and 0 <= self.val_fraction < 1,
@@ -462,7 +472,7 @@ class SeqGAIL(BaseAlgorithm):
             total=total_timesteps,
             initial=self.num_timesteps,
             desc="SeqGAIL adversarial",
-            disable=not progress_bar,
+            disable=not progress_bar or total_timesteps <= self.num_timesteps,
             unit="step",
         )
         stop = False
@@ -499,6 +509,15 @@ class SeqGAIL(BaseAlgorithm):
     def _set_lr(self, optimizer: th.optim.Optimizer, lr: float) -> None:
         for group in optimizer.param_groups:
             group["lr"] = lr
+
+    def _demo_batch(self, demos: Sequence[Demonstration]) -> SequenceBatch:
+        mask = self.policy.obs_mask
+        return pad_episodes(
+            demos,
+            int(self.action_space.n),  # type: ignore[union-attr]
+            slice(*mask) if mask is not None else None,
+            self.device,
+        )
 
     def _nll(self, batch: SequenceBatch) -> tuple[th.Tensor, th.Tensor]:
         """Mean masked NLL and accuracy of demonstrated actions."""
@@ -592,7 +611,14 @@ class SeqGAIL(BaseAlgorithm):
         logp_all = F.log_softmax(logits, -1)
         logp = logp_all.gather(-1, paths.actions[..., None])[..., 0]
         valid = paths.valid.float()
-        loss = -(scored.rewards * logp * valid).sum() / valid.sum()
+        advantage = scored.rewards
+        if self.normalize_rewards:
+            r = scored.rewards[paths.valid]
+            advantage = (scored.rewards - r.mean()) / (r.std() + 1e-8)
+        loss = -(advantage * logp * valid).sum() / valid.sum()
+        if self.mle_coef:
+            demos = [train[i] for i in self._rng.integers(0, len(train), self.batch_size)]
+            loss = loss + self.mle_coef * self._nll(self._demo_batch(demos))[0]
         if self.ent_coef:
             entropy = -(logp_all.exp() * logp_all).sum(-1)
             loss = loss - self.ent_coef * (entropy * valid).sum() / valid.sum()

@@ -24,6 +24,18 @@ settings.register_profile("thorough", deadline=None, max_examples=4000)
 settings.load_profile(os.environ.get("CROWDNAV_HYPOTHESIS", "default"))
 
 
+@pytest.fixture(scope="session", autouse=True)
+def one_torch_thread():
+    """One torch thread per test process: with pytest-xdist on 2 shared cores torch's
+    default of 2 threads per process makes small models tens of times slower."""
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
 @pytest.fixture
 def make_env():
     """Factory ``make_env(env_id="CrowdNav-v0", **options)``; every env is closed afterwards."""

@@ -143,3 +143,32 @@ def test_feature_params_change_the_gaussian():
     wide = FeatureParams(front_sigma=2.4)
     f = point_features(snap, np.array([[2.4, 0.0]]), params=wide)
     assert f[0, 1] == pytest.approx(math.exp(-0.5))
+
+
+@pytest.mark.parametrize("scenario_seed", [0, 5, 11])
+def test_segment_counts_sum_to_the_path_counts_on_the_tape(small_env, scenario_seed):
+    """Monte-Carlo rollouts accumulate F one batched step at a time: the sum over a path's
+    steps must equal the whole path's counts, including right after the tape's last
+    simulated frame (frames beyond it are uninitialised memory)."""
+    from crowdnav_env.features import (
+        path_feature_counts_on_tape,
+        segment_feature_counts_on_tape,
+    )
+
+    env = small_env
+    env.reset(options={"scenario_seed": scenario_seed})
+    rng = np.random.default_rng(scenario_seed)
+    done, t = False, 0
+    while not done and t < 30:
+        mask = env.unwrapped.action_masks()
+        _, _, term, trunc, _ = env.step(int(rng.choice(np.flatnonzero(mask))))
+        done, t = term or trunc, t + 1
+    u = env.unwrapped
+    path = u.robot_path
+    whole = path_feature_counts_on_tape(u.scenario, u.world.tape, path)
+    steps = np.arange(len(path) - 1)
+    parts = segment_feature_counts_on_tape(u.scenario, u.world.tape, path[:-1], path[1:], steps)
+    assert parts.shape == (len(path) - 1, 3) and np.all(np.isfinite(parts))
+    np.testing.assert_allclose(parts.sum(0), whole, rtol=1e-12, atol=1e-12)
+    with pytest.raises(ValueError, match="differ in length"):
+        segment_feature_counts_on_tape(u.scenario, u.world.tape, path[:2], path[1:], steps)

@@ -32,15 +32,6 @@ TINY = dict(
 )
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    """Torch's default 2 threads thrash under pytest-xdist on 2 cores."""
-    before = th.get_num_threads()
-    th.set_num_threads(1)
-    yield
-    th.set_num_threads(before)
-
-
 @pytest.fixture
 def room_env(make_env):
     return make_env("CrowdNav-v0")
@@ -352,3 +343,17 @@ def test_learning_beats_random_and_approaches_the_expert(make_env):
     assert trained["success_rate"] >= random["success_rate"] + 0.5
     assert trained["mean_distance_metric"] < 0.5 * untrained["mean_distance_metric"]
     assert load_episodes(CIRCLE, max_episodes=1)[0].success is not None
+
+
+def test_eval_callback_and_progress_bar_work_during_learn(room_env, make_env, tmp_path):
+    from stable_baselines3.common.callbacks import EvalCallback
+    from stable_baselines3.common.monitor import Monitor
+
+    model = SeqGAIL("MlpLstmPolicy", room_env, ROOM, **TINY)
+    eval_cb = EvalCallback(
+        Monitor(make_env("CrowdNav-v0")), n_eval_episodes=1, eval_freq=20, log_path=str(tmp_path)
+    )
+    model.learn(45, callback=eval_cb, progress_bar=True)
+    assert eval_cb.n_calls == model.num_timesteps  # one call per generated env step
+    assert len(eval_cb.evaluations_results) == model.num_timesteps // 20
+    assert (tmp_path / "evaluations.npz").exists()

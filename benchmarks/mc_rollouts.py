@@ -1,0 +1,129 @@
+"""Speed of SeqGAIL's Monte-Carlo rewards: batched tape rollouts vs per-completion loops.
+
+For a batch of generated paths (T <= 40 steps, room scenarios of the shipped dataset) every
+prefix is completed N times. Three ways, measured in the same run:
+
+- batched: :class:`TapeRollouts.step_rewards`, all completions of all prefixes of all paths
+  advance together;
+- naive loop: the same world functions, one completion at a time (batch of one), looping
+  over paths, prefixes and completions, as the thesis's implementation did;
+- env copies: :class:`CopyRollouts` (deep copies of the env per completion, the generic
+  fallback).
+
+The loops are timed on the first ``--loop-paths`` paths and scaled to the batch by their
+share of completion steps (reported). Also prints the wall time of one adversarial round
+(a g-step and a d-step) with the default hyperparameters.
+
+    python benchmarks/mc_rollouts.py [--batch 32] [--n 16] [--horizon 40] [--loop-paths 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import time
+
+import gymnasium as gym
+import numpy as np
+import torch as th
+
+import crowdnav_env  # noqa: F401
+from seqgail_algo import SeqGAIL
+from seqgail_algo.rollouts import CopyRollouts, GeneratedPaths, TapeRollouts
+
+
+def first(paths: GeneratedPaths, k: int) -> GeneratedPaths:
+    """The first k paths of a batch."""
+    return GeneratedPaths(*(x[:k] for x in paths))
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--batch", type=int, default=32, help="paths per batch")
+    p.add_argument("--n", type=int, default=16, help="completions per prefix (N)")
+    p.add_argument("--horizon", type=int, default=40, help="longest path, steps (T)")
+    p.add_argument("--loop-paths", type=int, default=2, help="paths timed by the loops")
+    p.add_argument("--threads", type=int, default=2, help="torch threads")
+    args = p.parse_args()
+    th.set_num_threads(args.threads)
+    env = gym.make("CrowdNav-v0")
+    model = SeqGAIL(
+        "MlpLstmPolicy",
+        env,
+        "crowdnav/room/rrtstar-v0",
+        seed=0,
+        pretrain_epochs=10,
+        d_pretrain_epochs=1,
+    )
+    model.learn(0)
+    train, _, _ = model._data()
+    engine = TapeRollouts(env.unwrapped.config, args.horizon, train, model.reward_config)
+    copies = CopyRollouts(
+        gym.make("CrowdNav-v0", max_episode_steps=args.horizon), train, model.reward_config
+    )
+    idx = np.arange(args.batch) % len(train)
+    gen = th.Generator().manual_seed(0)
+    paths = engine.generate(model.policy, model.discriminator, idx, generator=gen)
+    print(
+        f"{platform.machine()}, {th.get_num_threads()} torch threads; batch {args.batch}, "
+        f"N = {args.n}, T <= {args.horizon}; mean path length "
+        f"{paths.lengths.float().mean():.1f} steps, "
+        f"{int((paths.lengths - 1).clamp(min=0).sum())} prefixes"
+    )
+
+    t0 = time.perf_counter()
+    batched = engine.step_rewards(
+        paths, model.rollout_policy, model.discriminator, args.n, generator=gen
+    )
+    t_batched = time.perf_counter() - t0
+    print(
+        f"batched: {t_batched:.2f} s for {batched.mc_steps} completion steps "
+        f"({batched.mc_steps / t_batched:,.0f} steps/s)"
+    )
+
+    k = args.loop_paths
+    part = first(paths, k)
+    engine.row_chunk = 1  # one completion at a time
+    t0 = time.perf_counter()
+    loop_steps = engine.step_rewards(
+        part, model.rollout_policy, model.discriminator, args.n, generator=gen
+    ).mc_steps
+    t_loop = time.perf_counter() - t0
+    engine.row_chunk = None
+    print(
+        f"naive loop over {k} paths: {t_loop:.2f} s for {loop_steps} steps "
+        f"({loop_steps / t_loop:,.0f} steps/s)"
+    )
+
+    cp = copies.generate(model.policy, model.discriminator, idx[:1], generator=gen)
+    t0 = time.perf_counter()
+    copy_steps = copies.step_rewards(
+        cp, model.rollout_policy, model.discriminator, args.n, generator=gen
+    ).mc_steps
+    t_copy = time.perf_counter() - t0
+    print(
+        f"env copies over 1 path: {t_copy:.2f} s for {copy_steps} steps "
+        f"({copy_steps / t_copy:,.0f} steps/s)"
+    )
+    rate_b = batched.mc_steps / t_batched
+    print(
+        f"speed-up of batched over the naive loop: {rate_b / (loop_steps / t_loop):.0f}x; "
+        f"over env copies: {rate_b / (copy_steps / t_copy):.0f}x (per completion step)"
+    )
+    est = batched.mc_steps / (loop_steps / t_loop)
+    print(f"the naive loop would take {est:.0f} s for the whole batch (scaled by steps)")
+
+    t0 = time.perf_counter()
+    full_train, _, full_engine = model._data()
+    model._generator_step(full_train, full_engine)
+    t_g = time.perf_counter() - t0
+    model._train_discriminator(full_train, full_engine, model.d_epochs, "discriminator")
+    t_round = time.perf_counter() - t0
+    print(
+        f"one adversarial round (defaults: batch {model.batch_size}, N = {model.n_rollouts}, "
+        f"horizon 100): g-step {t_g:.1f} s, total {t_round:.1f} s"
+    )
+
+
+if __name__ == "__main__":
+    main()
