@@ -100,14 +100,27 @@ class RolloutEngine(ABC):
     @staticmethod
     def sequence_rewards(paths: GeneratedPaths) -> StepRewards:
         """The "no Monte Carlo" ablation: every step gets the whole path's reward."""
-        r = th.as_tensor(paths.reward, dtype=th.float32)[:, None] * paths.valid.float()
-        return StepRewards(
-            r,
-            0,
-            float(np.nanmean(paths.q)) if np.isfinite(paths.q).any() else float("nan"),
-            float(paths.invalid.mean()),
-            float(paths.success.mean()),
-        )
+        rewards = np.broadcast_to(paths.reward[:, None], tuple(paths.valid.shape))
+        return _step_rewards(paths, rewards, 0, [paths.q], [paths.invalid], [paths.success])
+
+
+def _step_rewards(
+    paths: GeneratedPaths,
+    rewards: np.ndarray,
+    mc_steps: int,
+    qs: list,
+    invalids: list,
+    successes: list,
+) -> StepRewards:
+    """Assemble :class:`StepRewards` (padding zeroed) from the completed paths' scores."""
+    q = np.concatenate([np.asarray(x, dtype=np.float64).ravel() for x in qs])
+    return StepRewards(
+        th.as_tensor(np.array(rewards), dtype=th.float32) * paths.valid.float(),
+        mc_steps,
+        float(np.nanmean(q)) if np.isfinite(q).any() else float("nan"),
+        float(np.concatenate([np.ravel(x) for x in invalids]).mean()),
+        float(np.concatenate([np.ravel(x) for x in successes]).mean()),
+    )
 
 
 def _pad(seqs: list[np.ndarray], dtype: Any) -> th.Tensor:
@@ -459,14 +472,7 @@ class TapeRollouts(RolloutEngine):
             q_all.append(q)
             inv_all.append(out_invalid)
             succ_all.append(out["success"])
-        q_cat = np.concatenate(q_all)
-        return StepRewards(
-            th.as_tensor(rewards, dtype=th.float32) * paths.valid.float(),
-            mc_steps,
-            float(np.nanmean(q_cat)) if np.isfinite(q_cat).any() else float("nan"),
-            float(np.concatenate(inv_all).mean()),
-            float(np.concatenate(succ_all).mean()),
-        )
+        return _step_rewards(paths, rewards, mc_steps, q_all, inv_all, succ_all)
 
 
 class CopyRollouts(RolloutEngine):
@@ -660,11 +666,4 @@ class CopyRollouts(RolloutEngine):
                             )[0]
                         )
                     rewards[r, t] = np.mean(scores)
-        q_cat = np.concatenate(qs)
-        return StepRewards(
-            th.as_tensor(rewards, dtype=th.float32) * paths.valid.float(),
-            mc_steps,
-            float(np.nanmean(q_cat)) if np.isfinite(q_cat).any() else float("nan"),
-            float(np.concatenate(invalids).mean()),
-            float(np.concatenate(successes).mean()),
-        )
+        return _step_rewards(paths, rewards, mc_steps, qs, invalids, successes)
