@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 import os
 import time
@@ -26,6 +27,7 @@ from crowdnav_env.env import CrowdNavEnv
 from seqgail_algo.data import (
     Demonstration,
     SequenceBatch,
+    check_spaces,
     load_episodes,
     pad_episodes,
     split_episodes,
@@ -82,7 +84,7 @@ def _check_world(demonstrations: Any, config: CrowdNavConfig) -> None:
     theirs = dataset_info(demonstrations).get("env_config")
     if not theirs:
         return
-    ours = config.to_dict() if hasattr(config, "to_dict") else vars(config)
+    ours = dataclasses.asdict(config)
     diff = {
         k: (theirs.get(k), ours.get(k))
         for k in WORLD_OPTIONS
@@ -396,8 +398,6 @@ class SeqGAIL(BaseAlgorithm):
         if self._crowdnav is not None:
             _check_world(self.demonstrations, self._crowdnav[0])
         episodes = load_episodes(self.demonstrations, max_episodes=self.max_demos)
-        from seqgail_algo.data import check_spaces
-
         check_spaces(episodes, self.observation_space, self.action_space)
         train, val = split_episodes(episodes, self.val_fraction, seed=0)
         if not self._pretrained:
