@@ -35,6 +35,12 @@ def main() -> None:
     p.add_argument("--seed", type=int, default=0, help="training seed")
     p.add_argument("--threads", type=int, default=1, help="torch threads")
     p.add_argument("--out", type=Path, default=Path("results/seqgail"), help="output folder")
+    p.add_argument(
+        "--policy",
+        default="MlpLstmPolicy",
+        choices=["MlpLstmPolicy", "MlpPolicy"],
+        help="generator: the thesis's LSTM or a memoryless MLP",
+    )
     p.add_argument("--lambda", dest="lambda_", type=float, default=0.5, help="lambda_")
     p.add_argument(
         "--set",
@@ -53,7 +59,7 @@ def main() -> None:
     print(f"expert: {time.perf_counter() - t0:.0f} s")
 
     model = SeqGAIL(
-        "MlpLstmPolicy",
+        args.policy,
         env,
         demonstrations=args.demos,
         seed=args.seed,
@@ -63,7 +69,8 @@ def main() -> None:
     t0 = time.perf_counter()
     model.learn(0, progress_bar=True)
     pre_s = time.perf_counter() - t0
-    results = {"bc-lstm (pre-trained G)": summarize(compare(play(env, model, seeds), expert))}
+    pre_name = "bc-lstm" if args.policy == "MlpLstmPolicy" else "bc-mlp"
+    results = {f"{pre_name} (pre-trained G)": summarize(compare(play(env, model, seeds), expert))}
     t0 = time.perf_counter()
     model.learn(args.timesteps, progress_bar=True, reset_num_timesteps=False)
     adv_s = time.perf_counter() - t0

@@ -27,15 +27,29 @@ MASKED_LOGIT = -1e8
 class RecurrentCore(nn.Module):
     """Observation normalisation + a multi-layer LSTM, steppable and batch-first.
 
+    With ``n_layers=0`` the core is feed-forward instead (two tanh layers of
+    ``hidden_size``) and its "state" is a dummy (1, B, 1) pair: the same interface for a
+    memoryless generator.
+
     :param input_dim: size of one input vector.
     :param hidden_size: LSTM units per layer.
-    :param n_layers: LSTM layers.
+    :param n_layers: LSTM layers (0: feed-forward).
     """
 
     def __init__(self, input_dim: int, hidden_size: int, n_layers: int) -> None:
         super().__init__()
         self.hidden_size, self.n_layers = hidden_size, n_layers
-        self.lstm = nn.LSTM(input_dim, hidden_size, num_layers=n_layers, batch_first=True)
+        if n_layers:
+            self.lstm = nn.LSTM(input_dim, hidden_size, num_layers=n_layers, batch_first=True)
+        else:
+            self.mlp = nn.Sequential(
+                nn.Linear(input_dim, hidden_size),
+                nn.Tanh(),
+                nn.Linear(hidden_size, hidden_size),
+                nn.Tanh(),
+            )
+        #: (layers, size) of each of h and c per row.
+        self.state_size = (n_layers, hidden_size) if n_layers else (1, 1)
         self.register_buffer("in_mean", th.zeros(input_dim))
         self.register_buffer("in_std", th.ones(input_dim))
 
@@ -44,18 +58,27 @@ class RecurrentCore(nn.Module):
         self.in_mean.copy_(th.as_tensor(mean, dtype=th.float32))
         self.in_std.copy_(th.as_tensor(np.maximum(std, 1e-3), dtype=th.float32))
 
+    def normalize(self, x: th.Tensor) -> th.Tensor:
+        """Inputs scaled by the fixed normalisation."""
+        return (x - self.in_mean) / self.in_std
+
     def initial_state(self, batch: int) -> LSTMState:
-        z = th.zeros(self.n_layers, batch, self.hidden_size, device=self.in_mean.device)
+        layers, size = self.state_size
+        z = th.zeros(layers, batch, size, device=self.in_mean.device)
         return z, z.clone()
 
     def sequence(self, x: th.Tensor, state: LSTMState | None = None) -> th.Tensor:
         """Top-layer outputs (B, L, hidden) of inputs (B, L, input_dim)."""
-        out, _ = self.lstm((x - self.in_mean) / self.in_std, state)
+        if not self.n_layers:
+            return self.mlp(self.normalize(x))
+        out, _ = self.lstm(self.normalize(x), state)
         return out
 
     def step(self, x: th.Tensor, state: LSTMState) -> tuple[th.Tensor, LSTMState]:
         """One step for inputs (B, input_dim): (top-layer output (B, hidden), new state)."""
-        out, new = self.lstm(((x - self.in_mean) / self.in_std)[:, None], state)
+        if not self.n_layers:
+            return self.mlp(self.normalize(x)), state
+        out, new = self.lstm(self.normalize(x)[:, None], state)
         return out[:, 0], new
 
     def states_along(self, x: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
@@ -98,9 +121,14 @@ class SeqGAILPolicy(BasePolicy):
     :param action_space: ``Discrete(n)``.
     :param lr_schedule: learning-rate schedule of the optimiser.
     :param lstm_hidden_size: LSTM units per layer.
-    :param n_lstm_layers: LSTM layers (the thesis uses 2).
+    :param n_lstm_layers: LSTM layers (the thesis uses 2); 0 makes the generator a
+        memoryless MLP (two tanh layers of ``lstm_hidden_size``), the ``"MlpPolicy"`` alias.
     :param obs_mask: ``(start, stop)`` of the action mask inside the observation (CrowdNav's
         last n slots), or None when the observation carries no mask.
+    :param head: hidden layer widths of an MLP (tanh) between the LSTM and the logits; ()
+        is the thesis's linear softmax layer.
+    :param obs_skip: also feed the current (normalised) observation to the head, beside the
+        LSTM's output (the LSTM then only has to add memory to a per-step policy).
     :param optimizer_class: torch optimiser class.
     :param optimizer_kwargs: its extra keyword arguments.
     """
@@ -113,6 +141,8 @@ class SeqGAILPolicy(BasePolicy):
         lstm_hidden_size: int = 64,
         n_lstm_layers: int = 2,
         obs_mask: tuple[int, int] | None = None,
+        head: tuple[int, ...] = (),
+        obs_skip: bool = False,
         optimizer_class: type[th.optim.Optimizer] = th.optim.Adam,
         optimizer_kwargs: dict[str, Any] | None = None,
     ) -> None:
@@ -130,7 +160,13 @@ class SeqGAILPolicy(BasePolicy):
         self.obs_mask = tuple(obs_mask) if obs_mask is not None else None
         self.n_actions = int(action_space.n)
         self.core = RecurrentCore(observation_space.shape[0], lstm_hidden_size, n_lstm_layers)
-        self.action_net = nn.Linear(lstm_hidden_size, self.n_actions)
+        self.head, self.obs_skip = tuple(int(h) for h in head), bool(obs_skip)
+        width = lstm_hidden_size + (observation_space.shape[0] if obs_skip else 0)
+        layers: list[nn.Module] = []
+        for h in self.head:
+            layers += [nn.Linear(width, h), nn.Tanh()]
+            width = h
+        self.action_net = nn.Sequential(*layers, nn.Linear(width, self.n_actions))
         self.optimizer = self.optimizer_class(
             self.parameters(), lr=lr_schedule(1), **self.optimizer_kwargs
         )
@@ -141,12 +177,15 @@ class SeqGAILPolicy(BasePolicy):
             lstm_hidden_size=self.lstm_hidden_size,
             n_lstm_layers=self.n_lstm_layers,
             obs_mask=self.obs_mask,
+            head=self.head,
+            obs_skip=self.obs_skip,
         )
         return data
 
     @property
     def lstm_hidden_state_shape(self) -> tuple[int, int, int]:
-        return (self.n_lstm_layers, 1, self.lstm_hidden_size)
+        layers, size = self.core.state_size
+        return (layers, 1, size)
 
     def observation_masks(self, obs: th.Tensor) -> th.Tensor | None:
         """Allowed actions read from the observation (None when it carries no mask)."""
@@ -158,7 +197,12 @@ class SeqGAILPolicy(BasePolicy):
         """Masked logits (B, L, n) of observation sequences (B, L, D) from a zero state."""
         if masks is None:
             masks = self.observation_masks(obs)
-        return masked_logits(self.action_net(self.core.sequence(obs)), masks)
+        return masked_logits(self._logits(self.core.sequence(obs), obs), masks)
+
+    def _logits(self, lstm_out: th.Tensor, obs: th.Tensor) -> th.Tensor:
+        if self.obs_skip:
+            lstm_out = th.cat([lstm_out, self.core.normalize(obs)], -1)
+        return self.action_net(lstm_out)
 
     def step_logits(
         self, obs: th.Tensor, state: LSTMState, masks: th.Tensor | None = None
@@ -167,7 +211,7 @@ class SeqGAILPolicy(BasePolicy):
         if masks is None:
             masks = self.observation_masks(obs)
         out, state = self.core.step(obs, state)
-        return masked_logits(self.action_net(out), masks), state
+        return masked_logits(self._logits(out, obs), masks), state
 
     def forward(self, obs: th.Tensor, deterministic: bool = False) -> th.Tensor:
         """Actions for a batch of first observations (a zero LSTM state)."""
@@ -197,10 +241,11 @@ class SeqGAILPolicy(BasePolicy):
         self.set_training_mode(False)
         obs_t, vectorized = self.obs_to_tensor(observation)
         n_envs = obs_t.shape[0]
+        layers, size = self.core.state_size
+        shape = (layers, n_envs, size)
         if state is None:
-            h = np.zeros((self.n_lstm_layers, n_envs, self.lstm_hidden_size), dtype=np.float32)
+            h = np.zeros(shape, dtype=np.float32)
             state = (h, h.copy())
-        shape = (self.n_lstm_layers, n_envs, self.lstm_hidden_size)
         if tuple(np.shape(state[0])) != shape or tuple(np.shape(state[1])) != shape:
             raise ValueError(
                 f"state must be (h, c), each of shape {shape}, got {np.shape(state[0])}"
@@ -225,6 +270,13 @@ class SeqGAILPolicy(BasePolicy):
         if not vectorized:
             actions = actions.squeeze(axis=0)
         return actions, (h.cpu().numpy(), c.cpu().numpy())
+
+
+class SeqGAILMlpPolicy(SeqGAILPolicy):
+    """A memoryless generator: :class:`SeqGAILPolicy` with ``n_lstm_layers=0`` (an MLP)."""
+
+    def __init__(self, *args: Any, n_lstm_layers: int = 0, **kwargs: Any) -> None:
+        super().__init__(*args, n_lstm_layers=n_lstm_layers, **kwargs)
 
 
 class SequenceDiscriminator(nn.Module):

@@ -32,7 +32,7 @@ from seqgail_algo.data import (
     pad_episodes,
     split_episodes,
 )
-from seqgail_algo.networks import SeqGAILPolicy, SequenceDiscriminator
+from seqgail_algo.networks import SeqGAILMlpPolicy, SeqGAILPolicy, SequenceDiscriminator
 from seqgail_algo.rewards import RewardConfig
 from seqgail_algo.rollouts import CopyRollouts, GeneratedPaths, RolloutEngine, TapeRollouts
 
@@ -120,7 +120,8 @@ class SeqGAIL(BaseAlgorithm):
     demonstration of the same scenario. On CrowdNav the completions are batched on the crowd
     tape; other Discrete envs use env copies (exact, slower).
 
-    :param policy: ``"MlpLstmPolicy"`` (or the :class:`SeqGAILPolicy` class).
+    :param policy: ``"MlpLstmPolicy"`` (the thesis's LSTM generator, or the
+        :class:`SeqGAILPolicy` class) or ``"MlpPolicy"`` (a memoryless MLP generator).
     :param env: the env (a CrowdNav id made with the dataset's options, or any env with a flat
         Box observation and a Discrete action space), or its id.
     :param demonstrations: a Minari id, a dataset path, a ``MinariDataset`` or a sequence of
@@ -166,7 +167,10 @@ class SeqGAIL(BaseAlgorithm):
     :param device: torch device ("auto" picks the GPU when there is one).
     """
 
-    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpLstmPolicy": SeqGAILPolicy}
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
+        "MlpLstmPolicy": SeqGAILPolicy,
+        "MlpPolicy": SeqGAILMlpPolicy,
+    }
     policy: SeqGAILPolicy
 
     def __init__(
@@ -322,7 +326,14 @@ class SeqGAIL(BaseAlgorithm):
                 "SeqGAIL needs a flat Box observation space (CrowdNav: observation='flat'), "
                 f"got {self.observation_space}"
             )
-        known = {"lstm_hidden_size", "n_lstm_layers", "optimizer_class", "optimizer_kwargs"}
+        known = {
+            "lstm_hidden_size",
+            "n_lstm_layers",
+            "head",
+            "obs_skip",
+            "optimizer_class",
+            "optimizer_kwargs",
+        }
         unknown = sorted(set(self.policy_kwargs) - known)
         need(not unknown, f"unknown policy_kwargs {unknown}; valid: {sorted(known)}")
 

@@ -114,8 +114,8 @@ def test_each_phase_on_a_tiny_budget(room_env):
     assert model._rounds >= 1
     assert not _equal_state(pretrained, model.policy.state_dict())
     # the rollout network is a delayed copy: between the pre-trained and the current G
-    roll = model.rollout_policy.state_dict()["action_net.weight"]
-    g, g0 = model.policy.state_dict()["action_net.weight"], pretrained["action_net.weight"]
+    roll = model.rollout_policy.state_dict()["action_net.0.weight"]
+    g, g0 = model.policy.state_dict()["action_net.0.weight"], pretrained["action_net.0.weight"]
     assert not th.equal(roll, g) and not th.equal(roll, g0)
 
 
@@ -357,3 +357,18 @@ def test_eval_callback_and_progress_bar_work_during_learn(room_env, make_env, tm
     assert eval_cb.n_calls == model.num_timesteps  # one call per generated env step
     assert len(eval_cb.evaluations_results) == model.num_timesteps // 20
     assert (tmp_path / "evaluations.npz").exists()
+
+
+def test_memoryless_mlp_generator(room_env, tmp_path):
+    """ "MlpPolicy": the same algorithm with a feed-forward generator (dummy state)."""
+    model = SeqGAIL("MlpPolicy", room_env, ROOM, **TINY)
+    model.learn(30)
+    assert not hasattr(model.policy.core, "lstm")
+    obs, _ = room_env.reset(seed=2)
+    a1, state = model.predict(obs, deterministic=True)
+    assert state[0].shape == (1, 1, 1)
+    a2, _ = model.predict(obs, state=state, deterministic=True)
+    assert a1 == a2  # no memory: the same observation gives the same action
+    model.save(tmp_path / "mlp.zip")
+    loaded = SeqGAIL.load(tmp_path / "mlp.zip", env=room_env)
+    assert loaded.predict(obs, deterministic=True)[0] == a1
