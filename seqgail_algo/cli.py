@@ -2,6 +2,9 @@
 
 crowdnav render goal-seeking --scenario room --seed 3 --out episode.gif
 crowdnav quickstart --out results/quickstart
+crowdnav benchmark --preset quick
+crowdnav train seqgail --demos crowdnav/room/rrtstar-v0 --timesteps 5000 --out models/seqgail
+crowdnav evaluate models/seqgail/model.zip --set room --episodes 20
 """
 
 from __future__ import annotations
@@ -11,6 +14,7 @@ import json
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -48,32 +52,83 @@ def _make_policy(name: str, env: gym.Env, seed: int):
 
 
 def _env_options(args: argparse.Namespace) -> dict:
+    """Options given on the command line (None: not given)."""
     options = {"scenario": args.scenario, "n_humans": args.n_humans}
+    options = {k: v for k, v in options.items() if v is not None}
     if args.robot_visible:
         options["robot_visible"] = True
     return options
+
+
+def _render_setup(args: argparse.Namespace) -> tuple[str, dict, Any, str]:
+    """(env id, env options, policy factory env -> policy, label) of ``crowdnav render``: a
+    named policy in CrowdNav-v0 (room, 5 people by default), or a saved model in the world
+    it was trained in (``--scenario`` / ``--n-humans`` override it)."""
+    if args.policy in POLICIES:
+        options = {"scenario": "room", "n_humans": 5, **_env_options(args)}
+        return (
+            "CrowdNav-v0",
+            options,
+            lambda env: _make_policy(args.policy, env, args.seed),
+            args.policy,
+        )
+    from seqgail_algo.benchmark.commands import model_policy, resolve_model_path
+    from seqgail_algo.benchmark.methods import get_trainer, read_info
+
+    if not Path(args.policy).exists():
+        raise ValueError(
+            f"policy must be one of {list(POLICIES)} or a saved model (a file with its .json "
+            f"beside it, or a folder holding model.zip / model.pt), got {args.policy!r}"
+        )
+    path = resolve_model_path(args.policy)
+    info = read_info(path)
+    options = {**info.env_kwargs, **_env_options(args)}
+    if get_trainer(info.kind).observation == "dict":
+        options["observation"] = "dict"
+    label = f"{info.kind} model" + (" (FCN-RRT*)" if args.fcn_rrtstar else "")
+    return (
+        info.env_id,
+        options,
+        lambda env: model_policy(path, env, args.fcn_rrtstar)[0],
+        label,
+    )
 
 
 def render_episode(args: argparse.Namespace) -> EpisodeRecord:
     """``crowdnav render``: play one episode, write a GIF and (optionally) a PNG figure."""
     from crowdnav_env.rendering import save_episode_figure
 
-    env = gym.make("CrowdNav-v0", render_mode="rgb_array", **_env_options(args))
-    policy = _make_policy(args.policy, env, args.seed)
-    record = run_episode(env, policy, scenario_seed=args.seed, record_frames=True)
+    env_id, options, make_policy, label = _render_setup(args)
+    env = gym.make(env_id, render_mode="rgb_array", **options)
+    record = run_episode(env, make_policy(env), scenario_seed=args.seed, record_frames=True)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     save_gif(record.frames, str(out), fps=env.metadata["render_fps"])
     figure = Path(args.figure) if args.figure else out.with_suffix(".png")
+    expert = None
+    if getattr(args, "with_expert", False):
+        from crowdnav_env.planning import RRTStarExpert
+
+        flat = {k: v for k, v in options.items() if k != "observation"}
+        expert_env = gym.make(env_id, **flat)
+        expert = run_episode(expert_env, RRTStarExpert(expert_env), scenario_seed=args.seed)
+        expert_env.close()
+    scenario = options.get("scenario", env.unwrapped.config.scenario)
     save_episode_figure(
         figure,
         record.scenario,
         record.robot_path,
         record.human_positions,
-        title=f"{args.policy} policy, {args.scenario}, seed {args.seed}",
+        demo_path=None if expert is None else expert.robot_path,
+        title=f"{label}{' policy' if args.policy in POLICIES else ''}, {scenario}, "
+        f"seed {args.seed}",
+        path_label=label,
+        demo_label="RRT* expert",
     )
     env.close()
-    print(f"{args.policy} on {args.scenario} (seed {args.seed}): {_outcome(record)}")
+    print(f"{label} on {scenario} (seed {args.seed}): {_outcome(record)}")
+    if expert is not None:
+        print(f"RRT* expert on the same scenario: {_outcome(expert)}")
     print(f"wrote {out} ({len(record.frames)} frames) and {figure}")
     return record
 
@@ -299,6 +354,250 @@ def add_demos_parser(sub: argparse._SubParsersAction) -> None:
     ls.set_defaults(func=_demos_list)
 
 
+def _names(values: list[str] | None) -> list[str] | None:
+    """Space- and/or comma-separated names."""
+    if values is None:
+        return None
+    return [n for v in values for n in v.split(",") if n]
+
+
+def _benchmark(args: argparse.Namespace) -> int:
+    """``crowdnav benchmark``: run the jobs, write the report, print the tables."""
+    import shlex
+
+    from seqgail_algo.benchmark import PRESETS, BenchmarkConfig, parse_budget, run_benchmark
+
+    if args.list:
+        _print_catalogue()
+        return 0
+    if args.preset not in PRESETS:
+        raise ValueError(f"unknown preset {args.preset!r}; valid: {sorted(PRESETS)}")
+    config = BenchmarkConfig.from_preset(
+        args.preset,
+        methods=_names(args.methods),
+        sets=_names(args.sets),
+        seeds=args.seeds,
+        episodes=args.episodes,
+        budget=parse_budget(args.budget, PRESETS[args.preset]["budget"]),
+        out=args.out,
+        workers=args.workers,
+        overwrite=args.overwrite,
+        progress=not args.no_progress,
+        figures=not args.no_figures,
+        command=shlex.join(["crowdnav", *args.argv]),
+    )
+    outcome = run_benchmark(config)
+    run = outcome.run
+    print(f"\n{outcome.comparison}\n")
+    print(
+        f"{len(run.ran)} jobs run, {len(run.skipped)} already finished, {len(run.failed)} "
+        f"failed, in {run.wall_s:.0f} s; wrote {outcome.out}/report.md, metrics.csv and "
+        f"{len(outcome.figures)} figures"
+    )
+    for job, error in run.failed.items():
+        print(f"FAILED {job.key}: {error}", file=sys.stderr)
+    return 1 if run.failed else 0
+
+
+def _print_catalogue() -> None:
+    from seqgail_algo.benchmark import METHODS, PRESETS, TEST_SETS
+
+    print("test sets:")
+    for name, s in TEST_SETS.items():
+        print(f"  {name:<10} {s.title}: {s.env_id}, demonstrations {s.demos}")
+    print("methods:")
+    for name, m in METHODS.items():
+        print(f"  {name:<13} {m.title}")
+    for name, p in PRESETS.items():
+        print(f"preset {name}: {p['episodes']} episodes per set, training seeds {list(p['seeds'])}")
+        print("  budget: " + ", ".join(f"{k}={v}" for k, v in p["budget"].to_dict().items()))
+
+
+def add_benchmark_parser(sub: argparse._SubParsersAction) -> None:
+    """The ``crowdnav benchmark`` command."""
+    b = sub.add_parser(
+        "benchmark",
+        help="train and evaluate every method on the four test sets; write a report",
+        description="Train the learned methods (with a budget) and evaluate every method on "
+        "fixed test scenarios of four test sets against the RRT* expert. Each finished "
+        "(method, set, training seed) job keeps its model and per-episode metrics under "
+        "OUT/jobs/, so rerunning skips finished jobs (and reuses trained models when only "
+        "--episodes grows). Writes OUT/report.md (tables: mean ± std over training seeds), "
+        "OUT/metrics.csv (one row per episode) and OUT/figures/. See --list for the sets, "
+        "methods and presets.",
+    )
+    b.add_argument(
+        "--preset",
+        default="quick",
+        help="quick: small budgets, 20 scenarios per set, 1 training seed (about 10 min on "
+        "2 cores); full: larger budgets, 100 scenarios, training seeds 0 1 2 (default: quick)",
+    )
+    b.add_argument(
+        "--methods",
+        nargs="+",
+        default=None,
+        metavar="NAME",
+        help="methods to run, space- or comma-separated (default: all; see --list)",
+    )
+    b.add_argument(
+        "--sets",
+        nargs="+",
+        default=None,
+        metavar="NAME",
+        help="test sets: open, room, dense, corridor (default: all)",
+    )
+    b.add_argument(
+        "--seeds",
+        nargs="+",
+        type=int,
+        default=None,
+        metavar="S",
+        help="training seeds of the learned methods (default: the preset's)",
+    )
+    b.add_argument(
+        "--episodes",
+        type=int,
+        default=None,
+        help="test scenarios per set: the first test-split seeds (default: the preset's)",
+    )
+    b.add_argument(
+        "--budget",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a training budget of the preset, e.g. --budget gail_timesteps=50000 "
+        "(repeatable; keys: see --list)",
+    )
+    b.add_argument(
+        "--workers", type=int, default=2, help="worker processes (default: 2; 1: no pool)"
+    )
+    b.add_argument("--out", default=None, help="output folder (default: results/<preset>/)")
+    b.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="redo jobs that OUT holds with another budget (default: refuse)",
+    )
+    b.add_argument("--no-figures", action="store_true", help="skip the figures")
+    b.add_argument("--no-progress", action="store_true", help="no progress bar")
+    b.add_argument("--list", action="store_true", help="list sets, methods, presets and exit")
+    b.set_defaults(func=_benchmark)
+
+
+def _train(args: argparse.Namespace) -> None:
+    """``crowdnav train``: one model, saved with its json."""
+    from seqgail_algo.benchmark.commands import train
+
+    path, info = train(
+        args.kind,
+        Path(args.out),
+        demos=args.demos,
+        env_id=args.env,
+        timesteps=args.timesteps,
+        seed=args.seed,
+        preset=args.preset,
+        budget_items=tuple(args.budget),
+        progress_bar=not args.no_progress,
+    )
+    steps = f", {info.env_steps:,} env steps" if info.env_steps else ""
+    print(
+        f"trained {info.kind} (seed {info.seed}) in {info.env_id} {info.env_kwargs} in "
+        f"{info.train_wall_s:.1f} s{steps}; budget {info.budget}"
+    )
+    print(f"wrote {path} and {path.with_suffix('.json')}")
+
+
+def add_train_parser(sub: argparse._SubParsersAction) -> None:
+    """The ``crowdnav train`` command."""
+    from seqgail_algo.benchmark.methods import TRAINERS
+
+    t = sub.add_parser(
+        "train",
+        help="train one model (seqgail, gail, bc, bc-lstm, ppo, maskable-ppo, fcn)",
+        description="Train one model as the benchmark does and save it to OUT/model.zip "
+        "(model.pt for the FCN) with OUT/model.json (its kind, env id and options, "
+        "demonstrations, seed, budget, training time); SB3 learners also log "
+        "OUT/progress.csv. --timesteps means: "
+        + "; ".join(f"{k}: {t.steps_help}" for k, t in TRAINERS.items())
+        + ". Other budgets come from --preset and --budget.",
+    )
+    t.add_argument("kind", choices=list(TRAINERS), help="what to train")
+    t.add_argument(
+        "--demos",
+        default=None,
+        metavar="ID",
+        help="demonstrations (Minari id or path); the model trains in the dataset's env. "
+        "Required except for ppo / maskable-ppo, which only take the env from it",
+    )
+    t.add_argument(
+        "--env",
+        default=None,
+        metavar="ENV_ID",
+        help="env id for ppo / maskable-ppo without --demos (e.g. CrowdNav-v0)",
+    )
+    t.add_argument(
+        "--timesteps",
+        type=int,
+        default=None,
+        help="the kind's main budget (see above; default: the preset's)",
+    )
+    t.add_argument("--seed", type=int, default=0, help="training seed (default: 0)")
+    t.add_argument("--out", required=True, help="output folder")
+    t.add_argument(
+        "--preset",
+        default="quick",
+        help="budget defaults: quick or full (default: quick)",
+    )
+    t.add_argument(
+        "--budget",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a budget value, e.g. --budget seqgail_n_rollouts=4 (repeatable)",
+    )
+    t.add_argument("--no-progress", action="store_true", help="no progress bars")
+    t.set_defaults(func=_train)
+
+
+def _evaluate(args: argparse.Namespace) -> None:
+    """``crowdnav evaluate``: a saved model on a test set against the expert."""
+    from seqgail_algo.benchmark.commands import evaluate
+
+    table, out = evaluate(
+        args.model,
+        args.set,
+        args.episodes,
+        out=Path(args.out) if args.out else None,
+        fcn_rrtstar=args.fcn_rrtstar,
+        progress_bar=not args.no_progress,
+    )
+    print(table)
+    print(f"wrote {out}/metrics.json and metrics.csv")
+
+
+def add_evaluate_parser(sub: argparse._SubParsersAction) -> None:
+    """The ``crowdnav evaluate`` command."""
+    e = sub.add_parser(
+        "evaluate",
+        help="evaluate a saved model on a test set against the RRT* expert",
+        description="Load a saved model (by the json next to it), play it on the first "
+        "EPISODES test scenarios of a test set, and compare each episode with the RRT* "
+        "expert's on the same scenario (distance metric, feature-count errors, navigation "
+        "metrics). Prints the table; writes metrics.json and metrics.csv (and caches the "
+        "expert's runs) in OUT.",
+    )
+    e.add_argument("model", metavar="MODEL", help="model.zip / model.pt, or its folder")
+    e.add_argument("--set", required=True, help="test set: open, room, dense or corridor")
+    e.add_argument("--episodes", type=int, default=20, help="test scenarios (default: 20)")
+    e.add_argument("--out", default=None, help="output folder (default: MODEL's folder/eval_<set>)")
+    e.add_argument(
+        "--fcn-rrtstar",
+        action="store_true",
+        help="for an FCN model: plan with FCN-RRT* instead of greedy following",
+    )
+    e.add_argument("--no-progress", action="store_true", help="no progress bar")
+    e.set_defaults(func=_evaluate)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="crowdnav", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -318,22 +617,53 @@ def build_parser() -> argparse.ArgumentParser:
             help="scenario seed (default: the first test seed)",
         )
 
-    r = sub.add_parser("render", help="animate one episode of a policy to a GIF (+ PNG)")
+    r = sub.add_parser(
+        "render",
+        help="animate one episode of a policy or a saved model to a GIF (+ PNG)",
+        description="Play one episode and write an animated GIF and a PNG figure of the "
+        "whole episode. POLICY is a named policy or a saved model (from `crowdnav train` or "
+        "`crowdnav benchmark`); a model plays in the world it was trained in.",
+    )
     r.add_argument(
         "policy",
-        choices=POLICIES,
+        metavar="POLICY",
         help="expert: the replanning RRT* expert (default weights); "
         "goal-seeking: straight to the goal dodging people predicted at "
         "constant velocity; straight: straight to the goal through the mask; "
-        "random: uniform among allowed actions",
+        "random: uniform among allowed actions; or a MODEL file (model.zip / model.pt with "
+        "its .json beside it) or the folder holding it",
     )
-    add_world(r)
+    r.add_argument(
+        "--scenario",
+        default=None,
+        choices=sorted(crowdnav_env.SCENARIOS),
+        help="scenario family (default: room, or the model's)",
+    )
+    r.add_argument(
+        "--n-humans", type=int, default=None, help="number of people (default: 5, or the model's)"
+    )
+    r.add_argument(
+        "--seed",
+        type=int,
+        default=crowdnav_env.SPLITS["test"].start,
+        help="scenario seed (default: the first test seed)",
+    )
     r.add_argument("--robot-visible", action="store_true", help="people react to the robot")
     r.add_argument("--out", default="episode.gif", help="GIF path (default: episode.gif)")
     r.add_argument(
         "--figure",
         default=None,
         help="PNG figure of the whole episode (default: the GIF path with .png)",
+    )
+    r.add_argument(
+        "--with-expert",
+        action="store_true",
+        help="also play the RRT* expert on the same scenario and draw its path (dashed) in the PNG",
+    )
+    r.add_argument(
+        "--fcn-rrtstar",
+        action="store_true",
+        help="for an FCN model: plan with FCN-RRT* instead of greedy following",
     )
     r.set_defaults(func=render_episode)
 
@@ -352,17 +682,21 @@ def build_parser() -> argparse.ArgumentParser:
     q.set_defaults(func=quickstart)
 
     add_demos_parser(sub)
+    add_benchmark_parser(sub)
+    add_train_parser(sub)
+    add_evaluate_parser(sub)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)
     try:
-        args.func(args)
+        code = args.func(args)
     except ValueError as e:  # bad options: say what is wrong, no traceback
         print(f"crowdnav: error: {e}", file=sys.stderr)
         return 2
-    return 0
+    return code if isinstance(code, int) else 0
 
 
 if __name__ == "__main__":

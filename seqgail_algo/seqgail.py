@@ -18,6 +18,7 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback
+from stable_baselines3.common.utils import configure_logger
 from stable_baselines3.common.vec_env import DummyVecEnv
 from torch.nn import functional as F
 from tqdm.auto import tqdm
@@ -129,7 +130,8 @@ class SeqGAIL(BaseAlgorithm):
     :param learning_rate: Adam step size of maximum-likelihood pre-training.
     :param pg_learning_rate: Adam step size of the policy-gradient updates.
     :param d_learning_rate: Adam step size of the discriminator.
-    :param batch_size: paths per generator update (and episodes per pre-training minibatch).
+    :param batch_size: paths per generator update and discriminator minibatch.
+    :param pretrain_batch_size: demonstrations per maximum-likelihood minibatch.
     :param n_rollouts: Monte-Carlo completions N per prefix (SeqGAN: 16).
     :param lambda_: weight of the discriminator in the reward (1 - lambda_ weighs Q).
     :param baseline: the constant baseline b subtracted from D (0.5).
@@ -182,6 +184,7 @@ class SeqGAIL(BaseAlgorithm):
         pg_learning_rate: float = 1e-4,
         d_learning_rate: float = 1e-4,
         batch_size: int = 32,
+        pretrain_batch_size: int = 32,
         n_rollouts: int = 16,
         lambda_: float = 0.5,
         baseline: float = 0.5,
@@ -230,6 +233,7 @@ class SeqGAIL(BaseAlgorithm):
         self.pg_learning_rate = pg_learning_rate
         self.d_learning_rate = d_learning_rate
         self.batch_size = batch_size
+        self.pretrain_batch_size = pretrain_batch_size
         self.n_rollouts = n_rollouts
         self.lambda_ = lambda_
         self.baseline = baseline
@@ -278,7 +282,14 @@ class SeqGAIL(BaseAlgorithm):
             if not ok:
                 raise ValueError(message)
 
-        for name in ("batch_size", "n_rollouts", "g_steps", "d_layers", "d_hidden_size"):
+        for name in (
+            "batch_size",
+            "pretrain_batch_size",
+            "n_rollouts",
+            "g_steps",
+            "d_layers",
+            "d_hidden_size",
+        ):
             v = getattr(self, name)
             need(isinstance(v, int) and v >= 1, f"{name} must be an int >= 1, got {v!r}")
         for name in ("pretrain_epochs", "d_pretrain_epochs", "d_steps", "d_epochs"):
@@ -550,6 +561,8 @@ class SeqGAIL(BaseAlgorithm):
         and ``epochs``. ``learn()`` calls it once."""
         if train is None or val is None:
             train, val, _ = self._data()
+        if not hasattr(self, "_logger"):  # called before learn(): SB3's default logger
+            self._logger = configure_logger(self.verbose, self.tensorboard_log, "SeqGAIL")
         start = time.perf_counter()
         n, mask = int(self.action_space.n), self.policy.obs_mask  # type: ignore[union-attr]
         obs_mask = slice(*mask) if mask is not None else None
@@ -561,10 +574,9 @@ class SeqGAIL(BaseAlgorithm):
             self.policy.set_training_mode(True)
             order = self._rng.permutation(len(train))
             losses = []
-            for i in range(0, len(order), self.batch_size):
-                batch = pad_episodes(
-                    [train[j] for j in order[i : i + self.batch_size]], n, obs_mask
-                )
+            size = self.pretrain_batch_size
+            for i in range(0, len(order), size):
+                batch = pad_episodes([train[j] for j in order[i : i + size]], n, obs_mask)
                 nll, _ = self._nll(batch)
                 self.policy.optimizer.zero_grad()
                 nll.backward()

@@ -1,0 +1,131 @@
+"""``run_benchmark``: plan the jobs of a preset (and overrides), run them, write the report."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from seqgail_algo.benchmark.budget import PRESETS, Budget
+from seqgail_algo.benchmark.figures import write_figures
+from seqgail_algo.benchmark.methods import METHODS, get_methods
+from seqgail_algo.benchmark.report import load_results, write_report
+from seqgail_algo.benchmark.runner import Job, RunResult, plan_jobs, run_jobs
+from seqgail_algo.benchmark.sets import TEST_SETS, get_set
+
+
+@dataclass(frozen=True)
+class BenchmarkConfig:
+    """One benchmark run (:meth:`from_preset` fills in a preset's defaults).
+
+    :param preset: the preset's name, for the report.
+    :param methods: method names (registry order).
+    :param sets: test set names.
+    :param seeds: training seeds of the learned methods.
+    :param episodes: test scenarios per set (the first test seeds).
+    :param budget: training budget.
+    :param workers: worker processes (1: run in this process).
+    :param out: output folder.
+    :param overwrite: redo jobs finished with another budget.
+    :param progress: show a progress bar.
+    :param figures: draw the figures.
+    :param command: the command line, for the report.
+    """
+
+    preset: str
+    methods: tuple[str, ...]
+    sets: tuple[str, ...]
+    seeds: tuple[int, ...]
+    episodes: int
+    budget: Budget
+    workers: int
+    out: Path
+    overwrite: bool = False
+    progress: bool = True
+    figures: bool = True
+    command: str = ""
+
+    def __post_init__(self) -> None:
+        if not self.methods:
+            raise ValueError(f"choose at least one method; valid: {list(METHODS)}")
+        get_methods(list(self.methods))
+        if not self.sets:
+            raise ValueError(f"choose at least one test set; valid: {list(TEST_SETS)}")
+        for name in self.sets:
+            get_set(name)
+        if not self.seeds or any(
+            isinstance(s, bool) or not isinstance(s, int) or s < 0 for s in self.seeds
+        ):
+            raise ValueError(f"seeds must be ints >= 0, got {list(self.seeds)}")
+        if len(set(self.seeds)) != len(self.seeds):
+            raise ValueError(f"seeds must be distinct, got {list(self.seeds)}")
+        TEST_SETS[self.sets[0]].seeds(self.episodes)  # validates episodes
+        if isinstance(self.workers, bool) or not isinstance(self.workers, int) or self.workers < 1:
+            raise ValueError(f"workers must be an int >= 1, got {self.workers!r}")
+
+    @classmethod
+    def from_preset(
+        cls,
+        preset: str = "quick",
+        methods: Sequence[str] | None = None,
+        sets: Sequence[str] | None = None,
+        seeds: Sequence[int] | None = None,
+        episodes: int | None = None,
+        budget: Budget | None = None,
+        out: str | Path | None = None,
+        **kwargs: Any,
+    ) -> BenchmarkConfig:
+        """The preset's settings, with the given ones instead (None: the preset's; methods
+        and sets: all; out: ``results/<preset>``)."""
+        if preset not in PRESETS:
+            raise ValueError(f"unknown preset {preset!r}; valid: {sorted(PRESETS)}")
+        p = PRESETS[preset]
+        return cls(
+            preset=preset,
+            methods=tuple(m.name for m in get_methods(None if methods is None else list(methods))),
+            sets=tuple(TEST_SETS if sets is None else sets),
+            seeds=tuple(p["seeds"] if seeds is None else seeds),
+            episodes=p["episodes"] if episodes is None else episodes,
+            budget=p["budget"] if budget is None else budget,
+            out=Path(f"results/{preset}" if out is None else out),
+            **kwargs,
+        )
+
+
+@dataclass
+class BenchmarkOutcome:
+    """What :func:`run_benchmark` produced."""
+
+    comparison: str
+    run: RunResult
+    jobs: list[Job]
+    figures: list[Path]
+    out: Path
+
+
+def run_benchmark(config: BenchmarkConfig) -> BenchmarkOutcome:
+    """Run the unfinished jobs of ``config`` and write ``report.md``, ``metrics.csv`` and the
+    figures under ``config.out`` (over every selected job, finished now or before)."""
+    out = config.out
+    out.mkdir(parents=True, exist_ok=True)
+    sets = [TEST_SETS[n] for n in config.sets]
+    test_seeds = sets[0].seeds(config.episodes)
+    jobs = plan_jobs(get_methods(list(config.methods)), sets, config.seeds)
+    run = run_jobs(
+        jobs, out, config.budget, test_seeds, config.workers, config.overwrite, config.progress
+    )
+    results = load_results(out, jobs, test_seeds)
+    figures = write_figures(out, results, config.sets, test_seeds) if config.figures else []
+    header = {
+        "command": config.command,
+        "preset": config.preset,
+        "workers": config.workers,
+        "wall_s": run.wall_s,
+        "n_ran": len(run.ran),
+        "n_skipped": len(run.skipped),
+    }
+    comparison = write_report(
+        out, results, config.sets, test_seeds, config.seeds, config.budget, header, figures
+    )
+    return BenchmarkOutcome(comparison, run, jobs, figures, out)

@@ -1,0 +1,161 @@
+"""``crowdnav train`` and ``crowdnav evaluate``: one model at a time, the benchmark's way."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import torch
+
+from crowdnav_env.episodes import Policy
+from seqgail_algo.benchmark.budget import PRESETS, parse_budget
+from seqgail_algo.benchmark.methods import (
+    ModelInfo,
+    TrainContext,
+    get_trainer,
+    read_info,
+    train_model,
+    training_world,
+)
+from seqgail_algo.benchmark.report import rows_table, write_rows_csv
+from seqgail_algo.benchmark.runner import (
+    Job,
+    clean_row,
+    expert_runs_for,
+    job_status,
+    load_reference,
+    run_job,
+)
+from seqgail_algo.benchmark.sets import get_set
+from seqgail_algo.evaluation import compare, play
+
+
+def train(
+    kind: str,
+    out: Path,
+    demos: str | None = None,
+    env_id: str | None = None,
+    timesteps: int | None = None,
+    seed: int = 0,
+    preset: str = "quick",
+    budget_items: tuple[str, ...] = (),
+    progress_bar: bool = True,
+) -> tuple[Path, ModelInfo]:
+    """Train one model of ``kind`` and save it as ``out/model.zip`` (``.pt``) + ``.json``.
+
+    :param timesteps: the kind's main budget (see ``Trainer.steps_help``); None: the preset's.
+    :param budget_items: ``KEY=VALUE`` budget overrides.
+    """
+    trainer = get_trainer(kind)
+    if preset not in PRESETS:
+        raise ValueError(f"unknown preset {preset!r}; valid: {sorted(PRESETS)}")
+    budget = parse_budget(list(budget_items), PRESETS[preset]["budget"])
+    if timesteps is not None:
+        if trainer.timesteps_key is None:
+            if timesteps != 0:
+                raise ValueError(f"{kind}: --timesteps {trainer.steps_help}, got {timesteps}")
+        else:
+            budget = budget.replace(**{trainer.timesteps_key: timesteps})
+    if trainer.needs_demos and demos is None:
+        raise ValueError(f"{kind} learns from demonstrations: give --demos ID")
+    world_id, kwargs = training_world(demos, env_id)
+    out = Path(out)
+    torch.set_num_threads(1)
+    ctx = TrainContext(
+        world_id,
+        kwargs,
+        demos if trainer.needs_demos else None,
+        seed,
+        budget,
+        log_dir=out,
+        progress_bar=progress_bar,
+    )
+    path = out / f"model{trainer.suffix}"
+    _, info = train_model(trainer, ctx, path)
+    return path, info
+
+
+def resolve_model_path(path: str | Path) -> Path:
+    """A model file, or the ``model.zip`` / ``model.pt`` inside a folder."""
+    p = Path(path)
+    if p.is_dir():
+        found = [p / n for n in ("model.zip", "model.pt") if (p / n).is_file()]
+        if not found:
+            raise ValueError(f"{p} holds no model.zip or model.pt")
+        return found[0]
+    if not p.is_file():
+        raise ValueError(f"no model file {p}")
+    return p
+
+
+def model_policy(
+    model_path: Path, env: gym.Env, fcn_rrtstar: bool = False, fcn_bias: float = 0.5
+) -> tuple[Policy, ModelInfo]:
+    """A saved model as a policy acting in ``env`` (FCN-RRT* on an FCN if asked)."""
+    info = read_info(model_path)
+    trainer = get_trainer(info.kind)
+    model = trainer.load(model_path, env)
+    if fcn_rrtstar:
+        if info.kind != "fcn":
+            raise ValueError(f"--fcn-rrtstar needs an FCN model, {model_path} is {info.kind}")
+        from seqgail_algo.fcn import FCNRRTStarExpert
+
+        return FCNRRTStarExpert(model, env, fcn_bias=fcn_bias), info
+    return trainer.policy(model, env), info
+
+
+def model_env(model_path: Path, env_id: str | None = None, **extra: Any) -> gym.Env:
+    """An env for a saved model: ``env_id`` (or the model's own) with the observation the
+    model reads."""
+    info = read_info(model_path)
+    trainer = get_trainer(info.kind)
+    if trainer.observation == "dict":
+        extra["observation"] = "dict"
+    if env_id is None:
+        return gym.make(info.env_id, **{**info.env_kwargs, **extra})
+    return gym.make(env_id, **extra)
+
+
+def evaluate(
+    model_path: str | Path,
+    set_name: str,
+    episodes: int,
+    out: Path | None = None,
+    fcn_rrtstar: bool = False,
+    progress_bar: bool = True,
+) -> tuple[str, Path]:
+    """Play a saved model on the set's first ``episodes`` test seeds against the expert
+    (whose runs are cached under ``out``); write ``metrics.json`` and ``metrics.csv``.
+
+    :return: the printed table and the output folder.
+    """
+    path = resolve_model_path(model_path)
+    tset = get_set(set_name)
+    seeds = tset.seeds(episodes)
+    out = Path(out) if out is not None else path.parent / f"eval_{set_name}"
+    out.mkdir(parents=True, exist_ok=True)
+    torch.set_num_threads(1)
+    expert_job = Job("expert", set_name)
+    budget = PRESETS["quick"]["budget"]  # the expert has no budget
+    if job_status(expert_job, out, budget, seeds) != "done":
+        run_job(expert_job, out, budget, seeds)
+    env = model_env(path, tset.env_id)
+    policy, info = model_policy(path, env, fcn_rrtstar)
+    runs = play(env, policy, seeds, desc=f"{info.kind} on {set_name}", progress_bar=progress_bar)
+    rows = [
+        clean_row(r) for r in compare(runs, expert_runs_for(runs, load_reference(out, set_name)))
+    ]
+    expert_rows = json.loads((expert_job.dir(out) / "metrics.json").read_text())["rows"]
+    expert_rows = [r for r in expert_rows if r["seed"] in set(seeds)]
+    name = f"{info.kind}" + (" (FCN-RRT*)" if fcn_rrtstar else "")
+    (out / "metrics.json").write_text(
+        json.dumps(
+            {"model": str(path), "info": info.__dict__, "set": set_name, "rows": rows},
+            indent=1,
+        )
+    )
+    write_rows_csv(out / "metrics.csv", {name: rows, "expert": expert_rows})
+    table = rows_table({name: rows, "expert": expert_rows})
+    return table, out

@@ -1,0 +1,522 @@
+"""What the benchmark compares: trainers (how a model is learned, saved and loaded) and
+methods (a policy to evaluate, maybe built from a trainer's model), both dict registries.
+
+A saved model is ``<dir>/model.zip`` (``model.pt`` for the FCN) with ``<dir>/model.json``
+beside it: its kind, the env id and options it was trained in, the demonstrations, the seed,
+the budget and the measured training time and env steps (:func:`save_model`,
+:func:`load_model`).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import crowdnav_env
+from crowdnav_env.episodes import Policy
+from seqgail_algo.benchmark.budget import Budget
+
+#: Generator / PPO rollout settings that worked on CrowdNav (benchmarks/ppo_shaping.py).
+PPO_SETTINGS: dict[str, Any] = {"n_steps": 256, "batch_size": 256, "gamma": 0.99}
+
+
+@dataclass(frozen=True)
+class TrainContext:
+    """Everything a trainer needs.
+
+    :param env_id: the registered env to train in.
+    :param env_kwargs: its options (a dataset's ``env_kwargs``).
+    :param demos: Minari id of the demonstrations (None for reward learners).
+    :param seed: training seed.
+    :param budget: the training budget.
+    :param log_dir: folder for SB3's csv logger (``progress.csv``), or None.
+    :param init: a saved model to continue from (SeqGAIL from its BC-LSTM pre-training).
+    :param progress_bar: show the learner's own progress bars.
+    """
+
+    env_id: str
+    env_kwargs: dict[str, Any]
+    demos: str | None
+    seed: int
+    budget: Budget
+    log_dir: Path | None = None
+    init: Path | None = None
+    progress_bar: bool = False
+
+    def make_env(self, **extra: Any) -> gym.Env:
+        return gym.make(self.env_id, **{**self.env_kwargs, **extra})
+
+    def make_vec_env(self) -> Any:
+        from stable_baselines3.common.env_util import make_vec_env
+
+        return make_vec_env(
+            self.env_id, n_envs=self.budget.n_envs, seed=self.seed, env_kwargs=self.env_kwargs
+        )
+
+
+def _with_logger(model: Any, ctx: TrainContext) -> Any:
+    if ctx.log_dir is not None:
+        from stable_baselines3.common.logger import configure
+
+        model.set_logger(configure(str(ctx.log_dir), ["csv"]))
+    return model
+
+
+def _fit_bc(ctx: TrainContext) -> Any:
+    from seqgail_algo.bc import BC
+
+    b = ctx.budget
+    model = BC("MlpPolicy", ctx.make_env(), ctx.demos, n_epochs=b.bc_epochs, seed=ctx.seed)
+    return _with_logger(model, ctx).learn(b.bc_pairs, progress_bar=ctx.progress_bar)
+
+
+def _seqgail(ctx: TrainContext) -> Any:
+    from seqgail_algo.seqgail import SeqGAIL
+
+    b = ctx.budget
+    env = ctx.make_env()
+    if ctx.init is not None:
+        model = SeqGAIL.load(ctx.init, env=env, demonstrations=ctx.demos, device="cpu")
+        model.n_rollouts = b.seqgail_n_rollouts
+        return _with_logger(model, ctx)
+    model = SeqGAIL(
+        "MlpLstmPolicy",
+        env,
+        demonstrations=ctx.demos,
+        pretrain_epochs=b.seqgail_pretrain_epochs,
+        batch_size=b.seqgail_batch_size,
+        n_rollouts=b.seqgail_n_rollouts,
+        seed=ctx.seed,
+        device="cpu",
+    )
+    return _with_logger(model, ctx)
+
+
+def _fit_bc_lstm(ctx: TrainContext) -> Any:
+    return _seqgail(ctx).learn(0, progress_bar=ctx.progress_bar)
+
+
+def _fit_seqgail(ctx: TrainContext) -> Any:
+    return _seqgail(ctx).learn(ctx.budget.seqgail_timesteps, progress_bar=ctx.progress_bar)
+
+
+def _fit_gail(ctx: TrainContext) -> Any:
+    from seqgail_algo.gail import GAIL
+
+    b = ctx.budget
+    model = GAIL(
+        "MlpPolicy",
+        ctx.make_vec_env(),
+        ctx.demos,
+        generator="maskable-ppo",
+        bc_warm_start_epochs=b.gail_warm_start_epochs,
+        generator_kwargs=dict(PPO_SETTINGS),
+        seed=ctx.seed,
+        device="cpu",
+    )
+    return _with_logger(model, ctx).learn(b.gail_timesteps, progress_bar=ctx.progress_bar)
+
+
+def _fit_ppo(masked: bool) -> Callable[[TrainContext], Any]:
+    def fit(ctx: TrainContext) -> Any:
+        cls = _ppo_class(masked)
+        model = cls("MlpPolicy", ctx.make_vec_env(), seed=ctx.seed, device="cpu", **PPO_SETTINGS)
+        model = _with_logger(model, ctx)
+        return model.learn(ctx.budget.ppo_timesteps, progress_bar=ctx.progress_bar)
+
+    return fit
+
+
+def _ppo_class(masked: bool) -> Any:
+    if masked:
+        from sb3_contrib import MaskablePPO
+
+        return MaskablePPO
+    from stable_baselines3 import PPO
+
+    return PPO
+
+
+def _fit_fcn(ctx: TrainContext) -> Any:
+    from seqgail_algo.fcn import FCN
+
+    b = ctx.budget
+    model = FCN(
+        ctx.make_env(observation="dict"),
+        demonstrations=ctx.demos,
+        n_epochs=b.fcn_epochs,
+        max_episodes=b.fcn_max_episodes,
+        seed=ctx.seed,
+        device="cpu",
+    )
+    return model.learn(b.fcn_images, progress_bar=ctx.progress_bar)
+
+
+def _loader(name: str) -> Callable[[Path, gym.Env | None], Any]:
+    def load(path: Path, env: gym.Env | None) -> Any:
+        if name == "fcn":
+            from seqgail_algo.fcn import FCN
+
+            return FCN.load(path, env=env, device="cpu")
+        cls: Any
+        if name == "bc":
+            from seqgail_algo.bc import BC as cls
+        elif name == "seqgail":
+            from seqgail_algo.seqgail import SeqGAIL as cls
+        elif name == "gail":
+            from seqgail_algo.gail import GAIL as cls
+        else:
+            cls = _ppo_class(name == "maskable-ppo")
+        return cls.load(path, env=env, device="cpu")
+
+    return load
+
+
+class MaskedPredictor:
+    """Passes CrowdNav's action mask (the observation's last ``n`` slots) to a model's
+    ``predict`` (MaskablePPO does not read it from the observation by itself)."""
+
+    def __init__(self, model: Any, n_actions: int) -> None:
+        self.model, self.n = model, int(n_actions)
+
+    def predict(
+        self, observation: Any, state: Any = None, episode_start: Any = None, deterministic=True
+    ) -> tuple[Any, Any]:
+        mask = np.asarray(observation)[..., -self.n :] > 0.5
+        return self.model.predict(
+            observation, state, episode_start, deterministic, action_masks=mask
+        )
+
+
+@dataclass(frozen=True)
+class Trainer:
+    """How one kind of model is trained (with a :class:`Budget`), saved and loaded.
+
+    :param kind: the name (``crowdnav train KIND``).
+    :param learns_from: what it learns from, for the report.
+    :param budget_keys: the :class:`Budget` fields its result depends on.
+    :param fit: trains a model from a :class:`TrainContext`.
+    :param load: loads a saved model (path, env or None).
+    :param timesteps_key: the budget field ``crowdnav train --timesteps`` sets (None: none).
+    :param steps_help: what ``--timesteps`` counts.
+    :param observation: the env observation the model reads ("flat" or "dict").
+    :param needs_demos: False for learners of the env reward.
+    :param suffix: the model file's suffix.
+    :param online: it steps the env while training (False: offline, demonstrations only).
+    """
+
+    kind: str
+    learns_from: str
+    budget_keys: tuple[str, ...]
+    fit: Callable[[TrainContext], Any]
+    load: Callable[[Path, gym.Env | None], Any]
+    timesteps_key: str | None
+    steps_help: str
+    observation: str = "flat"
+    needs_demos: bool = True
+    suffix: str = ".zip"
+    online: bool = False
+
+    def policy(self, model: Any, env: gym.Env) -> Policy:
+        """The model as a policy for ``run_episode`` (masks passed where needed)."""
+        if self.kind == "maskable-ppo":
+            return MaskedPredictor(model, env.action_space.n)
+        return model
+
+
+_SEQ_KEYS = ("seqgail_pretrain_epochs", "seqgail_batch_size")
+_PPO_KEYS = ("ppo_timesteps", "n_envs")
+
+TRAINERS: dict[str, Trainer] = {
+    t.kind: t
+    for t in (
+        Trainer(
+            "bc",
+            "demonstrations (masked NLL, MLP)",
+            ("bc_epochs", "bc_pairs"),
+            _fit_bc,
+            _loader("bc"),
+            "bc_pairs",
+            "demonstration pairs to train on (default: bc_epochs epochs)",
+        ),
+        Trainer(
+            "bc-lstm",
+            "demonstrations (SeqGAIL's MLE pre-training, LSTM)",
+            _SEQ_KEYS,
+            _fit_bc_lstm,
+            _loader("seqgail"),
+            None,
+            "must be 0 (pre-training only)",
+        ),
+        Trainer(
+            "seqgail",
+            "demonstrations (MLE pre-training + sequence-adversarial rounds)",
+            (*_SEQ_KEYS, "seqgail_timesteps", "seqgail_n_rollouts"),
+            _fit_seqgail,
+            _loader("seqgail"),
+            "seqgail_timesteps",
+            "generated env steps of adversarial training",
+            online=True,
+        ),
+        Trainer(
+            "gail",
+            "demonstrations (discriminator reward, MaskablePPO generator)",
+            ("gail_timesteps", "gail_warm_start_epochs", "n_envs"),
+            _fit_gail,
+            _loader("gail"),
+            "gail_timesteps",
+            "generator env steps",
+            online=True,
+        ),
+        Trainer(
+            "maskable-ppo",
+            "env reward (no demonstrations)",
+            _PPO_KEYS,
+            _fit_ppo(True),
+            _loader("maskable-ppo"),
+            "ppo_timesteps",
+            "env steps",
+            needs_demos=False,
+            online=True,
+        ),
+        Trainer(
+            "ppo",
+            "env reward (no demonstrations, no action masks)",
+            _PPO_KEYS,
+            _fit_ppo(False),
+            _loader("ppo"),
+            "ppo_timesteps",
+            "env steps",
+            needs_demos=False,
+            online=True,
+        ),
+        Trainer(
+            "fcn",
+            "demonstrations (costmap -> path map, supervised)",
+            ("fcn_epochs", "fcn_max_episodes", "fcn_images"),
+            _fit_fcn,
+            _loader("fcn"),
+            "fcn_images",
+            "training images (default: fcn_epochs epochs)",
+            observation="dict",
+            suffix=".pt",
+        ),
+    )
+}
+
+
+def get_trainer(kind: str) -> Trainer:
+    if kind not in TRAINERS:
+        raise ValueError(f"unknown model kind {kind!r}; valid: {sorted(TRAINERS)}")
+    return TRAINERS[kind]
+
+
+def _expert(model: Any, env: gym.Env, budget: Budget) -> Policy:
+    from crowdnav_env.planning import RRTStarExpert
+
+    return RRTStarExpert(env)
+
+
+def _straight(model: Any, env: gym.Env, budget: Budget) -> Policy:
+    from crowdnav_env.policies import GoalSeekingPolicy
+
+    return GoalSeekingPolicy(env.unwrapped.config, avoid_people=False)
+
+
+def _fcn_rrtstar(model: Any, env: gym.Env, budget: Budget) -> Policy:
+    from seqgail_algo.fcn import FCNRRTStarExpert
+
+    return FCNRRTStarExpert(model, env, fcn_bias=budget.fcn_bias)
+
+
+@dataclass(frozen=True)
+class Method:
+    """One row of the benchmark's tables.
+
+    :param name: the name (``--methods``).
+    :param title: description for the report.
+    :param trainer: the :data:`TRAINERS` kind it trains (None: no training of its own).
+    :param needs: a method whose model (same set and training seed) must exist first:
+        SeqGAIL continues from BC-LSTM's pre-training, FCN-RRT* plans with the FCN's map.
+    :param make_policy: (model or None, env, budget) -> policy; None: the model itself.
+    :param extra_keys: budget fields it depends on besides its trainer's.
+    :param cost: a rough relative cost, to start expensive jobs first.
+    """
+
+    name: str
+    title: str
+    trainer: str | None = None
+    needs: str | None = None
+    make_policy: Callable[[Any, gym.Env, Budget], Policy] | None = None
+    extra_keys: tuple[str, ...] = ()
+    cost: int = 1
+
+    @property
+    def learned(self) -> bool:
+        return self.trainer is not None or self.needs is not None
+
+    @property
+    def model_trainer(self) -> Trainer | None:
+        """The trainer of the model this method acts with (its own or its ``needs``'s)."""
+        kind = self.trainer or (METHODS[self.needs].trainer if self.needs else None)
+        return TRAINERS[kind] if kind else None
+
+    @property
+    def observation(self) -> str:
+        t = self.model_trainer
+        return t.observation if t is not None else "flat"
+
+    def budget_keys(self) -> tuple[str, ...]:
+        keys = list(self.extra_keys)
+        for name in (self.needs, self.name):
+            m = METHODS[name] if name else None
+            if m is not None and m.trainer is not None:
+                keys += [k for k in TRAINERS[m.trainer].budget_keys if k not in keys]
+        return tuple(keys)
+
+    def policy(self, model: Any, env: gym.Env, budget: Budget) -> Policy:
+        if self.make_policy is not None:
+            return self.make_policy(model, env, budget)
+        trainer = self.model_trainer
+        assert trainer is not None, f"method {self.name} has neither a model nor a policy"
+        return trainer.policy(model, env)
+
+
+METHODS: dict[str, Method] = {
+    m.name: m
+    for m in (
+        Method("expert", "RRT* expert (the reference)", make_policy=_expert, cost=2),
+        Method("straight", "straight to the goal through the mask", make_policy=_straight),
+        Method("bc", "behavioural cloning, MLP", trainer="bc", cost=2),
+        Method("bc-lstm", "SeqGAIL pre-training only (MLE, LSTM)", trainer="bc-lstm", cost=3),
+        Method("seqgail", "SeqGAIL", trainer="seqgail", needs="bc-lstm", cost=6),
+        Method("gail", "GAIL, MaskablePPO generator", trainer="gail", cost=8),
+        Method("maskable-ppo", "MaskablePPO on the env reward", trainer="maskable-ppo", cost=7),
+        Method("ppo", "PPO on the env reward (unmasked)", trainer="ppo", cost=7),
+        Method("fcn", "FCN path map, greedy following", trainer="fcn", cost=5),
+        Method(
+            "fcn-rrtstar",
+            "FCN-RRT* (RRT* sampling from the FCN map)",
+            needs="fcn",
+            make_policy=_fcn_rrtstar,
+            extra_keys=("fcn_bias",),
+            cost=4,
+        ),
+    )
+}
+
+
+def get_methods(names: list[str] | None) -> list[Method]:
+    """The methods ``names`` in registry order (all when None); unknown names raise."""
+    if names is None:
+        return list(METHODS.values())
+    unknown = sorted(set(names) - set(METHODS))
+    if unknown:
+        raise ValueError(f"unknown method(s) {unknown}; valid: {list(METHODS)}")
+    return [m for m in METHODS.values() if m.name in names]
+
+
+# ------------------------------------------------------------------ saved models
+@dataclass
+class ModelInfo:
+    """The json saved next to a model."""
+
+    kind: str
+    env_id: str
+    env_kwargs: dict[str, Any]
+    demos: str | None
+    seed: int
+    budget: dict[str, Any]
+    train_wall_s: float
+    env_steps: int
+    mc_steps: int = 0
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+def info_path(model_path: Path) -> Path:
+    return Path(model_path).with_suffix(".json")
+
+
+def training_world(demos: str | None, env_id: str | None) -> tuple[str, dict[str, Any]]:
+    """The env id and options to train in: the dataset's when ``demos`` is given (checked
+    against ``env_id`` if that is given too), else ``env_id``'s registered ones."""
+    if demos is not None:
+        from crowdnav_env.datasets import dataset_info, load_demonstrations
+
+        info = dataset_info(load_demonstrations(demos, verify="none"))
+        did, kwargs = info["env_id"], dict(info["env_kwargs"])
+        if env_id is not None and env_id != did:
+            world = {**crowdnav_env.ENV_IDS.get(env_id, {})}
+            if any(kwargs.get(k) != v for k, v in world.items()):
+                raise ValueError(f"{demos} was recorded in {did} {kwargs}, not in {env_id} {world}")
+        return did, kwargs
+    if env_id is None:
+        raise ValueError("give the demonstrations (--demos) or an env id (--env)")
+    if env_id not in crowdnav_env.ENV_IDS:
+        raise ValueError(f"unknown env id {env_id!r}; valid: {sorted(crowdnav_env.ENV_IDS)}")
+    return env_id, {}
+
+
+def train_model(trainer: Trainer, ctx: TrainContext, path: Path) -> tuple[Any, ModelInfo]:
+    """Train with ``trainer`` and save the model to ``path`` (+ its json, both atomically)."""
+    if trainer.needs_demos and ctx.demos is None:
+        raise ValueError(f"{trainer.kind} learns from demonstrations: give their id (--demos)")
+    t0 = time.perf_counter()
+    model = trainer.fit(ctx)
+    wall = time.perf_counter() - t0
+    info = ModelInfo(
+        kind=trainer.kind,
+        env_id=ctx.env_id,
+        env_kwargs=ctx.env_kwargs,
+        demos=ctx.demos,
+        seed=ctx.seed,
+        budget=ctx.budget.subset(trainer.budget_keys),
+        train_wall_s=wall,
+        env_steps=int(getattr(model, "num_timesteps", 0) or 0),
+        mc_steps=int(getattr(model, "mc_timesteps", 0) or 0),
+        extra={"init": str(ctx.init) if ctx.init else None},
+    )
+    save_model(model, info, path)
+    return model, info
+
+
+def save_model(model: Any, info: ModelInfo, path: Path) -> None:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".tmp-{path.name}")
+    model.save(tmp)
+    os.replace(tmp, path)
+    tmp_info = path.with_name(f".tmp-{path.stem}.json")
+    tmp_info.write_text(json.dumps(info.__dict__, indent=2))
+    os.replace(tmp_info, info_path(path))
+
+
+def read_info(model_path: Path) -> ModelInfo:
+    """The json next to a saved model (``ValueError`` when there is none)."""
+    p = info_path(model_path)
+    if not Path(model_path).is_file():
+        raise ValueError(f"no model file {model_path}")
+    if not p.is_file():
+        raise ValueError(
+            f"{model_path} has no {p.name} beside it: save models with `crowdnav train` "
+            "or `crowdnav benchmark`"
+        )
+    data = json.loads(p.read_text())
+    try:
+        return ModelInfo(**data)
+    except TypeError as e:
+        raise ValueError(f"{p} is not a model description: {e}") from None
+
+
+def load_model(model_path: Path, env: gym.Env | None = None) -> tuple[Any, ModelInfo]:
+    """A saved model and its :class:`ModelInfo` (``env``: the env to act in)."""
+    info = read_info(model_path)
+    return get_trainer(info.kind).load(Path(model_path), env), info

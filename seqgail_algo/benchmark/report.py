@@ -1,0 +1,289 @@
+"""The benchmark's report: per-set tables (mean ± std over training seeds), budgets,
+machine and timings (``report.md``), and one csv row per method/set/seed/episode."""
+
+from __future__ import annotations
+
+import csv
+import math
+import platform
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from seqgail_algo.benchmark.budget import Budget
+from seqgail_algo.benchmark.methods import METHODS, TRAINERS
+from seqgail_algo.benchmark.runner import Job, read_metrics
+from seqgail_algo.benchmark.sets import TEST_SETS
+from seqgail_algo.evaluation import summarize
+
+#: Table columns: (key of the per-seed summary, header, scale, decimals).
+COLUMNS: tuple[tuple[str, str, float, int], ...] = (
+    ("success_rate", "success", 1.0, 2),
+    ("collision_rate", "collision", 1.0, 2),
+    ("timeout_rate", "timeout", 1.0, 2),
+    ("mean_time_to_goal", "time to goal (s)", 1.0, 1),
+    ("mean_path_length", "path length (m)", 1.0, 1),
+    ("mean_min_human_distance", "min dist. people (m)", 1.0, 2),
+    ("mean_discomfort_frequency", "discomfort", 1.0, 3),
+    ("mean_heading_change", "heading change (rad)", 1.0, 1),
+    ("mean_distance_metric", "distance metric (m)", 1.0, 2),
+    ("mean_f1_error", "f1 error", 1.0, 2),
+    ("mean_feature_count_error", "feature-count error", 1.0, 2),
+    ("mean_wall_time_s", "wall / path (ms)", 1000.0, 0),
+)
+
+
+@dataclass
+class JobResult:
+    """One finished job's rows and summary."""
+
+    job: Job
+    rows: list[dict[str, Any]]
+    summary: dict[str, Any]
+
+
+def load_results(out: Path, jobs: Sequence[Job], seeds: Sequence[int]) -> list[JobResult]:
+    """The finished ``jobs``' rows on the test ``seeds`` (unfinished jobs are left out)."""
+    wanted = set(int(s) for s in seeds)
+    results = []
+    for job in jobs:
+        done = read_metrics(job, out)
+        if done is None:
+            continue
+        rows = [r for r in done["rows"] if int(r["seed"]) in wanted]
+        results.append(JobResult(job, rows, done["summary"]))
+    return results
+
+
+def aggregate(results: Sequence[JobResult]) -> dict[tuple[str, str], dict[str, np.ndarray]]:
+    """(set, method) -> column -> per-training-seed values."""
+    per: dict[tuple[str, str], dict[str, list[float]]] = {}
+    for r in results:
+        if not r.rows:
+            continue
+        s = summarize(r.rows)
+        cell = per.setdefault((r.job.set, r.job.method), {})
+        for key, *_ in COLUMNS:
+            cell.setdefault(key, []).append(float(s[key]))
+    return {k: {c: np.asarray(v) for c, v in cols.items()} for k, cols in per.items()}
+
+
+def _cell(values: np.ndarray, scale: float, decimals: int) -> str:
+    v = values[np.isfinite(values)] * scale
+    if not len(v):
+        return "-"
+    if len(values) == 1:
+        return f"{v[0]:.{decimals}f}"
+    return f"{v.mean():.{decimals}f} ± {v.std(ddof=1) if len(v) > 1 else 0.0:.{decimals}f}"
+
+
+def set_table(agg: dict[tuple[str, str], dict[str, np.ndarray]], set_name: str) -> str:
+    """The markdown table of one set (methods in registry order)."""
+    head = "| method | seeds | " + " | ".join(h for _, h, _, _ in COLUMNS) + " |"
+    rule = "|---|---:|" + "---:|" * len(COLUMNS)
+    lines = [head, rule]
+    for name in METHODS:
+        cols = agg.get((set_name, name))
+        if cols is None:
+            continue
+        n = len(cols["success_rate"])
+        seeds = str(n) if METHODS[name].learned else "-"
+        cells = " | ".join(_cell(cols[k], sc, d) for k, _, sc, d in COLUMNS)
+        lines.append(f"| {name} | {seeds} | {cells} |")
+    return "\n".join(lines)
+
+
+def rows_table(named_rows: dict[str, list[dict[str, Any]]]) -> str:
+    """A markdown table of per-episode rows of named policies (means over the episodes)."""
+    head = "| policy | episodes | " + " | ".join(h for _, h, _, _ in COLUMNS) + " |"
+    lines = [head, "|---|---:|" + "---:|" * len(COLUMNS)]
+    for name, rows in named_rows.items():
+        s = summarize(rows)
+        cells = " | ".join(_cell(np.array([float(s[k])]), sc, d) for k, _, sc, d in COLUMNS)
+        lines.append(f"| {name} | {len(rows)} | {cells} |")
+    return "\n".join(lines)
+
+
+def budget_table(results: Sequence[JobResult], budget: Budget) -> str:
+    """Per method: what it learns from, its budget, measured env steps and train time."""
+    lines = [
+        "| method | learns from | budget | env steps generated | MC completion steps "
+        "| train time (s) | eval time per job (s) |",
+        "|---|---|---|---:|---:|---:|---:|",
+    ]
+    by_method: dict[str, list[JobResult]] = {}
+    for r in results:
+        by_method.setdefault(r.job.method, []).append(r)
+    for name, m in METHODS.items():
+        rs = by_method.get(name)
+        if not rs:
+            continue
+        if m.trainer is not None:
+            learns = TRAINERS[m.trainer].learns_from
+        elif m.needs is not None:
+            learns = f"acts with {m.needs}'s model"
+        else:
+            learns = "nothing (planner / fixed rule)"
+        keys = m.budget_keys()
+        spent = ", ".join(f"{k}={getattr(budget, k)}" for k in keys) or "-"
+        models = [r.summary.get("model") or {} for r in rs]
+        trainer = TRAINERS[m.trainer] if m.trainer is not None else None
+        steps = mc = train = "-"
+        if trainer is not None:
+            train = f"{np.mean([mi.get('train_wall_s', 0.0) for mi in models]):.1f}"
+            steps = "offline"
+            if trainer.online:
+                steps = f"{np.mean([mi.get('env_steps', 0) for mi in models]):,.0f}"
+                mc = f"{np.mean([mi.get('mc_steps', 0) for mi in models]):,.0f}"
+        elif m.needs is not None:
+            train = f"({m.needs}'s)"
+        evals = [r.summary.get("eval_s", 0.0) for r in rs]
+        lines.append(
+            f"| {name} | {learns} | {spent} | {steps} | {mc} | {train} | {np.mean(evals):.1f} |"
+        )
+    return "\n".join(lines)
+
+
+def sets_table(set_names: Sequence[str], seeds: Sequence[int]) -> str:
+    lines = [
+        "| set | env id | test scenario seeds | demonstrations (training seeds) |",
+        "|---|---|---|---|",
+    ]
+    for name in set_names:
+        s = TEST_SETS[name]
+        lines.append(
+            f"| {s.title} (`{name}`) | {s.env_id} | {len(seeds)}: {seeds[0]}..{seeds[-1]} "
+            f"| `{s.demos}` |"
+        )
+    return "\n".join(lines)
+
+
+def machine_info() -> dict[str, Any]:
+    import os
+
+    import stable_baselines3
+    import torch
+
+    return {
+        "platform": platform.platform(),
+        "cpu": platform.processor() or platform.machine(),
+        "cpu_count": os.cpu_count(),
+        "python": platform.python_version(),
+        "torch": torch.__version__,
+        "stable_baselines3": stable_baselines3.__version__,
+    }
+
+
+def _write_csv(path: Path, labelled: list[tuple[dict[str, Any], list[dict[str, Any]]]]) -> None:
+    keys: list[str] = []
+    for label, _rows in labelled:
+        keys += [k for k in label if k not in keys]
+    first = len(keys)
+    for _, rows in labelled:
+        for row in rows:
+            keys += [k for k in row if k not in keys and k != "seed"]
+    fields = [*keys[:first], "test_seed", *keys[first:]]
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=fields)
+        w.writeheader()
+        for label, rows in labelled:
+            for row in rows:
+                values = {k: ("" if v is None else v) for k, v in row.items() if k != "seed"}
+                w.writerow({**label, "test_seed": row["seed"], **values})
+
+
+def write_csv(path: Path, results: Sequence[JobResult]) -> None:
+    """One row per method / set / training seed / test episode."""
+    _write_csv(
+        path,
+        [
+            (
+                {
+                    "method": r.job.method,
+                    "set": r.job.set,
+                    "train_seed": "" if r.job.seed is None else r.job.seed,
+                },
+                r.rows,
+            )
+            for r in results
+        ],
+    )
+
+
+def write_rows_csv(path: Path, named_rows: dict[str, list[dict[str, Any]]]) -> None:
+    """One row per named policy and test episode."""
+    _write_csv(path, [({"policy": name}, rows) for name, rows in named_rows.items()])
+
+
+def write_report(
+    out: Path,
+    results: Sequence[JobResult],
+    set_names: Sequence[str],
+    test_seeds: Sequence[int],
+    train_seeds: Sequence[int],
+    budget: Budget,
+    header: dict[str, Any],
+    figures: Sequence[Path] = (),
+) -> str:
+    """Write ``report.md`` and ``metrics.csv`` under ``out``; return the comparison tables."""
+    out = Path(out)
+    agg = aggregate(results)
+    tables = []
+    for name in set_names:
+        tables.append(f"### {TEST_SETS[name].title}\n\n{set_table(agg, name)}")
+    comparison = "\n\n".join(tables)
+    job_train = sum(r.summary.get("train_s", 0.0) for r in results)
+    job_eval = sum(r.summary.get("eval_s", 0.0) for r in results)
+    info = machine_info()
+    lines = [
+        "# CrowdNav benchmark",
+        "",
+        f"`{header.get('command', '')}` — {time.strftime('%Y-%m-%d %H:%M')}",
+        "",
+        f"Preset **{header.get('preset')}**: {len(test_seeds)} test scenarios per set, "
+        f"training seeds {list(train_seeds)}. Learned methods: mean ± std (sample) of the "
+        "per-seed means over the training seeds; every method plays the same test scenarios "
+        "as the RRT* expert, whose executed paths are the reference of the distance metric "
+        "(m) and the feature-count errors. Time to goal is over successes; min distance "
+        "over episodes with people; smoothness is the total heading change of the path.",
+        "",
+        "## Test sets",
+        "",
+        sets_table(set_names, list(test_seeds)),
+        "",
+        "## Results",
+        "",
+        comparison,
+        "",
+        "## Budgets",
+        "",
+        "Demonstration learners train on the set's RRT* dataset (its training seeds, in the "
+        "dataset's env); PPO and MaskablePPO learn from the env reward in the same world. "
+        "Env steps are the steps the learner generated (SeqGAIL's Monte-Carlo completions "
+        "on the crowd tape are counted apart); SeqGAIL continues from BC-LSTM's saved "
+        "pre-training, so its train time is the adversarial part only.",
+        "",
+        budget_table(results, budget),
+        "",
+        "## Machine and wall time",
+        "",
+        "| item | value |",
+        "|---|---|",
+        *[f"| {k} | {v} |" for k, v in info.items()],
+        f"| workers | {header.get('workers')} (1 torch thread each) |",
+        f"| this run | {header.get('wall_s', math.nan):.0f} s wall, "
+        f"{header.get('n_ran', 0)} jobs run, {header.get('n_skipped', 0)} skipped (finished) |",
+        f"| all jobs' time (one worker) | train {job_train:.0f} s + eval {job_eval:.0f} s |",
+        "",
+    ]
+    if figures:
+        lines += ["## Figures", ""]
+        lines += [f"![{p.stem}]({p.relative_to(out).as_posix()})" for p in figures]
+        lines.append("")
+    (out / "report.md").write_text("\n".join(lines))
+    write_csv(out / "metrics.csv", results)
+    return comparison

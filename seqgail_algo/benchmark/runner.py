@@ -1,0 +1,461 @@
+"""Resumable, parallel benchmark jobs: one per (method, test set, training seed).
+
+Layout under the output folder::
+
+    jobs/<set>/<method>/seed<k>/   model.zip|.pt + model.json (learned methods),
+                                   progress.csv (SB3 csv logger), metrics.json, paths.npz
+    jobs/<set>/expert/             the expert's runs: the reference of every metric
+
+A job is finished when its ``metrics.json`` covers the requested test seeds with the same
+budget; rerunning skips it. A model whose json matches the budget is reused (e.g. after more
+``--episodes``). Jobs run in worker processes (forkserver, else spawn) with one torch thread
+each; a job starts once the jobs it needs (the set's expert runs, SeqGAIL's BC-LSTM, FCN-RRT*'s
+FCN) have finished.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import json
+import multiprocessing as mp
+import os
+import shutil
+import time
+import traceback
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+import crowdnav_env  # noqa: F401  (registers the env ids in worker processes)
+from crowdnav_env.episodes import EpisodeRecord
+from seqgail_algo.benchmark.budget import Budget
+from seqgail_algo.benchmark.methods import (
+    METHODS,
+    Method,
+    TrainContext,
+    load_model,
+    read_info,
+    train_model,
+    training_world,
+)
+from seqgail_algo.benchmark.sets import TEST_SETS, TestSet
+from seqgail_algo.evaluation import compare, play
+
+METRICS_FILE = "metrics.json"
+PATHS_FILE = "paths.npz"
+REFERENCE_FILE = "reference.npz"
+
+
+@dataclass(frozen=True, order=True)
+class Job:
+    """(method, test set, training seed); the seed is None for untrained methods."""
+
+    method: str
+    set: str
+    seed: int | None = None
+
+    @property
+    def key(self) -> str:
+        return f"{self.method}/{self.set}" + ("" if self.seed is None else f"/seed{self.seed}")
+
+    def dir(self, out: Path) -> Path:
+        d = Path(out) / "jobs" / self.set / self.method
+        return d if self.seed is None else d / f"seed{self.seed}"
+
+    def model_path(self, out: Path) -> Path | None:
+        trainer = METHODS[self.method].model_trainer
+        if trainer is None or METHODS[self.method].trainer is None:
+            return None
+        return self.dir(out) / f"model{trainer.suffix}"
+
+    def needs(self) -> list[Job]:
+        """Jobs that must finish first: the set's expert runs, the model it builds on."""
+        if self.method == "expert":
+            return []
+        out = [Job("expert", self.set)]
+        dep = METHODS[self.method].needs
+        if dep is not None:
+            out.append(Job(dep, self.set, self.seed))
+        return out
+
+
+def plan_jobs(
+    methods: Sequence[Method], sets: Sequence[TestSet], seeds: Sequence[int]
+) -> list[Job]:
+    """Every job of the selection (the expert's runs of each set always included)."""
+    jobs = []
+    for s in sets:
+        jobs.append(Job("expert", s.name))
+        for m in methods:
+            if m.name == "expert":
+                continue
+            if m.learned:
+                jobs += [Job(m.name, s.name, k) for k in seeds]
+            else:
+                jobs.append(Job(m.name, s.name))
+    return jobs
+
+
+def _spec(job: Job, budget: Budget, seeds: Sequence[int]) -> dict[str, Any]:
+    m = METHODS[job.method]
+    return {
+        "method": job.method,
+        "set": job.set,
+        "train_seed": job.seed,
+        "budget": budget.subset(m.budget_keys()),
+        "test_seeds": [int(s) for s in seeds],
+    }
+
+
+def read_metrics(job: Job, out: Path) -> dict[str, Any] | None:
+    p = job.dir(out) / METRICS_FILE
+    return json.loads(p.read_text()) if p.is_file() else None
+
+
+def job_status(job: Job, out: Path, budget: Budget, seeds: Sequence[int]) -> str:
+    """ "done", "todo", or "stale" (finished with another budget)."""
+    done = read_metrics(job, out)
+    if done is None:
+        return "todo"
+    spec = _spec(job, budget, seeds)
+    if done["spec"]["budget"] != spec["budget"]:
+        return "stale"
+    return "done" if set(spec["test_seeds"]) <= set(done["spec"]["test_seeds"]) else "todo"
+
+
+# ------------------------------------------------------------------ worker side
+def _init_worker() -> None:
+    torch.set_num_threads(1)
+
+
+def to_json_value(v: Any) -> Any:
+    """numpy scalars and arrays as plain Python values."""
+    if isinstance(v, np.generic):
+        return v.item()
+    if isinstance(v, np.ndarray):
+        return v.tolist()
+    return v
+
+
+def clean_row(row: dict[str, Any]) -> dict[str, Any]:
+    """A metrics row with plain Python values (for json)."""
+    return {k: to_json_value(v) for k, v in row.items()}
+
+
+def _write_json(path: Path, data: Any) -> None:
+    tmp = path.with_name(f".tmp-{path.name}")
+    tmp.write_text(json.dumps(data, indent=1, default=to_json_value))
+    os.replace(tmp, path)
+
+
+def _save_paths(path: Path, runs: Sequence[tuple[EpisodeRecord, np.ndarray, float]]) -> None:
+    tmp = path.with_name(f".tmp-{path.name}")
+    with open(tmp, "wb") as f:
+        np.savez_compressed(f, **{f"seed_{r.scenario_seed}": r.robot_path for r, _, _ in runs})
+    os.replace(tmp, path)
+
+
+def load_paths(job: Job, out: Path) -> dict[int, np.ndarray]:
+    """The executed robot paths of a finished job, by test seed."""
+    p = job.dir(out) / PATHS_FILE
+    if not p.is_file():
+        return {}
+    with np.load(p) as z:
+        return {int(k.removeprefix("seed_")): z[k] for k in z.files}
+
+
+def _save_reference(path: Path, runs: Sequence[tuple[EpisodeRecord, np.ndarray, float]]) -> None:
+    data = {}
+    for rec, counts, wall in runs:
+        s = rec.scenario_seed
+        data[f"path_{s}"] = rec.robot_path
+        data[f"counts_{s}"] = counts
+        data[f"wall_{s}"] = np.array(wall)
+        data[f"reward_{s}"] = np.array(rec.total_reward)
+    tmp = path.with_name(f".tmp-{path.name}")
+    with open(tmp, "wb") as f:
+        np.savez_compressed(f, **data)
+    os.replace(tmp, path)
+
+
+def load_reference(out: Path, set_name: str) -> dict[int, dict[str, Any]]:
+    """The cached expert runs of a set by test seed: path, counts, wall, reward, metrics."""
+    job = Job("expert", set_name)
+    done = read_metrics(job, out)
+    p = job.dir(out) / REFERENCE_FILE
+    if done is None or not p.is_file():
+        raise ValueError(f"no expert runs of set {set_name} under {out}: run them first")
+    ref: dict[int, dict[str, Any]] = {}
+    with np.load(p) as z:
+        for row in done["rows"]:
+            s = int(row["seed"])
+            ref[s] = {
+                "path": z[f"path_{s}"],
+                "counts": z[f"counts_{s}"],
+                "wall": float(z[f"wall_{s}"]),
+                "reward": float(z[f"reward_{s}"]),
+                "metrics": {k: row[k] for k in row if k in _ENV_METRIC_KEYS},
+            }
+    return ref
+
+
+_ENV_METRIC_KEYS = (
+    "success",
+    "collision",
+    "timeout",
+    "time_to_goal",
+    "path_length",
+    "min_human_distance",
+    "discomfort_frequency",
+    "heading_change",
+    "jerk",
+    "steps",
+)
+
+
+def expert_runs_for(
+    runs: Sequence[tuple[EpisodeRecord, np.ndarray, float]], ref: dict[int, dict[str, Any]]
+) -> list[tuple[EpisodeRecord, np.ndarray, float]]:
+    """The cached expert runs as :func:`~seqgail_algo.evaluation.compare` takes them, on the
+    seeds of ``runs`` (same seed, same scenario and crowd)."""
+    out = []
+    for rec, _, _ in runs:
+        s = rec.scenario_seed
+        if s not in ref:
+            raise ValueError(f"the expert's cached runs lack test seed {s}")
+        e = ref[s]
+        erec = EpisodeRecord(
+            rec.scenario, s, e["path"], rec.human_positions, e["metrics"], e["reward"]
+        )
+        out.append((erec, e["counts"], e["wall"]))
+    return out
+
+
+def ensure_model(job: Job, out: Path, budget: Budget) -> tuple[Any, dict[str, Any]]:
+    """Load the job's model when its json matches the budget, else train and save it."""
+    method = METHODS[job.method]
+    path = job.model_path(out)
+    assert path is not None and method.trainer is not None and job.seed is not None
+    keys = method.model_trainer.budget_keys  # type: ignore[union-attr]
+    tset = TEST_SETS[job.set]
+    env_id, env_kwargs = training_world(tset.demos, tset.env_id)
+    env = _training_env(method, env_id, env_kwargs)
+    if path.is_file() and read_info(path).budget == budget.subset(keys):
+        model, info = load_model(path, env)
+        return model, {**info.__dict__, "reused": True}
+    init = None
+    if method.needs is not None:
+        dep = Job(method.needs, job.set, job.seed)
+        ensure_model(dep, out, budget)
+        init = dep.model_path(out)
+    log_dir = job.dir(out)
+    (log_dir / "progress.csv").unlink(missing_ok=True)
+    ctx = TrainContext(
+        env_id,
+        env_kwargs,
+        tset.demos,
+        job.seed,
+        budget,
+        log_dir=log_dir,
+        init=init,
+    )
+    train_model(method.model_trainer, ctx, path)  # type: ignore[arg-type]
+    # Act with the saved model, as a resumed run would.
+    model, info = load_model(path, env)
+    return model, {**info.__dict__, "reused": False}
+
+
+def _training_env(method: Method, env_id: str, env_kwargs: dict[str, Any]) -> Any:
+    import gymnasium as gym
+
+    extra = {"observation": "dict"} if method.observation == "dict" else {}
+    return gym.make(env_id, **{**env_kwargs, **extra})
+
+
+def run_job(job: Job, out: Path, budget: Budget, seeds: Sequence[int]) -> dict[str, Any]:
+    """Train (or load) what ``job`` needs, play it on ``seeds`` and write its results.
+
+    :return: the job's summary (timings, env steps).
+    """
+    torch.set_num_threads(1)
+    t0 = time.perf_counter()
+    method = METHODS[job.method]
+    tset = TEST_SETS[job.set]
+    d = job.dir(out)
+    d.mkdir(parents=True, exist_ok=True)
+    model, model_info = None, None
+    if method.trainer is not None:
+        model, model_info = ensure_model(job, out, budget)
+    elif method.needs is not None:
+        model, model_info = ensure_model(Job(method.needs, job.set, job.seed), out, budget)
+    t1 = time.perf_counter()
+    extra = {"observation": "dict"} if method.observation == "dict" else {}
+    env = tset.make_env(**extra)
+    policy = method.policy(model, env, budget)
+    runs = play(env, policy, seeds)
+    if job.method == "expert":
+        _save_reference(d / REFERENCE_FILE, runs)
+        expert = runs
+    else:
+        expert = expert_runs_for(runs, load_reference(out, job.set))
+    rows = [clean_row(r) for r in compare(runs, expert)]
+    env.close()
+    t2 = time.perf_counter()
+    _save_paths(d / PATHS_FILE, runs)
+    summary = {
+        "job": job.key,
+        "train_s": t1 - t0,
+        "eval_s": t2 - t1,
+        "model": model_info,
+        "finished": time.strftime("%Y-%m-%d %H:%M:%S"),
+        "pid": os.getpid(),
+    }
+    _write_json(
+        d / METRICS_FILE, {"spec": _spec(job, budget, seeds), "summary": summary, "rows": rows}
+    )
+    return summary
+
+
+def _run_job_safely(job: Job, out: Path, budget: Budget, seeds: Sequence[int]) -> dict[str, Any]:
+    try:
+        return run_job(job, out, budget, seeds)
+    except Exception as e:  # reported by the scheduler; other jobs go on
+        return {
+            "job": job.key,
+            "error": f"{type(e).__name__}: {e}",
+            "trace": traceback.format_exc(),
+        }
+
+
+# ------------------------------------------------------------------ scheduling
+def mp_context() -> mp.context.BaseContext:
+    """forkserver (workers fork from a server that imported the runner once), else spawn."""
+    if "forkserver" in mp.get_all_start_methods():
+        ctx = mp.get_context("forkserver")
+        ctx.set_forkserver_preload(["seqgail_algo.benchmark.runner"])
+        return ctx
+    return mp.get_context("spawn")
+
+
+@dataclass
+class RunResult:
+    """What :func:`run_jobs` did."""
+
+    ran: dict[Job, dict[str, Any]]
+    skipped: list[Job]
+    failed: dict[Job, str]
+    wall_s: float
+
+
+def run_jobs(
+    jobs: Sequence[Job],
+    out: Path,
+    budget: Budget,
+    seeds: Sequence[int],
+    workers: int = 2,
+    overwrite: bool = False,
+    progress: bool = True,
+    on_done: Callable[[Job, dict[str, Any]], None] | None = None,
+) -> RunResult:
+    """Run the unfinished ``jobs`` (``workers`` processes; 1: in this process).
+
+    :param overwrite: redo jobs finished with another budget (else ``ValueError``).
+    """
+    if not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers must be an int >= 1, got {workers!r}")
+    out = Path(out)
+    t0 = time.perf_counter()
+    todo, skipped = [], []
+    for job in jobs:
+        status = job_status(job, out, budget, seeds)
+        if status == "stale":
+            if not overwrite:
+                raise ValueError(
+                    f"{job.dir(out)} holds results of another budget "
+                    f"({read_metrics(job, out)['spec']['budget']}, now "  # type: ignore[index]
+                    f"{_spec(job, budget, seeds)['budget']}): use another --out or --overwrite"
+                )
+            shutil.rmtree(job.dir(out))
+            status = "todo"
+        (todo if status == "todo" else skipped).append(job)
+    planned = set(todo)
+    # The expert's runs first (everything waits on them), then by cost including the cost
+    # of the jobs waiting on this one (BC-LSTM before SeqGAIL, the FCN before FCN-RRT*).
+    todo.sort(key=lambda j: (j.method != "expert", -_priority(j.method), j))
+    ran: dict[Job, dict[str, Any]] = {}
+    failed: dict[Job, str] = {}
+    bar = _bar(len(todo), progress)
+
+    def finish(job: Job, summary: dict[str, Any]) -> None:
+        if "error" in summary:
+            failed[job] = summary["error"]
+            bar.write(f"FAILED {job.key}: {summary['error']}\n{summary.get('trace', '')}")
+        else:
+            ran[job] = summary
+            bar.write(
+                f"done {job.key:<32} train {summary['train_s']:6.1f} s  "
+                f"eval {summary['eval_s']:6.1f} s"
+            )
+            if on_done is not None:
+                on_done(job, summary)
+        bar.update(1)
+
+    def ready(job: Job) -> bool | None:
+        """True: can start; False: wait; None: a job it needs failed."""
+        for dep in job.needs():
+            if dep in failed:
+                return None
+            if dep in planned and dep not in ran:
+                return False
+        return True
+
+    queue = list(todo)
+    if workers == 1:
+        while queue:
+            # A job's dependencies are planned before it or already done: one is ready.
+            job = next(j for j in queue if ready(j) is not False)
+            queue.remove(job)
+            ok = ready(job)
+            finish(job, _run_job_safely(job, out, budget, seeds) if ok else _dep_failed(job))
+    else:
+        with cf.ProcessPoolExecutor(
+            workers, mp_context=mp_context(), initializer=_init_worker
+        ) as ex:
+            running: dict[cf.Future, Job] = {}
+            while queue or running:
+                for job in list(queue):
+                    if len(running) >= workers:
+                        break
+                    ok = ready(job)
+                    if ok is None:
+                        queue.remove(job)
+                        finish(job, _dep_failed(job))
+                    elif ok:
+                        queue.remove(job)
+                        running[ex.submit(_run_job_safely, job, out, budget, seeds)] = job
+                if not running:
+                    continue
+                bar.set_postfix_str(", ".join(sorted(j.key for j in running.values())))
+                done, _ = cf.wait(running, return_when=cf.FIRST_COMPLETED)
+                for fut in done:
+                    finish(running.pop(fut), fut.result())
+    bar.close()
+    return RunResult(ran, skipped, failed, time.perf_counter() - t0)
+
+
+def _priority(method: str) -> int:
+    return METHODS[method].cost + sum(m.cost for m in METHODS.values() if m.needs == method)
+
+
+def _dep_failed(job: Job) -> dict[str, Any]:
+    return {"job": job.key, "error": "a job it needs failed"}
+
+
+def _bar(total: int, progress: bool) -> Any:
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, desc="benchmark jobs", unit="job", disable=not progress)

@@ -1,0 +1,171 @@
+"""``crowdnav benchmark``: a tiny run's files, resuming, determinism, bad flags."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import pytest
+
+from seqgail_algo.benchmark import Budget, parse_budget
+from seqgail_algo.benchmark.methods import METHODS, training_world
+from seqgail_algo.benchmark.runner import Job, plan_jobs
+from seqgail_algo.benchmark.sets import TEST_SETS
+from seqgail_algo.cli import main
+
+#: Cheap methods: a reference, a fixed rule, SeqGAIL (whose BC-LSTM pre-training is trained
+#: on the way, not being selected) with a tiny budget.
+TINY = [
+    "--methods",
+    "straight,seqgail",
+    "--sets",
+    "room",
+    "--episodes",
+    "2",
+    "--no-progress",
+    "--budget",
+    "seqgail_pretrain_epochs=1",
+    "--budget",
+    "seqgail_timesteps=40",
+    "--budget",
+    "seqgail_batch_size=4",
+    "--budget",
+    "seqgail_n_rollouts=2",
+]
+
+
+def _rows(out: Path) -> list[dict[str, str]]:
+    with open(out / "metrics.csv", newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def _without_wall(rows: list[dict[str, str]]) -> list[dict[str, str]]:
+    return [{k: v for k, v in r.items() if k != "wall_time_s"} for r in rows]
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory) -> tuple[Path, str]:
+    """The tiny benchmark in two worker processes, and its printed output."""
+    import contextlib
+    import io
+
+    out = tmp_path_factory.mktemp("bench") / "a"
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        code = main(["benchmark", *TINY, "--workers", "2", "--out", str(out)])
+    assert code == 0, buf.getvalue()
+    return out, buf.getvalue()
+
+
+def test_tiny_run_writes_report_csv_models_and_figures(tiny_run):
+    out, printed = tiny_run
+    report = (out / "report.md").read_text()
+    assert "Set-2 cluttered room" in report
+    for method in ("expert", "straight", "seqgail"):
+        assert f"| {method} |" in report
+        assert f"| {method} |" in printed
+    assert "seqgail_timesteps=40" in report  # the budgets table
+    assert "cpu_count" in report
+    rows = _rows(out)
+    assert sorted({r["method"] for r in rows}) == ["expert", "seqgail", "straight"]
+    assert len(rows) == 3 * 2
+    assert {r["test_seed"] for r in rows} == {"2000000", "2000001"}
+    expert = [r for r in rows if r["method"] == "expert"]
+    assert all(float(r["distance_metric"]) == 0.0 for r in expert)
+    job = out / "jobs" / "room" / "seqgail" / "seed0"
+    info = json.loads((job / "model.json").read_text())
+    assert info["kind"] == "seqgail" and info["env_steps"] >= 40
+    assert info["extra"]["init"].endswith("bc-lstm/seed0/model.zip")
+    assert (out / "jobs" / "room" / "bc-lstm" / "seed0" / "model.zip").is_file()
+    assert (job / "progress.csv").is_file()
+    for name in ("distance_and_fc_error", "distance_vs_expert_length", "paths_room"):
+        assert (out / "figures" / f"{name}.png").stat().st_size > 1000
+    assert (out / "figures" / "learning_curves.png").is_file()
+
+
+def test_rerun_skips_finished_jobs(tiny_run, capsys):
+    out, _ = tiny_run
+    metrics = sorted((out / "jobs").rglob("metrics.json"))
+    models = sorted((out / "jobs").rglob("model.zip"))
+    before = {p: p.stat().st_mtime_ns for p in metrics + models}
+    assert main(["benchmark", *TINY, "--workers", "1", "--out", str(out)]) == 0
+    assert "0 jobs run, 3 already finished" in capsys.readouterr().out
+    assert {p: p.stat().st_mtime_ns for p in metrics + models} == before
+
+
+def test_same_seeds_give_the_same_metrics(tiny_run, tmp_path, capsys):
+    out, _ = tiny_run
+    again = tmp_path / "b"
+    assert main(["benchmark", *TINY, "--workers", "1", "--out", str(again)]) == 0
+    assert "3 jobs run" in capsys.readouterr().out
+    assert _without_wall(_rows(again)) == _without_wall(_rows(out))
+
+
+def test_another_budget_in_the_same_folder_is_refused(tiny_run, capsys):
+    out, _ = tiny_run
+    argv = ["benchmark", *TINY, "--budget", "seqgail_timesteps=80", "--out", str(out)]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "crowdnav: error:" in err and "another budget" in err and "--overwrite" in err
+
+
+@pytest.mark.parametrize(
+    ("flags", "message"),
+    [
+        (["--methods", "sqgail"], "unknown method(s) ['sqgail']"),
+        (["--sets", "mall"], "unknown test set 'mall'"),
+        (["--budget", "gail_steps=5"], "unknown budget key(s) ['gail_steps']"),
+        (["--budget", "gail_timesteps"], "--budget takes KEY=VALUE"),
+        (["--budget", "gail_timesteps=lots"], "is not a number"),
+        (["--budget", "bc_epochs=0"], "bc_epochs must be an int >= 1"),
+        (["--episodes", "0"], "episodes must be an int in 1.."),
+        (["--workers", "0"], "workers must be an int >= 1"),
+        (["--seeds", "-1"], "seeds must be ints >= 0"),
+        (["--seeds", "1", "1"], "seeds must be distinct"),
+        (["--preset", "huge"], "unknown preset 'huge'"),
+    ],
+)
+def test_bad_flags_give_clear_errors(flags, message, tmp_path, capsys):
+    assert main(["benchmark", *flags, "--no-progress", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("crowdnav: error:") and message in err, err
+    assert not (tmp_path / "report.md").exists()
+
+
+def test_help_explains_every_flag(capsys):
+    with pytest.raises(SystemExit):
+        main(["benchmark", "--help"])
+    text = capsys.readouterr().out
+    for flag in ("--preset", "--methods", "--sets", "--seeds", "--episodes", "--budget"):
+        assert flag in text
+    for flag in ("--workers", "--out", "--overwrite", "--no-figures", "--list"):
+        assert flag in text
+
+
+def test_jobs_need_the_expert_and_their_base_model():
+    jobs = plan_jobs([METHODS["seqgail"], METHODS["fcn-rrtstar"]], [TEST_SETS["room"]], [0, 1])
+    assert Job("expert", "room") in jobs and len(jobs) == 5
+    assert Job("seqgail", "room", 1).needs() == [Job("expert", "room"), Job("bc-lstm", "room", 1)]
+    assert Job("fcn-rrtstar", "room", 0).needs()[1] == Job("fcn", "room", 0)
+    assert set(METHODS["fcn-rrtstar"].budget_keys()) >= {"fcn_epochs", "fcn_bias"}
+
+
+def test_budget_validation():
+    b = parse_budget(["gail_timesteps=1_000", "fcn_max_episodes=none", "fcn_bias=0.2"], Budget())
+    assert (b.gail_timesteps, b.fcn_max_episodes, b.fcn_bias) == (1000, None, 0.2)
+    with pytest.raises(ValueError, match="valid: "):
+        Budget().replace(ppo_steps=3)
+    with pytest.raises(ValueError, match="fcn_bias must be in"):
+        Budget(fcn_bias=2.0)
+
+
+def test_training_world_is_the_datasets_and_must_match_the_set():
+    env_id, kwargs = training_world("crowdnav/dense_crossing/rrtstar-v0", None)
+    assert env_id == "CrowdNav-CircleCrossing-v0"
+    assert kwargs == {"scenario": "circle_crossing", "n_humans": 20}
+    assert training_world(TEST_SETS["dense"].demos, TEST_SETS["dense"].env_id)[1] == kwargs
+    with pytest.raises(ValueError, match="was recorded in"):
+        training_world("crowdnav/room/rrtstar-v0", "CrowdNav-Corridor-v0")
+    with pytest.raises(ValueError, match="unknown env id"):
+        training_world(None, "CrowdNav-v9")
