@@ -18,10 +18,10 @@ $(STAMP): pyproject.toml
 
 setup: $(STAMP)
 
-# The main job (until the benchmark lands): a rendered episode, the RRT* expert and reference
-# policies on test scenarios and the env's throughput, written to results/quickstart/.
+# The main job: the benchmark's quick preset on the shipped demonstrations (every method
+# trained on small budgets and evaluated on the four test sets), written to results/quick/.
 run: setup
-	$(VENV)/bin/crowdnav quickstart --out results/quickstart
+	$(VENV)/bin/crowdnav benchmark --preset quick --out results/quick
 
 test: setup lint
 	$(PY) -m pytest -q -n 2
@@ -36,6 +36,7 @@ format: setup
 
 bench: setup
 	$(PY) benchmarks/env_throughput.py
+	$(PY) benchmarks/mc_rollouts.py
 
 clean:
 	rm -rf $(VENV) results .pytest_cache .ruff_cache
