@@ -169,3 +169,26 @@ def test_training_world_is_the_datasets_and_must_match_the_set():
         training_world("crowdnav/room/rrtstar-v0", "CrowdNav-Corridor-v0")
     with pytest.raises(ValueError, match="unknown env id"):
         training_world(None, "CrowdNav-v9")
+
+
+def test_length_table_compares_the_shortest_and_longest_quarters():
+    from seqgail_algo.benchmark.report import JobResult, length_table
+    from seqgail_algo.benchmark.runner import Job
+
+    def rows(metric):
+        return [
+            {"seed": s, "expert_path_length": float(s), "distance_metric": metric(s)}
+            for s in range(1, 9)
+        ]
+
+    results = [
+        JobResult(Job("expert", "room"), rows(lambda s: 0.0), {}),
+        JobResult(Job("bc", "room", 0), rows(lambda s: 0.1 * s), {}),
+        JobResult(Job("bc", "room", 1), rows(lambda s: 0.1 * s), {}),
+        JobResult(Job("bc", "open", 0), rows(lambda s: 9.0), {}),
+    ]
+    table = length_table(results, "room")
+    # quartiles of lengths 1..8: 2.75 and 6.25; shortest {1, 2}, longest {7, 8}
+    assert "| bc | 0.15 | 0.75 | 5.00 |" in table
+    assert "expert |" not in table and "9.00" not in table
+    assert length_table(results[:1][:0], "room") == ""

@@ -97,6 +97,39 @@ def set_table(agg: dict[tuple[str, str], dict[str, np.ndarray]], set_name: str) 
     return "\n".join(lines)
 
 
+def length_table(results: Sequence[JobResult], set_name: str) -> str:
+    """Distance metric on the shortest and the longest quarter of the set's scenarios (by
+    the expert's path length), and their ratio: how a method degrades on long paths (the
+    thesis's Fig. 4.5 weakness). Episodes of all training seeds are pooled."""
+    by_method: dict[str, list[dict[str, Any]]] = {}
+    for r in results:
+        if r.job.set == set_name:
+            by_method.setdefault(r.job.method, []).extend(r.rows)
+    lengths = {
+        int(row["seed"]): float(row["expert_path_length"])
+        for rows in by_method.values()
+        for row in rows
+    }
+    if len(lengths) < 4:
+        return ""
+    lo, hi = np.quantile(list(lengths.values()), [0.25, 0.75])
+    lines = [
+        f"| method | distance metric, shortest quarter (expert path <= {lo:.1f} m) | "
+        f"longest quarter (>= {hi:.1f} m) | longest / shortest |",
+        "|---|---:|---:|---:|",
+    ]
+    for name in METHODS:
+        rows = by_method.get(name)
+        if not rows or name == "expert":
+            continue
+        short = [float(x["distance_metric"]) for x in rows if lengths[int(x["seed"])] <= lo]
+        long = [float(x["distance_metric"]) for x in rows if lengths[int(x["seed"])] >= hi]
+        a, b = float(np.mean(short)), float(np.mean(long))
+        ratio = f"{b / a:.2f}" if a > 0 else "-"
+        lines.append(f"| {name} | {a:.2f} | {b:.2f} | {ratio} |")
+    return "\n".join(lines)
+
+
 def rows_table(named_rows: dict[str, list[dict[str, Any]]]) -> str:
     """A markdown table of per-episode rows of named policies (means over the episodes)."""
     head = "| policy | episodes | " + " | ".join(h for _, h, _, _ in COLUMNS) + " |"
@@ -259,6 +292,16 @@ def write_report(
         "",
         comparison,
         "",
+        "## Long paths",
+        "",
+        "The distance metric (m) on the quarter of each set's scenarios with the shortest "
+        "expert paths against the quarter with the longest ones.",
+        "",
+        *[
+            f"### {TEST_SETS[name].title}\n\n{length_table(results, name)}\n"
+            for name in set_names
+            if length_table(results, name)
+        ],
         "## Budgets",
         "",
         "Demonstration learners train on the set's RRT* dataset (its training seeds, in the "
