@@ -32,6 +32,7 @@ import torch
 
 import crowdnav_env  # noqa: F401  (registers the env ids in worker processes)
 from crowdnav_env.episodes import EpisodeRecord
+from crowdnav_env.metrics import EPISODE_METRIC_KEYS
 from seqgail_algo.benchmark.budget import Budget
 from seqgail_algo.benchmark.methods import (
     METHODS,
@@ -203,18 +204,7 @@ def load_reference(out: Path, set_name: str) -> dict[int, dict[str, Any]]:
     return ref
 
 
-_ENV_METRIC_KEYS = (
-    "success",
-    "collision",
-    "timeout",
-    "time_to_goal",
-    "path_length",
-    "min_human_distance",
-    "discomfort_frequency",
-    "heading_change",
-    "jerk",
-    "steps",
-)
+_ENV_METRIC_KEYS = EPISODE_METRIC_KEYS
 
 
 def expert_runs_for(
