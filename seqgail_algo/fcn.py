@@ -59,9 +59,9 @@ import torch as th
 from torch import nn
 from torch.nn import functional as F
 
-from crowdnav_env.features import DEFAULT_WEIGHTS, CrowdSnapshot, FeatureParams, check_weights
+from crowdnav_env.features import DEFAULT_WEIGHTS, CrowdSnapshot, FeatureParams
 from crowdnav_env.planning import RRTStarExpert
-from crowdnav_env.planning.rrtstar import Plan, RRTStarConfig, _grow, edge_world
+from crowdnav_env.planning.rrtstar import Plan, RRTStarConfig, plan
 from seqgail_algo.data import Demonstration, load_episodes
 
 SelfFCN = TypeVar("SelfFCN", bound="FCN")
@@ -822,7 +822,7 @@ def fcn_biased_plan(
     seed: int = 0,
     params: FeatureParams | None = None,
 ) -> Plan:
-    """RRT* (:func:`crowdnav_env.planning.rrtstar.plan`'s tree growth, cost and checks) whose
+    """RRT* (:func:`crowdnav_env.planning.rrtstar.plan` itself, through its ``resample`` hook) whose
     samples come with probability ``fcn_bias`` from the FCN's path map (a cell drawn in
     proportion to its probability, a uniform point in it), else as the planner's own
     (uniform in the arena, with its goal bias). The original planner is unchanged.
@@ -840,56 +840,24 @@ def fcn_biased_plan(
     """
     if not 0 <= fcn_bias <= 1:
         raise ValueError(f"fcn_bias must be in [0, 1], got {fcn_bias}")
-    cfg = config or RRTStarConfig()
-    w = check_weights(weights)
-    prm = (params or FeatureParams()).as_array()
-    t0 = time.perf_counter()
-    rng = np.random.default_rng(seed)
     x0, y0, x1, y1 = (float(v) for v in snapshot.bounds)
-    samples = rng.uniform([x0, y0], [x1, y1], size=(cfg.n_samples, 2))
-    samples[rng.random(cfg.n_samples) < cfg.goal_bias] = snapshot.goal
-    from_map = rng.random(cfg.n_samples) < fcn_bias
     p = np.asarray(probabilities, dtype=np.float64).ravel()
-    if from_map.any() and p.sum() > 0:
-        s = math.isqrt(len(p))
-        cells = rng.choice(len(p), size=int(from_map.sum()), p=p / p.sum())
-        rc = np.stack([cells // s, cells % s], -1) + rng.random((len(cells), 2))
-        local = (rc - s / 2) * resolution
-        cos, sin = frame
-        world = np.asarray(start) + np.stack(
-            [cos * local[:, 0] - sin * local[:, 1], sin * local[:, 0] + cos * local[:, 1]], -1
-        )
-        samples[from_map] = np.clip(world, [x0, y0], [x1, y1])
-    area = (x1 - x0) * (y1 - y0)
-    gamma = 2.0 * math.sqrt(1.5) * math.sqrt(area / math.pi)
-    start = np.asarray(start, dtype=np.float64)
-    xy, parent, cost, _, best = _grow(
-        samples,
-        start,
-        snapshot.goal,
-        snapshot.bounds,
-        edge_world(snapshot, cfg, w, prm),
-        cfg.step,
-        cfg.goal_tolerance,
-        cfg.near_cap,
-        gamma,
-    )
-    reached = best >= 0
-    if not reached:
-        best = int(np.argmin(np.linalg.norm(xy - snapshot.goal, axis=1)))
-    chain = [best]
-    while parent[chain[-1]] >= 0:
-        chain.append(int(parent[chain[-1]]))
-    path = xy[np.array(chain[::-1])].copy()
-    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
-    return Plan(
-        path=path,
-        times=arc / snapshot.robot_speed,
-        cost=float(cost[best]),
-        reached_goal=bool(reached),
-        n_nodes=len(xy),
-        planning_time=time.perf_counter() - t0,
-    )
+
+    def from_fcn_map(rng: np.random.Generator, samples: np.ndarray) -> None:
+        from_map = rng.random(len(samples)) < fcn_bias
+        if from_map.any() and p.sum() > 0:
+            s = math.isqrt(len(p))
+            cells = rng.choice(len(p), size=int(from_map.sum()), p=p / p.sum())
+            rc = np.stack([cells // s, cells % s], -1) + rng.random((len(cells), 2))
+            local = (rc - s / 2) * resolution
+            cos, sin = frame
+            world = np.asarray(start) + np.stack(
+                [cos * local[:, 0] - sin * local[:, 1], sin * local[:, 0] + cos * local[:, 1]],
+                -1,
+            )
+            samples[from_map] = np.clip(world, [x0, y0], [x1, y1])
+
+    return plan(snapshot, start, config, weights, seed, params, resample=from_fcn_map)
 
 
 class FCNRRTStarExpert(RRTStarExpert):

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 
 import numba
@@ -276,11 +277,16 @@ def plan(
     weights: np.ndarray = DEFAULT_WEIGHTS,
     seed: int = 0,
     params: FeatureParams | None = None,
+    resample: Callable[[np.random.Generator, np.ndarray], None] | None = None,
 ) -> Plan:
     """Plan from ``start`` to the snapshot's goal. Deterministic for ``seed``.
 
     If no node reaches the goal the path ends at the node nearest to it
     (``reached_goal=False``).
+
+    :param resample: a hook that may overwrite samples in place, called with the planner's
+        generator and its (n_samples, 2) samples (uniform in the arena, goal-biased) before
+        the tree grows; e.g. the FCN-RRT* baseline draws some from a learned path map.
     """
     cfg = config or RRTStarConfig()
     w = check_weights(weights)
@@ -290,6 +296,8 @@ def plan(
     x0, y0, x1, y1 = (float(v) for v in snapshot.bounds)
     samples = rng.uniform([x0, y0], [x1, y1], size=(cfg.n_samples, 2))
     samples[rng.random(cfg.n_samples) < cfg.goal_bias] = snapshot.goal
+    if resample is not None:
+        resample(rng, samples)
     area = (x1 - x0) * (y1 - y0)
     gamma = 2.0 * math.sqrt(1.5) * math.sqrt(area / math.pi)
     start = np.asarray(start, dtype=np.float64)
