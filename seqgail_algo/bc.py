@@ -24,7 +24,6 @@ import copy
 import time
 from typing import Any, ClassVar, NamedTuple, TypeVar
 
-import gymnasium as gym
 import numpy as np
 import torch as th
 from gymnasium import spaces
@@ -35,7 +34,6 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.preprocessing import preprocess_obs
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback
 from stable_baselines3.common.utils import configure_logger
-from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 from torch.nn import functional as F
 
 from seqgail_algo.data import (
@@ -43,14 +41,14 @@ from seqgail_algo.data import (
     load_episodes,
     mask_slice,
     masks_from_observations,
+    masks_in_observations,
     split_episodes,
     transitions,
 )
+from seqgail_algo.networks import MASKED_LOGIT
 
 SelfBC = TypeVar("SelfBC", bound="BC")
 
-#: Logit given to masked actions (sb3-contrib's ``MaskableCategorical`` uses the same).
-MASKED_LOGIT = -1e8
 _POLICY_PARTS = ("pi_features_extractor", "mlp_extractor", "action_net")
 
 
@@ -68,23 +66,6 @@ class BCMetrics(NamedTuple):
     nll: float
     accuracy: float
     entropy: float
-
-
-def first_env(env: GymEnv | None) -> gym.Env | None:
-    """The (first) Gymnasium env behind ``env``: itself, or a VecEnv's first sub-env."""
-    if env is None or isinstance(env, gym.Env):
-        return env
-    if isinstance(env, VecEnv):
-        base = env.unwrapped
-        if isinstance(base, DummyVecEnv):
-            return base.envs[0]
-        return base.get_attr("unwrapped", indices=[0])[0]
-    return None
-
-
-def observation_mask(env: GymEnv | None, n_actions: int, observation_dim: int) -> slice | None:
-    """:func:`seqgail_algo.data.mask_slice` for a Gymnasium env or an SB3 VecEnv."""
-    return mask_slice(n_actions, observation_dim, first_env(env))
 
 
 def masked_logits(policy: BasePolicy, observations: th.Tensor, masks: th.Tensor) -> th.Tensor:
@@ -215,8 +196,8 @@ class BC(BaseAlgorithm):
         if not isinstance(obs_space, spaces.Box) or len(obs_space.shape) != 1:
             raise ValueError(f"BC needs a flat Box observation space, got {self.observation_space}")
         if self.env is not None:
-            self.obs_mask = observation_mask(
-                self.env, int(self.action_space.n), self.observation_space.shape[0]
+            self.obs_mask = mask_slice(
+                int(self.action_space.n), self.observation_space.shape[0], self.env
             )
         # BC's own optimizer (a policy instance keeps its optimizer for its algorithm).
         self.optimizer = th.optim.Adam(self.policy.parameters(), lr=self.lr_schedule(1.0))
@@ -394,9 +375,7 @@ class BC(BaseAlgorithm):
 
         :param observation: (D,) or (N, D) observations.
         """
-        if self.obs_mask is None:
-            return None
-        return np.asarray(observation)[..., self.obs_mask] > 0.5
+        return masks_in_observations(observation, self.obs_mask)
 
     def predict(
         self,

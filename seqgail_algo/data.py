@@ -162,23 +162,30 @@ def split_episodes(
     return train, val
 
 
+def first_env(env: Any) -> gym.Env | None:
+    """The (first) Gymnasium env behind ``env``: itself, a Gymnasium sync vector env's or an
+    SB3 VecEnv's first sub-env (fetched from its process for a ``SubprocVecEnv``), else None.
+    Nothing here asks a sub-env for an attribute it may not have (that would kill an SB3
+    subprocess worker)."""
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
+
+    if env is None or isinstance(env, gym.Env):
+        return env
+    if isinstance(env, VecEnv):
+        base = env.unwrapped
+        if isinstance(base, DummyVecEnv):
+            return base.envs[0]
+        return base.get_attr("unwrapped", indices=[0])[0]
+    envs = getattr(env, "envs", None)  # gymnasium SyncVectorEnv
+    return envs[0] if envs else None
+
+
 def is_crowdnav(env: Any) -> bool:
-    """Whether ``env`` (a Gymnasium env or vector env, or an SB3 VecEnv) is CrowdNav."""
-    from crowdnav_env.config import CrowdNavConfig
+    """Whether ``env`` (a Gymnasium env or sync vector env, or an SB3 VecEnv) is CrowdNav."""
     from crowdnav_env.env import CrowdNavEnv
 
-    if env is None:
-        return False
-    if isinstance(getattr(env, "unwrapped", None), CrowdNavEnv):
-        return True
-    try:  # SB3 VecEnv
-        return isinstance(env.get_attr("config", indices=[0])[0], CrowdNavConfig)
-    except (AttributeError, TypeError):
-        pass
-    try:  # Gymnasium vector env
-        return isinstance(env.get_attr("config")[0], CrowdNavConfig)
-    except (AttributeError, TypeError):
-        return False
+    base = first_env(env)
+    return base is not None and isinstance(base.unwrapped, CrowdNavEnv)
 
 
 def mask_slice(n_actions: int, observation_dim: int, env: Any) -> slice | None:
@@ -188,6 +195,13 @@ def mask_slice(n_actions: int, observation_dim: int, env: Any) -> slice | None:
     if is_crowdnav(env):
         return slice(observation_dim - n_actions, observation_dim)
     return None
+
+
+def masks_in_observations(observation: np.ndarray, obs_mask: slice | None) -> np.ndarray | None:
+    """(..., n) bool allowed actions read from numpy observations (None without a slice)."""
+    if obs_mask is None:
+        return None
+    return np.asarray(observation)[..., obs_mask] > 0.5
 
 
 def masks_from_observations(

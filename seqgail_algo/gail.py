@@ -52,8 +52,14 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 from torch import nn
 from torch.nn import functional as F
 
-from seqgail_algo.bc import BC, observation_mask
-from seqgail_algo.data import check_spaces, load_episodes, transitions
+from seqgail_algo.bc import BC
+from seqgail_algo.data import (
+    check_spaces,
+    load_episodes,
+    mask_slice,
+    masks_in_observations,
+    transitions,
+)
 
 SelfGAIL = TypeVar("SelfGAIL", bound="GAIL")
 
@@ -318,7 +324,7 @@ class GAIL(BaseAlgorithm):
         if self.env is not None:
             reward_env = DiscriminatorRewardVecEnv(self.env, self.reward_of)
             n = int(self.action_space.n)
-            self.obs_mask = observation_mask(self.env, n, self.observation_space.shape[0])
+            self.obs_mask = mask_slice(n, self.observation_space.shape[0], self.env)
         try:
             self.generator = generator_cls(
                 self.policy_class,
@@ -516,8 +522,8 @@ class GAIL(BaseAlgorithm):
         """
         if not isinstance(self.generator, MaskablePPO):
             return self.generator.predict(observation, state, episode_start, deterministic)
-        if action_masks is None and self.obs_mask is not None:
-            action_masks = np.asarray(observation)[..., self.obs_mask] > 0.5
+        if action_masks is None:
+            action_masks = masks_in_observations(observation, self.obs_mask)
         return self.generator.predict(
             observation, state, episode_start, deterministic, action_masks=action_masks
         )

@@ -24,11 +24,13 @@ from torch.nn import functional as F
 from tqdm.auto import tqdm
 
 from crowdnav_env.config import CrowdNavConfig
+from crowdnav_env.datasets import load_demonstrations
 from crowdnav_env.env import CrowdNavEnv
 from seqgail_algo.data import (
     Demonstration,
     SequenceBatch,
     check_spaces,
+    first_env,
     load_episodes,
     pad_episodes,
     split_episodes,
@@ -64,22 +66,17 @@ WORLD_OPTIONS = (
 
 def _crowdnav_of(env: Any) -> tuple[CrowdNavConfig, int] | None:
     """(config, horizon) when ``env`` (a VecEnv) is CrowdNav, else None."""
-    if env is None:
+    base = first_env(env)
+    if base is None or not isinstance(base.unwrapped, CrowdNavEnv):
         return None
-    try:
-        config = env.get_attr("config", indices=[0])[0]
-        horizon = env.get_attr("horizon", indices=[0])[0]
-    except AttributeError:
-        return None
-    return (config, int(horizon)) if isinstance(config, CrowdNavConfig) else None
+    return base.unwrapped.config, int(base.unwrapped.horizon)
 
 
 def _check_world(demonstrations: Any, config: CrowdNavConfig) -> None:
-    """Raise ``ValueError`` when a CrowdNav dataset was made with other world options."""
-    from crowdnav_env.datasets import dataset_info, load_demonstrations
+    """Raise ``ValueError`` when a CrowdNav dataset (a ``MinariDataset``; other forms carry no
+    world options) was made with other world options."""
+    from crowdnav_env.datasets import dataset_info
 
-    if isinstance(demonstrations, str | os.PathLike):
-        demonstrations = load_demonstrations(demonstrations, verify="none")
     if not hasattr(demonstrations, "storage"):
         return
     theirs = dataset_info(demonstrations).get("env_config")
@@ -417,9 +414,12 @@ class SeqGAIL(BaseAlgorithm):
             )
         if self.env is None:
             raise ValueError("learn() needs an env: SeqGAIL.load(path, env=...)")
+        demos = self.demonstrations
+        if isinstance(demos, str | os.PathLike):  # open the dataset once
+            demos = load_demonstrations(demos)
         if self._crowdnav is not None:
-            _check_world(self.demonstrations, self._crowdnav[0])
-        episodes = load_episodes(self.demonstrations, max_episodes=self.max_demos)
+            _check_world(demos, self._crowdnav[0])
+        episodes = load_episodes(demos, max_episodes=self.max_demos)
         check_spaces(episodes, self.observation_space, self.action_space)
         train, val = split_episodes(episodes, self.val_fraction, seed=0)
         if not self._pretrained:

@@ -12,8 +12,8 @@ from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.logger import configure
 
 import seqgail_algo.bc
-from seqgail_algo.bc import BC, observation_mask
-from seqgail_algo.data import load_episodes, split_episodes, transitions
+from seqgail_algo.bc import BC
+from seqgail_algo.data import load_episodes, mask_slice, split_episodes, transitions
 
 ROOM = "crowdnav/room/rrtstar-v0"
 
@@ -67,7 +67,7 @@ def test_predict_single_and_vectorized_respects_masks(trained):
     assert action.shape == () and state is None
     assert env.unwrapped.action_masks()[action]
     # Forbid the chosen action in the observation: the policy picks another allowed one.
-    sl = observation_mask(env, 33, 83)
+    sl = mask_slice(33, 83, env)
     blocked = obs.copy()
     blocked[sl.start + int(action)] = 0.0
     other, _ = trained.predict(blocked)
