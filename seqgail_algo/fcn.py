@@ -838,9 +838,25 @@ def fcn_biased_plan(
     :param seed: sampling seed (deterministic plans).
     :param params: feature constants (defaults when None).
     """
+    resample = fcn_resampler(probabilities, start, frame, resolution, fcn_bias, snapshot.bounds)
+    return plan(snapshot, start, config, weights, seed, params, resample=resample)
+
+
+def fcn_resampler(
+    probabilities: np.ndarray,
+    start: np.ndarray,
+    frame: tuple[float, float],
+    resolution: float,
+    fcn_bias: float,
+    bounds: np.ndarray,
+) -> Any:
+    """The ``resample`` hook of :func:`crowdnav_env.planning.rrtstar.plan` that replaces each
+    sample with probability ``fcn_bias`` by a point drawn from the FCN's path map (a cell in
+    proportion to its probability, a uniform point in it); arguments as
+    :func:`fcn_biased_plan`'s, ``bounds`` the arena (x0, y0, x1, y1)."""
     if not 0 <= fcn_bias <= 1:
         raise ValueError(f"fcn_bias must be in [0, 1], got {fcn_bias}")
-    x0, y0, x1, y1 = (float(v) for v in snapshot.bounds)
+    x0, y0, x1, y1 = (float(v) for v in bounds)
     p = np.asarray(probabilities, dtype=np.float64).ravel()
 
     def from_fcn_map(rng: np.random.Generator, samples: np.ndarray) -> None:
@@ -857,7 +873,7 @@ def fcn_biased_plan(
             )
             samples[from_map] = np.clip(world, [x0, y0], [x1, y1])
 
-    return plan(snapshot, start, config, weights, seed, params, resample=from_fcn_map)
+    return from_fcn_map
 
 
 class FCNRRTStarExpert(RRTStarExpert):
@@ -884,7 +900,7 @@ class FCNRRTStarExpert(RRTStarExpert):
         self.model, self.fcn_bias = model, float(fcn_bias)
         self.metadata.update(algorithm="fcn_rrtstar", fcn_bias=self.fcn_bias)
 
-    def _replan(self, u: Any, snapshot: Any, pos: np.ndarray) -> None:
+    def _resample(self, u: Any, snapshot: Any, pos: np.ndarray) -> Any:
         steps = np.array([u.step_count])
         cos, sin, dist = u.world.goal_frame(pos[None])
         obs = {
@@ -892,20 +908,6 @@ class FCNRRTStarExpert(RRTStarExpert):
             "costmap": u.world.costmap(pos[None], steps),
         }
         prob = self.model.path_probabilities(obs)[0]
-        seed = np.random.SeedSequence([self.seed, int(u.scenario.seed), int(u.step_count)])
-        self.plan = fcn_biased_plan(
-            snapshot,
-            pos,
-            prob,
-            (float(cos[0]), float(sin[0])),
-            self.model.costmap_resolution,
-            self.fcn_bias,
-            self.config,
-            self.weights,
-            seed=int(seed.generate_state(1)[0]),
-            params=self.params,
-        )
-        self.last_planning_time += self.plan.planning_time
-        self.last_path = self.plan.path
-        self.n_plans += 1
-        self._since = 0
+        frame = (float(cos[0]), float(sin[0]))
+        res = self.model.costmap_resolution
+        return fcn_resampler(prob, pos, frame, res, self.fcn_bias, snapshot.bounds)

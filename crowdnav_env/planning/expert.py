@@ -142,6 +142,11 @@ class RRTStarExpert:
         return int(action)
 
     # ---------------------------------------------------------------------- internals
+    def _resample(self, u: Any, snapshot: CrowdSnapshot, pos: np.ndarray) -> Any:
+        """The planner's ``resample`` hook for a plan from ``pos`` (None: its own samples);
+        subclasses change how the tree samples here (the FCN-RRT* baseline does)."""
+        return None
+
     def _replan(self, u: Any, snapshot: CrowdSnapshot, pos: np.ndarray) -> None:
         seed = np.random.SeedSequence([self.seed, int(u.scenario.seed), int(u.step_count)])
         self.plan = plan(
@@ -151,6 +156,7 @@ class RRTStarExpert:
             self.weights,
             seed=int(seed.generate_state(1)[0]),
             params=self.params,
+            resample=self._resample(u, snapshot, pos),
         )
         self.last_planning_time += self.plan.planning_time
         self.last_path = self.plan.path
