@@ -16,7 +16,7 @@ import platform
 import gymnasium as gym
 
 import crowdnav_env  # noqa: F401  (registers the ids)
-from crowdnav_env.throughput import batched_observation_rate, random_valid_steps
+from seqgail_algo.cli.throughput import batched_observation_rate, random_valid_steps
 
 
 def main() -> None:

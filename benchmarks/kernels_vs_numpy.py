@@ -15,10 +15,10 @@ from functools import partial
 
 import gymnasium as gym
 import numpy as np
+import reference
 from timing import per_call
 
 import crowdnav_env  # noqa: F401  (registers the ids)
-from crowdnav_env import reference
 
 
 def main() -> None:

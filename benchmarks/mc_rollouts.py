@@ -29,7 +29,7 @@ import torch as th
 
 import crowdnav_env  # noqa: F401
 from seqgail_algo import SeqGAIL
-from seqgail_algo.rollouts import CopyRollouts, GeneratedPaths, TapeRollouts
+from seqgail_algo.seqgail.rollouts import CopyRollouts, GeneratedPaths, TapeRollouts
 
 
 def first(paths: GeneratedPaths, k: int) -> GeneratedPaths:

@@ -18,10 +18,10 @@ import gymnasium as gym
 import torch as th
 
 import crowdnav_env  # noqa: F401
+from crowdnav_env.evaluation import compare, play, summarize
 from crowdnav_env.planning import RRTStarExpert
 from crowdnav_env.splits import SPLITS
 from seqgail_algo import SeqGAIL
-from seqgail_algo.evaluation import compare, play, summarize
 
 ABLATIONS: dict[str, dict] = {
     "seqgail": {},

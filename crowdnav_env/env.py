@@ -11,18 +11,18 @@ from gymnasium import spaces
 
 from crowdnav_env import metrics
 from crowdnav_env.config import CrowdNavConfig
-from crowdnav_env.crowd import CrowdSimulator
-from crowdnav_env.kernels import OBS_MAX_DISTANCE, OBS_MAX_SPEED
 from crowdnav_env.scenarios import Scenario, make_scenario
-from crowdnav_env.splits import SPLITS
-from crowdnav_env.tape import CrowdTape
-from crowdnav_env.world import (
+from crowdnav_env.sim.crowd import CrowdSimulator
+from crowdnav_env.sim.kernels import OBS_MAX_DISTANCE, OBS_MAX_SPEED
+from crowdnav_env.sim.tape import CrowdTape
+from crowdnav_env.sim.world import (
     COLLISION_NAMES,
     COSTMAP_CHANNELS,
     PERSON_FEATURES,
     REWARD_TERMS,
     CrowdWorld,
 )
+from crowdnav_env.splits import SPLITS
 
 RESET_OPTIONS = ("scenario_seed",)
 DEFAULT_TIME_LIMIT = 25.0
@@ -39,7 +39,7 @@ class CrowdNavEnv(gym.Env):
     (``robot_visible=False``): the crowd is simulated once per episode as a *tape* and every
     observation, mask, collision and reward is a pure batched function of
     (scenario, tape, positions, steps), exposed as ``env.unwrapped.world``
-    (:class:`~crowdnav_env.world.CrowdWorld`) for planners and Monte-Carlo rollouts.
+    (:class:`~crowdnav_env.sim.world.CrowdWorld`) for planners and Monte-Carlo rollouts.
 
     ## Action Space
     ``Discrete(n_headings * len(speed_fractions) + 1)``. Action ``i * n_headings + k`` moves

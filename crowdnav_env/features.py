@@ -33,8 +33,8 @@ import numba
 import numpy as np
 
 from crowdnav_env.scenarios import Scenario
+from crowdnav_env.sim.tape import CrowdTape
 from crowdnav_env.static_map import StaticMap
-from crowdnav_env.tape import CrowdTape
 
 FEATURE_NAMES = ("goal", "people", "obstacles")
 #: The "pre-trained" weights: the authors' RRT*-IRL weights (goal 0.26, obstacle 0.29,

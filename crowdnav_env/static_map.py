@@ -6,7 +6,8 @@ from functools import cached_property
 
 import numpy as np
 
-from crowdnav_env import geometry, kernels
+from crowdnav_env import geometry
+from crowdnav_env.sim import kernels
 
 
 class StaticMap:

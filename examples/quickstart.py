@@ -9,7 +9,7 @@ import gymnasium as gym
 import numpy as np
 
 import crowdnav_env  # noqa: F401  (registers the ids)
-from crowdnav_env.policies import GoalSeekingPolicy
+from crowdnav_env.agents.policies import GoalSeekingPolicy
 
 
 def main() -> None:

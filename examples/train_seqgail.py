@@ -18,10 +18,10 @@ import gymnasium as gym
 import torch as th
 
 import crowdnav_env  # noqa: F401  (registers the ids)
+from crowdnav_env.evaluation import compare, play, summarize
 from crowdnav_env.planning import RRTStarExpert
 from crowdnav_env.splits import SPLITS
 from seqgail_algo import SeqGAIL
-from seqgail_algo.evaluation import compare, play, summarize
 
 KEYS = ("success_rate", "collision_rate", "mean_distance_metric", "mean_feature_count_error")
 

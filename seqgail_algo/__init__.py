@@ -1,11 +1,41 @@
-"""Learning from demonstrations for CrowdNav: SeqGAIL, GAIL and BC (Stable-Baselines3 style).
+"""Learning from demonstrations for CrowdNav: SeqGAIL, BC, GAIL and FCN (Stable-Baselines3 style).
 
-``from seqgail_algo import SeqGAIL``; the ``crowdnav`` command line is :mod:`seqgail_algo.cli`.
+``from seqgail_algo import SeqGAIL`` (also ``BC``, ``GAIL``, ``FCN``, ``SeqGAILPolicy``). The
+exports are lazy, so ``import seqgail_algo`` (and the ``crowdnav`` command line,
+:mod:`seqgail_algo.cli`) does not import torch until a learner is asked for.
 """
 
-from seqgail_algo.networks import SeqGAILPolicy
-from seqgail_algo.seqgail import SeqGAIL
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
 
-__all__ = ["SeqGAIL", "SeqGAILPolicy"]
+#: Public name -> the module that defines it.
+_EXPORTS = {
+    "SeqGAIL": "seqgail_algo.seqgail.seqgail",
+    "SeqGAILPolicy": "seqgail_algo.seqgail.policies",
+    "BC": "seqgail_algo.bc.bc",
+    "GAIL": "seqgail_algo.gail.gail",
+    "FCN": "seqgail_algo.fcn.fcn",
+}
+
+__all__ = ["BC", "FCN", "GAIL", "SeqGAIL", "SeqGAILPolicy"]
+
+if TYPE_CHECKING:
+    from seqgail_algo.bc.bc import BC
+    from seqgail_algo.fcn.fcn import FCN
+    from seqgail_algo.gail.gail import GAIL
+    from seqgail_algo.seqgail.policies import SeqGAILPolicy
+    from seqgail_algo.seqgail.seqgail import SeqGAIL
+
+
+def __getattr__(name: str) -> Any:
+    if name in _EXPORTS:
+        return getattr(importlib.import_module(_EXPORTS[name]), name)
+    raise AttributeError(f"module 'seqgail_algo' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *_EXPORTS])

@@ -11,8 +11,8 @@ import numpy as np
 
 from crowdnav_env.config import CrowdNavConfig
 from crowdnav_env.scenarios import Scenario
-from crowdnav_env.tape import CrowdTape
-from crowdnav_env.world import CrowdWorld
+from crowdnav_env.sim.tape import CrowdTape
+from crowdnav_env.sim.world import CrowdWorld
 
 
 def hand_scenario(

@@ -11,9 +11,14 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.logger import configure
 
-import seqgail_algo.bc
-from seqgail_algo.bc import BC
-from seqgail_algo.data import load_episodes, mask_slice, split_episodes, transitions
+import seqgail_algo.bc.bc
+from seqgail_algo.bc.bc import BC
+from seqgail_algo.common.demonstrations import (
+    load_episodes,
+    mask_slice,
+    split_episodes,
+    transitions,
+)
 
 ROOM = "crowdnav/room/rrtstar-v0"
 
@@ -134,4 +139,4 @@ def test_other_envs_allow_every_action():
 
 
 def test_module_doctest():
-    assert doctest.testmod(seqgail_algo.bc).failed == 0
+    assert doctest.testmod(seqgail_algo.bc.bc).failed == 0

@@ -12,7 +12,7 @@ from seqgail_algo.benchmark import Budget, parse_budget
 from seqgail_algo.benchmark.methods import METHODS, training_world
 from seqgail_algo.benchmark.runner import Job, plan_jobs
 from seqgail_algo.benchmark.sets import TEST_SETS
-from seqgail_algo.cli import main
+from seqgail_algo.cli.main import main
 
 #: Cheap methods: a reference, a fixed rule, SeqGAIL (whose BC-LSTM pre-training is trained
 #: on the way, not being selected) with a tiny budget.

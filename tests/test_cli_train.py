@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from seqgail_algo.cli import main
+from seqgail_algo.cli.main import main
 
 ROOM = "crowdnav/room/rrtstar-v0"
 

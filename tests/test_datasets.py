@@ -13,8 +13,15 @@ import numpy as np
 import pytest
 
 import crowdnav_env
-from crowdnav_env import datasets
-from crowdnav_env.datasets import (
+from crowdnav_env.agents.demonstrators import (
+    DEMONSTRATORS,
+    Demonstrator,
+    GoalSeekingDemonstrator,
+    make_demonstrator,
+    register_demonstrator,
+)
+from crowdnav_env.datasets import datasets
+from crowdnav_env.datasets.datasets import (
     DatasetExistsError,
     GenerationInterrupted,
     dataset_info,
@@ -24,14 +31,7 @@ from crowdnav_env.datasets import (
     list_demonstrations,
     load_demonstrations,
 )
-from crowdnav_env.demonstrators import (
-    DEMONSTRATORS,
-    Demonstrator,
-    GoalSeekingDemonstrator,
-    make_demonstrator,
-    register_demonstrator,
-)
-from seqgail_algo.cli import main
+from seqgail_algo.cli.main import main
 
 REPO_DEMOS = datasets.DEMOS_DIR  # before the autouse fixture points it elsewhere
 CIRCLE = "CrowdNav-CircleCrossing-v0"
@@ -307,7 +307,7 @@ def test_demonstrator_registry():
     assert isinstance(demo, Demonstrator) and demo.metadata["margin"] == 0.2
     with pytest.raises(ValueError, match="already registered"):
         register_demonstrator("goal-seeking", lambda: None)
-    register_demonstrator("lazy-goal", "crowdnav_env.demonstrators:GoalSeekingDemonstrator")
+    register_demonstrator("lazy-goal", "crowdnav_env.agents.demonstrators:GoalSeekingDemonstrator")
     try:
         assert isinstance(make_demonstrator("lazy-goal"), GoalSeekingDemonstrator)
     finally:

@@ -14,8 +14,8 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 from crowdnav_env.features import CrowdSnapshot
 from crowdnav_env.planning import rrtstar
 from crowdnav_env.splits import SPLITS
-from seqgail_algo.data import load_episodes
-from seqgail_algo.fcn import (
+from seqgail_algo.common.demonstrations import load_episodes
+from seqgail_algo.fcn.fcn import (
     FCN,
     FCNData,
     FCNRRTStarExpert,

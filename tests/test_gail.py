@@ -13,9 +13,9 @@ from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.logger import configure
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-import seqgail_algo.gail
-from seqgail_algo.data import load_episodes, transitions
-from seqgail_algo.gail import GAIL, DiscriminatorRewardVecEnv
+import seqgail_algo.gail.gail
+from seqgail_algo.common.demonstrations import load_episodes, transitions
+from seqgail_algo.gail.gail import GAIL, DiscriminatorRewardVecEnv
 
 ROOM = "crowdnav/room/rrtstar-v0"
 TINY = {"n_steps": 64, "batch_size": 64, "n_epochs": 2}
@@ -189,7 +189,7 @@ def test_ppo_generator(demos):
 
 
 def test_module_doctest():
-    assert doctest.testmod(seqgail_algo.gail).failed == 0
+    assert doctest.testmod(seqgail_algo.gail.gail).failed == 0
 
 
 @pytest.mark.parametrize(

@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from crowdnav_env import reference
+import reference
 
 
 def _batch(env, n, seed):

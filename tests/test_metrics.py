@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from crowdnav_env import metrics
+from crowdnav_env.agents.policies import GoalSeekingPolicy
 from crowdnav_env.episodes import run_episode
 from crowdnav_env.features import DEFAULT_WEIGHTS
-from crowdnav_env.policies import GoalSeekingPolicy
 from crowdnav_env.splits import SPLITS, split_of
 
 

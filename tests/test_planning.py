@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from crowdnav_env import kernels
 from crowdnav_env.features import CrowdSnapshot
 from crowdnav_env.planning import RRTStarConfig, RRTStarExpert, plan, point_along
+from crowdnav_env.sim import kernels
 
 
 def _snap(make_env, env_id="CrowdNav-v0", seed=0, **kw):

@@ -13,11 +13,11 @@ from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 import crowdnav_env  # noqa: F401
-from crowdnav_env.datasets import load_demonstrations
+from crowdnav_env.datasets.datasets import load_demonstrations
 from crowdnav_env.splits import SPLITS
 from seqgail_algo import SeqGAIL
-from seqgail_algo.data import load_episodes
-from seqgail_algo.rollouts import CopyRollouts, TapeRollouts
+from seqgail_algo.common.demonstrations import load_episodes
+from seqgail_algo.seqgail.rollouts import CopyRollouts, TapeRollouts
 
 ROOM = "crowdnav/room/rrtstar-v0"
 CIRCLE = "crowdnav/circle_crossing/rrtstar-v0"
@@ -319,8 +319,8 @@ def test_learning_beats_random_and_approaches_the_expert(make_env):
     """Circle crossing: after pre-training and a few adversarial rounds SeqGAIL reaches the
     goal far more often than a random masked policy, and its distance metric to the expert's
     paths on held-out test seeds is well below the untrained generator's."""
+    from crowdnav_env.evaluation import compare, play, summarize
     from crowdnav_env.planning import RRTStarExpert
-    from seqgail_algo.evaluation import compare, play, summarize
 
     env = make_env("CrowdNav-CircleCrossing-v0")
     seeds = [SPLITS["test"].start + i for i in range(12)]

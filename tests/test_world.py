@@ -8,7 +8,7 @@ from _helpers import hand_scenario, scripted_world
 
 from crowdnav_env import geometry
 from crowdnav_env.config import CrowdNavConfig
-from crowdnav_env.world import (
+from crowdnav_env.sim.world import (
     HUMAN_COLLISION,
     NO_COLLISION,
     OBSTACLE_COLLISION,

@@ -15,7 +15,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from crowdnav_env.crowd import CrowdSimulator
 from crowdnav_env.features import (
     DEFAULT_WEIGHTS,
     CrowdSnapshot,
@@ -25,7 +24,8 @@ from crowdnav_env.features import (
 )
 from crowdnav_env.planning.rrtstar import RRTStarConfig, plan
 from crowdnav_env.scenarios import HumanParams, make_scenario
-from crowdnav_env.tape import CrowdTape
+from crowdnav_env.sim.crowd import CrowdSimulator
+from crowdnav_env.sim.tape import CrowdTape
 
 
 @dataclass(frozen=True)

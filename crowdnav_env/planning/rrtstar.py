@@ -35,7 +35,7 @@ from crowdnav_env.features import (
     check_weights,
     path_feature_counts,
 )
-from crowdnav_env.kernels import _swept_clear, point_clearance
+from crowdnav_env.sim.kernels import _swept_clear, point_clearance
 
 _jit = numba.njit(cache=True, nogil=True)
 #: Resolution of the clearance grid the obstacle cost f3 is interpolated from inside the

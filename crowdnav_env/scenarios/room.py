@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from crowdnav_env import kernels
 from crowdnav_env.geometry import box_polygon
 from crowdnav_env.scenarios.base import HumanParams, Scenario, register_scenario
 from crowdnav_env.scenarios.sampling import (
@@ -15,6 +14,7 @@ from crowdnav_env.scenarios.sampling import (
     human_attributes,
     place_people,
 )
+from crowdnav_env.sim import kernels
 from crowdnav_env.static_map import StaticMap
 
 WALL_THICKNESS = 0.2

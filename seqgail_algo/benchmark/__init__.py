@@ -10,9 +10,9 @@ against the RRT* expert, with resumable parallel jobs, a report and figures.
 - :mod:`~seqgail_algo.benchmark.commands`: ``crowdnav train`` / ``crowdnav evaluate``.
 """
 
-from seqgail_algo.benchmark.benchmark import BenchmarkConfig, BenchmarkOutcome, run_benchmark
 from seqgail_algo.benchmark.budget import PRESETS, Budget, parse_budget
 from seqgail_algo.benchmark.methods import METHODS, TRAINERS
+from seqgail_algo.benchmark.run import BenchmarkConfig, BenchmarkOutcome, run_benchmark
 from seqgail_algo.benchmark.sets import TEST_SETS
 
 __all__ = [

@@ -10,6 +10,7 @@ import gymnasium as gym
 import torch
 
 from crowdnav_env.episodes import Policy
+from crowdnav_env.evaluation import compare, play
 from seqgail_algo.benchmark.budget import PRESETS, parse_budget
 from seqgail_algo.benchmark.methods import (
     ModelInfo,
@@ -29,7 +30,6 @@ from seqgail_algo.benchmark.runner import (
     run_job,
 )
 from seqgail_algo.benchmark.sets import get_set
-from seqgail_algo.evaluation import compare, play
 
 
 def train(
@@ -100,7 +100,7 @@ def model_policy(
     if fcn_rrtstar:
         if info.kind != "fcn":
             raise ValueError(f"--fcn-rrtstar needs an FCN model, {model_path} is {info.kind}")
-        from seqgail_algo.fcn import FCNRRTStarExpert
+        from seqgail_algo.fcn.fcn import FCNRRTStarExpert
 
         return FCNRRTStarExpert(model, env, fcn_bias=fcn_bias), info
     return trainer.policy(model, env), info

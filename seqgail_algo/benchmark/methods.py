@@ -71,7 +71,7 @@ def _with_logger(model: Any, ctx: TrainContext) -> Any:
 
 
 def _fit_bc(ctx: TrainContext) -> Any:
-    from seqgail_algo.bc import BC
+    from seqgail_algo.bc.bc import BC
 
     b = ctx.budget
     model = BC("MlpPolicy", ctx.make_env(), ctx.demos, n_epochs=b.bc_epochs, seed=ctx.seed)
@@ -79,7 +79,7 @@ def _fit_bc(ctx: TrainContext) -> Any:
 
 
 def _seqgail(ctx: TrainContext) -> Any:
-    from seqgail_algo.seqgail import SeqGAIL
+    from seqgail_algo.seqgail.seqgail import SeqGAIL
 
     b = ctx.budget
     env = ctx.make_env()
@@ -109,7 +109,7 @@ def _fit_seqgail(ctx: TrainContext) -> Any:
 
 
 def _fit_gail(ctx: TrainContext) -> Any:
-    from seqgail_algo.gail import GAIL
+    from seqgail_algo.gail.gail import GAIL
 
     b = ctx.budget
     model = GAIL(
@@ -146,7 +146,7 @@ def _ppo_class(masked: bool) -> Any:
 
 
 def _fit_fcn(ctx: TrainContext) -> Any:
-    from seqgail_algo.fcn import FCN
+    from seqgail_algo.fcn.fcn import FCN
 
     b = ctx.budget
     model = FCN(
@@ -163,16 +163,16 @@ def _fit_fcn(ctx: TrainContext) -> Any:
 def _loader(name: str) -> Callable[[Path, gym.Env | None], Any]:
     def load(path: Path, env: gym.Env | None) -> Any:
         if name == "fcn":
-            from seqgail_algo.fcn import FCN
+            from seqgail_algo.fcn.fcn import FCN
 
             return FCN.load(path, env=env, device="cpu")
         cls: Any
         if name == "bc":
-            from seqgail_algo.bc import BC as cls
+            from seqgail_algo.bc.bc import BC as cls
         elif name == "seqgail":
-            from seqgail_algo.seqgail import SeqGAIL as cls
+            from seqgail_algo.seqgail.seqgail import SeqGAIL as cls
         elif name == "gail":
-            from seqgail_algo.gail import GAIL as cls
+            from seqgail_algo.gail.gail import GAIL as cls
         else:
             cls = _ppo_class(name == "maskable-ppo")
         return cls.load(path, env=env, device="cpu")
@@ -326,13 +326,13 @@ def _expert(model: Any, env: gym.Env, budget: Budget) -> Policy:
 
 
 def _straight(model: Any, env: gym.Env, budget: Budget) -> Policy:
-    from crowdnav_env.policies import GoalSeekingPolicy
+    from crowdnav_env.agents.policies import GoalSeekingPolicy
 
     return GoalSeekingPolicy(env.unwrapped.config, avoid_people=False)
 
 
 def _fcn_rrtstar(model: Any, env: gym.Env, budget: Budget) -> Policy:
-    from seqgail_algo.fcn import FCNRRTStarExpert
+    from seqgail_algo.fcn.fcn import FCNRRTStarExpert
 
     return FCNRRTStarExpert(model, env, fcn_bias=budget.fcn_bias)
 
@@ -449,7 +449,7 @@ def training_world(demos: str | None, env_id: str | None) -> tuple[str, dict[str
     """The env id and options to train in: the dataset's when ``demos`` is given (checked
     against ``env_id`` if that is given too), else ``env_id``'s registered ones."""
     if demos is not None:
-        from crowdnav_env.datasets import dataset_info, load_demonstrations
+        from crowdnav_env.datasets.datasets import dataset_info, load_demonstrations
 
         info = dataset_info(load_demonstrations(demos, verify="none"))
         did, kwargs = info["env_id"], dict(info["env_kwargs"])

@@ -14,11 +14,11 @@ from typing import Any
 
 import numpy as np
 
+from crowdnav_env.evaluation import summarize
 from seqgail_algo.benchmark.budget import Budget
 from seqgail_algo.benchmark.methods import METHODS, TRAINERS
 from seqgail_algo.benchmark.runner import Job, read_metrics
 from seqgail_algo.benchmark.sets import TEST_SETS
-from seqgail_algo.evaluation import summarize
 
 #: Table columns: (key of the per-seed summary, header, scale, decimals).
 COLUMNS: tuple[tuple[str, str, float, int], ...] = (

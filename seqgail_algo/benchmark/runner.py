@@ -32,6 +32,7 @@ import torch
 
 import crowdnav_env  # noqa: F401  (registers the env ids in worker processes)
 from crowdnav_env.episodes import EpisodeRecord
+from crowdnav_env.evaluation import compare, play
 from crowdnav_env.metrics import EPISODE_METRIC_KEYS
 from seqgail_algo.benchmark.budget import Budget
 from seqgail_algo.benchmark.methods import (
@@ -44,7 +45,6 @@ from seqgail_algo.benchmark.methods import (
     training_world,
 )
 from seqgail_algo.benchmark.sets import TEST_SETS, TestSet
-from seqgail_algo.evaluation import compare, play
 
 METRICS_FILE = "metrics.json"
 PATHS_FILE = "paths.npz"
@@ -210,7 +210,7 @@ _ENV_METRIC_KEYS = EPISODE_METRIC_KEYS
 def expert_runs_for(
     runs: Sequence[tuple[EpisodeRecord, np.ndarray, float]], ref: dict[int, dict[str, Any]]
 ) -> list[tuple[EpisodeRecord, np.ndarray, float]]:
-    """The cached expert runs as :func:`~seqgail_algo.evaluation.compare` takes them, on the
+    """The cached expert runs as :func:`~crowdnav_env.evaluation.compare` takes them, on the
     seeds of ``runs`` (same seed, same scenario and crowd)."""
     out = []
     for rec, _, _ in runs:

@@ -1,4 +1,4 @@
-"""Pure-numpy reference versions of the compiled kernels (:mod:`crowdnav_env.kernels`).
+"""Pure-numpy reference versions of the compiled kernels (:mod:`crowdnav_env.sim.kernels`).
 
 Written with the array functions of :mod:`crowdnav_env.geometry` and no loops, they are
 what the tests check the kernels against and what ``benchmarks/kernels_vs_numpy.py`` times
@@ -9,8 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from crowdnav_env import geometry, kernels
-from crowdnav_env.world import PERSON_FEATURES, CrowdWorld, Transition
+from crowdnav_env import geometry
+from crowdnav_env.sim import kernels
+from crowdnav_env.sim.world import PERSON_FEATURES, CrowdWorld, Transition
 
 
 def goal_frame(world: CrowdWorld, positions: np.ndarray) -> tuple[np.ndarray, ...]:

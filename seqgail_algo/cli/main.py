@@ -20,8 +20,8 @@ import gymnasium as gym
 import numpy as np
 
 import crowdnav_env
+from crowdnav_env.agents.policies import GoalSeekingPolicy
 from crowdnav_env.episodes import EpisodeRecord, run_episode, save_gif
-from crowdnav_env.policies import GoalSeekingPolicy
 
 POLICIES = ("expert", "goal-seeking", "straight", "random")
 
@@ -148,7 +148,7 @@ def _outcome(record: EpisodeRecord) -> str:
 
 def quickstart(args: argparse.Namespace) -> None:
     """``crowdnav quickstart``: a rendered episode, a small evaluation and env throughput."""
-    from crowdnav_env.throughput import batched_observation_rate, random_valid_steps
+    from seqgail_algo.cli.throughput import batched_observation_rate, random_valid_steps
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -209,7 +209,7 @@ def _demos_generate(args: argparse.Namespace) -> None:
     """``crowdnav demos generate``: expert episodes on training seeds -> a Minari dataset."""
     import shlex
 
-    from crowdnav_env.datasets import generate_demonstrations, load_demonstrations
+    from crowdnav_env.datasets.datasets import generate_demonstrations, load_demonstrations
 
     policy_kwargs = json.loads(args.policy_kwargs) if args.policy_kwargs else {}
     env_options = json.loads(args.env_options) if args.env_options else {}
@@ -253,7 +253,7 @@ def _demos_generate(args: argparse.Namespace) -> None:
 
 def _demos_list(args: argparse.Namespace) -> None:
     """``crowdnav demos list``: datasets under demos/, Minari's path and --path folders."""
-    from crowdnav_env.datasets import list_demonstrations, search_roots
+    from crowdnav_env.datasets.datasets import list_demonstrations, search_roots
 
     roots = [*search_roots(), *args.path]
     found = list_demonstrations(args.path)
@@ -273,7 +273,7 @@ def _demos_list(args: argparse.Namespace) -> None:
 
 def add_demos_parser(sub: argparse._SubParsersAction) -> None:
     """The ``crowdnav demos`` command: ``generate`` and ``list``."""
-    from crowdnav_env.demonstrators import DEMONSTRATORS, default_demonstrator
+    from crowdnav_env.agents.demonstrators import DEMONSTRATORS, default_demonstrator
 
     d = sub.add_parser("demos", help="generate or list demonstration datasets (Minari)")
     dsub = d.add_subparsers(dest="demos_command", required=True)

@@ -27,7 +27,7 @@ from typing import Any, Protocol, runtime_checkable
 import gymnasium as gym
 import numpy as np
 
-from crowdnav_env.policies import GoalSeekingPolicy
+from crowdnav_env.agents.policies import GoalSeekingPolicy
 
 
 @runtime_checkable
@@ -85,7 +85,7 @@ def get_demonstrator_factory(name: str) -> Callable[..., Demonstrator]:
     if name not in DEMONSTRATORS:
         raise ValueError(
             f"unknown demonstrator {name!r}; registered: {sorted(DEMONSTRATORS)} "
-            "(add one with crowdnav_env.demonstrators.register_demonstrator)"
+            "(add one with crowdnav_env.agents.demonstrators.register_demonstrator)"
         )
     factory = DEMONSTRATORS[name]
     if isinstance(factory, str):
@@ -121,7 +121,7 @@ def _import_factory(spec: str) -> Callable[..., Demonstrator]:
 
 
 class GoalSeekingDemonstrator:
-    """:class:`~crowdnav_env.policies.GoalSeekingPolicy` as a demonstrator.
+    """:class:`~crowdnav_env.agents.policies.GoalSeekingPolicy` as a demonstrator.
 
     Its "plan" is the straight segment from the robot to the goal (``last_path``, (2, 2)),
     and ``last_planning_time`` is the wall time of the policy's ``predict``.

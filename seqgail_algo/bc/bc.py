@@ -9,7 +9,7 @@ offline epochs and stops early when the validation NLL stops improving, keeping 
 weights.
 
 >>> import gymnasium as gym, crowdnav_env
->>> from seqgail_algo.bc import BC
+>>> from seqgail_algo.bc.bc import BC
 >>> env = gym.make("CrowdNav-v0")
 >>> model = BC("MlpPolicy", env, "crowdnav/room/rrtstar-v0", n_epochs=1).learn()
 >>> obs, _ = env.reset(seed=0)
@@ -36,7 +36,7 @@ from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback
 from stable_baselines3.common.utils import configure_logger
 from torch.nn import functional as F
 
-from seqgail_algo.data import (
+from seqgail_algo.common.demonstrations import (
     check_spaces,
     load_episodes,
     mask_slice,
@@ -45,7 +45,7 @@ from seqgail_algo.data import (
     split_episodes,
     transitions,
 )
-from seqgail_algo.networks import MASKED_LOGIT
+from seqgail_algo.seqgail.policies import MASKED_LOGIT
 
 SelfBC = TypeVar("SelfBC", bound="BC")
 
@@ -86,7 +86,8 @@ class BC(BaseAlgorithm):
     :param env: the env (Gymnasium env, id or VecEnv) whose spaces the demonstrations use; on
         CrowdNav the action mask is read from the observation's last ``n`` slots.
     :param demonstrations: a Minari id, a dataset path, a ``MinariDataset`` or a sequence of
-        episodes (see :mod:`seqgail_algo.data`); optional only when loading a saved model.
+        episodes (see :mod:`seqgail_algo.common.demonstrations`); optional only when loading a
+        saved model.
     :param learning_rate: Adam step size.
     :param batch_size: demonstration pairs per gradient step.
     :param n_epochs: maximum passes over the training pairs per ``learn()``.

@@ -9,7 +9,8 @@ through it.
 - **Labels**: the demonstration's *executed* future path (positions ``t..T``) rasterised as
   a polyline in the robot's frame at step ``t``. Unlike the expert's plan at ``t`` it is what
   the expert actually did (plans are replanned every few steps and their tails are never
-  driven), it needs only :class:`~seqgail_algo.data.Demonstration` and it ends at the goal.
+  driven), it needs only :class:`~seqgail_algo.common.demonstrations.Demonstration` and it ends
+  at the goal.
 - **Loss**: per-pixel binary cross-entropy with a positive-class weight (path cells are
   ~1.4 % of the image); by default the square root of the training set's negative/positive
   ratio (~8 on the room dataset), a middle ground between plain BCE and the full ratio
@@ -33,7 +34,7 @@ makes single-observation :meth:`FCN.predict` far faster (4 ms instead of > 100 m
 on the shared 2-core box).
 
 >>> import gymnasium as gym
->>> from seqgail_algo.fcn import FCN
+>>> from seqgail_algo.fcn.fcn import FCN
 >>> env = gym.make("CrowdNav-v0", observation="dict")
 >>> model = FCN(env, demonstrations="crowdnav/room/rrtstar-v0", max_episodes=4, n_epochs=1)
 >>> model = model.learn()
@@ -62,7 +63,7 @@ from torch.nn import functional as F
 from crowdnav_env.features import DEFAULT_WEIGHTS, CrowdSnapshot, FeatureParams
 from crowdnav_env.planning import RRTStarExpert
 from crowdnav_env.planning.rrtstar import Plan, RRTStarConfig, plan
-from seqgail_algo.data import Demonstration, load_episodes
+from seqgail_algo.common.demonstrations import Demonstration, load_episodes
 
 SelfFCN = TypeVar("SelfFCN", bound="FCN")
 
@@ -240,7 +241,7 @@ class Geometry(NamedTuple):
     @classmethod
     def of(cls, config: Any) -> Geometry:
         """The geometry of a :class:`~crowdnav_env.config.CrowdNavConfig`."""
-        from crowdnav_env.world import action_lattice
+        from crowdnav_env.sim.world import action_lattice
 
         return cls(
             action_lattice(config),
@@ -290,8 +291,9 @@ class FCN:
         env works too) whose lattice and costmap the model uses. May be None when
         ``demonstrations`` is a dataset (its options are used).
     :param demonstrations: a Minari id, dataset folder or ``MinariDataset`` of CrowdNav
-        demonstrations, or a sequence of :class:`~seqgail_algo.data.Demonstration` (replayed
-        in ``env``'s options). Needed by :meth:`learn`.
+        demonstrations, or a sequence of
+        :class:`~seqgail_algo.common.demonstrations.Demonstration` (replayed in ``env``'s options).
+        Needed by :meth:`learn`.
     :param learning_rate: Adam step size.
     :param batch_size: images per gradient step.
     :param n_epochs: maximum passes over the training images.
@@ -467,13 +469,13 @@ class FCN:
         self.net.to(self.device, memory_format=th.channels_last)
 
     def _dataset(self) -> Any:
-        from crowdnav_env.datasets import load_demonstrations
+        from crowdnav_env.datasets.datasets import load_demonstrations
 
         d = self.demonstrations
         return load_demonstrations(d) if isinstance(d, str | os.PathLike) else d
 
     def _dataset_env_kwargs(self) -> dict[str, Any]:
-        from crowdnav_env.datasets import dataset_info
+        from crowdnav_env.datasets.datasets import dataset_info
 
         info = dataset_info(self._dataset())
         if "env_kwargs" not in info:

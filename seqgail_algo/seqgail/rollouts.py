@@ -4,14 +4,14 @@ Two engines, one contract (:class:`RolloutEngine`):
 
 - :class:`TapeRollouts` (CrowdNav with ``robot_visible=False``): the crowd's future is a tape,
   so observations, masks, collisions and feature counts of *any* batch of hypothetical robot
-  positions are pure batched functions (:class:`crowdnav_env.world.CrowdWorld`). All N
+  positions are pure batched functions (:class:`crowdnav_env.sim.world.CrowdWorld`). All N
   completions of all prefixes of all paths of a batch advance together: one batched LSTM step
   of the rollout network, one of the discriminator, and one ``observe``/``transition`` call
   per scenario per step. No env copies, no Python loop per completion.
 - :class:`CopyRollouts` (any env with a Discrete action space, and CrowdNav with
   ``robot_visible=True``): every completion steps a deep copy of the env. Exact and slow.
 
-Both score a completed path with :class:`~seqgail_algo.rewards.RewardConfig` and return the
+Both score a completed path with :class:`~seqgail_algo.seqgail.rewards.RewardConfig` and return the
 same quantities, so they are interchangeable (a test checks they agree exactly with greedy
 completions).
 """
@@ -30,10 +30,10 @@ import torch as th
 from crowdnav_env.config import CrowdNavConfig
 from crowdnav_env.env import CrowdNavEnv
 from crowdnav_env.features import path_feature_counts_on_tape, segment_feature_counts_on_tape
-from crowdnav_env.world import CrowdWorld
-from seqgail_algo.data import Demonstration
-from seqgail_algo.networks import SeqGAILPolicy, SequenceDiscriminator, sample_actions
-from seqgail_algo.rewards import RewardConfig, headings, path_invalid, turn_angles
+from crowdnav_env.sim.world import CrowdWorld
+from seqgail_algo.common.demonstrations import Demonstration
+from seqgail_algo.seqgail.policies import SeqGAILPolicy, SequenceDiscriminator, sample_actions
+from seqgail_algo.seqgail.rewards import RewardConfig, headings, path_invalid, turn_angles
 
 
 class GeneratedPaths(NamedTuple):

@@ -24,9 +24,9 @@ from torch.nn import functional as F
 from tqdm.auto import tqdm
 
 from crowdnav_env.config import CrowdNavConfig
-from crowdnav_env.datasets import load_demonstrations
+from crowdnav_env.datasets.datasets import load_demonstrations
 from crowdnav_env.env import CrowdNavEnv
-from seqgail_algo.data import (
+from seqgail_algo.common.demonstrations import (
     Demonstration,
     SequenceBatch,
     check_spaces,
@@ -35,9 +35,9 @@ from seqgail_algo.data import (
     pad_episodes,
     split_episodes,
 )
-from seqgail_algo.networks import SeqGAILMlpPolicy, SeqGAILPolicy, SequenceDiscriminator
-from seqgail_algo.rewards import RewardConfig
-from seqgail_algo.rollouts import CopyRollouts, GeneratedPaths, RolloutEngine, TapeRollouts
+from seqgail_algo.seqgail.policies import SeqGAILMlpPolicy, SeqGAILPolicy, SequenceDiscriminator
+from seqgail_algo.seqgail.rewards import RewardConfig
+from seqgail_algo.seqgail.rollouts import CopyRollouts, GeneratedPaths, RolloutEngine, TapeRollouts
 
 SelfSeqGAIL = TypeVar("SelfSeqGAIL", bound="SeqGAIL")
 
@@ -75,7 +75,7 @@ def _crowdnav_of(env: Any) -> tuple[CrowdNavConfig, int] | None:
 def _check_world(demonstrations: Any, config: CrowdNavConfig) -> None:
     """Raise ``ValueError`` when a CrowdNav dataset (a ``MinariDataset``; other forms carry no
     world options) was made with other world options."""
-    from crowdnav_env.datasets import dataset_info
+    from crowdnav_env.datasets.datasets import dataset_info
 
     if not hasattr(demonstrations, "storage"):
         return
@@ -123,7 +123,8 @@ class SeqGAIL(BaseAlgorithm):
     :param env: the env (a CrowdNav id made with the dataset's options, or any env with a flat
         Box observation and a Discrete action space), or its id.
     :param demonstrations: a Minari id, a dataset path, a ``MinariDataset`` or a sequence of
-        episodes (see :mod:`seqgail_algo.data`). Optional only when loading a saved model.
+        episodes (see :mod:`seqgail_algo.common.demonstrations`). Optional only when loading a
+        saved model.
     :param learning_rate: Adam step size of maximum-likelihood pre-training.
     :param pg_learning_rate: Adam step size of the policy-gradient updates.
     :param d_learning_rate: Adam step size of the discriminator.

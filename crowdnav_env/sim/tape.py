@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from crowdnav_env.crowd import CrowdSimulator
+from crowdnav_env.sim.crowd import CrowdSimulator
 
 
 class CrowdTape:

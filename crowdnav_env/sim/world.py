@@ -16,10 +16,11 @@ from typing import NamedTuple
 
 import numpy as np
 
-from crowdnav_env import geometry, kernels
+from crowdnav_env import geometry
 from crowdnav_env.config import CrowdNavConfig
 from crowdnav_env.scenarios import Scenario
-from crowdnav_env.tape import CrowdTape
+from crowdnav_env.sim import kernels
+from crowdnav_env.sim.tape import CrowdTape
 
 #: Collision codes of :attr:`Transition.collision`.
 NO_COLLISION, HUMAN_COLLISION, OBSTACLE_COLLISION = 0, 1, 2

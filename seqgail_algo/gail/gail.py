@@ -18,8 +18,8 @@ Rewards (``reward=``), with f the discriminator's logit:
 * ``"log_d"``: log D = -softplus(-f) <= 0.
 
 >>> import gymnasium as gym, crowdnav_env
->>> from seqgail_algo.data import load_episodes
->>> from seqgail_algo.gail import GAIL
+>>> from seqgail_algo.common.demonstrations import load_episodes
+>>> from seqgail_algo.gail.gail import GAIL
 >>> env = gym.make("CrowdNav-v0")
 >>> demos = load_episodes("crowdnav/room/rrtstar-v0", env, max_episodes=5)
 >>> model = GAIL("MlpPolicy", env, demos, generator_kwargs={"n_steps": 64, "batch_size": 64})
@@ -52,8 +52,8 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 from torch import nn
 from torch.nn import functional as F
 
-from seqgail_algo.bc import BC
-from seqgail_algo.data import (
+from seqgail_algo.bc.bc import BC
+from seqgail_algo.common.demonstrations import (
     check_spaces,
     load_episodes,
     mask_slice,
@@ -194,7 +194,8 @@ class GAIL(BaseAlgorithm):
     :param env: the env (Gymnasium env, id or VecEnv); on CrowdNav, ``predict`` reads the
         action mask from the observation's last ``n`` slots.
     :param demonstrations: a Minari id, a dataset path, a ``MinariDataset`` or a sequence of
-        episodes (see :mod:`seqgail_algo.data`); optional only when loading a saved model.
+        episodes (see :mod:`seqgail_algo.common.demonstrations`); optional only when loading a
+        saved model.
     :param generator: "maskable-ppo" (sb3-contrib ``MaskablePPO``, uses ``action_masks()``)
         or "ppo" (SB3 ``PPO``, may step masked actions).
     :param demo_batch_size: expert pairs (and as many generated pairs) per D minibatch.

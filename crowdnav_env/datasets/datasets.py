@@ -1,7 +1,7 @@
 """Demonstration datasets: generate them with an expert, load them back (Minari, hdf5).
 
 Generation (:func:`generate_demonstrations`, ``crowdnav demos generate``) plays a
-:mod:`demonstrator <crowdnav_env.demonstrators>` over scenario seeds of the *training*
+:mod:`demonstrator <crowdnav_env.agents.demonstrators>` over scenario seeds of the *training*
 split, in parallel processes, and writes a Minari dataset with
 ``minari.create_dataset_from_buffers``. Loading (:func:`load_demonstrations`) finds an id under
 the repository's ``demos/`` folder first, then under Minari's datasets path
@@ -70,17 +70,17 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from crowdnav_env.demonstrators import (
+from crowdnav_env.agents.demonstrators import (
     DEMONSTRATORS,
     default_demonstrator,
     get_demonstrator_factory,
     make_demonstrator,
 )
+from crowdnav_env.sim.world import COLLISION_NAMES
 from crowdnav_env.splits import SPLITS
-from crowdnav_env.world import COLLISION_NAMES
 
 #: Shipped datasets: ``<repository>/demos/<namespace>/<name>-vN/data/``.
-DEMOS_DIR = Path(__file__).resolve().parent.parent / "demos"
+DEMOS_DIR = Path(__file__).resolve().parents[2] / "demos"
 #: Hidden folder (under the datasets root) holding unfinished generations.
 WORK_DIRNAME = ".crowdnav-work"
 #: Version of this module's dataset layout (stored in the metadata).
@@ -220,7 +220,7 @@ def _worker_setup(env_id: str, env_kwargs: dict, factory: Any, policy_kwargs: di
     key = json.dumps([env_id, env_kwargs, _factory_name(factory), policy_kwargs], sort_keys=True)
     if key not in _WORKER_CACHE:
         import crowdnav_env  # noqa: F401  (registers the ids in a fresh process)
-        from crowdnav_env.demonstrators import _import_factory
+        from crowdnav_env.agents.demonstrators import _import_factory
 
         make = _import_factory(factory) if isinstance(factory, str) else factory
         _WORKER_CACHE.clear()
@@ -361,7 +361,7 @@ def _mp_context() -> mp.context.BaseContext:
     if "forkserver" in mp.get_all_start_methods():
         ctx = mp.get_context("forkserver")
         # Workers fork from a server that has the env (and numba's cache) imported once.
-        ctx.set_forkserver_preload(["crowdnav_env.datasets"])
+        ctx.set_forkserver_preload(["crowdnav_env.datasets.datasets"])
         return ctx
     return mp.get_context("spawn")
 
@@ -400,7 +400,7 @@ def generate_demonstrations(
         ``<out>/<dataset_id>/``. Default: Minari's datasets path. Use ``demos`` to ship it.
     :param dataset_id: Minari id ``namespace/name-vN``; default
         ``crowdnav/<scenario>/<policy>-v0``.
-    :param policy: demonstrator name (``crowdnav_env.demonstrators.DEMONSTRATORS``); default
+    :param policy: demonstrator name (``crowdnav_env.agents.demonstrators.DEMONSTRATORS``); default
         ``"rrtstar"`` when registered, else required.
     :param n_humans: people per scenario.
     :param env_options: other ``gym.make`` options (``CrowdNavConfig`` fields).

@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 
 from crowdnav_env.config import CrowdNavConfig
-from crowdnav_env.world import PERSON_FEATURES, action_lattice
+from crowdnav_env.sim.world import PERSON_FEATURES, action_lattice
 
 
 class GoalSeekingPolicy:

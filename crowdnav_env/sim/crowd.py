@@ -16,8 +16,8 @@ import numpy as np
 import pymunk
 import pymunk.batch
 
-from crowdnav_env import kernels
 from crowdnav_env.scenarios.base import Scenario
+from crowdnav_env.sim import kernels
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,21 @@
+"""Agents that act in the env without learning: reference policies and the demonstrator registry."""
+
+from crowdnav_env.agents.demonstrators import (
+    DEMONSTRATORS,
+    Demonstrator,
+    default_demonstrator,
+    get_demonstrator_factory,
+    make_demonstrator,
+    register_demonstrator,
+)
+from crowdnav_env.agents.policies import GoalSeekingPolicy
+
+__all__ = [
+    "DEMONSTRATORS",
+    "Demonstrator",
+    "GoalSeekingPolicy",
+    "default_demonstrator",
+    "get_demonstrator_factory",
+    "make_demonstrator",
+    "register_demonstrator",
+]

@@ -1,0 +1,1 @@
+"""The simulation: the crowd (social force + pymunk), its tape, the batched world, their kernels."""

@@ -1,0 +1,1 @@
+"""What several learners share: demonstrations as tensors, masking, the recurrent core, checks."""
