@@ -219,6 +219,50 @@ class CrowdNavConfig:
     def n_actions(self) -> int:
         return self.n_headings * len(self.speed_fractions) + 1
 
+    def world_differences(self, other: Mapping[str, Any]) -> dict[str, tuple[Any, Any]]:
+        """The :data:`WORLD_FIELDS` where ``other`` (another config's ``asdict``, or a
+        dataset's recorded ``env_config``) differs from this config, as
+        ``{field: (theirs, ours)}``; fields ``other`` does not record are not compared."""
+        ours = dataclasses.asdict(self)
+        return {
+            k: (other[k], ours[k])
+            for k in WORLD_FIELDS
+            if k in other and _comparable(other[k]) != _comparable(ours[k])
+        }
+
+
+#: The config fields that define a world: the scenarios, the crowd, the robot and the action
+#: lattice. Two envs that agree on them replay the same scenario seeds identically (rewards,
+#: rendering, the observation type and the seed split may differ).
+WORLD_FIELDS = (
+    "scenario",
+    "n_humans",
+    "scenario_options",
+    "human_radius",
+    "human_speed",
+    "randomize_attributes",
+    "on_goal",
+    "robot_visible",
+    "robot_radius",
+    "robot_speed",
+    "dt",
+    "n_headings",
+    "speed_fractions",
+    "sensor_range",
+    "k_nearest",
+    "n_rays",
+    "ray_range",
+)
+
+
+def _comparable(v: Any) -> Any:
+    """A config value as JSON records it (tuples as lists, infinities as "inf")."""
+    if isinstance(v, tuple | list):
+        return [_comparable(x) for x in v]
+    if isinstance(v, float) and math.isinf(v):
+        return "inf"
+    return v
+
 
 def options_markdown() -> str:
     """The README's option table (name, default, meaning), made from this class's docs."""

@@ -28,6 +28,13 @@ RESET_OPTIONS = ("scenario_seed",)
 DEFAULT_TIME_LIMIT = 25.0
 
 
+def mask_slice_of(config: CrowdNavConfig) -> slice:
+    """Where the action mask sits in the flat observation (the dict's ``"vector"``) of an env
+    with this config: its last ``n_actions`` slots."""
+    dim = 4 + config.k_nearest * PERSON_FEATURES + config.n_rays
+    return slice(dim, dim + config.n_actions)
+
+
 class CrowdNavEnv(gym.Env):
     """A robot crosses a room among moving people; each step picks the next path point.
 
@@ -169,6 +176,11 @@ class CrowdNavEnv(gym.Env):
         self._view = None
 
     # --------------------------------------------------------------------------- helpers
+    @property
+    def mask_slice(self) -> slice:
+        """Where the action mask sits in the flat observation (:func:`mask_slice_of`)."""
+        return mask_slice_of(self.config)
+
     @property
     def horizon(self) -> int:
         """Episode length in steps: the ``TimeLimit``'s ``max_episode_steps`` under

@@ -12,10 +12,10 @@ from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.logger import configure
 
 import seqgail_algo.bc.bc
+from crowdnav_env.detection import mask_slice
 from seqgail_algo.bc.bc import BC
 from seqgail_algo.common.demonstrations import (
     load_episodes,
-    mask_slice,
     split_episodes,
     transitions,
 )
@@ -72,7 +72,7 @@ def test_predict_single_and_vectorized_respects_masks(trained):
     assert action.shape == () and state is None
     assert env.unwrapped.action_masks()[action]
     # Forbid the chosen action in the observation: the policy picks another allowed one.
-    sl = mask_slice(33, 83, env)
+    sl = mask_slice(env)
     blocked = obs.copy()
     blocked[sl.start + int(action)] = 0.0
     other, _ = trained.predict(blocked)

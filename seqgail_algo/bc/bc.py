@@ -36,16 +36,14 @@ from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback
 from stable_baselines3.common.utils import configure_logger
 from torch.nn import functional as F
 
+from crowdnav_env.detection import mask_slice, masks_in_observations
 from seqgail_algo.common.demonstrations import (
     check_spaces,
     load_episodes,
-    mask_slice,
-    masks_from_observations,
-    masks_in_observations,
     split_episodes,
     transitions,
 )
-from seqgail_algo.seqgail.policies import MASKED_LOGIT
+from seqgail_algo.common.masking import MASKED_LOGIT, masks_from_observations
 
 SelfBC = TypeVar("SelfBC", bound="BC")
 
@@ -68,7 +66,7 @@ class BCMetrics(NamedTuple):
     entropy: float
 
 
-def masked_logits(policy: BasePolicy, observations: th.Tensor, masks: th.Tensor) -> th.Tensor:
+def policy_logits(policy: BasePolicy, observations: th.Tensor, masks: th.Tensor) -> th.Tensor:
     """(N, n) action logits of an SB3 actor-critic policy, :data:`MASKED_LOGIT` where masked.
 
     Works for ``ActorCriticPolicy`` and ``MaskableActorCriticPolicy`` (the actor path of both).
@@ -197,9 +195,7 @@ class BC(BaseAlgorithm):
         if not isinstance(obs_space, spaces.Box) or len(obs_space.shape) != 1:
             raise ValueError(f"BC needs a flat Box observation space, got {self.observation_space}")
         if self.env is not None:
-            self.obs_mask = mask_slice(
-                int(self.action_space.n), self.observation_space.shape[0], self.env
-            )
+            self.obs_mask = mask_slice(self.env)
         # BC's own optimizer (a policy instance keeps its optimizer for its algorithm).
         self.optimizer = th.optim.Adam(self.policy.parameters(), lr=self.lr_schedule(1.0))
         if self.demonstrations is not None:
@@ -233,7 +229,7 @@ class BC(BaseAlgorithm):
     # ------------------------------------------------------------------ training
     def _loss(self, batch: BCBatch) -> tuple[th.Tensor, th.Tensor, th.Tensor, th.Tensor]:
         """(loss, nll, entropy, accuracy) of a batch, as tensors."""
-        logits = masked_logits(self.policy, batch.observations, batch.masks)
+        logits = policy_logits(self.policy, batch.observations, batch.masks)
         log_probs = F.log_softmax(logits, dim=-1)
         nll = F.nll_loss(log_probs, batch.actions)
         entropy = -(log_probs.exp() * log_probs).sum(-1).mean()
@@ -407,7 +403,7 @@ class BC(BaseAlgorithm):
             masks = masks.bool()
         self.policy.set_training_mode(False)
         with th.no_grad():
-            logits = masked_logits(self.policy, obs_t, masks)
+            logits = policy_logits(self.policy, obs_t, masks)
             if deterministic:
                 actions = logits.argmax(-1)
             else:

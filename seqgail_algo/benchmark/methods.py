@@ -18,9 +18,9 @@ from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
-import numpy as np
 
 import crowdnav_env
+from crowdnav_env.detection import masks_in_observations
 from crowdnav_env.episodes import Policy
 from seqgail_algo.benchmark.budget import Budget
 
@@ -181,16 +181,17 @@ def _loader(name: str) -> Callable[[Path, gym.Env | None], Any]:
 
 
 class MaskedPredictor:
-    """Passes CrowdNav's action mask (the observation's last ``n`` slots) to a model's
-    ``predict`` (MaskablePPO does not read it from the observation by itself)."""
+    """Passes CrowdNav's action mask (read from the observation at the env's
+    :func:`~crowdnav_env.detection.mask_slice`) to a model's ``predict`` (MaskablePPO does not
+    read it from the observation by itself)."""
 
-    def __init__(self, model: Any, n_actions: int) -> None:
-        self.model, self.n = model, int(n_actions)
+    def __init__(self, model: Any, mask: slice) -> None:
+        self.model, self.mask = model, mask
 
     def predict(
         self, observation: Any, state: Any = None, episode_start: Any = None, deterministic=True
     ) -> tuple[Any, Any]:
-        mask = np.asarray(observation)[..., -self.n :] > 0.5
+        mask = masks_in_observations(observation, self.mask)
         return self.model.predict(
             observation, state, episode_start, deterministic, action_masks=mask
         )
@@ -228,7 +229,7 @@ class Trainer:
     def policy(self, model: Any, env: gym.Env) -> Policy:
         """The model as a policy for ``run_episode`` (masks passed where needed)."""
         if self.kind == "maskable-ppo":
-            return MaskedPredictor(model, env.action_space.n)
+            return MaskedPredictor(model, env.unwrapped.mask_slice)
         return model
 
 

@@ -15,6 +15,8 @@ import gymnasium as gym
 import numpy as np
 import torch as th
 
+from seqgail_algo.common.masking import masks_from_observations
+
 
 class Demonstration(NamedTuple):
     """One demonstrated episode."""
@@ -160,57 +162,6 @@ def split_episodes(
     val = [episodes[i] for i in sorted(order[:n_val])]
     train = [episodes[i] for i in sorted(order[n_val:])]
     return train, val
-
-
-def first_env(env: Any) -> gym.Env | None:
-    """The (first) Gymnasium env behind ``env``: itself, a Gymnasium sync vector env's or an
-    SB3 VecEnv's first sub-env (fetched from its process for a ``SubprocVecEnv``), else None.
-    Nothing here asks a sub-env for an attribute it may not have (that would kill an SB3
-    subprocess worker)."""
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
-
-    if env is None or isinstance(env, gym.Env):
-        return env
-    if isinstance(env, VecEnv):
-        base = env.unwrapped
-        if isinstance(base, DummyVecEnv):
-            return base.envs[0]
-        return base.get_attr("unwrapped", indices=[0])[0]
-    envs = getattr(env, "envs", None)  # gymnasium SyncVectorEnv
-    return envs[0] if envs else None
-
-
-def is_crowdnav(env: Any) -> bool:
-    """Whether ``env`` (a Gymnasium env or sync vector env, or an SB3 VecEnv) is CrowdNav."""
-    from crowdnav_env.env import CrowdNavEnv
-
-    base = first_env(env)
-    return base is not None and isinstance(base.unwrapped, CrowdNavEnv)
-
-
-def mask_slice(n_actions: int, observation_dim: int, env: Any) -> slice | None:
-    """Where the action mask sits in the flat observation: CrowdNav's last ``n`` slots,
-    ``None`` for other envs (every action allowed unless masks are passed). ``env`` may
-    be a Gymnasium env or vector env, or an SB3 VecEnv."""
-    if is_crowdnav(env):
-        return slice(observation_dim - n_actions, observation_dim)
-    return None
-
-
-def masks_in_observations(observation: np.ndarray, obs_mask: slice | None) -> np.ndarray | None:
-    """(..., n) bool allowed actions read from numpy observations (None without a slice)."""
-    if obs_mask is None:
-        return None
-    return np.asarray(observation)[..., obs_mask] > 0.5
-
-
-def masks_from_observations(
-    observations: th.Tensor, n_actions: int, obs_mask: slice | None
-) -> th.Tensor:
-    """(..., n) bool allowed actions read from observations (all True without a slice)."""
-    if obs_mask is None:
-        return th.ones((*observations.shape[:-1], n_actions), dtype=th.bool)
-    return observations[..., obs_mask] > 0.5
 
 
 def pad_episodes(

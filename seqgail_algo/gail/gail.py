@@ -52,14 +52,9 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 from torch import nn
 from torch.nn import functional as F
 
+from crowdnav_env.detection import mask_slice, masks_in_observations
 from seqgail_algo.bc.bc import BC
-from seqgail_algo.common.demonstrations import (
-    check_spaces,
-    load_episodes,
-    mask_slice,
-    masks_in_observations,
-    transitions,
-)
+from seqgail_algo.common.demonstrations import check_spaces, load_episodes, transitions
 
 SelfGAIL = TypeVar("SelfGAIL", bound="GAIL")
 
@@ -324,8 +319,7 @@ class GAIL(BaseAlgorithm):
         reward_env = None
         if self.env is not None:
             reward_env = DiscriminatorRewardVecEnv(self.env, self.reward_of)
-            n = int(self.action_space.n)
-            self.obs_mask = mask_slice(n, self.observation_space.shape[0], self.env)
+            self.obs_mask = mask_slice(self.env)
         try:
             self.generator = generator_cls(
                 self.policy_class,

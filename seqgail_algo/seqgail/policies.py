@@ -18,10 +18,9 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import Schedule
 from torch import nn
 
-LSTMState = tuple[th.Tensor, th.Tensor]  # (h, c), each (n_layers, B, hidden)
+from seqgail_algo.common.masking import apply_mask
 
-#: Logit given to masked actions (finite, so that all-masked rows stay well defined).
-MASKED_LOGIT = -1e8
+LSTMState = tuple[th.Tensor, th.Tensor]  # (h, c), each (n_layers, B, hidden)
 
 
 class RecurrentCore(nn.Module):
@@ -91,16 +90,6 @@ class RecurrentCore(nn.Module):
             hs.append(state[0])
             cs.append(state[1])
         return th.stack(hs), th.stack(cs)
-
-
-def masked_logits(logits: th.Tensor, masks: th.Tensor | None) -> th.Tensor:
-    """Logits with disallowed actions pushed to :data:`MASKED_LOGIT` (rows with no allowed
-    action are left unmasked)."""
-    if masks is None:
-        return logits
-    masks = masks.to(th.bool)
-    masks = masks | ~masks.any(-1, keepdim=True)
-    return th.where(masks, logits, th.full_like(logits, MASKED_LOGIT))
 
 
 def sample_actions(
@@ -197,7 +186,7 @@ class SeqGAILPolicy(BasePolicy):
         """Masked logits (B, L, n) of observation sequences (B, L, D) from a zero state."""
         if masks is None:
             masks = self.observation_masks(obs)
-        return masked_logits(self._logits(self.core.sequence(obs), obs), masks)
+        return apply_mask(self._logits(self.core.sequence(obs), obs), masks)
 
     def _logits(self, lstm_out: th.Tensor, obs: th.Tensor) -> th.Tensor:
         if self.obs_skip:
@@ -211,7 +200,7 @@ class SeqGAILPolicy(BasePolicy):
         if masks is None:
             masks = self.observation_masks(obs)
         out, state = self.core.step(obs, state)
-        return masked_logits(self._logits(out, obs), masks), state
+        return apply_mask(self._logits(out, obs), masks), state
 
     def forward(self, obs: th.Tensor, deterministic: bool = False) -> th.Tensor:
         """Actions for a batch of first observations (a zero LSTM state)."""

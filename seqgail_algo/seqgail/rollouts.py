@@ -28,6 +28,7 @@ import numpy as np
 import torch as th
 
 from crowdnav_env.config import CrowdNavConfig
+from crowdnav_env.detection import is_crowdnav
 from crowdnav_env.env import CrowdNavEnv
 from crowdnav_env.features import path_feature_counts_on_tape, segment_feature_counts_on_tape
 from crowdnav_env.sim.world import CrowdWorld
@@ -495,7 +496,7 @@ class CopyRollouts(RolloutEngine):
             raise ValueError(f"SeqGAIL needs a Discrete action space, got {env.action_space}")
         super().__init__(demos, reward, int(env.action_space.n))
         self.env = env
-        self.crowdnav = isinstance(env.unwrapped, CrowdNavEnv)
+        self.crowdnav = is_crowdnav(env)
         if not self.crowdnav and reward.lambda_ != 1.0:
             raise ValueError(
                 "the feature-count objective Q needs a CrowdNav env; on other envs use "

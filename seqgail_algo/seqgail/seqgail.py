@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import copy
-import dataclasses
 import math
 import os
 import time
@@ -25,12 +24,12 @@ from tqdm.auto import tqdm
 
 from crowdnav_env.config import CrowdNavConfig
 from crowdnav_env.datasets.datasets import load_demonstrations
-from crowdnav_env.env import CrowdNavEnv
+from crowdnav_env.detection import crowdnav_of
+from crowdnav_env.env import CrowdNavEnv, mask_slice_of
 from seqgail_algo.common.demonstrations import (
     Demonstration,
     SequenceBatch,
     check_spaces,
-    first_env,
     load_episodes,
     pad_episodes,
     split_episodes,
@@ -41,35 +40,11 @@ from seqgail_algo.seqgail.rollouts import CopyRollouts, GeneratedPaths, RolloutE
 
 SelfSeqGAIL = TypeVar("SelfSeqGAIL", bound="SeqGAIL")
 
-#: Env options that must agree between a CrowdNav dataset and the env SeqGAIL trains in
-#: (they define the scenarios, the crowd, the robot and the action lattice).
-WORLD_OPTIONS = (
-    "scenario",
-    "n_humans",
-    "scenario_options",
-    "human_radius",
-    "human_speed",
-    "randomize_attributes",
-    "on_goal",
-    "robot_visible",
-    "robot_radius",
-    "robot_speed",
-    "dt",
-    "n_headings",
-    "speed_fractions",
-    "sensor_range",
-    "k_nearest",
-    "n_rays",
-    "ray_range",
-)
-
 
 def _crowdnav_of(env: Any) -> tuple[CrowdNavConfig, int] | None:
     """(config, horizon) when ``env`` (a VecEnv) is CrowdNav, else None."""
-    base = first_env(env)
-    if base is None or not isinstance(base.unwrapped, CrowdNavEnv):
-        return None
-    return base.unwrapped.config, int(base.unwrapped.horizon)
+    base = crowdnav_of(env)
+    return None if base is None else (base.config, int(base.horizon))
 
 
 def _check_world(demonstrations: Any, config: CrowdNavConfig) -> None:
@@ -82,12 +57,7 @@ def _check_world(demonstrations: Any, config: CrowdNavConfig) -> None:
     theirs = dataset_info(demonstrations).get("env_config")
     if not theirs:
         return
-    ours = dataclasses.asdict(config)
-    diff = {
-        k: (theirs.get(k), ours.get(k))
-        for k in WORLD_OPTIONS
-        if k in theirs and _norm(theirs.get(k)) != _norm(ours.get(k))
-    }
+    diff = config.world_differences(theirs)
     if diff:
         lines = ", ".join(f"{k}: dataset {a!r} vs env {b!r}" for k, (a, b) in diff.items())
         raise ValueError(
@@ -96,14 +66,6 @@ def _check_world(demonstrations: Any, config: CrowdNavConfig) -> None:
             + "); SeqGAIL resets the env to each demonstration's scenario seed, so they must "
             "agree: make the env with the dataset's env_kwargs"
         )
-
-
-def _norm(v: Any) -> Any:
-    if isinstance(v, tuple | list):
-        return [_norm(x) for x in v]
-    if isinstance(v, float) and math.isinf(v):
-        return "inf"
-    return v
 
 
 class SeqGAIL(BaseAlgorithm):
@@ -365,7 +327,8 @@ class SeqGAIL(BaseAlgorithm):
         self.set_random_seed(self.seed)
         n = int(self.action_space.n)  # type: ignore[union-attr]
         dim = int(self.observation_space.shape[0])  # type: ignore[index]
-        obs_mask = (dim - n, dim) if self._crowdnav is not None else None
+        mask = mask_slice_of(self._crowdnav[0]) if self._crowdnav is not None else None
+        obs_mask = (mask.start, mask.stop) if mask is not None else None
         self.policy = self.policy_class(  # type: ignore[assignment]
             self.observation_space,
             self.action_space,
