@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import io
 import math
 import os
 import time
@@ -34,6 +35,7 @@ from seqgail_algo.common.demonstrations import (
     pad_episodes,
     split_episodes,
 )
+from seqgail_algo.common.legacy import moved_modules
 from seqgail_algo.seqgail.policies import SeqGAILMlpPolicy, SeqGAILPolicy, SequenceDiscriminator
 from seqgail_algo.seqgail.rewards import RewardConfig
 from seqgail_algo.seqgail.rollouts import CopyRollouts, GeneratedPaths, RolloutEngine, TapeRollouts
@@ -320,6 +322,23 @@ class SeqGAIL(BaseAlgorithm):
             max_turn=math.radians(self.max_turn_deg),
             goal_tolerance=float(self.goal_tolerance),
         )
+
+    @classmethod
+    def load(  # type: ignore[override]
+        cls: type[SelfSeqGAIL],
+        path: str | os.PathLike | io.BufferedIOBase,
+        env: GymEnv | None = None,
+        device: th.device | str = "auto",
+        custom_objects: dict[str, Any] | None = None,
+        print_system_info: bool = False,
+        force_reset: bool = True,
+        **kwargs: Any,
+    ) -> SelfSeqGAIL:
+        """SB3's ``load``; zips saved by earlier versions of this package load too."""
+        with moved_modules():
+            return super().load(
+                path, env, device, custom_objects, print_system_info, force_reset, **kwargs
+            )
 
     # -------------------------------------------------------------------------- setup
     def _setup_model(self) -> None:

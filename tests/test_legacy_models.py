@@ -1,0 +1,21 @@
+"""Model zips saved by earlier versions of the package still load and act the same."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from seqgail_algo import SeqGAIL
+
+DATA = Path(__file__).parent / "data"
+
+
+def test_seqgail_zip_from_the_flat_layout_loads_and_predicts_the_same():
+    """tests/data/seqgail_0.1.0.zip was saved by 0.1.0 (classes under seqgail_algo.networks)."""
+    expected = np.load(DATA / "seqgail_0.1.0_expected.npz")
+    model = SeqGAIL.load(DATA / "seqgail_0.1.0.zip")
+    actions, _ = model.predict(expected["obs"], deterministic=True)
+    np.testing.assert_array_equal(actions, expected["actions"])
+    assert "seqgail_algo.networks" not in sys.modules  # the alias lived only during the load
