@@ -41,11 +41,11 @@ def main() -> None:
             actions = rng.integers(0, env.action_space.n, size=batch)
             pairs = {
                 "observe": (
-                    partial(world._observe, pos, disp, steps),
+                    partial(world.observe, pos, disp, steps, validate=False),
                     partial(reference.observe, world, pos, disp, steps),
                 ),
                 "transition": (
-                    partial(world._transition, pos, actions, steps),
+                    partial(world.transition, pos, actions, steps, validate=False),
                     partial(reference.transition, world, pos, actions, steps),
                 ),
             }

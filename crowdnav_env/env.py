@@ -294,7 +294,7 @@ class CrowdNavEnv(gym.Env):
             )
         t = self._t
         world.tape.ensure(t + 1)
-        tr = world._transition(self._pos[None], np.array([a]), np.array([t]))
+        tr = world.transition(self._pos[None], np.array([a]), np.array([t]), validate=False)
         new_pos = tr.positions[0]
         self._disp = new_pos - self._pos
         self._pos = new_pos
@@ -342,7 +342,7 @@ class CrowdNavEnv(gym.Env):
         assert world is not None
         pos, steps = self._pos[None], np.array([self._t])
         world.tape.ensure(self._t)
-        vec, mask = world._observe(pos, self._disp[None], steps)
+        vec, mask = world.observe(pos, self._disp[None], steps, validate=False)
         self._mask = mask[0]
         if self.config.observation == "dict":
             return {"vector": vec[0], "costmap": world.costmap(pos, steps)[0]}

@@ -333,8 +333,8 @@ def path_feature_counts_on_tape(
     lo = np.floor(ff).astype(np.int64)
     hi = np.minimum(lo + 1, tape.length - 1)
     a = (ff - lo)[:, None, None]
-    hpos = np.ascontiguousarray((1 - a) * tape._pos[lo] + a * tape._pos[hi])
-    head = tape._head[lo]
+    hpos = np.ascontiguousarray((1 - a) * tape.positions[lo] + a * tape.positions[hi])
+    head = tape.headings[lo]
     smap = scenario.static_map
     feats = features_placed(
         pts,
@@ -421,8 +421,8 @@ def segment_feature_counts_on_tape(
         a,
         b,
         s,
-        tape._pos,
-        tape._head,
+        tape.positions,
+        tape.headings,
         tape.length - 1,
         np.asarray(scenario.robot_goal, dtype=np.float64),
         smap.seg_a,

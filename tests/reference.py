@@ -48,8 +48,8 @@ def observe(
     out[:, 2] = -disp[:, 0] * sin + disp[:, 1] * cos
     out[:, 3] = np.clip(1.0 - steps / world.horizon, 0.0, 1.0)
     if k and world.scenario.n_humans:
-        rel = world.tape._pos[steps] - positions[:, None, :]
-        vel = world.tape._vel[steps]
+        rel = world.tape.positions[steps] - positions[:, None, :]
+        vel = world.tape.velocities[steps]
         d = np.sqrt(rel[..., 0] ** 2 + rel[..., 1] ** 2)
         visible = d <= c.sensor_range
         order = np.argsort(np.where(visible, d, np.inf), axis=1, kind="stable")[:, :k]
@@ -89,7 +89,7 @@ def transition(
     code = np.zeros(len(positions), dtype=np.int8)
     gap = np.full(len(positions), np.inf)
     if world.scenario.n_humans:
-        h0, h1 = world.tape._pos[steps], world.tape._pos[steps + 1]
+        h0, h1 = world.tape.positions[steps], world.tape.positions[steps + 1]
         dmin, _ = geometry.moving_points_min_distance(
             h0 - positions[:, None, :], h1 - p1[:, None, :]
         )

@@ -119,7 +119,7 @@ def pedestrian_demonstrations(
         sc = make_scenario(family, int(seed), HumanParams(n_humans=n_humans))
         tape = CrowdTape(CrowdSimulator(sc, dt))
         tape.ensure(frames)
-        pos, vel, head = tape._pos, tape._vel, tape._head
+        pos, vel, head = tape.positions, tape.velocities, tape.headings
         smap = sc.static_map
         for h in range(sc.n_humans):
             path = pos[: frames + 1, h].copy()

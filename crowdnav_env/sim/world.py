@@ -126,14 +126,25 @@ class CrowdWorld:
 
     # ----------------------------------------------------------------------- transitions
     def transition(
-        self, positions: np.ndarray, actions: np.ndarray, steps: np.ndarray
+        self,
+        positions: np.ndarray,
+        actions: np.ndarray,
+        steps: np.ndarray,
+        *,
+        validate: bool = True,
     ) -> Transition:
         """Move each robot along its action from frame ``steps`` to ``steps + 1``.
 
         Collisions are continuous: the robot moves along its segment while every person
         moves linearly between their tape frames, and the closest approach is checked.
         A static collision (a masked action) takes precedence over a human one.
+
+        :param validate: check and convert the arrays and extend the tape (default). The env's
+            own step passes False with (B, 2) float64 positions, (B,) int64 actions and steps
+            whose next frame the tape already holds.
         """
+        if not validate:
+            return self._transition(positions, actions, steps)
         positions = _points(positions)
         steps = self._steps(steps, len(positions), ahead=1)
         actions = np.asarray(actions, dtype=np.int64)
@@ -157,7 +168,7 @@ class CrowdWorld:
                 steps,
                 self._goal,
                 self.lattice,
-                self.tape._pos,
+                self.tape.positions,
                 self._human_r,
                 self._robot_r,
                 self._seg_a,
@@ -194,12 +205,23 @@ class CrowdWorld:
 
     # ---------------------------------------------------------------------- observations
     def observe(
-        self, positions: np.ndarray, last_displacements: np.ndarray, steps: np.ndarray
+        self,
+        positions: np.ndarray,
+        last_displacements: np.ndarray,
+        steps: np.ndarray,
+        *,
+        validate: bool = True,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Flat observations (B, obs_dim) float32 and the action masks (B, n) bool.
 
         See :class:`crowdnav_env.env.CrowdNavEnv` for the slot table.
+
+        :param validate: check and convert the arrays and extend the tape (default). The env's
+            own step passes False with (B, 2) float64 arrays and (B,) int64 steps the tape
+            already holds.
         """
+        if not validate:
+            return self._observe(positions, last_displacements, steps)
         positions = _points(positions)
         disp = _points(last_displacements)
         if disp.shape != positions.shape:
@@ -218,8 +240,8 @@ class CrowdWorld:
             steps,
             float(self.horizon),
             self._goal,
-            self.tape._pos,
-            self.tape._vel,
+            self.tape.positions,
+            self.tape.velocities,
             self._human_r,
             self._robot_r,
             float(c.sensor_range),
@@ -263,7 +285,7 @@ class CrowdWorld:
         occ[inside] = grid[idx[..., 1][inside], idx[..., 0][inside]]
         out[:, 0] = occ
         if self.scenario.n_humans:
-            hp, hv = self.tape._pos[steps], self.tape._vel[steps]  # (B, H, 2)
+            hp, hv = self.tape.positions[steps], self.tape.velocities[steps]  # (B, H, 2)
             rel = world[:, :, :, None, :] - hp[:, None, None, :, :]
             on = np.sqrt((rel**2).sum(-1)) < self._human_r  # (B, S, S, H)
             visible = np.linalg.norm(hp - positions[:, None], axis=-1) <= c.sensor_range
