@@ -56,7 +56,7 @@ def goal_greedy(model: Any, obs: Any) -> int:
 def evaluate(dataset_id: str, episodes: int, epochs: int, save: str | None) -> None:
     """Train on ``dataset_id`` and print the table for its env on the first test seeds."""
     import crowdnav_env
-    from crowdnav_env.datasets.datasets import dataset_info, load_demonstrations
+    from crowdnav_env.datasets import dataset_info, load_demonstrations
     from crowdnav_env.metrics import distance_metric
     from crowdnav_env.planning import RRTStarExpert
     from seqgail_algo.fcn.fcn import FCN, FCNRRTStarExpert

@@ -8,7 +8,7 @@ from __future__ import annotations
 from gymnasium.envs.registration import WrapperSpec, register
 
 from crowdnav_env.config import CrowdNavConfig
-from crowdnav_env.datasets.datasets import generate_demonstrations, load_demonstrations
+from crowdnav_env.datasets import generate_demonstrations, load_demonstrations
 from crowdnav_env.env import CrowdNavEnv
 from crowdnav_env.scenarios import SCENARIOS, HumanParams, Scenario, make_scenario
 from crowdnav_env.sim.world import CrowdWorld, Transition

@@ -20,20 +20,20 @@ from crowdnav_env.agents.demonstrators import (
     make_demonstrator,
     register_demonstrator,
 )
-from crowdnav_env.datasets import datasets
-from crowdnav_env.datasets.datasets import (
+from crowdnav_env.datasets import (
     DatasetExistsError,
     GenerationInterrupted,
     dataset_info,
     episode_plans,
     episode_seed,
     generate_demonstrations,
+    layout,
     list_demonstrations,
     load_demonstrations,
 )
 from seqgail_algo.cli.main import main
 
-REPO_DEMOS = datasets.DEMOS_DIR  # before the autouse fixture points it elsewhere
+REPO_DEMOS = layout.DEMOS_DIR  # before the autouse fixture points it elsewhere
 CIRCLE = "CrowdNav-CircleCrossing-v0"
 REF_ID = "test/circle/goal-seeking-v0"
 GEN = {"scenario": "circle_crossing", "episodes": 6, "policy": "goal-seeking", "progress": False}
@@ -43,7 +43,7 @@ GEN = {"scenario": "circle_crossing", "episodes": 6, "policy": "goal-seeking", "
 def isolated_paths(tmp_path, monkeypatch):
     """Minari's path and the shipped demos/ folder both point into tmp_path."""
     monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "minari"))
-    monkeypatch.setattr(datasets, "DEMOS_DIR", tmp_path / "demos")
+    monkeypatch.setattr(layout, "DEMOS_DIR", tmp_path / "demos")
     return tmp_path
 
 
@@ -175,7 +175,7 @@ def test_interrupted_run_resumes_and_matches_uninterrupted(reference, isolated_p
     assert reused == [(0, 1)] and played == [(s, s + 1) for s in range(1, 6)]
     assert all(e["pid"] != os.getpid() for e in events if not e["reused"])  # in workers
     assert path == isolated_paths / "minari" / REF_ID
-    assert not (isolated_paths / "minari" / datasets.WORK_DIRNAME).exists()
+    assert not (isolated_paths / "minari" / layout.WORK_DIRNAME).exists()
     _assert_same(load_demonstrations(REF_ID), load_demonstrations(reference))
 
 
@@ -232,7 +232,7 @@ def test_existing_id_is_refused_unless_overwrite():
 def test_only_training_seeds(seed_start, episodes, isolated_paths):
     with pytest.raises(ValueError, match="training split"):
         generate_demonstrations(**{**GEN, "episodes": episodes}, seed_start=seed_start)
-    assert not (isolated_paths / "minari" / datasets.WORK_DIRNAME).exists()
+    assert not (isolated_paths / "minari" / layout.WORK_DIRNAME).exists()
 
 
 def test_bad_arguments():
@@ -341,7 +341,7 @@ def test_cli_generate_and_list(capsys, isolated_paths):
 
 def test_a_running_generation_locks_its_id(isolated_paths):
     gen = {**GEN, "episodes": 1, "dataset_id": "test/circle/locked-v0"}
-    work = isolated_paths / "minari" / datasets.WORK_DIRNAME
+    work = isolated_paths / "minari" / layout.WORK_DIRNAME
     work.mkdir(parents=True)
     lock = work / "test__circle__locked-v0.lock"
     lock.write_text(str(os.getpid()))  # a live process holds it

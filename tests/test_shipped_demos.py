@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import crowdnav_env
-from crowdnav_env.datasets.datasets import episode_seed
+from crowdnav_env.datasets import episode_seed
 
 SHIPPED = {
     "crowdnav/circle_crossing/rrtstar-v0": "CrowdNav-CircleCrossing-v0",

@@ -450,7 +450,7 @@ def training_world(demos: str | None, env_id: str | None) -> tuple[str, dict[str
     """The env id and options to train in: the dataset's when ``demos`` is given (checked
     against ``env_id`` if that is given too), else ``env_id``'s registered ones."""
     if demos is not None:
-        from crowdnav_env.datasets.datasets import dataset_info, load_demonstrations
+        from crowdnav_env.datasets import dataset_info, load_demonstrations
 
         info = dataset_info(load_demonstrations(demos, verify="none"))
         did, kwargs = info["env_id"], dict(info["env_kwargs"])

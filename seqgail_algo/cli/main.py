@@ -209,7 +209,7 @@ def _demos_generate(args: argparse.Namespace) -> None:
     """``crowdnav demos generate``: expert episodes on training seeds -> a Minari dataset."""
     import shlex
 
-    from crowdnav_env.datasets.datasets import generate_demonstrations, load_demonstrations
+    from crowdnav_env.datasets import generate_demonstrations, load_demonstrations
 
     policy_kwargs = json.loads(args.policy_kwargs) if args.policy_kwargs else {}
     env_options = json.loads(args.env_options) if args.env_options else {}
@@ -253,7 +253,7 @@ def _demos_generate(args: argparse.Namespace) -> None:
 
 def _demos_list(args: argparse.Namespace) -> None:
     """``crowdnav demos list``: datasets under demos/, Minari's path and --path folders."""
-    from crowdnav_env.datasets.datasets import list_demonstrations, search_roots
+    from crowdnav_env.datasets import list_demonstrations, search_roots
 
     roots = [*search_roots(), *args.path]
     found = list_demonstrations(args.path)

@@ -102,7 +102,7 @@ def load_episodes(
     :raises ValueError: malformed episodes or a mismatch with ``env``;
         ``FileNotFoundError`` for an unknown id.
     """
-    from crowdnav_env.datasets.datasets import load_demonstrations
+    from crowdnav_env.datasets import load_demonstrations
 
     if isinstance(demonstrations, str | os.PathLike):
         demonstrations = load_demonstrations(demonstrations)

@@ -1,0 +1,126 @@
+"""Generating a demonstration dataset: :func:`generate_demonstrations`, stage by stage.
+
+Validate the request, lock and prepare the work folder (resuming chunks of the same
+configuration), play the missing chunks, read them back, build and compress the Minari dataset
+in the work folder, verify it, and move it into place.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+from crowdnav_env.datasets.build import _build_dataset, _install, compress_hdf5
+from crowdnav_env.datasets.load import _open_dataset
+from crowdnav_env.datasets.recording import _play_chunks
+from crowdnav_env.datasets.request import _config, _destination, _make_env, _resolve_request
+from crowdnav_env.datasets.work import (
+    _chunks,
+    _plan_chunks,
+    _prepare_work,
+    _read_chunks,
+    _work_dir,
+    _work_lock,
+)
+
+
+def generate_demonstrations(
+    scenario: str = "room",
+    episodes: int = 100,
+    workers: int = 1,
+    out: str | os.PathLike | None = None,
+    dataset_id: str | None = None,
+    policy: str | None = None,
+    n_humans: int = 5,
+    env_options: Mapping[str, Any] | None = None,
+    seed_start: int = 0,
+    progress: bool = True,
+    *,
+    policy_kwargs: Mapping[str, Any] | None = None,
+    overwrite: bool = False,
+    chunk_size: int | None = None,
+    command: str | None = None,
+    on_chunk: Callable[[dict[str, Any]], None] | None = None,
+) -> Path:
+    """Play an expert over training seeds and write a Minari dataset; its folder.
+
+    Episode ``i`` plays scenario seed ``seed_start + i`` (all in ``SPLITS["train"]``, else
+    ``ValueError``), reset with ``env.reset(options={"scenario_seed": s})``. Seeds are cut
+    into chunks played by ``workers`` processes; finished chunks are kept under
+    ``<root>/.crowdnav-work/`` so that rerunning an interrupted generation resumes it. The
+    result does not depend on ``workers`` (except the measured ``planning_time``).
+
+    :param scenario: scenario family (``crowdnav_env.SCENARIOS``).
+    :param episodes: number of episodes (one per seed).
+    :param workers: processes (1: in this process).
+    :param out: datasets root folder (like ``MINARI_DATASETS_PATH``); the dataset goes to
+        ``<out>/<dataset_id>/``. Default: Minari's datasets path. Use ``demos`` to ship it.
+    :param dataset_id: Minari id ``namespace/name-vN``; default
+        ``crowdnav/<scenario>/<policy>-v0``.
+    :param policy: demonstrator name (``crowdnav_env.agents.demonstrators.DEMONSTRATORS``); default
+        ``"rrtstar"`` when registered, else required.
+    :param n_humans: people per scenario.
+    :param env_options: other ``gym.make`` options (``CrowdNavConfig`` fields).
+    :param seed_start: first scenario seed.
+    :param progress: show a tqdm progress bar over episodes.
+    :param policy_kwargs: keyword arguments of the demonstrator's factory.
+    :param overwrite: replace an existing dataset with this id, and discard unfinished work
+        of a different configuration (else both raise).
+    :param chunk_size: episodes per chunk (default: about 20 chunks, at most 25 episodes).
+    :param command: the command line to record in the metadata (the CLI passes it).
+    :param on_chunk: called in this process after each chunk (finished or reused) with
+        ``{"start", "stop", "episodes", "reused", ...}``; an exception raised by it stops the
+        generation, keeping the finished chunks.
+    :raises DatasetExistsError: the id exists and ``overwrite`` is False.
+    """
+    req = _resolve_request(
+        scenario,
+        episodes,
+        workers,
+        out,
+        dataset_id,
+        policy,
+        n_humans,
+        env_options,
+        seed_start,
+        policy_kwargs,
+        overwrite,
+        chunk_size,
+        command,
+    )
+    root = _destination(req.out, req.dataset_id, req.overwrite)
+    env_id, env_kwargs, env, demo = _make_env(req)
+    config, config_hash = _config(req, env_id, env_kwargs, demo)
+
+    work = _work_dir(root, req.dataset_id)
+    with _work_lock(work):
+        _prepare_work(work, req.dataset_id, config, config_hash, req.overwrite)
+        chunks = _chunks(req.seed_start, req.seed_start + req.episodes, req.chunk_size)
+        job = {
+            "env_id": env_id,
+            "env_kwargs": env_kwargs,
+            "factory": req.factory,
+            "policy_kwargs": req.policy_kwargs,
+            "config_hash": config_hash,
+        }
+        done, tasks = _plan_chunks(work, chunks, job)
+        play_seconds = _play_chunks(
+            tasks,
+            done,
+            req.episodes,
+            req.workers,
+            req.factory,
+            f"demos {req.dataset_id}",
+            progress,
+            on_chunk,
+        )
+        records = _read_chunks(work, chunks, config_hash)
+        built = _build_dataset(
+            work, req, env_id, env_kwargs, env, demo, records, config_hash, play_seconds
+        )
+        env.close()
+        compress_hdf5(built / "data" / "main_data.hdf5")
+        _open_dataset(built / "data", req.dataset_id)  # never move a bad dataset
+        return _install(built, root, req.dataset_id, work)

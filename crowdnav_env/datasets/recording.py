@@ -1,0 +1,235 @@
+"""Playing and recording episodes: one episode, a chunk of seeds, chunks in worker processes.
+
+A chunk of seeds is played by :func:`_run_chunk` (in this process or a worker of a process
+pool) and saved, atomically, as a pickle file; :func:`_play_chunks` runs the missing chunks of a
+generation with a progress bar.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import multiprocessing as mp
+import os
+import pickle
+import time
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from crowdnav_env.sim.world import COLLISION_NAMES
+
+#: ``infos/collision`` codes.
+COLLISION_CODES: dict[str | None, int] = {name: code for code, name in COLLISION_NAMES.items()}
+
+
+def _factory_name(factory: Any) -> str:
+    if isinstance(factory, str):
+        return factory
+    return f"{getattr(factory, '__module__', '?')}:{getattr(factory, '__qualname__', factory)}"
+
+
+# ------------------------------------------------------------------------ the worker
+_WORKER_CACHE: dict[str, tuple[gym.Env, Any]] = {}
+
+
+def _worker_setup(env_id: str, env_kwargs: dict, factory: Any, policy_kwargs: dict):
+    key = json.dumps([env_id, env_kwargs, _factory_name(factory), policy_kwargs], sort_keys=True)
+    if key not in _WORKER_CACHE:
+        import crowdnav_env  # noqa: F401  (registers the ids in a fresh process)
+        from crowdnav_env.agents.demonstrators import _import_factory
+
+        make = _import_factory(factory) if isinstance(factory, str) else factory
+        _WORKER_CACHE.clear()
+        _WORKER_CACHE[key] = (gym.make(env_id, **env_kwargs), make(**policy_kwargs))
+    return _WORKER_CACHE[key]
+
+
+def _stack(items: list) -> Any:
+    if isinstance(items[0], Mapping):
+        return {k: _stack([it[k] for it in items]) for k in items[0]}
+    return np.stack(items)
+
+
+def record_episode(env: gym.Env, demonstrator: Any, scenario_seed: int) -> dict[str, Any]:
+    """Play one episode of ``demonstrator`` on scenario ``scenario_seed``; the arrays of it.
+
+    The env is reset with ``env.reset(seed=s, options={"scenario_seed": s})``.
+    """
+    s = int(scenario_seed)
+    obs, _ = env.reset(seed=s, options={"scenario_seed": s})
+    demonstrator.reset(env)
+    u = env.unwrapped
+    observations, actions, rewards, terms, truncs = [obs], [], [], [], []
+    success, collision, gaps = [False], [0], [math.inf]
+    positions = [u.robot_position]
+    plans: list[np.ndarray] = []
+    planning: list[float] = []
+    while True:
+        a = int(demonstrator.act(env, obs))
+        path = np.asarray(demonstrator.last_path, dtype=np.float64).reshape(-1, 2)
+        plans.append(path)
+        planning.append(float(demonstrator.last_planning_time))
+        obs, reward, terminated, truncated, info = env.step(a)
+        observations.append(obs)
+        actions.append(a)
+        rewards.append(float(reward))
+        terms.append(bool(terminated))
+        truncs.append(bool(truncated))
+        success.append(bool(info["is_success"]))
+        collision.append(COLLISION_CODES[info["collision"]])
+        gaps.append(float(info["min_human_distance"]))
+        positions.append(u.robot_position)
+        if terminated or truncated:
+            break
+    n = len(actions) + 1
+    plans.append(np.zeros((0, 2)))
+    planning.append(0.0)
+    longest = max(1, max(len(p) for p in plans))
+    plan_path = np.full((n, longest, 2), np.nan)
+    for t, p in enumerate(plans):
+        plan_path[t, : len(p)] = p
+    return {
+        "seed": s,
+        "scenario": u.scenario.family,
+        "observations": _stack(observations),
+        "actions": np.asarray(actions, dtype=np.int64),
+        "rewards": np.asarray(rewards, dtype=np.float64),
+        "terminations": np.asarray(terms, dtype=bool),
+        "truncations": np.asarray(truncs, dtype=bool),
+        "infos": {
+            "scenario_seed": np.full(n, s, dtype=np.int64),
+            "robot_position": np.asarray(positions, dtype=np.float64),
+            "is_success": np.asarray(success, dtype=bool),
+            "collision": np.asarray(collision, dtype=np.int8),
+            "min_human_distance": np.asarray(gaps, dtype=np.float64),
+            "planning_time": np.asarray(planning, dtype=np.float64),
+            "plan_length": np.asarray([len(p) for p in plans], dtype=np.int32),
+            "plan_path": plan_path,
+        },
+        "metrics": info["episode_metrics"],
+    }
+
+
+def _run_chunk(task: dict[str, Any]) -> dict[str, Any]:
+    """Play the seeds ``[start, stop)`` and save them (atomically) to ``task["path"]``."""
+    env, demo = _worker_setup(
+        task["env_id"], task["env_kwargs"], task["factory"], task["policy_kwargs"]
+    )
+    started = time.perf_counter()
+    episodes = [record_episode(env, demo, s) for s in range(task["start"], task["stop"])]
+    path = Path(task["path"])
+    tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+    with open(tmp, "wb") as f:
+        pickle.dump(
+            {
+                "config_hash": task["config_hash"],
+                "start": task["start"],
+                "stop": task["stop"],
+                "episodes": episodes,
+            },
+            f,
+            protocol=pickle.HIGHEST_PROTOCOL,
+        )
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+    return {
+        "start": task["start"],
+        "stop": task["stop"],
+        "episodes": len(episodes),
+        "steps": sum(len(e["actions"]) for e in episodes),
+        "seconds": time.perf_counter() - started,
+        "pid": os.getpid(),
+        "reused": False,
+    }
+
+
+# --------------------------------------------------------------- running the chunks
+def _play_chunks(
+    tasks: list[dict],
+    done: list[tuple[int, int]],
+    total: int,
+    workers: int,
+    factory: Any,
+    desc: str,
+    progress: bool,
+    on_chunk: Callable | None,
+) -> float:
+    """Report the ``done`` chunks, play the ``tasks`` in up to ``workers`` processes, with a
+    progress bar over the ``total`` episodes; the seconds it took."""
+    import tqdm
+
+    started = time.perf_counter()
+    bar = tqdm.tqdm(
+        total=total,
+        initial=sum(b - a for a, b in done),
+        desc=desc,
+        unit="ep",
+        disable=not progress,
+        dynamic_ncols=True,
+    )
+    try:
+        for start, stop in done:
+            if on_chunk is not None:
+                on_chunk({"start": start, "stop": stop, "episodes": stop - start, "reused": True})
+        n_proc = min(workers, len(tasks))
+        if n_proc > 1:
+            try:
+                pickle.dumps(factory)
+            except Exception as e:
+                raise ValueError(
+                    f"demonstrator factory {factory!r} cannot be sent to worker processes "
+                    f"({e}): register a module-level class or function, or use workers=1"
+                ) from e
+        if n_proc <= 1:
+            for r in map(_run_chunk, tasks):
+                bar.update(r["episodes"])
+                if on_chunk is not None:
+                    on_chunk(r)
+        else:
+            _run_parallel(tasks, n_proc, bar, on_chunk)
+    finally:
+        bar.close()
+    return time.perf_counter() - started
+
+
+def _run_parallel(tasks: list[dict], n_proc: int, bar: Any, on_chunk: Callable | None) -> None:
+    """Run the chunk tasks in ``n_proc`` processes; on any error (or Ctrl-C) stop them all.
+
+    A ``ProcessPoolExecutor``: a worker that dies raises ``BrokenProcessPool`` here instead
+    of hanging. Finished chunks are on disk already (each worker writes its own).
+    """
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    executor = ProcessPoolExecutor(n_proc, mp_context=_mp_context())
+    try:
+        pending = {executor.submit(_run_chunk, t) for t in tasks}
+        while pending:
+            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for future in finished:
+                r = future.result()
+                bar.update(r["episodes"])
+                if on_chunk is not None:
+                    on_chunk(r)
+    except BaseException:
+        processes = list((getattr(executor, "_processes", None) or {}).values())
+        executor.shutdown(wait=False, cancel_futures=True)
+        for p in processes:  # the workers of this executor only
+            p.terminate()
+        for p in processes:
+            p.join(timeout=5)
+        raise
+    executor.shutdown(wait=True)
+
+
+def _mp_context() -> mp.context.BaseContext:
+    if "forkserver" in mp.get_all_start_methods():
+        ctx = mp.get_context("forkserver")
+        # Workers fork from a server that has the env (and numba's cache) imported once.
+        ctx.set_forkserver_preload(["crowdnav_env.datasets.recording"])
+        return ctx
+    return mp.get_context("spawn")
