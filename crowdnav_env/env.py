@@ -13,7 +13,6 @@ from crowdnav_env import metrics
 from crowdnav_env.config import CrowdNavConfig
 from crowdnav_env.scenarios import Scenario, make_scenario
 from crowdnav_env.sim.crowd import CrowdSimulator
-from crowdnav_env.sim.kernels import OBS_MAX_DISTANCE, OBS_MAX_SPEED
 from crowdnav_env.sim.tape import CrowdTape
 from crowdnav_env.sim.world import (
     COLLISION_NAMES,
@@ -22,6 +21,7 @@ from crowdnav_env.sim.world import (
     REWARD_TERMS,
     CrowdWorld,
 )
+from crowdnav_env.sim.world_kernels import OBS_MAX_DISTANCE, OBS_MAX_SPEED
 from crowdnav_env.splits import SPLITS
 
 RESET_OPTIONS = ("scenario_seed",)

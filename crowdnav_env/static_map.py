@@ -6,8 +6,7 @@ from functools import cached_property
 
 import numpy as np
 
-from crowdnav_env import geometry
-from crowdnav_env.sim import kernels
+from crowdnav_env import geometry, geometry_kernels
 
 
 class StaticMap:
@@ -34,14 +33,16 @@ class StaticMap:
         """Whether points (..., 2) lie inside an obstacle or outside the box."""
         pts = np.asarray(points, dtype=np.float64)
         flat = np.ascontiguousarray(pts.reshape(-1, 2))
-        out = kernels.points_blocked(flat, self.bounds, self.edge_a, self.edge_b, self._poly_start)
+        out = geometry_kernels.points_blocked(
+            flat, self.bounds, self.edge_a, self.edge_b, self._poly_start
+        )
         return out.reshape(pts.shape[:-1])
 
     def clearance(self, points: np.ndarray) -> np.ndarray:
         """Distance from points (..., 2) to the nearest static segment; 0 where blocked."""
         pts = np.asarray(points, dtype=np.float64)
         flat = np.ascontiguousarray(pts.reshape(-1, 2))
-        d = kernels.point_clearance(flat, self.seg_a, self.seg_b).reshape(pts.shape[:-1])
+        d = geometry_kernels.point_clearance(flat, self.seg_a, self.seg_b).reshape(pts.shape[:-1])
         return np.where(self.blocked(pts), 0.0, d)
 
     def segment_clearance(self, p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
@@ -50,7 +51,7 @@ class StaticMap:
             np.asarray(p0, dtype=np.float64), np.asarray(p1, dtype=np.float64)
         )
         shape = q0.shape[:-1]
-        d = kernels.segment_clearance(
+        d = geometry_kernels.segment_clearance(
             np.ascontiguousarray(q0.reshape(-1, 2)),
             np.ascontiguousarray(q1.reshape(-1, 2)),
             self.seg_a,

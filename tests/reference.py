@@ -1,4 +1,4 @@
-"""Pure-numpy reference versions of the compiled kernels (:mod:`crowdnav_env.sim.kernels`).
+"""Pure-numpy reference versions of the compiled kernels (:mod:`crowdnav_env.sim.world_kernels`).
 
 Written with the array functions of :mod:`crowdnav_env.geometry` and no loops, they are
 what the tests check the kernels against and what ``benchmarks/kernels_vs_numpy.py`` times
@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from crowdnav_env import geometry
-from crowdnav_env.sim import kernels
+from crowdnav_env.sim import world_kernels
 from crowdnav_env.sim.world import PERSON_FEATURES, CrowdWorld, Transition
 
 
@@ -43,7 +43,7 @@ def observe(
     b, k = len(positions), c.k_nearest
     cos, sin, dist = goal_frame(world, positions)
     out = np.zeros((b, world.obs_dim), dtype=np.float32)
-    out[:, 0] = np.minimum(dist, kernels.OBS_MAX_DISTANCE)
+    out[:, 0] = np.minimum(dist, world_kernels.OBS_MAX_DISTANCE)
     out[:, 1] = disp[:, 0] * cos + disp[:, 1] * sin
     out[:, 2] = -disp[:, 0] * sin + disp[:, 1] * cos
     out[:, 3] = np.clip(1.0 - steps / world.horizon, 0.0, 1.0)
@@ -58,7 +58,7 @@ def observe(
         rx, ry = rel[rows, order, 0], rel[rows, order, 1]
         vx, vy = vel[rows, order, 0], vel[rows, order, 1]
         cs, sn = cos[:, None], sin[:, None]
-        lim_d, lim_v = kernels.OBS_MAX_DISTANCE, kernels.OBS_MAX_SPEED
+        lim_d, lim_v = world_kernels.OBS_MAX_DISTANCE, world_kernels.OBS_MAX_SPEED
         slots = np.zeros((b, k, PERSON_FEATURES))
         slots[:, :m, 0] = np.clip(rx * cs + ry * sn, -lim_d, lim_d)
         slots[:, :m, 1] = np.clip(-rx * sn + ry * cs, -lim_d, lim_d)

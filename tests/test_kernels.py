@@ -1,4 +1,4 @@
-"""The compiled kernels agree with the pure-numpy reference (crowdnav_env.reference)."""
+"""The compiled kernels agree with the pure-numpy reference (tests/reference.py)."""
 
 from __future__ import annotations
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from crowdnav_env import geometry_kernels
 from crowdnav_env.features import CrowdSnapshot
 from crowdnav_env.planning import RRTStarConfig, RRTStarExpert, plan, point_along
-from crowdnav_env.sim import kernels
 
 
 def _snap(make_env, env_id="CrowdNav-v0", seed=0, **kw):
@@ -33,7 +33,9 @@ def test_plan_reaches_the_goal_with_statically_clear_edges(make_env, scenario_se
     assert p.reached_goal
     np.testing.assert_allclose(p.path[0], env.unwrapped.robot_position)
     assert np.linalg.norm(p.path[-1] - snap.goal) <= RRTStarConfig().goal_tolerance
-    clear = kernels.segment_clearance(p.path[:-1].copy(), p.path[1:].copy(), snap.seg_a, snap.seg_b)
+    clear = geometry_kernels.segment_clearance(
+        p.path[:-1].copy(), p.path[1:].copy(), snap.seg_a, snap.seg_b
+    )
     assert np.all(clear >= snap.robot_radius)
     # Arrival times are path length / speed.
     arc = np.concatenate([[0], np.cumsum(np.linalg.norm(np.diff(p.path, axis=0), axis=1))])

@@ -35,7 +35,7 @@ from crowdnav_env.features import (
     check_weights,
     path_feature_counts,
 )
-from crowdnav_env.sim.kernels import _swept_clear, point_clearance
+from crowdnav_env.geometry_kernels import point_clearance, swept_clear
 
 _jit = numba.njit(cache=True, nogil=True)
 #: Resolution of the clearance grid the obstacle cost f3 is interpolated from inside the
@@ -132,7 +132,7 @@ def _edge(ax, ay, ta, bx, by, world, check):
     length = math.hypot(bx - ax, by - ay)
     tb = ta + length / speed
     if check:
-        if not _swept_clear(ax, ay, bx, by, seg_a, seg_b, robot_r):
+        if not swept_clear(ax, ay, bx, by, seg_a, seg_b, robot_r):
             return False, 0.0, tb
         if ta < horizon:
             for h in range(snap_pos.shape[0]):

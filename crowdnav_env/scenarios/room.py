@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from crowdnav_env.geometry import box_polygon
+from crowdnav_env.scenarios import kernels
 from crowdnav_env.scenarios.base import HumanParams, Scenario, register_scenario
 from crowdnav_env.scenarios.sampling import (
     MAX_TRIES,
@@ -14,7 +15,6 @@ from crowdnav_env.scenarios.sampling import (
     human_attributes,
     place_people,
 )
-from crowdnav_env.sim import kernels
 from crowdnav_env.static_map import StaticMap
 
 WALL_THICKNESS = 0.2

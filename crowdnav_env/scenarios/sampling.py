@@ -7,8 +7,8 @@ from collections.abc import Callable
 import numpy as np
 from scipy import ndimage
 
+from crowdnav_env.scenarios import kernels
 from crowdnav_env.scenarios.base import HumanParams
-from crowdnav_env.sim import kernels
 
 #: Extra gap kept between spawned discs (CrowdNav's discomfort distance), m.
 SPAWN_GAP = 0.2

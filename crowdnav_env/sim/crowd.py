@@ -17,7 +17,7 @@ import pymunk
 import pymunk.batch
 
 from crowdnav_env.scenarios.base import Scenario
-from crowdnav_env.sim import kernels
+from crowdnav_env.sim import crowd_kernels
 
 
 @dataclass(frozen=True)
@@ -141,7 +141,7 @@ class CrowdSimulator:
         prm = self.params
         has_robot = robot_position is not None
         robot = np.asarray(robot_position if has_robot else (0.0, 0.0), dtype=np.float64)
-        return kernels.social_force_velocity(
+        return crowd_kernels.social_force_velocity(
             self.position,
             self.velocity,
             self.waypoints,
@@ -182,7 +182,7 @@ class CrowdSimulator:
         self._get_buffer.clear()
         pymunk.batch.get_space_bodies(self._space, _FIELDS, self._get_buffer)
         out = np.frombuffer(self._get_buffer.float_buf(), dtype=np.float64).reshape(-1, 4)
-        kernels.crowd_update(
+        crowd_kernels.crowd_update(
             out,
             self._rows,
             self.position,

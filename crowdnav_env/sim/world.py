@@ -19,7 +19,7 @@ import numpy as np
 from crowdnav_env import geometry
 from crowdnav_env.config import CrowdNavConfig
 from crowdnav_env.scenarios import Scenario
-from crowdnav_env.sim import kernels
+from crowdnav_env.sim import world_kernels
 from crowdnav_env.sim.tape import CrowdTape
 
 #: Collision codes of :attr:`Transition.collision`.
@@ -106,15 +106,15 @@ class CrowdWorld:
 
         At the goal itself (distance below 1e-9 m) the direction is +x of the world.
         """
-        return kernels.goal_frames(_points(positions), self._goal)
+        return world_kernels.goal_frames(_points(positions), self._goal)
 
     def candidate_points(self, positions: np.ndarray) -> np.ndarray:
         """World coordinates (B, n, 2) of every lattice action from ``positions``."""
-        return kernels.candidate_points(_points(positions), self._goal, self.lattice)
+        return world_kernels.candidate_points(_points(positions), self._goal, self.lattice)
 
     def action_masks(self, positions: np.ndarray) -> np.ndarray:
         """(B, n) bool: False where the swept robot disc would touch an obstacle or leave."""
-        return kernels.action_masks(
+        return world_kernels.action_masks(
             _points(positions),
             self._goal,
             self.lattice,
@@ -162,7 +162,7 @@ class CrowdWorld:
     ) -> Transition:
         """:meth:`transition` on validated arrays (tape already extended)."""
         return Transition(
-            *kernels.transition(
+            *world_kernels.transition(
                 positions,
                 actions,
                 steps,
@@ -193,7 +193,7 @@ class CrowdWorld:
         """CrowdNav's reward plus progress shaping from ``prev_goal_distance`` (B,) to the end
         of ``tr``: (total (B,), named terms). :meth:`transition` already returns both for
         progress measured from its start positions (``tr.reward``, ``tr.reward_terms``)."""
-        total, terms = kernels.rewards(
+        total, terms = world_kernels.rewards(
             np.asarray(prev_goal_distance, dtype=np.float64),
             tr.goal_distance,
             tr.collision,
@@ -234,7 +234,7 @@ class CrowdWorld:
     ) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`observe` on validated arrays (tape already extended)."""
         c = self.config
-        return kernels.observe(
+        return world_kernels.observe(
             positions,
             disp,
             steps,
@@ -293,7 +293,7 @@ class CrowdWorld:
             out[:, 1] = on.any(-1)
             vx = hv[..., 0] * cos[:, None] + hv[..., 1] * sin[:, None]
             vy = -hv[..., 0] * sin[:, None] + hv[..., 1] * cos[:, None]
-            lim = kernels.OBS_MAX_SPEED
+            lim = world_kernels.OBS_MAX_SPEED
             out[:, 2] = np.clip(np.einsum("bijh,bh->bij", on, vx), -lim, lim)
             out[:, 3] = np.clip(np.einsum("bijh,bh->bij", on, vy), -lim, lim)
         out[:, 4] = np.linalg.norm(world - self._goal, axis=-1) < self._robot_r

@@ -1,0 +1,155 @@
+"""Compiled (numba) segment geometry: the scalar primitives every kernel shares (point and
+segment distances, intersections, swept clearance, the goal-aligned frame) and the static
+map's batch queries.
+
+Each kernel loops over a batch in machine code, so one call serves a batch of one (a
+``step()``) as cheaply as numpy cannot (numpy costs about a microsecond per array
+operation, and an observation needs hundreds), and a batch of thousands (Monte-Carlo
+rollouts) without building (batch x segments x rays) temporaries. The numpy functions of
+:mod:`crowdnav_env.geometry` (and ``tests/reference.py``) are the reference the tests check
+these kernels against. Compiled code is cached on disk (``cache=True``): the first import on
+a machine compiles for a few seconds, later ones load in milliseconds.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+EPS = 1e-12
+#: The decorators of every kernel: compiled, cached on disk, releasing the GIL; ``inline``
+#: for scalar helpers that are inlined into their callers.
+jit = numba.njit(cache=True, nogil=True)
+inline = numba.njit(cache=True, nogil=True, inline="always")
+
+
+# ------------------------------------------------------------------------ scalar geometry
+@inline
+def point_segment_distance(px, py, ax, ay, bx, by):
+    abx, aby = bx - ax, by - ay
+    apx, apy = px - ax, py - ay
+    den = abx * abx + aby * aby
+    t = (apx * abx + apy * aby) / den if den > EPS else 0.0
+    t = min(max(t, 0.0), 1.0)
+    dx, dy = apx - t * abx, apy - t * aby
+    return math.sqrt(dx * dx + dy * dy)
+
+
+@inline
+def segments_intersect(p0x, p0y, p1x, p1y, ax, ay, bx, by):
+    rx, ry = p1x - p0x, p1y - p0y
+    sx, sy = bx - ax, by - ay
+    qx, qy = ax - p0x, ay - p0y
+    den = rx * sy - ry * sx
+    if abs(den) <= EPS:
+        return False
+    t = (qx * sy - qy * sx) / den
+    u = (qx * ry - qy * rx) / den
+    return 0.0 <= t <= 1.0 and 0.0 <= u <= 1.0
+
+
+@inline
+def segment_segment_distance(p0x, p0y, p1x, p1y, ax, ay, bx, by):
+    if segments_intersect(p0x, p0y, p1x, p1y, ax, ay, bx, by):
+        return 0.0
+    d = point_segment_distance(p0x, p0y, ax, ay, bx, by)
+    d = min(d, point_segment_distance(p1x, p1y, ax, ay, bx, by))
+    d = min(d, point_segment_distance(ax, ay, p0x, p0y, p1x, p1y))
+    return min(d, point_segment_distance(bx, by, p0x, p0y, p1x, p1y))
+
+
+@inline
+def swept_clear(p0x, p0y, p1x, p1y, seg_a, seg_b, radius):
+    for s in range(seg_a.shape[0]):
+        d = segment_segment_distance(
+            p0x, p0y, p1x, p1y, seg_a[s, 0], seg_a[s, 1], seg_b[s, 0], seg_b[s, 1]
+        )
+        if d < radius:
+            return False
+    return True
+
+
+@inline
+def min_point_distance(px, py, seg_a, seg_b):
+    best = np.inf
+    for s in range(seg_a.shape[0]):
+        best = min(
+            best,
+            point_segment_distance(px, py, seg_a[s, 0], seg_a[s, 1], seg_b[s, 0], seg_b[s, 1]),
+        )
+    return best
+
+
+@inline
+def clip_abs(x, limit):
+    return min(max(x, -limit), limit)
+
+
+@inline
+def goal_frame(px, py, gx, gy):
+    dx, dy = gx - px, gy - py
+    dist = math.sqrt(dx * dx + dy * dy)
+    if dist > 1e-9:
+        return dx / dist, dy / dist, dist
+    return 1.0, 0.0, dist
+
+
+# ------------------------------------------------------------------------- batch kernels
+@jit
+def point_clearance(points, seg_a, seg_b):
+    """(P,) distance from points (P, 2) to the nearest segment."""
+    out = np.empty(points.shape[0])
+    for i in range(points.shape[0]):
+        out[i] = min_point_distance(points[i, 0], points[i, 1], seg_a, seg_b)
+    return out
+
+
+@jit
+def points_blocked(points, bounds, edge_a, edge_b, poly_start):
+    """(P,) bool: outside the box ``bounds`` or inside a polygon (even-odd rule).
+
+    Polygon ``k`` owns edges ``poly_start[k]:poly_start[k + 1]``.
+    """
+    out = np.empty(points.shape[0], dtype=np.bool_)
+    for i in range(points.shape[0]):
+        x, y = points[i, 0], points[i, 1]
+        blocked = x < bounds[0] or x > bounds[2] or y < bounds[1] or y > bounds[3]
+        k = 0
+        while not blocked and k < poly_start.shape[0] - 1:
+            inside = False
+            for e in range(poly_start[k], poly_start[k + 1]):
+                ay, by = edge_a[e, 1], edge_b[e, 1]
+                if (ay > y) != (by > y):
+                    xc = edge_a[e, 0] + (y - ay) * (edge_b[e, 0] - edge_a[e, 0]) / (by - ay)
+                    if x < xc:
+                        inside = not inside
+            blocked = inside
+            k += 1
+        out[i] = blocked
+    return out
+
+
+@jit
+def segment_clearance(p0, p1, seg_a, seg_b):
+    """(P,) distance from segments p0-p1 (P, 2) to the nearest static segment."""
+    out = np.empty(p0.shape[0])
+    for i in range(p0.shape[0]):
+        best = np.inf
+        for s in range(seg_a.shape[0]):
+            best = min(
+                best,
+                segment_segment_distance(
+                    p0[i, 0],
+                    p0[i, 1],
+                    p1[i, 0],
+                    p1[i, 1],
+                    seg_a[s, 0],
+                    seg_a[s, 1],
+                    seg_b[s, 0],
+                    seg_b[s, 1],
+                ),
+            )
+        out[i] = best
+    return out

@@ -1,0 +1,72 @@
+"""Compiled (numba) kernels of scenario sampling: clear start/goal pairs, walkers'
+waypoint chains."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from crowdnav_env.geometry_kernels import jit, swept_clear
+
+
+@jit
+def first_clear_pair(
+    starts,
+    goals,
+    placed_starts,
+    placed_goals,
+    need,
+    robot_start,
+    robot_goal,
+    robot_gap,
+    occupied,
+    occupied_need,
+    separate_goals,
+):
+    """Index of the first proposed (start, goal) pair keeping every required gap, or -1.
+
+    A start keeps ``robot_gap`` from the robot's start, ``need[j]`` from ``placed_starts[j]``
+    and ``occupied_need[j]`` from ``occupied[j]``; a goal keeps ``robot_gap`` from the
+    robot's goal and (if ``separate_goals``) ``need[j]`` from ``placed_goals[j]``.
+    """
+    for k in range(starts.shape[0]):
+        sx, sy, gx, gy = starts[k, 0], starts[k, 1], goals[k, 0], goals[k, 1]
+        ok = math.hypot(sx - robot_start[0], sy - robot_start[1]) >= robot_gap
+        ok = ok and math.hypot(gx - robot_goal[0], gy - robot_goal[1]) >= robot_gap
+        j = 0
+        while ok and j < occupied.shape[0]:
+            ok = math.hypot(sx - occupied[j, 0], sy - occupied[j, 1]) >= occupied_need[j]
+            j += 1
+        j = 0
+        while ok and j < placed_starts.shape[0]:
+            ok = math.hypot(sx - placed_starts[j, 0], sy - placed_starts[j, 1]) >= need[j]
+            if ok and separate_goals:
+                ok = math.hypot(gx - placed_goals[j, 0], gy - placed_goals[j, 1]) >= need[j]
+            j += 1
+        if ok:
+            return k
+    return -1
+
+
+@jit
+def waypoint_chain(candidates, usable, start, n_legs, min_leg, clearance, seg_a, seg_b):
+    """(n_legs, 2) waypoints: each the first unused usable candidate at least ``min_leg`` from
+    the previous point whose straight leg keeps ``clearance`` from every segment (a point
+    with no such candidate repeats the previous one: the person stands)."""
+    out = np.empty((n_legs, 2))
+    used = ~usable.copy()
+    px, py = start[0], start[1]
+    for leg in range(n_legs):
+        for k in range(candidates.shape[0]):
+            if used[k]:
+                continue
+            qx, qy = candidates[k, 0], candidates[k, 1]
+            if math.hypot(qx - px, qy - py) < min_leg:
+                continue
+            if swept_clear(px, py, qx, qy, seg_a, seg_b, clearance):
+                used[k] = True
+                px, py = qx, qy
+                break
+        out[leg, 0], out[leg, 1] = px, py
+    return out

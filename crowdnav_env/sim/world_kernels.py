@@ -1,0 +1,255 @@
+"""Compiled (numba) kernels of the batched world: candidate points, action masks,
+observations, transitions with continuous collision checks, rewards (see
+:mod:`crowdnav_env.geometry_kernels` for the shared primitives)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from crowdnav_env.geometry_kernels import (
+    EPS,
+    clip_abs,
+    goal_frame,
+    inline,
+    jit,
+    min_point_distance,
+    swept_clear,
+)
+
+#: Observation clipping (loose physical bounds that make the Box finite): metres, m/s.
+OBS_MAX_DISTANCE = 100.0
+OBS_MAX_SPEED = 10.0
+
+
+@jit
+def goal_frames(positions, goal):
+    """cos, sin of the robot-to-goal direction and the goal distance, each (B,)."""
+    b = positions.shape[0]
+    cos, sin, dist = np.empty(b), np.empty(b), np.empty(b)
+    for i in range(b):
+        cos[i], sin[i], dist[i] = goal_frame(positions[i, 0], positions[i, 1], goal[0], goal[1])
+    return cos, sin, dist
+
+
+@jit
+def candidate_points(positions, goal, lattice):
+    """(B, n, 2) world end points of every lattice action (lattice in the goal frame)."""
+    b, n = positions.shape[0], lattice.shape[0]
+    out = np.empty((b, n, 2))
+    for i in range(b):
+        c, s, _ = goal_frame(positions[i, 0], positions[i, 1], goal[0], goal[1])
+        for m in range(n):
+            out[i, m, 0] = positions[i, 0] + lattice[m, 0] * c - lattice[m, 1] * s
+            out[i, m, 1] = positions[i, 1] + lattice[m, 0] * s + lattice[m, 1] * c
+    return out
+
+
+@inline
+def _masks_row(px, py, c, s, lattice, seg_a, seg_b, radius, reach, out_row):
+    # Broad phase: far from every static segment, every candidate is clear.
+    if min_point_distance(px, py, seg_a, seg_b) > reach + radius:
+        for m in range(lattice.shape[0]):
+            out_row[m] = True
+        return
+    for m in range(lattice.shape[0]):
+        qx = px + lattice[m, 0] * c - lattice[m, 1] * s
+        qy = py + lattice[m, 0] * s + lattice[m, 1] * c
+        out_row[m] = swept_clear(px, py, qx, qy, seg_a, seg_b, radius)
+
+
+@jit
+def action_masks(positions, goal, lattice, seg_a, seg_b, radius, reach):
+    """(B, n) bool: the robot disc swept to each candidate stays clear of every segment."""
+    out = np.empty((positions.shape[0], lattice.shape[0]), dtype=np.bool_)
+    for i in range(positions.shape[0]):
+        c, s, _ = goal_frame(positions[i, 0], positions[i, 1], goal[0], goal[1])
+        _masks_row(
+            positions[i, 0], positions[i, 1], c, s, lattice, seg_a, seg_b, radius, reach, out[i]
+        )
+    return out
+
+
+@jit
+def observe(
+    positions,
+    displacements,
+    steps,
+    horizon,
+    goal,
+    tape_pos,
+    tape_vel,
+    human_r,
+    robot_r,
+    sensor_range,
+    k_nearest,
+    ray_local,
+    ray_range,
+    seg_a,
+    seg_b,
+    lattice,
+    reach,
+):
+    """Flat observations (B, D) float32 and action masks (B, n); layout in env.py."""
+    b, n_h = positions.shape[0], human_r.shape[0]
+    n_rays, n_act = ray_local.shape[0], lattice.shape[0]
+    dim = 4 + 6 * k_nearest + n_rays + n_act
+    out = np.zeros((b, dim), dtype=np.float32)
+    masks = np.empty((b, n_act), dtype=np.bool_)
+    best_d = np.empty(max(k_nearest, 1))
+    best_i = np.empty(max(k_nearest, 1), dtype=np.int64)
+    for i in range(b):
+        px, py = positions[i, 0], positions[i, 1]
+        c, s, dist = goal_frame(px, py, goal[0], goal[1])
+        dx, dy = displacements[i, 0], displacements[i, 1]
+        out[i, 0] = min(dist, OBS_MAX_DISTANCE)
+        out[i, 1] = dx * c + dy * s
+        out[i, 2] = -dx * s + dy * c
+        out[i, 3] = min(max(1.0 - steps[i] / horizon, 0.0), 1.0)
+        # K nearest visible people, nearest first (ties: lower index first).
+        found = 0
+        if k_nearest > 0 and n_h > 0:
+            t = steps[i]
+            for h in range(n_h):
+                rx, ry = tape_pos[t, h, 0] - px, tape_pos[t, h, 1] - py
+                d = math.sqrt(rx * rx + ry * ry)
+                if d > sensor_range:
+                    continue
+                j = found if found < k_nearest else k_nearest
+                if j == k_nearest and d >= best_d[k_nearest - 1]:
+                    continue
+                if j == k_nearest:
+                    j = k_nearest - 1
+                else:
+                    found += 1
+                while j > 0 and best_d[j - 1] > d:
+                    best_d[j], best_i[j] = best_d[j - 1], best_i[j - 1]
+                    j -= 1
+                best_d[j], best_i[j] = d, h
+            for slot in range(found):
+                h = best_i[slot]
+                rx, ry = tape_pos[t, h, 0] - px, tape_pos[t, h, 1] - py
+                vx, vy = tape_vel[t, h, 0], tape_vel[t, h, 1]
+                col = 4 + 6 * slot
+                out[i, col] = clip_abs(rx * c + ry * s, OBS_MAX_DISTANCE)
+                out[i, col + 1] = clip_abs(-rx * s + ry * c, OBS_MAX_DISTANCE)
+                out[i, col + 2] = clip_abs(vx * c + vy * s, OBS_MAX_SPEED)
+                out[i, col + 3] = clip_abs(-vx * s + vy * c, OBS_MAX_SPEED)
+                out[i, col + 4] = clip_abs(best_d[slot] - human_r[h] - robot_r, OBS_MAX_DISTANCE)
+                out[i, col + 5] = 1.0
+        col = 4 + 6 * k_nearest
+        for r in range(n_rays):
+            ux = ray_local[r, 0] * c - ray_local[r, 1] * s
+            uy = ray_local[r, 0] * s + ray_local[r, 1] * c
+            best = ray_range
+            for g in range(seg_a.shape[0]):
+                sx, sy = seg_b[g, 0] - seg_a[g, 0], seg_b[g, 1] - seg_a[g, 1]
+                den = ux * sy - uy * sx
+                if abs(den) <= EPS:
+                    continue
+                qx, qy = seg_a[g, 0] - px, seg_a[g, 1] - py
+                tt = (qx * sy - qy * sx) / den
+                uu = (qx * uy - qy * ux) / den
+                if tt >= 0.0 and 0.0 <= uu <= 1.0 and tt < best:
+                    best = tt
+            out[i, col + r] = best
+        _masks_row(px, py, c, s, lattice, seg_a, seg_b, robot_r, reach, masks[i])
+        col += n_rays
+        for m in range(n_act):
+            out[i, col + m] = 1.0 if masks[i, m] else 0.0
+    return out, masks
+
+
+@inline
+def _reward_row(prev_dist, dist, code, success, gap, reward_params, terms_row):
+    # CrowdNav's exclusive terms (collision, else success, else discomfort) plus progress.
+    success_reward, collision_penalty, discomfort_dist, discomfort_scale, progress_coef = (
+        reward_params[0],
+        reward_params[1],
+        reward_params[2],
+        reward_params[3],
+        reward_params[4],
+    )
+    if code != 0:
+        terms_row[1] = collision_penalty
+    elif success:
+        terms_row[0] = success_reward
+    elif gap < discomfort_dist:
+        terms_row[2] = (gap - discomfort_dist) * discomfort_scale
+    terms_row[3] = progress_coef * (prev_dist - dist)
+    return terms_row[0] + terms_row[1] + terms_row[2] + terms_row[3]
+
+
+@jit
+def transition(
+    positions,
+    actions,
+    steps,
+    goal,
+    lattice,
+    tape_pos,
+    human_r,
+    robot_r,
+    seg_a,
+    seg_b,
+    reward_params,
+):
+    """Move along lattice actions for one step; continuous collision checks; rewards.
+
+    Returns end points (B, 2), collision codes (B,) int8 (0 none, 1 human, 2 obstacle),
+    the smallest surface gap to a person during the step (B,), success (B,), the final goal
+    distance (B,), the reward (B,) and its terms (B, 4) (see :func:`rewards`).
+    """
+    b, n_h = positions.shape[0], human_r.shape[0]
+    p1 = np.empty((b, 2))
+    code = np.zeros(b, dtype=np.int8)
+    gap = np.full(b, np.inf)
+    dist = np.empty(b)
+    success = np.empty(b, dtype=np.bool_)
+    reward = np.empty(b)
+    terms = np.zeros((b, 4))
+    for i in range(b):
+        px, py = positions[i, 0], positions[i, 1]
+        c, s, prev_dist = goal_frame(px, py, goal[0], goal[1])
+        a = actions[i]
+        qx = px + lattice[a, 0] * c - lattice[a, 1] * s
+        qy = py + lattice[a, 0] * s + lattice[a, 1] * c
+        p1[i, 0], p1[i, 1] = qx, qy
+        t = steps[i]
+        for h in range(n_h):
+            r0x, r0y = tape_pos[t, h, 0] - px, tape_pos[t, h, 1] - py
+            r1x, r1y = tape_pos[t + 1, h, 0] - qx, tape_pos[t + 1, h, 1] - qy
+            dvx, dvy = r1x - r0x, r1y - r0y
+            vv = dvx * dvx + dvy * dvy
+            u = -(r0x * dvx + r0y * dvy) / vv if vv > 0.0 else 0.0
+            u = min(max(u, 0.0), 1.0)
+            cx, cy = r0x + u * dvx, r0y + u * dvy
+            g = math.sqrt(cx * cx + cy * cy) - human_r[h] - robot_r
+            gap[i] = min(gap[i], g)
+        if gap[i] < 0.0:
+            code[i] = 1
+        if not swept_clear(px, py, qx, qy, seg_a, seg_b, robot_r):
+            code[i] = 2
+        dx, dy = goal[0] - qx, goal[1] - qy
+        dist[i] = math.sqrt(dx * dx + dy * dy)
+        success[i] = dist[i] < robot_r and code[i] == 0
+        reward[i] = _reward_row(
+            prev_dist, dist[i], code[i], success[i], gap[i], reward_params, terms[i]
+        )
+    return p1, code, gap, success, dist, reward, terms
+
+
+@jit
+def rewards(prev_dist, dist, code, success, gap, reward_params):
+    """CrowdNav's exclusive terms plus progress shaping: total (B,), terms (B, 4) in the
+    order success, collision, discomfort, progress. ``reward_params``: success reward,
+    collision penalty, discomfort distance, discomfort factor * dt, progress coefficient."""
+    b = dist.shape[0]
+    total = np.empty(b)
+    terms = np.zeros((b, 4))
+    for i in range(b):
+        total[i] = _reward_row(
+            prev_dist[i], dist[i], code[i], success[i], gap[i], reward_params, terms[i]
+        )
+    return total, terms
