@@ -8,12 +8,28 @@ against the RRT* expert, with resumable parallel jobs, a report and figures.
 - :mod:`~seqgail_algo.benchmark.runner`: jobs, caching and the worker pool;
 - :mod:`~seqgail_algo.benchmark.report` and :mod:`~seqgail_algo.benchmark.figures`: outputs;
 - :mod:`~seqgail_algo.benchmark.commands`: ``crowdnav train`` / ``crowdnav evaluate``.
+
+The exports are lazy: the command line reads the presets, methods and sets for its help
+without importing the runner (and torch).
 """
 
-from seqgail_algo.benchmark.budget import PRESETS, Budget, parse_budget
-from seqgail_algo.benchmark.methods import METHODS, TRAINERS
-from seqgail_algo.benchmark.run import BenchmarkConfig, BenchmarkOutcome, run_benchmark
-from seqgail_algo.benchmark.sets import TEST_SETS
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+#: Public name -> the module that defines it.
+_EXPORTS = {
+    "PRESETS": "seqgail_algo.benchmark.budget",
+    "Budget": "seqgail_algo.benchmark.budget",
+    "parse_budget": "seqgail_algo.benchmark.budget",
+    "METHODS": "seqgail_algo.benchmark.methods",
+    "TRAINERS": "seqgail_algo.benchmark.methods",
+    "BenchmarkConfig": "seqgail_algo.benchmark.run",
+    "BenchmarkOutcome": "seqgail_algo.benchmark.run",
+    "run_benchmark": "seqgail_algo.benchmark.run",
+    "TEST_SETS": "seqgail_algo.benchmark.sets",
+}
 
 __all__ = [
     "METHODS",
@@ -26,3 +42,19 @@ __all__ = [
     "parse_budget",
     "run_benchmark",
 ]
+
+if TYPE_CHECKING:
+    from seqgail_algo.benchmark.budget import PRESETS, Budget, parse_budget
+    from seqgail_algo.benchmark.methods import METHODS, TRAINERS
+    from seqgail_algo.benchmark.run import BenchmarkConfig, BenchmarkOutcome, run_benchmark
+    from seqgail_algo.benchmark.sets import TEST_SETS
+
+
+def __getattr__(name: str) -> Any:
+    if name in _EXPORTS:
+        return getattr(importlib.import_module(_EXPORTS[name]), name)
+    raise AttributeError(f"module 'seqgail_algo.benchmark' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *_EXPORTS])

@@ -1,0 +1,158 @@
+"""``crowdnav demos generate|list``: demonstration datasets."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import crowdnav_env
+
+
+def _demos_generate(args: argparse.Namespace) -> None:
+    """``crowdnav demos generate``: expert episodes on training seeds -> a Minari dataset."""
+    import shlex
+
+    from crowdnav_env.datasets import generate_demonstrations, load_demonstrations
+
+    policy_kwargs = json.loads(args.policy_kwargs) if args.policy_kwargs else {}
+    env_options = json.loads(args.env_options) if args.env_options else {}
+    if not isinstance(policy_kwargs, dict) or not isinstance(env_options, dict):
+        raise ValueError("--policy-kwargs and --env-options take a JSON object")
+    argv = ["crowdnav", "demos", "generate", "--scenario", args.scenario]
+    argv += ["--episodes", str(args.episodes), "--workers", str(args.workers)]
+    argv += ["--n-humans", str(args.n_humans), "--seed-start", str(args.seed_start)]
+    for flag, value in (("--policy", args.policy), ("--out", args.out), ("--id", args.id)):
+        if value is not None:
+            argv += [flag, str(value)]
+    if policy_kwargs:
+        argv += ["--policy-kwargs", json.dumps(policy_kwargs)]
+    if env_options:
+        argv += ["--env-options", json.dumps(env_options)]
+    if args.overwrite:
+        argv.append("--overwrite")
+    started = time.perf_counter()
+    path = generate_demonstrations(
+        scenario=args.scenario,
+        episodes=args.episodes,
+        workers=args.workers,
+        out=args.out,
+        dataset_id=args.id,
+        policy=args.policy,
+        n_humans=args.n_humans,
+        env_options=env_options,
+        seed_start=args.seed_start,
+        progress=not args.no_progress,
+        policy_kwargs=policy_kwargs,
+        overwrite=args.overwrite,
+        command=shlex.join(argv),
+    )
+    seconds = time.perf_counter() - started
+    dataset = load_demonstrations(path)
+    print(
+        f"wrote {dataset.id}: {dataset.total_episodes} episodes, {dataset.total_steps} steps, "
+        f"in {seconds:.1f} s ({dataset.total_episodes / seconds:.1f} episodes/s) to {path}"
+    )
+
+
+def _demos_list(args: argparse.Namespace) -> None:
+    """``crowdnav demos list``: datasets under demos/, Minari's path and --path folders."""
+    from crowdnav_env.datasets import list_demonstrations, search_roots
+
+    roots = [*search_roots(), *args.path]
+    found = list_demonstrations(args.path)
+    print("looked in: " + ", ".join(str(r) for r in roots))
+    if not found:
+        print("no demonstration datasets")
+        return
+    width = max(len(k) for k in found)
+    for dataset_id, e in found.items():
+        what = (
+            f"unreadable: {e['error']}"
+            if e.get("error")
+            else f"{e['episodes']:>6} episodes {e['steps']:>8} steps  {e['algorithm']}"
+        )
+        print(f"{dataset_id:<{width}}  {what}  ({e['path']})")
+
+
+def add_demos_parser(sub: argparse._SubParsersAction) -> None:
+    """The ``crowdnav demos`` command: ``generate`` and ``list``."""
+    from crowdnav_env.agents.demonstrators import DEMONSTRATORS, default_demonstrator
+
+    d = sub.add_parser("demos", help="generate or list demonstration datasets (Minari)")
+    dsub = d.add_subparsers(dest="demos_command", required=True)
+    g = dsub.add_parser(
+        "generate",
+        help="run an expert over training seeds and write a Minari dataset",
+        description="Run a demonstrator over scenario seeds of the training split, in "
+        "parallel processes, and write a Minari dataset (hdf5). An interrupted run keeps its "
+        "finished chunks under <out>/.crowdnav-work/ and resumes when rerun with the same "
+        "arguments; the dataset only appears under its id once complete.",
+    )
+    g.add_argument(
+        "--scenario",
+        default="room",
+        choices=sorted(crowdnav_env.SCENARIOS),
+        help="scenario family (default: room)",
+    )
+    g.add_argument(
+        "--episodes", type=int, default=1000, help="episodes, one per seed (default: 1000)"
+    )
+    g.add_argument("--workers", type=int, default=1, help="worker processes (default: 1)")
+    g.add_argument(
+        "--out",
+        default=None,
+        help="datasets root folder; the dataset goes to OUT/<id>/ (default: Minari's "
+        "path, $MINARI_DATASETS_PATH or ~/.minari/datasets; use 'demos' to ship it)",
+    )
+    g.add_argument(
+        "--id",
+        default=None,
+        help="dataset id namespace/name-vN (default: crowdnav/<scenario>/<policy>-v0)",
+    )
+    default = default_demonstrator()
+    g.add_argument(
+        "--policy",
+        default=default,
+        help=f"demonstrator, one of {sorted(DEMONSTRATORS)} (default: rrtstar when "
+        f"registered; now: {default or 'none, so choose one'})",
+    )
+    g.add_argument(
+        "--policy-kwargs",
+        default=None,
+        metavar="JSON",
+        help="demonstrator arguments as a JSON object, e.g. '{\"margin\": 0.2}'",
+    )
+    g.add_argument("--n-humans", type=int, default=5, help="people per scenario (default: 5)")
+    g.add_argument(
+        "--env-options",
+        default=None,
+        metavar="JSON",
+        help="other env options (CrowdNavConfig fields) as a JSON object",
+    )
+    train = crowdnav_env.SPLITS["train"]
+    g.add_argument(
+        "--seed-start",
+        type=int,
+        default=train.start,
+        help=f"first scenario seed; all seeds must lie in the training split "
+        f"{train.start}..{train.stop - 1} (default: {train.start})",
+    )
+    g.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace an existing dataset with this id and discard unfinished work of a "
+        "different configuration",
+    )
+    g.add_argument("--no-progress", action="store_true", help="no progress bar")
+    g.set_defaults(func=_demos_generate)
+    ls = dsub.add_parser(
+        "list",
+        help="list datasets under demos/ and Minari's path",
+        description="List demonstration datasets (id, episodes, steps, algorithm) found under "
+        "the repository's demos/ folder, Minari's datasets path and any --path folders.",
+    )
+    ls.add_argument(
+        "--path", action="append", default=[], help="another datasets root (repeatable)"
+    )
+    ls.set_defaults(func=_demos_list)
