@@ -66,7 +66,7 @@ def compare(
     return rows
 
 
-def summarize(rows: Sequence[dict[str, Any]]) -> dict[str, float]:
+def summarize_comparison(rows: Sequence[dict[str, Any]]) -> dict[str, float]:
     """Navigation aggregates (:func:`crowdnav_env.metrics.summarize`) plus the means of the
     distance metric, feature-count errors and wall time."""
     out: dict[str, float] = dict(metrics.summarize(rows))

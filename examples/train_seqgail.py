@@ -18,7 +18,7 @@ import gymnasium as gym
 import torch as th
 
 import crowdnav_env  # noqa: F401  (registers the ids)
-from crowdnav_env.evaluation import compare, play, summarize
+from crowdnav_env.evaluation import compare, play, summarize_comparison
 from crowdnav_env.planning import RRTStarExpert
 from crowdnav_env.splits import SPLITS
 from seqgail_algo import SeqGAIL
@@ -70,13 +70,17 @@ def main() -> None:
     model.learn(0, progress_bar=True)
     pre_s = time.perf_counter() - t0
     pre_name = "bc-lstm" if args.policy == "MlpLstmPolicy" else "bc-mlp"
-    results = {f"{pre_name} (pre-trained G)": summarize(compare(play(env, model, seeds), expert))}
+    results = {
+        f"{pre_name} (pre-trained G)": summarize_comparison(
+            compare(play(env, model, seeds), expert)
+        )
+    }
     t0 = time.perf_counter()
     model.learn(args.timesteps, progress_bar=True, reset_num_timesteps=False)
     adv_s = time.perf_counter() - t0
     runs = play(env, model, seeds)
-    results["seqgail"] = summarize(compare(runs, expert))
-    results["rrt* expert"] = summarize(compare(expert, expert))
+    results["seqgail"] = summarize_comparison(compare(runs, expert))
+    results["rrt* expert"] = summarize_comparison(compare(expert, expert))
     model.save(args.out / "seqgail.zip")
     print(f"pre-training {pre_s:.0f} s; adversarial {adv_s:.0f} s, {model.mc_timesteps} MC steps")
     print("| method | " + " | ".join(KEYS) + " |")

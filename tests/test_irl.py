@@ -7,7 +7,7 @@ import pytest
 
 from crowdnav_env.features import CrowdSnapshot
 from crowdnav_env.planning import RRTStarConfig, plan
-from crowdnav_env.planning.irl import Demonstration, fit_weights, pedestrian_demonstrations
+from crowdnav_env.planning.irl import PathDemonstration, fit_weights, pedestrian_demonstrations
 
 FAST = RRTStarConfig(n_samples=500)
 
@@ -19,7 +19,7 @@ def _planner_demos(make_env, weights, n=6):
         env.reset(options={"scenario_seed": 100 + i})
         snap = CrowdSnapshot.from_env(env)
         p = plan(snap, env.unwrapped.robot_position, FAST, weights, seed=i)
-        demos.append(Demonstration(snap, p.path, p.times))
+        demos.append(PathDemonstration(snap, p.path, p.times))
     return demos
 
 

@@ -3,16 +3,16 @@ weight fitting by inverse RL."""
 
 from crowdnav_env.planning.expert import RRTStarExpert, point_along
 from crowdnav_env.planning.irl import (
-    Demonstration,
     IRLResult,
+    PathDemonstration,
     fit_weights,
     pedestrian_demonstrations,
 )
 from crowdnav_env.planning.rrtstar import Plan, RRTStarConfig, plan
 
 __all__ = [
-    "Demonstration",
     "IRLResult",
+    "PathDemonstration",
     "Plan",
     "RRTStarConfig",
     "RRTStarExpert",

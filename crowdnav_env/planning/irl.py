@@ -29,7 +29,7 @@ from crowdnav_env.sim.tape import CrowdTape
 
 
 @dataclass(frozen=True)
-class Demonstration:
+class PathDemonstration:
     """A demonstrated path (T, 2) with arrival times (T,) and the snapshot at its start
     (its goal is the path's end)."""
 
@@ -46,12 +46,8 @@ class IRLResult:
     history: list[dict] = field(default_factory=list)
 
 
-def _snapshot_with_goal(snapshot: CrowdSnapshot, goal: np.ndarray) -> CrowdSnapshot:
-    return CrowdSnapshot(**{**snapshot.__dict__, "goal": np.asarray(goal, dtype=np.float64)})
-
-
 def demo_feature_counts(
-    demos: list[Demonstration], params: FeatureParams | None = None
+    demos: list[PathDemonstration], params: FeatureParams | None = None
 ) -> np.ndarray:
     """(N, 3) feature counts of the demonstrations in their own snapshots."""
     return np.array(
@@ -60,7 +56,7 @@ def demo_feature_counts(
 
 
 def fit_weights(
-    demos: list[Demonstration],
+    demos: list[PathDemonstration],
     initial: np.ndarray = DEFAULT_WEIGHTS,
     iterations: int = 20,
     learning_rate: float = 0.5,
@@ -109,11 +105,11 @@ def pedestrian_demonstrations(
     horizon: float = 6.0,
     dt: float = 0.25,
     min_length: float = 2.0,
-) -> list[Demonstration]:
+) -> list[PathDemonstration]:
     """Demonstrations from the simulator's pedestrians: each person's next ``horizon``
     seconds from the first frame, in the snapshot of the others at that frame (the person
     plays the robot; paths shorter than ``min_length`` m are skipped)."""
-    out: list[Demonstration] = []
+    out: list[PathDemonstration] = []
     frames = round(horizon / dt)
     for seed in seeds:
         sc = make_scenario(family, int(seed), HumanParams(n_humans=n_humans))
@@ -139,5 +135,5 @@ def pedestrian_demonstrations(
                 people_radius=np.asarray(sc.human_radii)[others].copy(),
                 static_map=smap,
             )
-            out.append(Demonstration(snap, path, np.arange(frames + 1) * dt))
+            out.append(PathDemonstration(snap, path, np.arange(frames + 1) * dt))
     return out

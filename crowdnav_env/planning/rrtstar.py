@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numba
 import numpy as np
@@ -374,8 +374,3 @@ def _clearance_grid(snapshot: CrowdSnapshot) -> tuple[np.ndarray, np.ndarray]:
     pts = np.stack(np.meshgrid(xs, ys), -1).reshape(-1, 2)
     grid = point_clearance(pts, snapshot.seg_a, snapshot.seg_b).reshape(len(ys), len(xs))
     return grid, np.array([x0, y0])
-
-
-def config_dict(config: RRTStarConfig) -> dict:
-    """JSON-serialisable planner settings (for dataset metadata)."""
-    return asdict(config)

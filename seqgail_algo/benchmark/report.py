@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from crowdnav_env.evaluation import summarize
+from crowdnav_env.evaluation import summarize_comparison
 from seqgail_algo.benchmark.budget import Budget
 from seqgail_algo.benchmark.methods import METHODS, TRAINERS
 from seqgail_algo.benchmark.runner import Job, read_metrics
@@ -65,7 +65,7 @@ def aggregate(results: Sequence[JobResult]) -> dict[tuple[str, str], dict[str, n
     for r in results:
         if not r.rows:
             continue
-        s = summarize(r.rows)
+        s = summarize_comparison(r.rows)
         cell = per.setdefault((r.job.set, r.job.method), {})
         for key, *_ in COLUMNS:
             cell.setdefault(key, []).append(float(s[key]))
@@ -135,7 +135,7 @@ def rows_table(named_rows: dict[str, list[dict[str, Any]]]) -> str:
     head = "| policy | episodes | " + " | ".join(h for _, h, _, _ in COLUMNS) + " |"
     lines = [head, "|---|---:|" + "---:|" * len(COLUMNS)]
     for name, rows in named_rows.items():
-        s = summarize(rows)
+        s = summarize_comparison(rows)
         cells = " | ".join(_cell(np.array([float(s[k])]), sc, d) for k, _, sc, d in COLUMNS)
         lines.append(f"| {name} | {len(rows)} | {cells} |")
     return "\n".join(lines)
