@@ -59,7 +59,7 @@ def evaluate(dataset_id: str, episodes: int, epochs: int, save: str | None) -> N
     from crowdnav_env.datasets import dataset_info, load_demonstrations
     from crowdnav_env.metrics import distance_metric
     from crowdnav_env.planning import RRTStarExpert
-    from seqgail_algo.fcn.fcn import FCN, FCNRRTStarExpert
+    from seqgail_algo.fcn import FCN, FCNRRTStarExpert
 
     info = dataset_info(load_demonstrations(dataset_id))
     env = gym.make(info["env_id"], observation="dict", **info["env_kwargs"])

@@ -15,7 +15,7 @@ from crowdnav_env.features import CrowdSnapshot
 from crowdnav_env.planning import rrtstar
 from crowdnav_env.splits import SPLITS
 from seqgail_algo.common.demonstrations import load_episodes
-from seqgail_algo.fcn.fcn import (
+from seqgail_algo.fcn import (
     FCN,
     FCNData,
     FCNRRTStarExpert,

@@ -100,7 +100,7 @@ def model_policy(
     if fcn_rrtstar:
         if info.kind != "fcn":
             raise ValueError(f"--fcn-rrtstar needs an FCN model, {model_path} is {info.kind}")
-        from seqgail_algo.fcn.fcn import FCNRRTStarExpert
+        from seqgail_algo.fcn import FCNRRTStarExpert
 
         return FCNRRTStarExpert(model, env, fcn_bias=fcn_bias), info
     return trainer.policy(model, env), info

@@ -146,7 +146,7 @@ def _ppo_class(masked: bool) -> Any:
 
 
 def _fit_fcn(ctx: TrainContext) -> Any:
-    from seqgail_algo.fcn.fcn import FCN
+    from seqgail_algo.fcn import FCN
 
     b = ctx.budget
     model = FCN(
@@ -163,7 +163,7 @@ def _fit_fcn(ctx: TrainContext) -> Any:
 def _loader(name: str) -> Callable[[Path, gym.Env | None], Any]:
     def load(path: Path, env: gym.Env | None) -> Any:
         if name == "fcn":
-            from seqgail_algo.fcn.fcn import FCN
+            from seqgail_algo.fcn import FCN
 
             return FCN.load(path, env=env, device="cpu")
         cls: Any
@@ -333,7 +333,7 @@ def _straight(model: Any, env: gym.Env, budget: Budget) -> Policy:
 
 
 def _fcn_rrtstar(model: Any, env: gym.Env, budget: Budget) -> Policy:
-    from seqgail_algo.fcn.fcn import FCNRRTStarExpert
+    from seqgail_algo.fcn import FCNRRTStarExpert
 
     return FCNRRTStarExpert(model, env, fcn_bias=budget.fcn_bias)
 
