@@ -270,7 +270,12 @@ def options_markdown() -> str:
     params = dict(re.findall(r":param (\w+): (.*?)(?=\n:param|\Z)", doc, re.S))
     rows = ["| option | default | meaning |", "|---|---|---|"]
     for f in dataclasses.fields(CrowdNavConfig):
-        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+        if f.default is not dataclasses.MISSING:
+            default = f.default
+        elif f.default_factory is not dataclasses.MISSING:
+            default = f.default_factory()
+        else:
+            raise TypeError(f"CrowdNavConfig.{f.name} has no default")
         text = " ".join(params.get(f.name, "").split()).replace("``", "`").replace("|", "\\|")
         rows.append(f"| `{f.name}` | `{default!r}` | {text} |")
     return "\n".join(rows)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
-from typing import Any, SupportsFloat
+from typing import TYPE_CHECKING, Any, SupportsFloat
 
 import gymnasium as gym
 import numpy as np
@@ -23,6 +23,9 @@ from crowdnav_env.sim.world import (
 )
 from crowdnav_env.sim.world_kernels import OBS_MAX_DISTANCE, OBS_MAX_SPEED
 from crowdnav_env.splits import SPLITS
+
+if TYPE_CHECKING:
+    from crowdnav_env.rendering import PygameView
 
 RESET_OPTIONS = ("scenario_seed",)
 DEFAULT_TIME_LIMIT = 25.0
@@ -125,6 +128,7 @@ class CrowdNavEnv(gym.Env):
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 4}
+    action_space: spaces.Discrete
 
     def __init__(
         self,
@@ -170,12 +174,26 @@ class CrowdNavEnv(gym.Env):
             self.observation_space = spaces.Dict({"vector": vector, "costmap": img})
         else:
             self.observation_space = vector
-        self.scenario: Scenario | None = None
-        self.world: CrowdWorld | None = None
+        self._scenario: Scenario | None = None
+        self._world: CrowdWorld | None = None
         self._horizon: int | None = None
-        self._view = None
+        self._view: PygameView | None = None
 
     # --------------------------------------------------------------------------- helpers
+    @property
+    def scenario(self) -> Scenario:
+        """The episode's scenario (obstacles, people, robot start and goal), drawn by
+        ``reset()``; raises ``ResetNeeded`` before the first reset."""
+        if self._scenario is None:
+            raise gym.error.ResetNeeded("call reset() before using the env")
+        return self._scenario
+
+    @property
+    def world(self) -> CrowdWorld:
+        """The episode's :class:`~crowdnav_env.sim.world.CrowdWorld` (scenario + crowd tape),
+        built by ``reset()``; raises ``ResetNeeded`` before the first reset."""
+        return self._check_ready()
+
     @property
     def mask_slice(self) -> slice:
         """Where the action mask sits in the flat observation (:func:`mask_slice_of`)."""
@@ -209,9 +227,9 @@ class CrowdNavEnv(gym.Env):
         self._horizon = int(steps)
 
     def _check_ready(self) -> CrowdWorld:
-        if self.world is None:
+        if self._world is None:
             raise gym.error.ResetNeeded("call reset() before using the env")
-        return self.world
+        return self._world
 
     def action_masks(self) -> np.ndarray:
         """(n,) bool: True for actions that keep the robot clear of obstacles and in the arena."""
@@ -256,12 +274,13 @@ class CrowdNavEnv(gym.Env):
             split = SPLITS[c.seed_split]
             scenario_seed = int(self.np_random.integers(split.start, split.stop))
         horizon = self.horizon
-        self.scenario = make_scenario(c.scenario, scenario_seed, c.human_params, c.scenario_options)
-        sim = CrowdSimulator(self.scenario, c.dt)
+        scenario = make_scenario(c.scenario, scenario_seed, c.human_params, c.scenario_options)
+        self._scenario = scenario
+        sim = CrowdSimulator(scenario, c.dt)
         self._sim = sim
         tape = CrowdTape(sim, chunk=0 if c.robot_visible else c.tape_chunk)
-        self.world = CrowdWorld(self.scenario, tape, c, horizon)
-        self._pos = np.array(self.scenario.robot_start, dtype=np.float64)
+        self._world = CrowdWorld(scenario, tape, c, horizon)
+        self._pos = np.array(scenario.robot_start, dtype=np.float64)
         self._t = 0
         self._disp = np.zeros(2)
         self._path = [self._pos.copy()]
@@ -269,7 +288,7 @@ class CrowdNavEnv(gym.Env):
         self._discomfort_steps = 0
         self._done = False
         obs = self._observe()
-        info = {"scenario_seed": scenario_seed, "scenario": self.scenario.family}
+        info = {"scenario_seed": scenario_seed, "scenario": scenario.family}
         if self.render_mode == "human":
             self.render()
         return obs, info
@@ -295,6 +314,8 @@ class CrowdNavEnv(gym.Env):
         t = self._t
         world.tape.ensure(t + 1)
         tr = world.transition(self._pos[None], np.array([a]), np.array([t]), validate=False)
+        reward, terms = tr.reward, tr.reward_terms
+        assert reward is not None and terms is not None  # CrowdWorld.transition fills both
         new_pos = tr.positions[0]
         self._disp = new_pos - self._pos
         self._pos = new_pos
@@ -312,13 +333,13 @@ class CrowdNavEnv(gym.Env):
             "is_success": success,
             "collision": collision,
             "min_human_distance": gap,
-            "reward_terms": dict(zip(REWARD_TERMS, tr.reward_terms[0].tolist(), strict=True)),
+            "reward_terms": dict(zip(REWARD_TERMS, terms[0].tolist(), strict=True)),
         }
         if terminated or self._t >= world.horizon:
             info["episode_metrics"] = self.episode_metrics(success, collision)
         if self.render_mode == "human":
             self.render()
-        return obs, float(tr.reward[0]), terminated, False, info
+        return obs, float(reward[0]), terminated, False, info
 
     def episode_metrics(self, success: bool, collision: str | None) -> dict[str, Any]:
         """Navigation metrics of the episode so far."""
@@ -338,8 +359,7 @@ class CrowdNavEnv(gym.Env):
         }
 
     def _observe(self) -> Any:
-        world = self.world
-        assert world is not None
+        world = self._check_ready()
         pos, steps = self._pos[None], np.array([self._t])
         world.tape.ensure(self._t)
         vec, mask = world.observe(pos, self._disp[None], steps, validate=False)
@@ -356,19 +376,18 @@ class CrowdNavEnv(gym.Env):
             )
             return None
         world = self._check_ready()
+        scenario = self.scenario
         from crowdnav_env.rendering import PygameView
 
         if self._view is None:
-            self._view = PygameView(
-                self.scenario, self.render_mode, fps=self.metadata["render_fps"]
-            )
-        elif self._view.scenario is not self.scenario:
-            self._view.set_scenario(self.scenario)
+            self._view = PygameView(scenario, self.render_mode, fps=self.metadata["render_fps"])
+        elif self._view.scenario is not scenario:
+            self._view.set_scenario(scenario)
         pos, _, head = world.tape.frames(np.array([self._t]))
         return self._view.draw(
             pos[0],
             head[0],
-            self.scenario.human_radii,
+            scenario.human_radii,
             self._pos,
             self.robot_path,
             self._t * self.config.dt,
@@ -378,3 +397,18 @@ class CrowdNavEnv(gym.Env):
         if self._view is not None:
             self._view.close()
             self._view = None
+
+
+def unwrapped_crowdnav(env: gym.Env) -> CrowdNavEnv:
+    """The :class:`CrowdNavEnv` under ``env`` (a CrowdNav env, wrapped or not), typed.
+
+    Raises ``TypeError`` when ``env.unwrapped`` is another env. For vector envs and SB3
+    ``VecEnv``s, or to test without raising, see :func:`crowdnav_env.detection.crowdnav_of`.
+    """
+    base = env.unwrapped
+    if not isinstance(base, CrowdNavEnv):
+        raise TypeError(
+            f"expected a CrowdNav env (a CrowdNavEnv, wrapped or not), got {env!r} whose "
+            f"unwrapped env is a {type(base).__qualname__}"
+        )
+    return base

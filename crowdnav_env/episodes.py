@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any, Protocol, cast
 
 import gymnasium as gym
 import numpy as np
 
+from crowdnav_env.env import unwrapped_crowdnav
 from crowdnav_env.scenarios import Scenario
 
 
@@ -49,7 +50,8 @@ def run_episode(
     """
     options = {"scenario_seed": scenario_seed} if scenario_seed is not None else None
     obs, info = env.reset(seed=seed, options=options)
-    frames = [env.render()] if record_frames else []
+    # rgb_array mode (which record_frames needs): each render() is one (H, W, 3) uint8 frame
+    frames = [cast(np.ndarray, env.render())] if record_frames else []
     state, start, total = None, np.ones(1, dtype=bool), 0.0
     while True:
         action, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
@@ -57,10 +59,10 @@ def run_episode(
         obs, reward, terminated, truncated, step_info = env.step(action)
         total += float(reward)
         if record_frames:
-            frames.append(env.render())
+            frames.append(cast(np.ndarray, env.render()))
         if terminated or truncated:
             break
-    u = env.unwrapped
+    u = unwrapped_crowdnav(env)
     steps = u.step_count
     return EpisodeRecord(
         scenario=u.scenario,

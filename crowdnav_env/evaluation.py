@@ -16,6 +16,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from crowdnav_env import metrics
+from crowdnav_env.env import unwrapped_crowdnav
 from crowdnav_env.episodes import EpisodeRecord, Policy, run_episode
 from crowdnav_env.features import DEFAULT_WEIGHTS, path_feature_counts_on_tape
 
@@ -34,7 +35,7 @@ def play(
         t0 = time.perf_counter()
         rec = run_episode(env, policy, scenario_seed=int(s))
         wall = time.perf_counter() - t0
-        u = env.unwrapped
+        u = unwrapped_crowdnav(env)
         counts = path_feature_counts_on_tape(u.scenario, u.world.tape, rec.robot_path)
         out.append((rec, counts, wall))
     return out

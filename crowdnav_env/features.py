@@ -140,7 +140,9 @@ class CrowdSnapshot:
     @classmethod
     def from_env(cls, env: gym.Env) -> CrowdSnapshot:
         """The snapshot of a (wrapped) CrowdNav env's robot now."""
-        u = env.unwrapped
+        from crowdnav_env.env import unwrapped_crowdnav  # not at the top: env imports us
+
+        u = unwrapped_crowdnav(env)
         return cls.observe(
             u.scenario, u.world.tape, u.step_count, u.robot_position, u.config.sensor_range
         )

@@ -5,6 +5,8 @@ from __future__ import annotations
 import gymnasium as gym
 from gymnasium.wrappers import TimeLimit
 
+from crowdnav_env.env import unwrapped_crowdnav
+
 
 def time_limit_steps(env: gym.Env) -> int | None:
     """``max_episode_steps`` of the innermost-first ``TimeLimit`` in a wrapper chain, if any."""
@@ -27,4 +29,4 @@ class SyncHorizon(gym.Wrapper, gym.utils.RecordConstructorArgs):
         super().__init__(env)
         steps = time_limit_steps(env)
         if steps is not None:
-            env.unwrapped.set_horizon(steps)
+            unwrapped_crowdnav(env).set_horizon(steps)

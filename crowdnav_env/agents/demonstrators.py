@@ -28,6 +28,7 @@ import gymnasium as gym
 import numpy as np
 
 from crowdnav_env.agents.policies import GoalSeekingPolicy
+from crowdnav_env.env import unwrapped_crowdnav
 
 
 @runtime_checkable
@@ -141,7 +142,7 @@ class GoalSeekingDemonstrator:
         self._policy: GoalSeekingPolicy | None = None
 
     def reset(self, env: gym.Env) -> None:
-        config = env.unwrapped.config
+        config = unwrapped_crowdnav(env).config
         if self._policy is None or self._policy.config != config:
             self._policy = GoalSeekingPolicy(
                 config, avoid_people=self.avoid_people, margin=self.margin
@@ -152,11 +153,13 @@ class GoalSeekingDemonstrator:
     def act(self, env: gym.Env, observation: Any) -> int:
         if self._policy is None:
             raise RuntimeError("call reset(env) after env.reset() before act()")
-        u = env.unwrapped
+        u = unwrapped_crowdnav(env)
         started = time.perf_counter()
         action, _ = self._policy.predict(observation, deterministic=True)
         self.last_planning_time = time.perf_counter() - started
-        self.last_path = np.stack([u.robot_position, np.asarray(u.scenario.robot_goal, float)])
+        self.last_path = np.stack(
+            [u.robot_position, np.asarray(u.scenario.robot_goal, dtype=np.float64)]
+        )
         return int(action)
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -81,6 +82,7 @@ def load_demonstrations(
         ids found there).
     :raises ValueError: the dataset is corrupt or unreadable, or its spaces differ from env's.
     """
+    data_path: Path | None  # None until an id is found
     if isinstance(id_or_path, os.PathLike) or (
         isinstance(id_or_path, str) and os.path.exists(id_or_path)
     ):
@@ -131,7 +133,7 @@ def load_demonstrations(
     return dataset
 
 
-def list_demonstrations(extra_roots: list[str | os.PathLike] = ()) -> dict[str, dict[str, Any]]:
+def list_demonstrations(extra_roots: Sequence[str | os.PathLike] = ()) -> dict[str, dict[str, Any]]:
     """Datasets found under ``demos/``, Minari's path and ``extra_roots``: id -> summary
     (``path``, ``episodes``, ``steps``, ``algorithm``; ``error`` when unreadable). An id
     found in several roots is listed once, from the first (the one loading picks)."""

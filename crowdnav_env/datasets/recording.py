@@ -20,6 +20,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from crowdnav_env.env import unwrapped_crowdnav
 from crowdnav_env.sim.world import COLLISION_NAMES
 
 #: ``infos/collision`` codes.
@@ -62,7 +63,7 @@ def record_episode(env: gym.Env, demonstrator: Any, scenario_seed: int) -> dict[
     s = int(scenario_seed)
     obs, _ = env.reset(seed=s, options={"scenario_seed": s})
     demonstrator.reset(env)
-    u = env.unwrapped
+    u = unwrapped_crowdnav(env)
     observations, actions, rewards, terms, truncs = [obs], [], [], [], []
     success, collision, gaps = [False], [0], [math.inf]
     positions = [u.robot_position]

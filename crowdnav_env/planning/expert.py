@@ -18,6 +18,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from crowdnav_env.env import unwrapped_crowdnav
 from crowdnav_env.features import DEFAULT_WEIGHTS, CrowdSnapshot, FeatureParams, check_weights
 from crowdnav_env.planning.rrtstar import Plan, RRTStarConfig, plan
 
@@ -126,7 +127,7 @@ class RRTStarExpert:
 
     def act(self, env: gym.Env, observation: Any = None) -> int:
         """Plan if needed and return the path-point action."""
-        u = env.unwrapped
+        u = unwrapped_crowdnav(env)
         pos = u.robot_position
         snapshot = CrowdSnapshot.from_env(env)
         self.last_planning_time = 0.0

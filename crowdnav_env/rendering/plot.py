@@ -81,12 +81,13 @@ def plot_episode(
             )
         )
 
-    handles.append(
-        ax.scatter(*scenario.robot_start, marker="s", s=60, c="k", zorder=6, label="start")
-    )
+    start_x, start_y = scenario.robot_start
+    goal_x, goal_y = scenario.robot_goal
+    handles.append(ax.scatter(start_x, start_y, marker="s", s=60, c="k", zorder=6, label="start"))
     handles.append(
         ax.scatter(
-            *scenario.robot_goal,
+            goal_x,
+            goal_y,
             marker="*",
             s=220,
             c="gold",
@@ -131,7 +132,9 @@ def _plot_people(ax: Axes, scenario: Scenario, positions: np.ndarray) -> list[An
         radii = np.full(n, 0.3)
 
     tracks = positions.transpose(1, 0, 2)  # (H, T, 2)
-    ax.add_collection(LineCollection(tracks, colors=colors, linewidths=0.9, alpha=0.35, zorder=2))
+    ax.add_collection(
+        LineCollection(list(tracks), colors=colors, linewidths=0.9, alpha=0.35, zorder=2)
+    )
     ax.scatter(
         tracks[:, 0, 0], tracks[:, 0, 1], s=10, c=colors, marker="o", alpha=0.6, lw=0, zorder=2
     )
@@ -196,7 +199,8 @@ def save_episode_figure(
         raise TypeError("save_episode_figure makes its own axes; do not pass ax")
     scenario = args[0] if args else kwargs["scenario"]
     fig = Figure(figsize=figsize or _default_figsize(scenario), layout="constrained")
-    plot_episode(*args, ax=fig.add_subplot(), **kwargs)
+    kwargs["ax"] = fig.add_subplot()
+    plot_episode(*args, **kwargs)
     out = Path(path)
     fig.savefig(out, dpi=dpi, bbox_inches="tight", pad_inches=0.1)
     return out

@@ -103,7 +103,9 @@ def room(
         furniture_t = tuple(furniture)
         smap = StaticMap(furniture_t, bounds)
         start = _free_point(rng, smap, rr + 0.3)
-        goal = None if start is None else _free_point(rng, smap, rr + 0.3, start, min_separation)
+        if start is None:
+            continue
+        goal = _free_point(rng, smap, rr + 0.3, start, min_separation)
         if goal is None:
             continue
         # 4-connected cells a disc of radius rr + res / 2 can occupy: any two neighbours are

@@ -113,10 +113,10 @@ class CrowdSimulator:
             body = pymunk.Body(1.0, float("inf"))
             self._person_bodies.append(body)
             body.position = (float(p[0]), float(p[1]))
-            shape = pymunk.Circle(body, float(r))
-            shape.friction = 0.0
-            shape.elasticity = 0.0
-            space.add(body, shape)
+            disc = pymunk.Circle(body, float(r))
+            disc.friction = 0.0
+            disc.elasticity = 0.0
+            space.add(body, disc)
         return space
 
     def _person_rows(self) -> np.ndarray:
