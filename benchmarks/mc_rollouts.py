@@ -12,7 +12,8 @@ prefix is completed N times. Three ways, measured in the same run:
 
 The loops are timed on the first ``--loop-paths`` paths and scaled to the batch by their
 share of completion steps (reported). Also prints the wall time of one adversarial round
-(a g-step and a d-step) with the default hyperparameters.
+(``SeqGAIL.train_round``: a g-step and a d-step) with the default hyperparameters, split
+into generation, completions, the generator update and the discriminator phase.
 
     python benchmarks/mc_rollouts.py [--batch 32] [--n 16] [--horizon 40] [--loop-paths 2]
 """
@@ -29,12 +30,7 @@ import torch as th
 
 import crowdnav_env  # noqa: F401
 from seqgail_algo import SeqGAIL
-from seqgail_algo.seqgail.rollouts import CopyRollouts, GeneratedPaths, TapeRollouts
-
-
-def first(paths: GeneratedPaths, k: int) -> GeneratedPaths:
-    """The first k paths of a batch."""
-    return GeneratedPaths(*(x[:k] for x in paths))
+from seqgail_algo.seqgail.rollouts import CopyRollouts, TapeRollouts
 
 
 def main() -> None:
@@ -56,7 +52,8 @@ def main() -> None:
         d_pretrain_epochs=1,
     )
     model.learn(0)
-    train, _, _ = model._data()
+    data = model.prepare()
+    train = data.train
     engine = TapeRollouts(env.unwrapped.config, args.horizon, train, model.reward_config)
     copies = CopyRollouts(
         gym.make("CrowdNav-v0", max_episode_steps=args.horizon), train, model.reward_config
@@ -82,7 +79,7 @@ def main() -> None:
     )
 
     k = args.loop_paths
-    part = first(paths, k)
+    part = paths.head(k)
     engine.row_chunk = 1  # one completion at a time
     t0 = time.perf_counter()
     loop_steps = engine.step_rewards(
@@ -114,14 +111,15 @@ def main() -> None:
     print(f"the naive loop would take {est:.0f} s for the whole batch (scaled by steps)")
 
     t0 = time.perf_counter()
-    full_train, _, full_engine = model._data()
-    model._generator_step(full_train, full_engine)
-    t_g = time.perf_counter() - t0
-    model._train_discriminator(full_train, full_engine, model.d_epochs, "discriminator")
+    stats = model.train_round(data)
     t_round = time.perf_counter() - t0
+    g, d = stats.generator[0], stats.discriminator[0]
+    t_g = g["time/generate_s"] + g["time/mc_s"] + g["time/g_update_s"]
     print(
         f"one adversarial round (defaults: batch {model.batch_size}, N = {model.n_rollouts}, "
-        f"horizon 100): g-step {t_g:.1f} s, total {t_round:.1f} s"
+        f"horizon 100): g-step {t_g:.1f} s (generation {g['time/generate_s']:.1f} s, "
+        f"completions {g['time/mc_s']:.1f} s, update {g['time/g_update_s']:.1f} s), "
+        f"d-step {d['time/discriminator_s']:.1f} s, total {t_round:.1f} s"
     )
 
 

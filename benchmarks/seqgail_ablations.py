@@ -18,7 +18,7 @@ import gymnasium as gym
 import torch as th
 
 import crowdnav_env  # noqa: F401
-from crowdnav_env.evaluation import compare, play, summarize
+from crowdnav_env.evaluation import compare, play, summarize_comparison
 from crowdnav_env.planning import RRTStarExpert
 from crowdnav_env.splits import SPLITS
 from seqgail_algo import SeqGAIL
@@ -55,7 +55,7 @@ def main() -> None:
             setattr(model, key, value)
         t0 = time.perf_counter()
         model.learn(args.timesteps)
-        s = summarize(compare(play(env, model, seeds), expert))
+        s = summarize_comparison(compare(play(env, model, seeds), expert))
         results[name] = {k: s[k] for k in KEYS}
         results[name].update(train_s=time.perf_counter() - t0, mc_steps=model.mc_timesteps)
         print(name, json.dumps(results[name]), flush=True)

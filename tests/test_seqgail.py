@@ -13,7 +13,7 @@ from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 import crowdnav_env  # noqa: F401
-from crowdnav_env.datasets.datasets import load_demonstrations
+from crowdnav_env.datasets import load_demonstrations
 from crowdnav_env.splits import SPLITS
 from seqgail_algo import SeqGAIL
 from seqgail_algo.common.demonstrations import load_episodes
@@ -319,7 +319,8 @@ def test_learning_beats_random_and_approaches_the_expert(make_env):
     """Circle crossing: after pre-training and a few adversarial rounds SeqGAIL reaches the
     goal far more often than a random masked policy, and its distance metric to the expert's
     paths on held-out test seeds is well below the untrained generator's."""
-    from crowdnav_env.evaluation import compare, play, summarize
+    from crowdnav_env.evaluation import compare, play
+    from crowdnav_env.evaluation import summarize_comparison as summarize
     from crowdnav_env.planning import RRTStarExpert
 
     env = make_env("CrowdNav-CircleCrossing-v0")

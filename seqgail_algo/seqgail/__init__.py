@@ -1,6 +1,19 @@
-"""SeqGAIL: an LSTM generator of path points, an LSTM discriminator, Monte-Carlo rollouts."""
+"""SeqGAIL: an LSTM generator of path points, an LSTM discriminator, Monte-Carlo rollouts.
 
-from seqgail_algo.seqgail.policies import SeqGAILMlpPolicy, SeqGAILPolicy, SequenceDiscriminator
-from seqgail_algo.seqgail.seqgail import SeqGAIL
+Modules: :mod:`.seqgail` (the algorithm), :mod:`.policies` (the generator),
+:mod:`.discriminator`, :mod:`.rewards` (scoring a completed path) and :mod:`.rollouts` (the
+engines that generate paths and their Monte-Carlo rewards).
+"""
 
-__all__ = ["SeqGAIL", "SeqGAILMlpPolicy", "SeqGAILPolicy", "SequenceDiscriminator"]
+from seqgail_algo.seqgail.discriminator import SequenceDiscriminator
+from seqgail_algo.seqgail.policies import SeqGAILMlpPolicy, SeqGAILPolicy
+from seqgail_algo.seqgail.seqgail import RoundStats, SeqGAIL, TrainingData
+
+__all__ = [
+    "RoundStats",
+    "SeqGAIL",
+    "SeqGAILMlpPolicy",
+    "SeqGAILPolicy",
+    "SequenceDiscriminator",
+    "TrainingData",
+]

@@ -1,10 +1,12 @@
-"""SeqGAIL's networks: the LSTM generator policy and the LSTM sequence discriminator.
+"""SeqGAIL's generator G: the LSTM policy over candidate path points.
 
-Both read observations through a fixed normalisation (mean and std of the demonstrations,
-stored as buffers so that ``save``/``load`` keep them) and run a 2-layer LSTM that can be
-stepped one observation at a time (generation, Monte-Carlo completions, ``predict``) or over
-whole padded sequences (maximum-likelihood and policy-gradient updates, discriminator
-training). Stepping and the sequence pass give the same numbers.
+It reads observations through :class:`~seqgail_algo.common.recurrent.RecurrentCore` (a fixed
+normalisation and a steppable LSTM); the discriminator is in
+:mod:`seqgail_algo.seqgail.discriminator`.
+
+Saved models pickle ``policy_class`` by module path: :class:`SeqGAILPolicy` and
+:class:`SeqGAILMlpPolicy` must stay in this module (zips of the flat layout, which named it
+``seqgail_algo.networks``, are mapped here by :mod:`seqgail_algo.common.legacy`).
 """
 
 from __future__ import annotations
@@ -19,77 +21,7 @@ from stable_baselines3.common.type_aliases import Schedule
 from torch import nn
 
 from seqgail_algo.common.masking import apply_mask
-
-LSTMState = tuple[th.Tensor, th.Tensor]  # (h, c), each (n_layers, B, hidden)
-
-
-class RecurrentCore(nn.Module):
-    """Observation normalisation + a multi-layer LSTM, steppable and batch-first.
-
-    With ``n_layers=0`` the core is feed-forward instead (two tanh layers of
-    ``hidden_size``) and its "state" is a dummy (1, B, 1) pair: the same interface for a
-    memoryless generator.
-
-    :param input_dim: size of one input vector.
-    :param hidden_size: LSTM units per layer.
-    :param n_layers: LSTM layers (0: feed-forward).
-    """
-
-    def __init__(self, input_dim: int, hidden_size: int, n_layers: int) -> None:
-        super().__init__()
-        self.hidden_size, self.n_layers = hidden_size, n_layers
-        if n_layers:
-            self.lstm = nn.LSTM(input_dim, hidden_size, num_layers=n_layers, batch_first=True)
-        else:
-            self.mlp = nn.Sequential(
-                nn.Linear(input_dim, hidden_size),
-                nn.Tanh(),
-                nn.Linear(hidden_size, hidden_size),
-                nn.Tanh(),
-            )
-        #: (layers, size) of each of h and c per row.
-        self.state_size = (n_layers, hidden_size) if n_layers else (1, 1)
-        self.register_buffer("in_mean", th.zeros(input_dim))
-        self.register_buffer("in_std", th.ones(input_dim))
-
-    def set_normalization(self, mean: np.ndarray, std: np.ndarray) -> None:
-        """Fix the input normalisation (std floored at 1e-3)."""
-        self.in_mean.copy_(th.as_tensor(mean, dtype=th.float32))
-        self.in_std.copy_(th.as_tensor(np.maximum(std, 1e-3), dtype=th.float32))
-
-    def normalize(self, x: th.Tensor) -> th.Tensor:
-        """Inputs scaled by the fixed normalisation."""
-        return (x - self.in_mean) / self.in_std
-
-    def initial_state(self, batch: int) -> LSTMState:
-        layers, size = self.state_size
-        z = th.zeros(layers, batch, size, device=self.in_mean.device)
-        return z, z.clone()
-
-    def sequence(self, x: th.Tensor, state: LSTMState | None = None) -> th.Tensor:
-        """Top-layer outputs (B, L, hidden) of inputs (B, L, input_dim)."""
-        if not self.n_layers:
-            return self.mlp(self.normalize(x))
-        out, _ = self.lstm(self.normalize(x), state)
-        return out
-
-    def step(self, x: th.Tensor, state: LSTMState) -> tuple[th.Tensor, LSTMState]:
-        """One step for inputs (B, input_dim): (top-layer output (B, hidden), new state)."""
-        if not self.n_layers:
-            return self.mlp(self.normalize(x)), state
-        out, new = self.lstm(self.normalize(x)[:, None], state)
-        return out[:, 0], new
-
-    def states_along(self, x: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
-        """Every intermediate state of a pass over x (B, L, input_dim): h, c each
-        (L, n_layers, B, hidden); entry t is the state after input t."""
-        state = self.initial_state(x.shape[0])
-        hs, cs = [], []
-        for t in range(x.shape[1]):
-            _, state = self.step(x[:, t], state)
-            hs.append(state[0])
-            cs.append(state[1])
-        return th.stack(hs), th.stack(cs)
+from seqgail_algo.common.recurrent import LSTMState, RecurrentCore
 
 
 def sample_actions(
@@ -176,11 +108,18 @@ class SeqGAILPolicy(BasePolicy):
         layers, size = self.core.state_size
         return (layers, 1, size)
 
+    @property
+    def mask_slice(self) -> slice | None:
+        """Where the action mask lies in the observation, as a ``slice`` (None when the
+        observation carries no mask); ``obs_mask`` is the same as the saved ``(start, stop)``."""
+        return slice(*self.obs_mask) if self.obs_mask is not None else None
+
     def observation_masks(self, obs: th.Tensor) -> th.Tensor | None:
         """Allowed actions read from the observation (None when it carries no mask)."""
-        if self.obs_mask is None:
+        mask = self.mask_slice
+        if mask is None:
             return None
-        return obs[..., self.obs_mask[0] : self.obs_mask[1]] > 0.5
+        return obs[..., mask] > 0.5
 
     def sequence_logits(self, obs: th.Tensor, masks: th.Tensor | None = None) -> th.Tensor:
         """Masked logits (B, L, n) of observation sequences (B, L, D) from a zero state."""
@@ -266,48 +205,3 @@ class SeqGAILMlpPolicy(SeqGAILPolicy):
 
     def __init__(self, *args: Any, n_lstm_layers: int = 0, **kwargs: Any) -> None:
         super().__init__(*args, n_lstm_layers=n_lstm_layers, **kwargs)
-
-
-class SequenceDiscriminator(nn.Module):
-    """D: an LSTM over (observation, one-hot chosen point) pairs; a logit per sequence
-    (sigmoid = probability that the path is a demonstration).
-
-    :param obs_dim: observation size.
-    :param n_actions: number of candidate points.
-    :param hidden_size: LSTM units per layer.
-    :param n_layers: LSTM layers.
-    """
-
-    def __init__(self, obs_dim: int, n_actions: int, hidden_size: int, n_layers: int) -> None:
-        super().__init__()
-        self.obs_dim, self.n_actions = obs_dim, n_actions
-        self.core = RecurrentCore(obs_dim + n_actions, hidden_size, n_layers)
-        self.head = nn.Linear(hidden_size, 1)
-
-    def inputs(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
-        """Concatenate observations (..., D) and one-hot actions (...,)."""
-        onehot = nn.functional.one_hot(actions, self.n_actions).to(obs.dtype)
-        return th.cat([obs, onehot], -1)
-
-    def forward(self, obs: th.Tensor, actions: th.Tensor, lengths: th.Tensor) -> th.Tensor:
-        """Logits (B,) of padded sequences obs (B, L, D), actions (B, L) of ``lengths``."""
-        out = self.core.sequence(self.inputs(obs, actions))
-        last = out[th.arange(len(out)), lengths.long() - 1]
-        return self.head(last)[:, 0]
-
-    def step(self, obs: th.Tensor, actions: th.Tensor, state: LSTMState) -> LSTMState:
-        """Advance the state by one (observation, action) pair per row."""
-        _, state = self.core.step(self.inputs(obs, actions), state)
-        return state
-
-    def logit(self, state: LSTMState) -> th.Tensor:
-        """Logits (B,) of sequences whose final state is ``state``."""
-        return self.head(state[0][-1])[:, 0]
-
-    def clamp_(self, clip_value: float | None) -> None:
-        """Clamp every weight to [-clip_value, clip_value] (no-op for None)."""
-        if clip_value is None:
-            return
-        with th.no_grad():
-            for p in self.parameters():
-                p.clamp_(-clip_value, clip_value)

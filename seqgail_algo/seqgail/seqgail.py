@@ -1,4 +1,10 @@
-"""SeqGAIL: Sequence Generative Adversarial Imitation Learning (METHOD.md, Algorithm 1)."""
+"""SeqGAIL: Sequence Generative Adversarial Imitation Learning (METHOD.md, Algorithm 1).
+
+``learn()`` is made of public steps that can also be driven one by one (benchmarks, custom
+schedules): :meth:`SeqGAIL.prepare` returns the :class:`TrainingData` (demonstrations and
+rollout engine) that :meth:`SeqGAIL.pretrain_generator`,
+:meth:`SeqGAIL.pretrain_discriminator` and :meth:`SeqGAIL.train_round` take.
+"""
 
 from __future__ import annotations
 
@@ -7,8 +13,8 @@ import io
 import math
 import os
 import time
-from collections.abc import Sequence
-from typing import Any, ClassVar, TypeVar
+from collections.abc import Callable, Sequence
+from typing import Any, ClassVar, NamedTuple, TypeVar
 
 import gymnasium as gym
 import numpy as np
@@ -24,7 +30,7 @@ from torch.nn import functional as F
 from tqdm.auto import tqdm
 
 from crowdnav_env.config import CrowdNavConfig
-from crowdnav_env.datasets.datasets import load_demonstrations
+from crowdnav_env.datasets import load_demonstrations
 from crowdnav_env.detection import crowdnav_of
 from crowdnav_env.env import CrowdNavEnv, mask_slice_of
 from seqgail_algo.common.demonstrations import (
@@ -36,11 +42,32 @@ from seqgail_algo.common.demonstrations import (
     split_episodes,
 )
 from seqgail_algo.common.legacy import moved_modules
-from seqgail_algo.seqgail.policies import SeqGAILMlpPolicy, SeqGAILPolicy, SequenceDiscriminator
+from seqgail_algo.seqgail.discriminator import SequenceDiscriminator
+from seqgail_algo.seqgail.policies import SeqGAILMlpPolicy, SeqGAILPolicy
 from seqgail_algo.seqgail.rewards import RewardConfig
 from seqgail_algo.seqgail.rollouts import CopyRollouts, GeneratedPaths, RolloutEngine, TapeRollouts
 
 SelfSeqGAIL = TypeVar("SelfSeqGAIL", bound="SeqGAIL")
+
+
+class TrainingData(NamedTuple):
+    """What SeqGAIL trains on, from :meth:`SeqGAIL.prepare`."""
+
+    train: list[Demonstration]  # MLE pre-training set; the engine's scenarios
+    val: list[Demonstration]  # held out for early stopping of the pre-training
+    engine: RolloutEngine  # generates paths in the train scenarios and scores their steps
+
+
+class RoundStats(NamedTuple):
+    """One adversarial round (:meth:`SeqGAIL.train_round`)."""
+
+    round: int  # its number (1 for the first round of this model)
+    generated_steps: int  # env steps of the generated paths (added to num_timesteps)
+    mc_steps: int  # Monte-Carlo completion steps (added to mc_timesteps)
+    generator: list[dict[str, float]]  # per g-step: the values it logged (train/, rollout/,
+    # time/generate_s, time/mc_s, time/g_update_s)
+    discriminator: list[dict[str, float]]  # per d-step: its logged values (discriminator/...)
+    stopped: bool  # a callback asked to stop (the remaining g-steps were skipped)
 
 
 def _crowdnav_of(env: Any) -> tuple[CrowdNavConfig, int] | None:
@@ -52,7 +79,7 @@ def _crowdnav_of(env: Any) -> tuple[CrowdNavConfig, int] | None:
 def _check_world(demonstrations: Any, config: CrowdNavConfig) -> None:
     """Raise ``ValueError`` when a CrowdNav dataset (a ``MinariDataset``; other forms carry no
     world options) was made with other world options."""
-    from crowdnav_env.datasets.datasets import dataset_info
+    from crowdnav_env.datasets import dataset_info
 
     if not hasattr(demonstrations, "storage"):
         return
@@ -385,11 +412,17 @@ class SeqGAIL(BaseAlgorithm):
             [],
         )
 
-    def _data(self) -> tuple[list[Demonstration], list[Demonstration], RolloutEngine]:
-        """Load the demonstrations and build the rollout engine (once)."""
+    def prepare(self) -> TrainingData:
+        """Load the demonstrations, split off the validation set and build the rollout
+        engine; before pre-training, also fix the networks' input normalisation. Done once:
+        later calls return the same data. ``learn()`` calls it.
+
+        :raises ValueError: no demonstrations or no env, or a CrowdNav dataset recorded in
+            another world than the env.
+        """
         if self._engine is not None:
             assert self._train_demos is not None and self._val_demos is not None
-            return self._train_demos, self._val_demos, self._engine
+            return TrainingData(self._train_demos, self._val_demos, self._engine)
         if self.demonstrations is None:
             raise ValueError(
                 "this model has no demonstrations to learn from: pass demonstrations= to "
@@ -408,9 +441,9 @@ class SeqGAIL(BaseAlgorithm):
         if not self._pretrained:
             obs = np.concatenate([e.observations[:-1] for e in train])
             mean, std = obs.mean(0), obs.std(0)
-            if self.policy.obs_mask is not None:  # leave the 0/1 mask slots as they are
-                a, b = self.policy.obs_mask
-                mean[a:b], std[a:b] = 0.0, 1.0
+            mask = self.policy.mask_slice
+            if mask is not None:  # leave the 0/1 mask slots as they are
+                mean[mask], std[mask] = 0.0, 1.0
             for core in (self.policy.core, self.rollout_policy.core):
                 core.set_normalization(mean, std)
             self.discriminator.core.set_normalization(
@@ -423,7 +456,16 @@ class SeqGAIL(BaseAlgorithm):
         else:
             engine = CopyRollouts(self._single_env(), train, reward, seed=self.seed or 0)
         self._train_demos, self._val_demos, self._engine = train, val, engine
-        return train, val, engine
+        return TrainingData(train, val, engine)
+
+    def _data(self) -> TrainingData:
+        """:meth:`prepare` (the name earlier code and tests use)."""
+        return self.prepare()
+
+    def _ensure_logger(self) -> None:
+        """SB3's default logger when a step runs before ``learn()`` configured one."""
+        if not hasattr(self, "_logger"):
+            self._logger = configure_logger(self.verbose, self.tensorboard_log, "SeqGAIL")
 
     def _single_env(self) -> gym.Env:
         """A single env to copy for exact rollouts."""
@@ -451,7 +493,8 @@ class SeqGAIL(BaseAlgorithm):
     ) -> SelfSeqGAIL:
         """Pre-train G (MLE) and D (first call only), then run adversarial rounds until
         ``total_timesteps`` generated env steps (Monte-Carlo completions are counted apart,
-        in ``mc_timesteps``).
+        in ``mc_timesteps``): :meth:`prepare`, :meth:`pretrain_generator`,
+        :meth:`pretrain_discriminator`, then :meth:`train_round` repeatedly.
 
         :param total_timesteps: generated env steps to train for (0: pre-training only).
         :param callback: SB3 callback(s); ``on_step`` runs once per generated env step.
@@ -466,13 +509,11 @@ class SeqGAIL(BaseAlgorithm):
             int(total_timesteps), callback, reset_num_timesteps, tb_log_name, False
         )
         callback.on_training_start(locals(), globals())
-        train, val, engine = self._data()
+        data = self.prepare()
         if not self._pretrained:
-            self.pretrain_generator(train, val, progress_bar)
+            self.pretrain_generator(data.train, data.val, progress_bar)
         if not self._d_pretrained:
-            self._train_discriminator(train, engine, self.d_pretrain_epochs, "d_pretrain")
-            self._d_pretrained = True
-            self.logger.dump(self.num_timesteps)
+            self.pretrain_discriminator(data)
         bar = tqdm(
             total=total_timesteps,
             initial=self.num_timesteps,
@@ -480,31 +521,78 @@ class SeqGAIL(BaseAlgorithm):
             disable=not progress_bar or total_timesteps <= self.num_timesteps,
             unit="step",
         )
-        stop = False
-        while self.num_timesteps < total_timesteps and not stop:
-            self._rounds += 1
-            callback.on_rollout_start()
-            for _ in range(self.g_steps):
-                before = self.num_timesteps
-                paths = self._generator_step(train, engine)
-                stop = not self._count_steps(paths, callback)
-                bar.update(self.num_timesteps - before)
-                if stop:
-                    break
-            callback.on_rollout_end()
-            for _ in range(self.d_steps):
-                self._train_discriminator(train, engine, self.d_epochs, "discriminator")
-            self.logger.record("time/rounds", self._rounds)
-            self.logger.record("time/total_timesteps", self.num_timesteps)
-            self.logger.record("time/mc_timesteps", self.mc_timesteps)
-            if log_interval and self._rounds % log_interval == 0:
+        while self.num_timesteps < total_timesteps:
+            stats = self.train_round(data, callback, progress=bar.update)
+            if log_interval and stats.round % log_interval == 0:
                 self.logger.dump(self.num_timesteps)
+            if stats.stopped:
+                break
         bar.close()
         callback.on_training_end()
         return self
 
-    def _count_steps(self, paths: GeneratedPaths, callback: BaseCallback) -> bool:
+    def train_round(
+        self,
+        data: TrainingData | None = None,
+        callback: BaseCallback | None = None,
+        progress: Callable[[int], object] | None = None,
+    ) -> RoundStats:
+        """One adversarial round: ``g_steps`` generator updates (each generates
+        ``batch_size`` paths, scores every step by ``n_rollouts`` Monte-Carlo completions
+        and takes a policy-gradient step), then ``d_steps`` discriminator phases (each
+        ``d_epochs`` epochs against fresh generated paths).
+
+        Advances ``num_timesteps`` (generated steps) and ``mc_timesteps`` (completion steps)
+        and records the round's values in the logger without dumping them (``learn`` dumps
+        every ``log_interval`` rounds). ``learn`` runs the pre-training first; a round on a
+        model that was not pre-trained starts the adversarial phase from scratch.
+
+        :param data: from :meth:`prepare` (None: ``self.prepare()``).
+        :param callback: an initialised SB3 callback (``learn`` passes its own):
+            ``on_rollout_start``/``on_rollout_end`` around the g-steps, ``on_step`` once
+            per generated step; ``on_step`` returning False skips the remaining g-steps
+            (the d-steps still run) and sets ``stopped``.
+        :param progress: called after each g-step with the steps it added (e.g. a tqdm
+            bar's ``update``).
+        :return: the round's :class:`RoundStats`.
+        """
+        if data is None:
+            data = self.prepare()
+        self._ensure_logger()
+        self._rounds += 1
+        mc_before = self.mc_timesteps
+        if callback is not None:
+            callback.on_rollout_start()
+        g_stats: list[dict[str, float]] = []
+        generated, stopped = 0, False
+        for _ in range(self.g_steps):
+            before = self.num_timesteps
+            paths, stats = self._generator_step(data)
+            g_stats.append(stats)
+            stopped = not self._count_steps(paths, callback)
+            generated += self.num_timesteps - before
+            if progress is not None:
+                progress(self.num_timesteps - before)
+            if stopped:
+                break
+        if callback is not None:
+            callback.on_rollout_end()
+        d_stats = [
+            self._train_discriminator(data, self.d_epochs, "discriminator")
+            for _ in range(self.d_steps)
+        ]
+        self.logger.record("time/rounds", self._rounds)
+        self.logger.record("time/total_timesteps", self.num_timesteps)
+        self.logger.record("time/mc_timesteps", self.mc_timesteps)
+        return RoundStats(
+            self._rounds, generated, self.mc_timesteps - mc_before, g_stats, d_stats, stopped
+        )
+
+    def _count_steps(self, paths: GeneratedPaths, callback: BaseCallback | None) -> bool:
         """Advance num_timesteps by the generated steps, calling the callback per step."""
+        if callback is None:
+            self.num_timesteps += int(paths.lengths.sum())
+            return True
         for _ in range(int(paths.lengths.sum())):
             self.num_timesteps += 1
             if not callback.on_step():
@@ -516,13 +604,8 @@ class SeqGAIL(BaseAlgorithm):
             group["lr"] = lr
 
     def _demo_batch(self, demos: Sequence[Demonstration]) -> SequenceBatch:
-        mask = self.policy.obs_mask
-        return pad_episodes(
-            demos,
-            int(self.action_space.n),  # type: ignore[union-attr]
-            slice(*mask) if mask is not None else None,
-            self.device,
-        )
+        n = int(self.action_space.n)  # type: ignore[union-attr]
+        return pad_episodes(demos, n, self.policy.mask_slice, self.device)
 
     def _nll(self, batch: SequenceBatch) -> tuple[th.Tensor, th.Tensor]:
         """Mean masked NLL and accuracy of demonstrated actions."""
@@ -541,14 +624,14 @@ class SeqGAIL(BaseAlgorithm):
     ) -> dict[str, float]:
         """Maximum-likelihood pre-training of G with early stopping on the validation NLL
         (keeps the best epoch). Returns the final ``train_nll``, ``val_nll``, ``val_accuracy``
-        and ``epochs``. ``learn()`` calls it once."""
+        and ``epochs``. ``learn()`` calls it once, with :meth:`prepare`'s ``train`` and
+        ``val`` (the defaults)."""
         if train is None or val is None:
-            train, val, _ = self._data()
-        if not hasattr(self, "_logger"):  # called before learn(): SB3's default logger
-            self._logger = configure_logger(self.verbose, self.tensorboard_log, "SeqGAIL")
+            train, val, _ = self.prepare()
+        self._ensure_logger()
         start = time.perf_counter()
-        n, mask = int(self.action_space.n), self.policy.obs_mask  # type: ignore[union-attr]
-        obs_mask = slice(*mask) if mask is not None else None
+        n = int(self.action_space.n)  # type: ignore[union-attr]
+        obs_mask = self.policy.mask_slice
         val_batch = pad_episodes(val, n, obs_mask, self.device) if val else None
         self._set_lr(self.policy.optimizer, self.lr_schedule(1.0))
         best, best_state, since, stats = math.inf, None, 0, {}
@@ -591,10 +674,25 @@ class SeqGAIL(BaseAlgorithm):
         self.logger.dump(self.num_timesteps)
         return stats
 
-    def _generator_step(
-        self, train: Sequence[Demonstration], engine: RolloutEngine
-    ) -> GeneratedPaths:
-        """One g-step: generate, score every step (MC), policy-gradient update."""
+    def pretrain_discriminator(self, data: TrainingData | None = None) -> dict[str, float]:
+        """Pre-train D for ``d_pretrain_epochs`` against fresh generated paths, then dump
+        the logs. Returns its logged ``d_pretrain/`` values (empty for 0 epochs). ``learn()``
+        calls it once, after :meth:`pretrain_generator`.
+
+        :param data: from :meth:`prepare` (None: ``self.prepare()``).
+        """
+        if data is None:
+            data = self.prepare()
+        self._ensure_logger()
+        stats = self._train_discriminator(data, self.d_pretrain_epochs, "d_pretrain")
+        self._d_pretrained = True
+        self.logger.dump(self.num_timesteps)
+        return stats
+
+    def _generator_step(self, data: TrainingData) -> tuple[GeneratedPaths, dict[str, float]]:
+        """One g-step: generate, score every step (MC), policy-gradient update. Returns the
+        paths and the values it logged."""
+        train, engine = data.train, data.engine
         t0 = time.perf_counter()
         idx = self._rng.integers(0, len(train), self.batch_size)
         self.policy.set_training_mode(False)
@@ -638,7 +736,7 @@ class SeqGAIL(BaseAlgorithm):
         path_len = [
             float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()) for p in paths.positions
         ]
-        for key, value in {
+        stats = {
             "train/pg_loss": loss.item(),
             "train/mean_reward": float((scored.rewards * valid).sum() / valid.sum()),
             "train/mean_q": scored.mean_q,
@@ -652,9 +750,10 @@ class SeqGAIL(BaseAlgorithm):
             "time/generate_s": t1 - t0,
             "time/mc_s": t2 - t1,
             "time/g_update_s": time.perf_counter() - t2,
-        }.items():
+        }
+        for key, value in stats.items():
             self.logger.record(key, value)
-        return paths
+        return paths, stats
 
     def _update_rollout_policy(self) -> None:
         rate = self.rollout_update_rate
@@ -664,16 +763,16 @@ class SeqGAIL(BaseAlgorithm):
             ):
                 roll.mul_(rate).add_(new, alpha=1 - rate)
 
-    def _train_discriminator(
-        self, train: Sequence[Demonstration], engine: RolloutEngine, epochs: int, tag: str
-    ) -> None:
+    def _train_discriminator(self, data: TrainingData, epochs: int, tag: str) -> dict[str, float]:
         """Train D for ``epochs`` on the demonstrations (label 1) against one fresh
-        generated path per demonstration (label 0); clamp its weights after every update."""
+        generated path per demonstration (label 0); clamp its weights after every update.
+        Returns the values it logged under ``tag``."""
         if epochs == 0:
-            return
+            return {}
+        train, engine = data.train, data.engine
         t0 = time.perf_counter()
-        n, mask = int(self.action_space.n), self.policy.obs_mask  # type: ignore[union-attr]
-        obs_mask = slice(*mask) if mask is not None else None
+        n = int(self.action_space.n)  # type: ignore[union-attr]
+        obs_mask = self.policy.mask_slice
         self.policy.set_training_mode(False)
         neg = engine.generate(
             self.policy, self.discriminator, np.arange(len(train)), generator=self._sampler
@@ -703,10 +802,15 @@ class SeqGAIL(BaseAlgorithm):
                 losses.append(loss.item())
                 acc_e.append(float((logit_e > 0).float().mean()))
                 acc_g.append(float((logit_g < 0).float().mean()))
-        self.logger.record(f"{tag}/loss", float(np.mean(losses)))
-        self.logger.record(f"{tag}/accuracy_expert", float(np.mean(acc_e)))
-        self.logger.record(f"{tag}/accuracy_generated", float(np.mean(acc_g)))
-        self.logger.record(f"time/{tag}_s", time.perf_counter() - t0)
+        stats = {
+            f"{tag}/loss": float(np.mean(losses)),
+            f"{tag}/accuracy_expert": float(np.mean(acc_e)),
+            f"{tag}/accuracy_generated": float(np.mean(acc_g)),
+            f"time/{tag}_s": time.perf_counter() - t0,
+        }
+        for key, value in stats.items():
+            self.logger.record(key, value)
+        return stats
 
     # --------------------------------------------------------------------- prediction
     def predict(  # type: ignore[override]

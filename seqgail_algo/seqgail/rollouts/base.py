@@ -1,0 +1,259 @@
+"""The contract of SeqGAIL's rollout engines and the bookkeeping they share.
+
+An engine's :meth:`~RolloutEngine.generate` returns :class:`GeneratedPaths` that carry their
+own ``trace`` (what the engine needs to restart a completion from any prefix: per-step
+records on the crowd tape, or env snapshots), so :meth:`~RolloutEngine.step_rewards` reads
+everything from its argument and an engine keeps no state between the two calls.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Sequence
+from typing import Any, ClassVar, NamedTuple
+
+import numpy as np
+import torch as th
+
+from seqgail_algo.common.demonstrations import Demonstration
+from seqgail_algo.common.recurrent import LSTMState
+from seqgail_algo.seqgail.discriminator import SequenceDiscriminator
+from seqgail_algo.seqgail.policies import SeqGAILPolicy
+from seqgail_algo.seqgail.rewards import RewardConfig
+
+
+class GeneratedPaths(NamedTuple):
+    """A batch of generated paths (padded, batch first) and their outcomes."""
+
+    demo_index: np.ndarray  # (B,) the demonstration whose scenario each path was made in
+    observations: th.Tensor  # (B, L, D) observations 0..T-1
+    actions: th.Tensor  # (B, L) int64
+    valid: th.Tensor  # (B, L) bool
+    lengths: th.Tensor  # (B,) int64
+    positions: list[np.ndarray]  # B arrays (T + 1, 2) (empty for non-CrowdNav envs)
+    success: np.ndarray  # (B,) bool
+    collision: np.ndarray  # (B,) bool
+    d_prob: np.ndarray  # (B,) D of the whole path
+    q: np.ndarray  # (B,) Q of the whole path (NaN without a feature-count objective)
+    invalid: np.ndarray  # (B,) failed refinement
+    reward: np.ndarray  # (B,) R of the whole path
+    #: What the generating engine's ``step_rewards`` restarts completions from (its
+    #: ``trace_type``, with a ``head(k)``); None for paths built by hand.
+    trace: Any = None
+
+    def head(self, k: int) -> GeneratedPaths:
+        """The first ``k`` paths of the batch, their trace included (padding kept)."""
+        fields = [x[:k] for x in self[:-1]]
+        return GeneratedPaths(*fields, trace=None if self.trace is None else self.trace.head(k))
+
+
+class StepRewards(NamedTuple):
+    """R_t of every step of a :class:`GeneratedPaths` batch, with diagnostics."""
+
+    rewards: th.Tensor  # (B, L) float32 (0 on padding)
+    mc_steps: int  # env steps simulated by the completions
+    mean_q: float  # mean Q over completed paths (NaN without an objective)
+    invalid_rate: float  # share of completed paths that failed refinement
+    success_rate: float  # share of completed paths that reached the goal
+
+
+class Prefixes(NamedTuple):
+    """The prefixes of a batch that are completed: path ``path[j]`` after its action
+    ``t[j]`` (0 <= t < L - 1: the path continues), in path-major order."""
+
+    path: np.ndarray  # (P,) int64
+    t: np.ndarray  # (P,) int64
+
+    @classmethod
+    def of(cls, lengths: np.ndarray) -> Prefixes:
+        """The completed prefixes of paths of ``lengths`` (B,)."""
+        path = np.repeat(np.arange(len(lengths)), np.maximum(lengths - 1, 0))
+        t = np.concatenate([np.arange(max(n - 1, 0)) for n in lengths]).astype(np.int64)
+        return cls(path, t)
+
+
+class Completions(NamedTuple):
+    """What an engine's completions of :class:`Prefixes` give, prefix by prefix."""
+
+    mean_reward: np.ndarray  # (P,) mean R over the completions of each prefix
+    mc_steps: int  # env steps they simulated
+    q: np.ndarray  # (P * n,) Q of every completed path
+    invalid: np.ndarray  # (P * n,) its refinement flag
+    success: np.ndarray  # (P * n,) whether it reached the goal
+
+
+class RolloutEngine(ABC):
+    """Generates paths in demonstration scenarios and scores them step by step.
+
+    Subclasses implement :meth:`generate` (attaching a ``trace_type`` trace to the paths)
+    and :meth:`_complete`; :meth:`step_rewards` is shared. ``step_rewards`` needs paths made
+    by ``generate`` of an engine over the same demonstrations (``demo_index`` indexes them).
+    """
+
+    #: The type of ``GeneratedPaths.trace`` this engine's ``generate`` attaches.
+    trace_type: ClassVar[type]
+
+    def __init__(
+        self, demos: Sequence[Demonstration], reward: RewardConfig, n_actions: int
+    ) -> None:
+        self.demos = list(demos)
+        self.reward = reward
+        self.n_actions = n_actions
+
+    @abstractmethod
+    def generate(
+        self,
+        policy: SeqGAILPolicy,
+        discriminator: SequenceDiscriminator,
+        demo_index: np.ndarray,
+        deterministic: bool = False,
+        generator: th.Generator | None = None,
+    ) -> GeneratedPaths:
+        """One path per demonstration index, sampled from ``policy`` in its scenario (the
+        batch comes back sorted by demonstration index)."""
+
+    @abstractmethod
+    def _complete(
+        self,
+        paths: GeneratedPaths,
+        prefixes: Prefixes,
+        g_states: tuple[th.Tensor, th.Tensor],
+        d_states: tuple[th.Tensor, th.Tensor],
+        rollout_policy: SeqGAILPolicy,
+        discriminator: SequenceDiscriminator,
+        n_rollouts: int,
+        deterministic: bool,
+        generator: th.Generator | None,
+    ) -> Completions:
+        """Complete every prefix ``n_rollouts`` times from ``paths.trace``; ``g_states`` and
+        ``d_states`` are the rollout network's and D's states after every prefix, each
+        (L, layers, B, H) (see :func:`prefix_states`). Runs under ``th.no_grad()``."""
+
+    def step_rewards(
+        self,
+        paths: GeneratedPaths,
+        rollout_policy: SeqGAILPolicy,
+        discriminator: SequenceDiscriminator,
+        n_rollouts: int,
+        deterministic: bool = False,
+        generator: th.Generator | None = None,
+    ) -> StepRewards:
+        """R_t for every step: the mean reward of ``n_rollouts`` completions of each prefix by
+        ``rollout_policy``; the path's own reward at its last step.
+
+        :param paths: paths returned by this engine's :meth:`generate` (their ``trace`` is
+            where the completions start from).
+        :raises ValueError: ``paths`` carry no trace of this engine's kind.
+        """
+        if not isinstance(paths.trace, self.trace_type):
+            raise ValueError(
+                f"{type(self).__name__}.step_rewards needs paths made by its generate() (they "
+                f"carry a {self.trace_type.__name__} trace), got a trace of type "
+                f"{type(paths.trace).__name__}"
+            )
+        lengths = paths.lengths.numpy()
+        rewards = np.zeros(tuple(paths.valid.shape))
+        rewards[np.arange(len(lengths)), lengths - 1] = paths.reward
+        prefixes = Prefixes.of(lengths)
+        mc_steps, qs, invalids, successes = 0, [paths.q], [paths.invalid], [paths.success]
+        if len(prefixes.path):
+            with th.no_grad():
+                g_states, d_states = prefix_states(rollout_policy, discriminator, paths)
+                done = self._complete(
+                    paths,
+                    prefixes,
+                    g_states,
+                    d_states,
+                    rollout_policy,
+                    discriminator,
+                    n_rollouts,
+                    deterministic,
+                    generator,
+                )
+            rewards[prefixes.path, prefixes.t] = done.mean_reward
+            mc_steps = done.mc_steps
+            qs.append(done.q)
+            invalids.append(done.invalid)
+            successes.append(done.success)
+        return assemble_step_rewards(paths, rewards, mc_steps, qs, invalids, successes)
+
+    @staticmethod
+    def sequence_rewards(paths: GeneratedPaths) -> StepRewards:
+        """The "no Monte Carlo" ablation: every step gets the whole path's reward."""
+        rewards = np.broadcast_to(paths.reward[:, None], tuple(paths.valid.shape))
+        return assemble_step_rewards(paths, rewards, 0, [paths.q], [paths.invalid], [paths.success])
+
+
+def assemble_step_rewards(
+    paths: GeneratedPaths,
+    rewards: np.ndarray,
+    mc_steps: int,
+    qs: list,
+    invalids: list,
+    successes: list,
+) -> StepRewards:
+    """Assemble :class:`StepRewards` (padding zeroed) from the completed paths' scores."""
+    q = np.concatenate([np.asarray(x, dtype=np.float64).ravel() for x in qs])
+    return StepRewards(
+        th.as_tensor(np.array(rewards), dtype=th.float32) * paths.valid.float(),
+        mc_steps,
+        float(np.nanmean(q)) if np.isfinite(q).any() else float("nan"),
+        float(np.concatenate([np.ravel(x) for x in invalids]).mean()),
+        float(np.concatenate([np.ravel(x) for x in successes]).mean()),
+    )
+
+
+def make_paths(
+    demo_index: np.ndarray,
+    observations: list[np.ndarray],
+    actions: list[np.ndarray],
+    lengths: np.ndarray,
+    positions: list[np.ndarray],
+    success: np.ndarray,
+    collision: np.ndarray,
+    d_prob: np.ndarray,
+    q: np.ndarray,
+    invalid: np.ndarray,
+    reward: np.ndarray,
+    trace: Any,
+) -> GeneratedPaths:
+    """:class:`GeneratedPaths` from per-path observation (T, D) and action (T,) sequences
+    (padded here) and int64 ``lengths`` (B,)."""
+    return GeneratedPaths(
+        demo_index,
+        pad(observations, np.float32),
+        pad(actions, np.int64),
+        th.as_tensor(np.arange(lengths.max())[None] < lengths[:, None]),
+        th.as_tensor(lengths),
+        positions,
+        success,
+        collision,
+        d_prob,
+        q,
+        invalid,
+        reward,
+        trace,
+    )
+
+
+def pad(seqs: list[np.ndarray], dtype: Any) -> th.Tensor:
+    """Sequences (T_i, ...) zero-padded to a batch (B, max T_i, ...)."""
+    top = max(len(s) for s in seqs)
+    out = np.zeros((len(seqs), top, *seqs[0].shape[1:]), dtype=dtype)
+    for i, s in enumerate(seqs):
+        out[i, : len(s)] = s
+    return th.as_tensor(out)
+
+
+def sigmoid(x: np.ndarray) -> np.ndarray:
+    """The logistic function in float64."""
+    return 1.0 / (1.0 + np.exp(-np.asarray(x, dtype=np.float64)))
+
+
+def prefix_states(
+    policy: SeqGAILPolicy, discriminator: SequenceDiscriminator, paths: GeneratedPaths
+) -> tuple[LSTMState, LSTMState]:
+    """Rollout-network and discriminator states after every prefix: each (L, layers, B, H)."""
+    g = policy.core.states_along(paths.observations)
+    d = discriminator.core.states_along(discriminator.inputs(paths.observations, paths.actions))
+    return g, d

@@ -1,0 +1,247 @@
+"""Generation and Monte-Carlo completions by stepping deep copies of an env.
+
+The generic engine: any env with a Discrete action space, and CrowdNav with
+``robot_visible=True`` (people react to the robot, so there is no crowd tape). Every
+completion steps a deep copy of the env snapshot taken after its prefix. Exact and slow.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Sequence
+from typing import Any, NamedTuple
+
+import gymnasium as gym
+import numpy as np
+import torch as th
+
+from crowdnav_env.detection import is_crowdnav
+from crowdnav_env.features import path_feature_counts_on_tape
+from seqgail_algo.common.demonstrations import Demonstration
+from seqgail_algo.seqgail.discriminator import SequenceDiscriminator
+from seqgail_algo.seqgail.policies import SeqGAILPolicy, sample_actions
+from seqgail_algo.seqgail.rewards import RewardConfig, path_invalid
+from seqgail_algo.seqgail.rollouts.base import (
+    Completions,
+    GeneratedPaths,
+    Prefixes,
+    RolloutEngine,
+    make_paths,
+    sigmoid,
+)
+
+
+class CopyTrace(NamedTuple):
+    """Env snapshots of a :class:`CopyRollouts` batch: ``snapshots[r][t]`` is path r's env
+    after its action t (for t < L_r - 1: the prefixes that are completed)."""
+
+    snapshots: list[list[gym.Env]]
+
+    def head(self, k: int) -> CopyTrace:
+        """The trace of the first ``k`` paths."""
+        return CopyTrace(self.snapshots[:k])
+
+
+class CopyRollouts(RolloutEngine):
+    """Generation and completions by stepping deep copies of an env (any Discrete env).
+
+    On a CrowdNav env Q and the refinement checks use the executed path and the crowd tape
+    (exactly as :class:`~seqgail_algo.seqgail.rollouts.tape.TapeRollouts`); on other envs Q
+    is undefined (``lambda_`` must be 1) and refinement only sees ``info["collision"]``.
+    ``generate`` attaches a :class:`CopyTrace` (env snapshots) to its paths; ``step_rewards``
+    completes from it.
+
+    :param env: a single (not vectorised) env; it is copied, never stepped itself.
+    :param demos: the demonstrations (scenario seeds are used to reset when known).
+    :param reward: how completed paths are scored.
+    :param seed: seeds the resets of demonstrations without a scenario seed.
+    """
+
+    trace_type = CopyTrace
+
+    def __init__(
+        self, env: gym.Env, demos: Sequence[Demonstration], reward: RewardConfig, seed: int = 0
+    ) -> None:
+        if not isinstance(env.action_space, gym.spaces.Discrete):
+            raise ValueError(f"SeqGAIL needs a Discrete action space, got {env.action_space}")
+        super().__init__(demos, reward, int(env.action_space.n))
+        self.env = env
+        self.crowdnav = is_crowdnav(env)
+        if not self.crowdnav and reward.lambda_ != 1.0:
+            raise ValueError(
+                "the feature-count objective Q needs a CrowdNav env; on other envs use "
+                f"lambda_=1.0 (the discriminator alone), got lambda_={reward.lambda_}"
+            )
+        #: Reset seeds of demonstrations without a scenario seed (advances over calls).
+        self._rng = np.random.default_rng(seed)
+
+    def _reset(self, i: int) -> tuple[gym.Env, np.ndarray]:
+        env = copy.deepcopy(self.env)
+        seed = self.demos[i].seed
+        if self.crowdnav and seed is not None:
+            obs, _ = env.reset(seed=int(seed), options={"scenario_seed": int(seed)})
+        else:
+            s = int(seed) if seed is not None else int(self._rng.integers(2**31))
+            obs, _ = env.reset(seed=s)
+        return env, np.asarray(obs, dtype=np.float32)
+
+    def _finish(
+        self, env: gym.Env, i: int, info: dict, d_logit: float
+    ) -> tuple[float, float, bool, bool, np.ndarray]:
+        """(D probability, Q, invalid, success, path) of a finished episode in ``env``."""
+        collided = bool(info.get("collision"))
+        success = bool(info.get("is_success", False))
+        d_prob = float(sigmoid(d_logit))
+        if not self.crowdnav:
+            return d_prob, float("nan"), collided, success, np.zeros((0, 2))
+        u = env.unwrapped
+        path = u.robot_path
+        counts = path_feature_counts_on_tape(u.scenario, u.world.tape, path)
+        demo = path_feature_counts_on_tape(u.scenario, u.world.tape, self.demos[i].positions)
+        goal_distance = float(np.linalg.norm(u.robot_position - u.scenario.robot_goal))
+        invalid = path_invalid(path, collided, success, goal_distance, self.reward)
+        return d_prob, float(self.reward.q_value(counts, demo)), invalid, success, path
+
+    def _play(
+        self,
+        env: gym.Env,
+        i: int,
+        obs: np.ndarray,
+        g_state: tuple[th.Tensor, th.Tensor],
+        d_state: tuple[th.Tensor, th.Tensor],
+        policy: SeqGAILPolicy,
+        discriminator: SequenceDiscriminator,
+        deterministic: bool,
+        generator: th.Generator | None,
+        snapshots: list[gym.Env] | None = None,
+    ) -> dict[str, Any]:
+        """Step ``env`` with ``policy`` from ``obs`` to the end of the episode."""
+        observations, actions, steps = [], [], 0
+        while True:
+            o = th.as_tensor(obs)[None]
+            logits, g_state = policy.step_logits(o, g_state)
+            a = sample_actions(logits, deterministic, generator)
+            d_state = discriminator.step(o, a, d_state)
+            observations.append(obs)
+            actions.append(int(a[0]))
+            obs, _, terminated, truncated, info = env.step(int(a[0]))
+            obs = np.asarray(obs, dtype=np.float32)
+            steps += 1
+            if terminated or truncated:
+                break
+            if snapshots is not None:
+                snapshots.append(copy.deepcopy(env))
+        d_prob, q, invalid, success, path = self._finish(
+            env, i, info, float(discriminator.logit(d_state)[0])
+        )
+        return {
+            "obs": np.asarray(observations, dtype=np.float32),
+            "act": np.asarray(actions, dtype=np.int64),
+            "d_prob": d_prob,
+            "q": q,
+            "invalid": invalid,
+            "success": success,
+            "collision": bool(info.get("collision")),
+            "path": path,
+            "steps": steps,
+            "obs_next": obs,
+        }
+
+    def generate(
+        self,
+        policy: SeqGAILPolicy,
+        discriminator: SequenceDiscriminator,
+        demo_index: np.ndarray,
+        deterministic: bool = False,
+        generator: th.Generator | None = None,
+    ) -> GeneratedPaths:
+        demo_index = np.sort(np.asarray(demo_index), kind="stable")
+        runs, snapshots = [], []
+        with th.no_grad():
+            for i in demo_index:
+                env, obs = self._reset(int(i))
+                snaps: list[gym.Env] = []
+                runs.append(
+                    self._play(
+                        env,
+                        int(i),
+                        obs,
+                        policy.core.initial_state(1),
+                        discriminator.core.initial_state(1),
+                        policy,
+                        discriminator,
+                        deterministic,
+                        generator,
+                        snaps,
+                    )
+                )
+                snapshots.append(snaps)
+        lengths = np.array([len(r["act"]) for r in runs], dtype=np.int64)
+        d_prob = np.array([r["d_prob"] for r in runs])
+        q = np.array([r["q"] for r in runs])
+        invalid = np.array([r["invalid"] for r in runs])
+        return make_paths(
+            demo_index,
+            [r["obs"] for r in runs],
+            [r["act"] for r in runs],
+            lengths,
+            [r["path"] for r in runs],
+            np.array([r["success"] for r in runs]),
+            np.array([r["collision"] for r in runs]),
+            d_prob,
+            q,
+            invalid,
+            self.reward.reward(d_prob, q, invalid),
+            CopyTrace(snapshots),
+        )
+
+    def _complete(
+        self,
+        paths: GeneratedPaths,
+        prefixes: Prefixes,
+        g_states: tuple[th.Tensor, th.Tensor],
+        d_states: tuple[th.Tensor, th.Tensor],
+        rollout_policy: SeqGAILPolicy,
+        discriminator: SequenceDiscriminator,
+        n_rollouts: int,
+        deterministic: bool,
+        generator: th.Generator | None,
+    ) -> Completions:
+        """Each prefix's ``n_rollouts`` completions, one after the other, each stepping a
+        deep copy of the :class:`CopyTrace` snapshot after the prefix."""
+        snapshots = paths.trace.snapshots
+        (gh, gc), (dh, dc) = g_states, d_states
+        means, qs, invalids, successes, mc_steps = [], [], [], [], 0
+        for r, t in zip(prefixes.path.tolist(), prefixes.t.tolist(), strict=True):
+            scores = []
+            for _ in range(n_rollouts):
+                run = self._play(
+                    copy.deepcopy(snapshots[r][t]),
+                    int(paths.demo_index[r]),
+                    paths.observations[r, t + 1].numpy(),
+                    (gh[t, :, r : r + 1], gc[t, :, r : r + 1]),
+                    (dh[t, :, r : r + 1], dc[t, :, r : r + 1]),
+                    rollout_policy,
+                    discriminator,
+                    deterministic,
+                    generator,
+                )
+                mc_steps += run["steps"]
+                qs.append(run["q"])
+                invalids.append(run["invalid"])
+                successes.append(run["success"])
+                scores.append(
+                    self.reward.reward(
+                        np.array([run["d_prob"]]),
+                        np.array([run["q"]]),
+                        np.array([run["invalid"]]),
+                    )[0]
+                )
+            means.append(np.mean(scores))
+        return Completions(
+            np.array(means),
+            mc_steps,
+            np.array(qs, dtype=np.float64),
+            np.array(invalids, dtype=bool),
+            np.array(successes, dtype=bool),
+        )

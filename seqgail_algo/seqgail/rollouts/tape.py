@@ -1,0 +1,368 @@
+"""Batched generation and Monte-Carlo completions on CrowdNav's crowd tape.
+
+With ``robot_visible=False`` the crowd's future is a tape, so observations, masks,
+collisions and feature counts of *any* batch of hypothetical robot positions are pure batched
+functions (:class:`crowdnav_env.sim.world.CrowdWorld`). All N completions of all prefixes of
+all paths of a batch advance together: one batched LSTM step of the rollout network, one of
+the discriminator, and one ``observe``/``transition`` call per scenario per step. No env
+copies, no Python loop per completion.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any, NamedTuple
+
+import numpy as np
+import torch as th
+
+from crowdnav_env.config import CrowdNavConfig
+from crowdnav_env.env import CrowdNavEnv
+from crowdnav_env.features import path_feature_counts_on_tape, segment_feature_counts_on_tape
+from crowdnav_env.sim.world import CrowdWorld
+from seqgail_algo.common.demonstrations import Demonstration
+from seqgail_algo.seqgail.discriminator import SequenceDiscriminator
+from seqgail_algo.seqgail.policies import SeqGAILPolicy, sample_actions
+from seqgail_algo.seqgail.rewards import RewardConfig, headings, turn_angles
+from seqgail_algo.seqgail.rollouts.base import (
+    Completions,
+    GeneratedPaths,
+    Prefixes,
+    RolloutEngine,
+    make_paths,
+    sigmoid,
+)
+
+
+class TapeTrace(NamedTuple):
+    """Per path and step of a :class:`TapeRollouts` batch (entry t: after t actions, so
+    (B, L + 1, ...)): where a completion of the prefix restarts from."""
+
+    positions: np.ndarray  # (B, L + 1, 2) robot positions
+    counts: np.ndarray  # (B, L + 1, 3) cumulative feature counts
+    invalid: np.ndarray  # (B, L + 1) refinement failed so far (sharp turn)
+    heading: np.ndarray  # (B, L + 1) heading of the last move (NaN before any)
+
+    def head(self, k: int) -> TapeTrace:
+        """The trace of the first ``k`` paths."""
+        return TapeTrace(*(x[:k] for x in self))
+
+
+class TapeRollouts(RolloutEngine):
+    """Batched generation and completions on CrowdNav's crowd tape (see the module doc).
+
+    ``generate`` attaches a :class:`TapeTrace` to its paths; ``step_rewards`` completes from
+    it (the engine keeps only its per-scenario world cache between calls).
+
+    :param config: the env options (must have ``robot_visible=False``).
+    :param horizon: the episode length, steps.
+    :param demos: the demonstrations (with scenario seeds and robot paths).
+    :param reward: how completed paths are scored.
+    """
+
+    trace_type = TapeTrace
+
+    def __init__(
+        self,
+        config: CrowdNavConfig,
+        horizon: int,
+        demos: Sequence[Demonstration],
+        reward: RewardConfig,
+    ) -> None:
+        super().__init__(demos, reward, config.n_actions)
+        if config.robot_visible:
+            raise ValueError("TapeRollouts needs robot_visible=False (use CopyRollouts)")
+        for d in demos:
+            if d.seed is None or d.positions is None:
+                raise ValueError(
+                    "TapeRollouts needs demonstrations with scenario seeds and robot paths "
+                    "(CrowdNav datasets made by `crowdnav demos generate`)"
+                )
+        self.config, self.horizon = config, int(horizon)
+        self._env = CrowdNavEnv(config=config)
+        self._env.set_horizon(self.horizon)
+        self._worlds: dict[int, CrowdWorld] = {}
+        self._demo_counts: dict[int, np.ndarray] = {}
+        #: Completions simulated together (None: all of them, the point of this class; 1
+        #: gives the naive one-completion-at-a-time loop, for benchmarks).
+        self.row_chunk: int | None = None
+
+    def _simulate_chunks(
+        self,
+        starts: tuple,
+        policy: SeqGAILPolicy,
+        discriminator: SequenceDiscriminator,
+        deterministic: bool,
+        generator: th.Generator | None,
+    ) -> dict[str, Any]:
+        """:meth:`_simulate` on all rows at once, or ``row_chunk`` rows at a time."""
+        rows = len(starts[0])
+        size = self.row_chunk or rows
+        if size >= rows:
+            return self._simulate(*starts, policy, discriminator, deterministic, generator)
+        outs = []
+        for a in range(0, rows, size):
+            part = tuple(
+                (x[0][:, a : a + size], x[1][:, a : a + size])
+                if isinstance(x, tuple)
+                else x[a : a + size]
+                for x in starts
+            )
+            # numpy slices are views: the in-place results land in ``starts``
+            outs.append(self._simulate(*part, policy, discriminator, deterministic, generator))
+        merged = {
+            k: np.concatenate([o[k] for o in outs]) for k in outs[0] if k not in ("steps", "record")
+        }
+        merged.update(steps=sum(o["steps"] for o in outs), record=None)
+        return merged
+
+    def world(self, i: int) -> CrowdWorld:
+        """The world (scenario + tape) of demonstration ``i`` (built once)."""
+        if i not in self._worlds:
+            seed = int(self.demos[i].seed)  # type: ignore[arg-type]
+            self._env.reset(seed=seed, options={"scenario_seed": seed})
+            world = self._env.world
+            assert world is not None
+            self._worlds[i] = world
+            self._demo_counts[i] = path_feature_counts_on_tape(
+                world.scenario, world.tape, self.demos[i].positions
+            )
+        return self._worlds[i]
+
+    def demo_counts(self, i: int) -> np.ndarray:
+        """Feature counts (3,) of demonstration ``i``'s executed path."""
+        self.world(i)
+        return self._demo_counts[i]
+
+    # ------------------------------------------------------------- batched world calls
+    @staticmethod
+    def _groups(wid: np.ndarray) -> list[tuple[int, int, int]]:
+        """(world, start, stop) runs of a non-decreasing row -> world array."""
+        if not len(wid):
+            return []
+        cuts = np.flatnonzero(np.diff(wid)) + 1
+        starts = np.concatenate([[0], cuts])
+        stops = np.concatenate([cuts, [len(wid)]])
+        return [(int(wid[a]), int(a), int(b)) for a, b in zip(starts, stops, strict=True)]
+
+    def _simulate(
+        self,
+        wid: np.ndarray,
+        pos: np.ndarray,
+        disp: np.ndarray,
+        step: np.ndarray,
+        obs: np.ndarray,
+        g_state: tuple[th.Tensor, th.Tensor],
+        d_state: tuple[th.Tensor, th.Tensor],
+        counts: np.ndarray,
+        invalid: np.ndarray,
+        heading: np.ndarray,
+        policy: SeqGAILPolicy,
+        discriminator: SequenceDiscriminator,
+        deterministic: bool,
+        generator: th.Generator | None,
+        record: bool = False,
+    ) -> dict[str, Any]:
+        """Run every row (a robot in world ``wid[r]``, rows sorted by world) until it
+        succeeds, collides or reaches the horizon. Arrays are updated in place."""
+        rows = len(pos)
+        d_logit = np.zeros(rows)
+        success = np.zeros(rows, dtype=bool)
+        collision = np.zeros(rows, dtype=bool)
+        goal_dist = np.zeros(rows)
+        steps_run = 0
+        names = ("pos", "counts", "invalid", "heading")
+        rec: dict[str, list] = {k: [] for k in ("obs", "act", *names)}
+        if record:
+            for k, v in zip(names, (pos, counts, invalid, heading), strict=True):
+                rec[k].append(v.copy())
+        # Dense state of the rows still moving (compacted as rows finish).
+        ids = np.arange(rows)
+        P, M, S, cur = pos.copy(), disp.copy(), step.copy(), obs
+        C, inv, hd, W = counts.copy(), invalid.copy(), heading.copy(), wid.copy()
+        gh, gc = g_state
+        dh, dc = d_state
+        while len(ids):
+            o = th.as_tensor(cur)
+            logits, (gh, gc) = policy.step_logits(o, (gh, gc))
+            a = sample_actions(logits, deterministic, generator)
+            dh, dc = discriminator.step(o, a, (dh, dc))
+            a_np = a.numpy()
+            if record:
+                rec["obs"].append((ids, cur.copy()))
+                rec["act"].append((ids, a_np.copy()))
+            n = len(ids)
+            new_pos, seg = np.empty((n, 2)), np.empty((n, 3))
+            coll, succ, gdist = np.empty(n, dtype=bool), np.empty(n, dtype=bool), np.empty(n)
+            for w, lo, hi in self._groups(W):
+                world = self._worlds[w]
+                tr = world.transition(P[lo:hi], a_np[lo:hi], S[lo:hi])
+                new_pos[lo:hi] = tr.positions
+                coll[lo:hi] = tr.collision > 0
+                succ[lo:hi] = tr.success
+                gdist[lo:hi] = tr.goal_distance
+                seg[lo:hi] = segment_feature_counts_on_tape(
+                    world.scenario, world.tape, P[lo:hi], tr.positions, S[lo:hi]
+                )
+            steps_run += n
+            M = new_pos - P
+            h_new = headings(M)
+            inv |= turn_angles(hd, h_new) > self.reward.max_turn
+            hd = np.where(np.isnan(h_new), hd, h_new)
+            C += seg
+            P, S = new_pos, S + 1
+            done = coll | succ | (self.horizon <= S)
+            if record or done.any():
+                rows_done = ids if record else ids[done]
+                sel = slice(None) if record else done
+                pos[rows_done], disp[rows_done], step[rows_done] = P[sel], M[sel], S[sel]
+                counts[rows_done], invalid[rows_done], heading[rows_done] = (
+                    C[sel],
+                    inv[sel],
+                    hd[sel],
+                )
+            if done.any():
+                fin = ids[done]
+                d_logit[fin] = discriminator.logit((dh[:, done], dc[:, done])).numpy()
+                success[fin], collision[fin], goal_dist[fin] = succ[done], coll[done], gdist[done]
+                keep = ~done
+                ids, P, M, S, C, inv, hd, W = (x[keep] for x in (ids, P, M, S, C, inv, hd, W))
+                keep_t = th.as_tensor(keep)
+                gh, gc, dh, dc = (x[:, keep_t] for x in (gh, gc, dh, dc))
+            if record:
+                for k, v in zip(names, (pos, counts, invalid, heading), strict=True):
+                    rec[k].append(v.copy())
+            cur = np.empty((len(ids), obs.shape[1]), dtype=np.float32)
+            for w, lo, hi in self._groups(W):
+                cur[lo:hi] = self._worlds[w].observe(P[lo:hi], M[lo:hi], S[lo:hi])[0]
+        invalid |= collision | (~success & (goal_dist > self.reward.goal_tolerance))
+        return {
+            "d_logit": d_logit,
+            "success": success,
+            "collision": collision,
+            "goal_distance": goal_dist,
+            "steps": steps_run,
+            "record": rec if record else None,
+        }
+
+    def _score(
+        self, demo_rows: np.ndarray, out: dict, counts: np.ndarray, invalid: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(D probability, Q, R) of completed rows."""
+        d_prob = sigmoid(out["d_logit"])
+        demo_f = np.stack([self._demo_counts[int(i)] for i in demo_rows])
+        q = self.reward.q_value(counts, demo_f)
+        return d_prob, q, self.reward.reward(d_prob, q, invalid)
+
+    def generate(
+        self,
+        policy: SeqGAILPolicy,
+        discriminator: SequenceDiscriminator,
+        demo_index: np.ndarray,
+        deterministic: bool = False,
+        generator: th.Generator | None = None,
+    ) -> GeneratedPaths:
+        order = np.argsort(demo_index, kind="stable")
+        demo_index = np.asarray(demo_index)[order]
+        b = len(demo_index)
+        for i in np.unique(demo_index):
+            self.world(int(i))
+        pos = np.stack([self._worlds[int(i)].scenario.robot_start for i in demo_index]).astype(
+            np.float64
+        )
+        disp = np.zeros((b, 2))
+        step = np.zeros(b, dtype=np.int64)
+        obs = np.empty((b, self._env.observation_space.shape[0]), dtype=np.float32)
+        for w, lo, hi in self._groups(demo_index):
+            obs[lo:hi] = self._worlds[w].observe(pos[lo:hi], disp[lo:hi], step[lo:hi])[0]
+        counts = np.zeros((b, 3))
+        invalid = np.zeros(b, dtype=bool)
+        heading = np.full(b, np.nan)
+        with th.no_grad():
+            out = self._simulate(
+                demo_index,
+                pos,
+                disp,
+                step,
+                obs,
+                policy.core.initial_state(b),
+                discriminator.core.initial_state(b),
+                counts,
+                invalid,
+                heading,
+                policy,
+                discriminator,
+                deterministic,
+                generator,
+                record=True,
+            )
+        rec = out["record"]
+        lengths = step.copy()
+        obs_seq = [np.zeros((n, obs.shape[1]), dtype=np.float32) for n in lengths]
+        act_seq = [np.zeros(n, dtype=np.int64) for n in lengths]
+        for t, ((idx, o), (_, a)) in enumerate(zip(rec["obs"], rec["act"], strict=True)):
+            for k, r in enumerate(idx):
+                obs_seq[r][t] = o[k]
+                act_seq[r][t] = a[k]
+        trace = TapeTrace(*(np.stack(rec[k], 1) for k in ("pos", "counts", "invalid", "heading")))
+        positions = [trace.positions[r, : lengths[r] + 1] for r in range(b)]
+        d_prob, q, reward = self._score(demo_index, out, counts, invalid)
+        return make_paths(
+            demo_index,
+            obs_seq,
+            act_seq,
+            lengths,
+            positions,
+            out["success"],
+            out["collision"],
+            d_prob,
+            q,
+            invalid,
+            reward,
+            trace,
+        )
+
+    def _complete(
+        self,
+        paths: GeneratedPaths,
+        prefixes: Prefixes,
+        g_states: tuple[th.Tensor, th.Tensor],
+        d_states: tuple[th.Tensor, th.Tensor],
+        rollout_policy: SeqGAILPolicy,
+        discriminator: SequenceDiscriminator,
+        n_rollouts: int,
+        deterministic: bool,
+        generator: th.Generator | None,
+    ) -> Completions:
+        """All ``n_rollouts`` completions of all prefixes as one batch of rows (path r,
+        prefix t, copy n), restarted from the :class:`TapeTrace` after action t."""
+        trace: TapeTrace = paths.trace
+        (gh, gc), (dh, dc) = g_states, d_states
+        path_of = np.repeat(prefixes.path, n_rollouts)
+        t_of = np.repeat(prefixes.t, n_rollouts)
+        for i in np.unique(paths.demo_index):
+            self.world(int(i))
+        pos = trace.positions[path_of, t_of + 1].copy()
+        prev = trace.positions[path_of, t_of]
+        obs_next = paths.observations[path_of, t_of + 1].numpy().copy()
+        out_counts = trace.counts[path_of, t_of + 1].copy()
+        out_invalid = trace.invalid[path_of, t_of + 1].copy()
+        heading = trace.heading[path_of, t_of + 1].copy()
+        wid = paths.demo_index[path_of]
+        starts = (
+            wid,
+            pos,
+            pos - prev,
+            t_of + 1,
+            obs_next,
+            (gh[t_of, :, path_of].transpose(0, 1), gc[t_of, :, path_of].transpose(0, 1)),
+            (dh[t_of, :, path_of].transpose(0, 1), dc[t_of, :, path_of].transpose(0, 1)),
+            out_counts,
+            out_invalid,
+            heading,
+        )
+        out = self._simulate_chunks(starts, rollout_policy, discriminator, deterministic, generator)
+        _, q, r = self._score(wid, out, out_counts, out_invalid)
+        return Completions(
+            r.reshape(-1, n_rollouts).mean(1), out["steps"], q, out_invalid, out["success"]
+        )
