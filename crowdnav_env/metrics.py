@@ -47,18 +47,32 @@ def path_length(path: np.ndarray) -> float:
     return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
 
 
-def heading_change(path: np.ndarray, min_step: float = 1e-6) -> float:
+#: Moves shorter than this (m) have no heading: the robot stays.
+MIN_HEADING_STEP = 1e-6
+
+
+def headings(displacements: np.ndarray, min_step: float = MIN_HEADING_STEP) -> np.ndarray:
+    """Heading (rad) of each displacement (..., 2); NaN for moves shorter than ``min_step``."""
+    d = np.asarray(displacements, dtype=np.float64)
+    h = np.arctan2(d[..., 1], d[..., 0])
+    return np.where(np.hypot(d[..., 0], d[..., 1]) > min_step, h, np.nan)
+
+
+def turn_angles(prev_heading: np.ndarray, heading: np.ndarray) -> np.ndarray:
+    """|heading change| (rad) wrapped to [0, pi]; 0 where either heading is NaN."""
+    return np.nan_to_num(np.abs(np.angle(np.exp(1j * (heading - prev_heading)))), nan=0.0)
+
+
+def heading_change(path: np.ndarray, min_step: float = MIN_HEADING_STEP) -> float:
     """Total absolute change of direction along a path (T, 2), rad.
 
     Zero-length steps (the robot staying) are skipped: they have no heading.
     """
-    d = np.diff(path, axis=0)
-    d = d[np.linalg.norm(d, axis=1) > min_step]
-    if len(d) < 2:
+    h = headings(np.diff(path, axis=0), min_step)
+    h = h[~np.isnan(h)]
+    if len(h) < 2:
         return 0.0
-    ang = np.arctan2(d[:, 1], d[:, 0])
-    turn = np.angle(np.exp(1j * np.diff(ang)))
-    return float(np.abs(turn).sum())
+    return float(turn_angles(h[:-1], h[1:]).sum())
 
 
 def mean_jerk(path: np.ndarray, dt: float) -> float:

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from crowdnav_env.features import DEFAULT_WEIGHTS
+from crowdnav_env.metrics import headings, turn_angles
 
 
 @dataclass(frozen=True)
@@ -63,19 +64,6 @@ class RewardConfig:
         if self.refinement:
             lo, hi = min(lo, self.invalid_penalty), max(hi, self.invalid_penalty)
         return lo, hi
-
-
-def headings(displacements: np.ndarray) -> np.ndarray:
-    """Heading (rad) of each displacement (..., 2); NaN for zero moves ("stay")."""
-    d = np.asarray(displacements, dtype=np.float64)
-    h = np.arctan2(d[..., 1], d[..., 0])
-    return np.where(np.hypot(d[..., 0], d[..., 1]) > 1e-9, h, np.nan)
-
-
-def turn_angles(prev_heading: np.ndarray, heading: np.ndarray) -> np.ndarray:
-    """|wrapped heading change| (rad); 0 where either heading is NaN."""
-    d = np.abs((heading - prev_heading + np.pi) % (2 * np.pi) - np.pi)
-    return np.nan_to_num(d, nan=0.0)
 
 
 def path_invalid(

@@ -19,11 +19,12 @@ import torch as th
 from crowdnav_env.config import CrowdNavConfig
 from crowdnav_env.env import CrowdNavEnv
 from crowdnav_env.features import path_feature_counts_on_tape, segment_feature_counts_on_tape
+from crowdnav_env.metrics import headings, turn_angles
 from crowdnav_env.sim.world import CrowdWorld
 from seqgail_algo.common.demonstrations import Demonstration
 from seqgail_algo.seqgail.discriminator import SequenceDiscriminator
 from seqgail_algo.seqgail.policies import SeqGAILPolicy, sample_actions
-from seqgail_algo.seqgail.rewards import RewardConfig, headings, turn_angles
+from seqgail_algo.seqgail.rewards import RewardConfig
 from seqgail_algo.seqgail.rollouts.base import (
     Completions,
     GeneratedPaths,
