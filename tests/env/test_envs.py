@@ -21,7 +21,7 @@ import crowdnav_env
 from crowdnav_env import CrowdNavEnv
 
 ENV_IDS = list(crowdnav_env.ENV_IDS)
-TESTS_DIR = Path(__file__).resolve().parent
+TESTS_DIR = Path(__file__).resolve().parents[1]  # tests/, where _helpers.py lives
 STEP_KEYS = {"is_success", "collision", "min_human_distance", "reward_terms"}
 METRIC_KEYS = {
     "success",

@@ -9,7 +9,7 @@ import numpy as np
 
 from seqgail_algo import SeqGAIL
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).resolve().parents[1] / "data"
 
 
 def test_seqgail_zip_from_the_flat_layout_loads_and_predicts_the_same():
