@@ -26,9 +26,8 @@ import torch
 from stable_baselines3.common.env_util import make_vec_env
 
 import crowdnav_env
-from seqgail_algo.bc.bc import BC
+from seqgail_algo import BC, GAIL
 from seqgail_algo.common.demonstrations import load_episodes
-from seqgail_algo.gail.gail import GAIL
 
 ENV_ID = "CrowdNav-v0"
 DATASET = "crowdnav/room/rrtstar-v0"
