@@ -4,7 +4,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: setup run test lint format bench clean
+.PHONY: setup run test lint typecheck format bench clean
 
 # Idempotent: a second run only re-installs when pyproject.toml changed.
 # torch is pinned to the CPU build on disk first, so nothing pulls a CUDA build.
@@ -23,12 +23,15 @@ setup: $(STAMP)
 run: setup
 	$(VENV)/bin/crowdnav benchmark --preset quick --out results/quick
 
-test: setup lint
+test: setup lint typecheck
 	$(PY) -m pytest -q -n 2
 
 lint: setup
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
+
+typecheck: setup
+	$(VENV)/bin/mypy
 
 format: setup
 	$(VENV)/bin/ruff format .
@@ -39,4 +42,4 @@ bench: setup
 	$(PY) benchmarks/mc_rollouts.py
 
 clean:
-	rm -rf $(VENV) results .pytest_cache .ruff_cache
+	rm -rf $(VENV) results .pytest_cache .ruff_cache .mypy_cache

@@ -9,7 +9,7 @@ offline epochs and stops early when the validation NLL stops improving, keeping 
 weights.
 
 >>> import gymnasium as gym, crowdnav_env
->>> from seqgail_algo.bc.bc import BC
+>>> from seqgail_algo import BC
 >>> env = gym.make("CrowdNav-v0")
 >>> model = BC("MlpPolicy", env, "crowdnav/room/rrtstar-v0", n_epochs=1).learn()
 >>> obs, _ = env.reset(seed=0)
@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import copy
 import time
-from typing import Any, ClassVar, NamedTuple, TypeVar
+from typing import Any, ClassVar, NamedTuple, Protocol, TypeVar, cast
 
 import numpy as np
 import torch as th
@@ -32,8 +32,10 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.preprocessing import preprocess_obs
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, MlpExtractor
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback
 from stable_baselines3.common.utils import configure_logger
+from torch import nn
 from torch.nn import functional as F
 
 from crowdnav_env.detection import mask_slice, masks_in_observations
@@ -66,14 +68,24 @@ class BCMetrics(NamedTuple):
     entropy: float
 
 
+class _ActorPath(Protocol):
+    """The actor parts (:data:`_POLICY_PARTS`) of ``ActorCriticPolicy`` and
+    ``MaskableActorCriticPolicy``, which share no base class declaring them."""
+
+    pi_features_extractor: BaseFeaturesExtractor
+    mlp_extractor: MlpExtractor
+    action_net: nn.Module
+
+
 def policy_logits(policy: BasePolicy, observations: th.Tensor, masks: th.Tensor) -> th.Tensor:
     """(N, n) action logits of an SB3 actor-critic policy, :data:`MASKED_LOGIT` where masked.
 
     Works for ``ActorCriticPolicy`` and ``MaskableActorCriticPolicy`` (the actor path of both).
     """
     obs = preprocess_obs(observations, policy.observation_space, policy.normalize_images)
-    latent = policy.mlp_extractor.forward_actor(policy.pi_features_extractor(obs))
-    return policy.action_net(latent).masked_fill(~masks, MASKED_LOGIT)
+    actor = cast(_ActorPath, policy)  # BC checks the parts exist (BC._setup_model)
+    latent = actor.mlp_extractor.forward_actor(actor.pi_features_extractor(obs))
+    return actor.action_net(latent).masked_fill(~masks, MASKED_LOGIT)
 
 
 class BC(BaseAlgorithm):
@@ -105,7 +117,9 @@ class BC(BaseAlgorithm):
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
         "MlpPolicy": MaskableActorCriticPolicy,
     }
-    policy: MaskableActorCriticPolicy
+    #: Any policy with the actor-critic parts :data:`_POLICY_PARTS` (``ActorCriticPolicy``,
+    #: ``MaskableActorCriticPolicy``; checked by ``_setup_model``).
+    policy: BasePolicy
 
     def __init__(
         self,
@@ -128,7 +142,7 @@ class BC(BaseAlgorithm):
     ) -> None:
         given = policy if isinstance(policy, BasePolicy) else None
         super().__init__(
-            type(given) if given is not None else policy,
+            type(policy) if isinstance(policy, BasePolicy) else policy,
             env,
             learning_rate=learning_rate,
             policy_kwargs=policy_kwargs,
@@ -221,6 +235,7 @@ class BC(BaseAlgorithm):
         """
         obs = th.as_tensor(observations, dtype=th.float32, device=self.device)
         act = th.as_tensor(actions, dtype=th.int64, device=self.device)
+        assert isinstance(self.action_space, spaces.Discrete)  # checked by _setup_model
         masks = masks_from_observations(obs, int(self.action_space.n), self.obs_mask)
         masks = masks.to(self.device)
         masks[th.arange(len(act), device=self.device), act] = True
@@ -374,7 +389,7 @@ class BC(BaseAlgorithm):
         """
         return masks_in_observations(observation, self.obs_mask)
 
-    def predict(
+    def predict(  # type: ignore[override]  # flat (not dict) observations only
         self,
         observation: np.ndarray,
         state: tuple[np.ndarray, ...] | None = None,
@@ -393,8 +408,10 @@ class BC(BaseAlgorithm):
         :return: (actions, state): an int array, () for one observation, (N,) for a batch.
         """
         obs_t, vectorized = self.policy.obs_to_tensor(observation)
+        assert isinstance(obs_t, th.Tensor)  # a flat Box observation space (_setup_model)
         if action_masks is None:
             action_masks = self.action_masks_of(observation)
+        assert isinstance(self.action_space, spaces.Discrete)  # checked by _setup_model
         n = int(self.action_space.n)
         if action_masks is None:
             masks = th.ones((len(obs_t), n), dtype=th.bool, device=self.device)

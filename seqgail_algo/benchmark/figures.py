@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
+from crowdnav_env.env import unwrapped_crowdnav
 from crowdnav_env.rendering import plot_episode
 from seqgail_algo.benchmark.methods import METHODS
 from seqgail_algo.benchmark.report import JobResult, aggregate
@@ -80,7 +81,7 @@ def path_grid(
     axes = fig.subplots(len(seeds), len(methods), squeeze=False)
     for i, s in enumerate(seeds):
         env.reset(seed=s, options={"scenario_seed": s})
-        u = env.unwrapped
+        u = unwrapped_crowdnav(env)
         for j, m in enumerate(methods):
             robot = paths[m].get(s)
             if robot is None:

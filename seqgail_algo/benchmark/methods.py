@@ -21,6 +21,7 @@ import gymnasium as gym
 
 import crowdnav_env
 from crowdnav_env.detection import masks_in_observations
+from crowdnav_env.env import unwrapped_crowdnav
 from crowdnav_env.episodes import Policy
 from seqgail_algo.benchmark.budget import Budget
 
@@ -229,7 +230,7 @@ class Trainer:
     def policy(self, model: Any, env: gym.Env) -> Policy:
         """The model as a policy for ``run_episode`` (masks passed where needed)."""
         if self.kind == "maskable-ppo":
-            return MaskedPredictor(model, env.unwrapped.mask_slice)
+            return MaskedPredictor(model, unwrapped_crowdnav(env).mask_slice)
         return model
 
 
@@ -329,7 +330,7 @@ def _expert(model: Any, env: gym.Env, budget: Budget) -> Policy:
 def _straight(model: Any, env: gym.Env, budget: Budget) -> Policy:
     from crowdnav_env.agents.policies import GoalSeekingPolicy
 
-    return GoalSeekingPolicy(env.unwrapped.config, avoid_people=False)
+    return GoalSeekingPolicy(unwrapped_crowdnav(env).config, avoid_people=False)
 
 
 def _fcn_rrtstar(model: Any, env: gym.Env, budget: Budget) -> Policy:

@@ -156,7 +156,8 @@ def _write_json(path: Path, data: Any) -> None:
 def _save_paths(path: Path, runs: Sequence[tuple[EpisodeRecord, np.ndarray, float]]) -> None:
     tmp = path.with_name(f".tmp-{path.name}")
     with open(tmp, "wb") as f:
-        np.savez_compressed(f, **{f"seed_{r.scenario_seed}": r.robot_path for r, _, _ in runs})
+        arrays: dict[str, Any] = {f"seed_{r.scenario_seed}": r.robot_path for r, _, _ in runs}
+        np.savez_compressed(f, **arrays)
     os.replace(tmp, path)
 
 
@@ -170,7 +171,7 @@ def load_paths(job: Job, out: Path) -> dict[int, np.ndarray]:
 
 
 def _save_reference(path: Path, runs: Sequence[tuple[EpisodeRecord, np.ndarray, float]]) -> None:
-    data = {}
+    data: dict[str, Any] = {}
     for rec, counts, wall in runs:
         s = rec.scenario_seed
         data[f"path_{s}"] = rec.robot_path
@@ -230,7 +231,9 @@ def ensure_model(job: Job, out: Path, budget: Budget) -> tuple[Any, dict[str, An
     method = METHODS[job.method]
     path = job.model_path(out)
     assert path is not None and method.trainer is not None and job.seed is not None
-    keys = method.model_trainer.budget_keys  # type: ignore[union-attr]
+    trainer = method.model_trainer
+    assert trainer is not None  # the method's own trainer
+    keys = trainer.budget_keys
     tset = TEST_SETS[job.set]
     env_id, env_kwargs = training_world(tset.demos, tset.env_id)
     env = _training_env(method, env_id, env_kwargs)
@@ -253,7 +256,7 @@ def ensure_model(job: Job, out: Path, budget: Budget) -> tuple[Any, dict[str, An
         log_dir=log_dir,
         init=init,
     )
-    train_model(method.model_trainer, ctx, path)  # type: ignore[arg-type]
+    train_model(trainer, ctx, path)
     # Act with the saved model, as a resumed run would.
     model, info = load_model(path, env)
     return model, {**info.__dict__, "reused": False}
@@ -359,14 +362,17 @@ def run_jobs(
         raise ValueError(f"workers must be an int >= 1, got {workers!r}")
     out = Path(out)
     t0 = time.perf_counter()
-    todo, skipped = [], []
+    todo: list[Job] = []
+    skipped: list[Job] = []
     for job in jobs:
         status = job_status(job, out, budget, seeds)
         if status == "stale":
             if not overwrite:
+                previous = read_metrics(job, out)
+                assert previous is not None  # "stale": finished, with another budget
                 raise ValueError(
                     f"{job.dir(out)} holds results of another budget "
-                    f"({read_metrics(job, out)['spec']['budget']}, now "  # type: ignore[index]
+                    f"({previous['spec']['budget']}, now "
                     f"{_spec(job, budget, seeds)['budget']}): use another --out or --overwrite"
                 )
             shutil.rmtree(job.dir(out))

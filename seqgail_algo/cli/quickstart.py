@@ -45,7 +45,7 @@ def quickstart(args: argparse.Namespace) -> None:
             policy = _make_policy(name, env, 0)
             n = args.expert_episodes if name == "expert" else args.episodes
             recs = [run_episode(env, policy, scenario_seed=test.start + i) for i in range(n)]
-            row = {"env": env_id, "policy": name}
+            row: dict[str, str | float] = {"env": env_id, "policy": name}
             for key in ("success", "collision", "timeout"):
                 row[key] = float(np.mean([bool(r.metrics[key]) for r in recs]))
             rows.append(row)

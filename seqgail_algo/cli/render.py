@@ -12,6 +12,7 @@ import numpy as np
 import crowdnav_env
 from crowdnav_env.agents.policies import GoalSeekingPolicy
 from crowdnav_env.detection import masks_in_observations
+from crowdnav_env.env import unwrapped_crowdnav
 from crowdnav_env.episodes import EpisodeRecord, run_episode, save_gif
 
 POLICIES = ("expert", "goal-seeking", "straight", "random")
@@ -26,12 +27,14 @@ class _RandomMaskedPolicy:
 
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
         allowed = masks_in_observations(observation, self.mask)
+        assert allowed is not None  # self.mask is a slice
         valid = np.flatnonzero(allowed)
         return (self.rng.choice(valid) if len(valid) else len(allowed) - 1), None
 
 
 def _make_policy(name: str, env: gym.Env, seed: int):
-    config = env.unwrapped.config
+    base = unwrapped_crowdnav(env)
+    config = base.config
     if name == "expert":
         from crowdnav_env.planning import RRTStarExpert
 
@@ -40,7 +43,7 @@ def _make_policy(name: str, env: gym.Env, seed: int):
         return GoalSeekingPolicy(config, avoid_people=True)
     if name == "straight":
         return GoalSeekingPolicy(config, avoid_people=False)
-    return _RandomMaskedPolicy(env.unwrapped.mask_slice, seed)
+    return _RandomMaskedPolicy(base.mask_slice, seed)
 
 
 def _env_options(args: argparse.Namespace) -> dict:
@@ -105,7 +108,7 @@ def render_episode(args: argparse.Namespace) -> EpisodeRecord:
         expert_env = gym.make(env_id, **flat)
         expert = run_episode(expert_env, RRTStarExpert(expert_env), scenario_seed=args.seed)
         expert_env.close()
-    scenario = options.get("scenario", env.unwrapped.config.scenario)
+    scenario = options.get("scenario", unwrapped_crowdnav(env).config.scenario)
     save_episode_figure(
         figure,
         record.scenario,

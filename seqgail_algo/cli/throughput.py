@@ -3,9 +3,13 @@
 from __future__ import annotations
 
 import time
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from gymnasium import spaces
+
+from crowdnav_env.env import unwrapped_crowdnav
 
 
 def random_valid_steps(env: gym.Env, n_steps: int, seed: int = 0) -> dict[str, float]:
@@ -17,6 +21,7 @@ def random_valid_steps(env: gym.Env, n_steps: int, seed: int = 0) -> dict[str, f
     rng = np.random.default_rng(seed)
     env.reset(seed=seed)
     masks = getattr(env.unwrapped, "action_masks", None)
+    assert isinstance(env.action_space, spaces.Discrete), "random actions need a Discrete space"
     n_actions = int(env.action_space.n)
     episodes, reset_time = 0, 0.0
     clock = time.perf_counter
@@ -40,14 +45,15 @@ def random_valid_steps(env: gym.Env, n_steps: int, seed: int = 0) -> dict[str, f
 
 
 def batched_observation_rate(
-    env_id: str, batch: int = 10_000, reps: int = 3, **options: object
+    env_id: str, batch: int = 10_000, reps: int = 3, **options: Any
 ) -> float:
     """Robot positions per second of ``CrowdWorld.observe`` on batches of ``batch``."""
     env = gym.make(env_id, **options)
     env.reset(seed=0)
-    world = env.unwrapped.world
+    base = unwrapped_crowdnav(env)
+    world = base.world
     rng = np.random.default_rng(0)
-    x0, y0, x1, y1 = env.unwrapped.scenario.bounds
+    x0, y0, x1, y1 = base.scenario.bounds
     pos = rng.uniform([x0, y0], [x1, y1], size=(batch, 2))
     disp = rng.normal(0, 0.1, size=(batch, 2))
     steps = rng.integers(0, 100, size=batch)

@@ -28,6 +28,9 @@ class RecurrentCore(nn.Module):
     :param n_layers: LSTM layers (0: feed-forward).
     """
 
+    in_mean: th.Tensor  # (input_dim,) buffer
+    in_std: th.Tensor  # (input_dim,) buffer
+
     def __init__(self, input_dim: int, hidden_size: int, n_layers: int) -> None:
         super().__init__()
         self.hidden_size, self.n_layers = hidden_size, n_layers

@@ -12,6 +12,7 @@ import gymnasium as gym
 import numpy as np
 import torch as th
 
+from crowdnav_env.env import unwrapped_crowdnav
 from seqgail_algo.common.demonstrations import Demonstration, load_episodes
 from seqgail_algo.fcn.geometry import Geometry, env_config, rasterize_path, to_local_frame
 
@@ -36,7 +37,7 @@ def replay_demonstrations(
     :param label_radius: thickness of the labels (see :func:`rasterize_path`).
     :raises ValueError: an episode without a seed or positions, or one that does not replay.
     """
-    u = env.unwrapped
+    u = unwrapped_crowdnav(env)
     s, res = u.config.costmap_size, u.config.costmap_resolution
     maps, dists, labels, owner = [], [], [], []
     for i, e in enumerate(episodes):
@@ -117,7 +118,9 @@ def training_data(
 
     if is_episode_list(demonstrations):
         episodes = load_episodes(demonstrations, max_episodes=max_episodes)
-        replay_env = CrowdNavEnv(config=dataclasses.replace(env_config(env), observation="dict"))
+        replay_env: gym.Env = CrowdNavEnv(
+            config=dataclasses.replace(env_config(env), observation="dict")
+        )
     else:
         dataset = open_dataset(demonstrations)
         items = dataset
@@ -126,7 +129,7 @@ def training_data(
             items = list(dataset.iterate_episodes(episode_indices=range(stop)))
         episodes = load_episodes(items)
         replay_env = gym.make("CrowdNav-v0", **dataset_env_kwargs(dataset))
-    if not Geometry.of(replay_env.unwrapped.config).matches(geometry):
+    if not Geometry.of(unwrapped_crowdnav(replay_env).config).matches(geometry):
         raise ValueError(
             "the demonstrations' env has a different action lattice, costmap, dt or robot "
             "radius than the model's env: make the env with the dataset's options"

@@ -112,6 +112,23 @@ class FCN:
         - ``verbose``: 1 prints the losses of each epoch.
     """
 
+    # The hyperparameters, set by ``_configure`` from :data:`HYPERPARAMETERS` (after ``cast``).
+    learning_rate: float
+    batch_size: int
+    n_epochs: int
+    val_fraction: float
+    patience: int
+    width: int
+    label_radius: int
+    pos_weight: float | None
+    lookahead: float
+    progress_weight: float
+    safety_margin: float | None
+    flip_augment: bool
+    max_episodes: int | None
+    seed: int | None
+    verbose: int
+
     def __init__(
         self,
         env: Any = None,
@@ -191,7 +208,9 @@ class FCN:
                 th.manual_seed(self.seed)
             self.net = FCNet(self.costmap_size, self.costmap_resolution, self.width)
         # channels-last convolutions are ~1.6x faster on CPU for these small images.
-        self.net.to(self.device, memory_format=th.channels_last)
+        # Module.to accepts memory_format (passed to torch._C._nn._parse_to); its stub overloads
+        # omit it.
+        self.net.to(self.device, memory_format=th.channels_last)  # type: ignore[call-overload]
 
     # ----------------------------------------------------------------------- learn
     def learn(
@@ -389,6 +408,7 @@ class FCN:
         # CrowdNav's mask is the vector's last n slots (crowdnav_env.env.mask_slice_of); read
         # by position, the model acts in any env of its geometry whatever the other slots.
         allowed = masks_in_observations(vec, slice(-n, None))
+        assert allowed is not None  # given a slice
         if action_masks is not None:
             allowed &= np.asarray(action_masks, dtype=bool).reshape(len(scores), n)
         if self.safety_margin is not None:

@@ -27,6 +27,8 @@ class FCNet(nn.Module):
     :param width: channels at full resolution (twice that at half resolution).
     """
 
+    grid: th.Tensor  # (2, S, S) buffer: cell-centre coordinates, m
+
     def __init__(self, size: int, resolution: float, width: int = 16) -> None:
         super().__init__()
         n_in = 5 + len(EXTRA_CHANNELS)

@@ -19,7 +19,7 @@ Rewards (``reward=``), with f the discriminator's logit:
 
 >>> import gymnasium as gym, crowdnav_env
 >>> from seqgail_algo.common.demonstrations import load_episodes
->>> from seqgail_algo.gail.gail import GAIL
+>>> from seqgail_algo import GAIL
 >>> env = gym.make("CrowdNav-v0")
 >>> demos = load_episodes("crowdnav/room/rrtstar-v0", env, max_episodes=5)
 >>> model = GAIL("MlpPolicy", env, demos, generator_kwargs={"n_steps": 64, "batch_size": 64})
@@ -88,6 +88,9 @@ class Discriminator(nn.Module):
     :param hidden: hidden layer widths.
     """
 
+    obs_mean: th.Tensor  # (D,) buffer
+    obs_scale: th.Tensor  # (D,) buffer
+
     def __init__(self, observation_dim: int, n_actions: int, hidden: Sequence[int]) -> None:
         super().__init__()
         self.n_actions = n_actions
@@ -144,8 +147,10 @@ class DiscriminatorRewardVecEnv(VecEnvWrapper):
         self._actions: np.ndarray | None = None
 
     def reset(self) -> np.ndarray:
-        self._obs = self.venv.reset()
-        return self._obs
+        obs = self.venv.reset()
+        assert isinstance(obs, np.ndarray)  # GAIL's observations are flat
+        self._obs = obs
+        return obs
 
     def step_async(self, actions: np.ndarray) -> None:
         self._actions = np.asarray(actions).reshape(self.num_envs)
@@ -155,6 +160,7 @@ class DiscriminatorRewardVecEnv(VecEnvWrapper):
         if self._obs is None or self._actions is None:
             raise RuntimeError("reset() the env before stepping it")
         obs, env_rewards, dones, infos = self.venv.step_wait()
+        assert isinstance(obs, np.ndarray)  # GAIL's observations are flat
         rewards = np.asarray(self.reward_fn(self._obs, self._actions), dtype=np.float32)
         for info, r in zip(infos, env_rewards, strict=True):
             info["env_reward"] = float(r)
@@ -164,6 +170,8 @@ class DiscriminatorRewardVecEnv(VecEnvWrapper):
 
 class DiscriminatorCallback(BaseCallback):
     """Trains the GAIL discriminator on each finished rollout and logs it (``disc/``)."""
+
+    model: OnPolicyAlgorithm  # the GAIL generator, whose learn() runs this callback
 
     def __init__(self, gail: GAIL) -> None:
         super().__init__()
@@ -218,6 +226,7 @@ class GAIL(BaseAlgorithm):
         "MlpPolicy": MaskableActorCriticPolicy,
     }
     policy: MaskableActorCriticPolicy | ActorCriticPolicy
+    action_space: spaces.Discrete  # supported_action_spaces (or the saved model's)
 
     def __init__(
         self,
@@ -322,8 +331,10 @@ class GAIL(BaseAlgorithm):
             self.obs_mask = mask_slice(self.env)
         try:
             self.generator = generator_cls(
-                self.policy_class,
-                reward_env,
+                # OnPolicyAlgorithm's annotations want an ActorCriticPolicy class (MaskablePPO
+                # takes a MaskableActorCriticPolicy one) and an env (None works: SB3's load).
+                self.policy_class,  # type: ignore[arg-type]
+                reward_env,  # type: ignore[arg-type]
                 policy_kwargs=self.policy_kwargs,
                 tensorboard_log=self.tensorboard_log,
                 verbose=self.verbose,
@@ -340,6 +351,7 @@ class GAIL(BaseAlgorithm):
             self.generator.n_envs = self.n_envs
             self.generator._setup_model()
         self.policy = self.generator.policy
+        assert self.observation_space.shape is not None  # a flat Box
         obs_dim = self.observation_space.shape[0]
         self.discriminator = Discriminator(obs_dim, int(self.action_space.n), self.disc_hidden)
         self.discriminator.to(self.device)
@@ -424,7 +436,8 @@ class GAIL(BaseAlgorithm):
                 (logits_exp > 0).float().mean().item(),
                 (logits_gen < 0).float().mean().item(),
             ]
-        return DiscriminatorStats(*(sums / self.n_disc_updates_per_round), reward_mean)
+        mean = sums / self.n_disc_updates_per_round
+        return DiscriminatorStats(mean[0], mean[1], mean[2], mean[3], mean[4], reward_mean)
 
     # ------------------------------------------------------------------ training
     def warm_start(self) -> BC:
@@ -497,7 +510,7 @@ class GAIL(BaseAlgorithm):
         self.generator.set_logger(logger)
 
     # ------------------------------------------------------------------ inference
-    def predict(
+    def predict(  # type: ignore[override]  # flat (not dict) observations only
         self,
         observation: np.ndarray,
         state: tuple[np.ndarray, ...] | None = None,

@@ -17,7 +17,7 @@ import numpy as np
 import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.policies import BasePolicy
-from stable_baselines3.common.type_aliases import Schedule
+from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 from torch import nn
 
 from seqgail_algo.common.masking import apply_mask
@@ -88,7 +88,9 @@ class SeqGAILPolicy(BasePolicy):
             layers += [nn.Linear(width, h), nn.Tanh()]
             width = h
         self.action_net = nn.Sequential(*layers, nn.Linear(width, self.n_actions))
-        self.optimizer = self.optimizer_class(
+        # torch's Optimizer base class takes no lr, the classes passed here do (as in SB3's
+        # own policies).
+        self.optimizer = self.optimizer_class(  # type: ignore[call-arg]
             self.parameters(), lr=lr_schedule(1), **self.optimizer_kwargs
         )
 
@@ -145,7 +147,8 @@ class SeqGAILPolicy(BasePolicy):
         """Actions for a batch of first observations (a zero LSTM state)."""
         return self._predict(obs, deterministic)
 
-    def _predict(self, observation: th.Tensor, deterministic: bool = False) -> th.Tensor:
+    def _predict(self, observation: PyTorchObs, deterministic: bool = False) -> th.Tensor:
+        assert isinstance(observation, th.Tensor)  # a flat Box observation space
         logits, _ = self.step_logits(observation, self.core.initial_state(len(observation)))
         return sample_actions(logits, deterministic)
 
@@ -168,12 +171,13 @@ class SeqGAILPolicy(BasePolicy):
         """
         self.set_training_mode(False)
         obs_t, vectorized = self.obs_to_tensor(observation)
+        assert isinstance(obs_t, th.Tensor)  # a flat Box observation space
         n_envs = obs_t.shape[0]
         layers, size = self.core.state_size
         shape = (layers, n_envs, size)
         if state is None:
-            h = np.zeros(shape, dtype=np.float32)
-            state = (h, h.copy())
+            zeros = np.zeros(shape, dtype=np.float32)
+            state = (zeros, zeros.copy())
         if tuple(np.shape(state[0])) != shape or tuple(np.shape(state[1])) != shape:
             raise ValueError(
                 f"state must be (h, c), each of shape {shape}, got {np.shape(state[0])}"
@@ -204,4 +208,5 @@ class SeqGAILMlpPolicy(SeqGAILPolicy):
     """A memoryless generator: :class:`SeqGAILPolicy` with ``n_lstm_layers=0`` (an MLP)."""
 
     def __init__(self, *args: Any, n_lstm_layers: int = 0, **kwargs: Any) -> None:
-        super().__init__(*args, n_lstm_layers=n_lstm_layers, **kwargs)
+        kwargs["n_lstm_layers"] = n_lstm_layers
+        super().__init__(*args, **kwargs)

@@ -163,6 +163,9 @@ class SeqGAIL(BaseAlgorithm):
         "MlpPolicy": SeqGAILMlpPolicy,
     }
     policy: SeqGAILPolicy
+    policy_class: type[SeqGAILPolicy]
+    observation_space: spaces.Box  # flat (_validate)
+    action_space: spaces.Discrete  # supported_action_spaces (or the saved model's)
 
     def __init__(
         self,
@@ -351,7 +354,7 @@ class SeqGAIL(BaseAlgorithm):
         )
 
     @classmethod
-    def load(  # type: ignore[override]
+    def load(
         cls: type[SelfSeqGAIL],
         path: str | os.PathLike | io.BufferedIOBase,
         env: GymEnv | None = None,
@@ -364,18 +367,24 @@ class SeqGAIL(BaseAlgorithm):
         """SB3's ``load``; zips saved by earlier versions of this package load too."""
         with moved_modules():
             return super().load(
-                path, env, device, custom_objects, print_system_info, force_reset, **kwargs
+                path,  # type: ignore[arg-type]  # SB3 annotates pathlib.Path, not os.PathLike
+                env,
+                device,
+                custom_objects,
+                print_system_info,
+                force_reset,
+                **kwargs,
             )
 
     # -------------------------------------------------------------------------- setup
     def _setup_model(self) -> None:
         self._setup_lr_schedule()
         self.set_random_seed(self.seed)
-        n = int(self.action_space.n)  # type: ignore[union-attr]
-        dim = int(self.observation_space.shape[0])  # type: ignore[index]
+        n = int(self.action_space.n)
+        dim = int(self.observation_space.shape[0])
         mask = mask_slice_of(self._crowdnav[0]) if self._crowdnav is not None else None
         obs_mask = (mask.start, mask.stop) if mask is not None else None
-        self.policy = self.policy_class(  # type: ignore[assignment]
+        self.policy = self.policy_class(
             self.observation_space,
             self.action_space,
             self.lr_schedule,
@@ -447,8 +456,8 @@ class SeqGAIL(BaseAlgorithm):
             for core in (self.policy.core, self.rollout_policy.core):
                 core.set_normalization(mean, std)
             self.discriminator.core.set_normalization(
-                np.concatenate([mean, np.zeros(self.action_space.n)]),  # type: ignore[union-attr]
-                np.concatenate([std, np.ones(self.action_space.n)]),  # type: ignore[union-attr]
+                np.concatenate([mean, np.zeros(self.action_space.n)]),
+                np.concatenate([std, np.ones(self.action_space.n)]),
             )
         reward = self.reward_config
         if self._crowdnav is not None and not self._crowdnav[0].robot_visible:
@@ -457,10 +466,6 @@ class SeqGAIL(BaseAlgorithm):
             engine = CopyRollouts(self._single_env(), train, reward, seed=self.seed or 0)
         self._train_demos, self._val_demos, self._engine = train, val, engine
         return TrainingData(train, val, engine)
-
-    def _data(self) -> TrainingData:
-        """:meth:`prepare` (the name earlier code and tests use)."""
-        return self.prepare()
 
     def _ensure_logger(self) -> None:
         """SB3's default logger when a step runs before ``learn()`` configured one."""
@@ -604,7 +609,7 @@ class SeqGAIL(BaseAlgorithm):
             group["lr"] = lr
 
     def _demo_batch(self, demos: Sequence[Demonstration]) -> SequenceBatch:
-        n = int(self.action_space.n)  # type: ignore[union-attr]
+        n = int(self.action_space.n)
         return pad_episodes(demos, n, self.policy.mask_slice, self.device)
 
     def _nll(self, batch: SequenceBatch) -> tuple[th.Tensor, th.Tensor]:
@@ -630,7 +635,7 @@ class SeqGAIL(BaseAlgorithm):
             train, val, _ = self.prepare()
         self._ensure_logger()
         start = time.perf_counter()
-        n = int(self.action_space.n)  # type: ignore[union-attr]
+        n = int(self.action_space.n)
         obs_mask = self.policy.mask_slice
         val_batch = pad_episodes(val, n, obs_mask, self.device) if val else None
         self._set_lr(self.policy.optimizer, self.lr_schedule(1.0))
@@ -771,7 +776,7 @@ class SeqGAIL(BaseAlgorithm):
             return {}
         train, engine = data.train, data.engine
         t0 = time.perf_counter()
-        n = int(self.action_space.n)  # type: ignore[union-attr]
+        n = int(self.action_space.n)
         obs_mask = self.policy.mask_slice
         self.policy.set_training_mode(False)
         neg = engine.generate(

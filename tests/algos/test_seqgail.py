@@ -132,7 +132,7 @@ def test_clamping_holds_after_every_update(room_env):
 def test_step_rewards_lie_in_range_and_last_step_is_the_path_reward(room_env):
     model = SeqGAIL("MlpLstmPolicy", room_env, ROOM, **TINY)
     model.learn(0)
-    _, _, engine = model._data()
+    _, _, engine = model.prepare()
     paths = engine.generate(model.policy, model.discriminator, np.arange(6))
     scored = engine.step_rewards(paths, model.rollout_policy, model.discriminator, 3)
     lo, hi = model.reward_config.bounds
@@ -166,7 +166,7 @@ def test_no_monte_carlo_ablation_gives_every_step_the_path_reward(room_env):
     model = SeqGAIL("MlpLstmPolicy", room_env, ROOM, monte_carlo=False, **TINY)
     model.learn(30)
     assert model.mc_timesteps == 0
-    _, _, engine = model._data()
+    _, _, engine = model.prepare()
     paths = engine.generate(model.policy, model.discriminator, np.arange(4))
     r = engine.sequence_rewards(paths).rewards
     for i, n in enumerate(paths.lengths.tolist()):
@@ -319,8 +319,7 @@ def test_learning_beats_random_and_approaches_the_expert(make_env):
     """Circle crossing: after pre-training and a few adversarial rounds SeqGAIL reaches the
     goal far more often than a random masked policy, and its distance metric to the expert's
     paths on held-out test seeds is well below the untrained generator's."""
-    from crowdnav_env.evaluation import compare, play
-    from crowdnav_env.evaluation import summarize_comparison as summarize
+    from crowdnav_env.evaluation import compare, play, summarize_comparison
     from crowdnav_env.planning import RRTStarExpert
 
     env = make_env("CrowdNav-CircleCrossing-v0")
@@ -329,9 +328,9 @@ def test_learning_beats_random_and_approaches_the_expert(make_env):
     model = SeqGAIL(
         "MlpLstmPolicy", env, CIRCLE, max_demos=100, batch_size=16, n_rollouts=4, seed=0
     )
-    untrained = summarize(compare(play(env, model, seeds), expert))
+    untrained = summarize_comparison(compare(play(env, model, seeds), expert))
     model.learn(300)
-    trained = summarize(compare(play(env, model, seeds), expert))
+    trained = summarize_comparison(compare(play(env, model, seeds), expert))
 
     rng = np.random.default_rng(0)
 
@@ -340,7 +339,7 @@ def test_learning_beats_random_and_approaches_the_expert(make_env):
             allowed = np.flatnonzero(env.unwrapped.action_masks())
             return rng.choice(allowed), None
 
-    random = summarize(compare(play(env, RandomMasked(), seeds), expert))
+    random = summarize_comparison(compare(play(env, RandomMasked(), seeds), expert))
     assert trained["success_rate"] >= random["success_rate"] + 0.5
     assert trained["mean_distance_metric"] < 0.5 * untrained["mean_distance_metric"]
     assert load_episodes(CIRCLE, max_episodes=1)[0].success is not None

@@ -44,7 +44,7 @@ class GeneratedPaths(NamedTuple):
     def head(self, k: int) -> GeneratedPaths:
         """The first ``k`` paths of the batch, their trace included (padding kept)."""
         fields = [x[:k] for x in self[:-1]]
-        return GeneratedPaths(*fields, trace=None if self.trace is None else self.trace.head(k))
+        return GeneratedPaths._make([*fields, None if self.trace is None else self.trace.head(k)])
 
 
 class StepRewards(NamedTuple):
@@ -245,7 +245,7 @@ def pad(seqs: list[np.ndarray], dtype: Any) -> th.Tensor:
     return th.as_tensor(out)
 
 
-def sigmoid(x: np.ndarray) -> np.ndarray:
+def sigmoid(x: np.ndarray | float) -> np.ndarray:
     """The logistic function in float64."""
     return 1.0 / (1.0 + np.exp(-np.asarray(x, dtype=np.float64)))
 

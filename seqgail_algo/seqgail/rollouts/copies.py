@@ -16,6 +16,7 @@ import numpy as np
 import torch as th
 
 from crowdnav_env.detection import is_crowdnav
+from crowdnav_env.env import unwrapped_crowdnav
 from crowdnav_env.features import path_feature_counts_on_tape
 from seqgail_algo.common.demonstrations import Demonstration
 from seqgail_algo.seqgail.discriminator import SequenceDiscriminator
@@ -94,10 +95,12 @@ class CopyRollouts(RolloutEngine):
         d_prob = float(sigmoid(d_logit))
         if not self.crowdnav:
             return d_prob, float("nan"), collided, success, np.zeros((0, 2))
-        u = env.unwrapped
+        u = unwrapped_crowdnav(env)
         path = u.robot_path
         counts = path_feature_counts_on_tape(u.scenario, u.world.tape, path)
-        demo = path_feature_counts_on_tape(u.scenario, u.world.tape, self.demos[i].positions)
+        positions = self.demos[i].positions
+        assert positions is not None  # CrowdNav demonstrations carry the robot path
+        demo = path_feature_counts_on_tape(u.scenario, u.world.tape, positions)
         goal_distance = float(np.linalg.norm(u.robot_position - u.scenario.robot_goal))
         invalid = path_invalid(path, collided, success, goal_distance, self.reward)
         return d_prob, float(self.reward.q_value(counts, demo)), invalid, success, path

@@ -15,6 +15,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 import torch as th
+from gymnasium import spaces
 
 from crowdnav_env.config import CrowdNavConfig
 from crowdnav_env.env import CrowdNavEnv
@@ -22,6 +23,7 @@ from crowdnav_env.features import path_feature_counts_on_tape, segment_feature_c
 from crowdnav_env.metrics import headings, turn_angles
 from crowdnav_env.sim.world import CrowdWorld
 from seqgail_algo.common.demonstrations import Demonstration
+from seqgail_algo.common.recurrent import LSTMState
 from seqgail_algo.seqgail.discriminator import SequenceDiscriminator
 from seqgail_algo.seqgail.policies import SeqGAILPolicy, sample_actions
 from seqgail_algo.seqgail.rewards import RewardConfig
@@ -33,6 +35,20 @@ from seqgail_algo.seqgail.rollouts.base import (
     make_paths,
     sigmoid,
 )
+
+#: The rows :meth:`TapeRollouts._simulate` starts from: its arguments ``wid`` to ``heading``.
+_Starts = tuple[
+    np.ndarray,
+    np.ndarray,
+    np.ndarray,
+    np.ndarray,
+    np.ndarray,
+    LSTMState,
+    LSTMState,
+    np.ndarray,
+    np.ndarray,
+    np.ndarray,
+]
 
 
 class TapeTrace(NamedTuple):
@@ -90,7 +106,7 @@ class TapeRollouts(RolloutEngine):
 
     def _simulate_chunks(
         self,
-        starts: tuple,
+        starts: _Starts,
         policy: SeqGAILPolicy,
         discriminator: SequenceDiscriminator,
         deterministic: bool,
@@ -102,16 +118,24 @@ class TapeRollouts(RolloutEngine):
         if size >= rows:
             return self._simulate(*starts, policy, discriminator, deterministic, generator)
         outs = []
+        wid, pos, disp, step, obs, g_state, d_state, counts, invalid, heading = starts
         for a in range(0, rows, size):
-            part = tuple(
-                (x[0][:, a : a + size], x[1][:, a : a + size])
-                if isinstance(x, tuple)
-                else x[a : a + size]
-                for x in starts
+            r = slice(a, a + size)
+            part: _Starts = (
+                wid[r],
+                pos[r],
+                disp[r],
+                step[r],
+                obs[r],
+                (g_state[0][:, r], g_state[1][:, r]),
+                (d_state[0][:, r], d_state[1][:, r]),
+                counts[r],
+                invalid[r],
+                heading[r],
             )
             # numpy slices are views: the in-place results land in ``starts``
             outs.append(self._simulate(*part, policy, discriminator, deterministic, generator))
-        merged = {
+        merged: dict[str, Any] = {
             k: np.concatenate([o[k] for o in outs]) for k in outs[0] if k not in ("steps", "record")
         }
         merged.update(steps=sum(o["steps"] for o in outs), record=None)
@@ -120,13 +144,15 @@ class TapeRollouts(RolloutEngine):
     def world(self, i: int) -> CrowdWorld:
         """The world (scenario + tape) of demonstration ``i`` (built once)."""
         if i not in self._worlds:
-            seed = int(self.demos[i].seed)  # type: ignore[arg-type]
+            demo = self.demos[i]
+            assert demo.seed is not None and demo.positions is not None  # checked by __init__
+            seed = int(demo.seed)
             self._env.reset(seed=seed, options={"scenario_seed": seed})
             world = self._env.world
             assert world is not None
             self._worlds[i] = world
             self._demo_counts[i] = path_feature_counts_on_tape(
-                world.scenario, world.tape, self.demos[i].positions
+                world.scenario, world.tape, demo.positions
             )
         return self._worlds[i]
 
@@ -273,7 +299,9 @@ class TapeRollouts(RolloutEngine):
         )
         disp = np.zeros((b, 2))
         step = np.zeros(b, dtype=np.int64)
-        obs = np.empty((b, self._env.observation_space.shape[0]), dtype=np.float32)
+        space = self._env.observation_space
+        assert isinstance(space, spaces.Box)  # flat, as SeqGAIL checks
+        obs = np.empty((b, space.shape[0]), dtype=np.float32)
         for w, lo, hi in self._groups(demo_index):
             obs[lo:hi] = self._worlds[w].observe(pos[lo:hi], disp[lo:hi], step[lo:hi])[0]
         counts = np.zeros((b, 3))
