@@ -67,7 +67,7 @@ def evaluate(dataset_id: str, episodes: int, epochs: int, save: str | None) -> N
     t0 = time.perf_counter()
     model.learn()
     wall = time.perf_counter() - t0
-    n_img = len(model._data.labels) if model._data is not None else 0
+    n_img = model.n_training_images
     last = model.history[-1]
     print(
         f"\n{dataset_id} ({info['env_id']}): trained on {n_img} images in {wall:.1f} s "
@@ -94,7 +94,7 @@ def evaluate(dataset_id: str, episodes: int, epochs: int, save: str | None) -> N
         expert_paths.append(p)
     expert_time = time.perf_counter() - t1
     rng = np.random.default_rng(0)
-    n = env.action_space.n
+    mask = env.unwrapped.mask_slice
     fcn_rrt = FCNRRTStarExpert(model, env, fcn_bias=0.5)
 
     def fcn_rrt_act(obs: Any) -> int:
@@ -105,7 +105,7 @@ def evaluate(dataset_id: str, episodes: int, epochs: int, save: str | None) -> N
         "FCN greedy + clearance 0.05 m": (lambda obs: int(safe.predict(obs)[0]), None),
         "goal-greedy + clearance 0.05 m": (lambda obs: goal_greedy(safe, obs), None),
         "random masked": (
-            lambda obs: int(rng.choice(np.flatnonzero(obs["vector"][-n:] > 0.5))),
+            lambda obs: int(rng.choice(np.flatnonzero(obs["vector"][mask] > 0.5))),
             None,
         ),
         "FCN-RRT* (fcn_bias 0.5)": (fcn_rrt_act, lambda: fcn_rrt.reset(env)),

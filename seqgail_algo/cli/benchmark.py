@@ -81,8 +81,9 @@ def add_benchmark_parser(sub: argparse._SubParsersAction) -> None:
     b.add_argument(
         "--preset",
         default="quick",
-        help="quick: small budgets, 20 scenarios per set, 1 training seed (about 10 min on "
-        "2 cores); full: larger budgets, 100 scenarios, training seeds 0 1 2 (default: quick)",
+        help="quick: small budgets, 20 scenarios per set, 1 training seed (about 4-6 min on "
+        "2 shared cores, training included); full: larger budgets, 100 scenarios, training "
+        "seeds 0 1 2 (about 55 min) (default: quick)",
     )
     b.add_argument(
         "--methods",

@@ -179,6 +179,11 @@ class FCN:
         self.train_time = 0.0
         self._data: FCNData | None = None
 
+    @property
+    def n_training_images(self) -> int:
+        """Costmap images the last :meth:`learn` trained on (0 before any)."""
+        return 0 if self._data is None else len(self._data.labels)
+
     def _hyperparameters(self) -> dict[str, Any]:
         return {name: getattr(self, name) for name in HYPERPARAMETERS}
 
