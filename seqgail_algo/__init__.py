@@ -1,6 +1,7 @@
 """Learning from demonstrations for CrowdNav: SeqGAIL, BC, GAIL and FCN (Stable-Baselines3 style).
 
-``from seqgail_algo import SeqGAIL`` (also ``BC``, ``GAIL``, ``FCN``, ``SeqGAILPolicy``). The
+``from seqgail_algo import SeqGAIL`` (also ``BC``, ``GAIL``, ``FCN``, ``SeqGAILPolicy`` and
+``shielded``, the safety layer around any of them). The
 exports are lazy, so ``import seqgail_algo`` (and the ``crowdnav`` command line,
 :mod:`seqgail_algo.cli`) does not import torch until a learner is asked for.
 """
@@ -19,12 +20,14 @@ _EXPORTS = {
     "BC": "seqgail_algo.bc.bc",
     "GAIL": "seqgail_algo.gail.gail",
     "FCN": "seqgail_algo.fcn.fcn",
+    "shielded": "seqgail_algo.common.shield",
 }
 
-__all__ = ["BC", "FCN", "GAIL", "SeqGAIL", "SeqGAILPolicy"]
+__all__ = ["BC", "FCN", "GAIL", "SeqGAIL", "SeqGAILPolicy", "shielded"]
 
 if TYPE_CHECKING:
     from seqgail_algo.bc.bc import BC
+    from seqgail_algo.common.shield import shielded
     from seqgail_algo.fcn.fcn import FCN
     from seqgail_algo.gail.gail import GAIL
     from seqgail_algo.seqgail.policies import SeqGAILPolicy

@@ -26,6 +26,8 @@ class Budget:
     :param fcn_max_episodes: FCN trains on the first demonstrations only (None: all).
     :param fcn_images: if set, the FCN stops after this many training images.
     :param fcn_bias: fraction of FCN-RRT*'s samples drawn from the FCN map, in [0, 1].
+    :param shield_margin: the safety layer's margin (``METHOD+shield`` rows), m, >= 0.
+    :param shield_lookahead: the safety layer's constant-velocity look-ahead, steps, >= 1.
     """
 
     bc_epochs: int = 50
@@ -42,6 +44,8 @@ class Budget:
     fcn_max_episodes: int | None = None
     fcn_images: int | None = None
     fcn_bias: float = 0.5
+    shield_margin: float = 0.1
+    shield_lookahead: int = 2
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -49,6 +53,10 @@ class Budget:
             if f.name == "fcn_bias":
                 if not isinstance(v, int | float) or not 0 <= v <= 1:
                     raise ValueError(f"fcn_bias must be in [0, 1], got {v!r}")
+                continue
+            if f.name == "shield_margin":
+                if not isinstance(v, int | float) or not 0 <= v < float("inf"):
+                    raise ValueError(f"shield_margin must be a finite number >= 0, got {v!r}")
                 continue
             optional = f.name in _OPTIONAL
             if v is None and optional:
@@ -76,6 +84,7 @@ class Budget:
 
 _MAY_BE_ZERO = {"seqgail_timesteps", "gail_warm_start_epochs"}
 _OPTIONAL = {"bc_pairs", "fcn_max_episodes", "fcn_images"}
+_FLOATS = {"fcn_bias", "shield_margin"}
 
 #: Presets: training budgets, test episodes per set and training seeds.
 PRESETS: dict[str, dict[str, Any]] = {
@@ -101,7 +110,8 @@ PRESETS: dict[str, dict[str, Any]] = {
 
 
 def parse_budget(items: list[str], base: Budget) -> Budget:
-    """``base`` with ``KEY=VALUE`` overrides (ints, ``none``, or a float for fcn_bias)."""
+    """``base`` with ``KEY=VALUE`` overrides (ints, ``none``, or floats for fcn_bias and
+    shield_margin)."""
     changes: dict[str, Any] = {}
     for item in items:
         key, sep, text = item.partition("=")
@@ -112,7 +122,7 @@ def parse_budget(items: list[str], base: Budget) -> Budget:
         try:
             if text.lower() == "none":
                 value: Any = None
-            elif key == "fcn_bias":
+            elif key in _FLOATS:
                 value = float(text)
             else:
                 value = int(text.replace("_", ""))

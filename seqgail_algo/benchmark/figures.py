@@ -30,9 +30,11 @@ def _methods_in(results: Sequence[JobResult]) -> list[str]:
 
 def error_bars(results: Sequence[JobResult], sets: Sequence[str], path: Path) -> Path:
     """Per set, bars of the distance metric and the feature-count error per method (mean
-    over test scenarios, error bars: std over training seeds)."""
+    over test scenarios, error bars: std over training seeds), with the expert's noise floor
+    (the expert with another planner seed) as a dashed line."""
     agg = aggregate(results)
-    methods = [m for m in _methods_in(results) if m != "expert"]
+    floor = "expert-other-seed"
+    methods = [m for m in _methods_in(results) if m not in ("expert", floor)]
     fig = Figure(figsize=(3.2 * len(sets) + 1, 5.5), layout="constrained")
     axes = fig.subplots(2, len(sets), squeeze=False)
     keys = (
@@ -47,6 +49,10 @@ def error_bars(results: Sequence[JobResult], sets: Sequence[str], path: Path) ->
             mean = [np.nanmean(v) if np.isfinite(v).any() else np.nan for v in vals]
             std = [np.nanstd(v, ddof=1) if np.isfinite(v).sum() > 1 else 0.0 for v in vals]
             ax.bar(x, mean, yerr=std, color="tab:blue", alpha=0.8, capsize=3)
+            if (s, floor) in agg:
+                level = float(np.nanmean(agg[(s, floor)][key]))
+                ax.axhline(level, color="tab:red", ls="--", lw=1, label="expert noise floor")
+                ax.legend(fontsize="x-small", loc="upper left")
             ax.set_xticks(x, methods, rotation=60, ha="right", fontsize="small")
             ax.set_ylabel(label)
             if i == 0:

@@ -333,6 +333,29 @@ def _straight(model: Any, env: gym.Env, budget: Budget) -> Policy:
     return GoalSeekingPolicy(unwrapped_crowdnav(env).config, avoid_people=False)
 
 
+def _expert_other_seed(model: Any, env: gym.Env, budget: Budget) -> Policy:
+    from crowdnav_env.planning import RRTStarExpert
+
+    return RRTStarExpert(env, seed=1)
+
+
+def _shielded(base: str) -> Callable[[Any, gym.Env, Budget], Policy]:
+    """``base``'s policy behind the safety layer, ranked by its model's scores."""
+
+    def make(model: Any, env: gym.Env, budget: Budget) -> Policy:
+        from seqgail_algo.common.shield import shielded
+
+        policy = METHODS[base].policy(model, env, budget)
+        return shielded(policy, env, budget.shield_margin, budget.shield_lookahead, model=model)
+
+    return make
+
+
+#: The learned methods without a planner inside; each gets a ``METHOD+shield`` row.
+SHIELDED = ("bc", "bc-lstm", "seqgail", "gail", "maskable-ppo", "ppo", "fcn")
+SHIELD_KEYS = ("shield_margin", "shield_lookahead")
+
+
 def _fcn_rrtstar(model: Any, env: gym.Env, budget: Budget) -> Policy:
     from seqgail_algo.fcn import FCNRRTStarExpert
 
@@ -392,28 +415,52 @@ class Method:
         return trainer.policy(model, env)
 
 
-METHODS: dict[str, Method] = {
-    m.name: m
-    for m in (
-        Method("expert", "RRT* expert (the reference)", make_policy=_expert, cost=2),
-        Method("straight", "straight to the goal through the mask", make_policy=_straight),
-        Method("bc", "behavioural cloning, MLP", trainer="bc", cost=2),
-        Method("bc-lstm", "SeqGAIL pre-training only (MLE, LSTM)", trainer="bc-lstm", cost=3),
-        Method("seqgail", "SeqGAIL", trainer="seqgail", needs="bc-lstm", cost=6),
-        Method("gail", "GAIL, MaskablePPO generator", trainer="gail", cost=8),
-        Method("maskable-ppo", "MaskablePPO on the env reward", trainer="maskable-ppo", cost=7),
-        Method("ppo", "PPO on the env reward (unmasked)", trainer="ppo", cost=7),
-        Method("fcn", "FCN path map, greedy following", trainer="fcn", cost=5),
-        Method(
-            "fcn-rrtstar",
-            "FCN-RRT* (RRT* sampling from the FCN map)",
-            needs="fcn",
-            make_policy=_fcn_rrtstar,
-            extra_keys=("fcn_bias",),
-            cost=4,
-        ),
-    )
-}
+_BASE_METHODS = (
+    Method("expert", "RRT* expert (the reference)", make_policy=_expert, cost=2),
+    Method(
+        "expert-other-seed",
+        "RRT* expert, planner seed 1 (each metric's noise floor)",
+        make_policy=_expert_other_seed,
+        cost=2,
+    ),
+    Method("straight", "straight to the goal through the mask", make_policy=_straight),
+    Method("bc", "behavioural cloning, MLP", trainer="bc", cost=2),
+    Method("bc-lstm", "SeqGAIL pre-training only (MLE, LSTM)", trainer="bc-lstm", cost=3),
+    Method("seqgail", "SeqGAIL", trainer="seqgail", needs="bc-lstm", cost=6),
+    Method("gail", "GAIL, MaskablePPO generator", trainer="gail", cost=8),
+    Method("maskable-ppo", "MaskablePPO on the env reward", trainer="maskable-ppo", cost=7),
+    Method("ppo", "PPO on the env reward (unmasked)", trainer="ppo", cost=7),
+    Method("fcn", "FCN path map, greedy following", trainer="fcn", cost=5),
+    Method(
+        "fcn-rrtstar",
+        "FCN-RRT* (RRT* sampling from the FCN map)",
+        needs="fcn",
+        make_policy=_fcn_rrtstar,
+        extra_keys=("fcn_bias",),
+        cost=4,
+    ),
+)
+
+
+def _with_shield_rows(methods: tuple[Method, ...]) -> dict[str, Method]:
+    """The methods in order, each of :data:`SHIELDED` followed by its ``+shield`` row."""
+    out: dict[str, Method] = {}
+    for m in methods:
+        out[m.name] = m
+        if m.name in SHIELDED:
+            name = f"{m.name}+shield"
+            out[name] = Method(
+                name,
+                f"{m.title}, behind the safety layer",
+                needs=m.name,
+                make_policy=_shielded(m.name),
+                extra_keys=SHIELD_KEYS,
+                cost=1,
+            )
+    return out
+
+
+METHODS: dict[str, Method] = _with_shield_rows(_BASE_METHODS)
 
 
 def get_methods(names: list[str] | None) -> list[Method]:

@@ -141,6 +141,29 @@ def rows_table(named_rows: dict[str, list[dict[str, Any]]]) -> str:
     return "\n".join(lines)
 
 
+def shield_table(results: Sequence[JobResult], set_names: Sequence[str]) -> str:
+    """Share of steps the safety layer changed, per ``+shield`` method and set (mean ± std
+    over training seeds); empty when no shielded method ran."""
+    per: dict[tuple[str, str], list[float]] = {}
+    for r in results:
+        stats = r.summary.get("shield")
+        if stats and stats["steps"]:
+            per.setdefault((r.job.method, r.job.set), []).append(stats["changed"] / stats["steps"])
+    names = [m for m in METHODS if any((m, s) in per for s in set_names)]
+    if not names:
+        return ""
+    lines = [
+        "| method | " + " | ".join(TEST_SETS[s].title for s in set_names) + " |",
+        "|---|" + "---:|" * len(set_names),
+    ]
+    for m in names:
+        cells = [
+            _cell(np.asarray(per[(m, s)]), 1.0, 3) if (m, s) in per else "-" for s in set_names
+        ]
+        lines.append(f"| {m} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def budget_table(results: Sequence[JobResult], budget: Budget) -> str:
     """Per method: what it learns from, its budget, measured env steps and train time."""
     lines = [
@@ -292,6 +315,20 @@ def write_report(
         "",
         comparison,
         "",
+        *(
+            [
+                "## The safety layer",
+                "",
+                f"`METHOD+shield` rows act with METHOD's model behind the safety layer "
+                f"(`crowdnav_env.safety`, margin {budget.shield_margin:g} m, look-ahead "
+                f"{budget.shield_lookahead} steps). Share of steps it changed:",
+                "",
+                shield_table(results, set_names),
+                "",
+            ]
+            if shield_table(results, set_names)
+            else []
+        ),
         "## Long paths",
         "",
         "The distance metric (m) on the quarter of each set's scenarios with the shortest "

@@ -34,6 +34,7 @@ import crowdnav_env  # noqa: F401  (registers the env ids in worker processes)
 from crowdnav_env.episodes import EpisodeRecord
 from crowdnav_env.evaluation import compare, play
 from crowdnav_env.metrics import EPISODE_METRIC_KEYS
+from crowdnav_env.safety import ShieldedPolicy
 from seqgail_algo.benchmark.budget import Budget
 from seqgail_algo.benchmark.methods import (
     METHODS,
@@ -307,6 +308,8 @@ def run_job(job: Job, out: Path, budget: Budget, seeds: Sequence[int]) -> dict[s
         "finished": time.strftime("%Y-%m-%d %H:%M:%S"),
         "pid": os.getpid(),
     }
+    if isinstance(policy, ShieldedPolicy):
+        summary["shield"] = {"steps": policy.stats.steps, "changed": policy.stats.changed}
     _write_json(
         d / METRICS_FILE, {"spec": _spec(job, budget, seeds), "summary": summary, "rows": rows}
     )

@@ -169,6 +169,33 @@ class SeqGAILPolicy(BasePolicy):
         :param action_masks: (n,) or (n_envs, n) allowed actions; by default the mask in the
             observation (CrowdNav) or every action.
         """
+        logits, (h, c), vectorized = self._step(observation, state, episode_start, action_masks)
+        with th.no_grad():
+            actions = sample_actions(logits, deterministic).cpu().numpy()
+        if not vectorized:
+            actions = actions.squeeze(axis=0)
+        return actions, (h.cpu().numpy(), c.cpu().numpy())
+
+    def action_logits(
+        self,
+        observation: np.ndarray,
+        state: tuple[np.ndarray, np.ndarray] | None = None,
+        episode_start: np.ndarray | None = None,
+        action_masks: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """(n_envs, n) the masked logits :meth:`predict` chooses from for the same arguments
+        (a safety layer's ranking of the moves)."""
+        logits, _, _ = self._step(observation, state, episode_start, action_masks)
+        return logits.cpu().numpy()
+
+    def _step(
+        self,
+        observation: np.ndarray,
+        state: tuple[np.ndarray, np.ndarray] | None,
+        episode_start: np.ndarray | None,
+        action_masks: np.ndarray | None,
+    ) -> tuple[th.Tensor, tuple[th.Tensor, th.Tensor], bool]:
+        """(masked logits (n_envs, n), next (h, c), whether the input was a batch)."""
         self.set_training_mode(False)
         obs_t, vectorized = self.obs_to_tensor(observation)
         assert isinstance(obs_t, th.Tensor)  # a flat Box observation space
@@ -198,10 +225,7 @@ class SeqGAILPolicy(BasePolicy):
                     device=self.device,
                 )
             logits, (h, c) = self.step_logits(obs_t, (h, c), masks)
-            actions = sample_actions(logits, deterministic).cpu().numpy()
-        if not vectorized:
-            actions = actions.squeeze(axis=0)
-        return actions, (h.cpu().numpy(), c.cpu().numpy())
+        return logits, (h, c), vectorized
 
 
 class SeqGAILMlpPolicy(SeqGAILPolicy):

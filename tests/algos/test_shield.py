@@ -1,0 +1,112 @@
+"""The safety layer around the learners: their move rankings and the shielded predict."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from sb3_contrib import MaskablePPO
+from stable_baselines3 import PPO
+
+from crowdnav_env.safety import ShieldedPolicy
+from seqgail_algo import BC, FCN, SeqGAIL
+from seqgail_algo.common.shield import action_scores, shielded
+
+CIRCLE = "crowdnav/circle_crossing/rrtstar-v0"
+
+
+@pytest.fixture(scope="module")
+def env():
+    return gym.make("CrowdNav-CircleCrossing-v0")
+
+
+def _observations(env, n_episodes=3, steps=20):
+    obs_list = []
+    rng = np.random.default_rng(0)
+    for seed in range(n_episodes):
+        obs, _ = env.reset(seed=seed)
+        for _ in range(steps):
+            obs_list.append(obs)
+            obs, _, term, trunc, _ = env.step(rng.choice(np.flatnonzero(obs[-33:] > 0.5)))
+            if term or trunc:
+                break
+    return np.asarray(obs_list)
+
+
+@pytest.fixture(scope="module")
+def models(env):
+    bc = BC("MlpPolicy", env, CIRCLE, n_epochs=1, seed=0).learn()
+    seqgail = SeqGAIL(
+        "MlpLstmPolicy", env, CIRCLE, max_demos=20, pretrain_epochs=1, seed=0, device="cpu"
+    ).learn(0)
+    return {
+        "bc": bc,
+        "seqgail": seqgail,
+        "ppo": PPO("MlpPolicy", env, seed=0, device="cpu"),
+        "maskable-ppo": MaskablePPO("MlpPolicy", env, seed=0, device="cpu"),
+    }
+
+
+@pytest.mark.parametrize("name", ["bc", "seqgail", "ppo", "maskable-ppo"])
+def test_scores_rank_the_models_own_choice_first(env, models, name):
+    """The ranking the layer uses agrees with the model: its deterministic action is the
+    best-scored allowed move."""
+    model = models[name]
+    obs = _observations(env)
+    masks = obs[:, env.unwrapped.mask_slice] > 0.5
+    scores = action_scores(model)(obs, None, None)
+    assert scores.shape == masks.shape
+    if name == "seqgail":  # recurrent: predict each observation as the start of an episode
+        starts = np.ones(len(obs), dtype=bool)
+        state = tuple(np.zeros((2, len(obs), 64), dtype=np.float32) for _ in range(2))
+        actions, _ = model.predict(obs, state, starts, deterministic=True)
+        scores = model.policy.action_logits(obs, state, starts)
+    elif name == "maskable-ppo":
+        actions, _ = model.predict(obs, deterministic=True, action_masks=masks)
+    else:
+        actions, _ = model.predict(obs, deterministic=True)
+    if name == "ppo":  # unmasked
+        np.testing.assert_array_equal(actions, scores.argmax(1))
+    else:
+        np.testing.assert_array_equal(actions, np.where(masks, scores, -np.inf).argmax(1))
+
+
+def test_fcn_scores_have_one_value_per_move():
+    env = gym.make("CrowdNav-CircleCrossing-v0", observation="dict")
+    fcn = FCN(env, demonstrations=CIRCLE, n_epochs=1, max_episodes=3, seed=0, device="cpu")
+    fcn.learn()
+    obs, _ = env.reset(seed=0)
+    assert action_scores(fcn)(obs, None, None).reshape(-1).shape == (env.action_space.n,)
+    action, _ = shielded(fcn, env).predict(obs)
+    assert env.unwrapped.action_masks()[action]
+
+
+def test_shielded_seqgail_keeps_the_recurrent_state(env, models):
+    """Behind the layer SeqGAIL's LSTM state evolves exactly as without it (the state reads
+    observations only), and every move it makes is allowed."""
+    model = models["seqgail"]
+    policy = shielded(model, env, margin=0.1, lookahead=2)
+    assert isinstance(policy, ShieldedPolicy)
+    obs, _ = env.reset(seed=3, options={"scenario_seed": 2_000_003})
+    state, plain_state, start = None, None, np.ones(1, dtype=bool)
+    for _ in range(30):
+        action, state = policy.predict(obs, state, start, deterministic=True)
+        _, plain_state = model.predict(obs, plain_state, start, deterministic=True)
+        np.testing.assert_array_equal(state[0], plain_state[0])
+        assert env.unwrapped.action_masks()[action]
+        start = np.zeros(1, dtype=bool)
+        obs, _, term, trunc, _ = env.step(action)
+        if term or trunc:
+            break
+    assert policy.stats.steps > 0
+
+
+def test_model_without_scores_ranks_by_closeness(env):
+    class Fixed:
+        def predict(self, observation, state=None, episode_start=None, deterministic=True):
+            return np.array(16), None
+
+    assert action_scores(Fixed()) is None
+    obs, _ = env.reset(seed=0)
+    action, _ = shielded(Fixed(), env).predict(obs)
+    assert env.unwrapped.action_masks()[action]
