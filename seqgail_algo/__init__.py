@@ -20,14 +20,16 @@ _EXPORTS = {
     "BC": "seqgail_algo.bc.bc",
     "GAIL": "seqgail_algo.gail.gail",
     "FCN": "seqgail_algo.fcn.fcn",
+    "DAgger": "seqgail_algo.dagger.dagger",
     "shielded": "seqgail_algo.common.shield",
 }
 
-__all__ = ["BC", "FCN", "GAIL", "SeqGAIL", "SeqGAILPolicy", "shielded"]
+__all__ = ["BC", "FCN", "GAIL", "DAgger", "SeqGAIL", "SeqGAILPolicy", "shielded"]
 
 if TYPE_CHECKING:
     from seqgail_algo.bc.bc import BC
     from seqgail_algo.common.shield import shielded
+    from seqgail_algo.dagger.dagger import DAgger
     from seqgail_algo.fcn.fcn import FCN
     from seqgail_algo.gail.gail import GAIL
     from seqgail_algo.seqgail.policies import SeqGAILPolicy

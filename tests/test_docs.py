@@ -54,3 +54,12 @@ def test_seqgail_page_example_runs(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     exec(compile(tiny, "docs/seqgail.md", "exec"), {})
     assert (tmp_path / "seqgail_room.zip").exists()
+
+
+def test_safety_and_dagger_docstring_doctests_pass():
+    import crowdnav_env.safety
+    import seqgail_algo.dagger.dagger
+
+    for module in (crowdnav_env.safety, seqgail_algo.dagger.dagger):
+        result = doctest.testmod(module, verbose=False)
+        assert result.attempted > 0 and result.failed == 0, module.__name__

@@ -26,6 +26,8 @@ class Budget:
     :param fcn_max_episodes: FCN trains on the first demonstrations only (None: all).
     :param fcn_images: if set, the FCN stops after this many training images.
     :param fcn_bias: fraction of FCN-RRT*'s samples drawn from the FCN map, in [0, 1].
+    :param dagger_rounds: DAgger rounds after its BC fit (0: BC alone).
+    :param dagger_episodes: learner episodes the expert labels per DAgger round.
     :param shield_margin: the safety layer's margin (``METHOD+shield`` rows), m, >= 0.
     :param shield_lookahead: the safety layer's constant-velocity look-ahead, steps, >= 1.
     """
@@ -44,6 +46,8 @@ class Budget:
     fcn_max_episodes: int | None = None
     fcn_images: int | None = None
     fcn_bias: float = 0.5
+    dagger_rounds: int = 4
+    dagger_episodes: int = 150
     shield_margin: float = 0.1
     shield_lookahead: int = 2
 
@@ -82,7 +86,7 @@ class Budget:
         return dataclasses.asdict(self)
 
 
-_MAY_BE_ZERO = {"seqgail_timesteps", "gail_warm_start_epochs"}
+_MAY_BE_ZERO = {"seqgail_timesteps", "gail_warm_start_epochs", "dagger_rounds"}
 _OPTIONAL = {"bc_pairs", "fcn_max_episodes", "fcn_images"}
 _FLOATS = {"fcn_bias", "shield_margin"}
 
@@ -101,6 +105,8 @@ PRESETS: dict[str, dict[str, Any]] = {
             ppo_timesteps=20_000,
             fcn_epochs=2,
             fcn_max_episodes=60,
+            dagger_rounds=1,
+            dagger_episodes=10,
         ),
         "episodes": 20,
         "seeds": (0,),

@@ -126,6 +126,21 @@ def _fit_gail(ctx: TrainContext) -> Any:
     return _with_logger(model, ctx).learn(b.gail_timesteps, progress_bar=ctx.progress_bar)
 
 
+def _fit_dagger(ctx: TrainContext) -> Any:
+    from seqgail_algo.dagger.dagger import DAgger
+
+    b = ctx.budget
+    dagger = DAgger(
+        ctx.make_env(),
+        ctx.demos,
+        rounds=b.dagger_rounds,
+        episodes_per_round=b.dagger_episodes,
+        bc_kwargs={"n_epochs": b.bc_epochs},
+        seed=ctx.seed,
+    )
+    return dagger.learn(progress_bar=ctx.progress_bar)
+
+
 def _fit_ppo(masked: bool) -> Callable[[TrainContext], Any]:
     def fit(ctx: TrainContext) -> Any:
         cls = _ppo_class(masked)
@@ -168,7 +183,7 @@ def _loader(name: str) -> Callable[[Path, gym.Env | None], Any]:
 
             return FCN.load(path, env=env, device="cpu")
         cls: Any
-        if name == "bc":
+        if name in ("bc", "dagger"):  # DAgger's output is a BC model
             from seqgail_algo.bc.bc import BC as cls
         elif name == "seqgail":
             from seqgail_algo.seqgail.seqgail import SeqGAIL as cls
@@ -248,6 +263,16 @@ TRAINERS: dict[str, Trainer] = {
             _loader("bc"),
             "bc_pairs",
             "demonstration pairs to train on (default: bc_epochs epochs)",
+        ),
+        Trainer(
+            "dagger",
+            "demonstrations + the expert labelling the learner's states (interactive)",
+            ("bc_epochs", "dagger_rounds", "dagger_episodes"),
+            _fit_dagger,
+            _loader("dagger"),
+            "dagger_episodes",
+            "learner episodes the expert labels per round",
+            online=True,
         ),
         Trainer(
             "bc-lstm",
@@ -352,7 +377,7 @@ def _shielded(base: str) -> Callable[[Any, gym.Env, Budget], Policy]:
 
 
 #: The learned methods without a planner inside; each gets a ``METHOD+shield`` row.
-SHIELDED = ("bc", "bc-lstm", "seqgail", "gail", "maskable-ppo", "ppo", "fcn")
+SHIELDED = ("bc", "dagger", "bc-lstm", "seqgail", "gail", "maskable-ppo", "ppo", "fcn")
 SHIELD_KEYS = ("shield_margin", "shield_lookahead")
 
 
@@ -425,6 +450,12 @@ _BASE_METHODS = (
     ),
     Method("straight", "straight to the goal through the mask", make_policy=_straight),
     Method("bc", "behavioural cloning, MLP", trainer="bc", cost=2),
+    Method(
+        "dagger",
+        "DAgger: BC, then the expert labels the learner's states (needs the expert)",
+        trainer="dagger",
+        cost=9,
+    ),
     Method("bc-lstm", "SeqGAIL pre-training only (MLE, LSTM)", trainer="bc-lstm", cost=3),
     Method("seqgail", "SeqGAIL", trainer="seqgail", needs="bc-lstm", cost=6),
     Method("gail", "GAIL, MaskablePPO generator", trainer="gail", cost=8),
