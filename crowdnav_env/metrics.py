@@ -75,6 +75,19 @@ def heading_change(path: np.ndarray, min_step: float = MIN_HEADING_STEP) -> floa
     return float(turn_angles(h[:-1], h[1:]).sum())
 
 
+def within_one_heading(
+    a: np.ndarray, b: np.ndarray, n_headings: int, n_actions: int
+) -> np.ndarray:
+    """Whether lattice actions ``a`` and ``b`` point within one heading of each other
+    (headings ``k`` and ``k +- 1`` modulo ``n_headings``, any step length); "stay" (the last
+    action) matches only "stay"."""
+    a, b = np.asarray(a, dtype=np.int64), np.asarray(b, dtype=np.int64)
+    stay = n_actions - 1
+    d = np.abs(a % n_headings - b % n_headings)
+    near = np.minimum(d, n_headings - d) <= 1
+    return np.where((a == stay) | (b == stay), a == b, near)
+
+
 def mean_jerk(path: np.ndarray, dt: float) -> float:
     """Mean magnitude of the third finite difference of positions / dt^3, m/s^3."""
     if len(path) < 4:
