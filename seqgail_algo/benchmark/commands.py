@@ -91,19 +91,33 @@ def resolve_model_path(path: str | Path) -> Path:
 
 
 def model_policy(
-    model_path: Path, env: gym.Env, fcn_rrtstar: bool = False, fcn_bias: float = 0.5
+    model_path: Path,
+    env: gym.Env,
+    fcn_rrtstar: bool = False,
+    fcn_bias: float = 0.5,
+    shield: tuple[float, int] | None = None,
 ) -> tuple[Policy, ModelInfo]:
-    """A saved model as a policy acting in ``env`` (FCN-RRT* on an FCN if asked)."""
+    """A saved model as a policy acting in ``env`` (FCN-RRT* on an FCN if asked).
+
+    :param shield: (margin m, look-ahead steps) of the safety layer to act behind, or None.
+    """
     info = read_info(model_path)
     trainer = get_trainer(info.kind)
     model = trainer.load(model_path, env)
     if fcn_rrtstar:
         if info.kind != "fcn":
             raise ValueError(f"--fcn-rrtstar needs an FCN model, {model_path} is {info.kind}")
+        if shield is not None:
+            raise ValueError("--shield is for learned policies; FCN-RRT* plans its own moves")
         from seqgail_algo.fcn import FCNRRTStarExpert
 
         return FCNRRTStarExpert(model, env, fcn_bias=fcn_bias), info
-    return trainer.policy(model, env), info
+    policy = trainer.policy(model, env)
+    if shield is not None:
+        from seqgail_algo.common.shield import shielded
+
+        policy = shielded(policy, env, margin=shield[0], lookahead=shield[1], model=model)
+    return policy, info
 
 
 def model_env(model_path: Path, env_id: str | None = None, **extra: Any) -> gym.Env:
@@ -125,6 +139,7 @@ def evaluate(
     out: Path | None = None,
     fcn_rrtstar: bool = False,
     progress_bar: bool = True,
+    shield: tuple[float, int] | None = None,
 ) -> tuple[str, Path]:
     """Play a saved model on the set's first ``episodes`` test seeds against the expert
     (whose runs are cached under ``out``); write ``metrics.json`` and ``metrics.csv``.
@@ -142,14 +157,14 @@ def evaluate(
     if job_status(expert_job, out, budget, seeds) != "done":
         run_job(expert_job, out, budget, seeds)
     env = model_env(path, tset.env_id)
-    policy, info = model_policy(path, env, fcn_rrtstar)
+    policy, info = model_policy(path, env, fcn_rrtstar, shield=shield)
     runs = play(env, policy, seeds, desc=f"{info.kind} on {set_name}", progress_bar=progress_bar)
     rows = [
         clean_row(r) for r in compare(runs, expert_runs_for(runs, load_reference(out, set_name)))
     ]
     expert_rows = json.loads((expert_job.dir(out) / "metrics.json").read_text())["rows"]
     expert_rows = [r for r in expert_rows if r["seed"] in set(seeds)]
-    name = f"{info.kind}" + (" (FCN-RRT*)" if fcn_rrtstar else "")
+    name = f"{info.kind}" + (" (FCN-RRT*)" if fcn_rrtstar else "") + ("+shield" if shield else "")
     (out / "metrics.json").write_text(
         json.dumps(
             {"model": str(path), "info": info.__dict__, "set": set_name, "rows": rows},

@@ -14,6 +14,8 @@ from crowdnav_env.agents.policies import GoalSeekingPolicy
 from crowdnav_env.detection import masks_in_observations
 from crowdnav_env.env import unwrapped_crowdnav
 from crowdnav_env.episodes import EpisodeRecord, run_episode, save_gif
+from crowdnav_env.safety import SafetyShield, ShieldedPolicy
+from seqgail_algo.cli.options import add_shield_arguments, shield_setting
 
 POLICIES = ("expert", "goal-seeking", "straight", "random")
 
@@ -64,8 +66,8 @@ def _render_setup(args: argparse.Namespace) -> tuple[str, dict, Any, str]:
         return (
             "CrowdNav-v0",
             options,
-            lambda env: _make_policy(args.policy, env, args.seed),
-            args.policy,
+            lambda env: _shield_named(_make_policy(args.policy, env, args.seed), env, args),
+            args.policy + (" + safety layer" if args.shield else ""),
         )
     from seqgail_algo.benchmark.commands import model_policy, resolve_model_path
     from seqgail_algo.benchmark.methods import get_trainer, read_info
@@ -81,12 +83,21 @@ def _render_setup(args: argparse.Namespace) -> tuple[str, dict, Any, str]:
     if get_trainer(info.kind).observation == "dict":
         options["observation"] = "dict"
     label = f"{info.kind} model" + (" (FCN-RRT*)" if args.fcn_rrtstar else "")
+    label += " + safety layer" if args.shield else ""
     return (
         info.env_id,
         options,
-        lambda env: model_policy(path, env, args.fcn_rrtstar)[0],
+        lambda env: model_policy(path, env, args.fcn_rrtstar, shield=shield_setting(args))[0],
         label,
     )
+
+
+def _shield_named(policy: Any, env: gym.Env, args: argparse.Namespace) -> Any:
+    """A named policy, behind the safety layer if asked (ranked by closeness: no scores)."""
+    setting = shield_setting(args)
+    if setting is None:
+        return policy
+    return ShieldedPolicy(policy, env, SafetyShield.for_env(env, *setting))
 
 
 def render_episode(args: argparse.Namespace) -> EpisodeRecord:
@@ -191,4 +202,5 @@ def add_render_parser(sub: argparse._SubParsersAction) -> None:
         action="store_true",
         help="for an FCN model: plan with FCN-RRT* instead of greedy following",
     )
+    add_shield_arguments(r)
     r.set_defaults(func=render_episode)

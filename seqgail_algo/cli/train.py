@@ -6,6 +6,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from seqgail_algo.cli.options import add_shield_arguments, shield_setting
+
 
 def _train(args: argparse.Namespace) -> None:
     """``crowdnav train``: one model, saved with its json."""
@@ -93,6 +95,7 @@ def _evaluate(args: argparse.Namespace) -> None:
         out=Path(args.out) if args.out else None,
         fcn_rrtstar=args.fcn_rrtstar,
         progress_bar=not args.no_progress,
+        shield=shield_setting(args),
     )
     print(table)
     print(f"wrote {out}/metrics.json and metrics.csv")
@@ -118,5 +121,6 @@ def add_evaluate_parser(sub: argparse._SubParsersAction) -> None:
         action="store_true",
         help="for an FCN model: plan with FCN-RRT* instead of greedy following",
     )
+    add_shield_arguments(e)
     e.add_argument("--no-progress", action="store_true", help="no progress bar")
     e.set_defaults(func=_evaluate)

@@ -49,6 +49,17 @@ def test_evaluate_prints_and_saves_metrics_against_the_expert(bc_model, capsys):
     assert strip == [{k: v for k, v in r.items() if k != "wall_time_s"} for r in saved["rows"]]
 
 
+def test_evaluate_behind_the_safety_layer(bc_model, tmp_path, capsys):
+    out = tmp_path / "shielded"
+    argv = ["evaluate", str(bc_model), "--set", "room", "--episodes", "2", "--no-progress"]
+    assert main([*argv, "--shield", "--shield-margin", "0.15", "--out", str(out)]) == 0
+    assert "| bc+shield | 2 |" in capsys.readouterr().out
+    rows = json.loads((out / "metrics.json").read_text())["rows"]
+    assert [r["seed"] for r in rows] == [2_000_000, 2_000_001]
+    assert main([*argv, "--shield", "--shield-lookahead", "0"]) == 2
+    assert "lookahead must be" in capsys.readouterr().err
+
+
 def test_render_a_saved_model_beside_the_expert(bc_model, tmp_path, capsys):
     gif = tmp_path / "bc.gif"
     assert main(["render", str(bc_model), "--with-expert", "--out", str(gif)]) == 0

@@ -1,0 +1,26 @@
+"""Options shared by several commands."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def add_shield_arguments(p: argparse.ArgumentParser) -> None:
+    """--shield, --shield-margin and --shield-lookahead (the safety layer)."""
+    p.add_argument(
+        "--shield",
+        action="store_true",
+        help="act behind the safety layer: keep the model's best-ranked move predicted to stay "
+        "clear of the people observed now (crowdnav_env.safety)",
+    )
+    p.add_argument(
+        "--shield-margin", type=float, default=0.1, help="its gap margin, m (default: 0.1)"
+    )
+    p.add_argument(
+        "--shield-lookahead", type=int, default=2, help="its look-ahead, steps (default: 2)"
+    )
+
+
+def shield_setting(args: argparse.Namespace) -> tuple[float, int] | None:
+    """(margin, look-ahead) when --shield was given, else None."""
+    return (args.shield_margin, args.shield_lookahead) if args.shield else None
