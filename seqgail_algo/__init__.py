@@ -8,8 +8,9 @@ exports are lazy, so ``import seqgail_algo`` (and the ``crowdnav`` command line,
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from seqgail_algo.common.lazy import lazy_exports
 
 __version__ = "0.1.0"
 
@@ -36,11 +37,4 @@ if TYPE_CHECKING:
     from seqgail_algo.seqgail.seqgail import SeqGAIL
 
 
-def __getattr__(name: str) -> Any:
-    if name in _EXPORTS:
-        return getattr(importlib.import_module(_EXPORTS[name]), name)
-    raise AttributeError(f"module 'seqgail_algo' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted([*globals(), *_EXPORTS])
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, globals())

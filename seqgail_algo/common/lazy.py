@@ -1,0 +1,26 @@
+"""Lazy package exports: a name is imported from its module on first access (PEP 562)."""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable, Mapping
+from typing import Any
+
+
+def lazy_exports(
+    package: str, exports: Mapping[str, str], namespace: Mapping[str, Any]
+) -> tuple[Callable[[str], Any], Callable[[], list[str]]]:
+    """The ``__getattr__`` and ``__dir__`` of ``package`` for ``exports`` (name -> module).
+
+    :param namespace: the package's ``globals()``, listed by ``__dir__`` beside the exports.
+    """
+
+    def getattr_(name: str) -> Any:
+        if name in exports:
+            return getattr(importlib.import_module(exports[name]), name)
+        raise AttributeError(f"module {package!r} has no attribute {name!r}")
+
+    def dir_() -> list[str]:
+        return sorted([*namespace, *exports])
+
+    return getattr_, dir_
