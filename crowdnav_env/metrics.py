@@ -75,9 +75,7 @@ def heading_change(path: np.ndarray, min_step: float = MIN_HEADING_STEP) -> floa
     return float(turn_angles(h[:-1], h[1:]).sum())
 
 
-def within_one_heading(
-    a: np.ndarray, b: np.ndarray, n_headings: int, n_actions: int
-) -> np.ndarray:
+def within_one_heading(a: np.ndarray, b: np.ndarray, n_headings: int, n_actions: int) -> np.ndarray:
     """Whether lattice actions ``a`` and ``b`` point within one heading of each other
     (headings ``k`` and ``k +- 1`` modulo ``n_headings``, any step length); "stay" (the last
     action) matches only "stay"."""
