@@ -35,6 +35,8 @@ class CrowdTape:
         self._vel[0] = simulator.velocity
         self._head[0] = simulator.heading
         self.length = 1
+        #: (length, read-only views of positions, velocities, headings) last handed out.
+        self._views_of: tuple[int, tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None
 
     @property
     def recorded(self) -> bool:
@@ -44,22 +46,30 @@ class CrowdTape:
     @property
     def positions(self) -> np.ndarray:
         """(T, H, 2) positions of the frames simulated so far (a read-only view)."""
-        return self._readonly(self._pos)
+        return self._views()[0]
 
     @property
     def velocities(self) -> np.ndarray:
         """(T, H, 2) velocities of the frames simulated so far (a read-only view)."""
-        return self._readonly(self._vel)
+        return self._views()[1]
 
     @property
     def headings(self) -> np.ndarray:
         """(T, H) walking directions (rad) of the frames simulated so far (a read-only view)."""
-        return self._readonly(self._head)
+        return self._views()[2]
 
-    def _readonly(self, a: np.ndarray) -> np.ndarray:
-        view = a[: self.length]
-        view.flags.writeable = False
-        return view
+    def _views(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Read-only views of the recorded frames, made again only when the tape grew (the
+        env reads them on every step)."""
+        cached = self._views_of
+        if cached is not None and cached[0] == self.length:
+            return cached[1]
+        n = self.length
+        views = (self._pos[:n], self._vel[:n], self._head[:n])
+        for v in views:
+            v.flags.writeable = False
+        self._views_of = (n, views)
+        return views
 
     def ensure(self, last_frame: int) -> None:
         """Make sure frames ``0..last_frame`` exist (simulating whole chunks as needed)."""
