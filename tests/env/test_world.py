@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gymnasium as gym
 import numpy as np
 import pytest
 from _helpers import hand_scenario, scripted_world
@@ -758,3 +759,20 @@ def test_transition_rewards_equal_rewards_from_start_distance(make_env):
     for k, name in enumerate(("success", "collision", "discomfort", "progress")):
         np.testing.assert_allclose(tr.reward_terms[:, k], terms[name], atol=1e-12)
     assert (tr.collision > 0).any() and (terms["discomfort"] < 0).any()
+
+
+def test_tape_views_are_read_only_and_follow_the_growing_tape():
+    env = gym.make("CrowdNav-CircleCrossing-v0")
+    env.reset(seed=0)
+    tape = env.unwrapped.world.tape
+    first = tape.positions
+    assert not first.flags.writeable and len(first) == tape.length
+    assert tape.positions is first  # the same view while the tape has not grown
+    tape.ensure(tape.length + 20)
+    grown = tape.positions
+    assert len(grown) == tape.length > len(first)
+    np.testing.assert_array_equal(grown[: len(first)], first)
+    pos, vel, head = tape.frames(np.arange(tape.length))
+    np.testing.assert_array_equal(grown, pos)
+    np.testing.assert_array_equal(tape.velocities, vel)
+    np.testing.assert_array_equal(tape.headings, head)
