@@ -38,7 +38,7 @@ def add_train_parser(sub: argparse._SubParsersAction) -> None:
 
     t = sub.add_parser(
         "train",
-        help="train one model (seqgail, gail, bc, bc-lstm, ppo, maskable-ppo, fcn)",
+        help="train one model (seqgail, gail, bc, dagger, bc-lstm, ppo, maskable-ppo, fcn)",
         description="Train one model as the benchmark does and save it to OUT/model.zip "
         "(model.pt for the FCN) with OUT/model.json (its kind, env id and options, "
         "demonstrations, seed, budget, training time); SB3 learners also log "
