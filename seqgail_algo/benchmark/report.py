@@ -292,6 +292,7 @@ def write_report(
     for name in set_names:
         tables.append(f"### {TEST_SETS[name].title}\n\n{set_table(agg, name)}")
     comparison = "\n\n".join(tables)
+    shields = shield_table(results, set_names)
     job_train = sum(r.summary.get("train_s", 0.0) for r in results)
     job_eval = sum(r.summary.get("eval_s", 0.0) for r in results)
     info = machine_info()
@@ -323,10 +324,10 @@ def write_report(
                 f"(`crowdnav_env.safety`, margin {budget.shield_margin:g} m, look-ahead "
                 f"{budget.shield_lookahead} steps). Share of steps it changed:",
                 "",
-                shield_table(results, set_names),
+                shields,
                 "",
             ]
-            if shield_table(results, set_names)
+            if shields
             else []
         ),
         "## Long paths",

@@ -27,7 +27,8 @@ def _observations(env, n_episodes=3, steps=20):
         obs, _ = env.reset(seed=seed)
         for _ in range(steps):
             obs_list.append(obs)
-            obs, _, term, trunc, _ = env.step(rng.choice(np.flatnonzero(obs[-33:] > 0.5)))
+            allowed = obs[env.unwrapped.mask_slice] > 0.5
+            obs, _, term, trunc, _ = env.step(rng.choice(np.flatnonzero(allowed)))
             if term or trunc:
                 break
     return np.asarray(obs_list)
