@@ -565,6 +565,8 @@ def train_model(trainer: Trainer, ctx: TrainContext, path: Path) -> tuple[Any, M
         extra={"init": str(ctx.init) if ctx.init else None},
     )
     save_model(model, info, path)
+    if ctx.log_dir is not None:  # close progress.csv now, not whenever the model is collected
+        model.logger.close()
     return model, info
 
 
