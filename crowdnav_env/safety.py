@@ -145,17 +145,35 @@ class SafetyShield:
         allowed = self.allowed(observations)
         if len(acts) != len(allowed):
             raise ValueError(f"{len(acts)} actions for {len(allowed)} observations")
-        gaps = self.predicted_gaps(observations)
-        clear = allowed & (gaps >= self.margin)
+        choices = self._choices(allowed, self.predicted_gaps(observations))
         rows = np.arange(len(acts))
-        keep = clear[rows, acts]
         rank = self.closeness_scores(acts) if scores is None else np.asarray(scores, float)
-        rank = rank.reshape(len(acts), -1)
-        best_clear = np.argmax(np.where(clear, rank, -np.inf), axis=1)
-        safest = np.argmax(np.where(allowed, gaps, -np.inf), axis=1)
-        out = np.where(keep, acts, np.where(clear.any(axis=1), best_clear, safest))
+        # -inf or NaN scores still rank above the moves the layer rules out
+        rank = np.nan_to_num(rank.reshape(len(acts), -1), nan=-1e300, neginf=-1e300)
+        best = np.argmax(np.where(choices, rank, -np.inf), axis=1)
+        out = np.where(choices[rows, acts], acts, best)
         out = np.where(allowed.any(axis=1), out, acts)  # nothing allowed: leave it
         return out, out != acts
+
+    def safe_masks(self, observations: Any) -> np.ndarray:
+        """(B, n) bool: the moves the layer lets a policy choose among: the allowed moves
+        clear by ``margin``; when none is clear, only the allowed move with the largest
+        predicted gap; when nothing is allowed, the (empty) action mask.
+
+        The argmax of a policy's scores over these moves is what :meth:`choose` returns for
+        the policy's own argmax, so sampling from a policy masked by them is the stochastic
+        form of the layer (SeqGAIL's shielded generation and completions)."""
+        return self._choices(self.allowed(observations), self.predicted_gaps(observations))
+
+    def _choices(self, allowed: np.ndarray, gaps: np.ndarray) -> np.ndarray:
+        """:meth:`safe_masks` from the allowed moves and their predicted gaps (B, n)."""
+        clear = allowed & (gaps >= self.margin)
+        none_clear = ~clear.any(axis=1) & allowed.any(axis=1)
+        if none_clear.any():
+            rows = np.flatnonzero(none_clear)
+            safest = np.argmax(np.where(allowed[rows], gaps[rows], -np.inf), axis=1)
+            clear[rows, safest] = True
+        return clear
 
 
 @dataclass

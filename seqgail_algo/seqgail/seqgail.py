@@ -33,6 +33,7 @@ from crowdnav_env.config import CrowdNavConfig
 from crowdnav_env.datasets import load_demonstrations
 from crowdnav_env.detection import crowdnav_of
 from crowdnav_env.env import CrowdNavEnv, mask_slice_of
+from crowdnav_env.safety import SafetyShield
 from seqgail_algo.common.demonstrations import (
     Demonstration,
     SequenceBatch,
@@ -140,6 +141,18 @@ class SeqGAIL(BaseAlgorithm):
     :param max_turn_deg: sharpest allowed turn between consecutive moves, degrees.
     :param goal_tolerance: farthest allowed end point from the goal for a timed-out path, m.
     :param monte_carlo: False gives every step the whole path's reward (ablation).
+    :param state_baseline: train on the advantage R_t - V_t instead of R_t, V_t the value of
+        the state before action t under the rollout network (R_{t-1}, whose completions
+        sample action t; ``n_rollouts`` extra completions from the start for t = 0), so the
+        gradient credits the action rather than the state (needs ``monte_carlo``).
+    :param shield_generation: sample generated paths (policy-gradient batches and the
+        discriminator's negatives) among the safety layer's moves
+        (:meth:`crowdnav_env.safety.SafetyShield.safe_masks`): the states the shielded
+        planner visits. CrowdNav only (ignored elsewhere).
+    :param shield_rollouts: the same layer inside the Monte-Carlo completions, so they stop
+        dying of collisions the executed planner avoids. CrowdNav only.
+    :param shield_margin: the layer's margin, m (as ``SafetyShield``).
+    :param shield_lookahead: the layer's constant-velocity look-ahead, steps.
     :param ent_coef: entropy bonus of the policy-gradient loss (0 in the thesis).
     :param mle_coef: weight of a maximum-likelihood term on a demonstration minibatch added
         to every policy-gradient update ("interleaved" training as in LeakGAN; 0 in the
@@ -194,6 +207,11 @@ class SeqGAIL(BaseAlgorithm):
         max_turn_deg: float = 150.0,
         goal_tolerance: float = 1.0,
         monte_carlo: bool = True,
+        state_baseline: bool = True,
+        shield_generation: bool = True,
+        shield_rollouts: bool = True,
+        shield_margin: float = 0.1,
+        shield_lookahead: int = 2,
         ent_coef: float = 0.0,
         mle_coef: float = 0.0,
         normalize_rewards: bool = False,
@@ -243,6 +261,11 @@ class SeqGAIL(BaseAlgorithm):
         self.max_turn_deg = max_turn_deg
         self.goal_tolerance = goal_tolerance
         self.monte_carlo = monte_carlo
+        self.state_baseline = state_baseline
+        self.shield_generation = shield_generation
+        self.shield_rollouts = shield_rollouts
+        self.shield_margin = shield_margin
+        self.shield_lookahead = shield_lookahead
         self.ent_coef = ent_coef
         self.mle_coef = mle_coef
         self.normalize_rewards = normalize_rewards
@@ -312,6 +335,17 @@ class SeqGAIL(BaseAlgorithm):
             _finite(self.goal_tolerance) and self.goal_tolerance > 0,
             f"goal_tolerance must be > 0 (m), got {self.goal_tolerance!r}",
         )
+        for name in ("monte_carlo", "state_baseline", "shield_generation", "shield_rollouts"):
+            v = getattr(self, name)
+            need(isinstance(v, bool | np.bool_), f"{name} must be True or False, got {v!r}")
+        need(
+            _finite(self.shield_margin) and self.shield_margin >= 0,
+            f"shield_margin must be a finite number >= 0 (m), got {self.shield_margin!r}",
+        )
+        need(
+            isinstance(self.shield_lookahead, int) and self.shield_lookahead >= 1,
+            f"shield_lookahead must be an int >= 1 (steps), got {self.shield_lookahead!r}",
+        )
         need(_finite(self.ent_coef) and self.ent_coef >= 0, "ent_coef must be >= 0")
         need(_finite(self.mle_coef) and self.mle_coef >= 0, "mle_coef must be >= 0")
         need(_finite(self.max_grad_norm) and self.max_grad_norm > 0, "max_grad_norm must be > 0")
@@ -352,6 +386,22 @@ class SeqGAIL(BaseAlgorithm):
             max_turn=math.radians(self.max_turn_deg),
             goal_tolerance=float(self.goal_tolerance),
         )
+
+    @property
+    def safety_shield(self) -> SafetyShield | None:
+        """The safety layer of shielded generation and completions (None off CrowdNav)."""
+        if self._crowdnav is None:
+            return None
+        return SafetyShield(
+            self._crowdnav[0], float(self.shield_margin), int(self.shield_lookahead)
+        )
+
+    def _shields(self) -> tuple[SafetyShield | None, SafetyShield | None]:
+        """The layer of generation and of the completions (None where switched off)."""
+        shield = self.safety_shield
+        gen = getattr(self, "shield_generation", False)  # zips saved before the layer
+        roll = getattr(self, "shield_rollouts", False)
+        return (shield if gen else None), (shield if roll else None)
 
     @classmethod
     def load(
@@ -564,6 +614,7 @@ class SeqGAIL(BaseAlgorithm):
         if data is None:
             data = self.prepare()
         self._ensure_logger()
+        start = time.perf_counter()
         self._rounds += 1
         mc_before = self.mc_timesteps
         if callback is not None:
@@ -586,6 +637,10 @@ class SeqGAIL(BaseAlgorithm):
             self._train_discriminator(data, self.d_epochs, "discriminator")
             for _ in range(self.d_steps)
         ]
+        elapsed = time.perf_counter() - start
+        self.logger.record("time/round_s", elapsed)
+        if generated:
+            self.logger.record("time/round_s_per_1k_steps", 1000 * elapsed / generated)
         self.logger.record("time/rounds", self._rounds)
         self.logger.record("time/total_timesteps", self.num_timesteps)
         self.logger.record("time/mc_timesteps", self.mc_timesteps)
@@ -701,7 +756,10 @@ class SeqGAIL(BaseAlgorithm):
         t0 = time.perf_counter()
         idx = self._rng.integers(0, len(train), self.batch_size)
         self.policy.set_training_mode(False)
-        paths = engine.generate(self.policy, self.discriminator, idx, generator=self._sampler)
+        gen_shield, roll_shield = self._shields()
+        paths = engine.generate(
+            self.policy, self.discriminator, idx, generator=self._sampler, shield=gen_shield
+        )
         t1 = time.perf_counter()
         if self.monte_carlo:
             scored = engine.step_rewards(
@@ -710,20 +768,24 @@ class SeqGAIL(BaseAlgorithm):
                 self.discriminator,
                 self.n_rollouts,
                 generator=self._sampler,
+                shield=roll_shield,
+                state_values=bool(getattr(self, "state_baseline", False)),
             )
         else:
             scored = engine.sequence_rewards(paths)
         t2 = time.perf_counter()
         self.mc_timesteps += scored.mc_steps
         self.policy.set_training_mode(True)
-        logits = self.policy.sequence_logits(paths.observations)
+        logits = self.policy.sequence_logits(paths.observations, paths.masks)
         logp_all = F.log_softmax(logits, -1)
         logp = logp_all.gather(-1, paths.actions[..., None])[..., 0]
         valid = paths.valid.float()
         advantage = scored.rewards
+        if scored.values is not None:
+            advantage = scored.rewards - scored.values
         if self.normalize_rewards:
-            r = scored.rewards[paths.valid]
-            advantage = (scored.rewards - r.mean()) / (r.std() + 1e-8)
+            r = advantage[paths.valid]
+            advantage = (advantage - r.mean()) / (r.std() + 1e-8)
         loss = -(advantage * logp * valid).sum() / valid.sum()
         if self.mle_coef:
             demos = [train[i] for i in self._rng.integers(0, len(train), self.batch_size)]
@@ -741,11 +803,15 @@ class SeqGAIL(BaseAlgorithm):
         path_len = [
             float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()) for p in paths.positions
         ]
+        adv = advantage[paths.valid]
         stats = {
             "train/pg_loss": loss.item(),
             "train/mean_reward": float((scored.rewards * valid).sum() / valid.sum()),
+            "train/advantage_std": float(adv.std()) if len(adv) > 1 else 0.0,
             "train/mean_q": scored.mean_q,
             "train/penalty_rate": scored.invalid_rate,
+            "train/all_failed_rate": scored.all_failed_rate,
+            "rollout/shield_restricted": _shield_restricted(self.policy, paths),
             "rollout/success_rate": float(paths.success.mean()),
             "rollout/collision_rate": float(paths.collision.mean()),
             "rollout/completion_success_rate": scored.success_rate,
@@ -780,7 +846,11 @@ class SeqGAIL(BaseAlgorithm):
         obs_mask = self.policy.mask_slice
         self.policy.set_training_mode(False)
         neg = engine.generate(
-            self.policy, self.discriminator, np.arange(len(train)), generator=self._sampler
+            self.policy,
+            self.discriminator,
+            np.arange(len(train)),
+            generator=self._sampler,
+            shield=self._shields()[0],
         )
         pos = pad_episodes(train, n, obs_mask)
         pos_len = pos.lengths
@@ -835,6 +905,17 @@ class SeqGAIL(BaseAlgorithm):
             deterministic,
             action_masks,
         )
+
+
+def _shield_restricted(policy: SeqGAILPolicy, paths: GeneratedPaths) -> float:
+    """Share of generated steps at which the safety layer ruled out the policy's own argmax
+    (0 without shielded generation)."""
+    if paths.masks is None:
+        return 0.0
+    with th.no_grad():
+        best = policy.sequence_logits(paths.observations).argmax(-1)
+    kept = paths.masks.gather(-1, best[..., None])[..., 0]
+    return float((~kept & paths.valid).sum() / paths.valid.sum())
 
 
 def _finite(v: Any) -> bool:

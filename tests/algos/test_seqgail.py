@@ -63,6 +63,9 @@ def _equal_state(a: dict, b: dict) -> bool:
         ({"max_turn_deg": 0}, "max_turn_deg"),
         ({"val_fraction": 1.0}, "val_fraction"),
         ({"policy_kwargs": {"hidden": 3}}, "unknown policy_kwargs"),
+        ({"state_baseline": 1}, "state_baseline must be True or False"),
+        ({"shield_margin": -0.1}, "shield_margin must be a finite number >= 0"),
+        ({"shield_lookahead": 0}, "shield_lookahead must be an int >= 1"),
     ],
 )
 def test_bad_hyperparameters_raise(room_env, kwargs, match):
@@ -160,6 +163,52 @@ def test_tape_and_copy_engines_agree_exactly(room_env):
     rb = copies.step_rewards(b, model.rollout_policy, model.discriminator, 2, deterministic=True)
     assert ra.mc_steps == rb.mc_steps > 0
     th.testing.assert_close(ra.rewards, rb.rewards, rtol=1e-5, atol=1e-6)
+    # ... and with the safety layer in generation and completions, and the state values
+    shield = model.safety_shield
+    a = tape.generate(model.policy, model.discriminator, idx, True, shield=shield)
+    b = copies.generate(model.policy, model.discriminator, idx, True, shield=shield)
+    assert th.equal(a.actions, b.actions) and th.equal(a.masks, b.masks)
+    kw = dict(deterministic=True, shield=shield, state_values=True)
+    ra = tape.step_rewards(a, model.rollout_policy, model.discriminator, 2, **kw)
+    rb = copies.step_rewards(b, model.rollout_policy, model.discriminator, 2, **kw)
+    assert ra.mc_steps == rb.mc_steps > 0
+    th.testing.assert_close(ra.rewards, rb.rewards, rtol=1e-5, atol=1e-6)
+    th.testing.assert_close(ra.values, rb.values, rtol=1e-5, atol=1e-6)
+
+
+def test_state_values_are_the_previous_steps_reward(room_env):
+    """V_t = R_{t-1}, V_0 from completions of the empty prefix; when generation and the
+    completions are the same greedy policy, every R_t and V_t is the path's own reward (an
+    advantage of zero: the action changed nothing the rollout policy would not do)."""
+    model = SeqGAIL("MlpLstmPolicy", room_env, ROOM, **TINY)
+    model.learn(0)  # the rollout network equals G after pre-training
+    _, _, engine = model.prepare()
+    paths = engine.generate(model.policy, model.discriminator, np.arange(5), deterministic=True)
+    scored = engine.step_rewards(
+        paths, model.rollout_policy, model.discriminator, 2, True, state_values=True
+    )
+    for i, n in enumerate(paths.lengths.tolist()):
+        np.testing.assert_allclose(scored.values[i, 1:n], scored.rewards[i, : n - 1])
+        np.testing.assert_allclose(scored.rewards[i, :n], paths.reward[i], rtol=1e-5, atol=1e-6)
+        np.testing.assert_allclose(scored.values[i, :n], paths.reward[i], rtol=1e-5, atol=1e-6)
+    assert 0.0 <= scored.all_failed_rate <= 1.0
+    sampled = engine.step_rewards(paths, model.rollout_policy, model.discriminator, 3)
+    assert sampled.values is None
+
+
+def test_shielded_generation_samples_among_the_layers_moves(room_env):
+    model = SeqGAIL("MlpLstmPolicy", room_env, ROOM, **TINY)
+    model.learn(0)
+    _, _, engine = model.prepare()
+    shield = model.safety_shield
+    paths = engine.generate(model.policy, model.discriminator, np.arange(8), shield=shield)
+    assert paths.masks is not None and paths.masks.shape == (*paths.actions.shape, 33)
+    valid = paths.valid.numpy()
+    obs = paths.observations.numpy()[valid]
+    np.testing.assert_array_equal(paths.masks.numpy()[valid], shield.safe_masks(obs))
+    assert paths.masks.gather(-1, paths.actions[..., None])[..., 0][paths.valid].all()
+    plain = engine.generate(model.policy, model.discriminator, np.arange(8))
+    assert plain.masks is None
 
 
 def test_no_monte_carlo_ablation_gives_every_step_the_path_reward(room_env):

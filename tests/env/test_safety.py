@@ -122,6 +122,32 @@ def test_never_a_masked_move_and_never_a_change_to_a_safe_one(env, shield):
     assert changed[~allowed[rows, actions]].all()
 
 
+def test_safe_masks_are_the_stochastic_form_of_choose(env):
+    """The argmax of scores masked by ``safe_masks`` is what ``choose`` makes of the scores'
+    own argmax: on real observations, random scores, also when nothing is clear."""
+    rng = np.random.default_rng(2)
+    policy = GoalSeekingPolicy(env.unwrapped.config, avoid_people=False)
+    observations = []
+    for seed in range(4):
+        obs, _ = env.reset(seed=seed)
+        for _ in range(25):
+            observations.append(obs)
+            obs, _, term, trunc, _ = env.step(policy.predict(obs)[0])
+            if term or trunc:
+                break
+    obs = np.asarray(observations)
+    for margin in (0.1, 5.0):  # 5 m: nothing is ever clear, only the safest move is left
+        shield = SafetyShield.for_env(env, margin=margin, lookahead=2)
+        masks = shield.safe_masks(obs)
+        allowed = shield.allowed(obs)
+        assert (masks <= allowed).all() and masks.any(axis=1).all()
+        if margin == 5.0:
+            assert (masks.sum(axis=1) == 1).all()
+        scores = rng.normal(size=masks.shape)
+        out, _ = shield.choose(obs, np.argmax(np.where(allowed, scores, -np.inf), 1), scores)
+        np.testing.assert_array_equal(out, np.argmax(np.where(masks, scores, -np.inf), 1))
+
+
 def test_shielded_policy_passes_state_and_counts(env):
     class Recurrent:
         def predict(self, observation, state=None, episode_start=None, deterministic=True):

@@ -15,6 +15,7 @@ from typing import Any, ClassVar, NamedTuple
 import numpy as np
 import torch as th
 
+from crowdnav_env.safety import SafetyShield
 from seqgail_algo.common.demonstrations import Demonstration
 from seqgail_algo.common.recurrent import LSTMState
 from seqgail_algo.seqgail.discriminator import SequenceDiscriminator
@@ -40,11 +41,18 @@ class GeneratedPaths(NamedTuple):
     #: What the generating engine's ``step_rewards`` restarts completions from (its
     #: ``trace_type``, with a ``head(k)``); None for paths built by hand.
     trace: Any = None
+    #: (B, L, n) bool: the moves each action was sampled among when a safety layer shaped
+    #: generation (its :meth:`~crowdnav_env.safety.SafetyShield.safe_masks`); None: the
+    #: observations' own action masks.
+    masks: th.Tensor | None = None
 
     def head(self, k: int) -> GeneratedPaths:
         """The first ``k`` paths of the batch, their trace included (padding kept)."""
-        fields = [x[:k] for x in self[:-1]]
-        return GeneratedPaths._make([*fields, None if self.trace is None else self.trace.head(k)])
+        return self._replace(
+            **{f: getattr(self, f)[:k] for f in self._fields if f not in ("trace", "masks")},
+            trace=None if self.trace is None else self.trace.head(k),
+            masks=None if self.masks is None else self.masks[:k],
+        )
 
 
 class StepRewards(NamedTuple):
@@ -55,20 +63,29 @@ class StepRewards(NamedTuple):
     mean_q: float  # mean Q over completed paths (NaN without an objective)
     invalid_rate: float  # share of completed paths that failed refinement
     success_rate: float  # share of completed paths that reached the goal
+    #: (B, L) float32 V_t: the value of the state before action t under the rollout
+    #: network (the mean reward of completions from it), the per-state baseline of R_t;
+    #: None unless ``step_rewards(..., state_values=True)``.
+    values: th.Tensor | None = None
+    #: Share of completed prefixes whose every completion failed refinement (NaN: none).
+    all_failed_rate: float = float("nan")
 
 
 class Prefixes(NamedTuple):
     """The prefixes of a batch that are completed: path ``path[j]`` after its action
-    ``t[j]`` (0 <= t < L - 1: the path continues), in path-major order."""
+    ``t[j]`` (0 <= t < L - 1: the path continues; t = -1: the empty prefix, the start
+    state), in path-major order."""
 
     path: np.ndarray  # (P,) int64
     t: np.ndarray  # (P,) int64
 
     @classmethod
-    def of(cls, lengths: np.ndarray) -> Prefixes:
-        """The completed prefixes of paths of ``lengths`` (B,)."""
-        path = np.repeat(np.arange(len(lengths)), np.maximum(lengths - 1, 0))
-        t = np.concatenate([np.arange(max(n - 1, 0)) for n in lengths]).astype(np.int64)
+    def of(cls, lengths: np.ndarray, start: bool = False) -> Prefixes:
+        """The completed prefixes of paths of ``lengths`` (B,), with each path's empty
+        prefix first when ``start``."""
+        first = -1 if start else 0
+        path = np.repeat(np.arange(len(lengths)), np.maximum(lengths - 1, 0) - first)
+        t = np.concatenate([np.arange(first, max(n - 1, 0)) for n in lengths]).astype(np.int64)
         return cls(path, t)
 
 
@@ -108,9 +125,11 @@ class RolloutEngine(ABC):
         demo_index: np.ndarray,
         deterministic: bool = False,
         generator: th.Generator | None = None,
+        shield: SafetyShield | None = None,
     ) -> GeneratedPaths:
         """One path per demonstration index, sampled from ``policy`` in its scenario (the
-        batch comes back sorted by demonstration index)."""
+        batch comes back sorted by demonstration index); with a ``shield``, every action
+        is sampled among the moves of its ``safe_masks`` (recorded in ``masks``)."""
 
     @abstractmethod
     def _complete(
@@ -124,10 +143,13 @@ class RolloutEngine(ABC):
         n_rollouts: int,
         deterministic: bool,
         generator: th.Generator | None,
+        shield: SafetyShield | None,
     ) -> Completions:
-        """Complete every prefix ``n_rollouts`` times from ``paths.trace``; ``g_states`` and
-        ``d_states`` are the rollout network's and D's states after every prefix, each
-        (L, layers, B, H) (see :func:`prefix_states`). Runs under ``th.no_grad()``."""
+        """Complete every prefix ``n_rollouts`` times from ``paths.trace`` (a ``shield``
+        restricts every completion step to its ``safe_masks``); ``g_states`` and
+        ``d_states`` are the rollout network's and D's states after every prefix, entry
+        t + 1 after action t, each (L + 1, layers, B, H) (see :func:`prefix_states`). Runs
+        under ``th.no_grad()``."""
 
     def step_rewards(
         self,
@@ -137,12 +159,19 @@ class RolloutEngine(ABC):
         n_rollouts: int,
         deterministic: bool = False,
         generator: th.Generator | None = None,
+        shield: SafetyShield | None = None,
+        state_values: bool = False,
     ) -> StepRewards:
         """R_t for every step: the mean reward of ``n_rollouts`` completions of each prefix by
         ``rollout_policy``; the path's own reward at its last step.
 
         :param paths: paths returned by this engine's :meth:`generate` (their ``trace`` is
             where the completions start from).
+        :param shield: restrict every completion step to this layer's ``safe_masks``.
+        :param state_values: also return ``values``, V_t of the state before each action:
+            R_{t-1} for t >= 1 (its completions sample action t from the rollout network,
+            so R_t - V_t is an advantage), and ``n_rollouts`` extra completions from the
+            start state for t = 0.
         :raises ValueError: ``paths`` carry no trace of this engine's kind.
         """
         if not isinstance(paths.trace, self.trace_type):
@@ -154,8 +183,10 @@ class RolloutEngine(ABC):
         lengths = paths.lengths.numpy()
         rewards = np.zeros(tuple(paths.valid.shape))
         rewards[np.arange(len(lengths)), lengths - 1] = paths.reward
-        prefixes = Prefixes.of(lengths)
+        values = np.zeros_like(rewards) if state_values else None
+        prefixes = Prefixes.of(lengths, start=state_values)
         mc_steps, qs, invalids, successes = 0, [paths.q], [paths.invalid], [paths.success]
+        all_failed = float("nan")
         if len(prefixes.path):
             with th.no_grad():
                 g_states, d_states = prefix_states(rollout_policy, discriminator, paths)
@@ -169,19 +200,36 @@ class RolloutEngine(ABC):
                     n_rollouts,
                     deterministic,
                     generator,
+                    shield,
                 )
-            rewards[prefixes.path, prefixes.t] = done.mean_reward
+            after = prefixes.t >= 0
+            rewards[prefixes.path[after], prefixes.t[after]] = done.mean_reward[after]
+            if values is not None:
+                values[prefixes.path[~after], 0] = done.mean_reward[~after]
             mc_steps = done.mc_steps
             qs.append(done.q)
             invalids.append(done.invalid)
             successes.append(done.success)
-        return assemble_step_rewards(paths, rewards, mc_steps, qs, invalids, successes)
+            failed = np.all(np.reshape(done.invalid, (-1, n_rollouts)), axis=1)
+            all_failed = float(np.mean(failed[after])) if after.any() else float("nan")
+        if values is not None:
+            values[:, 1:] = rewards[:, :-1]  # V_t = R_{t-1}
+        scored = assemble_step_rewards(paths, rewards, mc_steps, qs, invalids, successes)
+        return scored._replace(
+            values=None if values is None else _valid_only(values, paths),
+            all_failed_rate=all_failed,
+        )
 
     @staticmethod
     def sequence_rewards(paths: GeneratedPaths) -> StepRewards:
         """The "no Monte Carlo" ablation: every step gets the whole path's reward."""
         rewards = np.broadcast_to(paths.reward[:, None], tuple(paths.valid.shape))
         return assemble_step_rewards(paths, rewards, 0, [paths.q], [paths.invalid], [paths.success])
+
+
+def _valid_only(x: np.ndarray, paths: GeneratedPaths) -> th.Tensor:
+    """``x`` (B, L) as float32, zero on padding."""
+    return th.as_tensor(np.array(x), dtype=th.float32) * paths.valid.float()
 
 
 def assemble_step_rewards(
@@ -195,7 +243,7 @@ def assemble_step_rewards(
     """Assemble :class:`StepRewards` (padding zeroed) from the completed paths' scores."""
     q = np.concatenate([np.asarray(x, dtype=np.float64).ravel() for x in qs])
     return StepRewards(
-        th.as_tensor(np.array(rewards), dtype=th.float32) * paths.valid.float(),
+        _valid_only(rewards, paths),
         mc_steps,
         float(np.nanmean(q)) if np.isfinite(q).any() else float("nan"),
         float(np.concatenate([np.ravel(x) for x in invalids]).mean()),
@@ -216,9 +264,10 @@ def make_paths(
     invalid: np.ndarray,
     reward: np.ndarray,
     trace: Any,
+    masks: list[np.ndarray] | None = None,
 ) -> GeneratedPaths:
-    """:class:`GeneratedPaths` from per-path observation (T, D) and action (T,) sequences
-    (padded here) and int64 ``lengths`` (B,)."""
+    """:class:`GeneratedPaths` from per-path observation (T, D), action (T,) and optional
+    sampling-mask (T, n) sequences (padded here) and int64 ``lengths`` (B,)."""
     return GeneratedPaths(
         demo_index,
         pad(observations, np.float32),
@@ -233,6 +282,7 @@ def make_paths(
         invalid,
         reward,
         trace,
+        None if masks is None else pad(masks, np.bool_),
     )
 
 
@@ -253,7 +303,17 @@ def sigmoid(x: np.ndarray | float) -> np.ndarray:
 def prefix_states(
     policy: SeqGAILPolicy, discriminator: SequenceDiscriminator, paths: GeneratedPaths
 ) -> tuple[LSTMState, LSTMState]:
-    """Rollout-network and discriminator states after every prefix: each (L, layers, B, H)."""
-    g = policy.core.states_along(paths.observations)
-    d = discriminator.core.states_along(discriminator.inputs(paths.observations, paths.actions))
+    """Rollout-network and discriminator states after every prefix, the empty one first:
+    each (L + 1, layers, B, H), entry t + 1 the state after action t."""
+    b = len(paths.lengths)
+    g = _with_start(policy.core.states_along(paths.observations), policy.core.initial_state(b))
+    d = _with_start(
+        discriminator.core.states_along(discriminator.inputs(paths.observations, paths.actions)),
+        discriminator.core.initial_state(b),
+    )
     return g, d
+
+
+def _with_start(states: LSTMState, start: LSTMState) -> LSTMState:
+    """(h, c) along a sequence (L, layers, B, H) with the start state (layers, B, H) first."""
+    return th.cat([start[0][None], states[0]]), th.cat([start[1][None], states[1]])

@@ -18,6 +18,7 @@ import torch as th
 from crowdnav_env.detection import is_crowdnav
 from crowdnav_env.env import unwrapped_crowdnav
 from crowdnav_env.features import path_feature_counts_on_tape
+from crowdnav_env.safety import SafetyShield
 from seqgail_algo.common.demonstrations import Demonstration
 from seqgail_algo.seqgail.discriminator import SequenceDiscriminator
 from seqgail_algo.seqgail.policies import SeqGAILPolicy, sample_actions
@@ -33,8 +34,8 @@ from seqgail_algo.seqgail.rollouts.base import (
 
 
 class CopyTrace(NamedTuple):
-    """Env snapshots of a :class:`CopyRollouts` batch: ``snapshots[r][t]`` is path r's env
-    after its action t (for t < L_r - 1: the prefixes that are completed)."""
+    """Env snapshots of a :class:`CopyRollouts` batch: ``snapshots[r][k]`` is path r's env
+    after its first k actions (k < L_r: the start and every prefix that is completed)."""
 
     snapshots: list[list[gym.Env]]
 
@@ -75,6 +76,24 @@ class CopyRollouts(RolloutEngine):
             )
         #: Reset seeds of demonstrations without a scenario seed (advances over calls).
         self._rng = np.random.default_rng(seed)
+        self._demo_counts: dict[int, np.ndarray] = {}
+
+    def demo_counts(self, i: int) -> np.ndarray:
+        """Feature counts (3,) of demonstration ``i`` on its own episode's crowd (CrowdNav):
+        its actions replayed in a copy of the env reset to its scenario (with
+        ``robot_visible=True`` the crowd reacts to the robot, so every path has a crowd of
+        its own)."""
+        if i not in self._demo_counts:
+            env, _ = self._reset(i)
+            for a in self.demos[i].actions:
+                _, _, terminated, truncated, _ = env.step(int(a))
+                if terminated or truncated:
+                    break
+            u = unwrapped_crowdnav(env)
+            self._demo_counts[i] = path_feature_counts_on_tape(
+                u.scenario, u.world.tape, u.robot_path
+            )
+        return self._demo_counts[i]
 
     def _reset(self, i: int) -> tuple[gym.Env, np.ndarray]:
         env = copy.deepcopy(self.env)
@@ -98,9 +117,7 @@ class CopyRollouts(RolloutEngine):
         u = unwrapped_crowdnav(env)
         path = u.robot_path
         counts = path_feature_counts_on_tape(u.scenario, u.world.tape, path)
-        positions = self.demos[i].positions
-        assert positions is not None  # CrowdNav demonstrations carry the robot path
-        demo = path_feature_counts_on_tape(u.scenario, u.world.tape, positions)
+        demo = self.demo_counts(i)
         goal_distance = float(np.linalg.norm(u.robot_position - u.scenario.robot_goal))
         invalid = path_invalid(path, collided, success, goal_distance, self.reward)
         return d_prob, float(self.reward.q_value(counts, demo)), invalid, success, path
@@ -116,30 +133,39 @@ class CopyRollouts(RolloutEngine):
         discriminator: SequenceDiscriminator,
         deterministic: bool,
         generator: th.Generator | None,
+        shield: SafetyShield | None,
         snapshots: list[gym.Env] | None = None,
     ) -> dict[str, Any]:
-        """Step ``env`` with ``policy`` from ``obs`` to the end of the episode."""
-        observations, actions, steps = [], [], 0
+        """Step ``env`` with ``policy`` from ``obs`` to the end of the episode (sampling
+        among a ``shield``'s ``safe_masks`` when given); ``snapshots`` collects a copy of the
+        env before every action."""
+        observations, actions, safe_masks, steps = [], [], [], 0
         while True:
+            if snapshots is not None:
+                snapshots.append(copy.deepcopy(env))
             o = th.as_tensor(obs)[None]
-            logits, g_state = policy.step_logits(o, g_state)
+            safe = None if shield is None else shield.safe_masks(obs)
+            logits, g_state = policy.step_logits(
+                o, g_state, None if safe is None else th.as_tensor(safe)
+            )
             a = sample_actions(logits, deterministic, generator)
             d_state = discriminator.step(o, a, d_state)
             observations.append(obs)
+            if safe is not None:
+                safe_masks.append(safe[0])
             actions.append(int(a[0]))
             obs, _, terminated, truncated, info = env.step(int(a[0]))
             obs = np.asarray(obs, dtype=np.float32)
             steps += 1
             if terminated or truncated:
                 break
-            if snapshots is not None:
-                snapshots.append(copy.deepcopy(env))
         d_prob, q, invalid, success, path = self._finish(
             env, i, info, float(discriminator.logit(d_state)[0])
         )
         return {
             "obs": np.asarray(observations, dtype=np.float32),
             "act": np.asarray(actions, dtype=np.int64),
+            "masks": np.asarray(safe_masks, dtype=bool).reshape(len(actions), -1),
             "d_prob": d_prob,
             "q": q,
             "invalid": invalid,
@@ -157,6 +183,7 @@ class CopyRollouts(RolloutEngine):
         demo_index: np.ndarray,
         deterministic: bool = False,
         generator: th.Generator | None = None,
+        shield: SafetyShield | None = None,
     ) -> GeneratedPaths:
         demo_index = np.sort(np.asarray(demo_index), kind="stable")
         runs, snapshots = [], []
@@ -175,6 +202,7 @@ class CopyRollouts(RolloutEngine):
                         discriminator,
                         deterministic,
                         generator,
+                        shield,
                         snaps,
                     )
                 )
@@ -196,6 +224,7 @@ class CopyRollouts(RolloutEngine):
             invalid,
             self.reward.reward(d_prob, q, invalid),
             CopyTrace(snapshots),
+            None if shield is None else [r["masks"] for r in runs],
         )
 
     def _complete(
@@ -209,6 +238,7 @@ class CopyRollouts(RolloutEngine):
         n_rollouts: int,
         deterministic: bool,
         generator: th.Generator | None,
+        shield: SafetyShield | None,
     ) -> Completions:
         """Each prefix's ``n_rollouts`` completions, one after the other, each stepping a
         deep copy of the :class:`CopyTrace` snapshot after the prefix."""
@@ -219,15 +249,16 @@ class CopyRollouts(RolloutEngine):
             scores = []
             for _ in range(n_rollouts):
                 run = self._play(
-                    copy.deepcopy(snapshots[r][t]),
+                    copy.deepcopy(snapshots[r][t + 1]),
                     int(paths.demo_index[r]),
                     paths.observations[r, t + 1].numpy(),
-                    (gh[t, :, r : r + 1], gc[t, :, r : r + 1]),
-                    (dh[t, :, r : r + 1], dc[t, :, r : r + 1]),
+                    (gh[t + 1, :, r : r + 1], gc[t + 1, :, r : r + 1]),
+                    (dh[t + 1, :, r : r + 1], dc[t + 1, :, r : r + 1]),
                     rollout_policy,
                     discriminator,
                     deterministic,
                     generator,
+                    shield,
                 )
                 mc_steps += run["steps"]
                 qs.append(run["q"])

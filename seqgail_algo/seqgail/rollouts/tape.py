@@ -21,6 +21,7 @@ from crowdnav_env.config import CrowdNavConfig
 from crowdnav_env.env import CrowdNavEnv
 from crowdnav_env.features import path_feature_counts_on_tape, segment_feature_counts_on_tape
 from crowdnav_env.metrics import headings, turn_angles
+from crowdnav_env.safety import SafetyShield
 from crowdnav_env.sim.world import CrowdWorld
 from seqgail_algo.common.demonstrations import Demonstration
 from seqgail_algo.common.recurrent import LSTMState
@@ -111,12 +112,13 @@ class TapeRollouts(RolloutEngine):
         discriminator: SequenceDiscriminator,
         deterministic: bool,
         generator: th.Generator | None,
+        shield: SafetyShield | None,
     ) -> dict[str, Any]:
         """:meth:`_simulate` on all rows at once, or ``row_chunk`` rows at a time."""
         rows = len(starts[0])
         size = self.row_chunk or rows
         if size >= rows:
-            return self._simulate(*starts, policy, discriminator, deterministic, generator)
+            return self._simulate(*starts, policy, discriminator, deterministic, generator, shield)
         outs = []
         wid, pos, disp, step, obs, g_state, d_state, counts, invalid, heading = starts
         for a in range(0, rows, size):
@@ -134,7 +136,9 @@ class TapeRollouts(RolloutEngine):
                 heading[r],
             )
             # numpy slices are views: the in-place results land in ``starts``
-            outs.append(self._simulate(*part, policy, discriminator, deterministic, generator))
+            outs.append(
+                self._simulate(*part, policy, discriminator, deterministic, generator, shield)
+            )
         merged: dict[str, Any] = {
             k: np.concatenate([o[k] for o in outs]) for k in outs[0] if k not in ("steps", "record")
         }
@@ -188,10 +192,12 @@ class TapeRollouts(RolloutEngine):
         discriminator: SequenceDiscriminator,
         deterministic: bool,
         generator: th.Generator | None,
+        shield: SafetyShield | None = None,
         record: bool = False,
     ) -> dict[str, Any]:
         """Run every row (a robot in world ``wid[r]``, rows sorted by world) until it
-        succeeds, collides or reaches the horizon. Arrays are updated in place."""
+        succeeds, collides or reaches the horizon, sampling among a ``shield``'s
+        ``safe_masks`` when given. Arrays are updated in place."""
         rows = len(pos)
         d_logit = np.zeros(rows)
         success = np.zeros(rows, dtype=bool)
@@ -199,7 +205,7 @@ class TapeRollouts(RolloutEngine):
         goal_dist = np.zeros(rows)
         steps_run = 0
         names = ("pos", "counts", "invalid", "heading")
-        rec: dict[str, list] = {k: [] for k in ("obs", "act", *names)}
+        rec: dict[str, list] = {k: [] for k in ("obs", "act", "mask", *names)}
         if record:
             for k, v in zip(names, (pos, counts, invalid, heading), strict=True):
                 rec[k].append(v.copy())
@@ -211,13 +217,16 @@ class TapeRollouts(RolloutEngine):
         dh, dc = d_state
         while len(ids):
             o = th.as_tensor(cur)
-            logits, (gh, gc) = policy.step_logits(o, (gh, gc))
+            safe = None if shield is None else shield.safe_masks(cur)
+            masks = None if safe is None else th.as_tensor(safe)
+            logits, (gh, gc) = policy.step_logits(o, (gh, gc), masks)
             a = sample_actions(logits, deterministic, generator)
             dh, dc = discriminator.step(o, a, (dh, dc))
             a_np = a.numpy()
             if record:
                 rec["obs"].append((ids, cur.copy()))
                 rec["act"].append((ids, a_np.copy()))
+                rec["mask"].append((ids, safe))
             n = len(ids)
             new_pos, seg = np.empty((n, 2)), np.empty((n, 3))
             coll, succ, gdist = np.empty(n, dtype=bool), np.empty(n, dtype=bool), np.empty(n)
@@ -288,6 +297,7 @@ class TapeRollouts(RolloutEngine):
         demo_index: np.ndarray,
         deterministic: bool = False,
         generator: th.Generator | None = None,
+        shield: SafetyShield | None = None,
     ) -> GeneratedPaths:
         order = np.argsort(demo_index, kind="stable")
         demo_index = np.asarray(demo_index)[order]
@@ -323,16 +333,22 @@ class TapeRollouts(RolloutEngine):
                 discriminator,
                 deterministic,
                 generator,
+                shield,
                 record=True,
             )
         rec = out["record"]
         lengths = step.copy()
-        obs_seq = [np.zeros((n, obs.shape[1]), dtype=np.float32) for n in lengths]
-        act_seq = [np.zeros(n, dtype=np.int64) for n in lengths]
-        for t, ((idx, o), (_, a)) in enumerate(zip(rec["obs"], rec["act"], strict=True)):
+        n = self.n_actions
+        obs_seq = [np.zeros((k, obs.shape[1]), dtype=np.float32) for k in lengths]
+        act_seq = [np.zeros(k, dtype=np.int64) for k in lengths]
+        mask_seq = None if shield is None else [np.zeros((k, n), dtype=bool) for k in lengths]
+        steps = zip(rec["obs"], rec["act"], rec["mask"], strict=True)
+        for t, ((idx, o), (_, a), (_, m)) in enumerate(steps):
             for k, r in enumerate(idx):
                 obs_seq[r][t] = o[k]
                 act_seq[r][t] = a[k]
+                if mask_seq is not None:
+                    mask_seq[r][t] = m[k]
         trace = TapeTrace(*(np.stack(rec[k], 1) for k in ("pos", "counts", "invalid", "heading")))
         positions = [trace.positions[r, : lengths[r] + 1] for r in range(b)]
         d_prob, q, reward = self._score(demo_index, out, counts, invalid)
@@ -349,6 +365,7 @@ class TapeRollouts(RolloutEngine):
             invalid,
             reward,
             trace,
+            mask_seq,
         )
 
     def _complete(
@@ -362,6 +379,7 @@ class TapeRollouts(RolloutEngine):
         n_rollouts: int,
         deterministic: bool,
         generator: th.Generator | None,
+        shield: SafetyShield | None,
     ) -> Completions:
         """All ``n_rollouts`` completions of all prefixes as one batch of rows (path r,
         prefix t, copy n), restarted from the :class:`TapeTrace` after action t."""
@@ -372,7 +390,7 @@ class TapeRollouts(RolloutEngine):
         for i in np.unique(paths.demo_index):
             self.world(int(i))
         pos = trace.positions[path_of, t_of + 1].copy()
-        prev = trace.positions[path_of, t_of]
+        prev = trace.positions[path_of, np.maximum(t_of, 0)]  # the start: no move yet
         obs_next = paths.observations[path_of, t_of + 1].numpy().copy()
         out_counts = trace.counts[path_of, t_of + 1].copy()
         out_invalid = trace.invalid[path_of, t_of + 1].copy()
@@ -384,13 +402,15 @@ class TapeRollouts(RolloutEngine):
             pos - prev,
             t_of + 1,
             obs_next,
-            (gh[t_of, :, path_of].transpose(0, 1), gc[t_of, :, path_of].transpose(0, 1)),
-            (dh[t_of, :, path_of].transpose(0, 1), dc[t_of, :, path_of].transpose(0, 1)),
+            (gh[t_of + 1, :, path_of].transpose(0, 1), gc[t_of + 1, :, path_of].transpose(0, 1)),
+            (dh[t_of + 1, :, path_of].transpose(0, 1), dc[t_of + 1, :, path_of].transpose(0, 1)),
             out_counts,
             out_invalid,
             heading,
         )
-        out = self._simulate_chunks(starts, rollout_policy, discriminator, deterministic, generator)
+        out = self._simulate_chunks(
+            starts, rollout_policy, discriminator, deterministic, generator, shield
+        )
         _, q, r = self._score(wid, out, out_counts, out_invalid)
         return Completions(
             r.reshape(-1, n_rollouts).mean(1), out["steps"], q, out_invalid, out["success"]
