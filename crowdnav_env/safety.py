@@ -37,6 +37,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from crowdnav_env import safety_kernels as kernels
 from crowdnav_env.config import CrowdNavConfig
 from crowdnav_env.env import mask_slice_of, unwrapped_crowdnav
 from crowdnav_env.sim.world import PERSON_FEATURES, action_lattice
@@ -100,20 +101,10 @@ class SafetyShield:
         nobody is observed."""
         obs = self._vectors(observations)
         people = obs[:, self._people].reshape(len(obs), -1, PERSON_FEATURES)  # (B, K, 6)
-        rel, vel, gap = people[..., 0:2], people[..., 2:4], people[..., 4]
-        present = people[..., 5] > 0.5
-        radii = np.linalg.norm(rel, axis=-1) - gap  # (B, K): both radii
-        dt = self.config.dt
-        horizon = self.lookahead * dt
-        robot_vel = self.lattice / dt  # (n, 2)
-        w = vel[:, None, :, :] - robot_vel[None, :, None, :]  # (B, n, K, 2) relative velocity
-        p = rel[:, None, :, :]  # (B, 1, K, 2)
-        ww = np.einsum("bnkd,bnkd->bnk", w, w)
-        t = -np.einsum("bnkd,bnkd->bnk", np.broadcast_to(p, w.shape), w) / np.maximum(ww, 1e-12)
-        t = np.clip(t, 0.0, horizon)
-        closest = np.linalg.norm(p + w * t[..., None], axis=-1) - radii[:, None, :]
-        closest = np.where(present[:, None, :], closest, np.inf)
-        return closest.min(axis=-1) if closest.shape[-1] else np.full(closest.shape[:2], np.inf)
+        dt = float(self.config.dt)
+        return kernels.predicted_gaps(
+            np.ascontiguousarray(people), self.lattice, dt, self.lookahead * dt
+        )
 
     # ------------------------------------------------------------------------- choosing
     def closeness_scores(self, actions: np.ndarray) -> np.ndarray:

@@ -99,3 +99,19 @@ def transition(
     g = world._goal - p1
     dist = np.sqrt(g[:, 0] ** 2 + g[:, 1] ** 2)
     return Transition(p1, code, gap, (dist < world._robot_r) & (code == 0), dist)
+
+
+def predicted_gaps(people: np.ndarray, lattice: np.ndarray, dt: float, horizon: float):
+    """The safety layer's predicted gaps (B, n) in numpy (``crowdnav_env.safety_kernels``):
+    people (B, K, 6) as observed, lattice (n, 2) move end points."""
+    rel, vel, gap = people[..., 0:2], people[..., 2:4], people[..., 4]
+    present = people[..., 5] > 0.5
+    radii = np.linalg.norm(rel, axis=-1) - gap  # (B, K): both radii
+    w = vel[:, None, :, :] - (lattice / dt)[None, :, None, :]  # (B, n, K, 2)
+    p = rel[:, None, :, :]
+    ww = np.einsum("bnkd,bnkd->bnk", w, w)
+    t = -np.einsum("bnkd,bnkd->bnk", np.broadcast_to(p, w.shape), w) / np.maximum(ww, 1e-12)
+    t = np.clip(t, 0.0, horizon)
+    closest = np.linalg.norm(p + w * t[..., None], axis=-1) - radii[:, None, :]
+    closest = np.where(present[:, None, :], closest, np.inf)
+    return closest.min(axis=-1) if closest.shape[-1] else np.full(closest.shape[:2], np.inf)

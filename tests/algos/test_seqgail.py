@@ -196,6 +196,24 @@ def test_state_values_are_the_previous_steps_reward(room_env):
     assert sampled.values is None
 
 
+def test_action_values_of_the_generated_actions_are_their_step_rewards(room_env):
+    """Q(s_t, a_t) of the generated action, completed greedily, is R_t; another action
+    gives another value somewhere."""
+    model = SeqGAIL("MlpLstmPolicy", room_env, ROOM, **TINY)
+    model.learn(0)
+    _, _, engine = model.prepare()
+    paths = engine.generate(model.policy, model.discriminator, np.arange(4), deterministic=True)
+    scored = engine.step_rewards(paths, model.rollout_policy, model.discriminator, 1, True)
+    rows, ts = np.nonzero(paths.valid.numpy())
+    args = (model.rollout_policy, model.discriminator, 1, True)
+    q = engine.action_values(paths, rows, ts, paths.actions.numpy()[rows, ts], *args)
+    np.testing.assert_allclose(q, scored.rewards.numpy()[rows, ts], rtol=1e-5, atol=1e-6)
+    other = engine.action_values(paths, rows, ts, np.full(len(rows), 32), *args)  # stay
+    assert not np.allclose(other, q)
+    with pytest.raises(ValueError, match="every t must be a step of its path"):
+        engine.action_values(paths, np.array([0]), paths.lengths[:1].numpy(), [0], *args)
+
+
 def test_shielded_generation_samples_among_the_layers_moves(room_env):
     model = SeqGAIL("MlpLstmPolicy", room_env, ROOM, **TINY)
     model.learn(0)

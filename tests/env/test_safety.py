@@ -5,6 +5,7 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
+import reference
 
 from crowdnav_env.agents import GoalSeekingPolicy
 from crowdnav_env.safety import SafetyShield, ShieldedPolicy
@@ -57,6 +58,20 @@ def test_predicted_gaps_match_a_fine_time_sampling(env, shield):
             for p in people
         ]
         assert gaps[a] == pytest.approx(min(d), abs=1e-4)
+
+
+def test_compiled_gaps_match_the_numpy_reference(env, shield):
+    rng = np.random.default_rng(3)
+    k = env.unwrapped.config.k_nearest
+    people = np.zeros((200, k, PERSON_FEATURES))
+    people[..., 0:4] = rng.uniform(-3, 3, (200, k, 4))
+    people[..., 4] = np.linalg.norm(people[..., 0:2], axis=-1) - rng.uniform(0.3, 0.9, (200, k))
+    people[..., 5] = rng.random((200, k)) < 0.7
+    dt = env.unwrapped.config.dt
+    obs = np.repeat(_empty_obs(env)[None], 200, 0).astype(np.float64)
+    obs[:, 4 : 4 + PERSON_FEATURES * k] = people.reshape(200, -1)
+    want = reference.predicted_gaps(people, shield.lattice, dt, shield.lookahead * dt)
+    np.testing.assert_allclose(shield.predicted_gaps(obs), want, rtol=1e-9, atol=1e-9)
 
 
 def test_nobody_around_changes_nothing(env, shield):

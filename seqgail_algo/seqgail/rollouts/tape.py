@@ -34,6 +34,7 @@ from seqgail_algo.seqgail.rollouts.base import (
     Prefixes,
     RolloutEngine,
     make_paths,
+    prefix_states,
     sigmoid,
 )
 
@@ -194,10 +195,12 @@ class TapeRollouts(RolloutEngine):
         generator: th.Generator | None,
         shield: SafetyShield | None = None,
         record: bool = False,
+        first_actions: np.ndarray | None = None,
     ) -> dict[str, Any]:
         """Run every row (a robot in world ``wid[r]``, rows sorted by world) until it
         succeeds, collides or reaches the horizon, sampling among a ``shield``'s
-        ``safe_masks`` when given. Arrays are updated in place."""
+        ``safe_masks`` when given (``first_actions``: each row's first action instead of a
+        sample). Arrays are updated in place."""
         rows = len(pos)
         d_logit = np.zeros(rows)
         success = np.zeros(rows, dtype=bool)
@@ -220,7 +223,10 @@ class TapeRollouts(RolloutEngine):
             safe = None if shield is None else shield.safe_masks(cur)
             masks = None if safe is None else th.as_tensor(safe)
             logits, (gh, gc) = policy.step_logits(o, (gh, gc), masks)
-            a = sample_actions(logits, deterministic, generator)
+            if first_actions is not None and steps_run == 0:
+                a = th.as_tensor(np.asarray(first_actions, dtype=np.int64))
+            else:
+                a = sample_actions(logits, deterministic, generator)
             dh, dc = discriminator.step(o, a, (dh, dc))
             a_np = a.numpy()
             if record:
@@ -367,6 +373,64 @@ class TapeRollouts(RolloutEngine):
             trace,
             mask_seq,
         )
+
+    def action_values(
+        self,
+        paths: GeneratedPaths,
+        path: np.ndarray,
+        t: np.ndarray,
+        actions: np.ndarray,
+        rollout_policy: SeqGAILPolicy,
+        discriminator: SequenceDiscriminator,
+        n_rollouts: int,
+        deterministic: bool = False,
+        generator: th.Generator | None = None,
+        shield: SafetyShield | None = None,
+    ) -> np.ndarray:
+        """Q(s, a): the mean reward of ``n_rollouts`` completions after taking ``actions[j]``
+        in the state before action ``t[j]`` of path ``path[j]`` (instead of the generated
+        action), e.g. the expert's or sampled alternatives; (P,) float64.
+
+        :param paths: paths from this engine's :meth:`generate`.
+        """
+        trace: TapeTrace = paths.trace
+        path, t = np.asarray(path, dtype=np.int64), np.asarray(t, dtype=np.int64)
+        if not len(path):
+            return np.zeros(0)
+        if (t < 0).any() or (t >= paths.lengths.numpy()[path]).any():
+            raise ValueError("every t must be a step of its path (0 <= t < length)")
+        order = np.argsort(paths.demo_index[path], kind="stable")  # rows sorted by world
+        row_path = np.repeat(path[order], n_rollouts)
+        row_t = np.repeat(t[order], n_rollouts)
+        with th.no_grad():
+            (gh, gc), (dh, dc) = prefix_states(rollout_policy, discriminator, paths)
+            pos = trace.positions[row_path, row_t].copy()
+            prev = trace.positions[row_path, np.maximum(row_t - 1, 0)]
+            counts = trace.counts[row_path, row_t].copy()
+            invalid = trace.invalid[row_path, row_t].copy()
+            wid = paths.demo_index[row_path]
+            out = self._simulate(
+                wid,
+                pos,
+                pos - prev,
+                row_t.copy(),
+                paths.observations[row_path, row_t].numpy().copy(),
+                (gh[row_t, :, row_path].transpose(0, 1), gc[row_t, :, row_path].transpose(0, 1)),
+                (dh[row_t, :, row_path].transpose(0, 1), dc[row_t, :, row_path].transpose(0, 1)),
+                counts,
+                invalid,
+                trace.heading[row_path, row_t].copy(),
+                rollout_policy,
+                discriminator,
+                deterministic,
+                generator,
+                shield,
+                first_actions=np.repeat(np.asarray(actions, dtype=np.int64)[order], n_rollouts),
+            )
+        _, _, r = self._score(wid, out, counts, invalid)
+        values = np.empty(len(path))
+        values[order] = r.reshape(-1, n_rollouts).mean(1)
+        return values
 
     def _complete(
         self,

@@ -1,0 +1,178 @@
+"""Does SeqGAIL's step reward credit the expert's choice? R_t and the advantage R_t - V_t.
+
+After MLE and discriminator pre-training on the room's shipped demonstrations, a batch of
+paths is generated in training scenarios. The RRT* expert is asked at every generated state
+(a fresh plan from that state) which point it would pick. For each way of scoring the steps
+the script prints the correlation of the step score with "the chosen point is the expert's"
+(and "within one heading of it"), over all steps and within a path (per-path means
+removed), plus the completions' penalty rate and the share of prefixes whose every
+completion failed:
+
+- ``R``: the thesis's R_t, completions by the unshielded rollout network;
+- ``R, shielded``: R_t with the safety layer inside the completions;
+- ``A`` / ``A, shielded``: the advantage R_t - V_t (V_t = R_{t-1}; the start completed too);
+- ``D prefix`` / ``dD prefix``: the discriminator's logit of each prefix and its increment.
+
+Last, the oracle question: at the states where the generated action is not the expert's, is
+Q(s, expert's action) above Q(s, generated action) (``TapeRollouts.action_values``)?
+
+    python benchmarks/seqgail_signal.py [--paths 24] [--n 16] [--seed 0] [--shield-generation]
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import time
+
+import gymnasium as gym
+import numpy as np
+import torch as th
+
+import crowdnav_env  # noqa: F401
+from crowdnav_env.metrics import within_one_heading
+from crowdnav_env.planning import RRTStarExpert
+from seqgail_algo import SeqGAIL
+from seqgail_algo.seqgail.rollouts import GeneratedPaths
+
+
+def expert_choices(env: gym.Env, paths: GeneratedPaths, seeds: list[int]) -> list[np.ndarray]:
+    """The expert's action at every state of every path (the path replayed in ``env``)."""
+    out = []
+    for r, seed in enumerate(seeds):
+        env.reset(seed=seed, options={"scenario_seed": seed})
+        n = int(paths.lengths[r])
+        labels = np.empty(n, dtype=np.int64)
+        for t in range(n):
+            expert = RRTStarExpert(env, seed=0)
+            labels[t] = expert.act(env)
+            env.step(int(paths.actions[r, t]))
+        out.append(labels)
+    return out
+
+
+def correlations(score: np.ndarray, hit: np.ndarray, path: np.ndarray) -> tuple[float, float]:
+    """(overall, within-path) Pearson correlation of step scores with a 0/1 outcome."""
+    overall = float(np.corrcoef(score, hit)[0, 1])
+    s, h = score.astype(float).copy(), hit.astype(float).copy()
+    for p in np.unique(path):
+        k = path == p
+        s[k] -= s[k].mean()
+        h[k] -= h[k].mean()
+    within = float(np.corrcoef(s, h)[0, 1]) if s.std() > 0 and h.std() > 0 else float("nan")
+    return overall, within
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--paths", type=int, default=24, help="generated paths")
+    p.add_argument("--n", type=int, default=16, help="completions per prefix (N)")
+    p.add_argument("--seed", type=int, default=0, help="training seed")
+    p.add_argument("--demos", default="crowdnav/room/rrtstar-v0", help="dataset id")
+    p.add_argument("--env", default="CrowdNav-v0", help="env id of the dataset")
+    p.add_argument(
+        "--shield-generation", action="store_true", help="generate the paths behind the layer"
+    )
+    args = p.parse_args()
+    th.set_num_threads(1)
+    env = gym.make(args.env)
+    t0 = time.perf_counter()
+    model = SeqGAIL("MlpLstmPolicy", env, args.demos, seed=args.seed)
+    model.learn(0)
+    data = model.prepare()
+    print(f"pre-training {time.perf_counter() - t0:.0f} s", flush=True)
+    shield = model.safety_shield
+    gen = th.Generator().manual_seed(args.seed)
+    idx = np.random.default_rng(args.seed).choice(len(data.train), args.paths, replace=False)
+    paths = data.engine.generate(
+        model.policy,
+        model.discriminator,
+        idx,
+        generator=gen,
+        shield=shield if args.shield_generation else None,
+    )
+    seeds = [int(data.train[int(i)].seed) for i in paths.demo_index]  # type: ignore[arg-type]
+    t1 = time.perf_counter()
+    labels = expert_choices(gym.make(args.env), paths, seeds)
+    print(f"expert labels of {sum(map(len, labels))} states {time.perf_counter() - t1:.0f} s")
+    valid = paths.valid.numpy()
+    acts = paths.actions.numpy()[valid]
+    expert = np.concatenate(labels)
+    path_of = np.nonzero(valid)[0]
+    cfg = env.unwrapped.config
+    hit = acts == expert
+    near = within_one_heading(acts, expert, cfg.n_headings, cfg.n_actions)
+    print(f"generated actions: {hit.mean():.2f} exact, {near.mean():.2f} within one heading")
+    print(
+        f"{'score':<14}{'r exact':>9}{'within':>8}{'r near':>8}{'within':>8}"
+        f"{'penalty':>9}{'all-failed':>11}{'std':>7}{'mc s':>7}"
+    )
+    with th.no_grad():  # D's logit of every prefix: its increments are a dense step score
+        d = model.discriminator
+        h, _ = d.core.states_along(d.inputs(paths.observations, paths.actions))
+        logits = d.head(h[:, -1]).squeeze(-1).T.numpy()  # (B, L): after action t
+    prev = np.concatenate([np.zeros((len(logits), 1)), logits[:, :-1]], axis=1)
+    for name, score in (("D prefix", logits[valid]), ("dD prefix", (logits - prev)[valid])):
+        c_hit, w_hit = correlations(score, hit, path_of)
+        c_near, w_near = correlations(score, near, path_of)
+        print(f"{name:<14}{c_hit:>9.2f}{w_hit:>8.2f}{c_near:>8.2f}{w_near:>8.2f}")
+    for shielded in (False, True):
+        t2 = time.perf_counter()
+        scored = data.engine.step_rewards(
+            paths,
+            model.rollout_policy,
+            model.discriminator,
+            args.n,
+            generator=gen,
+            shield=shield if shielded else None,
+            state_values=True,
+        )
+        mc_s = time.perf_counter() - t2
+        assert scored.values is not None
+        r = scored.rewards.numpy()[valid]
+        a = r - scored.values.numpy()[valid]
+        tag = ", shielded" if shielded else ""
+        for name, score in ((f"R{tag}", r), (f"A{tag}", a)):
+            c_hit, w_hit = correlations(score, hit, path_of)
+            c_near, w_near = correlations(score, near, path_of)
+            print(
+                f"{name:<14}{c_hit:>9.2f}{w_hit:>8.2f}{c_near:>8.2f}{w_near:>8.2f}"
+                f"{scored.invalid_rate:>9.2f}{scored.all_failed_rate:>11.2f}"
+                f"{score.std():>7.2f}{mc_s:>7.1f}",
+                flush=True,
+            )
+    # The oracle question: at the states where the generator's action is not the expert's,
+    # is Q(s, expert's action) above Q(s, generated action)? (N completions each.)
+    rows, ts = np.nonzero(valid)
+    differ = ~hit
+    gen_a = acts[differ]
+    for shielded in (False, True):
+        layer = shield if shielded else None
+        q = [
+            data.engine.action_values(
+                paths,
+                rows[differ],
+                ts[differ],
+                a,
+                model.rollout_policy,
+                model.discriminator,
+                args.n,
+                generator=gen,
+                shield=layer,
+            )
+            for a in (expert[differ], gen_a)
+        ]
+        gap = q[0] - q[1]
+        se = gap.std() / np.sqrt(len(gap))
+        print(
+            f"Q(expert) - Q(generated){' shielded' if shielded else ''}: {gap.mean():+.3f} "
+            f"+- {se:.3f} (SE) over {len(gap)} states; expert better on "
+            f"{(gap > 0).mean():.2f}, equal on {(gap == 0).mean():.2f}; |gap| mean "
+            f"{np.abs(gap).mean():.3f}",
+            flush=True,
+        )
+    print(f"machine: {platform.machine()}, {platform.python_version()}, torch {th.__version__}")
+
+
+if __name__ == "__main__":
+    main()

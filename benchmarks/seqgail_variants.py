@@ -1,0 +1,100 @@
+"""SeqGAIL variants against their own pre-training, on validation scenarios (never the test
+seeds): what the adversarial phase buys, behind the safety layer.
+
+For each training seed the MLE + discriminator pre-training runs once (that model is the
+``bc-lstm`` row); every variant continues from it for the same adversarial budget. All are
+played deterministically behind the safety layer on the first ``--episodes`` validation
+scenarios and compared with the RRT* expert's paths there.
+
+    python benchmarks/seqgail_variants.py [--seeds 0 1 2] [--timesteps 20000] \\
+        [--variants thesis advantage+shield ...] [--set room]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch as th
+
+import crowdnav_env  # noqa: F401
+from crowdnav_env.evaluation import compare, play, summarize_comparison
+from crowdnav_env.planning import RRTStarExpert
+from crowdnav_env.splits import SPLITS
+from seqgail_algo import SeqGAIL, shielded
+
+#: name -> SeqGAIL attributes set on the pre-trained model before its adversarial phase.
+VARIANTS: dict[str, dict[str, Any]] = {
+    "thesis": {"state_baseline": False, "shield_generation": False, "shield_rollouts": False},
+    "advantage": {"state_baseline": True, "shield_generation": False, "shield_rollouts": False},
+    "shield": {"state_baseline": False, "shield_generation": True, "shield_rollouts": True},
+    "advantage+shield": {"state_baseline": True},
+    "advantage+shield lr1e-3": {"state_baseline": True, "pg_learning_rate": 1e-3},
+}
+SETS = {
+    "room": ("CrowdNav-v0", "crowdnav/room/rrtstar-v0"),
+    "open": ("CrowdNav-CircleCrossing-v0", "crowdnav/circle_crossing/rrtstar-v0"),
+    "dense": ("CrowdNav-DenseCrowd-v0", "crowdnav/dense_crowd/rrtstar-v0"),
+    "corridor": ("CrowdNav-Corridor-v0", "crowdnav/corridor/rrtstar-v0"),
+}
+KEYS = ("success_rate", "collision_rate", "mean_distance_metric", "mean_feature_count_error")
+
+
+def evaluate(model: SeqGAIL, env: gym.Env, seeds: list[int], expert: list) -> dict[str, float]:
+    """The model behind the safety layer on ``seeds``, against the expert's runs."""
+    s = summarize_comparison(compare(play(env, shielded(model, env), seeds), expert))
+    return {k: round(s[k], 4) for k in KEYS}
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--set", default="room", choices=sorted(SETS), help="benchmark set")
+    p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2], help="training seeds")
+    p.add_argument("--timesteps", type=int, default=20_000, help="adversarial env steps")
+    p.add_argument("--episodes", type=int, default=100, help="validation scenarios")
+    p.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
+    p.add_argument("--out", type=Path, help="append one JSON line per result here")
+    args = p.parse_args()
+    th.set_num_threads(1)
+    env_id, demos = SETS[args.set]
+    env = gym.make(env_id)
+    seeds = [SPLITS["validation"].start + i for i in range(args.episodes)]
+    t0 = time.perf_counter()
+    expert = play(env, RRTStarExpert(env), seeds)
+    print(f"expert on {len(seeds)} validation scenarios: {time.perf_counter() - t0:.0f} s")
+
+    def emit(row: dict[str, Any]) -> None:
+        print(json.dumps(row), flush=True)
+        if args.out:
+            with args.out.open("a") as f:
+                f.write(json.dumps(row) + "\n")
+
+    with tempfile.TemporaryDirectory() as tmp:
+        for seed in args.seeds:
+            t0 = time.perf_counter()
+            base = SeqGAIL("MlpLstmPolicy", env, demos, seed=seed).learn(0)
+            path = Path(tmp) / f"pretrained{seed}.zip"
+            base.save(path)
+            row = {"set": args.set, "variant": "bc-lstm", "seed": seed}
+            emit(row | evaluate(base, env, seeds, expert) | {"train_s": time.perf_counter() - t0})
+            for name in args.variants:
+                model = SeqGAIL.load(path, env=env, demonstrations=demos, device="cpu")
+                for key, value in VARIANTS[name].items():
+                    setattr(model, key, value)
+                t0 = time.perf_counter()
+                model.learn(args.timesteps)
+                train_s = time.perf_counter() - t0
+                row = {"set": args.set, "variant": name, "seed": seed}
+                extra = {"train_s": round(train_s, 1), "mc_steps": model.mc_timesteps}
+                emit(row | evaluate(model, env, seeds, expert) | extra)
+    print(f"done; numpy {np.__version__}, torch {th.__version__}")
+
+
+if __name__ == "__main__":
+    main()
