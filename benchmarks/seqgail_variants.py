@@ -85,8 +85,7 @@ def main() -> None:
             emit(row | evaluate(base, env, seeds, expert) | {"train_s": time.perf_counter() - t0})
             for name in args.variants:
                 model = SeqGAIL.load(path, env=env, demonstrations=demos, device="cpu")
-                for key, value in VARIANTS[name].items():
-                    setattr(model, key, value)
+                model.configure(**VARIANTS[name])
                 t0 = time.perf_counter()
                 model.learn(args.timesteps)
                 train_s = time.perf_counter() - t0

@@ -90,7 +90,8 @@ _MAY_BE_ZERO = {"seqgail_timesteps", "gail_warm_start_epochs", "dagger_rounds"}
 _OPTIONAL = {"bc_pairs", "fcn_max_episodes", "fcn_images"}
 _FLOATS = {"fcn_bias", "shield_margin"}
 
-#: Presets: training budgets, test episodes per set and training seeds.
+#: Presets: training budgets, test episodes per set, training seeds and whether the
+#: SeqGAIL ablation rows run when no methods are named.
 PRESETS: dict[str, dict[str, Any]] = {
     # <= 10 min on 2 cores including training (see the report for the measured time).
     "quick": {
@@ -110,8 +111,9 @@ PRESETS: dict[str, dict[str, Any]] = {
         ),
         "episodes": 20,
         "seeds": (0,),
+        "ablations": False,
     },
-    "full": {"budget": Budget(), "episodes": 100, "seeds": (0, 1, 2)},
+    "full": {"budget": Budget(), "episodes": 100, "seeds": (0, 1, 2), "ablations": True},
 }
 
 

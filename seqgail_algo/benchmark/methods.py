@@ -79,14 +79,16 @@ def _fit_bc(ctx: TrainContext) -> Any:
     return _with_logger(model, ctx).learn(b.bc_pairs, progress_bar=ctx.progress_bar)
 
 
-def _seqgail(ctx: TrainContext) -> Any:
+def _seqgail(ctx: TrainContext, **settings: Any) -> Any:
+    """SeqGAIL with the budget's settings and ``settings`` (hyperparameters), continued from
+    ``ctx.init`` (its BC-LSTM pre-training) when given."""
     from seqgail_algo.seqgail.seqgail import SeqGAIL
 
     b = ctx.budget
     env = ctx.make_env()
     if ctx.init is not None:
         model = SeqGAIL.load(ctx.init, env=env, demonstrations=ctx.demos, device="cpu")
-        model.n_rollouts = b.seqgail_n_rollouts
+        model.configure(n_rollouts=b.seqgail_n_rollouts, **settings)
         return _with_logger(model, ctx)
     model = SeqGAIL(
         "MlpLstmPolicy",
@@ -97,6 +99,7 @@ def _seqgail(ctx: TrainContext) -> Any:
         n_rollouts=b.seqgail_n_rollouts,
         seed=ctx.seed,
         device="cpu",
+        **settings,
     )
     return _with_logger(model, ctx)
 
@@ -105,8 +108,30 @@ def _fit_bc_lstm(ctx: TrainContext) -> Any:
     return _seqgail(ctx).learn(0, progress_bar=ctx.progress_bar)
 
 
-def _fit_seqgail(ctx: TrainContext) -> Any:
-    return _seqgail(ctx).learn(ctx.budget.seqgail_timesteps, progress_bar=ctx.progress_bar)
+def _fit_seqgail(**settings: Any) -> Callable[[TrainContext], Any]:
+    def fit(ctx: TrainContext) -> Any:
+        model = _seqgail(ctx, **settings)
+        return model.learn(ctx.budget.seqgail_timesteps, progress_bar=ctx.progress_bar)
+
+    return fit
+
+
+#: SeqGAIL's ablations: each switches off one part of the method (a trainer and a method
+#: of the same name, continuing from the same BC-LSTM pre-training as ``seqgail``).
+SEQGAIL_ABLATIONS: dict[str, tuple[str, dict[str, Any]]] = {
+    "seqgail-no-mc": (
+        "no Monte-Carlo completions: every step the path's reward",
+        {"monte_carlo": False},
+    ),
+    "seqgail-no-fc": ("no feature-count objective (lambda = 1)", {"lambda_": 1.0}),
+    "seqgail-no-refine": ("no refinement penalty", {"refinement": False}),
+    "seqgail-no-clamp": ("no discriminator weight clamp", {"clip_value": None}),
+    "seqgail-no-baseline": ("raw R_t, no per-state baseline", {"state_baseline": False}),
+    "seqgail-no-shielded-rollouts": (
+        "no safety layer in generation and completions",
+        {"shield_generation": False, "shield_rollouts": False},
+    ),
+}
 
 
 def _fit_gail(ctx: TrainContext) -> Any:
@@ -250,6 +275,7 @@ class Trainer:
 
 
 _SEQ_KEYS = ("seqgail_pretrain_epochs", "seqgail_batch_size")
+_SEQGAIL_KEYS = (*_SEQ_KEYS, "seqgail_timesteps", "seqgail_n_rollouts")
 _PPO_KEYS = ("ppo_timesteps", "n_envs")
 
 TRAINERS: dict[str, Trainer] = {
@@ -286,12 +312,25 @@ TRAINERS: dict[str, Trainer] = {
         Trainer(
             "seqgail",
             "demonstrations (MLE pre-training + sequence-adversarial rounds)",
-            (*_SEQ_KEYS, "seqgail_timesteps", "seqgail_n_rollouts"),
-            _fit_seqgail,
+            _SEQGAIL_KEYS,
+            _fit_seqgail(),
             _loader("seqgail"),
             "seqgail_timesteps",
             "generated env steps of adversarial training",
             online=True,
+        ),
+        *(
+            Trainer(
+                kind,
+                f"SeqGAIL ablation: {title}",
+                _SEQGAIL_KEYS,
+                _fit_seqgail(**settings),
+                _loader("seqgail"),
+                "seqgail_timesteps",
+                "generated env steps of adversarial training",
+                online=True,
+            )
+            for kind, (title, settings) in SEQGAIL_ABLATIONS.items()
         ),
         Trainer(
             "gail",
@@ -377,7 +416,17 @@ def _shielded(base: str) -> Callable[[Any, gym.Env, Budget], Policy]:
 
 
 #: The learned methods without a planner inside; each gets a ``METHOD+shield`` row.
-SHIELDED = ("bc", "dagger", "bc-lstm", "seqgail", "gail", "maskable-ppo", "ppo", "fcn")
+SHIELDED = (
+    "bc",
+    "dagger",
+    "bc-lstm",
+    "seqgail",
+    *SEQGAIL_ABLATIONS,
+    "gail",
+    "maskable-ppo",
+    "ppo",
+    "fcn",
+)
 SHIELD_KEYS = ("shield_margin", "shield_lookahead")
 
 
@@ -458,6 +507,10 @@ _BASE_METHODS = (
     ),
     Method("bc-lstm", "SeqGAIL pre-training only (MLE, LSTM)", trainer="bc-lstm", cost=3),
     Method("seqgail", "SeqGAIL", trainer="seqgail", needs="bc-lstm", cost=6),
+    *(
+        Method(kind, f"SeqGAIL, {title}", trainer=kind, needs="bc-lstm", cost=6)
+        for kind, (title, _) in SEQGAIL_ABLATIONS.items()
+    ),
     Method("gail", "GAIL, MaskablePPO generator", trainer="gail", cost=8),
     Method("maskable-ppo", "MaskablePPO on the env reward", trainer="maskable-ppo", cost=7),
     Method("ppo", "PPO on the env reward (unmasked)", trainer="ppo", cost=7),
@@ -494,10 +547,16 @@ def _with_shield_rows(methods: tuple[Method, ...]) -> dict[str, Method]:
 METHODS: dict[str, Method] = _with_shield_rows(_BASE_METHODS)
 
 
-def get_methods(names: list[str] | None) -> list[Method]:
-    """The methods ``names`` in registry order (all when None); unknown names raise."""
+def is_ablation(name: str) -> bool:
+    """Whether method ``name`` is a SeqGAIL ablation row (or its ``+shield`` row)."""
+    return name.removesuffix("+shield") in SEQGAIL_ABLATIONS
+
+
+def get_methods(names: list[str] | None, ablations: bool = True) -> list[Method]:
+    """The methods ``names`` in registry order (when None: all, the SeqGAIL ablation rows
+    only with ``ablations``); unknown names raise."""
     if names is None:
-        return list(METHODS.values())
+        return [m for m in METHODS.values() if ablations or not is_ablation(m.name)]
     unknown = sorted(set(names) - set(METHODS))
     if unknown:
         raise ValueError(f"unknown method(s) {unknown}; valid: {list(METHODS)}")

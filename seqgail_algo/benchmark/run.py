@@ -76,14 +76,20 @@ class BenchmarkConfig:
         out: str | Path | None = None,
         **kwargs: Any,
     ) -> BenchmarkConfig:
-        """The preset's settings, with the given ones instead (None: the preset's; methods
-        and sets: all; out: ``results/<preset>``)."""
+        """The preset's settings, with the given ones instead (None: the preset's; methods:
+        all, the SeqGAIL ablation rows only where the preset has them; sets: all; out:
+        ``results/<preset>``)."""
         if preset not in PRESETS:
             raise ValueError(f"unknown preset {preset!r}; valid: {sorted(PRESETS)}")
         p = PRESETS[preset]
         return cls(
             preset=preset,
-            methods=tuple(m.name for m in get_methods(None if methods is None else list(methods))),
+            methods=tuple(
+                m.name
+                for m in get_methods(
+                    None if methods is None else list(methods), p.get("ablations", True)
+                )
+            ),
             sets=tuple(TEST_SETS if sets is None else sets),
             seeds=tuple(p["seeds"] if seeds is None else seeds),
             episodes=p["episodes"] if episodes is None else episodes,

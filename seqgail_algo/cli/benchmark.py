@@ -59,9 +59,12 @@ def _print_catalogue() -> None:
         print(f"  {name:<10} {s.title}: {s.env_id}, demonstrations {s.demos}")
     print("methods:")
     for name, m in METHODS.items():
-        print(f"  {name:<13} {m.title}")
+        print(f"  {name:<35} {m.title}")
     for name, p in PRESETS.items():
-        print(f"preset {name}: {p['episodes']} episodes per set, training seeds {list(p['seeds'])}")
+        print(
+            f"preset {name}: {p['episodes']} episodes per set, training seeds "
+            f"{list(p['seeds'])}, SeqGAIL ablation rows {'on' if p['ablations'] else 'off'}"
+        )
         print("  budget: " + ", ".join(f"{k}={v}" for k, v in p["budget"].to_dict().items()))
 
 

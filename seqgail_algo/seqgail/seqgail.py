@@ -374,6 +374,64 @@ class SeqGAIL(BaseAlgorithm):
         unknown = sorted(set(self.policy_kwargs) - known)
         need(not unknown, f"unknown policy_kwargs {unknown}; valid: {sorted(known)}")
 
+    #: Hyperparameters :meth:`configure` may change on a built (or loaded) model.
+    CONFIGURABLE: ClassVar[frozenset[str]] = frozenset(
+        {
+            "pg_learning_rate",
+            "d_learning_rate",
+            "batch_size",
+            "n_rollouts",
+            "lambda_",
+            "baseline",
+            "clip_value",
+            "rollout_update_rate",
+            "g_steps",
+            "d_steps",
+            "d_epochs",
+            "invalid_penalty",
+            "refinement",
+            "q_scale",
+            "max_turn_deg",
+            "goal_tolerance",
+            "monte_carlo",
+            "state_baseline",
+            "shield_generation",
+            "shield_rollouts",
+            "shield_margin",
+            "shield_lookahead",
+            "ent_coef",
+            "mle_coef",
+            "normalize_rewards",
+            "max_grad_norm",
+        }
+    )
+
+    def configure(self: SelfSeqGAIL, **settings: Any) -> SelfSeqGAIL:
+        """Change adversarial-phase hyperparameters of this model (e.g. a loaded
+        pre-training continued as an ablation), validated as in the constructor; the
+        reward settings take effect in the rollout engine built next by :meth:`prepare`.
+
+        :raises ValueError: an unknown or unchangeable name, or a bad value (the model is
+            then left unchanged).
+        """
+        unknown = sorted(set(settings) - self.CONFIGURABLE)
+        if unknown:
+            raise ValueError(
+                f"cannot configure {unknown}; configurable: {sorted(self.CONFIGURABLE)}"
+            )
+        before = {k: getattr(self, k, None) for k in settings}
+        for key, value in settings.items():
+            setattr(self, key, value)
+        try:
+            self._validate()
+        except ValueError:
+            for key, value in before.items():
+                setattr(self, key, value)
+            raise
+        if self._engine is not None and any(k in _REWARD_SETTINGS for k in settings):
+            self._engine = None  # rebuilt with the new reward by the next prepare()
+        return self
+
     @property
     def reward_config(self) -> RewardConfig:
         """How completed paths are scored (from the hyperparameters)."""
@@ -905,6 +963,20 @@ class SeqGAIL(BaseAlgorithm):
             deterministic,
             action_masks,
         )
+
+
+#: Hyperparameters the rollout engine's :class:`RewardConfig` is built from.
+_REWARD_SETTINGS = frozenset(
+    (
+        "lambda_",
+        "baseline",
+        "invalid_penalty",
+        "refinement",
+        "q_scale",
+        "max_turn_deg",
+        "goal_tolerance",
+    )
+)
 
 
 def _shield_restricted(policy: SeqGAILPolicy, paths: GeneratedPaths) -> float:

@@ -3,13 +3,22 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 from pathlib import Path
 
 import pytest
 
 from seqgail_algo.benchmark import Budget, parse_budget
-from seqgail_algo.benchmark.methods import METHODS, training_world
+from seqgail_algo.benchmark.methods import (
+    METHODS,
+    SEQGAIL_ABLATIONS,
+    TRAINERS,
+    TrainContext,
+    train_model,
+    training_world,
+)
+from seqgail_algo.benchmark.run import BenchmarkConfig
 from seqgail_algo.benchmark.runner import Job, plan_jobs
 from seqgail_algo.benchmark.sets import TEST_SETS
 from seqgail_algo.cli.main import main
@@ -149,6 +158,35 @@ def test_jobs_need_the_expert_and_their_base_model():
     assert Job("seqgail", "room", 1).needs() == [Job("expert", "room"), Job("bc-lstm", "room", 1)]
     assert Job("fcn-rrtstar", "room", 0).needs()[1] == Job("fcn", "room", 0)
     assert set(METHODS["fcn-rrtstar"].budget_keys()) >= {"fcn_epochs", "fcn_bias"}
+
+
+def test_ablation_rows_continue_from_bc_lstm_with_their_setting(tmp_path):
+    budget = Budget().replace(
+        seqgail_pretrain_epochs=1,
+        seqgail_timesteps=20,
+        seqgail_batch_size=2,
+        seqgail_n_rollouts=1,
+    )
+    ctx = TrainContext("CrowdNav-v0", {}, "crowdnav/room/rrtstar-v0", 0, budget)
+    base = tmp_path / "bc-lstm" / "model.zip"
+    train_model(TRAINERS["bc-lstm"], ctx, base)
+    for kind, (_, settings) in SEQGAIL_ABLATIONS.items():
+        path = tmp_path / kind / "model.zip"
+        model, info = train_model(TRAINERS[kind], dataclasses.replace(ctx, init=base), path)
+        assert info.kind == kind and model.num_timesteps >= 20
+        assert all(getattr(model, k) == v for k, v in settings.items()), kind
+        assert METHODS[kind].needs == "bc-lstm" and f"{kind}+shield" in METHODS
+    plain = METHODS["seqgail"].budget_keys()
+    assert all(METHODS[k].budget_keys() == plain for k in SEQGAIL_ABLATIONS)
+
+
+def test_ablation_rows_run_in_the_full_preset_only_unless_named():
+    quick = BenchmarkConfig.from_preset("quick", workers=1).methods
+    full = BenchmarkConfig.from_preset("full", workers=1).methods
+    assert not set(quick) & set(SEQGAIL_ABLATIONS) and "seqgail+shield" in quick
+    assert set(SEQGAIL_ABLATIONS) <= set(full) and set(quick) < set(full)
+    named = BenchmarkConfig.from_preset("quick", methods=["seqgail-no-mc"], workers=1).methods
+    assert named == ("seqgail-no-mc",)
 
 
 def test_budget_validation():

@@ -73,6 +73,20 @@ def test_bad_hyperparameters_raise(room_env, kwargs, match):
         SeqGAIL("MlpLstmPolicy", room_env, demonstrations=ROOM, **kwargs)
 
 
+def test_configure_validates_and_rebuilds_the_reward(room_env):
+    model = SeqGAIL("MlpLstmPolicy", room_env, ROOM, **TINY)
+    engine = model.prepare().engine
+    assert model.configure(n_rollouts=3, state_baseline=False) is model
+    assert model.n_rollouts == 3 and model.prepare().engine is engine  # reward unchanged
+    model.configure(lambda_=1.0)
+    assert model.prepare().engine.reward.lambda_ == 1.0
+    with pytest.raises(ValueError, match="cannot configure"):
+        model.configure(d_layers=3)
+    with pytest.raises(ValueError, match="shield_margin must be"):
+        model.configure(n_rollouts=5, shield_margin=-1.0)
+    assert model.n_rollouts == 3 and model.shield_margin == 0.1  # left unchanged
+
+
 def test_needs_demonstrations_and_flat_observations(make_env):
     with pytest.raises(ValueError, match="needs demonstrations="):
         SeqGAIL("MlpLstmPolicy", make_env("CrowdNav-v0"))
