@@ -22,12 +22,14 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import torch as th
+from torch.nn import functional as F
 
 import crowdnav_env  # noqa: F401
 from crowdnav_env.evaluation import compare, play, summarize_comparison
 from crowdnav_env.planning import RRTStarExpert
 from crowdnav_env.splits import SPLITS
 from seqgail_algo import SeqGAIL, shielded
+from seqgail_algo.common.demonstrations import pad_episodes
 
 #: name -> SeqGAIL attributes set on the pre-trained model before its adversarial phase.
 VARIANTS: dict[str, dict[str, Any]] = {
@@ -50,6 +52,27 @@ def evaluate(model: SeqGAIL, env: gym.Env, seeds: list[int], expert: list) -> di
     """The model behind the safety layer on ``seeds``, against the expert's runs."""
     s = summarize_comparison(compare(play(env, shielded(model, env), seeds), expert))
     return {k: round(s[k], 4) for k in KEYS}
+
+
+def drift(model: SeqGAIL, base: SeqGAIL) -> dict[str, float]:
+    """How far the adversarial phase moved the generator from its pre-training, on the
+    held-out demonstrations: mean KL(pre-trained || trained) per step, and both accuracies."""
+    val = model.prepare().val
+    batch = pad_episodes(val, int(model.action_space.n), model.policy.mask_slice)
+    with th.no_grad():
+        new = F.log_softmax(model.policy.sequence_logits(batch.observations, batch.masks), -1)
+        old = F.log_softmax(base.policy.sequence_logits(batch.observations, batch.masks), -1)
+    v = batch.valid
+    kl = (old.exp() * (old - new)).sum(-1)[v].mean()
+
+    def acc(logp: th.Tensor) -> float:
+        return float((logp.argmax(-1) == batch.actions)[v].float().mean())
+
+    return {
+        "kl_to_pretrained": round(float(kl), 4),
+        "val_accuracy": round(acc(new), 4),
+        "val_accuracy_pretrained": round(acc(old), 4),
+    }
 
 
 def main() -> None:
@@ -91,6 +114,7 @@ def main() -> None:
                 train_s = time.perf_counter() - t0
                 row = {"set": args.set, "variant": name, "seed": seed}
                 extra = {"train_s": round(train_s, 1), "mc_steps": model.mc_timesteps}
+                extra |= drift(model, base)
                 emit(row | evaluate(model, env, seeds, expert) | extra)
     print(f"done; numpy {np.__version__}, torch {th.__version__}")
 

@@ -228,6 +228,19 @@ def test_action_values_of_the_generated_actions_are_their_step_rewards(room_env)
         engine.action_values(paths, np.array([0]), paths.lengths[:1].numpy(), [0], *args)
 
 
+def test_common_noise_gives_the_same_sample_to_the_same_copy_and_step():
+    from seqgail_algo.seqgail.rollouts.base import CommonNoise
+
+    gumbel = CommonNoise.draw(2, 3, 5, 4, th.Generator().manual_seed(0))
+    key = np.array([[0, 1], [0, 1], [1, 1], [0, 2]])
+    noise = CommonNoise(gumbel, key)
+    logits = th.zeros((4, 4))
+    a = noise.actions(logits, np.arange(4), np.array([2, 2, 2, 2]))
+    assert a[0] == a[1] == gumbel[0, 1, 2].argmax()
+    assert a[2] == gumbel[1, 1, 2].argmax() and a[3] == gumbel[0, 2, 2].argmax()
+    assert noise.rows(slice(2, 4)).key.tolist() == [[1, 1], [0, 2]]
+
+
 def test_shielded_generation_samples_among_the_layers_moves(room_env):
     model = SeqGAIL("MlpLstmPolicy", room_env, ROOM, **TINY)
     model.learn(0)

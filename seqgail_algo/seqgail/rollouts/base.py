@@ -89,6 +89,35 @@ class Prefixes(NamedTuple):
         return cls(path, t)
 
 
+class CommonNoise(NamedTuple):
+    """Common random numbers of the completions of a batch: copy k of every prefix of path
+    r samples its action at step s with the Gumbel noise ``gumbel[r, k, s]``. Completions of
+    neighbouring prefixes then agree wherever their actions agree, so R_t - R_{t-1} (the
+    advantage) differs only through the action at t and not through independent sampling
+    noise."""
+
+    gumbel: th.Tensor  # (B, N, horizon, n) float32
+    key: np.ndarray  # (rows, 2) int64: (path, copy) of every simulated row
+
+    @classmethod
+    def draw(
+        cls, batch: int, n_rollouts: int, horizon: int, n_actions: int, generator: Any
+    ) -> th.Tensor:
+        """Gumbel noise (batch, n_rollouts, horizon, n_actions) from ``generator``."""
+        u = th.rand((batch, n_rollouts, horizon, n_actions), generator=generator)
+        return -th.log(-th.log(u.clamp_(1e-10, 1.0)))
+
+    def actions(self, logits: th.Tensor, rows: np.ndarray, steps: np.ndarray) -> th.Tensor:
+        """Gumbel-max samples of ``logits`` (R, n) for simulated rows ``rows`` at ``steps``."""
+        k = self.key[rows]
+        g = self.gumbel[th.as_tensor(k[:, 0]), th.as_tensor(k[:, 1]), th.as_tensor(steps)]
+        return (logits + g).argmax(-1)
+
+    def rows(self, r: slice) -> CommonNoise:
+        """The noise of a slice of the simulated rows."""
+        return CommonNoise(self.gumbel, self.key[r])
+
+
 class Completions(NamedTuple):
     """What an engine's completions of :class:`Prefixes` give, prefix by prefix."""
 

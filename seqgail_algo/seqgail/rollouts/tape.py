@@ -29,6 +29,7 @@ from seqgail_algo.seqgail.discriminator import SequenceDiscriminator
 from seqgail_algo.seqgail.policies import SeqGAILPolicy, sample_actions
 from seqgail_algo.seqgail.rewards import RewardConfig
 from seqgail_algo.seqgail.rollouts.base import (
+    CommonNoise,
     Completions,
     GeneratedPaths,
     Prefixes,
@@ -114,12 +115,15 @@ class TapeRollouts(RolloutEngine):
         deterministic: bool,
         generator: th.Generator | None,
         shield: SafetyShield | None,
+        noise: CommonNoise | None = None,
     ) -> dict[str, Any]:
         """:meth:`_simulate` on all rows at once, or ``row_chunk`` rows at a time."""
         rows = len(starts[0])
         size = self.row_chunk or rows
         if size >= rows:
-            return self._simulate(*starts, policy, discriminator, deterministic, generator, shield)
+            return self._simulate(
+                *starts, policy, discriminator, deterministic, generator, shield, noise=noise
+            )
         outs = []
         wid, pos, disp, step, obs, g_state, d_state, counts, invalid, heading = starts
         for a in range(0, rows, size):
@@ -138,7 +142,15 @@ class TapeRollouts(RolloutEngine):
             )
             # numpy slices are views: the in-place results land in ``starts``
             outs.append(
-                self._simulate(*part, policy, discriminator, deterministic, generator, shield)
+                self._simulate(
+                    *part,
+                    policy,
+                    discriminator,
+                    deterministic,
+                    generator,
+                    shield,
+                    noise=None if noise is None else noise.rows(r),
+                )
             )
         merged: dict[str, Any] = {
             k: np.concatenate([o[k] for o in outs]) for k in outs[0] if k not in ("steps", "record")
@@ -196,11 +208,13 @@ class TapeRollouts(RolloutEngine):
         shield: SafetyShield | None = None,
         record: bool = False,
         first_actions: np.ndarray | None = None,
+        noise: CommonNoise | None = None,
     ) -> dict[str, Any]:
         """Run every row (a robot in world ``wid[r]``, rows sorted by world) until it
         succeeds, collides or reaches the horizon, sampling among a ``shield``'s
         ``safe_masks`` when given (``first_actions``: each row's first action instead of a
-        sample). Arrays are updated in place."""
+        sample; ``noise``: common random numbers instead of ``generator``'s). Arrays are
+        updated in place."""
         rows = len(pos)
         d_logit = np.zeros(rows)
         success = np.zeros(rows, dtype=bool)
@@ -225,6 +239,8 @@ class TapeRollouts(RolloutEngine):
             logits, (gh, gc) = policy.step_logits(o, (gh, gc), masks)
             if first_actions is not None and steps_run == 0:
                 a = th.as_tensor(np.asarray(first_actions, dtype=np.int64))
+            elif noise is not None and not deterministic:
+                a = noise.actions(logits, ids, S)
             else:
                 a = sample_actions(logits, deterministic, generator)
             dh, dc = discriminator.step(o, a, (dh, dc))
@@ -446,7 +462,8 @@ class TapeRollouts(RolloutEngine):
         shield: SafetyShield | None,
     ) -> Completions:
         """All ``n_rollouts`` completions of all prefixes as one batch of rows (path r,
-        prefix t, copy n), restarted from the :class:`TapeTrace` after action t."""
+        prefix t, copy n), restarted from the :class:`TapeTrace` after action t; copy n of
+        every prefix of path r samples with the same :class:`CommonNoise`."""
         trace: TapeTrace = paths.trace
         (gh, gc), (dh, dc) = g_states, d_states
         path_of = np.repeat(prefixes.path, n_rollouts)
@@ -472,8 +489,14 @@ class TapeRollouts(RolloutEngine):
             out_invalid,
             heading,
         )
+        noise = None
+        if not deterministic:  # common random numbers across the prefixes of a path
+            b = len(paths.lengths)
+            gumbel = CommonNoise.draw(b, n_rollouts, self.horizon, self.n_actions, generator)
+            copy_of = np.tile(np.arange(n_rollouts), len(prefixes.path))
+            noise = CommonNoise(gumbel, np.stack([path_of, copy_of], axis=1))
         out = self._simulate_chunks(
-            starts, rollout_policy, discriminator, deterministic, generator, shield
+            starts, rollout_policy, discriminator, deterministic, generator, shield, noise
         )
         _, q, r = self._score(wid, out, out_counts, out_invalid)
         return Completions(
