@@ -35,8 +35,18 @@ _FLOATS = (
     "discomfort_penalty_factor",
     "progress_coef",
 )
-#: Integer options and their minimum.
-_INTS = {"n_headings": 1, "k_nearest": 0, "n_rays": 0, "costmap_size": 4, "tape_chunk": 1}
+#: Integer options and their (minimum, maximum). ``costmap_size`` 256: a step takes ~20 ms and
+#: an observation 1.3 MB (400: ~50 ms and 3.2 MB, 6.5 GB for a 2048-step rollout buffer); the
+#: others keep the observation and the action lattice small (there are at most 50 people).
+_INTS = {
+    "n_headings": (1, 360),
+    "k_nearest": (0, 50),
+    "n_rays": (0, 360),
+    "costmap_size": (4, 256),
+    "tape_chunk": (1, 4096),
+}
+#: At most this many step lengths in the action lattice.
+MAX_SPEED_FRACTIONS = 16
 
 
 def _is_real(v: Any) -> bool:
@@ -63,14 +73,17 @@ class CrowdNavConfig:
     :param time_limit: episode length, s, for a ``CrowdNavEnv`` built directly (``None``:
         25 s). Under ``gym.make`` the ``TimeLimit``'s ``max_episode_steps`` sets the length
         (100 steps for the registered ids); a ``time_limit`` that contradicts it raises.
-    :param n_headings: headings of the action lattice, evenly spaced from the goal direction.
-    :param speed_fractions: step lengths of the lattice as fractions of ``robot_speed * dt``.
+    :param n_headings: headings of the action lattice, evenly spaced from the goal direction
+        (1..360).
+    :param speed_fractions: step lengths of the lattice as fractions of ``robot_speed * dt``
+        (1..16 distinct values in (0, 2]).
     :param sensor_range: people farther than this (m, centre to centre) are not observed.
-    :param k_nearest: people slots in the observation (nearest first, zero padded).
-    :param n_rays: range rays to static obstacles, evenly spaced from the goal direction.
+    :param k_nearest: people slots in the observation (nearest first, zero padded), 0..50.
+    :param n_rays: range rays to static obstacles, evenly spaced from the goal direction,
+        0..360.
     :param ray_range: maximum ray length, m.
     :param observation: ``"flat"`` (a Box) or ``"dict"`` (adds a local costmap image).
-    :param costmap_size: costmap side in cells (``observation="dict"``).
+    :param costmap_size: costmap side in cells (``observation="dict"``), 4..256.
     :param costmap_resolution: costmap cell size, m.
     :param success_reward: reward on reaching the goal.
     :param collision_penalty: reward on a collision (negative).
@@ -83,7 +96,7 @@ class CrowdNavConfig:
         against 59% at 0.1 and 0% without shaping (``benchmarks/ppo_shaping.py``).
     :param seed_split: seed range ``reset()`` draws scenario seeds from when no
         ``options={"scenario_seed": ...}`` is given: ``train``, ``validation`` or ``test``.
-    :param tape_chunk: frames of crowd simulated per lazy extension of the tape.
+    :param tape_chunk: frames of crowd simulated per lazy extension of the tape, 1..4096.
     """
 
     scenario: str = "room"
@@ -147,10 +160,10 @@ class CrowdNavConfig:
             yield f"time_limit must be a number of seconds or None, got {self.time_limit!r}"
         if not isinstance(self.n_humans, (int, np.integer)) or isinstance(self.n_humans, bool):
             yield f"n_humans must be an int in 0..50, got {self.n_humans!r}"
-        for name, lo in _INTS.items():
+        for name, (lo, hi) in _INTS.items():
             v = getattr(self, name)
             if not isinstance(v, (int, np.integer)) or isinstance(v, bool):
-                yield f"{name} must be an int >= {lo}, got {v!r}"
+                yield f"{name} must be an int in {lo}..{hi}, got {v!r}"
         for name in ("randomize_attributes", "robot_visible"):
             if not isinstance(getattr(self, name), (bool, np.bool_)):
                 yield f"{name} must be True or False, got {getattr(self, name)!r}"
@@ -187,12 +200,20 @@ class CrowdNavConfig:
             yield f"on_goal must be one of {ON_GOAL_CHOICES} or None, got {self.on_goal!r}"
         if self.time_limit is not None and not self.dt <= self.time_limit < math.inf:
             yield f"time_limit must be >= dt ({self.dt} s) or None, got {self.time_limit!r}"
-        for name, lo in _INTS.items():
-            if getattr(self, name) < lo:
-                yield f"{name} must be an int >= {lo}, got {getattr(self, name)!r}"
+        for name, (lo, hi) in _INTS.items():
+            if not lo <= getattr(self, name) <= hi:
+                yield f"{name} must be an int in {lo}..{hi}, got {getattr(self, name)!r}"
         fr = self.speed_fractions
-        if not fr or any(not 0 < f <= 2 for f in fr) or len(set(fr)) != len(fr):
-            yield f"speed_fractions must be distinct values in (0, 2], got {fr!r}"
+        if (
+            not fr
+            or len(fr) > MAX_SPEED_FRACTIONS
+            or any(not 0 < f <= 2 for f in fr)
+            or len(set(fr)) != len(fr)
+        ):
+            yield (
+                f"speed_fractions must be 1..{MAX_SPEED_FRACTIONS} distinct values in (0, 2], "
+                f"got {fr!r}"
+            )
         if self.observation not in OBSERVATION_MODES:
             yield f"observation must be one of {OBSERVATION_MODES}, got {self.observation!r}"
         if self.collision_penalty > 0:

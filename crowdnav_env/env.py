@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any, SupportsFloat
 
 import gymnasium as gym
@@ -59,7 +60,9 @@ class CrowdNavEnv(gym.Env):
     their world coordinates and ``env.unwrapped.action_masks()`` marks with False those that
     would touch an obstacle or leave the arena (sb3-contrib ``MaskablePPO`` convention).
     A masked action can still be stepped: the robot moves there and the episode terminates
-    with ``info["collision"] == "obstacle"`` and the collision penalty.
+    with ``info["collision"] == "obstacle"`` and the collision penalty. ``step()`` takes a
+    Python int, a numpy integer or a 0-d integer array; anything else (a float, even 5.0, a
+    bool, a string, a 1-element array) raises ``TypeError``, an int out of range ``ValueError``.
 
     ## Observation Space
     ``observation="flat"`` (default): ``Box(obs_dim,)`` float32 in the goal-aligned robot frame
@@ -258,7 +261,13 @@ class CrowdNavEnv(gym.Env):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[Any, dict[str, Any]]:
         super().reset(seed=seed)
-        options = dict(options or {})
+        if options is None:
+            options = {}
+        elif not isinstance(options, Mapping):
+            raise TypeError(
+                f"reset options must be a dict or None, got {options!r}; valid keys: "
+                f"{list(RESET_OPTIONS)}"
+            )
         unknown = sorted(set(options) - set(RESET_OPTIONS))
         if unknown:
             raise ValueError(f"unknown reset option(s) {unknown}; valid: {list(RESET_OPTIONS)}")
@@ -295,9 +304,7 @@ class CrowdNavEnv(gym.Env):
 
     def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
         world = self._check_ready()
-        a = int(action)
-        if not 0 <= a < self.action_space.n:
-            raise ValueError(f"action must be in [0, {self.action_space.n}), got {action!r}")
+        a = self._action_index(action)
         c = self.config
         if self._done:
             raise gym.error.ResetNeeded("the episode has terminated; call reset()")
@@ -340,6 +347,31 @@ class CrowdNavEnv(gym.Env):
         if self.render_mode == "human":
             self.render()
         return obs, float(reward[0]), terminated, False, info
+
+    def _action_index(self, action: Any) -> int:
+        """``action`` as an int in ``[0, n)``: a Python int, a numpy integer or a 0-d integer
+        array (what ``action_space.sample()`` and SB3's ``predict`` give); ``TypeError`` for
+        anything else (floats, bools, strings, other arrays), ``ValueError`` out of range."""
+        n = self.action_space.n
+        if type(action) is int:  # the common cases first, one cheap type test each
+            a = action
+        elif (
+            isinstance(action, np.integer)
+            or (isinstance(action, np.ndarray) and action.ndim == 0 and action.dtype.kind in "iu")
+            or (isinstance(action, int) and not isinstance(action, bool))  # an int subclass
+        ):
+            a = int(action)
+        else:
+            what = type(action).__name__
+            if isinstance(action, np.ndarray):
+                what = f"array of shape {action.shape} and dtype {action.dtype}"
+            raise TypeError(
+                f"action must be an int in [0, {n}) (a Python int, a numpy integer or a 0-d "
+                f"integer array), got {action!r} ({what})"
+            )
+        if not 0 <= a < n:
+            raise ValueError(f"action must be an int in [0, {n}), got {action!r}")
+        return a
 
     def episode_metrics(self, success: bool, collision: str | None) -> dict[str, Any]:
         """Navigation metrics of the episode so far."""

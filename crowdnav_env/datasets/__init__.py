@@ -45,8 +45,11 @@ Interruptions: every finished chunk of seeds is saved under ``<root>/.crowdnav-w
 (a hidden folder Minari ignores) with a hash of the configuration; rerunning the same
 generation reuses them (a different configuration is refused), the dataset is built in that
 folder and only then moved to ``<root>/<id>`` with ``os.replace``, so a half-written dataset
-never sits under its final id. A ``<id>.lock`` file next to the work folder stops two
-generations of one id from running at once.
+never sits under its final id. An OS lock (``fcntl.flock``) on a ``<id>.lock`` file next to
+the work folder stops two generations of one id from running at once (the OS releases it when
+its process exits, so a leftover file never blocks). The finished hdf5 file's sha256 is recorded
+in the metadata (``crowdnav.hdf5_sha256``) and checked on loading, binding the episodes to their
+metadata.
 
 Modules: :mod:`~crowdnav_env.datasets.layout` (ids, roots, paths),
 :mod:`~crowdnav_env.datasets.request` (validated arguments, configuration hash),
@@ -57,10 +60,14 @@ Modules: :mod:`~crowdnav_env.datasets.layout` (ids, roots, paths),
 :mod:`~crowdnav_env.datasets.load` (loading, listing, reading episodes).
 """
 
+from crowdnav_env.datasets.build import record_checksum
 from crowdnav_env.datasets.generate import generate_demonstrations
 from crowdnav_env.datasets.layout import (
     DEMOS_DIR,
     DatasetExistsError,
+    DatasetIntegrityError,
+    DatasetLockedError,
+    DatasetNotFoundError,
     GenerationInterrupted,
     default_dataset_id,
     minari_root,
@@ -78,6 +85,9 @@ from crowdnav_env.datasets.recording import record_episode
 __all__ = [
     "DEMOS_DIR",
     "DatasetExistsError",
+    "DatasetIntegrityError",
+    "DatasetLockedError",
+    "DatasetNotFoundError",
     "GenerationInterrupted",
     "dataset_info",
     "default_dataset_id",
@@ -87,6 +97,7 @@ __all__ = [
     "list_demonstrations",
     "load_demonstrations",
     "minari_root",
+    "record_checksum",
     "record_episode",
     "search_roots",
 ]

@@ -2,7 +2,8 @@
 
 The recorded episodes become Minari episode buffers, written with
 ``minari.create_dataset_from_buffers`` along with the ``crowdnav`` metadata; the hdf5 file is
-then compressed, and the finished dataset replaces ``<root>/<id>`` with ``os.replace``.
+then compressed, its sha256 recorded in the metadata (:func:`record_checksum`: loading checks
+it), and the finished dataset replaces ``<root>/<id>`` with ``os.replace``.
 """
 
 from __future__ import annotations
@@ -19,10 +20,12 @@ from typing import Any
 import gymnasium as gym
 
 from crowdnav_env.datasets.layout import (
+    CHECKSUM_KEY,
     FORMAT_VERSION,
     _minari_path,
     _write_namespace_files,
     git_commit,
+    hdf5_sha256,
 )
 from crowdnav_env.datasets.recording import COLLISION_CODES, _factory_name
 from crowdnav_env.datasets.request import _jsonable, _Request
@@ -186,6 +189,24 @@ def compress_hdf5(path: Path, level: int = 4) -> None:
     with h5py.File(path, "r") as src, h5py.File(tmp, "w") as dst:
         copy(src, dst)
     os.replace(tmp, path)
+
+
+def record_checksum(data_path: str | os.PathLike) -> str:
+    """Record the sha256 of a dataset's hdf5 file in its ``metadata.json`` (``crowdnav``
+    section), which loading checks; the checksum. ``data_path``: the dataset's ``data/`` folder.
+
+    Generation calls it once the hdf5 file is final. Call it yourself only on a file you trust
+    (it binds the file, whatever it holds, to the metadata): e.g. to add the checksum to a
+    dataset made before checksums were recorded."""
+    data = Path(data_path)
+    meta_file = data / "metadata.json"
+    meta = json.loads(meta_file.read_text())
+    digest = hdf5_sha256(data)
+    meta.setdefault("crowdnav", {})[CHECKSUM_KEY] = digest
+    tmp = meta_file.with_name(meta_file.name + ".tmp")
+    tmp.write_text(json.dumps(meta))
+    os.replace(tmp, meta_file)
+    return digest
 
 
 def _install(built: Path, root: Path, dataset_id: str, work: Path) -> Path:

@@ -2,7 +2,7 @@
 
 Validate the request, lock and prepare the work folder (resuming chunks of the same
 configuration), play the missing chunks, read them back, build and compress the Minari dataset
-in the work folder, verify it, and move it into place.
+in the work folder, record its checksum, verify it, and move it into place.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
-from crowdnav_env.datasets.build import _build_dataset, _install, compress_hdf5
+from crowdnav_env.datasets.build import _build_dataset, _install, compress_hdf5, record_checksum
 from crowdnav_env.datasets.load import _open_dataset
 from crowdnav_env.datasets.recording import _play_chunks
 from crowdnav_env.datasets.request import _config, _destination, _make_env, _resolve_request
@@ -58,7 +58,10 @@ def generate_demonstrations(
     :param out: datasets root folder (like ``MINARI_DATASETS_PATH``); the dataset goes to
         ``<out>/<dataset_id>/``. Default: Minari's datasets path. Use ``demos`` to ship it.
     :param dataset_id: Minari id ``namespace/name-vN``; default
-        ``crowdnav/<scenario>/<policy>-v0``.
+        ``crowdnav/<scenario>/<policy>-vN`` with the least N that no other datasets root
+        searched by id holds (``-v0`` unless, e.g., ``demos/`` ships that id). An id that
+        another searched root (``demos/``, Minari's path) holds is refused: loading by id
+        would find only one of them.
     :param policy: demonstrator name (``crowdnav_env.agents.demonstrators.DEMONSTRATORS``); default
         ``"rrtstar"`` when registered, else required.
     :param n_humans: people per scenario.
@@ -73,7 +76,9 @@ def generate_demonstrations(
     :param on_chunk: called in this process after each chunk (finished or reused) with
         ``{"start", "stop", "episodes", "reused", ...}``; an exception raised by it stops the
         generation, keeping the finished chunks.
-    :raises DatasetExistsError: the id exists and ``overwrite`` is False.
+    :raises DatasetExistsError: the id exists and ``overwrite`` is False, or it exists in
+        another searched root.
+    :raises DatasetLockedError: another live process is generating this id.
     """
     req = _resolve_request(
         scenario,
@@ -122,5 +127,6 @@ def generate_demonstrations(
         )
         env.close()
         compress_hdf5(built / "data" / "main_data.hdf5")
+        record_checksum(built / "data")  # binds the final hdf5 file to this metadata
         _open_dataset(built / "data", req.dataset_id)  # never move a bad dataset
         return _install(built, root, req.dataset_id, work)

@@ -6,6 +6,7 @@ Also the exceptions of the package and the repository's git commit (recorded in 
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import os
 from collections.abc import Iterator
 from pathlib import Path
@@ -20,6 +21,19 @@ FORMAT_VERSION = 1
 
 class DatasetExistsError(FileExistsError, ValueError):
     """A dataset with this id already exists (pass ``overwrite=True`` to replace it)."""
+
+
+class DatasetNotFoundError(FileNotFoundError, ValueError):
+    """No dataset with this id or at this path (the message says where it looked)."""
+
+
+class DatasetIntegrityError(ValueError):
+    """A dataset's files are damaged, do not match its metadata (checksum), or lack the
+    CrowdNav metadata (the env config) that ties them to a world."""
+
+
+class DatasetLockedError(RuntimeError, ValueError):
+    """Another live process is generating this dataset id (it holds the lock)."""
 
 
 class GenerationInterrupted(RuntimeError):
@@ -66,6 +80,26 @@ def _validate_id(dataset_id: str) -> None:
             f"malformed dataset id {dataset_id!r}: ids are 'namespace/name-vN', "
             "e.g. 'crowdnav/room/rrtstar-v0'"
         )
+
+
+#: The episodes file of a Minari hdf5 dataset, in its ``data/`` folder.
+HDF5_FILE = "main_data.hdf5"
+#: The key of the ``crowdnav`` metadata holding the sha256 of the hdf5 file.
+CHECKSUM_KEY = "hdf5_sha256"
+#: What to do about a damaged or mismatched dataset (the end of every integrity message).
+REGENERATE = (
+    "regenerate it (`crowdnav demos generate ... --overwrite`, the command in its metadata's "
+    "crowdnav.command), or pass verify='none' to load it unchecked"
+)
+
+
+def hdf5_sha256(data_path: Path) -> str:
+    """The sha256 (hex) of a dataset's hdf5 file (``data_path``: its ``data/`` folder)."""
+    h = hashlib.sha256()
+    with open(data_path / HDF5_FILE, "rb") as f:
+        while block := f.read(1 << 20):
+            h.update(block)
+    return h.hexdigest()
 
 
 def git_commit() -> str | None:
@@ -133,7 +167,7 @@ def _resolve_path(path: Path) -> Path:
         return path / "data"
     if (path / "metadata.json").exists() or (path / "main_data.hdf5").exists():
         return path
-    raise FileNotFoundError(
+    raise DatasetNotFoundError(
         f"no Minari dataset at {path}: expected a dataset folder holding data/metadata.json "
         "and data/main_data.hdf5"
     )

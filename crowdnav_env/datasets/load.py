@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -11,7 +12,19 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from crowdnav_env.datasets.layout import _ids_under, _resolve_path, _validate_id, search_roots
+from crowdnav_env.datasets.layout import (
+    CHECKSUM_KEY,
+    HDF5_FILE,
+    REGENERATE,
+    DatasetIntegrityError,
+    DatasetNotFoundError,
+    _ids_under,
+    _resolve_path,
+    _validate_id,
+    hdf5_sha256,
+    search_roots,
+)
+from crowdnav_env.detection import crowdnav_of
 
 
 def _describe(space: gym.Space) -> str:
@@ -22,11 +35,60 @@ def _describe(space: gym.Space) -> str:
     return repr(space)
 
 
+def _checked_storage(data_path: Path, where: str) -> Any:
+    """Minari's storage of ``data_path``; for hdf5, one whose reading errors (a damaged file
+    found while iterating) are a :class:`DatasetIntegrityError` naming the file."""
+    from minari.dataset._storages.hdf5_storage import HDF5Storage
+    from minari.dataset.minari_storage import MinariStorage
+
+    from crowdnav_env.datasets.storage import CheckedHDF5Storage  # imports minari
+
+    storage = MinariStorage.read(data_path)
+    if not isinstance(storage, HDF5Storage):
+        return storage
+    return CheckedHDF5Storage(
+        storage.data_path,
+        storage.observation_space,
+        storage.action_space,
+        jpeg_encoding=bool(storage.metadata.get("jpeg_encoding", True)),
+        label=where,
+    )
+
+
+def _check_binding(data_path: Path, meta: dict[str, Any], where: str) -> None:
+    """``DatasetIntegrityError`` unless the metadata records the env config and the hdf5
+    file's checksum matches the recorded one (a warning when none is recorded)."""
+    crowdnav = meta.get("crowdnav")
+    if not isinstance(crowdnav, dict) or not isinstance(crowdnav.get("env_config"), dict):
+        raise DatasetIntegrityError(
+            f"{where} records no CrowdNav world (its metadata.json has no crowdnav.env_config), "
+            "so nothing ties its episodes to an env; " + REGENERATE
+        )
+    recorded = crowdnav.get(CHECKSUM_KEY)
+    if recorded is None:
+        warnings.warn(
+            f"{where} records no checksum of {HDF5_FILE} (made before crowdnav_env recorded "
+            "one), so its episodes cannot be tied to its metadata; regenerate it, or, if you "
+            "trust the file, record one with crowdnav_env.datasets.record_checksum(data_path)",
+            UserWarning,
+            stacklevel=3,
+        )
+        return
+    actual = hdf5_sha256(data_path)
+    if actual != recorded:
+        raise DatasetIntegrityError(
+            f"{where}: {data_path / HDF5_FILE} (sha256 {actual[:16]}...) is not the file its "
+            f"metadata.json was written for (sha256 {str(recorded)[:16]}...): it was replaced "
+            "or is corrupt; " + REGENERATE
+        )
+
+
 def _open_dataset(data_path: Path, label: str, verify: str = "quick") -> Any:
     """A ``MinariDataset`` of ``data_path``, ``ValueError`` when corrupt or incomplete.
 
-    ``verify``: ``"none"``, ``"quick"`` (the hdf5 file opens, holds every episode, and its
-    first and last episodes decode with the declared shapes) or ``"full"`` (every episode).
+    ``verify``: ``"none"``, ``"quick"`` (the metadata records the env config and the hdf5
+    file's checksum, which matches; the file holds every episode, and its first and last
+    episodes decode with the declared shapes) or ``"full"`` (every episode decodes).
     """
     import h5py
     from minari import MinariDataset
@@ -35,14 +97,17 @@ def _open_dataset(data_path: Path, label: str, verify: str = "quick") -> Any:
         raise ValueError(f"verify must be 'none', 'quick' or 'full', got {verify!r}")
     where = f"demonstration dataset {label!r} at {data_path}"
     try:
-        dataset = MinariDataset(data_path)
+        dataset = MinariDataset(_checked_storage(data_path, where))
     except Exception as e:
-        raise ValueError(f"{where} is unreadable (corrupt or incomplete metadata): {e}") from e
+        raise DatasetIntegrityError(
+            f"{where} is unreadable (corrupt or incomplete metadata): {e}"
+        ) from e
     if verify == "none":
         return dataset
+    _check_binding(data_path, dataset.storage.metadata, where)
     try:
         n = dataset.total_episodes
-        with h5py.File(data_path / "main_data.hdf5", "r") as f:
+        with h5py.File(data_path / HDF5_FILE, "r") as f:
             stored = sum(1 for k in f if k.startswith("episode_"))
         if stored != n:
             raise ValueError(f"the hdf5 file holds {stored} episodes, the metadata says {n}")
@@ -60,9 +125,42 @@ def _open_dataset(data_path: Path, label: str, verify: str = "quick") -> Any:
                         f"episode {ep.id}: observations {obs.shape} {obs.dtype}, expected "
                         f"{(steps + 1, *obs_space.shape)} {obs_space.dtype}"
                     )
+    except DatasetIntegrityError:
+        raise
     except Exception as e:
-        raise ValueError(f"{where} is corrupt or unreadable: {type(e).__name__}: {e}") from e
+        raise DatasetIntegrityError(
+            f"{where} is corrupt or unreadable: {type(e).__name__}: {e}"
+        ) from e
     return dataset
+
+
+def _check_env(dataset: Any, env: Any, label: str) -> None:
+    """``ValueError`` unless ``env``'s spaces equal the dataset's and, for a CrowdNav env, its
+    world (:data:`~crowdnav_env.config.WORLD_FIELDS`) is the recorded one."""
+    for what in ("observation", "action"):
+        ours, theirs = getattr(dataset, f"{what}_space"), getattr(env, f"{what}_space")
+        if ours != theirs:
+            same_shape = _describe(ours) == _describe(theirs)
+            raise ValueError(
+                f"demonstration dataset {label!r} does not match the env: its {what} space "
+                f"is {_describe(ours)}, the env's is {_describe(theirs)}"
+                + (" (same shape, different bounds)" if same_shape else "")
+                + "; make the env with the dataset's options "
+                "(dataset.recover_environment() or dataset_info(dataset)['env_kwargs'])"
+            )
+    base = crowdnav_of(env)
+    recorded = dataset_info(dataset).get("env_config")
+    if base is None or not isinstance(recorded, dict):
+        return  # not CrowdNav, or verify="none" on a dataset without a world
+    diff = base.config.world_differences(recorded)
+    if diff:
+        lines = ", ".join(f"{k}: dataset {a!r} vs env {b!r}" for k, (a, b) in diff.items())
+        info = dataset_info(dataset)
+        raise ValueError(
+            f"demonstration dataset {label!r} was recorded in another world than the env ({lines})"
+            f"; make the env with the dataset's options: gym.make({info.get('env_id')!r}, "
+            f"**{info.get('env_kwargs')!r})"
+        )
 
 
 def load_demonstrations(
@@ -75,12 +173,20 @@ def load_demonstrations(
     (a ``Path``, or a string naming an existing file or folder) is opened directly: the
     dataset folder, its ``data/`` folder, or a file in it.
 
-    :param env: when given, its observation and action spaces must equal the dataset's.
-    :param verify: ``"quick"`` (default: the hdf5 file opens and its first and last
-        episodes decode), ``"full"`` (every episode), or ``"none"``.
-    :raises FileNotFoundError: no such dataset (the message lists where it looked and the
-        ids found there).
-    :raises ValueError: the dataset is corrupt or unreadable, or its spaces differ from env's.
+    :param env: when given, its observation and action spaces must equal the dataset's and,
+        for a CrowdNav env, its world (the config's ``WORLD_FIELDS``: scenario, people,
+        robot, lattice, sensing) the one the dataset records.
+    :param verify: ``"quick"`` (default: the metadata records the env config and the sha256
+        of the hdf5 file, which must match the file; the file opens and its first and last
+        episodes decode), ``"full"`` (every episode decodes), or ``"none"`` (no check of the
+        files: the opt-out for a dataset you trust). A dataset recording no checksum (made
+        before they were recorded) loads with a warning.
+    :raises DatasetNotFoundError: (a ``FileNotFoundError``) no such dataset (the message
+        lists where it looked and the ids found there).
+    :raises DatasetIntegrityError: (a ``ValueError``) the dataset is corrupt or unreadable, its
+        hdf5 file is not the one its metadata was written for, or it records no env config;
+        reading a damaged episode later raises it too.
+    :raises ValueError: its spaces or world differ from ``env``'s.
     """
     data_path: Path | None  # None until an id is found
     if isinstance(id_or_path, os.PathLike) or (
@@ -100,61 +206,55 @@ def load_demonstrations(
             lines = []
             for root in roots:
                 ids = _ids_under(root)
-                lines.append(f"  {root}: {', '.join(ids) if ids else '(no datasets)'}")
+                lines.append(f"{root}: {', '.join(ids) if ids else '(no datasets)'}")
             try:
                 _validate_id(id_or_path)
                 hint = ""
             except ValueError as e:
                 hint = f" ({e}; or, as a path, it does not exist)"
-            raise FileNotFoundError(
-                f"no demonstration dataset {id_or_path!r}{hint}. Looked in (ids found):\n"
-                + "\n".join(lines)
-                + "\nGenerate one with `crowdnav demos generate` or pass a dataset folder."
+            raise DatasetNotFoundError(
+                f"no demonstration dataset {id_or_path!r}{hint}. Looked in (ids found): "
+                + "; ".join(lines)
+                + ". Generate one with `crowdnav demos generate` or pass a dataset folder."
             )
     else:
         raise TypeError(f"id_or_path must be a dataset id or a path, got {id_or_path!r}")
 
     dataset = _open_dataset(data_path, label, verify=verify)
     if env is not None:
-        for what in ("observation", "action"):
-            ours, theirs = getattr(dataset, f"{what}_space"), getattr(env, f"{what}_space")
-            if ours != theirs:
-                raise ValueError(
-                    f"demonstration dataset {label!r} does not match the env: its {what} space "
-                    f"is {_describe(ours)}, the env's is {_describe(theirs)}"
-                    + (
-                        " (same shape, different bounds)"
-                        if _describe(ours) == _describe(theirs)
-                        else ""
-                    )
-                    + "; make the env with the dataset's options "
-                    "(dataset.recover_environment() or dataset_info(dataset)['env_kwargs'])"
-                )
+        _check_env(dataset, env, label)
     return dataset
 
 
 def list_demonstrations(extra_roots: Sequence[str | os.PathLike] = ()) -> dict[str, dict[str, Any]]:
     """Datasets found under ``demos/``, Minari's path and ``extra_roots``: id -> summary
-    (``path``, ``episodes``, ``steps``, ``algorithm``; ``error`` when unreadable). An id
-    found in several roots is listed once, from the first (the one loading picks)."""
+    (``path``, ``root``, ``episodes``, ``steps``, ``algorithm``; ``error`` when unreadable) of
+    the copy loading by id picks (the first root's), with ``hidden``: the summaries of the
+    same id in later roots (reachable only by path), else an empty list."""
     out: dict[str, dict[str, Any]] = {}
     for root in [*search_roots(), *(Path(r).resolve() for r in extra_roots)]:
         for dataset_id in _ids_under(root):
+            entry = _summary(root, dataset_id)
             if dataset_id in out:
-                continue
-            data = root / dataset_id / "data"
-            entry: dict[str, Any] = {"path": str(root / dataset_id), "root": str(root)}
-            try:
-                meta = json.loads((data / "metadata.json").read_text())
-                entry.update(
-                    episodes=int(meta["total_episodes"]),
-                    steps=int(meta["total_steps"]),
-                    algorithm=meta.get("algorithm_name"),
-                )
-            except Exception as e:
-                entry.update(episodes=None, steps=None, algorithm=None, error=str(e))
-            out[dataset_id] = entry
+                if entry["path"] != out[dataset_id]["path"]:
+                    out[dataset_id]["hidden"].append(entry)
+            else:
+                out[dataset_id] = {**entry, "hidden": []}
     return out
+
+
+def _summary(root: Path, dataset_id: str) -> dict[str, Any]:
+    entry: dict[str, Any] = {"path": str(root / dataset_id), "root": str(root)}
+    try:
+        meta = json.loads((root / dataset_id / "data" / "metadata.json").read_text())
+        entry.update(
+            episodes=int(meta["total_episodes"]),
+            steps=int(meta["total_steps"]),
+            algorithm=meta.get("algorithm_name"),
+        )
+    except Exception as e:
+        entry.update(episodes=None, steps=None, algorithm=None, error=str(e))
+    return entry
 
 
 # ------------------------------------------------------------------ reading episodes

@@ -30,6 +30,7 @@ from crowdnav_env.datasets.layout import (
     _validate_id,
     default_dataset_id,
     minari_root,
+    search_roots,
 )
 from crowdnav_env.datasets.recording import _factory_name
 from crowdnav_env.datasets.work import _default_chunk_size
@@ -147,7 +148,8 @@ def _resolve_request(
     chunk_size = _default_chunk_size(episodes) if chunk_size is None else int(chunk_size)
     if chunk_size < 1:
         raise ValueError(f"chunk_size must be >= 1, got {chunk_size}")
-    dataset_id = dataset_id or default_dataset_id(scenario, policy)
+    if dataset_id is None:
+        dataset_id = _free_default_id(scenario, policy, out)
     _validate_id(dataset_id)
     return _Request(
         scenario=scenario,
@@ -167,10 +169,43 @@ def _resolve_request(
     )
 
 
+def _root_of(out: str | os.PathLike | None) -> Path:
+    return Path(out).resolve() if out is not None else minari_root()
+
+
+def _copies_elsewhere(root: Path, dataset_id: str) -> list[Path]:
+    """The datasets of ``dataset_id`` in the search roots (``demos/``, Minari's path) other
+    than ``root``: loading by id would find one of two datasets of one id."""
+    return [r / dataset_id for r in search_roots() if r != root and (r / dataset_id).is_dir()]
+
+
+def _free_default_id(scenario: str, policy: str, out: str | os.PathLike | None) -> str:
+    """``crowdnav/<scenario>/<policy>-vN`` with the least N whose id no other search root holds
+    (``-v0`` unless e.g. a shipped dataset of ``demos/`` has it)."""
+    root = _root_of(out)
+    version = 0
+    while _copies_elsewhere(root, default_dataset_id(scenario, policy, version)):
+        version += 1
+    return default_dataset_id(scenario, policy, version)
+
+
 def _destination(out: str | os.PathLike | None, dataset_id: str, overwrite: bool) -> Path:
     """The datasets root (``out``, else Minari's path); ``DatasetExistsError`` when the id
-    exists there and ``overwrite`` is False."""
-    root = Path(out).resolve() if out is not None else minari_root()
+    exists there and ``overwrite`` is False, or exists in another search root (ambiguous)."""
+    root = _root_of(out)
+    elsewhere = _copies_elsewhere(root, dataset_id)
+    if elsewhere:
+        name, _, version = dataset_id.rpartition("-v")
+        free = next(
+            f"{name}-v{v}"
+            for v in range(int(version) + 1, int(version) + 1000)
+            if not _copies_elsewhere(root, f"{name}-v{v}") and not (root / f"{name}-v{v}").exists()
+        )
+        raise DatasetExistsError(
+            f"dataset id {dataset_id!r} is already taken by {elsewhere[0]}: loading by id "
+            f"searches {', '.join(map(str, search_roots()))} in turn and would find only one "
+            f"of the two; choose another id, e.g. {free!r} (--id {free})"
+        )
     final = root / dataset_id
     if final.exists() and not overwrite:
         raise DatasetExistsError(

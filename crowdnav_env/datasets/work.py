@@ -16,7 +16,7 @@ from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
-from crowdnav_env.datasets.layout import WORK_DIRNAME
+from crowdnav_env.datasets.layout import WORK_DIRNAME, DatasetLockedError
 
 _CHUNK_PREFIX = "chunk_"
 
@@ -41,32 +41,44 @@ def _chunk_path(work: Path, start: int, stop: int) -> Path:
 
 @contextlib.contextmanager
 def _work_lock(work: Path) -> Iterator[None]:
-    """Refuse two generations of one id at once (a ``<work>.lock`` file holding the pid)."""
+    """Refuse two generations of one id at once: an OS lock (``fcntl.flock``) on the file
+    ``<work>.lock``, which the OS releases when its holder exits, however it ends. So a
+    leftover lock file (empty, or naming a pid now used by another program) never blocks;
+    a live holder is a :class:`DatasetLockedError` naming its pid (the file holds it)."""
+    import fcntl  # POSIX; imported here so that the package imports everywhere
+
     lock = work.with_name(work.name + ".lock")
     lock.parent.mkdir(parents=True, exist_ok=True)
-    for _ in range(2):
+    while True:
+        fd = os.open(lock, os.O_CREAT | os.O_RDWR, 0o644)
         try:
-            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
-        except FileExistsError:
-            try:
-                pid = int(lock.read_text().strip() or 0)
-                os.kill(pid, 0)
-            except (OSError, ValueError, OverflowError):  # stale: its process is gone
-                lock.unlink(missing_ok=True)
-                continue
-            raise RuntimeError(
-                f"another generation (pid {pid}) is writing {work.name!r}; wait for it, or "
-                f"delete {lock} if that process is not generating"
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            pid = os.read(fd, 32).decode(errors="replace").strip()
+            os.close(fd)
+            raise DatasetLockedError(
+                f"another generation{f' (pid {pid})' if pid else ''} is writing "
+                f"{work.name!r}: it holds the lock on {lock}; wait for it to finish, or stop it"
             ) from None
-        with os.fdopen(fd, "w") as f:
-            f.write(str(os.getpid()))
-        break
-    else:
-        raise RuntimeError(f"could not lock {lock}")
+        except BaseException:
+            os.close(fd)
+            raise
+        # A holder that finished between our open and flock unlinked the file we locked: the
+        # lock counts only on the file at the path.
+        try:
+            same = os.fstat(fd).st_ino == os.stat(lock).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
+        os.close(fd)
     try:
+        os.ftruncate(fd, 0)
+        os.write(fd, str(os.getpid()).encode())
         yield
     finally:
-        lock.unlink(missing_ok=True)
+        lock.unlink(missing_ok=True)  # while holding it: see the inode check above
+        os.close(fd)
         with contextlib.suppress(OSError):
             lock.parent.rmdir()  # only when empty
 

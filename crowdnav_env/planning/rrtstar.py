@@ -80,7 +80,14 @@ class RRTStarConfig:
 
 @dataclass
 class Plan:
-    """A planned path and how it was found."""
+    """A planned path and how it was found.
+
+    Only its first part is checked against people: ``path[:checked_until + 1]`` (until
+    ``times[checked_until]`` s) keeps ``collision_margin`` from every person predicted at
+    constant velocity (and is clear of the obstacles); the rest, planned beyond the
+    planner's ``collision_horizon``, may pass through predicted people. Follow the checked part
+    and replan (as :class:`~crowdnav_env.planning.RRTStarExpert` does).
+    """
 
     path: np.ndarray  # (T, 2) from the start to the goal (or to the node nearest it)
     times: np.ndarray  # (T,) arrival times, s
@@ -88,6 +95,14 @@ class Plan:
     reached_goal: bool
     n_nodes: int
     planning_time: float  # s (wall clock)
+    #: Index of the last point of the checked part (0: none of it is checked).
+    checked_until: int = 0
+
+    @property
+    def checked_time(self) -> float:
+        """The arrival time at ``path[checked_until]``, s: the path is checked against
+        predicted people up to then."""
+        return float(self.times[self.checked_until])
 
     def true_cost(
         self,
@@ -282,7 +297,9 @@ def plan(
     """Plan from ``start`` to the snapshot's goal. Deterministic for ``seed``.
 
     If no node reaches the goal the path ends at the node nearest to it
-    (``reached_goal=False``).
+    (``reached_goal=False``). People are checked only up to ``config.collision_horizon``: the
+    result's ``checked_until`` marks the part of the path checked against them (see
+    :class:`Plan`); beyond it the path may cross predicted people.
 
     :param resample: a hook that may overwrite samples in place, called with the planner's
         generator and its (n_samples, 2) samples (uniform in the arena, goal-biased) before
@@ -301,12 +318,13 @@ def plan(
     area = (x1 - x0) * (y1 - y0)
     gamma = 2.0 * math.sqrt(1.5) * math.sqrt(area / math.pi)
     start = np.asarray(start, dtype=np.float64)
+    world = edge_world(snapshot, cfg, w, prm)
     xy, parent, cost, _, best = _grow(
         samples,
         start,
         snapshot.goal,
         snapshot.bounds,
-        edge_world(snapshot, cfg, w, prm),
+        world,
         cfg.step,
         cfg.goal_tolerance,
         cfg.near_cap,
@@ -322,14 +340,35 @@ def plan(
     path = xy[idx].copy()
     # Arrival times along the final path (a rewired subtree keeps stale times in the tree).
     arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+    times = arc / snapshot.robot_speed
     return Plan(
         path=path,
-        times=arc / snapshot.robot_speed,
+        times=times,
         cost=float(cost[best]),
         reached_goal=bool(reached),
         n_nodes=len(xy),
         planning_time=time.perf_counter() - t0,
+        checked_until=_checked_prefix(path, times, world),
     )
+
+
+@_jit
+def _checked_prefix(path, times, world):
+    """The last index k such that every edge of ``path[:k + 1]`` leaves before the collision
+    horizon and passes the edge check at the final path's times (the tree checked its edges
+    at arrival times that rewiring may have made stale)."""
+    horizon = world[-1]
+    k = 0
+    for i in range(path.shape[0] - 1):
+        if times[i] >= horizon:
+            break
+        ok, _, _ = _edge(
+            path[i, 0], path[i, 1], times[i], path[i + 1, 0], path[i + 1, 1], world, True
+        )
+        if not ok:
+            break
+        k = i + 1
+    return k
 
 
 def edge_world(

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import functools
 import inspect
-from collections.abc import Callable, Mapping
+import math
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any, NamedTuple
@@ -98,17 +99,69 @@ class Scenario:
 
 
 ScenarioGenerator = Callable[..., Scenario]
+#: Checks a family's options (every option, defaults filled in): yields one message per error.
+OptionsCheck = Callable[[Mapping[str, Any]], Iterator[str]]
 SCENARIOS: dict[str, ScenarioGenerator] = {}
+_OPTION_CHECKS: dict[str, OptionsCheck] = {}
 
 
-def register_scenario(name: str) -> Callable[[ScenarioGenerator], ScenarioGenerator]:
-    """Decorator adding a generator ``fn(rng, seed, params, **options) -> Scenario``."""
+def register_scenario(
+    name: str, check: OptionsCheck | None = None
+) -> Callable[[ScenarioGenerator], ScenarioGenerator]:
+    """Decorator adding a generator ``fn(rng, seed, params, **options) -> Scenario``.
+
+    :param check: validates the family's options (types, ranges, bounds) before anything is
+        generated; called with every option (defaults filled in), it yields error messages.
+    """
 
     def deco(fn: ScenarioGenerator) -> ScenarioGenerator:
         SCENARIOS[name] = fn
+        if check is not None:
+            _OPTION_CHECKS[name] = check
         return fn
 
     return deco
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, int | float | np.integer | np.floating) and not isinstance(v, bool)
+
+
+def number_error(
+    name: str, v: Any, lo: float, hi: float, unit: str = "", low_open: bool = False
+) -> str | None:
+    """The message for an option that is not a finite number in ``[lo, hi]`` (``(lo, hi]``
+    with ``low_open``), else None."""
+    if _is_number(v) and math.isfinite(v) and (lo < v if low_open else lo <= v) and v <= hi:
+        return None
+    where = f"{'(' if low_open else '['}{lo:g}, {hi:g}]" + (f" {unit}" if unit else "")
+    return f"{name} must be a finite number in {where}, got {v!r}"
+
+
+def range_error(
+    name: str, v: Any, lo: float, hi: float, unit: str = "", integer: bool = False
+) -> str | None:
+    """The message for an option that is not a pair ``(a, b)`` with ``lo <= a <= b <= hi``
+    (ints with ``integer``, else finite numbers; ``lo < a`` for numbers), else None."""
+    ok = (
+        isinstance(v, tuple | list | np.ndarray)
+        and len(v) == 2
+        and all(
+            isinstance(x, int | np.integer) and not isinstance(x, bool)
+            if integer
+            else _is_number(x) and math.isfinite(x)
+            for x in v
+        )
+    )
+    if ok and (lo <= v[0] if integer else lo < v[0]) and v[0] <= v[1] <= hi:
+        return None
+    kind = "ints" if integer else "numbers"
+    bound = f"{lo:g} <= lo" if integer else f"{lo:g} < lo"
+    return (
+        f"{name} must be a pair of {kind} (lo, hi) with {bound} <= hi <= {hi:g}"
+        + (f" {unit}" if unit else "")
+        + f", got {v!r}"
+    )
 
 
 def scenario_option_names(family: str) -> list[str]:
@@ -122,14 +175,28 @@ def _option_names(fn: ScenarioGenerator) -> tuple[str, ...]:
     return tuple(n for n, p in sig.parameters.items() if p.kind is inspect.Parameter.KEYWORD_ONLY)
 
 
+@functools.cache
+def _option_defaults(fn: ScenarioGenerator) -> dict[str, Any]:
+    sig = inspect.signature(fn)
+    return {n: sig.parameters[n].default for n in _option_names(fn)}
+
+
 def validate_scenario_options(family: str, options: Mapping[str, Any]) -> None:
-    """Raise ``ValueError`` for an unknown family or option, naming the valid ones."""
+    """Raise ``ValueError`` for an unknown family or option (naming the valid ones) or an
+    invalid option value (its type, range or bound, checked by the family's ``check``)."""
     if family not in SCENARIOS:
         raise ValueError(f"unknown scenario {family!r}; valid: {sorted(SCENARIOS)}")
+    if not isinstance(options, Mapping):
+        raise ValueError(f"scenario_options must be a dict, got {options!r}")
     valid = scenario_option_names(family)
     unknown = sorted(set(options) - set(valid))
     if unknown:
         raise ValueError(f"unknown option(s) {unknown} for scenario {family!r}; valid: {valid}")
+    check = _OPTION_CHECKS.get(family)
+    if check is not None:
+        errors = list(check({**_option_defaults(SCENARIOS[family]), **options}))
+        if errors:
+            raise ValueError(f"invalid options for scenario {family!r}: " + "; ".join(errors))
 
 
 def make_scenario(

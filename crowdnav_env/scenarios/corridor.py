@@ -2,16 +2,29 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator, Mapping
+from typing import Any
+
 import numpy as np
 
 from crowdnav_env.geometry import box_polygon
-from crowdnav_env.scenarios.base import HumanParams, Scenario, register_scenario
+from crowdnav_env.scenarios.base import HumanParams, Scenario, number_error, register_scenario
 from crowdnav_env.scenarios.sampling import human_attributes, place_people
 
 WALL_THICKNESS = 0.2
+#: Bounds of the options, m.
+LENGTH = (6.0, 200.0)
+WIDTH = (1.5, 20.0)
 
 
-@register_scenario("corridor")
+def _check(options: Mapping[str, Any]) -> Iterator[str]:
+    for name, (lo, hi) in (("length", LENGTH), ("width", WIDTH)):
+        err = number_error(name, options[name], lo, hi, "m")
+        if err:
+            yield err
+
+
+@register_scenario("corridor", check=_check)
 def corridor(
     rng: np.random.Generator,
     seed: int,
@@ -25,12 +38,10 @@ def corridor(
     The robot goes from (-length/2 + 1, 0) to (length/2 - 1, 0). With the default
     ``on_goal="new_goal"`` people turn round at the end and walk back.
 
-    :param length: corridor length, m (>= 6); grown automatically so that the people fit
-        (about 1.6 m^2 each).
-    :param width: corridor width, m (>= 1.5).
+    :param length: corridor length, m, in [6, 200]; grown automatically so that the people
+        fit (about 1.6 m^2 each).
+    :param width: corridor width, m, in [1.5, 20].
     """
-    if length < 6.0 or width < 1.5:
-        raise ValueError(f"corridor needs length >= 6 and width >= 1.5, got {length}, {width}")
     length = max(length, 4.0 + 1.6 * params.n_humans / max(width - 0.8, 0.7))
     half_l, half_w = length / 2, width / 2
     robot_start = np.array([-half_l + 1.0, 0.0])

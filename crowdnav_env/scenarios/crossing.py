@@ -6,13 +6,44 @@ With ``on_goal="new_goal"`` people walk back and forth between their start and g
 
 from __future__ import annotations
 
+from collections.abc import Iterator, Mapping
+from typing import Any
+
 import numpy as np
 
-from crowdnav_env.scenarios.base import HumanParams, Scenario, register_scenario
+from crowdnav_env.scenarios.base import HumanParams, Scenario, number_error, register_scenario
 from crowdnav_env.scenarios.sampling import SPAWN_GAP, human_attributes, place_people
 
 ROBOT_START = np.array([0.0, -4.0])
 ROBOT_GOAL = np.array([0.0, 4.0])
+#: Bounds of the arena half size, m: room for the robot's start and goal at y = -+4, and at
+#: most a 100 m square (the planner's 5 cm clearance grid then has 4 M cells, ~0.15 s a plan).
+ARENA_HALF_SIZE = (5.0, 50.0)
+
+
+def _check_arena(options: Mapping[str, Any]) -> Iterator[str]:
+    err = number_error("arena_half_size", options["arena_half_size"], *ARENA_HALF_SIZE, "m")
+    if err:
+        yield err
+
+
+def _check_circle(options: Mapping[str, Any]) -> Iterator[str]:
+    yield from _check_arena(options)
+    err = number_error(
+        "circle_radius", options["circle_radius"], 0.0, ARENA_HALF_SIZE[1] - 2.0, "m", True
+    )
+    if err:
+        yield err
+
+
+def _check_square(options: Mapping[str, Any]) -> Iterator[str]:
+    arena = list(_check_arena(options))
+    yield from arena
+    width = options["square_width"]
+    hi = 2 * options["arena_half_size"] if not arena else 2 * ARENA_HALF_SIZE[1]
+    err = number_error("square_width", width, 0.0, hi, "m", low_open=True)
+    if err:
+        yield err + ("" if arena else " (square_width / 2 must not exceed arena_half_size)")
 
 
 def _open_scenario(
@@ -44,7 +75,7 @@ def _open_scenario(
     )
 
 
-@register_scenario("circle_crossing")
+@register_scenario("circle_crossing", check=_check_circle)
 def circle_crossing(
     rng: np.random.Generator,
     seed: int,
@@ -55,10 +86,10 @@ def circle_crossing(
 ) -> Scenario:
     """People start on a circle and walk to the diametrically opposite point (CrowdNav).
 
-    :param circle_radius: circle radius, m; grown automatically when the people would not
-        fit on it (about 0.8 m of circumference per person).
-    :param arena_half_size: the arena is the square [-s, s]^2, m; grown to keep 2 m around
-        the circle.
+    :param circle_radius: circle radius, m, in (0, 48]; grown automatically when the people
+        would not fit on it (about 0.8 m of circumference per person).
+    :param arena_half_size: the arena is the square [-s, s]^2, m, s in [5, 50]; grown to keep
+        2 m around the circle.
     """
     radii, speeds = human_attributes(rng, params)
     needed = params.n_humans * (2 * radii.max(initial=0.3) + SPAWN_GAP) * 1.3 / (2 * np.pi)
@@ -80,7 +111,7 @@ def circle_crossing(
     )
 
 
-@register_scenario("square_crossing")
+@register_scenario("square_crossing", check=_check_square)
 def square_crossing(
     rng: np.random.Generator,
     seed: int,
@@ -91,11 +122,9 @@ def square_crossing(
 ) -> Scenario:
     """People start on one side of a square and cross to a random point on the other (CrowdNav).
 
-    :param square_width: side of the square people start and end in, m.
-    :param arena_half_size: the arena is the square [-s, s]^2, m.
+    :param square_width: side of the square people start and end in, m, in (0, 2 s].
+    :param arena_half_size: the arena is the square [-s, s]^2, m, s in [5, 50].
     """
-    if square_width / 2 > arena_half_size:
-        raise ValueError("square_width / 2 must not exceed arena_half_size")
     radii, speeds = human_attributes(rng, params)
 
     def pair(r: np.random.Generator, _: int, k: int) -> tuple[np.ndarray, np.ndarray]:

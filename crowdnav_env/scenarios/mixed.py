@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator, Mapping
+from typing import Any
+
 import numpy as np
 
 from crowdnav_env.scenarios.base import SCENARIOS, HumanParams, Scenario, register_scenario
@@ -9,7 +12,18 @@ from crowdnav_env.scenarios.base import SCENARIOS, HumanParams, Scenario, regist
 MIXED_FAMILIES = ("circle_crossing", "square_crossing", "corridor", "room")
 
 
-@register_scenario("mixed")
+def _check(options: Mapping[str, Any]) -> Iterator[str]:
+    families = options["families"]
+    valid = sorted(set(SCENARIOS) - {"mixed"})
+    if not isinstance(families, list | tuple) or not families:
+        yield f"families must be a non-empty list of scenario names from {valid}, got {families!r}"
+        return
+    bad = [f for f in families if not isinstance(f, str) or f not in valid]
+    if bad:
+        yield f"families: invalid name(s) {bad} in {list(families)}; valid: {valid}"
+
+
+@register_scenario("mixed", check=_check)
 def mixed(
     rng: np.random.Generator,
     seed: int,
@@ -19,11 +33,8 @@ def mixed(
 ) -> Scenario:
     """Draw a family uniformly from ``families`` and generate it with its default options.
 
-    :param families: the families to mix (names of registered scenarios other than mixed).
+    :param families: the families to mix: a non-empty list or tuple of names of registered
+        scenarios other than mixed (a repeated name is drawn more often).
     """
-    bad = [f for f in families if f not in SCENARIOS or f == "mixed"]
-    if bad or not families:
-        valid = sorted(set(SCENARIOS) - {"mixed"})
-        raise ValueError(f"mixed: invalid families {list(bad) or families}; valid: {valid}")
     family = families[int(rng.integers(len(families)))]
     return SCENARIOS[family](rng, seed, params)

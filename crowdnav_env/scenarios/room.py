@@ -2,11 +2,20 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator, Mapping
+from typing import Any
+
 import numpy as np
 
 from crowdnav_env.geometry import box_polygon
 from crowdnav_env.scenarios import kernels
-from crowdnav_env.scenarios.base import HumanParams, Scenario, register_scenario
+from crowdnav_env.scenarios.base import (
+    HumanParams,
+    Scenario,
+    number_error,
+    range_error,
+    register_scenario,
+)
 from crowdnav_env.scenarios.sampling import (
     MAX_TRIES,
     SPAWN_GAP,
@@ -21,6 +30,24 @@ WALL_THICKNESS = 0.2
 N_WAYPOINTS = 6
 GROUP_RADIUS = 0.6
 PATH_GRID = 0.15  # m, resolution of the path-existence check
+#: Bounds of room_size, m: a 50 m room takes ~12 ms a reset and ~0.25 s a first expert plan
+#: (100 m: ~1 s; 1e5 m asked for a 3.2 TiB path-existence grid).
+ROOM_SIZE = (4.0, 50.0)
+MAX_FURNITURE = 50
+
+
+def _check(options: Mapping[str, Any]) -> Iterator[str]:
+    size = options["room_size"]
+    size_err = number_error("room_size", size, *ROOM_SIZE, "m")
+    side = size if size_err is None else ROOM_SIZE[1]
+    errors = [
+        size_err,
+        range_error("n_furniture", options["n_furniture"], 0, MAX_FURNITURE, integer=True),
+        range_error("furniture_size", options["furniture_size"], 0.0, side, "m"),
+        number_error("min_separation", options["min_separation"], 0.0, 0.9 * side * 2**0.5, "m"),
+        number_error("group_fraction", options["group_fraction"], 0.0, 1.0),
+    ]
+    yield from (e for e in errors if e is not None)
 
 
 def _walls(half: float) -> tuple[np.ndarray, ...]:
@@ -55,7 +82,7 @@ def _free_point(
     return None
 
 
-@register_scenario("room")
+@register_scenario("room", check=_check)
 def room(
     rng: np.random.Generator,
     seed: int,
@@ -73,23 +100,16 @@ def room(
     to goal. Walking people move in straight, obstacle-free legs between random free
     waypoints (``on_goal="new_goal"`` by default: they keep walking).
 
-    :param room_size: inner side of the room, m (>= 4).
-    :param n_furniture: inclusive range of the number of boxes.
-    :param furniture_size: range of box side lengths, m.
-    :param min_separation: minimum robot start-to-goal distance, m.
-    :param group_fraction: fraction of the people standing still in groups of 2-3.
+    :param room_size: inner side of the room, m, in [4, 50].
+    :param n_furniture: inclusive range (lo, hi) of the number of boxes, 0 <= lo <= hi <= 50.
+    :param furniture_size: range (lo, hi) of box side lengths, m, 0 < lo <= hi <= room_size.
+    :param min_separation: minimum robot start-to-goal distance, m, in
+        [0, 0.9 * room_size * sqrt(2)].
+    :param group_fraction: fraction of the people standing still in groups of 2-3, in [0, 1].
+
+    The options are checked (``ValueError``) by ``make_scenario`` and ``gym.make``.
     """
-    if room_size < 4.0:
-        raise ValueError(f"room_size must be >= 4, got {room_size}")
-    if not 0.0 <= group_fraction <= 1.0:
-        raise ValueError(f"group_fraction must be in [0, 1], got {group_fraction}")
-    lo, hi = n_furniture
-    if not 0 <= lo <= hi:
-        raise ValueError(
-            f"n_furniture must be a range (lo, hi) with 0 <= lo <= hi, got {n_furniture}"
-        )
-    if min_separation > 0.9 * room_size * np.sqrt(2):
-        raise ValueError(f"min_separation={min_separation} cannot fit in a {room_size} m room")
+    lo, hi = (int(n) for n in n_furniture)
     half = room_size / 2
     bounds = np.array([-half, -half, half, half])
     rr = params.robot_radius

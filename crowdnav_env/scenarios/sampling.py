@@ -15,8 +15,11 @@ SPAWN_GAP = 0.2
 MAX_TRIES = 2000
 
 
-class ScenarioGenerationError(RuntimeError):
-    """A generator could not place everything (e.g. too many people for the space)."""
+class ScenarioGenerationError(RuntimeError, ValueError):
+    """A generator could not place everything (e.g. too many people for the space).
+
+    Also a ``ValueError``: it means options that do not fit together (raised at ``reset()``,
+    for the scenario seed being drawn), and the command line reports it in one line."""
 
 
 def human_attributes(

@@ -10,6 +10,8 @@ a wall or another person.
 
 from __future__ import annotations
 
+import threading
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,6 +20,24 @@ import pymunk.batch
 
 from crowdnav_env.scenarios.base import Scenario
 from crowdnav_env.sim import crowd_kernels
+
+#: Free pymunk batch buffers, for reading and for writing bodies. pymunk 7.4 never frees a
+#: ``Buffer``'s C arrays (no ``ffi.gc``): a new pair per simulator (per episode) grew the RSS
+#: by ~2 MB per 100k env steps (``benchmarks/soak.py``), so simulators reuse them.
+_FREE_BUFFERS: dict[str, list[pymunk.batch.Buffer]] = {"get": [], "set": []}
+_FREE_LOCK = threading.Lock()
+
+
+def _take_buffer(kind: str) -> pymunk.batch.Buffer:
+    with _FREE_LOCK:
+        free = _FREE_BUFFERS[kind]
+        return free.pop() if free else pymunk.batch.Buffer()
+
+
+def _give_back(get_buffer: pymunk.batch.Buffer, set_buffer: pymunk.batch.Buffer) -> None:
+    with _FREE_LOCK:
+        _FREE_BUFFERS["get"].append(get_buffer)
+        _FREE_BUFFERS["set"].append(set_buffer)
 
 
 @dataclass(frozen=True)
@@ -81,25 +101,29 @@ class CrowdSimulator:
         # Two batch buffers: one bound once to ``_record`` (written in place every frame),
         # one pymunk fills on reads. Records follow pymunk's native body order, which
         # includes the static body when obstacles are attached to it: map it once.
-        self._get_buffer = pymunk.batch.Buffer()
+        self._attach_buffers(record=True)
+
+    def _attach_buffers(self, record: bool) -> None:
+        """Take the two batch buffers (given back when this simulator is collected), map the
+        body order and (``record``) read the first records."""
+        self._get_buffer = _take_buffer("get")
+        self._set_buffer = _take_buffer("set")
+        weakref.finalize(self, _give_back, self._get_buffer, self._set_buffer)
         self._rows = self._person_rows()
-        self._record = self._read_records()
-        self._set_buffer = pymunk.batch.Buffer()
+        if record:
+            self._record = self._read_records()
         self._set_buffer.set_float_buf(self._record)
 
     def __getstate__(self) -> dict:
         """Copy/pickle support (env copies for exact rollouts): pymunk's batch buffers are
-        C objects; they are rebuilt on the copy."""
+        C objects; the copy takes its own."""
         state = self.__dict__.copy()
         del state["_get_buffer"], state["_set_buffer"]
         return state
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
-        self._get_buffer = pymunk.batch.Buffer()
-        self._rows = self._person_rows()
-        self._set_buffer = pymunk.batch.Buffer()
-        self._set_buffer.set_float_buf(self._record)
+        self._attach_buffers(record=False)
 
     def _build_space(self) -> pymunk.Space:
         space = pymunk.Space()

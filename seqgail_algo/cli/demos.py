@@ -15,10 +15,8 @@ def _demos_generate(args: argparse.Namespace) -> None:
 
     from crowdnav_env.datasets import generate_demonstrations, load_demonstrations
 
-    policy_kwargs = json.loads(args.policy_kwargs) if args.policy_kwargs else {}
-    env_options = json.loads(args.env_options) if args.env_options else {}
-    if not isinstance(policy_kwargs, dict) or not isinstance(env_options, dict):
-        raise ValueError("--policy-kwargs and --env-options take a JSON object")
+    policy_kwargs = _json_object("--policy-kwargs", args.policy_kwargs)
+    env_options = _json_object("--env-options", args.env_options)
     argv = ["crowdnav", "demos", "generate", "--scenario", args.scenario]
     argv += ["--episodes", str(args.episodes), "--workers", str(args.workers)]
     argv += ["--n-humans", str(args.n_humans), "--seed-start", str(args.seed_start)]
@@ -55,6 +53,21 @@ def _demos_generate(args: argparse.Namespace) -> None:
     )
 
 
+def _json_object(flag: str, text: str | None) -> dict:
+    """The JSON object a flag holds ({} when not given); ``ValueError`` naming the flag."""
+    if not text:
+        return {}
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise ValueError(
+            f"{flag} must be a JSON object, e.g. '{{\"n_humans\": 10}}': {e}"
+        ) from None
+    if not isinstance(value, dict):
+        raise ValueError(f"{flag} must be a JSON object, got {text!r}")
+    return value
+
+
 def _demos_list(args: argparse.Namespace) -> None:
     """``crowdnav demos list``: datasets under demos/, Minari's path and --path folders."""
     from crowdnav_env.datasets import list_demonstrations, search_roots
@@ -73,6 +86,8 @@ def _demos_list(args: argparse.Namespace) -> None:
             else f"{e['episodes']:>6} episodes {e['steps']:>8} steps  {e['algorithm']}"
         )
         print(f"{dataset_id:<{width}}  {what}  ({e['path']})")
+        for hidden in e.get("hidden", []):
+            print(f"{'':<{width}}  hidden by the copy above (load it by path): {hidden['path']}")
 
 
 def add_demos_parser(sub: argparse._SubParsersAction) -> None:
@@ -108,7 +123,8 @@ def add_demos_parser(sub: argparse._SubParsersAction) -> None:
     g.add_argument(
         "--id",
         default=None,
-        help="dataset id namespace/name-vN (default: crowdnav/<scenario>/<policy>-v0)",
+        help="dataset id namespace/name-vN (default: crowdnav/<scenario>/<policy>-vN, the "
+        "first version no other searched folder holds: -v0 unless demos/ ships it)",
     )
     default = default_demonstrator()
     g.add_argument(

@@ -25,6 +25,11 @@ from seqgail_algo.cli.train import add_evaluate_parser, add_train_parser
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="crowdnav", description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--debug",
+        action="store_true",
+        help="show the full traceback of an error (default: one 'crowdnav: error:' line)",
+    )
     sub = parser.add_subparsers(dest="command", required=True)
     add_render_parser(sub)
     add_quickstart_parser(sub)
@@ -40,9 +45,16 @@ def main(argv: list[str] | None = None) -> int:
     args.argv = list(sys.argv[1:] if argv is None else argv)
     try:
         code = args.func(args)
-    except ValueError as e:  # bad options: say what is wrong, no traceback
+    except (ValueError, TypeError, OSError) as e:  # bad input: what is wrong, no traceback
+        if args.debug:
+            raise
         print(f"crowdnav: error: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        if args.debug:
+            raise
+        print("crowdnav: interrupted (a dataset generation resumes when rerun)", file=sys.stderr)
+        return 130
     return code if isinstance(code, int) else 0
 
 

@@ -9,6 +9,7 @@ rollout engine) that :meth:`SeqGAIL.pretrain_generator`,
 from __future__ import annotations
 
 import copy
+import dataclasses
 import io
 import math
 import os
@@ -85,8 +86,12 @@ def _check_world(demonstrations: Any, config: CrowdNavConfig) -> None:
     if not hasattr(demonstrations, "storage"):
         return
     theirs = dataset_info(demonstrations).get("env_config")
-    if not theirs:
-        return
+    if not isinstance(theirs, dict):
+        raise ValueError(
+            "the demonstrations record no CrowdNav world (their metadata.json has no "
+            "crowdnav.env_config), so nothing says they were recorded in the env's world; "
+            "regenerate them with `crowdnav demos generate`"
+        )
     diff = config.world_differences(theirs)
     if diff:
         lines = ", ".join(f"{k}: dataset {a!r} vs env {b!r}" for k, (a, b) in diff.items())
@@ -470,11 +475,17 @@ class SeqGAIL(BaseAlgorithm):
         custom_objects: dict[str, Any] | None = None,
         print_system_info: bool = False,
         force_reset: bool = True,
+        allow_other_world: bool = False,
         **kwargs: Any,
     ) -> SelfSeqGAIL:
-        """SB3's ``load``; zips saved by earlier versions of this package load too."""
+        """SB3's ``load``; zips saved by earlier versions of this package load too.
+
+        :param allow_other_world: accept an ``env`` whose CrowdNav world (the config's
+            :data:`~crowdnav_env.config.WORLD_FIELDS`: scenario, crowd, robot, lattice)
+            differs from the one the model was trained in (default: ``ValueError``).
+        """
         with moved_modules():
-            return super().load(
+            model = super().load(
                 path,  # type: ignore[arg-type]  # SB3 annotates pathlib.Path, not os.PathLike
                 env,
                 device,
@@ -483,6 +494,18 @@ class SeqGAIL(BaseAlgorithm):
                 force_reset,
                 **kwargs,
             )
+        trained, now = model._crowdnav, _crowdnav_of(model.env) if env is not None else None
+        if trained is not None and now is not None and not allow_other_world:
+            diff = now[0].world_differences(dataclasses.asdict(trained[0]))
+            if diff:
+                lines = ", ".join(f"{k}: model {a!r} vs env {b!r}" for k, (a, b) in diff.items())
+                raise ValueError(
+                    f"the model was trained in another world than the env ({lines}); make the "
+                    "env with the options it was trained with, or pass allow_other_world=True"
+                )
+        if now is not None:
+            model._crowdnav = now
+        return model
 
     # -------------------------------------------------------------------------- setup
     def _setup_model(self) -> None:

@@ -104,3 +104,19 @@ def test_help_explains_the_flags(command, capsys):
         "render": ("--with-expert", "--fcn-rrtstar", "--figure", "MODEL"),
     }[command]
     assert all(f in text for f in flags), text
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["demos", "generate", "--env-options", "notjson"], "--env-options must be a JSON object"),
+        (["demos", "generate", "--policy-kwargs", "[1]"], "--policy-kwargs must be a JSON object"),
+    ],
+)
+def test_expected_errors_are_one_line_and_tracebacks_need_debug(argv, message, tmp_path, capsys):
+    argv = [*argv, "--episodes", "1", "--out", str(tmp_path)]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("crowdnav: error: ") and message in err and err.count("\n") == 1
+    with pytest.raises(ValueError, match=message):
+        main(["--debug", *argv])

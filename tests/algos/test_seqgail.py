@@ -466,3 +466,30 @@ def test_memoryless_mlp_generator(room_env, tmp_path):
     model.save(tmp_path / "mlp.zip")
     loaded = SeqGAIL.load(tmp_path / "mlp.zip", env=room_env)
     assert loaded.predict(obs, deterministic=True)[0] == a1
+
+
+def test_load_into_another_world_raises_unless_allowed(room_env, make_env, tmp_path):
+    model = SeqGAIL("MlpLstmPolicy", room_env, ROOM, **TINY)
+    model.save(tmp_path / "m.zip")
+    crowded = make_env("CrowdNav-v0", n_humans=20)
+    with pytest.raises(ValueError, match="n_humans: model 5 vs env 20"):
+        SeqGAIL.load(tmp_path / "m.zip", env=crowded)
+    other = SeqGAIL.load(tmp_path / "m.zip", env=crowded, allow_other_world=True)
+    assert other.safety_shield is not None and other._crowdnav[0].n_humans == 20
+    same = SeqGAIL.load(tmp_path / "m.zip", env=make_env("CrowdNav-v0"))
+    assert same._crowdnav[0].n_humans == 5
+
+
+def test_a_dataset_without_its_world_is_refused(room_env, tmp_path):
+    """Even opened without verification, a dataset that records no world is not trained on."""
+    import json
+    import shutil
+
+    shutil.copytree(load_demonstrations(ROOM).spec.data_path, tmp_path / "data")
+    meta_path = tmp_path / "data" / "metadata.json"
+    meta = json.loads(meta_path.read_text())
+    del meta["crowdnav"]["env_config"]
+    meta_path.write_text(json.dumps(meta))
+    dataset = load_demonstrations(str(tmp_path), verify="none")
+    with pytest.raises(ValueError, match="record no CrowdNav world"):
+        SeqGAIL("MlpLstmPolicy", room_env, dataset, **TINY).prepare()

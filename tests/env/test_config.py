@@ -51,7 +51,7 @@ def test_unknown_option_with_explicit_config():
             {"scenario": "corridor", "scenario_options": {"room_size": 8}},
             r"\['room_size'\] for scenario 'corridor'.*length",
         ),
-        ({"speed_fractions": ()}, r"speed_fractions must be distinct values in \(0, 2\]"),
+        ({"speed_fractions": ()}, r"speed_fractions must be 1\.\.16 distinct values in \(0, 2\]"),
         ({"speed_fractions": (0.5, 0.5)}, r"speed_fractions .*distinct"),
         ({"speed_fractions": (0.0, 1.0)}, r"speed_fractions"),
         ({"speed_fractions": (3.0,)}, r"speed_fractions"),
@@ -60,10 +60,10 @@ def test_unknown_option_with_explicit_config():
         ({"dt": 0.0}, r"dt must be > 0"),
         ({"robot_radius": -0.3}, r"robot_radius must be > 0"),
         ({"sensor_range": 0.0}, r"sensor_range must be > 0"),
-        ({"n_headings": 0}, r"n_headings must be an int >= 1"),
-        ({"k_nearest": -1}, r"k_nearest must be an int >= 0"),
-        ({"costmap_size": 2}, r"costmap_size must be an int >= 4"),
-        ({"tape_chunk": 0}, r"tape_chunk must be an int >= 1"),
+        ({"n_headings": 0}, r"n_headings must be an int in 1\.\.360"),
+        ({"k_nearest": -1}, r"k_nearest must be an int in 0\.\.50"),
+        ({"costmap_size": 2}, r"costmap_size must be an int in 4\.\.256"),
+        ({"tape_chunk": 0}, r"tape_chunk must be an int in 1\.\.4096"),
         ({"time_limit": 0.1}, r"time_limit must be >= dt"),
         ({"on_goal": "dance"}, r"on_goal must be one of"),
         ({"collision_penalty": 0.5}, r"collision_penalty must be <= 0"),
@@ -109,10 +109,9 @@ def test_wrongly_typed_or_nan_values_raise_value_error(options):
         CrowdNavConfig.from_kwargs(options)
 
 
-def test_invalid_scenario_option_values_raise_at_reset():
-    env = gym.make("CrowdNav-v0", scenario_options={"room_size": 2.0})
+def test_invalid_scenario_option_values_raise_at_make():
     with pytest.raises(ValueError, match="room_size"):
-        env.reset(seed=0)
+        gym.make("CrowdNav-v0", scenario_options={"room_size": 2.0})
 
 
 def test_time_limit_conflicting_with_max_episode_steps_raises():

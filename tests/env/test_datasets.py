@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 import shutil
@@ -22,6 +23,7 @@ from crowdnav_env.agents.demonstrators import (
 )
 from crowdnav_env.datasets import (
     DatasetExistsError,
+    DatasetLockedError,
     GenerationInterrupted,
     dataset_info,
     episode_plans,
@@ -249,12 +251,16 @@ def test_ids_are_found_in_demos_first(isolated_paths):
     assert Path(crowdnav_env.__file__).resolve().parent.parent / "demos" == REPO_DEMOS
     gen = {**GEN, "episodes": 1, "dataset_id": "crowdnav/circle_crossing/goal-seeking-v0"}
     generate_demonstrations(**gen, out=isolated_paths / "demos")  # "shipped"
-    generate_demonstrations(**{**gen, "episodes": 2})  # Minari's path
+    # Generation refuses a second dataset of that id; one made before it did (a copy here):
+    made = generate_demonstrations(**{**gen, "episodes": 2, "dataset_id": "old/c/gs-v0"})
+    path = isolated_paths / "minari" / "crowdnav/circle_crossing/goal-seeking-v0"
+    shutil.copytree(made, path)
     assert load_demonstrations("crowdnav/circle_crossing/goal-seeking-v0").total_episodes == 1
     listed = list_demonstrations()
-    assert listed["crowdnav/circle_crossing/goal-seeking-v0"]["episodes"] == 1
+    entry = listed["crowdnav/circle_crossing/goal-seeking-v0"]
+    assert entry["episodes"] == 1 and entry["root"] == str(isolated_paths / "demos")
+    assert [(h["path"], h["episodes"]) for h in entry["hidden"]] == [(str(path), 2)]
     # A path (str or Path) opens that dataset.
-    path = isolated_paths / "minari" / "crowdnav/circle_crossing/goal-seeking-v0"
     assert load_demonstrations(str(path)).total_episodes == 2
     assert load_demonstrations(path / "data" / "main_data.hdf5").total_episodes == 2
 
@@ -339,14 +345,25 @@ def test_cli_generate_and_list(capsys, isolated_paths):
         assert flag in help_text
 
 
-def test_a_running_generation_locks_its_id(isolated_paths):
+def test_a_running_generation_locks_its_id(isolated_paths, capsys):
+    """An OS lock: a live holder is a one-line CLI error; a leftover lock file, whatever it
+    holds (nothing, a stale pid, the pid of another live program), never blocks."""
     gen = {**GEN, "episodes": 1, "dataset_id": "test/circle/locked-v0"}
     work = isolated_paths / "minari" / layout.WORK_DIRNAME
     work.mkdir(parents=True)
     lock = work / "test__circle__locked-v0.lock"
-    lock.write_text(str(os.getpid()))  # a live process holds it
-    with pytest.raises(RuntimeError, match="another generation"):
-        generate_demonstrations(**gen)
-    lock.write_text("999999999")  # a stale lock (no such process) is taken over
-    generate_demonstrations(**gen)
-    assert not lock.exists()
+    lock.write_text("4242")
+    with open(lock) as held:  # a live generation holds the lock
+        fcntl.flock(held, fcntl.LOCK_EX)
+        with pytest.raises(DatasetLockedError, match=r"another generation \(pid 4242\)"):
+            generate_demonstrations(**gen)
+        argv = ["demos", "generate", "--scenario", "circle_crossing", "--episodes", "1"]
+        argv += ["--policy", "goal-seeking", "--id", "test/circle/locked-v0", "--no-progress"]
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("crowdnav: error: another generation") and err.count("\n") == 1
+    for leftover in ("", "999999999", str(os.getppid())):  # empty, stale, another program
+        lock.parent.mkdir(parents=True, exist_ok=True)
+        lock.write_text(leftover)
+        generate_demonstrations(**gen, overwrite=True)
+        assert not lock.exists()
