@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import platform
 import time
+from dataclasses import replace
 
 import gymnasium as gym
 import numpy as np
@@ -33,7 +34,7 @@ import crowdnav_env  # noqa: F401
 from crowdnav_env.metrics import within_one_heading
 from crowdnav_env.planning import RRTStarExpert
 from seqgail_algo import SeqGAIL
-from seqgail_algo.seqgail.rollouts import GeneratedPaths
+from seqgail_algo.seqgail.rollouts import GeneratedPaths, TapeRollouts
 
 
 def expert_choices(env: gym.Env, paths: GeneratedPaths, seeds: list[int]) -> list[np.ndarray]:
@@ -73,14 +74,29 @@ def main() -> None:
     p.add_argument(
         "--shield-generation", action="store_true", help="generate the paths behind the layer"
     )
+    p.add_argument("--d-lr", type=float, default=1e-4, help="discriminator learning rate")
+    p.add_argument("--d-epochs", type=int, default=3, help="discriminator pre-training epochs")
     args = p.parse_args()
     th.set_num_threads(1)
     env = gym.make(args.env)
     t0 = time.perf_counter()
-    model = SeqGAIL("MlpLstmPolicy", env, args.demos, seed=args.seed)
-    model.learn(0)
+    model = SeqGAIL(
+        "MlpLstmPolicy",
+        env,
+        args.demos,
+        seed=args.seed,
+        d_learning_rate=args.d_lr,
+        d_pretrain_epochs=args.d_epochs,
+    )
     data = model.prepare()
-    print(f"pre-training {time.perf_counter() - t0:.0f} s", flush=True)
+    model.pretrain_generator(data.train, data.val)
+    d = model.pretrain_discriminator(data)
+    print(
+        f"pre-training {time.perf_counter() - t0:.0f} s; D accuracy on demonstrations "
+        f"{d['d_pretrain/accuracy_expert']:.2f}, on generated paths "
+        f"{d['d_pretrain/accuracy_generated']:.2f}",
+        flush=True,
+    )
     shield = model.safety_shield
     gen = th.Generator().manual_seed(args.seed)
     idx = np.random.default_rng(args.seed).choice(len(data.train), args.paths, replace=False)
@@ -142,35 +158,46 @@ def main() -> None:
                 flush=True,
             )
     # The oracle question: at the states where the generator's action is not the expert's,
-    # is Q(s, expert's action) above Q(s, generated action)? (N completions each.)
+    # is Q(s, expert's action) above Q(s, generated action)? N completions each, under the
+    # same random numbers; for the whole reward and for each of its parts alone.
     rows, ts = np.nonzero(valid)
     differ = ~hit
-    gen_a = acts[differ]
+    full = model.reward_config
+    parts = {
+        "reward": full,
+        "D only": replace(full, lambda_=1.0, refinement=False),
+        "Q only": replace(full, lambda_=0.0, refinement=False),
+        "refinement only": replace(full, lambda_=0.0, q_scale=1e12),
+    }
+    config, horizon = env.unwrapped.config, env.spec.max_episode_steps
+    print(f"Q(expert) - Q(generated) at the {int(differ.sum())} states where they differ:")
     for shielded in (False, True):
         layer = shield if shielded else None
-        q = [
-            data.engine.action_values(
-                paths,
-                rows[differ],
-                ts[differ],
-                a,
-                model.rollout_policy,
-                model.discriminator,
-                args.n,
-                generator=gen,
-                shield=layer,
+        for part, reward in parts.items():
+            engine = TapeRollouts(config, horizon, data.train, reward)
+            q = [
+                engine.action_values(
+                    paths,
+                    rows[differ],
+                    ts[differ],
+                    a,
+                    model.rollout_policy,
+                    model.discriminator,
+                    args.n,
+                    generator=th.Generator().manual_seed(args.seed + 1),
+                    shield=layer,
+                )
+                for a in (expert[differ], acts[differ])
+            ]
+            gap = q[0] - q[1]
+            lo, hi = reward.bounds
+            print(
+                f"  {part:<16}{' shielded' if shielded else '         '} "
+                f"{gap.mean():+.3f} +- {gap.std() / np.sqrt(len(gap)):.3f} (SE), "
+                f"expert better on {(gap > 0).mean():.2f}, equal on {(gap == 0).mean():.2f}, "
+                f"|gap| {np.abs(gap).mean():.3f} (reward range {hi - lo:.2f})",
+                flush=True,
             )
-            for a in (expert[differ], gen_a)
-        ]
-        gap = q[0] - q[1]
-        se = gap.std() / np.sqrt(len(gap))
-        print(
-            f"Q(expert) - Q(generated){' shielded' if shielded else ''}: {gap.mean():+.3f} "
-            f"+- {se:.3f} (SE) over {len(gap)} states; expert better on "
-            f"{(gap > 0).mean():.2f}, equal on {(gap == 0).mean():.2f}; |gap| mean "
-            f"{np.abs(gap).mean():.3f}",
-            flush=True,
-        )
     print(f"machine: {platform.machine()}, {platform.python_version()}, torch {th.__version__}")
 
 

@@ -38,6 +38,13 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "shield": {"state_baseline": False, "shield_generation": True, "shield_rollouts": True},
     "advantage+shield": {"state_baseline": True},
     "advantage+shield lr1e-3": {"state_baseline": True, "pg_learning_rate": 1e-3},
+    "advantage+shield lr3e-4": {"state_baseline": True, "pg_learning_rate": 3e-4},
+    "advantage+shield Q only": {"state_baseline": True, "lambda_": 0.0},
+    "advantage+shield Q only lr3e-4": {
+        "state_baseline": True,
+        "lambda_": 0.0,
+        "pg_learning_rate": 3e-4,
+    },
 }
 SETS = {
     "room": ("CrowdNav-v0", "crowdnav/room/rrtstar-v0"),

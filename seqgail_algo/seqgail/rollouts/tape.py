@@ -405,7 +405,9 @@ class TapeRollouts(RolloutEngine):
     ) -> np.ndarray:
         """Q(s, a): the mean reward of ``n_rollouts`` completions after taking ``actions[j]``
         in the state before action ``t[j]`` of path ``path[j]`` (instead of the generated
-        action), e.g. the expert's or sampled alternatives; (P,) float64.
+        action), e.g. the expert's or sampled alternatives; (P,) float64. Completion k of
+        entry j samples with common random numbers drawn from ``generator`` for (j, k): two
+        calls with equally seeded generators compare actions under the same noise.
 
         :param paths: paths from this engine's :meth:`generate`.
         """
@@ -415,6 +417,8 @@ class TapeRollouts(RolloutEngine):
             return np.zeros(0)
         if (t < 0).any() or (t >= paths.lengths.numpy()[path]).any():
             raise ValueError("every t must be a step of its path (0 <= t < length)")
+        for i in np.unique(paths.demo_index[path]):
+            self.world(int(i))
         order = np.argsort(paths.demo_index[path], kind="stable")  # rows sorted by world
         row_path = np.repeat(path[order], n_rollouts)
         row_t = np.repeat(t[order], n_rollouts)
@@ -442,6 +446,14 @@ class TapeRollouts(RolloutEngine):
                 generator,
                 shield,
                 first_actions=np.repeat(np.asarray(actions, dtype=np.int64)[order], n_rollouts),
+                noise=CommonNoise(
+                    CommonNoise.draw(
+                        len(path), n_rollouts, self.horizon, self.n_actions, generator
+                    ),
+                    np.stack(
+                        [np.repeat(order, n_rollouts), np.tile(np.arange(n_rollouts), len(path))], 1
+                    ),
+                ),
             )
         _, _, r = self._score(wid, out, counts, invalid)
         values = np.empty(len(path))
