@@ -274,7 +274,9 @@ class Trainer:
         return model
 
 
-_SEQ_KEYS = ("seqgail_pretrain_epochs", "seqgail_batch_size")
+#: Learners of demonstrations depend on which ones (the shipped 200 or a cached dataset).
+_DEMO = "demo_episodes"
+_SEQ_KEYS = ("seqgail_pretrain_epochs", "seqgail_batch_size", _DEMO)
 _SEQGAIL_KEYS = (*_SEQ_KEYS, "seqgail_timesteps", "seqgail_n_rollouts")
 _PPO_KEYS = ("ppo_timesteps", "n_envs")
 
@@ -284,7 +286,7 @@ TRAINERS: dict[str, Trainer] = {
         Trainer(
             "bc",
             "demonstrations (masked NLL, MLP)",
-            ("bc_epochs", "bc_pairs"),
+            ("bc_epochs", "bc_pairs", _DEMO),
             _fit_bc,
             _loader("bc"),
             "bc_pairs",
@@ -293,7 +295,7 @@ TRAINERS: dict[str, Trainer] = {
         Trainer(
             "dagger",
             "demonstrations + the expert labelling the learner's states (interactive)",
-            ("bc_epochs", "dagger_rounds", "dagger_episodes"),
+            ("bc_epochs", "dagger_rounds", "dagger_episodes", _DEMO),
             _fit_dagger,
             _loader("dagger"),
             "dagger_episodes",
@@ -335,7 +337,7 @@ TRAINERS: dict[str, Trainer] = {
         Trainer(
             "gail",
             "demonstrations (discriminator reward, MaskablePPO generator)",
-            ("gail_timesteps", "gail_warm_start_epochs", "n_envs"),
+            ("gail_timesteps", "gail_warm_start_epochs", "n_envs", _DEMO),
             _fit_gail,
             _loader("gail"),
             "gail_timesteps",
@@ -367,7 +369,7 @@ TRAINERS: dict[str, Trainer] = {
         Trainer(
             "fcn",
             "demonstrations (costmap -> path map, supervised)",
-            ("fcn_epochs", "fcn_max_episodes", "fcn_images"),
+            ("fcn_epochs", "fcn_max_episodes", "fcn_images", _DEMO),
             _fit_fcn,
             _loader("fcn"),
             "fcn_images",

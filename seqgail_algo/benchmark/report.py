@@ -204,7 +204,13 @@ def budget_table(results: Sequence[JobResult], budget: Budget) -> str:
     return "\n".join(lines)
 
 
-def sets_table(set_names: Sequence[str], seeds: Sequence[int]) -> str:
+def sets_table(
+    set_names: Sequence[str], seeds: Sequence[int], demo_episodes: int | None = None
+) -> str:
+    """The test sets, their scenario seeds and the demonstrations learners trained on (the
+    shipped ones, or ``demo_episodes`` generated into the benchmark's cache)."""
+    from seqgail_algo.benchmark.data import cached_id
+
     lines = [
         "| set | env id | test scenario seeds | demonstrations (training seeds) |",
         "|---|---|---|---|",
@@ -213,7 +219,11 @@ def sets_table(set_names: Sequence[str], seeds: Sequence[int]) -> str:
         s = TEST_SETS[name]
         lines.append(
             f"| {s.title} (`{name}`) | {s.env_id} | {len(seeds)}: {seeds[0]}..{seeds[-1]} "
-            f"| `{s.demos}` |"
+            + (
+                f"| `{s.demos}` (shipped, 200) |"
+                if demo_episodes is None
+                else f"| `{cached_id(s, demo_episodes)}` ({demo_episodes}, the cache) |"
+            )
         )
     return "\n".join(lines)
 
@@ -310,7 +320,7 @@ def write_report(
         "",
         "## Test sets",
         "",
-        sets_table(set_names, list(test_seeds)),
+        sets_table(set_names, list(test_seeds), budget.demo_episodes),
         "",
         "## Results",
         "",

@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from seqgail_algo.benchmark.budget import PRESETS, Budget
+from seqgail_algo.benchmark.data import ensure_demos
 from seqgail_algo.benchmark.figures import write_figures
 from seqgail_algo.benchmark.methods import METHODS, get_methods
 from seqgail_algo.benchmark.report import load_results, write_report
@@ -111,13 +112,18 @@ class BenchmarkOutcome:
 
 
 def run_benchmark(config: BenchmarkConfig) -> BenchmarkOutcome:
-    """Run the unfinished jobs of ``config`` and write ``report.md``, ``metrics.csv`` and the
-    figures under ``config.out`` (over every selected job, finished now or before)."""
+    """Generate the cached demonstrations the budget asks for (``demo_episodes``), run the
+    unfinished jobs of ``config`` and write ``report.md``, ``metrics.csv`` and the figures
+    under ``config.out`` (over every selected job, finished now or before)."""
     out = config.out
     out.mkdir(parents=True, exist_ok=True)
     sets = [TEST_SETS[n] for n in config.sets]
     test_seeds = sets[0].seeds(config.episodes)
-    jobs = plan_jobs(get_methods(list(config.methods)), sets, config.seeds)
+    methods = get_methods(list(config.methods))
+    jobs = plan_jobs(methods, sets, config.seeds)
+    if any(m.model_trainer is not None and m.model_trainer.needs_demos for m in methods):
+        for s in sets:  # the cached datasets the learners need, before any job starts
+            ensure_demos(s, config.budget, config.workers, config.progress)
     run = run_jobs(
         jobs, out, config.budget, test_seeds, config.workers, config.overwrite, config.progress
     )

@@ -36,6 +36,7 @@ from crowdnav_env.evaluation import compare, play
 from crowdnav_env.metrics import EPISODE_METRIC_KEYS
 from crowdnav_env.safety import ShieldedPolicy
 from seqgail_algo.benchmark.budget import Budget
+from seqgail_algo.benchmark.data import training_demos
 from seqgail_algo.benchmark.methods import (
     METHODS,
     Method,
@@ -237,6 +238,7 @@ def ensure_model(job: Job, out: Path, budget: Budget) -> tuple[Any, dict[str, An
     keys = trainer.budget_keys
     tset = TEST_SETS[job.set]
     env_id, env_kwargs = training_world(tset.demos, tset.env_id)
+    demos = training_demos(tset, budget) if trainer.needs_demos else None
     env = _training_env(method, env_id, env_kwargs)
     if path.is_file() and read_info(path).budget == budget.subset(keys):
         model, info = load_model(path, env)
@@ -251,7 +253,7 @@ def ensure_model(job: Job, out: Path, budget: Budget) -> tuple[Any, dict[str, An
     ctx = TrainContext(
         env_id,
         env_kwargs,
-        tset.demos,
+        demos,
         job.seed,
         budget,
         log_dir=log_dir,

@@ -230,3 +230,45 @@ def test_length_table_compares_the_shortest_and_longest_quarters():
     assert "| bc | 0.15 | 0.75 | 5.00 |" in table
     assert "expert |" not in table and "9.00" not in table
     assert length_table(results[:1][:0], "room") == ""
+
+
+def test_the_benchmark_generates_and_reuses_its_demonstration_cache(tmp_path, monkeypatch):
+    """``demo_episodes``: the set's world, generated once into the cache, then reused; the
+    learners' saved budget records it and the report names the dataset."""
+    from crowdnav_env.datasets import dataset_info, load_demonstrations
+    from seqgail_algo.benchmark.data import CACHE_VARIABLE, cached_id, training_demos
+
+    monkeypatch.setenv(CACHE_VARIABLE, str(tmp_path / "cache"))
+    argv = [
+        "benchmark",
+        "--methods",
+        "bc",
+        "--sets",
+        "corridor",
+        "--episodes",
+        "1",
+        "--no-progress",
+        "--no-figures",
+        "--workers",
+        "1",
+        "--budget",
+        "demo_episodes=3",
+        "--budget",
+        "bc_epochs=1",
+    ]
+    assert main([*argv, "--out", str(tmp_path / "a")]) == 0
+    tset = TEST_SETS["corridor"]
+    folder = tmp_path / "cache" / cached_id(tset, 3)
+    assert training_demos(tset, Budget(demo_episodes=3)) == str(folder)
+    data = load_demonstrations(str(folder))
+    info = dataset_info(data)
+    assert data.total_episodes == 3 and info["env_kwargs"] == tset.env_options()
+    assert info["seeds"] == {"start": 0, "stop": 3}
+    stamp = (folder / "data" / "main_data.hdf5").stat().st_mtime_ns
+    model_json = json.loads((tmp_path / "a/jobs/corridor/bc/seed0/model.json").read_text())
+    assert model_json["budget"]["demo_episodes"] == 3
+    assert cached_id(tset, 3) in (tmp_path / "a" / "report.md").read_text()
+    assert main([*argv, "--out", str(tmp_path / "b")]) == 0  # another run: the cache reused
+    assert (folder / "data" / "main_data.hdf5").stat().st_mtime_ns == stamp
+    with pytest.raises(ValueError, match="no cached dataset of 7 demonstrations"):
+        training_demos(tset, Budget(demo_episodes=7))

@@ -1,0 +1,75 @@
+"""The demonstrations the benchmark's learners train on: the shipped datasets, or larger ones
+the benchmark generates itself into a cache (``Budget.demo_episodes``).
+
+A cached dataset is ``<cache>/crowdnav/<family>/rrtstar-n<N>-v0``: the set's shipped world
+(its env id and options), training seeds 0..N-1, the same expert. It is made by
+:func:`crowdnav_env.datasets.generate_demonstrations` (resumable chunks, lock, atomic move into
+place), reused by later runs and never shipped. The cache is ``$CROWDNAV_DEMO_CACHE``, else
+``~/.cache/crowdnav-seqgail/demos``.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from seqgail_algo.benchmark.budget import Budget
+from seqgail_algo.benchmark.sets import TestSet
+
+#: The environment variable naming the cache folder.
+CACHE_VARIABLE = "CROWDNAV_DEMO_CACHE"
+
+
+def demo_cache() -> Path:
+    """The folder cached benchmark datasets live in."""
+    env = os.environ.get(CACHE_VARIABLE)
+    return Path(env) if env else Path.home() / ".cache" / "crowdnav-seqgail" / "demos"
+
+
+def cached_id(tset: TestSet, episodes: int) -> str:
+    """The id of the set's cached dataset of ``episodes`` demonstrations."""
+    namespace, name = tset.demos.rsplit("/", 1)
+    return f"{namespace}/{name.rsplit('-v', 1)[0]}-n{episodes}-v0"
+
+
+def training_demos(tset: TestSet, budget: Budget) -> str:
+    """What the set's learners train on: the shipped id, or the cached dataset's folder
+    (``ValueError`` when it was not generated: :func:`ensure_demos` first)."""
+    if budget.demo_episodes is None:
+        return tset.demos
+    path = demo_cache() / cached_id(tset, budget.demo_episodes)
+    if not (path / "data").is_dir():
+        raise ValueError(
+            f"no cached dataset of {budget.demo_episodes} demonstrations for set {tset.name} "
+            f"at {path}: run the benchmark (it generates it) or `crowdnav demos generate`"
+        )
+    return str(path)
+
+
+def ensure_demos(
+    tset: TestSet, budget: Budget, workers: int = 1, progress: bool = True
+) -> str | None:
+    """Generate (or resume, or reuse) the set's cached dataset when the budget asks for one;
+    its folder, or None for the shipped demonstrations."""
+    if budget.demo_episodes is None:
+        return None
+    from crowdnav_env.datasets import dataset_info, generate_demonstrations, load_demonstrations
+
+    target = demo_cache() / cached_id(tset, budget.demo_episodes)
+    if (target / "data").is_dir():
+        return str(target)
+    info = dataset_info(load_demonstrations(tset.demos, verify="none"))
+    options = dict(info["env_kwargs"])
+    scenario = options.pop("scenario", "room")
+    n_humans = int(options.pop("n_humans", 5))
+    generate_demonstrations(
+        scenario,
+        budget.demo_episodes,
+        workers=workers,
+        out=demo_cache(),
+        dataset_id=cached_id(tset, budget.demo_episodes),
+        n_humans=n_humans,
+        env_options=options,
+        progress=progress,
+    )
+    return str(target)
