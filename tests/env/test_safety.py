@@ -42,6 +42,20 @@ def _with_person(obs, slot, rel, vel, radii=0.6) -> np.ndarray:
     return o
 
 
+def _real_observations(env, seeds) -> np.ndarray:
+    """Up to 25 observations of a straight-to-the-goal walk in each scenario of ``seeds``."""
+    policy = GoalSeekingPolicy(env.unwrapped.config, avoid_people=False)
+    observations = []
+    for seed in seeds:
+        obs, _ = env.reset(seed=seed)
+        for _ in range(25):
+            observations.append(obs)
+            obs, _, term, trunc, _ = env.step(policy.predict(obs)[0])
+            if term or trunc:
+                break
+    return np.asarray(observations)
+
+
 def test_predicted_gaps_match_a_fine_time_sampling(env, shield):
     rng = np.random.default_rng(0)
     obs = _empty_obs(env)
@@ -117,16 +131,7 @@ def test_never_a_masked_move_and_never_a_change_to_a_safe_one(env, shield):
     """Real observations, random (also masked) actions: the result is allowed whenever any
     move is, and an allowed action with a clear predicted gap is kept."""
     rng = np.random.default_rng(1)
-    policy = GoalSeekingPolicy(env.unwrapped.config, avoid_people=False)
-    observations = []
-    for seed in range(6):
-        obs, _ = env.reset(seed=seed)
-        for _ in range(25):
-            observations.append(obs)
-            obs, _, term, trunc, _ = env.step(policy.predict(obs)[0])
-            if term or trunc:
-                break
-    obs = np.asarray(observations)
+    obs = _real_observations(env, range(6))
     actions = rng.integers(env.action_space.n, size=len(obs))
     out, changed = shield.choose(obs, actions)
     allowed = shield.allowed(obs)
@@ -141,16 +146,7 @@ def test_safe_masks_are_the_stochastic_form_of_choose(env):
     """The argmax of scores masked by ``safe_masks`` is what ``choose`` makes of the scores'
     own argmax: on real observations, random scores, also when nothing is clear."""
     rng = np.random.default_rng(2)
-    policy = GoalSeekingPolicy(env.unwrapped.config, avoid_people=False)
-    observations = []
-    for seed in range(4):
-        obs, _ = env.reset(seed=seed)
-        for _ in range(25):
-            observations.append(obs)
-            obs, _, term, trunc, _ = env.step(policy.predict(obs)[0])
-            if term or trunc:
-                break
-    obs = np.asarray(observations)
+    obs = _real_observations(env, range(4))
     for margin in (0.1, 5.0):  # 5 m: nothing is ever clear, only the safest move is left
         shield = SafetyShield.for_env(env, margin=margin, lookahead=2)
         masks = shield.safe_masks(obs)
