@@ -37,9 +37,12 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "advantage": {"state_baseline": True, "shield_generation": False, "shield_rollouts": False},
     "shield": {"state_baseline": False, "shield_generation": True, "shield_rollouts": True},
     "advantage+shield": {"state_baseline": True},
+    "advantage+shield normalized": {"normalize_rewards": True},
     "advantage+shield lr1e-3": {"state_baseline": True, "pg_learning_rate": 1e-3},
     "advantage+shield lr3e-4": {"state_baseline": True, "pg_learning_rate": 3e-4},
     "advantage+shield Q only": {"state_baseline": True, "lambda_": 0.0},
+    "advantage+shield ppo4 lr3e-4": {"pg_epochs": 4, "pg_learning_rate": 3e-4},
+    "advantage+shield ppo8 lr1e-3": {"pg_epochs": 8, "pg_learning_rate": 1e-3},
     "advantage+shield Q only lr3e-4": {
         "state_baseline": True,
         "lambda_": 0.0,
@@ -89,10 +92,12 @@ def main() -> None:
     p.add_argument("--timesteps", type=int, default=20_000, help="adversarial env steps")
     p.add_argument("--episodes", type=int, default=100, help="validation scenarios")
     p.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
+    p.add_argument("--demos", help="another dataset of the set's env (default: the shipped one)")
     p.add_argument("--out", type=Path, help="append one JSON line per result here")
     args = p.parse_args()
     th.set_num_threads(1)
     env_id, demos = SETS[args.set]
+    demos = args.demos or demos
     env = gym.make(env_id)
     seeds = [SPLITS["validation"].start + i for i in range(args.episodes)]
     t0 = time.perf_counter()
@@ -111,7 +116,7 @@ def main() -> None:
             base = SeqGAIL("MlpLstmPolicy", env, demos, seed=seed).learn(0)
             path = Path(tmp) / f"pretrained{seed}.zip"
             base.save(path)
-            row = {"set": args.set, "variant": "bc-lstm", "seed": seed}
+            row = {"set": args.set, "demos": demos, "variant": "bc-lstm", "seed": seed}
             emit(row | evaluate(base, env, seeds, expert) | {"train_s": time.perf_counter() - t0})
             for name in args.variants:
                 model = SeqGAIL.load(path, env=env, demonstrations=demos, device="cpu")
@@ -119,7 +124,7 @@ def main() -> None:
                 t0 = time.perf_counter()
                 model.learn(args.timesteps)
                 train_s = time.perf_counter() - t0
-                row = {"set": args.set, "variant": name, "seed": seed}
+                row = {"set": args.set, "demos": demos, "variant": name, "seed": seed}
                 extra = {"train_s": round(train_s, 1), "mc_steps": model.mc_timesteps}
                 extra |= drift(model, base)
                 emit(row | evaluate(model, env, seeds, expert) | extra)

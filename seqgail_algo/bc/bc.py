@@ -21,6 +21,8 @@ True
 from __future__ import annotations
 
 import copy
+import io
+import os
 import time
 from typing import Any, ClassVar, NamedTuple, Protocol, TypeVar, cast
 
@@ -46,6 +48,12 @@ from seqgail_algo.common.demonstrations import (
     transitions,
 )
 from seqgail_algo.common.masking import MASKED_LOGIT, masks_from_observations
+from seqgail_algo.common.saving import (
+    attach_spec,
+    safe_load_arguments,
+    spec_names,
+    unpickling_refused,
+)
 
 SelfBC = TypeVar("SelfBC", bound="BC")
 
@@ -112,6 +120,10 @@ class BC(BaseAlgorithm):
     :param device: torch device ("auto", "cpu", "cuda").
     :param seed: seeds torch, numpy, the episode split and the minibatch order.
     :param _init_setup_model: build the policy now (False when loading).
+
+    ``save`` / ``load`` as in SB3; ``load`` runs no code from the file (it rebuilds the pickled
+    entries of the zip from plain data, see :mod:`seqgail_algo.common.saving`), and
+    ``load(path, trusted=True)`` opts in to unpickling, for older or foreign zips you trust.
     """
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
@@ -430,13 +442,43 @@ class BC(BaseAlgorithm):
 
     # ------------------------------------------------------------------ saving
     def _excluded_save_params(self) -> list[str]:
-        return [
+        excluded = [
             *super()._excluded_save_params(),
             "demonstrations",
             "_given_policy",
             "_train",
             "_val",
         ]
+        attach_spec(self, excluded)  # the plain data load() rebuilds pickled entries from
+        return excluded
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
-        return ["policy", "optimizer"], []
+        return ["policy", "optimizer", *spec_names(self)], []
+
+    @classmethod
+    def load(
+        cls: type[SelfBC],
+        path: str | os.PathLike | io.BufferedIOBase,
+        env: GymEnv | None = None,
+        device: th.device | str = "auto",
+        custom_objects: dict[str, Any] | None = None,
+        print_system_info: bool = False,
+        force_reset: bool = True,
+        trusted: bool = False,
+        **kwargs: Any,
+    ) -> SelfBC:
+        """SB3's ``load``, without running code from the file: the zip's pickled entries
+        (spaces, policy class, schedule, ...) are rebuilt from the plain data ``save`` also
+        writes (:mod:`seqgail_algo.common.saving`), never unpickled.
+
+        :param trusted: unpickle the zip's pickled entries, as SB3 does: needed for zips saved
+            by earlier versions of this package or by other code. Unpickling can run any
+            code: only for files you trust.
+        :raises ValueError: (unless ``trusted``) the zip holds a pickled entry that its plain
+            data does not describe.
+        """
+        file, objects, spec = safe_load_arguments(cls, path, custom_objects, trusted)
+        with unpickling_refused(cls, path):
+            return super().load(
+                file, env, device, objects, print_system_info, force_reset, **spec, **kwargs
+            )

@@ -6,6 +6,7 @@ from __future__ import annotations
 import copy
 import math
 import os
+import pickle
 import time
 from collections.abc import Callable
 from typing import Any, NamedTuple, TypeVar
@@ -110,6 +111,10 @@ class FCN:
         - ``max_episodes``: use only the first demonstrations (None: all).
         - ``seed``: seed of the initial weights, the split and the batch order.
         - ``verbose``: 1 prints the losses of each epoch.
+
+    :meth:`save` writes one torch file of tensors and plain data; :meth:`load` reads it with
+    ``torch.load(weights_only=True)``, so it runs no code from the file
+    (``load(path, trusted=True)`` opts in to full unpickling, for files you trust).
     """
 
     # The hyperparameters, set by ``_configure`` from :data:`HYPERPARAMETERS` (after ``cast``).
@@ -467,17 +472,32 @@ class FCN:
         path: str | os.PathLike,
         env: Any = None,
         device: th.device | str = "auto",
+        trusted: bool = False,
         **kwargs: Any,
     ) -> FCN:
-        """A model saved by :meth:`save`.
+        """A model saved by :meth:`save`, read without running code from the file: the file is
+        unpickled by ``torch.load(weights_only=True)``, which builds only tensors and plain
+        containers (everything :meth:`save` writes).
 
         :param path: the file.
         :param env: optional env to act in; its lattice and costmap must match the model's.
         :param device: torch device.
+        :param trusted: unpickle any object (``weights_only=False``), for a file that holds
+            more than tensors and plain data. Unpickling can run any code: only for files you
+            trust.
         :param kwargs: hyperparameters to override (e.g. ``demonstrations`` to train more).
+        :raises ValueError: not an FCN save file, or (unless ``trusted``) one holding other
+            objects.
         """
-        saved = th.load(path, map_location="cpu", weights_only=True)
-        if saved.get("format") != SAVE_FORMAT:
+        try:
+            saved = th.load(path, map_location="cpu", weights_only=not trusted)
+        except pickle.UnpicklingError as e:
+            raise ValueError(
+                f"{path} holds objects other than tensors and plain data, and unpickling them "
+                "can run code from the file: load it only if you trust where it came from, "
+                f"with FCN.load(path, trusted=True) ({e})"
+            ) from e
+        if not isinstance(saved, dict) or saved.get("format") != SAVE_FORMAT:
             raise ValueError(f"{path} is not an FCN save file (format {SAVE_FORMAT})")
         params = {**saved["hyperparameters"], **kwargs}
         valid = {"demonstrations", *HYPERPARAMETERS}

@@ -4,9 +4,11 @@ It reads observations through :class:`~seqgail_algo.common.recurrent.RecurrentCo
 normalisation and a steppable LSTM); the discriminator is in
 :mod:`seqgail_algo.seqgail.discriminator`.
 
-Saved models pickle ``policy_class`` by module path: :class:`SeqGAILPolicy` and
+Saved models name ``policy_class`` by module path (in their plain data, see
+:mod:`seqgail_algo.common.saving`, and in SB3's pickle): :class:`SeqGAILPolicy` and
 :class:`SeqGAILMlpPolicy` must stay in this module (zips of the flat layout, which named it
-``seqgail_algo.networks``, are mapped here by :mod:`seqgail_algo.common.legacy`).
+``seqgail_algo.networks``, are mapped here by :mod:`seqgail_algo.common.legacy` when loaded
+with ``trusted=True``).
 """
 
 from __future__ import annotations

@@ -158,6 +158,10 @@ class SeqGAIL(BaseAlgorithm):
         dying of collisions the executed planner avoids. CrowdNav only.
     :param shield_margin: the layer's margin, m (as ``SafetyShield``).
     :param shield_lookahead: the layer's constant-velocity look-ahead, steps.
+    :param pg_epochs: passes of each policy-gradient update over its batch (1: the thesis's
+        REINFORCE step); more passes reuse the costly Monte-Carlo rewards on PPO's clipped
+        surrogate.
+    :param pg_clip: PPO's clip range of the probability ratio (``pg_epochs`` > 1).
     :param ent_coef: entropy bonus of the policy-gradient loss (0 in the thesis).
     :param mle_coef: weight of a maximum-likelihood term on a demonstration minibatch added
         to every policy-gradient update ("interleaved" training as in LeakGAN; 0 in the
@@ -217,6 +221,8 @@ class SeqGAIL(BaseAlgorithm):
         shield_rollouts: bool = True,
         shield_margin: float = 0.1,
         shield_lookahead: int = 2,
+        pg_epochs: int = 1,
+        pg_clip: float = 0.2,
         ent_coef: float = 0.0,
         mle_coef: float = 0.0,
         normalize_rewards: bool = False,
@@ -271,6 +277,8 @@ class SeqGAIL(BaseAlgorithm):
         self.shield_rollouts = shield_rollouts
         self.shield_margin = shield_margin
         self.shield_lookahead = shield_lookahead
+        self.pg_epochs = pg_epochs
+        self.pg_clip = pg_clip
         self.ent_coef = ent_coef
         self.mle_coef = mle_coef
         self.normalize_rewards = normalize_rewards
@@ -307,6 +315,7 @@ class SeqGAIL(BaseAlgorithm):
             "pretrain_batch_size",
             "n_rollouts",
             "g_steps",
+            "pg_epochs",
             "d_layers",
             "d_hidden_size",
         ):
@@ -350,6 +359,10 @@ class SeqGAIL(BaseAlgorithm):
         need(
             isinstance(self.shield_lookahead, int) and self.shield_lookahead >= 1,
             f"shield_lookahead must be an int >= 1 (steps), got {self.shield_lookahead!r}",
+        )
+        need(
+            _finite(self.pg_clip) and 0 < self.pg_clip < 1,
+            f"pg_clip must be in (0, 1), got {self.pg_clip!r}",
         )
         need(_finite(self.ent_coef) and self.ent_coef >= 0, "ent_coef must be >= 0")
         need(_finite(self.mle_coef) and self.mle_coef >= 0, "mle_coef must be >= 0")
@@ -404,6 +417,8 @@ class SeqGAIL(BaseAlgorithm):
             "shield_rollouts",
             "shield_margin",
             "shield_lookahead",
+            "pg_epochs",
+            "pg_clip",
             "ent_coef",
             "mle_coef",
             "normalize_rewards",
@@ -476,23 +491,28 @@ class SeqGAIL(BaseAlgorithm):
         print_system_info: bool = False,
         force_reset: bool = True,
         allow_other_world: bool = False,
+        trusted: bool = False,
         **kwargs: Any,
     ) -> SelfSeqGAIL:
-        """SB3's ``load``; zips saved by earlier versions of this package load too.
+        """SB3's ``load``, without running code from the file: the zip's pickled entries
+        (spaces, policy class, CrowdNav config, schedule) are rebuilt from the plain data
+        :meth:`save` also writes (:mod:`seqgail_algo.common.saving`), never unpickled.
 
         :param allow_other_world: accept an ``env`` whose CrowdNav world (the config's
             :data:`~crowdnav_env.config.WORLD_FIELDS`: scenario, crowd, robot, lattice)
             differs from the one the model was trained in (default: ``ValueError``).
+        :param trusted: unpickle the zip's pickled entries, as SB3 does: needed for zips saved
+            by earlier versions of this package (their classes' old module paths are
+            mapped) or by other code. Unpickling can run any code: only for files you trust.
+        :raises ValueError: (unless ``trusted``) the zip holds a pickled entry that its plain
+            data does not describe; another world (see ``allow_other_world``).
         """
-        with moved_modules():
+        from seqgail_algo.common.saving import safe_load_arguments, unpickling_refused
+
+        file, objects, spec = safe_load_arguments(cls, path, custom_objects, trusted)
+        with moved_modules(), unpickling_refused(cls, path):
             model = super().load(
-                path,  # type: ignore[arg-type]  # SB3 annotates pathlib.Path, not os.PathLike
-                env,
-                device,
-                custom_objects,
-                print_system_info,
-                force_reset,
-                **kwargs,
+                file, env, device, objects, print_system_info, force_reset, **spec, **kwargs
             )
         trained, now = model._crowdnav, _crowdnav_of(model.env) if env is not None else None
         if trained is not None and now is not None and not allow_other_world:
@@ -544,11 +564,21 @@ class SeqGAIL(BaseAlgorithm):
         ]
         if not isinstance(self.demonstrations, str | os.PathLike | type(None)):
             excluded.append("demonstrations")
+        from seqgail_algo.common.saving import attach_spec
+
+        attach_spec(self, excluded)  # the plain data load() rebuilds pickled entries from
         return excluded
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
         return (
-            ["policy", "policy.optimizer", "rollout_policy", "discriminator", "d_optimizer"],
+            [
+                "policy",
+                "policy.optimizer",
+                "rollout_policy",
+                "discriminator",
+                "d_optimizer",
+                *_spec_names(self),
+            ],
             [],
         )
 
@@ -856,10 +886,6 @@ class SeqGAIL(BaseAlgorithm):
             scored = engine.sequence_rewards(paths)
         t2 = time.perf_counter()
         self.mc_timesteps += scored.mc_steps
-        self.policy.set_training_mode(True)
-        logits = self.policy.sequence_logits(paths.observations, paths.masks)
-        logp_all = F.log_softmax(logits, -1)
-        logp = logp_all.gather(-1, paths.actions[..., None])[..., 0]
         valid = paths.valid.float()
         advantage = scored.rewards
         if scored.values is not None:
@@ -867,18 +893,7 @@ class SeqGAIL(BaseAlgorithm):
         if self.normalize_rewards:
             r = advantage[paths.valid]
             advantage = (advantage - r.mean()) / (r.std() + 1e-8)
-        loss = -(advantage * logp * valid).sum() / valid.sum()
-        if self.mle_coef:
-            demos = [train[i] for i in self._rng.integers(0, len(train), self.batch_size)]
-            loss = loss + self.mle_coef * self._nll(self._demo_batch(demos))[0]
-        if self.ent_coef:
-            entropy = -(logp_all.exp() * logp_all).sum(-1)
-            loss = loss - self.ent_coef * (entropy * valid).sum() / valid.sum()
-        self._set_lr(self.policy.optimizer, self.pg_learning_rate)
-        self.policy.optimizer.zero_grad()
-        loss.backward()
-        th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
-        self.policy.optimizer.step()
+        loss, approx_kl = self._policy_update(paths, advantage, valid, train)
         self._update_rollout_policy()
         lengths = paths.lengths.float()
         path_len = [
@@ -886,7 +901,8 @@ class SeqGAIL(BaseAlgorithm):
         ]
         adv = advantage[paths.valid]
         stats = {
-            "train/pg_loss": loss.item(),
+            "train/pg_loss": loss,
+            "train/approx_kl": approx_kl,
             "train/mean_reward": float((scored.rewards * valid).sum() / valid.sum()),
             "train/advantage_std": float(adv.std()) if len(adv) > 1 else 0.0,
             "train/mean_q": scored.mean_q,
@@ -906,6 +922,49 @@ class SeqGAIL(BaseAlgorithm):
         for key, value in stats.items():
             self.logger.record(key, value)
         return paths, stats
+
+    def _policy_update(
+        self,
+        paths: GeneratedPaths,
+        advantage: th.Tensor,
+        valid: th.Tensor,
+        train: Sequence[Demonstration],
+    ) -> tuple[float, float]:
+        """``pg_epochs`` passes over the batch on the clipped surrogate
+        ``min(rho A, clip(rho, 1 - pg_clip, 1 + pg_clip) A)`` (rho = pi / pi_generating; the
+        first pass is REINFORCE's gradient). Returns the last loss and the approximate KL
+        from the generating policy."""
+        self._set_lr(self.policy.optimizer, self.pg_learning_rate)
+        self.policy.set_training_mode(True)
+        epochs = int(getattr(self, "pg_epochs", 1))  # zips saved before PPO-style passes
+        clip = float(getattr(self, "pg_clip", 0.2))
+        old_logp: th.Tensor | None = None
+        loss = th.zeros(())
+        for _ in range(epochs):
+            logits = self.policy.sequence_logits(paths.observations, paths.masks)
+            logp_all = F.log_softmax(logits, -1)
+            logp = logp_all.gather(-1, paths.actions[..., None])[..., 0]
+            if old_logp is None:
+                old_logp = logp.detach()
+            ratio = th.exp(logp - old_logp)
+            surrogate = th.min(ratio * advantage, ratio.clamp(1 - clip, 1 + clip) * advantage)
+            loss = -(surrogate * valid).sum() / valid.sum()
+            if self.mle_coef:
+                demos = [train[i] for i in self._rng.integers(0, len(train), self.batch_size)]
+                loss = loss + self.mle_coef * self._nll(self._demo_batch(demos))[0]
+            if self.ent_coef:
+                entropy = -(logp_all.exp() * logp_all).sum(-1)
+                loss = loss - self.ent_coef * (entropy * valid).sum() / valid.sum()
+            self.policy.optimizer.zero_grad()
+            loss.backward()
+            th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
+            self.policy.optimizer.step()
+        assert old_logp is not None
+        with th.no_grad():
+            logits = self.policy.sequence_logits(paths.observations, paths.masks)
+            logp = F.log_softmax(logits, -1).gather(-1, paths.actions[..., None])[..., 0]
+            approx_kl = float(((old_logp - logp) * valid).sum() / valid.sum())
+        return float(loss.item()), approx_kl
 
     def _update_rollout_policy(self) -> None:
         rate = self.rollout_update_rate
@@ -1019,3 +1078,10 @@ def _finite(v: Any) -> bool:
         and not isinstance(v, bool)
         and (math.isfinite(float(v)))
     )
+
+
+def _spec_names(model: SeqGAIL) -> list[str]:
+    """The saved spec's state-dict name, when the model has one (see ``_excluded_save_params``)."""
+    from seqgail_algo.common.saving import spec_names
+
+    return spec_names(model)

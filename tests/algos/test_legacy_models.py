@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from seqgail_algo import SeqGAIL
 
@@ -13,9 +14,14 @@ DATA = Path(__file__).resolve().parents[1] / "data"
 
 
 def test_seqgail_zip_from_the_flat_layout_loads_and_predicts_the_same():
-    """tests/data/seqgail_0.1.0.zip was saved by 0.1.0 (classes under seqgail_algo.networks)."""
+    """tests/data/seqgail_0.1.0.zip was saved by 0.1.0 (classes under seqgail_algo.networks,
+    everything but the tensors pickled): it loads only with the opt-in to unpickling."""
     expected = np.load(DATA / "seqgail_0.1.0_expected.npz")
-    model = SeqGAIL.load(DATA / "seqgail_0.1.0.zip")
+    with pytest.raises(
+        ValueError, match=r"no plain description.*SeqGAIL\.load\(path, trusted=True\)"
+    ):
+        SeqGAIL.load(DATA / "seqgail_0.1.0.zip")
+    model = SeqGAIL.load(DATA / "seqgail_0.1.0.zip", trusted=True)
     actions, _ = model.predict(expected["obs"], deterministic=True)
     np.testing.assert_array_equal(actions, expected["actions"])
     assert "seqgail_algo.networks" not in sys.modules  # the alias lived only during the load

@@ -1,0 +1,424 @@
+"""Loading model zips without running code from the file (issue 11).
+
+An SB3 zip's ``data`` entry is JSON, except that each attribute JSON cannot hold (the spaces,
+the policy class, schedules, SeqGAIL's CrowdNav config, ...) is stored as a base64
+``cloudpickle`` (a ``{":serialized:": ...}`` entry), and unpickling one can run any code.
+
+So :class:`~seqgail_algo.SeqGAIL`, :class:`~seqgail_algo.bc.BC` and
+:class:`~seqgail_algo.gail.GAIL` also save every such attribute as plain data, "the spec": JSON
+text in the state-dict entry ``_saved_spec.pth`` of the zip (SB3 reads every ``.pth`` entry with
+``torch.load(weights_only=True)``, which unpickles only tensors and plain containers). Their
+``load`` reads ``data`` and the spec without unpickling, checks that the spec describes every
+pickled entry, rebuilds those from a fixed set of types (:data:`DECODERS`; classes only from
+:func:`safe_classes`) and hands them to SB3 as ``custom_objects``, so SB3 unpickles nothing. A
+zip with a pickled entry the spec does not describe (saved by an earlier version of this
+package, by other code, or crafted) raises ``ValueError``; ``load(path, trusted=True)`` opts in
+to SB3's unpickling, for files you trust.
+
+>>> from gymnasium import spaces
+>>> entry = encode(spaces.Discrete(3))
+>>> entry
+{'tag': 'Discrete', 'n': 3, 'start': 0}
+>>> decode(entry)
+Discrete(3)
+>>> decode({"tag": "class", "name": "posix.system"})  # doctest: +ELLIPSIS
+Traceback (most recent call last):
+ValueError: class 'posix.system' is not one a safe load rebuilds; known: ...
+"""
+
+from __future__ import annotations
+
+import collections
+import contextlib
+import dataclasses
+import functools
+import io
+import json
+import os
+import pickle
+import warnings
+import zipfile
+from collections.abc import Callable, Iterable, Iterator
+from typing import Any
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.save_util import is_json_serializable, open_path
+from stable_baselines3.common.utils import ConstantSchedule, FloatSchedule, LinearSchedule
+
+from crowdnav_env.config import CrowdNavConfig
+
+#: The attribute (and, with ``.pth``, the zip entry) that holds the spec.
+SPEC = "_saved_spec"
+#: Version of the spec's layout.
+SPEC_FORMAT = 1
+_NUMERIC_KINDS = "biuf"  # numpy dtype kinds an array may have (no objects)
+
+
+class SavedSpec:
+    """The spec as SB3 saves extra state: an object with ``state_dict`` / ``load_state_dict``
+    (named in ``_get_torch_save_params``) whose state is ``{"json": <the spec's JSON text>}``."""
+
+    def __init__(self, text: str) -> None:
+        self.text = text
+
+    def state_dict(self) -> dict[str, str]:
+        return {"json": self.text}
+
+    def load_state_dict(self, state: dict[str, Any], strict: bool = True) -> None:
+        self.text = _spec_text(state)
+
+
+class _Unencodable(TypeError):
+    """A value the spec cannot describe (SB3 then only pickles it)."""
+
+
+# ----------------------------------------------------------------------------- classes
+@functools.cache
+def _builtin_safe_classes() -> dict[str, type]:
+    from sb3_contrib.common.maskable.policies import MaskableActorCriticPolicy
+    from stable_baselines3.common.policies import ActorCriticPolicy
+    from stable_baselines3.common.torch_layers import FlattenExtractor
+
+    from seqgail_algo.seqgail.policies import SeqGAILMlpPolicy, SeqGAILPolicy
+
+    classes: list[type] = [
+        SeqGAILPolicy,
+        SeqGAILMlpPolicy,
+        MaskableActorCriticPolicy,
+        ActorCriticPolicy,
+        FlattenExtractor,
+        *(getattr(th.nn, n) for n in ("ReLU", "Tanh", "ELU", "LeakyReLU", "GELU", "SiLU")),
+        *(getattr(th.nn, n) for n in ("Sigmoid", "Identity")),
+        *(getattr(th.optim, n) for n in ("Adam", "AdamW", "SGD", "RMSprop")),
+    ]
+    return {_class_name(c): c for c in classes}
+
+
+_REGISTERED: dict[str, type] = {}
+
+
+def _class_name(cls: type) -> str:
+    return f"{cls.__module__}.{cls.__qualname__}"
+
+
+def register_safe_class(cls: type) -> type:
+    """Let a safe load rebuild ``cls`` (e.g. your own policy class) from its name; returns
+    ``cls`` (usable as a class decorator). Register it before saving and before loading."""
+    if not isinstance(cls, type):
+        raise TypeError(f"register_safe_class takes a class, got {cls!r}")
+    _REGISTERED[_class_name(cls)] = cls
+    return cls
+
+
+def safe_classes() -> dict[str, type]:
+    """The classes a safe load rebuilds from their ``module.qualname``: this package's and
+    SB3's policies, torch activations and optimisers, and :func:`register_safe_class`'s."""
+    return {**_builtin_safe_classes(), **_REGISTERED}
+
+
+# ---------------------------------------------------------------------- encode / decode
+def _array(a: np.ndarray) -> dict[str, Any]:
+    if a.dtype.kind not in _NUMERIC_KINDS:
+        raise _Unencodable(f"an array of dtype {a.dtype}")
+    return {"tag": "ndarray", "dtype": a.dtype.str, "shape": list(a.shape), "data": a.tolist()}
+
+
+def encode(value: Any) -> Any:
+    """``value`` as JSON-able data that :func:`decode` rebuilds; raises ``TypeError`` for a
+    type the spec does not know."""
+    if value is None or isinstance(value, bool | int | float | str):
+        return value
+    if isinstance(value, list):
+        return [encode(v) for v in value]
+    if isinstance(value, tuple):
+        return {"tag": "tuple", "items": [encode(v) for v in value]}
+    if isinstance(value, collections.deque):
+        return {"tag": "deque", "maxlen": value.maxlen, "items": [encode(v) for v in value]}
+    if isinstance(value, dict):
+        if not all(isinstance(k, str) for k in value):
+            raise _Unencodable("a dict with non-str keys")
+        return {"tag": "dict", "items": {k: encode(v) for k, v in value.items()}}
+    if isinstance(value, slice):
+        parts = (value.start, value.stop, value.step)
+        if not all(p is None or isinstance(p, int) for p in parts):
+            raise _Unencodable(f"a slice of non-ints {value}")
+        return {"tag": "slice", "start": parts[0], "stop": parts[1], "step": parts[2]}
+    if isinstance(value, np.ndarray):
+        return _array(value)
+    if isinstance(value, np.generic):
+        return {"tag": "scalar", "array": _array(np.asarray(value))}
+    if isinstance(value, spaces.Box):
+        return {"tag": "Box", "low": _array(value.low), "high": _array(value.high)}
+    if isinstance(value, spaces.Discrete):
+        return {"tag": "Discrete", "n": int(value.n), "start": int(value.start)}
+    if isinstance(value, spaces.MultiDiscrete):
+        return {"tag": "MultiDiscrete", "nvec": _array(value.nvec)}
+    if isinstance(value, spaces.MultiBinary):
+        return {"tag": "MultiBinary", "n": encode(value.n)}
+    if isinstance(value, spaces.Dict):
+        return {"tag": "DictSpace", "spaces": {k: encode(s) for k, s in value.spaces.items()}}
+    if isinstance(value, CrowdNavConfig):
+        return {"tag": "CrowdNavConfig", "fields": encode(dataclasses.asdict(value))}
+    if isinstance(value, FloatSchedule):
+        return {"tag": "FloatSchedule", "schedule": encode(value.value_schedule)}
+    if isinstance(value, ConstantSchedule):
+        return {"tag": "ConstantSchedule", "val": encode(value.val)}
+    if isinstance(value, LinearSchedule):
+        return {
+            "tag": "LinearSchedule",
+            "start": encode(value.start),
+            "end": encode(value.end),
+            "end_fraction": encode(value.end_fraction),
+        }
+    if isinstance(value, type):
+        name = _class_name(value)
+        if safe_classes().get(name) is not value:
+            raise _Unencodable(f"class {name} (see register_safe_class)")
+        return {"tag": "class", "name": name}
+    raise _Unencodable(f"a {type(value).__module__}.{type(value).__qualname__}")
+
+
+def _need(ok: bool, what: str) -> None:
+    if not ok:
+        raise ValueError(f"bad spec entry: {what}")
+
+
+def _int(v: Any, what: str) -> int:
+    _need(isinstance(v, int) and not isinstance(v, bool), f"{what} must be an int, got {v!r}")
+    return int(v)
+
+
+def _number(v: Any, what: str) -> float:
+    _need(isinstance(v, int | float) and not isinstance(v, bool), f"{what} must be a number")
+    return float(v)
+
+
+def _decode_array(e: Any) -> np.ndarray:
+    _need(isinstance(e, dict) and e.get("tag") == "ndarray", "expected an ndarray")
+    dtype = np.dtype(str(e["dtype"]))
+    _need(dtype.kind in _NUMERIC_KINDS, f"array dtype {dtype} is not numeric")
+    shape = e["shape"]
+    _need(isinstance(shape, list), "array shape must be a list")
+    return np.array(e["data"], dtype=dtype).reshape([_int(s, "a dimension") for s in shape])
+
+
+def _decode_slice(e: dict[str, Any]) -> slice:
+    start, stop, step = (None if e[k] is None else _int(e[k], k) for k in ("start", "stop", "step"))
+    return slice(start, stop, step)
+
+
+def _decode_box(e: dict[str, Any]) -> spaces.Box:
+    low, high = _decode_array(e["low"]), _decode_array(e["high"])
+    _need(low.shape == high.shape and low.dtype == high.dtype, "Box bounds differ in shape")
+    return spaces.Box(low=low, high=high, dtype=low.dtype)
+
+
+def _decode_class(e: dict[str, Any]) -> type:
+    known = safe_classes()
+    name = e["name"]
+    if name not in known:
+        raise ValueError(
+            f"class {name!r} is not one a safe load rebuilds; known: {sorted(known)} "
+            "(see seqgail_algo.common.saving.register_safe_class)"
+        )
+    return known[name]
+
+
+def _decode_dict(e: dict[str, Any]) -> dict[str, Any]:
+    items = e["items"]
+    _need(isinstance(items, dict), "dict items")
+    return {str(k): decode(v) for k, v in items.items()}
+
+
+def _decode_deque(e: dict[str, Any]) -> collections.deque:
+    maxlen = e["maxlen"]
+    return collections.deque(
+        [decode(v) for v in e["items"]], None if maxlen is None else _int(maxlen, "maxlen")
+    )
+
+
+def _decode_schedule(e: dict[str, Any]) -> FloatSchedule:
+    inner = decode(e["schedule"])
+    _need(isinstance(inner, ConstantSchedule | LinearSchedule), "FloatSchedule's schedule")
+    return FloatSchedule(inner)
+
+
+#: tag -> how a spec entry is rebuilt (nothing else is ever built from a file).
+DECODERS: dict[str, Callable[[dict[str, Any]], Any]] = {
+    "tuple": lambda e: tuple(decode(v) for v in e["items"]),
+    "dict": _decode_dict,
+    "deque": _decode_deque,
+    "slice": _decode_slice,
+    "ndarray": _decode_array,
+    "scalar": lambda e: _decode_array(e["array"])[()],
+    "Box": _decode_box,
+    "Discrete": lambda e: spaces.Discrete(_int(e["n"], "n"), start=_int(e["start"], "start")),
+    "MultiDiscrete": lambda e: spaces.MultiDiscrete(_decode_array(e["nvec"])),
+    "MultiBinary": lambda e: spaces.MultiBinary(decode(e["n"])),
+    "DictSpace": lambda e: spaces.Dict({k: decode(s) for k, s in e["spaces"].items()}),
+    "CrowdNavConfig": lambda e: CrowdNavConfig.from_kwargs(_decode_dict(e["fields"])),
+    "FloatSchedule": _decode_schedule,
+    "ConstantSchedule": lambda e: ConstantSchedule(_number(e["val"], "val")),
+    "LinearSchedule": lambda e: LinearSchedule(
+        _number(e["start"], "start"),
+        _number(e["end"], "end"),
+        _number(e["end_fraction"], "end_fraction"),
+    ),
+    "class": _decode_class,
+}
+
+
+def decode(entry: Any) -> Any:
+    """The value :func:`encode` described (``ValueError`` for anything else)."""
+    if entry is None or isinstance(entry, bool | int | float | str):
+        return entry
+    if isinstance(entry, list):
+        return [decode(v) for v in entry]
+    _need(isinstance(entry, dict) and entry.get("tag") in DECODERS, f"unknown entry {entry!r}")
+    try:
+        return DECODERS[entry["tag"]](entry)
+    except (KeyError, TypeError, AttributeError, AssertionError) as e:  # gymnasium asserts
+        raise ValueError(f"bad spec entry {entry['tag']}: {e!r}") from e
+
+
+# ------------------------------------------------------------------------ saving side
+def attach_spec(model: Any, excluded: Iterable[str]) -> None:
+    """Describe as plain data every attribute of ``model`` that SB3's ``save`` will pickle
+    (not in ``excluded`` nor a state dict, not JSON-able) and keep it as ``model._saved_spec``,
+    which :func:`spec_names` then names for ``_get_torch_save_params``. Call it from
+    ``_excluded_save_params`` (SB3 calls that only in ``save``, before writing anything);
+    attributes it cannot describe are still saved (pickled) with a warning, and loading the
+    file then needs ``trusted=True``."""
+    skip = {*excluded, SPEC}
+    skip.update(name.split(".")[0] for name in model._get_torch_save_params()[0])
+    objects, left = {}, []
+    for key, value in vars(model).items():
+        if key in skip or is_json_serializable(value):
+            continue
+        try:
+            objects[key] = encode(value)
+        except _Unencodable as e:
+            left.append(f"{key} ({e})")
+    if left:
+        warnings.warn(
+            f"{type(model).__name__}.save pickles {', '.join(left)}: loading the file will "
+            "need trusted=True",
+            stacklevel=3,
+        )
+    text = json.dumps({"format": SPEC_FORMAT, "objects": objects})
+    model.__dict__[SPEC] = SavedSpec(text)
+
+
+def spec_names(model: Any) -> list[str]:
+    """``[SPEC]`` when ``model`` has a spec (to add to ``_get_torch_save_params``'s state
+    dicts), else ``[]`` (a model loaded from a zip without one)."""
+    return [SPEC] if isinstance(vars(model).get(SPEC), SavedSpec) else []
+
+
+# ----------------------------------------------------------------------- loading side
+def _spec_text(state: Any) -> str:
+    if not (isinstance(state, dict) and isinstance(state.get("json"), str)):
+        raise ValueError(f"{SPEC}.pth is not a spec (a dict with its JSON text)")
+    return str(state["json"])
+
+
+def _read(path: str | os.PathLike | io.BufferedIOBase) -> io.BytesIO:
+    """The whole file, found as SB3 finds it (``.zip`` appended when missing)."""
+    file = open_path(path, "r", suffix="zip")  # type: ignore[arg-type]
+    try:
+        return io.BytesIO(file.read())
+    finally:
+        if not isinstance(path, io.BufferedIOBase):
+            file.close()
+
+
+def _needs_trust(cls: type, what: str, keys: Iterable[str], why: str) -> ValueError:
+    return ValueError(
+        f"loading {what} would unpickle {sorted(keys)}, and unpickling can run code from the "
+        f"file; {why}. Load it only if you trust where it came from, with "
+        f"{cls.__name__}.load(path, trusted=True) (saving it again then writes a file that "
+        "loads without it)"
+    )
+
+
+def safe_load_arguments(
+    cls: type,
+    path: str | os.PathLike | io.BufferedIOBase,
+    custom_objects: dict[str, Any] | None,
+    trusted: bool,
+) -> tuple[io.BytesIO, dict[str, Any] | None, dict[str, Any]]:
+    """What a ``load`` passes on to SB3's: the file (read once, into memory), the
+    ``custom_objects`` and the extra keyword arguments (the spec, so that SB3's
+    ``set_parameters`` finds the object its ``_saved_spec.pth`` is loaded into).
+
+    Unless ``trusted``, ``custom_objects`` then holds every pickled entry of ``data``,
+    rebuilt from the spec (the caller's own ``custom_objects`` win), so SB3 unpickles nothing.
+
+    :raises ValueError: not a zip, a bad spec, or (unless ``trusted``) a pickled entry that
+        neither the spec nor ``custom_objects`` provides.
+    """
+    what = str(path) if isinstance(path, str | os.PathLike) else "the file"
+    buffer = _read(path)
+    try:
+        with zipfile.ZipFile(buffer) as archive:
+            names = archive.namelist()
+            if "data" not in names:
+                raise ValueError(f"{what} has no 'data' entry: not a saved model")
+            data = json.loads(archive.read("data").decode())
+            text = None
+            if f"{SPEC}.pth" in names:
+                with archive.open(f"{SPEC}.pth") as f, unpickling_refused(cls, what):
+                    text = _spec_text(th.load(f, map_location="cpu", weights_only=True))
+    except zipfile.BadZipFile as e:
+        raise ValueError(f"{what} is not a zip file (not a saved model)") from e
+    buffer.seek(0)
+    extra = {} if text is None else {SPEC: SavedSpec(text)}
+    if not isinstance(data, dict):
+        raise ValueError(f"{what}'s 'data' entry is not a JSON object")
+    if trusted:
+        return buffer, custom_objects, extra
+    given = dict(custom_objects or {})
+    pickled = {
+        k for k, v in data.items() if isinstance(v, dict) and ":serialized:" in v and k not in given
+    }
+    if not pickled:
+        return buffer, given, extra
+    if text is None:
+        raise _needs_trust(
+            cls,
+            what,
+            pickled,
+            "it holds no plain description of them (it was saved by an "
+            "earlier version of this package or by other code)",
+        )
+    spec = json.loads(text)
+    if not (isinstance(spec, dict) and spec.get("format") == SPEC_FORMAT):
+        raise ValueError(f"{what}'s spec has an unknown format (not {SPEC_FORMAT})")
+    objects = spec.get("objects")
+    if not isinstance(objects, dict):
+        raise ValueError(f"{what}'s spec has no 'objects' mapping")
+    unknown = pickled - set(objects)
+    if unknown:
+        raise _needs_trust(cls, what, unknown, "its plain data does not describe them")
+    rebuilt = {}
+    for key in sorted(pickled):
+        try:
+            rebuilt[key] = decode(objects[key])
+        except ValueError as e:
+            raise ValueError(f"{what}: cannot rebuild {key!r} from its plain data: {e}") from e
+    return buffer, {**rebuilt, **given}, extra
+
+
+@contextlib.contextmanager
+def unpickling_refused(cls: type, what: Any) -> Iterator[None]:
+    """Turn torch's refusal of a ``.pth`` entry holding more than tensors and plain data
+    (``torch.load(weights_only=True)``) into a ``ValueError`` naming the file."""
+    try:
+        yield
+    except pickle.UnpicklingError as e:
+        raise ValueError(
+            f"{what} holds a torch entry with objects other than tensors and plain data, "
+            f"which {cls.__name__}.load never unpickles (torch.load(weights_only=True)): {e}"
+        ) from e
