@@ -326,6 +326,10 @@ def _spec_text(state: Any) -> str:
 
 def _read(path: str | os.PathLike | io.BufferedIOBase) -> io.BytesIO:
     """The whole file, found as SB3 finds it (``.zip`` appended when missing)."""
+    if isinstance(path, str | os.PathLike):
+        p = os.fspath(path)
+        if not os.path.exists(p) and not os.path.exists(p + ".zip"):
+            raise FileNotFoundError(f"no model file {p}")
     file = open_path(path, "r", suffix="zip")  # type: ignore[arg-type]
     try:
         return io.BytesIO(file.read())
@@ -365,14 +369,18 @@ def safe_load_arguments(
         with zipfile.ZipFile(buffer) as archive:
             names = archive.namelist()
             if "data" not in names:
-                raise ValueError(f"{what} has no 'data' entry: not a saved model")
+                raise ValueError(
+                    f"{what} has no 'data' entry: it is truncated or not a saved model"
+                )
             data = json.loads(archive.read("data").decode())
             text = None
             if f"{SPEC}.pth" in names:
                 with archive.open(f"{SPEC}.pth") as f, unpickling_refused(cls, what):
                     text = _spec_text(th.load(f, map_location="cpu", weights_only=True))
-    except zipfile.BadZipFile as e:
-        raise ValueError(f"{what} is not a zip file (not a saved model)") from e
+    except (zipfile.BadZipFile, EOFError) as e:
+        raise ValueError(
+            f"{what} is not a readable zip file (truncated, or not a saved model)"
+        ) from e
     buffer.seek(0)
     extra = {} if text is None else {SPEC: SavedSpec(text)}
     if not isinstance(data, dict):
@@ -408,7 +416,24 @@ def safe_load_arguments(
             rebuilt[key] = decode(objects[key])
         except ValueError as e:
             raise ValueError(f"{what}: cannot rebuild {key!r} from its plain data: {e}") from e
+    _check_kind(cls, what, rebuilt.get("policy_class"))
     return buffer, {**rebuilt, **given}, extra
+
+
+def _check_kind(cls: type, what: str, policy_class: Any) -> None:
+    """``ValueError`` when a file's policy class is none of ``cls``'s (a model of another
+    kind, e.g. a BC zip given to ``SeqGAIL.load``)."""
+    aliases = getattr(cls, "policy_aliases", None)
+    if not aliases or not isinstance(policy_class, type):
+        return
+    bases = tuple(set(aliases.values()))
+    if not issubclass(policy_class, bases):
+        names = sorted(b.__name__ for b in bases)
+        raise ValueError(
+            f"{what} holds a model of another kind (its policy is {policy_class.__name__}); "
+            f"{cls.__name__}.load reads models whose policy is one of {names}: load it with "
+            "the class that saved it"
+        )
 
 
 @contextlib.contextmanager

@@ -477,9 +477,10 @@ class SeqGAIL(BaseAlgorithm):
     def _shields(self) -> tuple[SafetyShield | None, SafetyShield | None]:
         """The layer of generation and of the completions (None where switched off)."""
         shield = self.safety_shield
-        gen = getattr(self, "shield_generation", False)  # zips saved before the layer
-        roll = getattr(self, "shield_rollouts", False)
-        return (shield if gen else None), (shield if roll else None)
+        return (
+            shield if self.shield_generation else None,
+            shield if self.shield_rollouts else None,
+        )
 
     @classmethod
     def load(
@@ -880,7 +881,7 @@ class SeqGAIL(BaseAlgorithm):
                 self.n_rollouts,
                 generator=self._sampler,
                 shield=roll_shield,
-                state_values=bool(getattr(self, "state_baseline", False)),
+                state_values=bool(self.state_baseline),
             )
         else:
             scored = engine.sequence_rewards(paths)
@@ -936,8 +937,7 @@ class SeqGAIL(BaseAlgorithm):
         from the generating policy."""
         self._set_lr(self.policy.optimizer, self.pg_learning_rate)
         self.policy.set_training_mode(True)
-        epochs = int(getattr(self, "pg_epochs", 1))  # zips saved before PPO-style passes
-        clip = float(getattr(self, "pg_clip", 0.2))
+        epochs, clip = int(self.pg_epochs), float(self.pg_clip)
         old_logp: th.Tensor | None = None
         loss = th.zeros(())
         for _ in range(epochs):

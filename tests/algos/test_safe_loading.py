@@ -271,3 +271,16 @@ def test_a_pickle_in_a_torch_entry_is_refused(models, tmp_path):
         with pytest.raises(ValueError, match="objects other than tensors and plain data"):
             BC.load(crafted, trusted=trusted)
     assert not marker.exists()
+
+
+# ------------------------------------------------------------------- the wrong file
+def test_a_model_of_another_kind_a_truncated_zip_and_a_missing_file_are_clear(models, tmp_path):
+    models["BC"].save(tmp_path / "bc.zip")
+    with pytest.raises(ValueError, match="holds a model of another kind"):
+        SeqGAIL.load(tmp_path / "bc.zip", env=gym.make("CrowdNav-v0"))
+    data = (tmp_path / "bc.zip").read_bytes()
+    (tmp_path / "cut.zip").write_bytes(data[: int(len(data) * 0.999)])
+    with pytest.raises(ValueError, match="truncated"):
+        BC.load(tmp_path / "cut.zip")
+    with pytest.raises(FileNotFoundError, match=r"no model file .*nothing\.zip$"):
+        BC.load(tmp_path / "nothing.zip")

@@ -99,9 +99,9 @@ class CommonNoise(NamedTuple):
     gumbel: th.Tensor  # (B, N, horizon, n) float32
     key: np.ndarray  # (rows, 2) int64: (path, copy) of every simulated row
 
-    @classmethod
+    @staticmethod
     def draw(
-        cls, batch: int, n_rollouts: int, horizon: int, n_actions: int, generator: Any
+        batch: int, n_rollouts: int, horizon: int, n_actions: int, generator: Any
     ) -> th.Tensor:
         """Gumbel noise (batch, n_rollouts, horizon, n_actions) from ``generator``."""
         u = th.rand((batch, n_rollouts, horizon, n_actions), generator=generator)
