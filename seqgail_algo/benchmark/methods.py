@@ -627,8 +627,16 @@ def train_model(trainer: Trainer, ctx: TrainContext, path: Path) -> tuple[Any, M
     )
     save_model(model, info, path)
     if ctx.log_dir is not None:  # close progress.csv now, not whenever the model is collected
-        model.logger.close()
+        _close_logger(model)
     return model, info
+
+
+def _close_logger(model: Any) -> None:
+    """Close an SB3 model's logger (its csv file); models without one (the FCN) have none."""
+    from stable_baselines3.common.base_class import BaseAlgorithm
+
+    if isinstance(model, BaseAlgorithm) and getattr(model, "_logger", None) is not None:
+        model.logger.close()
 
 
 def save_model(model: Any, info: ModelInfo, path: Path) -> None:

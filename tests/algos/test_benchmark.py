@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from seqgail_algo.benchmark import Budget, parse_budget
+from seqgail_algo.benchmark import PRESETS, Budget, parse_budget
 from seqgail_algo.benchmark.methods import (
     METHODS,
     SEQGAIL_ABLATIONS,
@@ -272,3 +272,17 @@ def test_the_benchmark_generates_and_reuses_its_demonstration_cache(tmp_path, mo
     assert (folder / "data" / "main_data.hdf5").stat().st_mtime_ns == stamp
     with pytest.raises(ValueError, match="no cached dataset of 7 demonstrations"):
         training_demos(tset, Budget(demo_episodes=7))
+
+
+def test_every_trainer_saves_with_a_log_dir(tmp_path):
+    """``train_model`` with a csv log folder, as the runner calls it, for the trainers whose
+    models have no SB3 logger (the FCN) and for those that have one."""
+    budget = PRESETS["quick"]["budget"].replace(fcn_epochs=1, fcn_max_episodes=4, bc_epochs=1)
+    for kind in ("fcn", "bc"):
+        ctx = TrainContext(
+            "CrowdNav-v0", {}, "crowdnav/room/rrtstar-v0", 0, budget, log_dir=tmp_path / kind
+        )
+        (tmp_path / kind).mkdir()
+        suffix = TRAINERS[kind].suffix
+        _, info = train_model(TRAINERS[kind], ctx, tmp_path / kind / f"model{suffix}")
+        assert info.kind == kind and (tmp_path / kind / f"model{suffix}").is_file()
