@@ -33,21 +33,23 @@ from seqgail_algo.common.demonstrations import pad_episodes
 
 #: name -> SeqGAIL attributes set on the pre-trained model before its adversarial phase.
 VARIANTS: dict[str, dict[str, Any]] = {
-    "thesis": {"state_baseline": False, "shield_generation": False, "shield_rollouts": False},
-    "advantage": {"state_baseline": True, "shield_generation": False, "shield_rollouts": False},
-    "shield": {"state_baseline": False, "shield_generation": True, "shield_rollouts": True},
-    "advantage+shield": {"state_baseline": True},
-    "advantage+shield normalized": {"normalize_rewards": True},
-    "advantage+shield lr1e-3": {"state_baseline": True, "pg_learning_rate": 1e-3},
-    "advantage+shield lr3e-4": {"state_baseline": True, "pg_learning_rate": 3e-4},
-    "advantage+shield Q only": {"state_baseline": True, "lambda_": 0.0},
-    "advantage+shield ppo4 lr3e-4": {"pg_epochs": 4, "pg_learning_rate": 3e-4},
-    "advantage+shield ppo8 lr1e-3": {"pg_epochs": 8, "pg_learning_rate": 1e-3},
-    "advantage+shield Q only lr3e-4": {
-        "state_baseline": True,
-        "lambda_": 0.0,
-        "pg_learning_rate": 3e-4,
+    "thesis": {
+        "state_baseline": False,
+        "shield_generation": False,
+        "shield_rollouts": False,
+        "normalize_rewards": False,
     },
+    "thesis normalized": {
+        "state_baseline": False,
+        "shield_generation": False,
+        "shield_rollouts": False,
+        "normalize_rewards": True,
+    },
+    "advantage+shield": {"normalize_rewards": False},
+    "advantage+shield normalized": {},  # the defaults
+    "advantage+shield lr3e-4": {"normalize_rewards": False, "pg_learning_rate": 3e-4},
+    "advantage+shield lr1e-3": {"normalize_rewards": False, "pg_learning_rate": 1e-3},
+    "advantage+shield Q only": {"normalize_rewards": False, "lambda_": 0.0},
 }
 SETS = {
     "room": ("CrowdNav-v0", "crowdnav/room/rrtstar-v0"),

@@ -127,6 +127,10 @@ SEQGAIL_ABLATIONS: dict[str, tuple[str, dict[str, Any]]] = {
     "seqgail-no-refine": ("no refinement penalty", {"refinement": False}),
     "seqgail-no-clamp": ("no discriminator weight clamp", {"clip_value": None}),
     "seqgail-no-baseline": ("raw R_t, no per-state baseline", {"state_baseline": False}),
+    "seqgail-no-normalize": (
+        "the advantage not standardised per batch",
+        {"normalize_rewards": False},
+    ),
     "seqgail-no-shielded-rollouts": (
         "no safety layer in generation and completions",
         {"shield_generation": False, "shield_rollouts": False},

@@ -166,8 +166,10 @@ class SeqGAIL(BaseAlgorithm):
     :param mle_coef: weight of a maximum-likelihood term on a demonstration minibatch added
         to every policy-gradient update ("interleaved" training as in LeakGAN; 0 in the
         thesis).
-    :param normalize_rewards: standardise R_t over each batch before the update (a
-        variance-reduction baseline; the thesis uses only the constant b).
+    :param normalize_rewards: standardise the advantage (R_t without ``state_baseline``)
+        over each batch before the update, so every update takes a step of the same scale
+        (default on: with 1,000 room demonstrations it lowered the distance metric by 0.10 m
+        against the pre-training on validation scenarios, 3 seeds; the thesis uses R_t as is).
     :param max_grad_norm: gradient-norm clip of generator updates (SeqGAN: 5).
     :param val_fraction: share of demonstrations held out for early stopping.
     :param max_demos: use only the first demonstrations (None: all).
@@ -225,7 +227,7 @@ class SeqGAIL(BaseAlgorithm):
         pg_clip: float = 0.2,
         ent_coef: float = 0.0,
         mle_coef: float = 0.0,
-        normalize_rewards: bool = False,
+        normalize_rewards: bool = True,
         max_grad_norm: float = 5.0,
         val_fraction: float = 0.1,
         max_demos: int | None = None,
