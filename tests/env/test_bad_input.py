@@ -293,6 +293,7 @@ def test_crowd_simulators_reuse_pymunk_buffers():
     import gc
 
     from crowdnav_env.scenarios import make_scenario
+    from crowdnav_env.sim import crowd
     from crowdnav_env.sim.crowd import CrowdSimulator
 
     scenario = make_scenario("room", 0)
@@ -303,8 +304,10 @@ def test_crowd_simulators_reuse_pymunk_buffers():
     buffers |= {id(twin._get_buffer), id(twin._set_buffer)}
     np.testing.assert_array_equal(sim.step()[0], twin.step()[0])
     del sim, twin
-    gc.collect()
-    again = CrowdSimulator(scenario, 0.25)
-    assert {id(again._get_buffer), id(again._set_buffer)} <= buffers
+    gc.collect()  # other simulators of this process may be collected too: their pairs join
+    free = {kind: {id(b) for b in crowd._FREE_BUFFERS[kind]} for kind in ("get", "set")}
+    assert buffers <= free["get"] | free["set"]
+    again = CrowdSimulator(scenario, 0.25)  # takes a free pair, makes none
+    assert id(again._get_buffer) in free["get"] and id(again._set_buffer) in free["set"]
     fresh = CrowdSimulator(scenario, 0.25)
     np.testing.assert_array_equal(again.step()[0], fresh.step()[0])
