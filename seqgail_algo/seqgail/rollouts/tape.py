@@ -390,6 +390,34 @@ class TapeRollouts(RolloutEngine):
             mask_seq,
         )
 
+    @staticmethod
+    def _restarts(
+        paths: GeneratedPaths,
+        path: np.ndarray,
+        k: np.ndarray,
+        g_states: LSTMState,
+        d_states: LSTMState,
+    ) -> _Starts:
+        """The rows :meth:`_simulate` starts from to go on from path ``path[r]`` after its
+        first ``k[r]`` actions (fresh arrays: it updates them in place); the states are
+        :func:`prefix_states`'s, entry k after k actions."""
+        trace: TapeTrace = paths.trace
+        (gh, gc), (dh, dc) = g_states, d_states
+        pos = trace.positions[path, k].copy()
+        prev = trace.positions[path, np.maximum(k - 1, 0)]  # the start: no move yet
+        return (
+            paths.demo_index[path],
+            pos,
+            pos - prev,
+            k.copy(),
+            paths.observations[path, k].numpy().copy(),
+            (gh[k, :, path].transpose(0, 1), gc[k, :, path].transpose(0, 1)),
+            (dh[k, :, path].transpose(0, 1), dc[k, :, path].transpose(0, 1)),
+            trace.counts[path, k].copy(),
+            trace.invalid[path, k].copy(),
+            trace.heading[path, k].copy(),
+        )
+
     def action_values(
         self,
         paths: GeneratedPaths,
@@ -411,7 +439,6 @@ class TapeRollouts(RolloutEngine):
 
         :param paths: paths from this engine's :meth:`generate`.
         """
-        trace: TapeTrace = paths.trace
         path, t = np.asarray(path, dtype=np.int64), np.asarray(t, dtype=np.int64)
         if not len(path):
             return np.zeros(0)
@@ -421,40 +448,27 @@ class TapeRollouts(RolloutEngine):
             self.world(int(i))
         order = np.argsort(paths.demo_index[path], kind="stable")  # rows sorted by world
         row_path = np.repeat(path[order], n_rollouts)
-        row_t = np.repeat(t[order], n_rollouts)
+        noise = None
+        if not deterministic:
+            gumbel = CommonNoise.draw(
+                len(path), n_rollouts, self.horizon, self.n_actions, generator
+            )
+            copy_of = np.tile(np.arange(n_rollouts), len(path))
+            noise = CommonNoise(gumbel, np.stack([np.repeat(order, n_rollouts), copy_of], 1))
         with th.no_grad():
-            (gh, gc), (dh, dc) = prefix_states(rollout_policy, discriminator, paths)
-            pos = trace.positions[row_path, row_t].copy()
-            prev = trace.positions[row_path, np.maximum(row_t - 1, 0)]
-            counts = trace.counts[row_path, row_t].copy()
-            invalid = trace.invalid[row_path, row_t].copy()
-            wid = paths.demo_index[row_path]
+            states = prefix_states(rollout_policy, discriminator, paths)
+            starts = self._restarts(paths, row_path, np.repeat(t[order], n_rollouts), *states)
             out = self._simulate(
-                wid,
-                pos,
-                pos - prev,
-                row_t.copy(),
-                paths.observations[row_path, row_t].numpy().copy(),
-                (gh[row_t, :, row_path].transpose(0, 1), gc[row_t, :, row_path].transpose(0, 1)),
-                (dh[row_t, :, row_path].transpose(0, 1), dc[row_t, :, row_path].transpose(0, 1)),
-                counts,
-                invalid,
-                trace.heading[row_path, row_t].copy(),
+                *starts,
                 rollout_policy,
                 discriminator,
                 deterministic,
                 generator,
                 shield,
                 first_actions=np.repeat(np.asarray(actions, dtype=np.int64)[order], n_rollouts),
-                noise=CommonNoise(
-                    CommonNoise.draw(
-                        len(path), n_rollouts, self.horizon, self.n_actions, generator
-                    ),
-                    np.stack(
-                        [np.repeat(order, n_rollouts), np.tile(np.arange(n_rollouts), len(path))], 1
-                    ),
-                ),
+                noise=noise,
             )
+        wid, counts, invalid = starts[0], starts[7], starts[8]
         _, _, r = self._score(wid, out, counts, invalid)
         values = np.empty(len(path))
         values[order] = r.reshape(-1, n_rollouts).mean(1)
@@ -476,31 +490,12 @@ class TapeRollouts(RolloutEngine):
         """All ``n_rollouts`` completions of all prefixes as one batch of rows (path r,
         prefix t, copy n), restarted from the :class:`TapeTrace` after action t; copy n of
         every prefix of path r samples with the same :class:`CommonNoise`."""
-        trace: TapeTrace = paths.trace
-        (gh, gc), (dh, dc) = g_states, d_states
         path_of = np.repeat(prefixes.path, n_rollouts)
-        t_of = np.repeat(prefixes.t, n_rollouts)
         for i in np.unique(paths.demo_index):
             self.world(int(i))
-        pos = trace.positions[path_of, t_of + 1].copy()
-        prev = trace.positions[path_of, np.maximum(t_of, 0)]  # the start: no move yet
-        obs_next = paths.observations[path_of, t_of + 1].numpy().copy()
-        out_counts = trace.counts[path_of, t_of + 1].copy()
-        out_invalid = trace.invalid[path_of, t_of + 1].copy()
-        heading = trace.heading[path_of, t_of + 1].copy()
-        wid = paths.demo_index[path_of]
-        starts = (
-            wid,
-            pos,
-            pos - prev,
-            t_of + 1,
-            obs_next,
-            (gh[t_of + 1, :, path_of].transpose(0, 1), gc[t_of + 1, :, path_of].transpose(0, 1)),
-            (dh[t_of + 1, :, path_of].transpose(0, 1), dc[t_of + 1, :, path_of].transpose(0, 1)),
-            out_counts,
-            out_invalid,
-            heading,
-        )
+        k = np.repeat(prefixes.t, n_rollouts) + 1  # actions taken before the restart
+        starts = self._restarts(paths, path_of, k, g_states, d_states)
+        wid, out_counts, out_invalid = starts[0], starts[7], starts[8]
         noise = None
         if not deterministic:  # common random numbers across the prefixes of a path
             b = len(paths.lengths)
