@@ -21,8 +21,6 @@ True
 from __future__ import annotations
 
 import copy
-import io
-import os
 import time
 from typing import Any, ClassVar, NamedTuple, Protocol, TypeVar, cast
 
@@ -30,7 +28,6 @@ import numpy as np
 import torch as th
 from gymnasium import spaces
 from sb3_contrib.common.maskable.policies import MaskableActorCriticPolicy
-from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.preprocessing import preprocess_obs
@@ -48,12 +45,7 @@ from seqgail_algo.common.demonstrations import (
     transitions,
 )
 from seqgail_algo.common.masking import MASKED_LOGIT, masks_from_observations
-from seqgail_algo.common.saving import (
-    attach_spec,
-    safe_load_arguments,
-    spec_names,
-    unpickling_refused,
-)
+from seqgail_algo.common.saving import SafeLoadingAlgorithm, attach_spec, spec_names
 
 SelfBC = TypeVar("SelfBC", bound="BC")
 
@@ -96,7 +88,7 @@ def policy_logits(policy: BasePolicy, observations: th.Tensor, masks: th.Tensor)
     return actor.action_net(latent).masked_fill(~masks, MASKED_LOGIT)
 
 
-class BC(BaseAlgorithm):
+class BC(SafeLoadingAlgorithm):
     """Behavioural cloning with action masks (SB3 ``BaseAlgorithm``).
 
     :param policy: policy class or alias ("MlpPolicy": ``MaskableActorCriticPolicy``), or an
@@ -454,31 +446,3 @@ class BC(BaseAlgorithm):
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
         return ["policy", "optimizer", *spec_names(self)], []
-
-    @classmethod
-    def load(
-        cls: type[SelfBC],
-        path: str | os.PathLike | io.BufferedIOBase,
-        env: GymEnv | None = None,
-        device: th.device | str = "auto",
-        custom_objects: dict[str, Any] | None = None,
-        print_system_info: bool = False,
-        force_reset: bool = True,
-        trusted: bool = False,
-        **kwargs: Any,
-    ) -> SelfBC:
-        """SB3's ``load``, without running code from the file: the zip's pickled entries
-        (spaces, policy class, schedule, ...) are rebuilt from the plain data ``save`` also
-        writes (:mod:`seqgail_algo.common.saving`), never unpickled.
-
-        :param trusted: unpickle the zip's pickled entries, as SB3 does: needed for zips saved
-            by earlier versions of this package or by other code. Unpickling can run any
-            code: only for files you trust.
-        :raises ValueError: (unless ``trusted``) the zip holds a pickled entry that its plain
-            data does not describe.
-        """
-        file, objects, spec = safe_load_arguments(cls, path, custom_objects, trusted)
-        with unpickling_refused(cls, path):
-            return super().load(
-                file, env, device, objects, print_system_info, force_reset, **spec, **kwargs
-            )

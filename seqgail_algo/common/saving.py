@@ -8,7 +8,8 @@ So :class:`~seqgail_algo.SeqGAIL`, :class:`~seqgail_algo.bc.BC` and
 :class:`~seqgail_algo.gail.GAIL` also save every such attribute as plain data, "the spec": JSON
 text in the state-dict entry ``_saved_spec.pth`` of the zip (SB3 reads every ``.pth`` entry with
 ``torch.load(weights_only=True)``, which unpickles only tensors and plain containers). Their
-``load`` reads ``data`` and the spec without unpickling, checks that the spec describes every
+``load`` (:class:`SafeLoadingAlgorithm`, their shared base) reads ``data`` and the spec without
+unpickling, checks that the spec describes every
 pickled entry, rebuilds those from a fixed set of types (:data:`DECODERS`; classes only from
 :func:`safe_classes`) and hands them to SB3 as ``custom_objects``, so SB3 unpickles nothing. A
 zip with a pickled entry the spec does not describe (saved by an earlier version of this
@@ -39,12 +40,14 @@ import pickle
 import warnings
 import zipfile
 from collections.abc import Callable, Iterable, Iterator
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 import torch as th
 from gymnasium import spaces
+from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.save_util import is_json_serializable, open_path
+from stable_baselines3.common.type_aliases import GymEnv
 from stable_baselines3.common.utils import ConstantSchedule, FloatSchedule, LinearSchedule
 
 from crowdnav_env.config import CrowdNavConfig
@@ -447,3 +450,40 @@ def unpickling_refused(cls: type, what: Any) -> Iterator[None]:
             f"{what} holds a torch entry with objects other than tensors and plain data, "
             f"which {cls.__name__}.load never unpickles (torch.load(weights_only=True)): {e}"
         ) from e
+
+
+SelfSafe = TypeVar("SelfSafe", bound="SafeLoadingAlgorithm")
+
+
+class SafeLoadingAlgorithm(BaseAlgorithm):
+    """An SB3 algorithm whose :meth:`load` runs no code from the file (SeqGAIL, BC, GAIL);
+    subclasses write the plain data with :func:`attach_spec` in ``_excluded_save_params`` and
+    :func:`spec_names` in ``_get_torch_save_params``."""
+
+    @classmethod
+    def load(
+        cls: type[SelfSafe],
+        path: str | os.PathLike | io.BufferedIOBase,
+        env: GymEnv | None = None,
+        device: th.device | str = "auto",
+        custom_objects: dict[str, Any] | None = None,
+        print_system_info: bool = False,
+        force_reset: bool = True,
+        trusted: bool = False,
+        **kwargs: Any,
+    ) -> SelfSafe:
+        """SB3's ``load``, without running code from the file: the zip's pickled entries
+        (spaces, policy class, schedule, ...) are rebuilt from the plain data ``save`` also
+        writes (this module), never unpickled.
+
+        :param trusted: unpickle the zip's pickled entries, as SB3 does: needed for zips saved
+            by earlier versions of this package or by other code. Unpickling can run any
+            code: only for files you trust.
+        :raises ValueError: (unless ``trusted``) the zip holds a pickled entry that its plain
+            data does not describe.
+        """
+        file, objects, spec = safe_load_arguments(cls, path, custom_objects, trusted)
+        with unpickling_refused(cls, path):
+            return super().load(
+                file, env, device, objects, print_system_info, force_reset, **spec, **kwargs
+            )

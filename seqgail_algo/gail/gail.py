@@ -32,8 +32,6 @@ True
 
 from __future__ import annotations
 
-import io
-import os
 from collections.abc import Callable, Sequence
 from typing import Any, ClassVar, NamedTuple, TypeVar
 
@@ -43,7 +41,6 @@ from gymnasium import spaces
 from sb3_contrib import MaskablePPO
 from sb3_contrib.common.maskable.policies import MaskableActorCriticPolicy
 from stable_baselines3 import PPO
-from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, ConvertCallback
 from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
@@ -57,12 +54,7 @@ from torch.nn import functional as F
 from crowdnav_env.detection import mask_slice, masks_in_observations
 from seqgail_algo.bc.bc import BC
 from seqgail_algo.common.demonstrations import check_spaces, load_episodes, transitions
-from seqgail_algo.common.saving import (
-    attach_spec,
-    safe_load_arguments,
-    spec_names,
-    unpickling_refused,
-)
+from seqgail_algo.common.saving import SafeLoadingAlgorithm, attach_spec, spec_names
 
 SelfGAIL = TypeVar("SelfGAIL", bound="GAIL")
 
@@ -198,7 +190,7 @@ class DiscriminatorCallback(BaseCallback):
         self.logger.record("disc/n_updates", self.gail.disc_n_updates)
 
 
-class GAIL(BaseAlgorithm):
+class GAIL(SafeLoadingAlgorithm):
     """Generative adversarial imitation learning with an SB3 on-policy generator.
 
     :param policy: the generator's policy class or alias ("MlpPolicy").
@@ -569,31 +561,3 @@ class GAIL(BaseAlgorithm):
             "disc_optimizer",
             *spec_names(self),
         ], []
-
-    @classmethod
-    def load(
-        cls: type[SelfGAIL],
-        path: str | os.PathLike | io.BufferedIOBase,
-        env: GymEnv | None = None,
-        device: th.device | str = "auto",
-        custom_objects: dict[str, Any] | None = None,
-        print_system_info: bool = False,
-        force_reset: bool = True,
-        trusted: bool = False,
-        **kwargs: Any,
-    ) -> SelfGAIL:
-        """SB3's ``load``, without running code from the file: the zip's pickled entries
-        (spaces, policy class, schedule, ...) are rebuilt from the plain data ``save`` also
-        writes (:mod:`seqgail_algo.common.saving`), never unpickled.
-
-        :param trusted: unpickle the zip's pickled entries, as SB3 does: needed for zips saved
-            by earlier versions of this package or by other code. Unpickling can run any
-            code: only for files you trust.
-        :raises ValueError: (unless ``trusted``) the zip holds a pickled entry that its plain
-            data does not describe.
-        """
-        file, objects, spec = safe_load_arguments(cls, path, custom_objects, trusted)
-        with unpickling_refused(cls, path):
-            return super().load(
-                file, env, device, objects, print_system_info, force_reset, **spec, **kwargs
-            )

@@ -21,7 +21,6 @@ import gymnasium as gym
 import numpy as np
 import torch as th
 from gymnasium import spaces
-from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback
@@ -44,6 +43,7 @@ from seqgail_algo.common.demonstrations import (
     split_episodes,
 )
 from seqgail_algo.common.legacy import moved_modules
+from seqgail_algo.common.saving import SafeLoadingAlgorithm, attach_spec, spec_names
 from seqgail_algo.seqgail.discriminator import SequenceDiscriminator
 from seqgail_algo.seqgail.policies import SeqGAILMlpPolicy, SeqGAILPolicy
 from seqgail_algo.seqgail.rewards import RewardConfig
@@ -103,7 +103,7 @@ def _check_world(demonstrations: Any, config: CrowdNavConfig) -> None:
         )
 
 
-class SeqGAIL(BaseAlgorithm):
+class SeqGAIL(SafeLoadingAlgorithm):
     """Sequence Generative Adversarial Imitation Learning for path-point generation.
 
     An LSTM generator G picks the next path point among the env's candidate points; it is
@@ -493,8 +493,8 @@ class SeqGAIL(BaseAlgorithm):
         custom_objects: dict[str, Any] | None = None,
         print_system_info: bool = False,
         force_reset: bool = True,
-        allow_other_world: bool = False,
         trusted: bool = False,
+        allow_other_world: bool = False,
         **kwargs: Any,
     ) -> SelfSeqGAIL:
         """SB3's ``load``, without running code from the file: the zip's pickled entries
@@ -510,12 +510,16 @@ class SeqGAIL(BaseAlgorithm):
         :raises ValueError: (unless ``trusted``) the zip holds a pickled entry that its plain
             data does not describe; another world (see ``allow_other_world``).
         """
-        from seqgail_algo.common.saving import safe_load_arguments, unpickling_refused
-
-        file, objects, spec = safe_load_arguments(cls, path, custom_objects, trusted)
-        with moved_modules(), unpickling_refused(cls, path):
+        with moved_modules():  # the old module paths, for trusted zips of the flat layout
             model = super().load(
-                file, env, device, objects, print_system_info, force_reset, **spec, **kwargs
+                path,
+                env,
+                device,
+                custom_objects,
+                print_system_info,
+                force_reset,
+                trusted=trusted,
+                **kwargs,
             )
         trained, now = model._crowdnav, _crowdnav_of(model.env) if env is not None else None
         if trained is not None and now is not None and not allow_other_world:
@@ -567,8 +571,6 @@ class SeqGAIL(BaseAlgorithm):
         ]
         if not isinstance(self.demonstrations, str | os.PathLike | type(None)):
             excluded.append("demonstrations")
-        from seqgail_algo.common.saving import attach_spec
-
         attach_spec(self, excluded)  # the plain data load() rebuilds pickled entries from
         return excluded
 
@@ -580,7 +582,7 @@ class SeqGAIL(BaseAlgorithm):
                 "rollout_policy",
                 "discriminator",
                 "d_optimizer",
-                *_spec_names(self),
+                *spec_names(self),
             ],
             [],
         )
@@ -1080,10 +1082,3 @@ def _finite(v: Any) -> bool:
         and not isinstance(v, bool)
         and (math.isfinite(float(v)))
     )
-
-
-def _spec_names(model: SeqGAIL) -> list[str]:
-    """The saved spec's state-dict name, when the model has one (see ``_excluded_save_params``)."""
-    from seqgail_algo.common.saving import spec_names
-
-    return spec_names(model)
