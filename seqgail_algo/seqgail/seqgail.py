@@ -442,6 +442,7 @@ class SeqGAIL(SafeLoadingAlgorithm):
                 f"cannot configure {unknown}; configurable: {sorted(self.CONFIGURABLE)}"
             )
         before = {k: getattr(self, k, None) for k in settings}
+        reward = self.reward_config
         for key, value in settings.items():
             setattr(self, key, value)
         try:
@@ -450,7 +451,7 @@ class SeqGAIL(SafeLoadingAlgorithm):
             for key, value in before.items():
                 setattr(self, key, value)
             raise
-        if self._engine is not None and any(k in _REWARD_SETTINGS for k in settings):
+        if self._engine is not None and self.reward_config != reward:
             self._engine = None  # rebuilt with the new reward by the next prepare()
         return self
 
@@ -1049,20 +1050,6 @@ class SeqGAIL(SafeLoadingAlgorithm):
             deterministic,
             action_masks,
         )
-
-
-#: Hyperparameters the rollout engine's :class:`RewardConfig` is built from.
-_REWARD_SETTINGS = frozenset(
-    (
-        "lambda_",
-        "baseline",
-        "invalid_penalty",
-        "refinement",
-        "q_scale",
-        "max_turn_deg",
-        "goal_tolerance",
-    )
-)
 
 
 def _shield_restricted(policy: SeqGAILPolicy, paths: GeneratedPaths) -> float:
