@@ -93,8 +93,9 @@ _MAY_BE_ZERO = {"seqgail_timesteps", "gail_warm_start_epochs", "dagger_rounds"}
 _OPTIONAL = {"bc_pairs", "fcn_max_episodes", "fcn_images", "demo_episodes"}
 _FLOATS = {"fcn_bias", "shield_margin"}
 
-#: Presets: training budgets, test episodes per set, training seeds and whether the
-#: SeqGAIL ablation rows run when no methods are named.
+#: Presets: training budgets, test episodes per set, training seeds, and where the SeqGAIL
+#: ablation rows run when no methods are named (``ablations``: False, or the sets and training
+#: seeds they get: fewer than the other rows, to keep the preset inside one session).
 PRESETS: dict[str, dict[str, Any]] = {
     # <= 10 min on 2 cores including training (see the report for the measured time).
     "quick": {
@@ -117,10 +118,12 @@ PRESETS: dict[str, dict[str, Any]] = {
         "ablations": False,
     },
     "full": {
-        "budget": Budget(demo_episodes=1_000),
+        # 1,000 demonstrations: FCN epochs and DAgger's rounds shrink so their training costs
+        # stay near what they cost on the shipped 200 (see the report's budgets table).
+        "budget": Budget(demo_episodes=1_000, fcn_epochs=2, dagger_episodes=50),
         "episodes": 100,
         "seeds": (0, 1, 2),
-        "ablations": True,
+        "ablations": {"sets": ("room",), "seeds": (0,)},
     },
 }
 

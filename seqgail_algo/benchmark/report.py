@@ -316,7 +316,8 @@ def write_report(
         "per-seed means over the training seeds; every method plays the same test scenarios "
         "as the RRT* expert, whose executed paths are the reference of the distance metric "
         "(m) and the feature-count errors. Time to goal is over successes; min distance "
-        "over episodes with people; smoothness is the total heading change of the path.",
+        "over episodes with people; smoothness is the total heading change of the path."
+        + (f" {header['ablation_scope']}" if header.get("ablation_scope") else ""),
         "",
         "## Test sets",
         "",

@@ -10,7 +10,7 @@ from typing import Any
 from seqgail_algo.benchmark.budget import PRESETS, Budget
 from seqgail_algo.benchmark.data import ensure_demos
 from seqgail_algo.benchmark.figures import write_figures
-from seqgail_algo.benchmark.methods import METHODS, get_methods
+from seqgail_algo.benchmark.methods import METHODS, Method, get_methods, is_ablation
 from seqgail_algo.benchmark.report import load_results, write_report
 from seqgail_algo.benchmark.runner import Job, RunResult, plan_jobs, run_jobs
 from seqgail_algo.benchmark.sets import TEST_SETS, get_set
@@ -32,6 +32,8 @@ class BenchmarkConfig:
     :param progress: show a progress bar.
     :param figures: draw the figures.
     :param command: the command line, for the report.
+    :param ablation_sets: the SeqGAIL ablation rows run on these of ``sets`` only (None: all).
+    :param ablation_seeds: ... and with these of ``seeds`` only (None: all).
     """
 
     preset: str
@@ -46,6 +48,8 @@ class BenchmarkConfig:
     progress: bool = True
     figures: bool = True
     command: str = ""
+    ablation_sets: tuple[str, ...] | None = None
+    ablation_seeds: tuple[int, ...] | None = None
 
     def __post_init__(self) -> None:
         if not self.methods:
@@ -62,6 +66,10 @@ class BenchmarkConfig:
         if len(set(self.seeds)) != len(self.seeds):
             raise ValueError(f"seeds must be distinct, got {list(self.seeds)}")
         TEST_SETS[self.sets[0]].seeds(self.episodes)  # validates episodes
+        for name in self.ablation_sets or ():
+            get_set(name)
+        if self.ablation_seeds is not None and not self.ablation_seeds:
+            raise ValueError("ablation_seeds must be None or name at least one seed")
         if isinstance(self.workers, bool) or not isinstance(self.workers, int) or self.workers < 1:
             raise ValueError(f"workers must be an int >= 1, got {self.workers!r}")
 
@@ -83,13 +91,14 @@ class BenchmarkConfig:
         if preset not in PRESETS:
             raise ValueError(f"unknown preset {preset!r}; valid: {sorted(PRESETS)}")
         p = PRESETS[preset]
+        scope = p.get("ablations", True)
+        if methods is None and isinstance(scope, dict):
+            kwargs.setdefault("ablation_sets", tuple(scope["sets"]))
+            kwargs.setdefault("ablation_seeds", tuple(scope["seeds"]))
         return cls(
             preset=preset,
             methods=tuple(
-                m.name
-                for m in get_methods(
-                    None if methods is None else list(methods), p.get("ablations", True)
-                )
+                m.name for m in get_methods(None if methods is None else list(methods), bool(scope))
             ),
             sets=tuple(TEST_SETS if sets is None else sets),
             seeds=tuple(p["seeds"] if seeds is None else seeds),
@@ -120,7 +129,7 @@ def run_benchmark(config: BenchmarkConfig) -> BenchmarkOutcome:
     sets = [TEST_SETS[n] for n in config.sets]
     test_seeds = sets[0].seeds(config.episodes)
     methods = get_methods(list(config.methods))
-    jobs = plan_jobs(methods, sets, config.seeds)
+    jobs = plan_jobs(methods, sets, config.seeds, config.ablation_sets, config.ablation_seeds)
     if any(m.model_trainer is not None and m.model_trainer.needs_demos for m in methods):
         for s in sets:  # the cached datasets the learners need, before any job starts
             ensure_demos(s, config.budget, config.workers, config.progress)
@@ -136,8 +145,23 @@ def run_benchmark(config: BenchmarkConfig) -> BenchmarkOutcome:
         "wall_s": run.wall_s,
         "n_ran": len(run.ran),
         "n_skipped": len(run.skipped),
+        "ablation_scope": _ablation_scope(config, methods),
     }
     comparison = write_report(
         out, results, config.sets, test_seeds, config.seeds, config.budget, header, figures
     )
     return BenchmarkOutcome(comparison, run, jobs, figures, out)
+
+
+def _ablation_scope(config: BenchmarkConfig, methods: list[Method]) -> str | None:
+    """A sentence for the report when the ablation rows ran on fewer sets or seeds."""
+    if not any(is_ablation(m.name) for m in methods):
+        return None
+    sets = [n for n in config.sets if config.ablation_sets is None or n in config.ablation_sets]
+    seeds = [k for k in config.seeds if config.ablation_seeds is None or k in config.ablation_seeds]
+    if len(sets) == len(config.sets) and len(seeds) == len(config.seeds):
+        return None
+    return (
+        f"The SeqGAIL ablation rows (`seqgail-no-*`) ran on set(s) {', '.join(sets)} with "
+        f"training seed(s) {seeds} only, to keep the preset inside one working session."
+    )

@@ -41,6 +41,7 @@ from seqgail_algo.benchmark.methods import (
     METHODS,
     Method,
     TrainContext,
+    is_ablation,
     load_model,
     read_info,
     train_model,
@@ -87,16 +88,26 @@ class Job:
 
 
 def plan_jobs(
-    methods: Sequence[Method], sets: Sequence[TestSet], seeds: Sequence[int]
+    methods: Sequence[Method],
+    sets: Sequence[TestSet],
+    seeds: Sequence[int],
+    ablation_sets: Sequence[str] | None = None,
+    ablation_seeds: Sequence[int] | None = None,
 ) -> list[Job]:
-    """Every job of the selection (the expert's runs of each set always included)."""
+    """Every job of the selection (the expert's runs of each set always included); the
+    SeqGAIL ablation rows only on ``ablation_sets`` with ``ablation_seeds`` (None: all)."""
     jobs = []
     for s in sets:
         jobs.append(Job("expert", s.name))
         for m in methods:
             if m.name == "expert":
                 continue
-            if m.learned:
+            if is_ablation(m.name):
+                if ablation_sets is not None and s.name not in ablation_sets:
+                    continue
+                kept = [k for k in seeds if ablation_seeds is None or k in ablation_seeds]
+                jobs += [Job(m.name, s.name, k) for k in kept]
+            elif m.learned:
                 jobs += [Job(m.name, s.name, k) for k in seeds]
             else:
                 jobs.append(Job(m.name, s.name))

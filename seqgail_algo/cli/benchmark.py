@@ -63,7 +63,7 @@ def _print_catalogue() -> None:
     for name, p in PRESETS.items():
         print(
             f"preset {name}: {p['episodes']} episodes per set, training seeds "
-            f"{list(p['seeds'])}, SeqGAIL ablation rows {'on' if p['ablations'] else 'off'}"
+            f"{list(p['seeds'])}, SeqGAIL ablation rows {_scope(p['ablations'])}"
         )
         print("  budget: " + ", ".join(f"{k}={v}" for k, v in p["budget"].to_dict().items()))
 
@@ -137,3 +137,11 @@ def add_benchmark_parser(sub: argparse._SubParsersAction) -> None:
     b.add_argument("--no-progress", action="store_true", help="no progress bar")
     b.add_argument("--list", action="store_true", help="list sets, methods, presets and exit")
     b.set_defaults(func=_benchmark)
+
+
+def _scope(ablations: bool | dict[str, tuple]) -> str:
+    if not ablations:
+        return "off"
+    if ablations is True:
+        return "on"
+    return f"on set(s) {', '.join(ablations['sets'])}, training seed(s) {list(ablations['seeds'])}"

@@ -15,6 +15,7 @@ from seqgail_algo.benchmark.methods import (
     SEQGAIL_ABLATIONS,
     TRAINERS,
     TrainContext,
+    get_methods,
     train_model,
     training_world,
 )
@@ -187,6 +188,22 @@ def test_ablation_rows_run_in_the_full_preset_only_unless_named():
     assert set(SEQGAIL_ABLATIONS) <= set(full) and set(quick) < set(full)
     named = BenchmarkConfig.from_preset("quick", methods=["seqgail-no-mc"], workers=1).methods
     assert named == ("seqgail-no-mc",)
+
+
+def test_full_preset_runs_the_ablation_rows_on_fewer_sets_and_seeds():
+    config = BenchmarkConfig.from_preset("full", workers=1)
+    methods = get_methods(list(config.methods))
+    sets = [TEST_SETS[n] for n in config.sets]
+    jobs = plan_jobs(methods, sets, config.seeds, config.ablation_sets, config.ablation_seeds)
+    ablation_jobs = {(j.set, j.seed) for j in jobs if j.method in SEQGAIL_ABLATIONS}
+    assert ablation_jobs == {("room", 0)}
+    seqgail_jobs = {(j.set, j.seed) for j in jobs if j.method == "seqgail"}
+    assert seqgail_jobs == {(s, k) for s in TEST_SETS for k in (0, 1, 2)}
+    # Named methods get the named sets and seeds, not the preset's ablation scope.
+    named = BenchmarkConfig.from_preset("full", methods=["seqgail-no-mc"], workers=1)
+    assert named.ablation_sets is None and named.ablation_seeds is None
+    with pytest.raises(ValueError, match="unknown test set"):
+        BenchmarkConfig.from_preset("full", workers=1, ablation_sets=("moon",))
 
 
 def test_budget_validation():
