@@ -1,6 +1,7 @@
 """Why the hot paths are compiled: numba kernels vs the pure-numpy reference, in one run.
 
-Times ``CrowdWorld.observe`` and ``CrowdWorld.transition`` against
+Times ``CrowdWorld.observe``, ``CrowdWorld.transition`` and ``CrowdWorld.costmap`` (the
+``observation="dict"`` image, 40 x 40 cells) against
 :mod:`crowdnav_env.reference` (the same computations as numpy array expressions) for a batch
 of one (what ``env.step()`` needs) and a batch of 10,000 (Monte-Carlo rollouts), in the
 room (furniture: 40 static segments) and the open crossing (4 segments), and prints ratios.
@@ -28,7 +29,7 @@ def main() -> None:
         f" {'ratio':>7}"
     )
     for scenario in ("room", "circle_crossing"):
-        env = gym.make("CrowdNav-v0", scenario=scenario, n_humans=5)
+        env = gym.make("CrowdNav-v0", scenario=scenario, n_humans=5, observation="dict")
         env.reset(seed=0)
         world = env.unwrapped.world
         world.tape.ensure(101)
@@ -48,11 +49,17 @@ def main() -> None:
                     partial(world.transition, pos, actions, steps, validate=False),
                     partial(reference.transition, world, pos, actions, steps),
                 ),
+                # At most 1,000 rows: numpy's (B, S, S, H, 2) temporary is 1.3 GB at 10,000.
+                "costmap": (
+                    partial(world.costmap, pos[:1_000], steps[:1_000]),
+                    partial(reference.costmap, world, pos[:1_000], steps[:1_000]),
+                ),
             }
             for name, (kern, ref) in pairs.items():
                 k, r = per_call(kern), per_call(ref)
+                rows = min(batch, 1_000) if name == "costmap" else batch
                 print(
-                    f"{scenario:<16} {batch:>6} {name:<11} {1e6 * k:>10.1f} {1e6 * r:>10.1f}"
+                    f"{scenario:<16} {rows:>6} {name:<11} {1e6 * k:>10.1f} {1e6 * r:>10.1f}"
                     f" {r / k:>6.1f}x"
                 )
 

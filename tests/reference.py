@@ -11,7 +11,13 @@ import numpy as np
 
 from crowdnav_env import geometry
 from crowdnav_env.sim import world_kernels
-from crowdnav_env.sim.world import PERSON_FEATURES, CrowdWorld, Transition
+from crowdnav_env.sim.world import (
+    COSTMAP_CHANNELS,
+    PERSON_FEATURES,
+    CrowdWorld,
+    Transition,
+    _points,
+)
 
 
 def goal_frame(world: CrowdWorld, positions: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -115,3 +121,46 @@ def predicted_gaps(people: np.ndarray, lattice: np.ndarray, dt: float, horizon: 
     closest = np.linalg.norm(p + w * t[..., None], axis=-1) - radii[:, None, :]
     closest = np.where(present[:, None, :], closest, np.inf)
     return closest.min(axis=-1) if closest.shape[-1] else np.full(closest.shape[:2], np.inf)
+
+
+def costmap(world: CrowdWorld, positions: np.ndarray, steps: np.ndarray) -> np.ndarray:
+    """``CrowdWorld.costmap`` as numpy array expressions (every person tested at every
+    cell)."""
+    c = world.config
+    s, res = c.costmap_size, c.costmap_resolution
+    positions = _points(positions)
+    b = len(positions)
+    steps = world._steps(steps, b)
+    cos, sin, _ = world.goal_frame(positions)
+    ax = (np.arange(s) - (s - 1) / 2) * res
+    gx, gy = np.meshgrid(ax, ax, indexing="ij")
+    local = np.stack([gx, gy], -1)  # (S, S, 2)
+    cells = positions[:, None, None, :] + geometry.rotate(
+        local[None], cos[:, None, None], sin[:, None, None]
+    )  # (B, S, S, 2)
+    out = np.zeros((b, len(COSTMAP_CHANNELS), s, s), dtype=np.float32)
+    grid, gres, origin = world.scenario.static_map.occupancy
+    idx = np.floor((cells - origin) / gres).astype(np.int64)
+    inside = (
+        (idx[..., 0] >= 0)
+        & (idx[..., 0] < grid.shape[1])
+        & (idx[..., 1] >= 0)
+        & (idx[..., 1] < grid.shape[0])
+    )
+    occ = np.ones(cells.shape[:-1], dtype=bool)
+    occ[inside] = grid[idx[..., 1][inside], idx[..., 0][inside]]
+    out[:, 0] = occ
+    if world.scenario.n_humans:
+        hp, hv = world.tape.positions[steps], world.tape.velocities[steps]  # (B, H, 2)
+        rel = cells[:, :, :, None, :] - hp[:, None, None, :, :]
+        on = np.sqrt((rel**2).sum(-1)) < world._human_r  # (B, S, S, H)
+        visible = np.linalg.norm(hp - positions[:, None], axis=-1) <= c.sensor_range
+        on &= visible[:, None, None, :]
+        out[:, 1] = on.any(-1)
+        vx = hv[..., 0] * cos[:, None] + hv[..., 1] * sin[:, None]
+        vy = -hv[..., 0] * sin[:, None] + hv[..., 1] * cos[:, None]
+        lim = world_kernels.OBS_MAX_SPEED
+        out[:, 2] = np.clip(np.einsum("bijh,bh->bij", on, vx), -lim, lim)
+        out[:, 3] = np.clip(np.einsum("bijh,bh->bij", on, vy), -lim, lim)
+    out[:, 4] = np.linalg.norm(cells - world._goal, axis=-1) < world._robot_r
+    return out

@@ -16,7 +16,6 @@ from typing import NamedTuple
 
 import numpy as np
 
-from crowdnav_env import geometry
 from crowdnav_env.config import CrowdNavConfig
 from crowdnav_env.scenarios import Scenario
 from crowdnav_env.sim import world_kernels
@@ -258,46 +257,30 @@ class CrowdWorld:
         """Local goal-aligned image (B, 5, S, S) float32, channels :data:`COSTMAP_CHANNELS`.
 
         Row index grows along the robot frame's +x (towards the goal), column along +y;
-        the robot sits at the centre.
+        the robot sits at the centre. One compiled call for the whole batch (the numpy form
+        is ``tests/reference.py``'s ``costmap``).
         """
         c = self.config
-        s, res = c.costmap_size, c.costmap_resolution
         positions = _points(positions)
-        b = len(positions)
-        steps = self._steps(steps, b)
+        steps = self._steps(steps, len(positions))
         cos, sin, _ = self.goal_frame(positions)
-        ax = (np.arange(s) - (s - 1) / 2) * res
-        gx, gy = np.meshgrid(ax, ax, indexing="ij")
-        local = np.stack([gx, gy], -1)  # (S, S, 2)
-        world = positions[:, None, None, :] + geometry.rotate(
-            local[None], cos[:, None, None], sin[:, None, None]
-        )  # (B, S, S, 2)
-        out = np.zeros((b, len(COSTMAP_CHANNELS), s, s), dtype=np.float32)
         grid, gres, origin = self.scenario.static_map.occupancy
-        idx = np.floor((world - origin) / gres).astype(np.int64)
-        inside = (
-            (idx[..., 0] >= 0)
-            & (idx[..., 0] < grid.shape[1])
-            & (idx[..., 1] >= 0)
-            & (idx[..., 1] < grid.shape[0])
+        return world_kernels.costmap(
+            positions,
+            cos,
+            sin,
+            self._goal.astype(np.float64),
+            self._robot_r,
+            self.tape.positions[steps],
+            self.tape.velocities[steps],
+            self._human_r.astype(np.float64),
+            float(c.sensor_range),
+            grid,
+            float(gres),
+            origin.astype(np.float64),
+            int(c.costmap_size),
+            float(c.costmap_resolution),
         )
-        occ = np.ones(world.shape[:-1], dtype=bool)
-        occ[inside] = grid[idx[..., 1][inside], idx[..., 0][inside]]
-        out[:, 0] = occ
-        if self.scenario.n_humans:
-            hp, hv = self.tape.positions[steps], self.tape.velocities[steps]  # (B, H, 2)
-            rel = world[:, :, :, None, :] - hp[:, None, None, :, :]
-            on = np.sqrt((rel**2).sum(-1)) < self._human_r  # (B, S, S, H)
-            visible = np.linalg.norm(hp - positions[:, None], axis=-1) <= c.sensor_range
-            on &= visible[:, None, None, :]
-            out[:, 1] = on.any(-1)
-            vx = hv[..., 0] * cos[:, None] + hv[..., 1] * sin[:, None]
-            vy = -hv[..., 0] * sin[:, None] + hv[..., 1] * cos[:, None]
-            lim = world_kernels.OBS_MAX_SPEED
-            out[:, 2] = np.clip(np.einsum("bijh,bh->bij", on, vx), -lim, lim)
-            out[:, 3] = np.clip(np.einsum("bijh,bh->bij", on, vy), -lim, lim)
-        out[:, 4] = np.linalg.norm(world - self._goal, axis=-1) < self._robot_r
-        return out
 
 
 def _points(a: np.ndarray) -> np.ndarray:

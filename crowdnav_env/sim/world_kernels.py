@@ -253,3 +253,69 @@ def rewards(prev_dist, dist, code, success, gap, reward_params):
             prev_dist[i], dist[i], code[i], success[i], gap[i], reward_params, terms[i]
         )
     return total, terms
+
+
+@jit
+def costmap(positions, cos, sin, goal, robot_r, human_pos, human_vel, human_r, sensor_range,
+            grid, gres, origin, s, res):  # fmt: skip
+    """(B, 5, S, S) float32 local goal-aligned images (``CrowdWorld.costmap``): obstacles,
+    people, people's summed velocities along the frame's x and y, the goal disc.
+
+    ``human_pos`` / ``human_vel`` (B, H, 2) are the people at each row's step. Each person
+    touches only the cells of its bounding box (a margin of a cell), so a row costs
+    O(S^2 + H r^2) instead of the numpy form's O(S^2 H); every cell test is the numpy form's.
+    """
+    b, h = positions.shape[0], human_pos.shape[1]
+    out = np.zeros((b, 5, s, s), dtype=np.float32)
+    half = (s - 1) / 2
+    gy_n, gx_n = grid.shape[0], grid.shape[1]
+    wx = np.empty((s, s))
+    wy = np.empty((s, s))
+    vel = np.zeros((2, s, s))  # summed in float64, as the numpy form does
+    for r in range(b):
+        c, sn = cos[r], sin[r]
+        px, py = positions[r, 0], positions[r, 1]
+        for i in range(s):
+            lx = (i - half) * res
+            for j in range(s):
+                ly = (j - half) * res
+                x = px + (lx * c - ly * sn)
+                y = py + (lx * sn + ly * c)
+                wx[i, j], wy[i, j] = x, y
+                ix = math.floor((x - origin[0]) / gres)
+                iy = math.floor((y - origin[1]) / gres)
+                if 0 <= ix < gx_n and 0 <= iy < gy_n:
+                    out[r, 0, i, j] = 1.0 if grid[iy, ix] else 0.0
+                else:
+                    out[r, 0, i, j] = 1.0
+                dx, dy = x - goal[0], y - goal[1]
+                if math.sqrt(dx * dx + dy * dy) < robot_r:
+                    out[r, 4, i, j] = 1.0
+        for k in range(h):
+            hx, hy = human_pos[r, k, 0], human_pos[r, k, 1]
+            rx, ry = hx - px, hy - py
+            if math.sqrt(rx * rx + ry * ry) > sensor_range:
+                continue
+            rad = human_r[k]
+            vx = human_vel[r, k, 0] * c + human_vel[r, k, 1] * sn
+            vy = -human_vel[r, k, 0] * sn + human_vel[r, k, 1] * c
+            # The person's centre in cell units of the local frame (the inverse rotation).
+            ci = (rx * c + ry * sn) / res + half
+            cj = (-rx * sn + ry * c) / res + half
+            reach = rad / res + 1.0
+            i0, i1 = max(0, math.floor(ci - reach)), min(s - 1, math.ceil(ci + reach))
+            j0, j1 = max(0, math.floor(cj - reach)), min(s - 1, math.ceil(cj + reach))
+            for i in range(i0, i1 + 1):
+                for j in range(j0, j1 + 1):
+                    dx, dy = wx[i, j] - hx, wy[i, j] - hy
+                    if math.sqrt(dx * dx + dy * dy) < rad:
+                        out[r, 1, i, j] = 1.0
+                        vel[0, i, j] += vx
+                        vel[1, i, j] += vy
+        if h:
+            for i in range(s):
+                for j in range(s):
+                    out[r, 2, i, j] = min(max(vel[0, i, j], -OBS_MAX_SPEED), OBS_MAX_SPEED)
+                    out[r, 3, i, j] = min(max(vel[1, i, j], -OBS_MAX_SPEED), OBS_MAX_SPEED)
+                    vel[0, i, j] = vel[1, i, j] = 0.0
+    return out

@@ -47,3 +47,30 @@ def test_observe_and_transition_match_the_numpy_reference(make_env, scenario, op
     np.testing.assert_allclose(tr.min_gap, ref.min_gap, atol=1e-9)
     np.testing.assert_array_equal(tr.success, ref.success)
     np.testing.assert_allclose(tr.goal_distance, ref.goal_distance, atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("scenario", "options"),
+    [
+        ("room", {"n_humans": 8, "costmap_size": 40}),
+        ("circle_crossing", {"n_humans": 20, "costmap_size": 33, "costmap_resolution": 0.1}),
+        ("corridor", {"n_humans": 10, "sensor_range": 2.0, "costmap_size": 24}),
+        ("square_crossing", {"n_humans": 0, "costmap_size": 16, "costmap_resolution": 0.5}),
+    ],
+)
+def test_costmap_matches_the_numpy_reference(make_env, scenario, options):
+    env = make_env("CrowdNav-v0", scenario=scenario, observation="dict", **options)
+    env.reset(seed=11)
+    world = env.unwrapped.world
+    pos, _, steps, _ = _batch(env, 500, seed=5)
+    world.tape.ensure(61)
+    # Rows on top of people too, so that the people channels are not all empty.
+    hp = world.tape.positions[steps]
+    if hp.shape[1]:
+        pos[::2] = hp[::2, 0] + 0.1
+    got, ref = world.costmap(pos, steps), reference.costmap(world, pos, steps)
+    assert got.dtype == ref.dtype == np.float32 and got.shape == ref.shape
+    np.testing.assert_array_equal(got[:, [0, 1, 4]], ref[:, [0, 1, 4]])
+    np.testing.assert_allclose(got[:, 2:4], ref[:, 2:4], atol=1e-6)
+    if hp.shape[1]:
+        assert ref[:, 1].sum() > 0 and np.abs(ref[:, 2:4]).sum() > 0
