@@ -5,6 +5,10 @@ A fixed input normalisation (mean and std of the demonstrations, stored as buffe
 (generation, Monte-Carlo completions, ``predict``) or run over whole padded sequences
 (maximum-likelihood and policy-gradient updates, discriminator training). Stepping and the
 sequence pass give the same numbers.
+
+An input may carry an image (CrowdNav's ``observation="dict"`` costmap, packed flat into the
+input vector by :mod:`seqgail_algo.common.observations`): a small CNN (:class:`ImageEncoder`)
+turns those slots into features beside the other, normalised, slots.
 """
 
 from __future__ import annotations
@@ -14,6 +18,39 @@ import torch as th
 from torch import nn
 
 LSTMState = tuple[th.Tensor, th.Tensor]  # (h, c), each (n_layers, B, hidden)
+
+#: Where an image lies in a flat input: (offset, channels, height, width); it fills the
+#: slots ``offset .. offset + channels * height * width``.
+ImageSlots = tuple[int, int, int, int]
+
+
+class ImageEncoder(nn.Module):
+    """A small CNN over (C, H, W) images: two stride-2 3x3 convolutions (16 and 32 maps,
+    ReLU), a 2 x 2 average pool and a linear layer to ``features`` (ReLU).
+
+    :param channels: image channels.
+    :param features: output size.
+    """
+
+    def __init__(self, channels: int, features: int = 32) -> None:
+        super().__init__()
+        self.features = features
+        self.net = nn.Sequential(
+            nn.Conv2d(channels, 16, 3, stride=2, padding=1),
+            nn.ReLU(),
+            nn.Conv2d(16, 32, 3, stride=2, padding=1),
+            nn.ReLU(),
+            nn.AdaptiveAvgPool2d(2),
+            nn.Flatten(),
+            nn.Linear(32 * 4, features),
+            nn.ReLU(),
+        )
+
+    def forward(self, images: th.Tensor) -> th.Tensor:
+        """Features (..., features) of images (..., C, H, W)."""
+        lead = images.shape[:-3]
+        out = self.net(images.reshape(-1, *images.shape[-3:]))
+        return out.reshape(*lead, self.features)
 
 
 class RecurrentCore(nn.Module):
@@ -26,19 +63,42 @@ class RecurrentCore(nn.Module):
     :param input_dim: size of one input vector.
     :param hidden_size: LSTM units per layer.
     :param n_layers: LSTM layers (0: feed-forward).
+    :param image: where an image lies in the input (:data:`ImageSlots`), encoded by an
+        :class:`ImageEncoder` of ``image_features`` outputs; None: no image.
+    :param image_features: the encoder's output size.
     """
 
     in_mean: th.Tensor  # (input_dim,) buffer
     in_std: th.Tensor  # (input_dim,) buffer
 
-    def __init__(self, input_dim: int, hidden_size: int, n_layers: int) -> None:
+    def __init__(
+        self,
+        input_dim: int,
+        hidden_size: int,
+        n_layers: int,
+        image: ImageSlots | None = None,
+        image_features: int = 32,
+    ) -> None:
         super().__init__()
         self.hidden_size, self.n_layers = hidden_size, n_layers
+        self.input_dim = input_dim
+        self.image: ImageSlots | None = None
+        if image is not None:
+            offset, c, h, w = (int(v) for v in image)
+            self.image = (offset, c, h, w)
+        width = input_dim
+        if self.image is not None:
+            if offset < 0 or c < 1 or h < 1 or w < 1 or offset + c * h * w > input_dim:
+                raise ValueError(f"image slots {image} do not fit an input of {input_dim}")
+            self.encoder = ImageEncoder(c, image_features)
+            width = input_dim - c * h * w + image_features
+        #: Size of :meth:`encode`'s output (what the LSTM reads).
+        self.features = width
         if n_layers:
-            self.lstm = nn.LSTM(input_dim, hidden_size, num_layers=n_layers, batch_first=True)
+            self.lstm = nn.LSTM(width, hidden_size, num_layers=n_layers, batch_first=True)
         else:
             self.mlp = nn.Sequential(
-                nn.Linear(input_dim, hidden_size),
+                nn.Linear(width, hidden_size),
                 nn.Tanh(),
                 nn.Linear(hidden_size, hidden_size),
                 nn.Tanh(),
@@ -49,13 +109,37 @@ class RecurrentCore(nn.Module):
         self.register_buffer("in_std", th.ones(input_dim))
 
     def set_normalization(self, mean: np.ndarray, std: np.ndarray) -> None:
-        """Fix the input normalisation (std floored at 1e-3)."""
+        """Fix the input normalisation (std floored at 1e-3); image slots stay unscaled (a
+        pixel the demonstrations never set must not blow up when it is set)."""
+        mean = np.array(mean, dtype=np.float64)
+        std = np.maximum(np.array(std, dtype=np.float64), 1e-3)
+        if self.image is not None:
+            image = self._image_slice
+            mean[image], std[image] = 0.0, 1.0
         self.in_mean.copy_(th.as_tensor(mean, dtype=th.float32))
-        self.in_std.copy_(th.as_tensor(np.maximum(std, 1e-3), dtype=th.float32))
+        self.in_std.copy_(th.as_tensor(std, dtype=th.float32))
+
+    @property
+    def _image_slice(self) -> slice:
+        assert self.image is not None
+        offset, c, h, w = self.image
+        return slice(offset, offset + c * h * w)
 
     def normalize(self, x: th.Tensor) -> th.Tensor:
         """Inputs scaled by the fixed normalisation."""
         return (x - self.in_mean) / self.in_std
+
+    def encode(self, x: th.Tensor) -> th.Tensor:
+        """What the LSTM reads (..., :attr:`features`): the normalised inputs, with the image
+        slots (if any) replaced by the CNN's features."""
+        x = self.normalize(x)
+        if self.image is None:
+            return x
+        _, c, h, w = self.image
+        cut = self._image_slice
+        images = x[..., cut].reshape(*x.shape[:-1], c, h, w)
+        rest = [x[..., : cut.start], x[..., cut.stop :]]
+        return th.cat([rest[0], self.encoder(images), rest[1]], -1)
 
     def initial_state(self, batch: int) -> LSTMState:
         layers, size = self.state_size
@@ -65,15 +149,15 @@ class RecurrentCore(nn.Module):
     def sequence(self, x: th.Tensor, state: LSTMState | None = None) -> th.Tensor:
         """Top-layer outputs (B, L, hidden) of inputs (B, L, input_dim)."""
         if not self.n_layers:
-            return self.mlp(self.normalize(x))
-        out, _ = self.lstm(self.normalize(x), state)
+            return self.mlp(self.encode(x))
+        out, _ = self.lstm(self.encode(x), state)
         return out
 
     def step(self, x: th.Tensor, state: LSTMState) -> tuple[th.Tensor, LSTMState]:
         """One step for inputs (B, input_dim): (top-layer output (B, hidden), new state)."""
         if not self.n_layers:
-            return self.mlp(self.normalize(x)), state
-        out, new = self.lstm(self.normalize(x)[:, None], state)
+            return self.mlp(self.encode(x)), state
+        out, new = self.lstm(self.encode(x)[:, None], state)
         return out[:, 0], new
 
     def states_along(self, x: th.Tensor) -> tuple[th.Tensor, th.Tensor]:

@@ -5,23 +5,35 @@ from __future__ import annotations
 import torch as th
 from torch import nn
 
-from seqgail_algo.common.recurrent import LSTMState, RecurrentCore
+from seqgail_algo.common.recurrent import ImageSlots, LSTMState, RecurrentCore
 
 
 class SequenceDiscriminator(nn.Module):
     """D: an LSTM over (observation, one-hot chosen point) pairs; a logit per sequence
     (sigmoid = probability that the path is a demonstration).
 
-    :param obs_dim: observation size.
+    :param obs_dim: (packed) observation size.
     :param n_actions: number of candidate points.
     :param hidden_size: LSTM units per layer.
     :param n_layers: LSTM layers.
+    :param image: the image slots of the observation (dict observations), read by a CNN.
+    :param image_features: that CNN's outputs.
     """
 
-    def __init__(self, obs_dim: int, n_actions: int, hidden_size: int, n_layers: int) -> None:
+    def __init__(
+        self,
+        obs_dim: int,
+        n_actions: int,
+        hidden_size: int,
+        n_layers: int,
+        image: ImageSlots | None = None,
+        image_features: int = 32,
+    ) -> None:
         super().__init__()
         self.obs_dim, self.n_actions = obs_dim, n_actions
-        self.core = RecurrentCore(obs_dim + n_actions, hidden_size, n_layers)
+        self.core = RecurrentCore(
+            obs_dim + n_actions, hidden_size, n_layers, image=image, image_features=image_features
+        )
         self.head = nn.Linear(hidden_size, 1)
 
     def inputs(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:

@@ -23,6 +23,7 @@ from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 from torch import nn
 
 from seqgail_algo.common.masking import apply_mask
+from seqgail_algo.common.observations import pack, packed_layout
 from seqgail_algo.common.recurrent import LSTMState, RecurrentCore
 
 
@@ -40,7 +41,10 @@ def sample_actions(
 class SeqGAILPolicy(BasePolicy):
     """The generator G: an LSTM over observations with a softmax over candidate points.
 
-    :param observation_space: a flat ``Box``.
+    :param observation_space: a flat ``Box``, or CrowdNav's dict space (``"vector"`` and a
+        ``"costmap"`` image, which a small CNN reads: the ``"MultiInputLstmPolicy"`` alias).
+        Inside, a dict observation is packed into one vector
+        (:mod:`seqgail_algo.common.observations`).
     :param action_space: ``Discrete(n)``.
     :param lr_schedule: learning-rate schedule of the optimiser.
     :param lstm_hidden_size: LSTM units per layer.
@@ -54,11 +58,12 @@ class SeqGAILPolicy(BasePolicy):
         LSTM's output (the LSTM then only has to add memory to a per-step policy).
     :param optimizer_class: torch optimiser class.
     :param optimizer_kwargs: its extra keyword arguments.
+    :param image_features: outputs of the CNN over the costmap (dict observations only).
     """
 
     def __init__(
         self,
-        observation_space: spaces.Box,
+        observation_space: spaces.Box | spaces.Dict,
         action_space: spaces.Discrete,
         lr_schedule: Schedule,
         lstm_hidden_size: int = 64,
@@ -68,6 +73,7 @@ class SeqGAILPolicy(BasePolicy):
         obs_skip: bool = False,
         optimizer_class: type[th.optim.Optimizer] = th.optim.Adam,
         optimizer_kwargs: dict[str, Any] | None = None,
+        image_features: int = 32,
     ) -> None:
         super().__init__(
             observation_space,
@@ -77,14 +83,19 @@ class SeqGAILPolicy(BasePolicy):
         )
         if not isinstance(action_space, spaces.Discrete):
             raise ValueError(f"SeqGAILPolicy needs a Discrete action space, got {action_space}")
-        if not isinstance(observation_space, spaces.Box) or len(observation_space.shape) != 1:
-            raise ValueError(f"SeqGAILPolicy needs a flat Box observation, got {observation_space}")
+        try:
+            dim, image = packed_layout(observation_space)
+        except ValueError as e:
+            raise ValueError(f"SeqGAILPolicy: {e}") from None
         self.lstm_hidden_size, self.n_lstm_layers = lstm_hidden_size, n_lstm_layers
         self.obs_mask = tuple(obs_mask) if obs_mask is not None else None
         self.n_actions = int(action_space.n)
-        self.core = RecurrentCore(observation_space.shape[0], lstm_hidden_size, n_lstm_layers)
+        self.image_features = int(image_features)
+        self.core = RecurrentCore(
+            dim, lstm_hidden_size, n_lstm_layers, image=image, image_features=image_features
+        )
         self.head, self.obs_skip = tuple(int(h) for h in head), bool(obs_skip)
-        width = lstm_hidden_size + (observation_space.shape[0] if obs_skip else 0)
+        width = lstm_hidden_size + (self.core.features if obs_skip else 0)
         layers: list[nn.Module] = []
         for h in self.head:
             layers += [nn.Linear(width, h), nn.Tanh()]
@@ -104,6 +115,7 @@ class SeqGAILPolicy(BasePolicy):
             obs_mask=self.obs_mask,
             head=self.head,
             obs_skip=self.obs_skip,
+            image_features=self.image_features,
         )
         return data
 
@@ -119,27 +131,30 @@ class SeqGAILPolicy(BasePolicy):
         return slice(*self.obs_mask) if self.obs_mask is not None else None
 
     def observation_masks(self, obs: th.Tensor) -> th.Tensor | None:
-        """Allowed actions read from the observation (None when it carries no mask)."""
+        """Allowed actions read from the (packed) observation (None when it carries no
+        mask)."""
         mask = self.mask_slice
         if mask is None:
             return None
         return obs[..., mask] > 0.5
 
     def sequence_logits(self, obs: th.Tensor, masks: th.Tensor | None = None) -> th.Tensor:
-        """Masked logits (B, L, n) of observation sequences (B, L, D) from a zero state."""
+        """Masked logits (B, L, n) of (packed) observation sequences (B, L, D) from a zero
+        state."""
         if masks is None:
             masks = self.observation_masks(obs)
         return apply_mask(self._logits(self.core.sequence(obs), obs), masks)
 
     def _logits(self, lstm_out: th.Tensor, obs: th.Tensor) -> th.Tensor:
         if self.obs_skip:
-            lstm_out = th.cat([lstm_out, self.core.normalize(obs)], -1)
+            lstm_out = th.cat([lstm_out, self.core.encode(obs)], -1)
         return self.action_net(lstm_out)
 
     def step_logits(
         self, obs: th.Tensor, state: LSTMState, masks: th.Tensor | None = None
     ) -> tuple[th.Tensor, LSTMState]:
-        """Masked logits (B, n) of one observation per row, and the new LSTM state."""
+        """Masked logits (B, n) of one (packed) observation per row, and the new LSTM
+        state."""
         if masks is None:
             masks = self.observation_masks(obs)
         out, state = self.core.step(obs, state)
@@ -150,13 +165,14 @@ class SeqGAILPolicy(BasePolicy):
         return self._predict(obs, deterministic)
 
     def _predict(self, observation: PyTorchObs, deterministic: bool = False) -> th.Tensor:
-        assert isinstance(observation, th.Tensor)  # a flat Box observation space
-        logits, _ = self.step_logits(observation, self.core.initial_state(len(observation)))
+        obs = pack(observation)
+        assert isinstance(obs, th.Tensor)
+        logits, _ = self.step_logits(obs, self.core.initial_state(len(obs)))
         return sample_actions(logits, deterministic)
 
     def predict(  # type: ignore[override]
         self,
-        observation: np.ndarray,
+        observation: np.ndarray | dict[str, np.ndarray],
         state: tuple[np.ndarray, np.ndarray] | None = None,
         episode_start: np.ndarray | None = None,
         deterministic: bool = False,
@@ -164,7 +180,8 @@ class SeqGAILPolicy(BasePolicy):
     ) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray]]:
         """Actions and the next LSTM state, like sb3-contrib's ``RecurrentPPO``.
 
-        :param observation: one observation (D,) or a VecEnv batch (n_envs, D).
+        :param observation: one observation (D,) or a VecEnv batch (n_envs, D) (dict
+            observations: a dict of them).
         :param state: ``(h, c)``, each (n_layers, n_envs, hidden); None for zeros.
         :param episode_start: (n_envs,) bool, True where the state must be reset.
         :param deterministic: argmax instead of sampling.
@@ -180,7 +197,7 @@ class SeqGAILPolicy(BasePolicy):
 
     def action_logits(
         self,
-        observation: np.ndarray,
+        observation: np.ndarray | dict[str, np.ndarray],
         state: tuple[np.ndarray, np.ndarray] | None = None,
         episode_start: np.ndarray | None = None,
         action_masks: np.ndarray | None = None,
@@ -192,15 +209,16 @@ class SeqGAILPolicy(BasePolicy):
 
     def _step(
         self,
-        observation: np.ndarray,
+        observation: np.ndarray | dict[str, np.ndarray],
         state: tuple[np.ndarray, np.ndarray] | None,
         episode_start: np.ndarray | None,
         action_masks: np.ndarray | None,
     ) -> tuple[th.Tensor, tuple[th.Tensor, th.Tensor], bool]:
         """(masked logits (n_envs, n), next (h, c), whether the input was a batch)."""
         self.set_training_mode(False)
-        obs_t, vectorized = self.obs_to_tensor(observation)
-        assert isinstance(obs_t, th.Tensor)  # a flat Box observation space
+        raw, vectorized = self.obs_to_tensor(observation)
+        obs_t = pack(raw)
+        assert isinstance(obs_t, th.Tensor)
         n_envs = obs_t.shape[0]
         layers, size = self.core.state_size
         shape = (layers, n_envs, size)

@@ -43,6 +43,12 @@ from seqgail_algo.common.demonstrations import (
     split_episodes,
 )
 from seqgail_algo.common.legacy import moved_modules
+from seqgail_algo.common.observations import (
+    is_dict_space,
+    packed_layout,
+    vector_space,
+    with_costmaps,
+)
 from seqgail_algo.common.saving import SafeLoadingAlgorithm, attach_spec, spec_names
 from seqgail_algo.seqgail.discriminator import SequenceDiscriminator
 from seqgail_algo.seqgail.policies import SeqGAILMlpPolicy, SeqGAILPolicy
@@ -185,10 +191,14 @@ class SeqGAIL(SafeLoadingAlgorithm):
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
         "MlpLstmPolicy": SeqGAILPolicy,
         "MlpPolicy": SeqGAILMlpPolicy,
+        # SB3's names for dict observations (CrowdNav's observation="dict": a CNN reads the
+        # costmap); the classes are the same, they read the space.
+        "MultiInputLstmPolicy": SeqGAILPolicy,
+        "MultiInputPolicy": SeqGAILMlpPolicy,
     }
     policy: SeqGAILPolicy
     policy_class: type[SeqGAILPolicy]
-    observation_space: spaces.Box  # flat (_validate)
+    observation_space: spaces.Box | spaces.Dict  # flat, or CrowdNav's dict (_validate)
     action_space: spaces.Discrete  # supported_action_spaces (or the saved model's)
 
     def __init__(
@@ -298,6 +308,15 @@ class SeqGAIL(SafeLoadingAlgorithm):
         self._val_demos: list[Demonstration] | None = None
         self._engine: RolloutEngine | None = None
         self._validate()
+        if (
+            isinstance(policy, str)
+            and policy.startswith("Mlp")
+            and is_dict_space(self.observation_space)
+        ):
+            raise ValueError(
+                f"dict observations take 'MultiInputLstmPolicy' or 'MultiInputPolicy' (a CNN "
+                f"reads the costmap), not {policy!r}"
+            )
         if _init_setup_model:
             if demonstrations is None:
                 raise ValueError(
@@ -378,11 +397,21 @@ class SeqGAIL(SafeLoadingAlgorithm):
             f"max_demos must be None or an int >= 1, got {self.max_demos!r}",
         )
         space = getattr(self, "observation_space", None)
-        if space is not None and (not isinstance(space, spaces.Box) or len(space.shape) != 1):
-            raise ValueError(
-                "SeqGAIL needs a flat Box observation space (CrowdNav: observation='flat'), "
-                f"got {self.observation_space}"
-            )
+        if space is not None:
+            try:
+                packed_layout(space)
+            except ValueError as e:
+                raise ValueError(f"SeqGAIL: {e}") from None
+            if is_dict_space(space) and self.env is not None and self._crowdnav is None:
+                raise ValueError(
+                    "SeqGAIL takes dict observations on CrowdNav only (it renders the "
+                    "demonstrations' costmaps in their scenarios)"
+                )
+            if is_dict_space(space) and self._crowdnav is not None:
+                need(
+                    not self._crowdnav[0].robot_visible,
+                    "SeqGAIL's dict observations need robot_visible=False (the crowd tape)",
+                )
         known = {
             "lstm_hidden_size",
             "n_lstm_layers",
@@ -390,6 +419,7 @@ class SeqGAIL(SafeLoadingAlgorithm):
             "obs_skip",
             "optimizer_class",
             "optimizer_kwargs",
+            "image_features",
         }
         unknown = sorted(set(self.policy_kwargs) - known)
         need(not unknown, f"unknown policy_kwargs {unknown}; valid: {sorted(known)}")
@@ -540,7 +570,7 @@ class SeqGAIL(SafeLoadingAlgorithm):
         self._setup_lr_schedule()
         self.set_random_seed(self.seed)
         n = int(self.action_space.n)
-        dim = int(self.observation_space.shape[0])
+        dim, image = packed_layout(self.observation_space)
         mask = mask_slice_of(self._crowdnav[0]) if self._crowdnav is not None else None
         obs_mask = (mask.start, mask.stop) if mask is not None else None
         self.policy = self.policy_class(
@@ -551,9 +581,14 @@ class SeqGAIL(SafeLoadingAlgorithm):
             **self.policy_kwargs,
         ).to(self.device)
         self.rollout_policy = copy.deepcopy(self.policy)
-        self.discriminator = SequenceDiscriminator(dim, n, self.d_hidden_size, self.d_layers).to(
-            self.device
-        )
+        self.discriminator = SequenceDiscriminator(
+            dim,
+            n,
+            self.d_hidden_size,
+            self.d_layers,
+            image=image,
+            image_features=self.policy.image_features,
+        ).to(self.device)
         self.d_optimizer = th.optim.Adam(self.discriminator.parameters(), lr=self.d_learning_rate)
         self._sampler = th.Generator().manual_seed(0 if self.seed is None else int(self.seed))
         self._rng = np.random.default_rng(self.seed)
@@ -612,7 +647,10 @@ class SeqGAIL(SafeLoadingAlgorithm):
         if self._crowdnav is not None:
             _check_world(demos, self._crowdnav[0])
         episodes = load_episodes(demos, max_episodes=self.max_demos)
-        check_spaces(episodes, self.observation_space, self.action_space)
+        check_spaces(episodes, vector_space(self.observation_space), self.action_space)
+        if is_dict_space(self.observation_space):
+            assert self._crowdnav is not None  # _validate
+            episodes = with_costmaps(episodes, self._crowdnav[0])
         train, val = split_episodes(episodes, self.val_fraction, seed=0)
         if not self._pretrained:
             obs = np.concatenate([e.observations[:-1] for e in train])
@@ -1033,9 +1071,9 @@ class SeqGAIL(SafeLoadingAlgorithm):
         return stats
 
     # --------------------------------------------------------------------- prediction
-    def predict(  # type: ignore[override]
+    def predict(
         self,
-        observation: np.ndarray,
+        observation: np.ndarray | dict[str, np.ndarray],
         state: tuple[np.ndarray, ...] | None = None,
         episode_start: np.ndarray | None = None,
         deterministic: bool = False,

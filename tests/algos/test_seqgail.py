@@ -87,11 +87,15 @@ def test_configure_validates_and_rebuilds_the_reward(room_env):
     assert model.n_rollouts == 3 and model.shield_margin == 0.1  # left unchanged
 
 
-def test_needs_demonstrations_and_flat_observations(make_env):
+def test_needs_demonstrations_and_flat_or_dict_observations(make_env):
     with pytest.raises(ValueError, match="needs demonstrations="):
         SeqGAIL("MlpLstmPolicy", make_env("CrowdNav-v0"))
-    with pytest.raises(ValueError, match="flat Box observation"):
+    with pytest.raises(ValueError, match="take 'MultiInputLstmPolicy'"):
         SeqGAIL("MlpLstmPolicy", make_env("CrowdNav-v0", observation="dict"), demonstrations=ROOM)
+    image_env = make_env("CrowdNav-v0")
+    image_env.observation_space = spaces.Box(0, 1, (3, 8, 8))
+    with pytest.raises(ValueError, match="flat Box observation space or CrowdNav's dict"):
+        SeqGAIL("MlpLstmPolicy", image_env, demonstrations=ROOM)
 
 
 def test_demonstrations_from_another_world_are_refused(make_env):

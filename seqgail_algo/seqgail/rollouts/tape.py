@@ -15,7 +15,6 @@ from typing import Any, NamedTuple
 
 import numpy as np
 import torch as th
-from gymnasium import spaces
 
 from crowdnav_env.config import CrowdNavConfig
 from crowdnav_env.env import CrowdNavEnv
@@ -24,6 +23,7 @@ from crowdnav_env.metrics import headings, turn_angles
 from crowdnav_env.safety import SafetyShield
 from crowdnav_env.sim.world import CrowdWorld
 from seqgail_algo.common.demonstrations import Demonstration
+from seqgail_algo.common.observations import pack, packed_layout
 from seqgail_algo.common.recurrent import LSTMState
 from seqgail_algo.seqgail.discriminator import SequenceDiscriminator
 from seqgail_algo.seqgail.policies import SeqGAILPolicy, sample_actions
@@ -106,6 +106,18 @@ class TapeRollouts(RolloutEngine):
         #: Completions simulated together (None: all of them, the point of this class; 1
         #: gives the naive one-completion-at-a-time loop, for benchmarks).
         self.row_chunk: int | None = None
+        self._packed_dim, image = packed_layout(self._env.observation_space)
+        self._vector_dim = self._packed_dim if image is None else image[0]
+        self._images = image is not None
+
+    def _observe(self, w: int, pos: np.ndarray, disp: np.ndarray, step: np.ndarray) -> np.ndarray:
+        """(B, D) the (packed) observations of rows in world ``w``: for dict observations,
+        the costmaps of all rows in one call after the vectors."""
+        world = self._worlds[w]
+        vec = world.observe(pos, disp, step)[0]
+        if not self._images:
+            return vec
+        return pack({"vector": vec, "costmap": world.costmap(pos, step)})
 
     def _simulate_chunks(
         self,
@@ -234,7 +246,7 @@ class TapeRollouts(RolloutEngine):
         dh, dc = d_state
         while len(ids):
             o = th.as_tensor(cur)
-            safe = None if shield is None else shield.safe_masks(cur)
+            safe = None if shield is None else shield.safe_masks(cur[:, : self._vector_dim])
             masks = None if safe is None else th.as_tensor(safe)
             logits, (gh, gc) = policy.step_logits(o, (gh, gc), masks)
             if first_actions is not None and steps_run == 0:
@@ -292,7 +304,7 @@ class TapeRollouts(RolloutEngine):
                     rec[k].append(v.copy())
             cur = np.empty((len(ids), obs.shape[1]), dtype=np.float32)
             for w, lo, hi in self._groups(W):
-                cur[lo:hi] = self._worlds[w].observe(P[lo:hi], M[lo:hi], S[lo:hi])[0]
+                cur[lo:hi] = self._observe(w, P[lo:hi], M[lo:hi], S[lo:hi])
         invalid |= collision | (~success & (goal_dist > self.reward.goal_tolerance))
         return {
             "d_logit": d_logit,
@@ -331,11 +343,9 @@ class TapeRollouts(RolloutEngine):
         )
         disp = np.zeros((b, 2))
         step = np.zeros(b, dtype=np.int64)
-        space = self._env.observation_space
-        assert isinstance(space, spaces.Box)  # flat, as SeqGAIL checks
-        obs = np.empty((b, space.shape[0]), dtype=np.float32)
+        obs = np.empty((b, self._packed_dim), dtype=np.float32)
         for w, lo, hi in self._groups(demo_index):
-            obs[lo:hi] = self._worlds[w].observe(pos[lo:hi], disp[lo:hi], step[lo:hi])[0]
+            obs[lo:hi] = self._observe(w, pos[lo:hi], disp[lo:hi], step[lo:hi])
         counts = np.zeros((b, 3))
         invalid = np.zeros(b, dtype=bool)
         heading = np.full(b, np.nan)

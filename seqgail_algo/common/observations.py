@@ -1,0 +1,105 @@
+"""CrowdNav's ``observation="dict"`` as one flat vector, for the recurrent learners.
+
+A dict observation ``{"vector": (D,), "costmap": (C, S, S)}`` is *packed* as
+``[vector, costmap.ravel()]`` (D + C S S slots): the vector first, so that the action mask
+and the people keep their flat-layout slots, and the recurrent core's CNN reads the image
+from the tail (:data:`seqgail_algo.common.recurrent.ImageSlots`).
+
+Datasets store the flat vector only; :func:`with_costmaps` adds each demonstrated step's
+costmap from the scenario's crowd tape in one batched call per demonstration (the env's own
+``world.costmap``, so a replayed observation equals what the env gives at that state).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+
+from seqgail_algo.common.demonstrations import Demonstration
+from seqgail_algo.common.recurrent import ImageSlots
+
+
+def is_dict_space(space: spaces.Space) -> bool:
+    """Whether ``space`` is CrowdNav's dict layout (a flat ``vector`` and a (C, H, W)
+    ``costmap`` Box)."""
+    if not isinstance(space, spaces.Dict) or set(space.spaces) != {"vector", "costmap"}:
+        return False
+    vec, img = space.spaces["vector"], space.spaces["costmap"]
+    return (
+        isinstance(vec, spaces.Box)
+        and len(vec.shape) == 1
+        and isinstance(img, spaces.Box)
+        and len(img.shape) == 3
+    )
+
+
+def packed_layout(space: spaces.Space) -> tuple[int, ImageSlots | None]:
+    """(packed size, image slots or None) of a flat Box or a CrowdNav dict space
+    (``ValueError`` for anything else)."""
+    if isinstance(space, spaces.Box) and len(space.shape) == 1:
+        return int(space.shape[0]), None
+    if is_dict_space(space):
+        assert isinstance(space, spaces.Dict)
+        vec, img = space.spaces["vector"], space.spaces["costmap"]
+        assert isinstance(vec, spaces.Box) and isinstance(img, spaces.Box)
+        d = int(vec.shape[0])
+        c, h, w = (int(v) for v in img.shape)
+        return d + c * h * w, (d, c, h, w)
+    raise ValueError(
+        "expected a flat Box observation space or CrowdNav's dict one "
+        f"({{'vector': Box(D,), 'costmap': Box(C, H, W)}}), got {space}"
+    )
+
+
+def vector_space(space: spaces.Space) -> spaces.Box:
+    """The flat part of an observation space (the space itself when it is flat)."""
+    if is_dict_space(space):
+        assert isinstance(space, spaces.Dict)
+        vec = space.spaces["vector"]
+        assert isinstance(vec, spaces.Box)
+        return vec
+    assert isinstance(space, spaces.Box)
+    return space
+
+
+def pack(observation: Any) -> Any:
+    """A dict observation (numpy or torch, one or a batch) packed into one array; a flat
+    one unchanged."""
+    if not isinstance(observation, dict):
+        return observation
+    vec, img = observation["vector"], observation["costmap"]
+    if isinstance(vec, th.Tensor):
+        return th.cat([vec, img.reshape(*vec.shape[:-1], -1)], -1)
+    vec, img = np.asarray(vec, dtype=np.float32), np.asarray(img, dtype=np.float32)
+    return np.concatenate([vec, img.reshape(*vec.shape[:-1], -1)], -1)
+
+
+def with_costmaps(episodes: Sequence[Demonstration], config: Any) -> list[Demonstration]:
+    """The demonstrations with packed observations: each step's costmap, rendered in its
+    scenario (the world of ``config``, a ``CrowdNavConfig`` with ``observation="dict"``),
+    appended to the recorded vector.
+
+    :raises ValueError: a demonstration without a scenario seed or robot path.
+    """
+    from crowdnav_env.env import CrowdNavEnv
+
+    env = CrowdNavEnv(config=config)
+    out = []
+    for i, e in enumerate(episodes):
+        if e.seed is None or e.positions is None:
+            raise ValueError(
+                f"demonstration {i} has no scenario seed or robot path: dict observations are "
+                "rendered from CrowdNav datasets (recorded by `crowdnav demos generate`)"
+            )
+        env.reset(seed=int(e.seed), options={"scenario_seed": int(e.seed)})
+        world = env.world
+        assert world is not None
+        steps = np.arange(len(e.observations))  # T + 1: the final observation too
+        world.tape.ensure(int(steps[-1]))
+        maps = world.costmap(np.asarray(e.positions[: len(steps)], dtype=np.float64), steps)
+        out.append(e._replace(observations=pack({"vector": e.observations, "costmap": maps})))
+    return out
