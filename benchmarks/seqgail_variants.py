@@ -7,7 +7,11 @@ played deterministically behind the safety layer on the first ``--episodes`` val
 scenarios and compared with the RRT* expert's paths there.
 
     python benchmarks/seqgail_variants.py [--seeds 0 1 2] [--timesteps 20000] \\
-        [--variants thesis advantage+shield ...] [--set room]
+        [--variants thesis advantage+shield ...] [--set room] [--observation dict]
+
+``--observation dict`` gives both the pre-training and the variants the costmap beside the
+vector (``"MultiInputLstmPolicy"``, a CNN over ``--costmap-size`` cells of
+``--costmap-resolution`` m); the expert's reference paths are the same.
 """
 
 from __future__ import annotations
@@ -29,6 +33,7 @@ from crowdnav_env.evaluation import compare, play, summarize_comparison
 from crowdnav_env.planning import RRTStarExpert
 from crowdnav_env.splits import SPLITS
 from seqgail_algo import SeqGAIL, shielded
+from seqgail_algo.benchmark.sets import TEST_SETS
 from seqgail_algo.common.demonstrations import pad_episodes
 
 #: name -> SeqGAIL attributes set on the pre-trained model before its adversarial phase.
@@ -50,12 +55,6 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "advantage+shield lr3e-4": {"normalize_rewards": False, "pg_learning_rate": 3e-4},
     "advantage+shield lr1e-3": {"normalize_rewards": False, "pg_learning_rate": 1e-3},
     "advantage+shield Q only": {"normalize_rewards": False, "lambda_": 0.0},
-}
-SETS = {
-    "room": ("CrowdNav-v0", "crowdnav/room/rrtstar-v0"),
-    "open": ("CrowdNav-CircleCrossing-v0", "crowdnav/circle_crossing/rrtstar-v0"),
-    "dense": ("CrowdNav-DenseCrowd-v0", "crowdnav/dense_crowd/rrtstar-v0"),
-    "corridor": ("CrowdNav-Corridor-v0", "crowdnav/corridor/rrtstar-v0"),
 }
 KEYS = ("success_rate", "collision_rate", "mean_distance_metric", "mean_feature_count_error")
 
@@ -89,21 +88,28 @@ def drift(model: SeqGAIL, base: SeqGAIL) -> dict[str, float]:
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--set", default="room", choices=sorted(SETS), help="benchmark set")
+    p.add_argument("--set", default="room", choices=sorted(TEST_SETS), help="benchmark set")
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2], help="training seeds")
     p.add_argument("--timesteps", type=int, default=20_000, help="adversarial env steps")
     p.add_argument("--episodes", type=int, default=100, help="validation scenarios")
     p.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
     p.add_argument("--demos", help="another dataset of the set's env (default: the shipped one)")
     p.add_argument("--out", type=Path, help="append one JSON line per result here")
+    p.add_argument("--observation", default="flat", choices=("flat", "dict"))
+    p.add_argument("--costmap-size", type=int, default=16, help="cells (dict observations)")
+    p.add_argument("--costmap-resolution", type=float, default=0.4, help="m per cell (dict)")
     args = p.parse_args()
     th.set_num_threads(1)
-    env_id, demos = SETS[args.set]
-    demos = args.demos or demos
-    env = gym.make(env_id)
+    tset = TEST_SETS[args.set]
+    demos = args.demos or tset.demos
+    flat = gym.make(tset.env_id)
+    env, policy = flat, "MlpLstmPolicy"
+    if args.observation == "dict":
+        options = dict(costmap_size=args.costmap_size, costmap_resolution=args.costmap_resolution)
+        env, policy = gym.make(tset.env_id, observation="dict", **options), "MultiInputLstmPolicy"
     seeds = [SPLITS["validation"].start + i for i in range(args.episodes)]
     t0 = time.perf_counter()
-    expert = play(env, RRTStarExpert(env), seeds)
+    expert = play(flat, RRTStarExpert(flat), seeds)
     print(f"expert on {len(seeds)} validation scenarios: {time.perf_counter() - t0:.0f} s")
 
     def emit(row: dict[str, Any]) -> None:
@@ -115,10 +121,11 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for seed in args.seeds:
             t0 = time.perf_counter()
-            base = SeqGAIL("MlpLstmPolicy", env, demos, seed=seed).learn(0)
+            base = SeqGAIL(policy, env, demos, seed=seed).learn(0)
             path = Path(tmp) / f"pretrained{seed}.zip"
             base.save(path)
-            row = {"set": args.set, "demos": demos, "variant": "bc-lstm", "seed": seed}
+            row = {"set": args.set, "demos": demos, "obs": args.observation}
+            row |= {"variant": "bc-lstm", "seed": seed}
             emit(row | evaluate(base, env, seeds, expert) | {"train_s": time.perf_counter() - t0})
             for name in args.variants:
                 model = SeqGAIL.load(path, env=env, demonstrations=demos, device="cpu")
@@ -126,7 +133,8 @@ def main() -> None:
                 t0 = time.perf_counter()
                 model.learn(args.timesteps)
                 train_s = time.perf_counter() - t0
-                row = {"set": args.set, "demos": demos, "variant": name, "seed": seed}
+                row = {"set": args.set, "demos": demos, "obs": args.observation}
+                row |= {"variant": name, "seed": seed}
                 extra = {"train_s": round(train_s, 1), "mc_steps": model.mc_timesteps}
                 extra |= drift(model, base)
                 emit(row | evaluate(model, env, seeds, expert) | extra)

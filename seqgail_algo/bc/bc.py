@@ -27,7 +27,10 @@ from typing import Any, ClassVar, NamedTuple, Protocol, TypeVar, cast
 import numpy as np
 import torch as th
 from gymnasium import spaces
-from sb3_contrib.common.maskable.policies import MaskableActorCriticPolicy
+from sb3_contrib.common.maskable.policies import (
+    MaskableActorCriticPolicy,
+    MaskableMultiInputActorCriticPolicy,
+)
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.preprocessing import preprocess_obs
@@ -37,14 +40,23 @@ from stable_baselines3.common.utils import configure_logger
 from torch import nn
 from torch.nn import functional as F
 
-from crowdnav_env.detection import mask_slice, masks_in_observations
+from crowdnav_env.detection import crowdnav_of, mask_slice, masks_in_observations
 from seqgail_algo.common.demonstrations import (
     check_spaces,
     load_episodes,
     split_episodes,
     transitions,
 )
+from seqgail_algo.common.extractors import CostmapExtractor
 from seqgail_algo.common.masking import MASKED_LOGIT, masks_from_observations
+from seqgail_algo.common.observations import (
+    is_dict_space,
+    pack,
+    unpack,
+    vector_part,
+    vector_space,
+    with_costmaps,
+)
 from seqgail_algo.common.saving import SafeLoadingAlgorithm, attach_spec, spec_names
 
 SelfBC = TypeVar("SelfBC", bound="BC")
@@ -55,7 +67,7 @@ _POLICY_PARTS = ("pi_features_extractor", "mlp_extractor", "action_net")
 class BCBatch(NamedTuple):
     """Demonstration pairs as tensors."""
 
-    observations: th.Tensor  # (N, D) float32
+    observations: th.Tensor  # (N, D) float32 (dict observations: packed, see common.observations)
     actions: th.Tensor  # (N,) int64
     masks: th.Tensor  # (N, n) bool allowed actions (the demonstrated one always allowed)
 
@@ -80,9 +92,15 @@ class _ActorPath(Protocol):
 def policy_logits(policy: BasePolicy, observations: th.Tensor, masks: th.Tensor) -> th.Tensor:
     """(N, n) action logits of an SB3 actor-critic policy, :data:`MASKED_LOGIT` where masked.
 
-    Works for ``ActorCriticPolicy`` and ``MaskableActorCriticPolicy`` (the actor path of both).
+    Works for ``ActorCriticPolicy`` and ``MaskableActorCriticPolicy`` (the actor path of both),
+    and their multi-input forms, whose observations come packed
+    (:mod:`seqgail_algo.common.observations`).
     """
-    obs = preprocess_obs(observations, policy.observation_space, policy.normalize_images)
+    space = policy.observation_space
+    raw: th.Tensor | dict[str, th.Tensor] = observations
+    if isinstance(space, spaces.Dict):
+        raw = unpack(observations, space)
+    obs = preprocess_obs(raw, space, policy.normalize_images)
     actor = cast(_ActorPath, policy)  # BC checks the parts exist (BC._setup_model)
     latent = actor.mlp_extractor.forward_actor(actor.pi_features_extractor(obs))
     return actor.action_net(latent).masked_fill(~masks, MASKED_LOGIT)
@@ -91,8 +109,11 @@ def policy_logits(policy: BasePolicy, observations: th.Tensor, masks: th.Tensor)
 class BC(SafeLoadingAlgorithm):
     """Behavioural cloning with action masks (SB3 ``BaseAlgorithm``).
 
-    :param policy: policy class or alias ("MlpPolicy": ``MaskableActorCriticPolicy``), or an
-        existing actor-critic policy instance to train in place (GAIL's warm start does so).
+    :param policy: policy class or alias ("MlpPolicy": ``MaskableActorCriticPolicy``;
+        "MultiInputPolicy": its multi-input form, for CrowdNav's ``observation="dict"``, with a
+        small CNN over the costmap (:class:`~seqgail_algo.common.extractors.CostmapExtractor`)
+        unless ``policy_kwargs`` name another extractor), or an existing actor-critic policy
+        instance to train in place (GAIL's warm start does so).
     :param env: the env (Gymnasium env, id or VecEnv) whose spaces the demonstrations use; on
         CrowdNav the action mask is read from the observation's last ``n`` slots.
     :param demonstrations: a Minari id, a dataset path, a ``MinariDataset`` or a sequence of
@@ -120,6 +141,7 @@ class BC(SafeLoadingAlgorithm):
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
         "MlpPolicy": MaskableActorCriticPolicy,
+        "MultiInputPolicy": MaskableMultiInputActorCriticPolicy,
     }
     #: Any policy with the actor-critic parts :data:`_POLICY_PARTS` (``ActorCriticPolicy``,
     #: ``MaskableActorCriticPolicy``; checked by ``_setup_model``).
@@ -198,8 +220,11 @@ class BC(SafeLoadingAlgorithm):
             self.observation_space = self.policy.observation_space
             self.action_space = self.policy.action_space
         else:
+            kwargs = dict(self.policy_kwargs)
+            if is_dict_space(self.observation_space):
+                kwargs.setdefault("features_extractor_class", CostmapExtractor)
             self.policy = self.policy_class(
-                self.observation_space, self.action_space, self.lr_schedule, **self.policy_kwargs
+                self.observation_space, self.action_space, self.lr_schedule, **kwargs
             ).to(self.device)
         missing = [p for p in _POLICY_PARTS if not hasattr(self.policy, p)]
         if missing:
@@ -210,8 +235,12 @@ class BC(SafeLoadingAlgorithm):
         if not isinstance(self.action_space, spaces.Discrete):
             raise ValueError(f"BC needs a Discrete action space, got {self.action_space}")
         obs_space = self.observation_space
-        if not isinstance(obs_space, spaces.Box) or len(obs_space.shape) != 1:
-            raise ValueError(f"BC needs a flat Box observation space, got {self.observation_space}")
+        flat = isinstance(obs_space, spaces.Box) and len(obs_space.shape) == 1
+        if not flat and not is_dict_space(obs_space):
+            raise ValueError(
+                "BC needs a flat Box observation space or CrowdNav's dict one, got "
+                f"{self.observation_space}"
+            )
         if self.env is not None:
             self.obs_mask = mask_slice(self.env)
         # BC's own optimizer (a policy instance keeps its optimizer for its algorithm).
@@ -225,7 +254,14 @@ class BC(SafeLoadingAlgorithm):
         :param demonstrations: see the class docstring.
         """
         episodes = load_episodes(demonstrations)
-        check_spaces(episodes, self.observation_space, self.action_space)
+        check_spaces(episodes, vector_space(self.observation_space), self.action_space)
+        if is_dict_space(self.observation_space):
+            base = crowdnav_of(self.env) if self.env is not None else None
+            if base is None:
+                raise ValueError(
+                    "BC renders dict observations' costmaps in CrowdNav: pass a CrowdNav env"
+                )
+            episodes = with_costmaps(episodes, base.config)
         train, val = split_episodes(episodes, self.val_fraction, seed=self.seed or 0)
         self.demonstrations = episodes
         self._train = self.make_batch(*transitions(train))
@@ -234,7 +270,7 @@ class BC(SafeLoadingAlgorithm):
     def make_batch(self, observations: np.ndarray, actions: np.ndarray) -> BCBatch:
         """Demonstration pairs as a :class:`BCBatch` (the demonstrated action always allowed).
 
-        :param observations: (N, D) observations.
+        :param observations: (N, D) (packed) observations.
         :param actions: (N,) integer actions.
         """
         obs = th.as_tensor(observations, dtype=th.float32, device=self.device)
@@ -386,16 +422,16 @@ class BC(SafeLoadingAlgorithm):
         return self
 
     # ------------------------------------------------------------------ inference
-    def action_masks_of(self, observation: np.ndarray) -> np.ndarray | None:
+    def action_masks_of(self, observation: np.ndarray | dict[str, np.ndarray]) -> np.ndarray | None:
         """Allowed actions read from observations (CrowdNav), or None for other envs.
 
-        :param observation: (D,) or (N, D) observations.
+        :param observation: (D,) or (N, D) observations (or a dict of them).
         """
-        return masks_in_observations(observation, self.obs_mask)
+        return masks_in_observations(vector_part(observation), self.obs_mask)
 
-    def predict(  # type: ignore[override]  # flat (not dict) observations only
+    def predict(
         self,
-        observation: np.ndarray,
+        observation: np.ndarray | dict[str, np.ndarray],
         state: tuple[np.ndarray, ...] | None = None,
         episode_start: np.ndarray | None = None,
         deterministic: bool = True,
@@ -411,8 +447,9 @@ class BC(SafeLoadingAlgorithm):
             on CrowdNav, all allowed elsewhere.
         :return: (actions, state): an int array, () for one observation, (N,) for a batch.
         """
-        obs_t, vectorized = self.policy.obs_to_tensor(observation)
-        assert isinstance(obs_t, th.Tensor)  # a flat Box observation space (_setup_model)
+        raw, vectorized = self.policy.obs_to_tensor(observation)
+        obs_t = pack(raw)
+        assert isinstance(obs_t, th.Tensor)
         if action_masks is None:
             action_masks = self.action_masks_of(observation)
         assert isinstance(self.action_space, spaces.Discrete)  # checked by _setup_model

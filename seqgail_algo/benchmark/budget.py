@@ -118,9 +118,10 @@ PRESETS: dict[str, dict[str, Any]] = {
         "ablations": False,
     },
     "full": {
-        # 1,000 demonstrations: FCN epochs and DAgger's rounds shrink so their training costs
-        # stay near what they cost on the shipped 200 (see the report's budgets table).
-        "budget": Budget(demo_episodes=1_000, fcn_epochs=2, dagger_episodes=50),
+        # 1,000 demonstrations: the FCN's epochs and DAgger's rounds shrink to keep the preset
+        # inside one session (DAgger at 4 x 50 labelled episodes took 230-250 s per corridor
+        # job; see the report's budgets table for what each costs now).
+        "budget": Budget(demo_episodes=1_000, fcn_epochs=2, dagger_rounds=2, dagger_episodes=25),
         "episodes": 100,
         "seeds": (0, 1, 2),
         "ablations": {"sets": ("room",), "seeds": (0,)},

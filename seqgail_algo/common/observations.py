@@ -103,3 +103,16 @@ def with_costmaps(episodes: Sequence[Demonstration], config: Any) -> list[Demons
         maps = world.costmap(np.asarray(e.positions[: len(steps)], dtype=np.float64), steps)
         out.append(e._replace(observations=pack({"vector": e.observations, "costmap": maps})))
     return out
+
+
+def unpack(packed: th.Tensor, space: spaces.Dict) -> dict[str, th.Tensor]:
+    """The dict observation (batch first) of packed rows (N, D + C H W) of ``space``."""
+    _, image = packed_layout(space)
+    assert image is not None
+    d, c, h, w = image
+    return {"vector": packed[..., :d], "costmap": packed[..., d:].reshape(-1, c, h, w)}
+
+
+def vector_part(observation: Any) -> Any:
+    """The flat vector of an observation (a dict's ``"vector"``; a flat one as it is)."""
+    return observation["vector"] if isinstance(observation, dict) else observation

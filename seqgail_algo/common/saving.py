@@ -80,18 +80,25 @@ class _Unencodable(TypeError):
 # ----------------------------------------------------------------------------- classes
 @functools.cache
 def _builtin_safe_classes() -> dict[str, type]:
-    from sb3_contrib.common.maskable.policies import MaskableActorCriticPolicy
-    from stable_baselines3.common.policies import ActorCriticPolicy
+    from sb3_contrib.common.maskable.policies import (
+        MaskableActorCriticPolicy,
+        MaskableMultiInputActorCriticPolicy,
+    )
+    from stable_baselines3.common.policies import ActorCriticPolicy, MultiInputActorCriticPolicy
     from stable_baselines3.common.torch_layers import FlattenExtractor
 
+    from seqgail_algo.common.extractors import CostmapExtractor
     from seqgail_algo.seqgail.policies import SeqGAILMlpPolicy, SeqGAILPolicy
 
     classes: list[type] = [
         SeqGAILPolicy,
         SeqGAILMlpPolicy,
         MaskableActorCriticPolicy,
+        MaskableMultiInputActorCriticPolicy,
         ActorCriticPolicy,
+        MultiInputActorCriticPolicy,
         FlattenExtractor,
+        CostmapExtractor,
         *(getattr(th.nn, n) for n in ("ReLU", "Tanh", "ELU", "LeakyReLU", "GELU", "SiLU")),
         *(getattr(th.nn, n) for n in ("Sigmoid", "Identity")),
         *(getattr(th.optim, n) for n in ("Adam", "AdamW", "SGD", "RMSprop")),

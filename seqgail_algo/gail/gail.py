@@ -51,9 +51,19 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 from torch import nn
 from torch.nn import functional as F
 
-from crowdnav_env.detection import mask_slice, masks_in_observations
+from crowdnav_env.detection import crowdnav_of, mask_slice, masks_in_observations
 from seqgail_algo.bc.bc import BC
 from seqgail_algo.common.demonstrations import check_spaces, load_episodes, transitions
+from seqgail_algo.common.extractors import CostmapExtractor
+from seqgail_algo.common.observations import (
+    is_dict_space,
+    pack,
+    packed_layout,
+    vector_part,
+    vector_space,
+    with_costmaps,
+)
+from seqgail_algo.common.recurrent import ImageEncoder, ImageSlots
 from seqgail_algo.common.saving import SafeLoadingAlgorithm, attach_spec, spec_names
 
 SelfGAIL = TypeVar("SelfGAIL", bound="GAIL")
@@ -81,23 +91,38 @@ class DiscriminatorStats(NamedTuple):
 
 
 class Discriminator(nn.Module):
-    """D(s, a) logit: an MLP on standardised observations and one-hot actions.
+    """D(s, a) logit: an MLP on standardised observations and one-hot actions (dict
+    observations: packed, the costmap read by a small CNN).
 
-    :param observation_dim: D, the flat observation size.
+    :param observation_dim: D, the flat (packed) observation size.
     :param n_actions: n, the number of discrete actions.
     :param hidden: hidden layer widths.
+    :param image: the image slots of packed dict observations (None: flat).
+    :param image_features: the CNN's outputs.
     """
 
     obs_mean: th.Tensor  # (D,) buffer
     obs_scale: th.Tensor  # (D,) buffer
 
-    def __init__(self, observation_dim: int, n_actions: int, hidden: Sequence[int]) -> None:
+    def __init__(
+        self,
+        observation_dim: int,
+        n_actions: int,
+        hidden: Sequence[int],
+        image: ImageSlots | None = None,
+        image_features: int = 32,
+    ) -> None:
         super().__init__()
         self.n_actions = n_actions
         self.register_buffer("obs_mean", th.zeros(observation_dim))
         self.register_buffer("obs_scale", th.ones(observation_dim))
-        layers: list[nn.Module] = []
+        self.image = image
         width = observation_dim + n_actions
+        if image is not None:
+            _, c, h, w = image
+            self.encoder = ImageEncoder(c, image_features)
+            width += image_features - c * h * w
+        layers: list[nn.Module] = []
         for h in hidden:
             layers += [nn.Linear(width, h), nn.ReLU()]
             width = h
@@ -110,8 +135,12 @@ class Discriminator(nn.Module):
         :param observations: (N, D) observations.
         :param min_scale: smallest divisor, so that near-constant slots do not blow up.
         """
-        self.obs_mean.copy_(observations.mean(0))
-        self.obs_scale.copy_(observations.std(0).clamp_min(min_scale))
+        mean, scale = observations.mean(0), observations.std(0).clamp_min(min_scale)
+        if self.image is not None:  # image slots stay unscaled
+            d, c, h, w = self.image
+            mean[d : d + c * h * w], scale[d : d + c * h * w] = 0.0, 1.0
+        self.obs_mean.copy_(mean)
+        self.obs_scale.copy_(scale)
 
     def inputs(self, observations: th.Tensor, actions: th.Tensor) -> th.Tensor:
         """(N, D + n) network inputs from (N, D) observations and (N,) integer actions."""
@@ -120,6 +149,10 @@ class Discriminator(nn.Module):
 
     def logits_of_inputs(self, x: th.Tensor) -> th.Tensor:
         """(N,) logits of (N, D + n) inputs."""
+        if self.image is not None:
+            d, c, h, w = self.image
+            images = x[:, d : d + c * h * w].reshape(-1, c, h, w)
+            x = th.cat([x[:, :d], self.encoder(images), x[:, d + c * h * w :]], -1)
         return self.net(x).squeeze(-1)
 
     def forward(self, observations: th.Tensor, actions: th.Tensor) -> th.Tensor:
@@ -143,12 +176,11 @@ class DiscriminatorRewardVecEnv(VecEnvWrapper):
     ) -> None:
         super().__init__(venv)
         self.reward_fn = reward_fn
-        self._obs: np.ndarray | None = None
+        self._obs: Any = None  # flat arrays, or a dict of them
         self._actions: np.ndarray | None = None
 
-    def reset(self) -> np.ndarray:
+    def reset(self) -> Any:
         obs = self.venv.reset()
-        assert isinstance(obs, np.ndarray)  # GAIL's observations are flat
         self._obs = obs
         return obs
 
@@ -160,7 +192,6 @@ class DiscriminatorRewardVecEnv(VecEnvWrapper):
         if self._obs is None or self._actions is None:
             raise RuntimeError("reset() the env before stepping it")
         obs, env_rewards, dones, infos = self.venv.step_wait()
-        assert isinstance(obs, np.ndarray)  # GAIL's observations are flat
         rewards = np.asarray(self.reward_fn(self._obs, self._actions), dtype=np.float32)
         for info, r in zip(infos, env_rewards, strict=True):
             info["env_reward"] = float(r)
@@ -182,7 +213,12 @@ class DiscriminatorCallback(BaseCallback):
 
     def _on_rollout_end(self) -> None:
         buffer = self.model.rollout_buffer
-        obs = buffer.observations.reshape(-1, buffer.observations.shape[-1])
+        raw = buffer.observations  # a dict of arrays for dict observations
+        if isinstance(raw, dict):
+            n = buffer.buffer_size * buffer.n_envs
+            obs = pack({k: v.reshape(n, *v.shape[2:]) for k, v in raw.items()})
+        else:
+            obs = raw.reshape(-1, raw.shape[-1])
         actions = buffer.actions.reshape(-1)
         stats = self.gail.train_discriminator(obs, actions)
         for name, value in stats._asdict().items():
@@ -256,6 +292,7 @@ class GAIL(SafeLoadingAlgorithm):
     ) -> None:
         if generator not in GENERATORS:
             raise ValueError(f"generator must be one of {sorted(GENERATORS)}, got {generator!r}")
+        alias = policy if isinstance(policy, str) else None
         if isinstance(policy, str):
             aliases = GENERATORS[generator].policy_aliases
             if policy not in aliases:
@@ -275,6 +312,15 @@ class GAIL(SafeLoadingAlgorithm):
             seed=seed,
             supported_action_spaces=(spaces.Discrete,),
         )
+        if (
+            alias is not None
+            and alias != "MultiInputPolicy"
+            and is_dict_space(self.observation_space)
+        ):
+            raise ValueError(
+                f"dict observations take 'MultiInputPolicy' (a CNN reads the costmap), not "
+                f"{alias!r}"
+            )
         self.demonstrations = demonstrations
         self.generator_name = generator
         self.demo_batch_size = demo_batch_size
@@ -339,7 +385,7 @@ class GAIL(SafeLoadingAlgorithm):
                 # takes a MaskableActorCriticPolicy one) and an env (None works: SB3's load).
                 self.policy_class,  # type: ignore[arg-type]
                 reward_env,  # type: ignore[arg-type]
-                policy_kwargs=self.policy_kwargs,
+                policy_kwargs=self._generator_policy_kwargs(),
                 tensorboard_log=self.tensorboard_log,
                 verbose=self.verbose,
                 device=self.device,
@@ -355,9 +401,10 @@ class GAIL(SafeLoadingAlgorithm):
             self.generator.n_envs = self.n_envs
             self.generator._setup_model()
         self.policy = self.generator.policy
-        assert self.observation_space.shape is not None  # a flat Box
-        obs_dim = self.observation_space.shape[0]
-        self.discriminator = Discriminator(obs_dim, int(self.action_space.n), self.disc_hidden)
+        obs_dim, image = packed_layout(self.observation_space)
+        self.discriminator = Discriminator(
+            obs_dim, int(self.action_space.n), self.disc_hidden, image=image
+        )
         self.discriminator.to(self.device)
         self.disc_optimizer = th.optim.Adam(
             self.discriminator.parameters(), lr=self.lr_schedule(1.0)
@@ -366,29 +413,44 @@ class GAIL(SafeLoadingAlgorithm):
         if self.demonstrations is not None:
             self.set_demonstrations(self.demonstrations)
 
+    def _generator_policy_kwargs(self) -> dict[str, Any]:
+        """``policy_kwargs``, with the costmap CNN as the extractor of dict observations."""
+        kwargs = dict(self.policy_kwargs)
+        if is_dict_space(self.observation_space):
+            kwargs.setdefault("features_extractor_class", CostmapExtractor)
+        return kwargs
+
     def set_demonstrations(self, demonstrations: Any) -> None:
         """(Re)load the expert pairs D trains on (and the warm start fits).
 
         :param demonstrations: see the class docstring.
         """
         episodes = load_episodes(demonstrations)
-        check_spaces(episodes, self.observation_space, self.action_space)
+        check_spaces(episodes, vector_space(self.observation_space), self.action_space)
+        self.demonstrations = episodes  # the warm start renders its own costmaps
+        if is_dict_space(self.observation_space):
+            base = crowdnav_of(self.env) if self.env is not None else None
+            if base is None:
+                raise ValueError(
+                    "GAIL renders dict observations' costmaps in CrowdNav: pass a CrowdNav env"
+                )
+            episodes = with_costmaps(episodes, base.config)
         obs, actions = transitions(episodes)
-        self.demonstrations = episodes
         self._expert_obs = th.as_tensor(obs, device=self.device)
         self._expert_actions = th.as_tensor(actions, device=self.device)
         if self.disc_n_updates == 0:
             self.discriminator.set_normalization(self._expert_obs)
 
     # ------------------------------------------------------------------ discriminator
-    def discriminator_logits(self, observations: np.ndarray, actions: np.ndarray) -> np.ndarray:
-        """(N,) logits log D - log(1 - D) of (N, D) observations and (N,) actions."""
+    def discriminator_logits(self, observations: Any, actions: np.ndarray) -> np.ndarray:
+        """(N,) logits log D - log(1 - D) of (N, D) observations (or a dict of them) and
+        (N,) actions."""
         with th.no_grad():
-            obs = th.as_tensor(observations, dtype=th.float32, device=self.device)
+            obs = th.as_tensor(pack(observations), dtype=th.float32, device=self.device)
             act = th.as_tensor(np.asarray(actions).reshape(-1), device=self.device).long()
             return self.discriminator(obs, act).cpu().numpy()
 
-    def reward_of(self, observations: np.ndarray, actions: np.ndarray) -> np.ndarray:
+    def reward_of(self, observations: Any, actions: np.ndarray) -> np.ndarray:
         """(N,) discriminator rewards (``reward=`` form) of (N, D) obs and (N,) actions."""
         with th.no_grad():
             logits = th.as_tensor(self.discriminator_logits(observations, actions))
@@ -514,9 +576,9 @@ class GAIL(SafeLoadingAlgorithm):
         self.generator.set_logger(logger)
 
     # ------------------------------------------------------------------ inference
-    def predict(  # type: ignore[override]  # flat (not dict) observations only
+    def predict(
         self,
-        observation: np.ndarray,
+        observation: np.ndarray | dict[str, np.ndarray],
         state: tuple[np.ndarray, ...] | None = None,
         episode_start: np.ndarray | None = None,
         deterministic: bool = False,
@@ -535,7 +597,7 @@ class GAIL(SafeLoadingAlgorithm):
         if not isinstance(self.generator, MaskablePPO):
             return self.generator.predict(observation, state, episode_start, deterministic)
         if action_masks is None:
-            action_masks = masks_in_observations(observation, self.obs_mask)
+            action_masks = masks_in_observations(vector_part(observation), self.obs_mask)
         return self.generator.predict(
             observation, state, episode_start, deterministic, action_masks=action_masks
         )

@@ -1,7 +1,7 @@
-"""CrowdNav's observation="dict" (a costmap beside the vector) in the recurrent learners:
-packing, the demonstrations' rendered costmaps, the CNN inside the recurrent core, and
-SeqGAIL's "MultiInputLstmPolicy" end to end (learn, predict with state, save/load,
-evaluate_policy)."""
+"""CrowdNav's observation="dict" (a costmap beside the vector) in the learners: packing, the
+demonstrations' rendered costmaps, the CNN inside the recurrent core, SeqGAIL's
+"MultiInputLstmPolicy" and BC's and GAIL's "MultiInputPolicy" end to end (learn, predict,
+save/load, evaluate_policy)."""
 
 from __future__ import annotations
 
@@ -14,8 +14,9 @@ from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 import crowdnav_env  # noqa: F401
-from seqgail_algo import SeqGAIL
+from seqgail_algo import BC, GAIL, SeqGAIL
 from seqgail_algo.common.demonstrations import load_episodes
+from seqgail_algo.common.extractors import CostmapExtractor
 from seqgail_algo.common.observations import pack, packed_layout, with_costmaps
 from seqgail_algo.common.recurrent import RecurrentCore
 
@@ -135,3 +136,30 @@ def test_dict_observations_need_the_crowd_tape(make_env):
     env = make_env("CrowdNav-v0", robot_visible=True, **DICT)
     with pytest.raises(ValueError, match="robot_visible=False"):
         SeqGAIL("MultiInputLstmPolicy", env, ROOM, **TINY)
+
+
+@pytest.mark.parametrize("kind", ["bc", "gail"])
+def test_bc_and_gail_with_dict_observations(make_env, tmp_path, kind):
+    env = make_env("CrowdNav-v0", **DICT)
+    if kind == "bc":
+        model = BC("MultiInputPolicy", env, ROOM, n_epochs=2, seed=0).learn()
+        assert model.evaluate().accuracy > 0.2  # learns something from the packed pairs
+    else:
+        gen = {"n_steps": 64, "batch_size": 64}
+        model = GAIL(
+            "MultiInputPolicy", env, ROOM, bc_warm_start_epochs=1, generator_kwargs=gen, seed=0
+        ).learn(128)
+        assert model.disc_n_updates > 0 and model.warm_started
+    assert isinstance(model.policy.features_extractor, CostmapExtractor)
+    venv = DummyVecEnv([lambda: gym.make("CrowdNav-v0", **DICT)] * 2)
+    obs = venv.reset()
+    actions, _ = model.predict(obs, deterministic=True)
+    masks = venv.env_method("action_masks")
+    assert actions.shape == (2,) and all(masks[i][a] for i, a in enumerate(actions))
+    model.save(tmp_path / kind)
+    loaded = type(model).load(tmp_path / kind, env=env)
+    np.testing.assert_array_equal(loaded.predict(obs, deterministic=True)[0], actions)
+    mean, _ = evaluate_policy(loaded, venv, n_eval_episodes=2, warn=False)
+    assert np.isfinite(mean)
+    with pytest.raises(ValueError, match="MultiInputPolicy"):
+        type(model)("MlpPolicy", env, ROOM)
