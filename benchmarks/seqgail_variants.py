@@ -92,7 +92,13 @@ def main() -> None:
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2], help="training seeds")
     p.add_argument("--timesteps", type=int, default=20_000, help="adversarial env steps")
     p.add_argument("--episodes", type=int, default=100, help="validation scenarios")
-    p.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
+    p.add_argument(
+        "--variants",
+        nargs="*",
+        default=list(VARIANTS),
+        choices=list(VARIANTS),
+        help="variants after the bc-lstm row (none: the pre-training only)",
+    )
     p.add_argument("--demos", help="another dataset of the set's env (default: the shipped one)")
     p.add_argument("--out", type=Path, help="append one JSON line per result here")
     p.add_argument("--observation", default="flat", choices=("flat", "dict"))
