@@ -118,10 +118,17 @@ PRESETS: dict[str, dict[str, Any]] = {
         "ablations": False,
     },
     "full": {
-        # 1,000 demonstrations: the FCN's epochs and DAgger's rounds shrink to keep the preset
-        # inside one session (DAgger at 4 x 50 labelled episodes took 230-250 s per corridor
-        # job; see the report's budgets table for what each costs now).
-        "budget": Budget(demo_episodes=1_000, fcn_epochs=2, dagger_rounds=2, dagger_episodes=25),
+        # 1,000 demonstrations. To keep the preset inside one session, the FCN keeps its
+        # earlier training (its first 300 demonstrations, 4 epochs: 2 epochs on all 1,000 took
+        # 470 s per corridor job under load) and DAgger labels 2 x 25 episodes (4 x 50 took
+        # 230-250 s per corridor job). The report's budgets table gives what each costs.
+        "budget": Budget(
+            demo_episodes=1_000,
+            fcn_epochs=4,
+            fcn_max_episodes=300,
+            dagger_rounds=2,
+            dagger_episodes=25,
+        ),
         "episodes": 100,
         "seeds": (0, 1, 2),
         "ablations": {"sets": ("room",), "seeds": (0,)},
