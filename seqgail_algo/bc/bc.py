@@ -40,7 +40,7 @@ from stable_baselines3.common.utils import configure_logger
 from torch import nn
 from torch.nn import functional as F
 
-from crowdnav_env.detection import crowdnav_of, mask_slice, masks_in_observations
+from crowdnav_env.detection import mask_slice, masks_in_observations
 from seqgail_algo.common.demonstrations import (
     check_spaces,
     load_episodes,
@@ -50,12 +50,12 @@ from seqgail_algo.common.demonstrations import (
 from seqgail_algo.common.extractors import CostmapExtractor
 from seqgail_algo.common.masking import MASKED_LOGIT, masks_from_observations
 from seqgail_algo.common.observations import (
+    as_observed,
     is_dict_space,
     pack,
     unpack,
     vector_part,
     vector_space,
-    with_costmaps,
 )
 from seqgail_algo.common.saving import SafeLoadingAlgorithm, attach_spec, spec_names
 
@@ -255,13 +255,7 @@ class BC(SafeLoadingAlgorithm):
         """
         episodes = load_episodes(demonstrations)
         check_spaces(episodes, vector_space(self.observation_space), self.action_space)
-        if is_dict_space(self.observation_space):
-            base = crowdnav_of(self.env) if self.env is not None else None
-            if base is None:
-                raise ValueError(
-                    "BC renders dict observations' costmaps in CrowdNav: pass a CrowdNav env"
-                )
-            episodes = with_costmaps(episodes, base.config)
+        episodes = as_observed(episodes, self.observation_space, self.env, "BC")
         train, val = split_episodes(episodes, self.val_fraction, seed=self.seed or 0)
         self.demonstrations = episodes
         self._train = self.make_batch(*transitions(train))

@@ -116,3 +116,21 @@ def unpack(packed: th.Tensor, space: spaces.Dict) -> dict[str, th.Tensor]:
 def vector_part(observation: Any) -> Any:
     """The flat vector of an observation (a dict's ``"vector"``; a flat one as it is)."""
     return observation["vector"] if isinstance(observation, dict) else observation
+
+
+def as_observed(
+    episodes: Sequence[Demonstration], space: spaces.Space, env: Any, learner: str
+) -> list[Demonstration]:
+    """The episodes as ``space`` observes them: with each step's costmap rendered in
+    ``env``'s world (:func:`with_costmaps`) for CrowdNav's dict space, else unchanged.
+
+    :raises ValueError: a dict space and no CrowdNav ``env`` (``learner`` names the caller).
+    """
+    if not is_dict_space(space):
+        return list(episodes)
+    from crowdnav_env.detection import crowdnav_of
+
+    base = crowdnav_of(env) if env is not None else None
+    if base is None:
+        raise ValueError(f"{learner} renders dict observations' costmaps in CrowdNav: pass its env")
+    return with_costmaps(episodes, base.config)

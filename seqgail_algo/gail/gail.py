@@ -51,17 +51,17 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 from torch import nn
 from torch.nn import functional as F
 
-from crowdnav_env.detection import crowdnav_of, mask_slice, masks_in_observations
+from crowdnav_env.detection import mask_slice, masks_in_observations
 from seqgail_algo.bc.bc import BC
 from seqgail_algo.common.demonstrations import check_spaces, load_episodes, transitions
 from seqgail_algo.common.extractors import CostmapExtractor
 from seqgail_algo.common.observations import (
+    as_observed,
     is_dict_space,
     pack,
     packed_layout,
     vector_part,
     vector_space,
-    with_costmaps,
 )
 from seqgail_algo.common.recurrent import ImageEncoder, ImageSlots
 from seqgail_algo.common.saving import SafeLoadingAlgorithm, attach_spec, spec_names
@@ -428,13 +428,7 @@ class GAIL(SafeLoadingAlgorithm):
         episodes = load_episodes(demonstrations)
         check_spaces(episodes, vector_space(self.observation_space), self.action_space)
         self.demonstrations = episodes  # the warm start renders its own costmaps
-        if is_dict_space(self.observation_space):
-            base = crowdnav_of(self.env) if self.env is not None else None
-            if base is None:
-                raise ValueError(
-                    "GAIL renders dict observations' costmaps in CrowdNav: pass a CrowdNav env"
-                )
-            episodes = with_costmaps(episodes, base.config)
+        episodes = as_observed(episodes, self.observation_space, self.env, "GAIL")
         obs, actions = transitions(episodes)
         self._expert_obs = th.as_tensor(obs, device=self.device)
         self._expert_actions = th.as_tensor(actions, device=self.device)

@@ -44,10 +44,10 @@ from seqgail_algo.common.demonstrations import (
 )
 from seqgail_algo.common.legacy import moved_modules
 from seqgail_algo.common.observations import (
+    as_observed,
     is_dict_space,
     packed_layout,
     vector_space,
-    with_costmaps,
 )
 from seqgail_algo.common.saving import SafeLoadingAlgorithm, attach_spec, spec_names
 from seqgail_algo.seqgail.discriminator import SequenceDiscriminator
@@ -648,9 +648,7 @@ class SeqGAIL(SafeLoadingAlgorithm):
             _check_world(demos, self._crowdnav[0])
         episodes = load_episodes(demos, max_episodes=self.max_demos)
         check_spaces(episodes, vector_space(self.observation_space), self.action_space)
-        if is_dict_space(self.observation_space):
-            assert self._crowdnav is not None  # _validate
-            episodes = with_costmaps(episodes, self._crowdnav[0])
+        episodes = as_observed(episodes, self.observation_space, self.env, "SeqGAIL")
         train, val = split_episodes(episodes, self.val_fraction, seed=0)
         if not self._pretrained:
             obs = np.concatenate([e.observations[:-1] for e in train])
