@@ -85,8 +85,9 @@ def add_benchmark_parser(sub: argparse._SubParsersAction) -> None:
         "--preset",
         default="quick",
         help="quick: small budgets, 20 scenarios per set, 1 training seed (about 4-6 min on "
-        "2 shared cores, training included); full: larger budgets, 100 scenarios, training "
-        "seeds 0 1 2 (about 55 min) (default: quick)",
+        "2 shared cores, training included); full: 1,000 demonstrations per set, larger "
+        "budgets, 100 scenarios, training seeds 0 1 2 (about 3.2 h of one worker's time "
+        "without the ablation rows and FCN-RRT*) (default: quick)",
     )
     b.add_argument(
         "--methods",
