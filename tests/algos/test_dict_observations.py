@@ -128,8 +128,9 @@ def test_seqgail_with_dict_observations_end_to_end(make_env, tmp_path):
     assert isinstance(loaded.observation_space, spaces.Dict)
     again, _ = loaded.predict(vobs, deterministic=True)
     np.testing.assert_array_equal(again, actions)
-    masks = venv.env_method("action_masks")
-    assert all(masks[i][a] for i, a in enumerate(actions))
+    # the actions are allowed in the observations they were chosen for (the venv has moved on)
+    allowed = vobs["vector"][:, env.unwrapped.mask_slice] > 0.5
+    assert all(allowed[i, a] for i, a in enumerate(actions))
 
 
 def test_dict_observations_need_the_crowd_tape(make_env):
