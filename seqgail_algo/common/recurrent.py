@@ -24,6 +24,20 @@ LSTMState = tuple[th.Tensor, th.Tensor]  # (h, c), each (n_layers, B, hidden)
 ImageSlots = tuple[int, int, int, int]
 
 
+def image_slice(image: ImageSlots) -> slice:
+    """The input slots an image fills."""
+    offset, c, h, w = image
+    return slice(offset, offset + c * h * w)
+
+
+def encode_image_slots(x: th.Tensor, image: ImageSlots, encoder: nn.Module) -> th.Tensor:
+    """Inputs (..., D) with the image slots replaced by ``encoder``'s features of them."""
+    _, c, h, w = image
+    cut = image_slice(image)
+    images = x[..., cut].reshape(*x.shape[:-1], c, h, w)
+    return th.cat([x[..., : cut.start], encoder(images), x[..., cut.stop :]], -1)
+
+
 class ImageEncoder(nn.Module):
     """A small CNN over (C, H, W) images: two stride-2 3x3 convolutions (16 and 32 maps,
     ReLU), a 2 x 2 average pool and a linear layer to ``features`` (ReLU).
@@ -114,16 +128,10 @@ class RecurrentCore(nn.Module):
         mean = np.array(mean, dtype=np.float64)
         std = np.maximum(np.array(std, dtype=np.float64), 1e-3)
         if self.image is not None:
-            image = self._image_slice
-            mean[image], std[image] = 0.0, 1.0
+            cut = image_slice(self.image)
+            mean[cut], std[cut] = 0.0, 1.0
         self.in_mean.copy_(th.as_tensor(mean, dtype=th.float32))
         self.in_std.copy_(th.as_tensor(std, dtype=th.float32))
-
-    @property
-    def _image_slice(self) -> slice:
-        assert self.image is not None
-        offset, c, h, w = self.image
-        return slice(offset, offset + c * h * w)
 
     def normalize(self, x: th.Tensor) -> th.Tensor:
         """Inputs scaled by the fixed normalisation."""
@@ -133,13 +141,7 @@ class RecurrentCore(nn.Module):
         """What the LSTM reads (..., :attr:`features`): the normalised inputs, with the image
         slots (if any) replaced by the CNN's features."""
         x = self.normalize(x)
-        if self.image is None:
-            return x
-        _, c, h, w = self.image
-        cut = self._image_slice
-        images = x[..., cut].reshape(*x.shape[:-1], c, h, w)
-        rest = [x[..., : cut.start], x[..., cut.stop :]]
-        return th.cat([rest[0], self.encoder(images), rest[1]], -1)
+        return x if self.image is None else encode_image_slots(x, self.image, self.encoder)
 
     def initial_state(self, batch: int) -> LSTMState:
         layers, size = self.state_size

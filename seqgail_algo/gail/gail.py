@@ -63,7 +63,12 @@ from seqgail_algo.common.observations import (
     vector_part,
     vector_space,
 )
-from seqgail_algo.common.recurrent import ImageEncoder, ImageSlots
+from seqgail_algo.common.recurrent import (
+    ImageEncoder,
+    ImageSlots,
+    encode_image_slots,
+    image_slice,
+)
 from seqgail_algo.common.saving import SafeLoadingAlgorithm, attach_spec, spec_names
 
 SelfGAIL = TypeVar("SelfGAIL", bound="GAIL")
@@ -137,8 +142,8 @@ class Discriminator(nn.Module):
         """
         mean, scale = observations.mean(0), observations.std(0).clamp_min(min_scale)
         if self.image is not None:  # image slots stay unscaled
-            d, c, h, w = self.image
-            mean[d : d + c * h * w], scale[d : d + c * h * w] = 0.0, 1.0
+            cut = image_slice(self.image)
+            mean[cut], scale[cut] = 0.0, 1.0
         self.obs_mean.copy_(mean)
         self.obs_scale.copy_(scale)
 
@@ -150,9 +155,7 @@ class Discriminator(nn.Module):
     def logits_of_inputs(self, x: th.Tensor) -> th.Tensor:
         """(N,) logits of (N, D + n) inputs."""
         if self.image is not None:
-            d, c, h, w = self.image
-            images = x[:, d : d + c * h * w].reshape(-1, c, h, w)
-            x = th.cat([x[:, :d], self.encoder(images), x[:, d + c * h * w :]], -1)
+            x = encode_image_slots(x, self.image, self.encoder)
         return self.net(x).squeeze(-1)
 
     def forward(self, observations: th.Tensor, actions: th.Tensor) -> th.Tensor:
