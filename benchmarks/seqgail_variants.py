@@ -52,9 +52,12 @@ VARIANTS: dict[str, dict[str, Any]] = {
     },
     "advantage+shield": {"normalize_rewards": False},
     "advantage+shield normalized": {},  # the defaults
+    "advantage+shield normalized, last round": {"val_selection": False},
     "advantage+shield lr3e-4": {"normalize_rewards": False, "pg_learning_rate": 3e-4},
     "advantage+shield lr1e-3": {"normalize_rewards": False, "pg_learning_rate": 1e-3},
     "advantage+shield Q only": {"normalize_rewards": False, "lambda_": 0.0},
+    "advantage+shield normalized mle0.3": {"mle_coef": 0.3},
+    "advantage+shield normalized mle1": {"mle_coef": 1.0},
 }
 KEYS = ("success_rate", "collision_rate", "mean_distance_metric", "mean_feature_count_error")
 
@@ -142,6 +145,7 @@ def main() -> None:
                 row = {"set": args.set, "demos": demos, "obs": args.observation}
                 row |= {"variant": name, "seed": seed}
                 extra = {"train_s": round(train_s, 1), "mc_steps": model.mc_timesteps}
+                extra |= {"selected_round": model.selected_round, "rounds": model._rounds}
                 extra |= drift(model, base)
                 emit(row | evaluate(model, env, seeds, expert) | extra)
     print(f"done; numpy {np.__version__}, torch {th.__version__}")

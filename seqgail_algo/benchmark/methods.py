@@ -135,6 +135,10 @@ SEQGAIL_ABLATIONS: dict[str, tuple[str, dict[str, Any]]] = {
         "no safety layer in generation and completions",
         {"shield_generation": False, "shield_rollouts": False},
     ),
+    "seqgail-no-selection": (
+        "the last round kept (no choice of a round on held-out demonstrations)",
+        {"val_selection": False},
+    ),
 }
 
 

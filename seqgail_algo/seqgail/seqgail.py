@@ -33,6 +33,7 @@ from crowdnav_env.config import CrowdNavConfig
 from crowdnav_env.datasets import load_demonstrations
 from crowdnav_env.detection import crowdnav_of
 from crowdnav_env.env import CrowdNavEnv, mask_slice_of
+from crowdnav_env.metrics import distance_metric
 from crowdnav_env.safety import SafetyShield
 from seqgail_algo.common.demonstrations import (
     Demonstration,
@@ -62,8 +63,11 @@ class TrainingData(NamedTuple):
     """What SeqGAIL trains on, from :meth:`SeqGAIL.prepare`."""
 
     train: list[Demonstration]  # MLE pre-training set; the engine's scenarios
-    val: list[Demonstration]  # held out for early stopping of the pre-training
+    val: list[Demonstration]  # held out for early stopping and the choice of a round
     engine: RolloutEngine  # generates paths in the train scenarios and scores their steps
+    #: generates paths in the held-out scenarios (None: no held-out demonstrations with
+    #: robot paths, so ``val_selection`` has nothing to measure)
+    val_engine: RolloutEngine | None = None
 
 
 class RoundStats(NamedTuple):
@@ -172,6 +176,12 @@ class SeqGAIL(SafeLoadingAlgorithm):
     :param mle_coef: weight of a maximum-likelihood term on a demonstration minibatch added
         to every policy-gradient update ("interleaved" training as in LeakGAN; 0 in the
         thesis).
+    :param val_selection: ``learn`` keeps the generator of the round (its starting point
+        included, e.g. the pre-training) whose deterministic paths in the held-out
+        demonstrations' scenarios (behind the layer when ``shield_generation``) are closest
+        to the demonstrated paths (mean distance metric), so an adversarial phase whose
+        reward does not point at the expert cannot end worse than where it started on
+        held-out data. Needs demonstrations with robot paths (CrowdNav); ignored elsewhere.
     :param normalize_rewards: standardise the advantage (R_t without ``state_baseline``)
         over each batch before the update, so every update takes a step of the same scale
         (default on: with 1,000 room demonstrations it lowered the distance metric by 0.10 m
@@ -237,6 +247,7 @@ class SeqGAIL(SafeLoadingAlgorithm):
         pg_clip: float = 0.2,
         ent_coef: float = 0.0,
         mle_coef: float = 0.0,
+        val_selection: bool = True,
         normalize_rewards: bool = True,
         max_grad_norm: float = 5.0,
         val_fraction: float = 0.1,
@@ -293,6 +304,8 @@ class SeqGAIL(SafeLoadingAlgorithm):
         self.pg_clip = pg_clip
         self.ent_coef = ent_coef
         self.mle_coef = mle_coef
+        self.val_selection = val_selection
+        self.selected_round: int | None = None
         self.normalize_rewards = normalize_rewards
         self.max_grad_norm = max_grad_norm
         self.val_fraction = val_fraction
@@ -307,6 +320,7 @@ class SeqGAIL(SafeLoadingAlgorithm):
         self._train_demos: list[Demonstration] | None = None
         self._val_demos: list[Demonstration] | None = None
         self._engine: RolloutEngine | None = None
+        self._val_engine: RolloutEngine | None = None
         self._validate()
         if (
             isinstance(policy, str)
@@ -370,7 +384,13 @@ class SeqGAIL(SafeLoadingAlgorithm):
             _finite(self.goal_tolerance) and self.goal_tolerance > 0,
             f"goal_tolerance must be > 0 (m), got {self.goal_tolerance!r}",
         )
-        for name in ("monte_carlo", "state_baseline", "shield_generation", "shield_rollouts"):
+        for name in (
+            "monte_carlo",
+            "state_baseline",
+            "shield_generation",
+            "shield_rollouts",
+            "val_selection",
+        ):
             v = getattr(self, name)
             need(isinstance(v, bool | np.bool_), f"{name} must be True or False, got {v!r}")
         need(
@@ -453,6 +473,7 @@ class SeqGAIL(SafeLoadingAlgorithm):
             "pg_clip",
             "ent_coef",
             "mle_coef",
+            "val_selection",
             "normalize_rewards",
             "max_grad_norm",
         }
@@ -483,6 +504,7 @@ class SeqGAIL(SafeLoadingAlgorithm):
             raise
         if self._engine is not None and self.reward_config != reward:
             self._engine = None  # rebuilt with the new reward by the next prepare()
+            self._val_engine = None
         return self
 
     @property
@@ -602,6 +624,7 @@ class SeqGAIL(SafeLoadingAlgorithm):
             "_train_demos",
             "_val_demos",
             "_engine",
+            "_val_engine",
             "_sampler",
             "_rng",
         ]
@@ -633,7 +656,7 @@ class SeqGAIL(SafeLoadingAlgorithm):
         """
         if self._engine is not None:
             assert self._train_demos is not None and self._val_demos is not None
-            return TrainingData(self._train_demos, self._val_demos, self._engine)
+            return TrainingData(self._train_demos, self._val_demos, self._engine, self._val_engine)
         if self.demonstrations is None:
             raise ValueError(
                 "this model has no demonstrations to learn from: pass demonstrations= to "
@@ -662,13 +685,53 @@ class SeqGAIL(SafeLoadingAlgorithm):
                 np.concatenate([mean, np.zeros(self.action_space.n)]),
                 np.concatenate([std, np.ones(self.action_space.n)]),
             )
+        engine = self._rollout_engine(train)
+        val_engine = None
+        if self._crowdnav is not None and val and all(d.positions is not None for d in val):
+            val_engine = self._rollout_engine(val)
+        self._train_demos, self._val_demos = train, val
+        self._engine, self._val_engine = engine, val_engine
+        return TrainingData(train, val, engine, val_engine)
+
+    def _rollout_engine(self, demos: list[Demonstration]) -> RolloutEngine:
+        """The engine that generates and completes paths in ``demos``' scenarios."""
         reward = self.reward_config
         if self._crowdnav is not None and not self._crowdnav[0].robot_visible:
-            engine: RolloutEngine = TapeRollouts(*self._crowdnav, train, reward)
-        else:
-            engine = CopyRollouts(self._single_env(), train, reward, seed=self.seed or 0)
-        self._train_demos, self._val_demos, self._engine = train, val, engine
-        return TrainingData(train, val, engine)
+            return TapeRollouts(*self._crowdnav, demos, reward)
+        return CopyRollouts(self._single_env(), demos, reward, seed=self.seed or 0)
+
+    def val_scores(self, data: TrainingData | None = None) -> dict[str, float]:
+        """The generator's deterministic paths in the held-out demonstrations' scenarios
+        (behind the layer when ``shield_generation``) against the demonstrated paths: mean
+        distance metric (m) and success rate. What ``val_selection`` ranks rounds by.
+
+        :raises ValueError: no held-out demonstrations with robot paths.
+        """
+        if data is None:
+            data = self.prepare()
+        if data.val_engine is None:
+            raise ValueError(
+                "val_scores needs held-out demonstrations with robot paths (a CrowdNav "
+                "dataset and val_fraction > 0)"
+            )
+        self.policy.set_training_mode(False)
+        paths = data.val_engine.generate(
+            self.policy,
+            self.discriminator,
+            np.arange(len(data.val)),
+            deterministic=True,
+            shield=self._shields()[0],
+        )
+        demos = [data.val[int(i)] for i in paths.demo_index]
+        dist = [
+            distance_metric(p, d.positions)
+            for p, d in zip(paths.positions, demos, strict=True)
+            if d.positions is not None
+        ]
+        return {
+            "distance_metric": float(np.mean(dist)),
+            "success_rate": float(np.mean(paths.success)),
+        }
 
     def _ensure_logger(self) -> None:
         """SB3's default logger when a step runs before ``learn()`` configured one."""
@@ -702,7 +765,10 @@ class SeqGAIL(SafeLoadingAlgorithm):
         """Pre-train G (MLE) and D (first call only), then run adversarial rounds until
         ``total_timesteps`` generated env steps (Monte-Carlo completions are counted apart,
         in ``mc_timesteps``): :meth:`prepare`, :meth:`pretrain_generator`,
-        :meth:`pretrain_discriminator`, then :meth:`train_round` repeatedly.
+        :meth:`pretrain_discriminator`, then :meth:`train_round` repeatedly. With
+        ``val_selection`` the generator (and the rollout network) end as they were after
+        the round of this call with the best :meth:`val_scores` (``selected_round``; the
+        call's starting point counts), and the scores are logged under ``val/``.
 
         :param total_timesteps: generated env steps to train for (0: pre-training only).
         :param callback: SB3 callback(s); ``on_step`` runs once per generated env step.
@@ -729,15 +795,40 @@ class SeqGAIL(SafeLoadingAlgorithm):
             disable=not progress_bar or total_timesteps <= self.num_timesteps,
             unit="step",
         )
+        select = (
+            bool(self.val_selection)
+            and data.val_engine is not None
+            and self.num_timesteps < total_timesteps
+        )
+        best: tuple[float, int, dict[str, th.Tensor]] | None = None
+        if select:
+            best = (self.val_scores(data)["distance_metric"], self._rounds, self._generator_copy())
         while self.num_timesteps < total_timesteps:
             stats = self.train_round(data, callback, progress=bar.update)
+            if best is not None:
+                scores = self.val_scores(data)
+                if scores["distance_metric"] < best[0]:
+                    best = (scores["distance_metric"], stats.round, self._generator_copy())
+                self.logger.record("val/distance_metric", scores["distance_metric"])
+                self.logger.record("val/success_rate", scores["success_rate"])
+                self.logger.record("val/best_distance_metric", best[0])
+                self.logger.record("val/best_round", best[1])
             if log_interval and stats.round % log_interval == 0:
                 self.logger.dump(self.num_timesteps)
             if stats.stopped:
                 break
         bar.close()
+        if best is not None:
+            self.selected_round = best[1]
+            if best[1] != self._rounds:
+                self.policy.load_state_dict(best[2])
+                self.rollout_policy.load_state_dict(best[2])
         callback.on_training_end()
         return self
+
+    def _generator_copy(self) -> dict[str, th.Tensor]:
+        """A detached copy of the generator's parameters and buffers."""
+        return {k: v.detach().clone() for k, v in self.policy.state_dict().items()}
 
     def train_round(
         self,
@@ -840,7 +931,8 @@ class SeqGAIL(SafeLoadingAlgorithm):
         and ``epochs``. ``learn()`` calls it once, with :meth:`prepare`'s ``train`` and
         ``val`` (the defaults)."""
         if train is None or val is None:
-            train, val, _ = self.prepare()
+            data = self.prepare()
+            train, val = data.train, data.val
         self._ensure_logger()
         start = time.perf_counter()
         n = int(self.action_space.n)

@@ -64,6 +64,7 @@ def _equal_state(a: dict, b: dict) -> bool:
         ({"val_fraction": 1.0}, "val_fraction"),
         ({"policy_kwargs": {"hidden": 3}}, "unknown policy_kwargs"),
         ({"state_baseline": 1}, "state_baseline must be True or False"),
+        ({"val_selection": "yes"}, "val_selection must be True or False"),
         ({"shield_margin": -0.1}, "shield_margin must be a finite number >= 0"),
         ({"shield_lookahead": 0}, "shield_lookahead must be an int >= 1"),
     ],
@@ -121,7 +122,7 @@ def test_demonstrations_in_every_form(room_env, form):
 
 # ---------------------------------------------------------------------------- learning
 def test_each_phase_on_a_tiny_budget(room_env):
-    model = SeqGAIL("MlpLstmPolicy", room_env, demonstrations=ROOM, **TINY)
+    model = SeqGAIL("MlpLstmPolicy", room_env, ROOM, val_selection=False, **TINY)
     before = _state_dicts(model)["policy"]
     before = {k: v.clone() for k, v in before.items()}
     model.learn(0)  # MLE pre-training of G, then D's pre-training
@@ -140,6 +141,26 @@ def test_each_phase_on_a_tiny_budget(room_env):
     assert not th.equal(roll, g) and not th.equal(roll, g0)
 
 
+def test_val_selection_ends_on_the_best_round_of_the_same_training(room_env):
+    settings = TINY | {"max_demos": 40, "pg_learning_rate": 1e-2}  # 4 held-out demos
+    last = SeqGAIL("MlpLstmPolicy", room_env, ROOM, val_selection=False, **settings)
+    best = SeqGAIL("MlpLstmPolicy", room_env, ROOM, **settings)
+    for model in (last, best):
+        model.learn(0)
+    start = best.val_scores()["distance_metric"]
+    assert start == last.val_scores()["distance_metric"]
+    for model in (last, best):
+        model.learn(1000)
+    assert last._rounds == best._rounds >= 3 and last.selected_round is None
+    assert best.selected_round is not None and 0 <= best.selected_round <= best._rounds
+    # the same rounds were trained (scoring draws no randomness); the kept one is the best
+    kept = best.val_scores()["distance_metric"]
+    assert kept <= min(start, last.val_scores()["distance_metric"])
+    same = _equal_state(best.policy.state_dict(), last.policy.state_dict())
+    assert same == (best.selected_round == best._rounds)
+    assert _equal_state(best.policy.state_dict(), best.rollout_policy.state_dict())
+
+
 def test_clamping_holds_after_every_update(room_env):
     model = SeqGAIL("MlpLstmPolicy", room_env, ROOM, clip_value=0.05, **TINY)
     model.learn(30)
@@ -153,7 +174,7 @@ def test_clamping_holds_after_every_update(room_env):
 def test_step_rewards_lie_in_range_and_last_step_is_the_path_reward(room_env):
     model = SeqGAIL("MlpLstmPolicy", room_env, ROOM, **TINY)
     model.learn(0)
-    _, _, engine = model.prepare()
+    engine = model.prepare().engine
     paths = engine.generate(model.policy, model.discriminator, np.arange(6))
     scored = engine.step_rewards(paths, model.rollout_policy, model.discriminator, 3)
     lo, hi = model.reward_config.bounds
@@ -200,7 +221,7 @@ def test_state_values_are_the_previous_steps_reward(room_env):
     advantage of zero: the action changed nothing the rollout policy would not do)."""
     model = SeqGAIL("MlpLstmPolicy", room_env, ROOM, **TINY)
     model.learn(0)  # the rollout network equals G after pre-training
-    _, _, engine = model.prepare()
+    engine = model.prepare().engine
     paths = engine.generate(model.policy, model.discriminator, np.arange(5), deterministic=True)
     scored = engine.step_rewards(
         paths, model.rollout_policy, model.discriminator, 2, True, state_values=True
@@ -219,7 +240,7 @@ def test_action_values_of_the_generated_actions_are_their_step_rewards(room_env)
     gives another value somewhere."""
     model = SeqGAIL("MlpLstmPolicy", room_env, ROOM, **TINY)
     model.learn(0)
-    _, _, engine = model.prepare()
+    engine = model.prepare().engine
     paths = engine.generate(model.policy, model.discriminator, np.arange(4), deterministic=True)
     scored = engine.step_rewards(paths, model.rollout_policy, model.discriminator, 1, True)
     rows, ts = np.nonzero(paths.valid.numpy())
@@ -248,7 +269,7 @@ def test_common_noise_gives_the_same_sample_to_the_same_copy_and_step():
 def test_shielded_generation_samples_among_the_layers_moves(room_env):
     model = SeqGAIL("MlpLstmPolicy", room_env, ROOM, **TINY)
     model.learn(0)
-    _, _, engine = model.prepare()
+    engine = model.prepare().engine
     shield = model.safety_shield
     paths = engine.generate(model.policy, model.discriminator, np.arange(8), shield=shield)
     assert paths.masks is not None and paths.masks.shape == (*paths.actions.shape, 33)
@@ -264,7 +285,7 @@ def test_no_monte_carlo_ablation_gives_every_step_the_path_reward(room_env):
     model = SeqGAIL("MlpLstmPolicy", room_env, ROOM, monte_carlo=False, **TINY)
     model.learn(30)
     assert model.mc_timesteps == 0
-    _, _, engine = model.prepare()
+    engine = model.prepare().engine
     paths = engine.generate(model.policy, model.discriminator, np.arange(4))
     r = engine.sequence_rewards(paths).rewards
     for i, n in enumerate(paths.lengths.tolist()):
