@@ -120,7 +120,9 @@ def main() -> None:
                 emit(row | evaluate(model, env, seeds, expert))
     rows = [r for r in done if r["set"] == args.set and r["n_demos"] in args.sizes]
     figure = args.out / "learning_curve.png"
-    draw(rows, figure, f"{tset.title}: {args.episodes} validation scenarios, behind the layer")
+    n_seeds = len({r["seed"] for r in rows})
+    title = f"{tset.title}: {args.episodes} validation scenarios, behind the layer"
+    draw(rows, figure, f"{title}, {n_seeds} training seed{'s' * (n_seeds > 1)}")
     print(f"wrote {log} and {figure}")
 
 
