@@ -144,7 +144,10 @@ def main() -> None:
                 train_s = time.perf_counter() - t0
                 row = {"set": args.set, "demos": demos, "obs": args.observation}
                 row |= {"variant": name, "seed": seed}
-                extra = {"train_s": round(train_s, 1), "mc_steps": model.mc_timesteps}
+                extra: dict[str, Any] = {
+                    "train_s": round(train_s, 1),
+                    "mc_steps": model.mc_timesteps,
+                }
                 extra |= {"selected_round": model.selected_round, "rounds": model._rounds}
                 extra |= drift(model, base)
                 emit(row | evaluate(model, env, seeds, expert) | extra)
