@@ -766,9 +766,10 @@ class SeqGAIL(SafeLoadingAlgorithm):
         ``total_timesteps`` generated env steps (Monte-Carlo completions are counted apart,
         in ``mc_timesteps``): :meth:`prepare`, :meth:`pretrain_generator`,
         :meth:`pretrain_discriminator`, then :meth:`train_round` repeatedly. With
-        ``val_selection`` the generator (and the rollout network) end as they were after
-        the round of this call with the best :meth:`val_scores` (``selected_round``; the
-        call's starting point counts), and the scores are logged under ``val/``.
+        ``val_selection`` the generator ends as it was after the round of this call with
+        the best :meth:`val_scores` (``selected_round``; the call's starting point counts;
+        an earlier round's generator is copied into the rollout network too), and the
+        scores are logged under ``val/``.
 
         :param total_timesteps: generated env steps to train for (0: pre-training only).
         :param callback: SB3 callback(s); ``on_step`` runs once per generated env step.

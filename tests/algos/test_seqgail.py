@@ -158,7 +158,8 @@ def test_val_selection_ends_on_the_best_round_of_the_same_training(room_env):
     assert kept <= min(start, last.val_scores()["distance_metric"])
     same = _equal_state(best.policy.state_dict(), last.policy.state_dict())
     assert same == (best.selected_round == best._rounds)
-    assert _equal_state(best.policy.state_dict(), best.rollout_policy.state_dict())
+    rollout_is_generator = _equal_state(best.policy.state_dict(), best.rollout_policy.state_dict())
+    assert rollout_is_generator == (best.selected_round != best._rounds)
 
 
 def test_clamping_holds_after_every_update(room_env):
