@@ -26,12 +26,9 @@ import gymnasium as gym
 import numpy as np
 import torch as th
 from matplotlib.figure import Figure
-from seqgail_variants import evaluate
+from seqgail_variants import evaluate, validation_runs
 
 import crowdnav_env  # noqa: F401
-from crowdnav_env.evaluation import play
-from crowdnav_env.planning import RRTStarExpert
-from crowdnav_env.splits import SPLITS
 from seqgail_algo import SeqGAIL
 from seqgail_algo.benchmark.budget import Budget
 from seqgail_algo.benchmark.data import ensure_demos
@@ -84,8 +81,7 @@ def main() -> None:
     tset = TEST_SETS[args.set]
     demos = ensure_demos(tset, Budget(demo_episodes=max(args.sizes)), workers=args.workers)
     env = gym.make(tset.env_id)
-    seeds = [SPLITS["validation"].start + i for i in range(args.episodes)]
-    expert = play(env, RRTStarExpert(env), seeds)
+    seeds, expert = validation_runs(env, args.episodes)
 
     def emit(row: dict[str, Any]) -> None:
         print(json.dumps(row), flush=True)

@@ -16,12 +16,9 @@ from pathlib import Path
 
 import gymnasium as gym
 import torch as th
-from seqgail_variants import evaluate
+from seqgail_variants import evaluate, validation_runs
 
 import crowdnav_env  # noqa: F401
-from crowdnav_env.evaluation import play
-from crowdnav_env.planning import RRTStarExpert
-from crowdnav_env.splits import SPLITS
 from seqgail_algo import SeqGAIL
 from seqgail_algo.benchmark.sets import TEST_SETS
 
@@ -41,8 +38,7 @@ def main() -> None:
         models[name] = Path(folder)
     th.set_num_threads(1)
     env = gym.make(TEST_SETS[args.set].env_id)
-    seeds = [SPLITS["validation"].start + i for i in range(args.episodes)]
-    expert = play(env, RRTStarExpert(env), seeds)
+    seeds, expert = validation_runs(env, args.episodes)
     for name, folder in models.items():
         for seed in args.seeds:
             path = folder / f"seed{seed}" / "model.zip"

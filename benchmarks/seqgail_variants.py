@@ -62,6 +62,13 @@ VARIANTS: dict[str, dict[str, Any]] = {
 KEYS = ("success_rate", "collision_rate", "mean_distance_metric", "mean_feature_count_error")
 
 
+def validation_runs(env: gym.Env, episodes: int) -> tuple[list[int], list]:
+    """The first ``episodes`` validation scenario seeds and the RRT* expert's runs there (the
+    reference of :func:`evaluate`)."""
+    seeds = [SPLITS["validation"].start + i for i in range(episodes)]
+    return seeds, play(env, RRTStarExpert(env), seeds)
+
+
 def evaluate(model: SeqGAIL, env: gym.Env, seeds: list[int], expert: list) -> dict[str, float]:
     """The model behind the safety layer on ``seeds``, against the expert's runs."""
     s = summarize_comparison(compare(play(env, shielded(model, env), seeds), expert))
@@ -116,9 +123,8 @@ def main() -> None:
     if args.observation == "dict":
         options = dict(costmap_size=args.costmap_size, costmap_resolution=args.costmap_resolution)
         env, policy = gym.make(tset.env_id, observation="dict", **options), "MultiInputLstmPolicy"
-    seeds = [SPLITS["validation"].start + i for i in range(args.episodes)]
     t0 = time.perf_counter()
-    expert = play(flat, RRTStarExpert(flat), seeds)
+    seeds, expert = validation_runs(flat, args.episodes)
     print(f"expert on {len(seeds)} validation scenarios: {time.perf_counter() - t0:.0f} s")
 
     def emit(row: dict[str, Any]) -> None:
