@@ -14,7 +14,8 @@ completion failed:
 - ``D prefix`` / ``dD prefix``: the discriminator's logit of each prefix and its increment.
 
 Last, the oracle question: at the states where the generated action is not the expert's, is
-Q(s, expert's action) above Q(s, generated action) (``TapeRollouts.action_values``)?
+Q(s, expert's action) above Q(s, generated action) (``TapeRollouts.action_values``)? For the
+whole reward, each of its parts alone, and the path term (``path_coef``) alone and added.
 
     python benchmarks/seqgail_signal.py [--paths 24] [--n 16] [--seed 0] [--shield-generation]
 """
@@ -73,6 +74,9 @@ def main() -> None:
     p.add_argument("--env", default="CrowdNav-v0", help="env id of the dataset")
     p.add_argument(
         "--shield-generation", action="store_true", help="generate the paths behind the layer"
+    )
+    p.add_argument(
+        "--path-coef", type=float, default=0.5, help="path term weight of 'reward + path'"
     )
     p.add_argument("--d-lr", type=float, default=1e-4, help="discriminator learning rate")
     p.add_argument("--d-epochs", type=int, default=3, help="discriminator pre-training epochs")
@@ -168,6 +172,9 @@ def main() -> None:
         "D only": replace(full, lambda_=1.0, refinement=False),
         "Q only": replace(full, lambda_=0.0, refinement=False),
         "refinement only": replace(full, lambda_=0.0, q_scale=1e12),
+        # the path term T (closeness to the scenario's demonstrated path), alone and added
+        "path only": replace(full, lambda_=0.0, q_scale=1e12, refinement=False, path_coef=1.0),
+        f"reward + path {args.path_coef:g}": replace(full, path_coef=args.path_coef),
     }
     config, horizon = env.unwrapped.config, env.spec.max_episode_steps
     print(f"Q(expert) - Q(generated) at the {int(differ.sum())} states where they differ:")

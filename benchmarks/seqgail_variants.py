@@ -58,6 +58,9 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "advantage+shield Q only": {"normalize_rewards": False, "lambda_": 0.0},
     "advantage+shield normalized mle0.3": {"mle_coef": 0.3},
     "advantage+shield normalized mle1": {"mle_coef": 1.0},
+    # the path term: closeness to the scenario's demonstrated path added to the reward
+    "advantage+shield normalized path1": {"path_coef": 1.0},
+    "advantage+shield normalized path3": {"path_coef": 3.0},
 }
 KEYS = ("success_rate", "collision_rate", "mean_distance_metric", "mean_feature_count_error")
 

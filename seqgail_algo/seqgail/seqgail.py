@@ -33,7 +33,7 @@ from crowdnav_env.config import CrowdNavConfig
 from crowdnav_env.datasets import load_demonstrations
 from crowdnav_env.detection import crowdnav_of
 from crowdnav_env.env import CrowdNavEnv, mask_slice_of
-from crowdnav_env.metrics import distance_metric
+from crowdnav_env.metrics import directed_distance, distance_metric
 from crowdnav_env.safety import SafetyShield
 from seqgail_algo.common.demonstrations import (
     Demonstration,
@@ -155,6 +155,10 @@ class SeqGAIL(SafeLoadingAlgorithm):
     :param q_scale: weighted feature-count error at which Q = 1/e.
     :param max_turn_deg: sharpest allowed turn between consecutive moves, degrees.
     :param goal_tolerance: farthest allowed end point from the goal for a timed-out path, m.
+    :param path_coef: weight of the path term T = exp(-D(P, P_demo) / path_scale) added to
+        the reward, D the mean distance of the path's points to the demonstrated path of
+        the same scenario (0: none, the thesis). CrowdNav only.
+    :param path_scale: mean distance to the demonstrated path at which T = 1/e, m.
     :param monte_carlo: False gives every step the whole path's reward (ablation).
     :param state_baseline: train on the advantage R_t - V_t instead of R_t, V_t the value of
         the state before action t under the rollout network (R_{t-1}, whose completions
@@ -237,6 +241,8 @@ class SeqGAIL(SafeLoadingAlgorithm):
         q_scale: float = 1.0,
         max_turn_deg: float = 150.0,
         goal_tolerance: float = 1.0,
+        path_coef: float = 0.0,
+        path_scale: float = 0.5,
         monte_carlo: bool = True,
         state_baseline: bool = True,
         shield_generation: bool = True,
@@ -294,6 +300,8 @@ class SeqGAIL(SafeLoadingAlgorithm):
         self.q_scale = q_scale
         self.max_turn_deg = max_turn_deg
         self.goal_tolerance = goal_tolerance
+        self.path_coef = path_coef
+        self.path_scale = path_scale
         self.monte_carlo = monte_carlo
         self.state_baseline = state_baseline
         self.shield_generation = shield_generation
@@ -366,7 +374,13 @@ class SeqGAIL(SafeLoadingAlgorithm):
         for name in ("lambda_", "baseline", "rollout_update_rate"):
             v = getattr(self, name)
             need(_finite(v) and 0.0 <= v <= 1.0, f"{name} must be in [0, 1], got {v!r}")
-        for name in ("learning_rate", "pg_learning_rate", "d_learning_rate", "q_scale"):
+        for name in (
+            "learning_rate",
+            "pg_learning_rate",
+            "d_learning_rate",
+            "q_scale",
+            "path_scale",
+        ):
             v = getattr(self, name)
             if name == "learning_rate" and callable(v):
                 continue
@@ -407,6 +421,14 @@ class SeqGAIL(SafeLoadingAlgorithm):
         )
         need(_finite(self.ent_coef) and self.ent_coef >= 0, "ent_coef must be >= 0")
         need(_finite(self.mle_coef) and self.mle_coef >= 0, "mle_coef must be >= 0")
+        need(
+            _finite(self.path_coef) and self.path_coef >= 0,
+            f"path_coef must be a finite number >= 0, got {self.path_coef!r}",
+        )
+        need(
+            not self.path_coef or self.env is None or self._crowdnav is not None,
+            "path_coef > 0 needs a CrowdNav env (the path term compares robot paths)",
+        )
         need(_finite(self.max_grad_norm) and self.max_grad_norm > 0, "max_grad_norm must be > 0")
         need(
             _finite(self.val_fraction) and 0 <= self.val_fraction < 1,
@@ -463,6 +485,8 @@ class SeqGAIL(SafeLoadingAlgorithm):
             "q_scale",
             "max_turn_deg",
             "goal_tolerance",
+            "path_coef",
+            "path_scale",
             "monte_carlo",
             "state_baseline",
             "shield_generation",
@@ -518,6 +542,8 @@ class SeqGAIL(SafeLoadingAlgorithm):
             q_scale=float(self.q_scale),
             max_turn=math.radians(self.max_turn_deg),
             goal_tolerance=float(self.goal_tolerance),
+            path_coef=float(self.path_coef),
+            path_scale=float(self.path_scale),
         )
 
     @property
@@ -1035,6 +1061,11 @@ class SeqGAIL(SafeLoadingAlgorithm):
             float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()) for p in paths.positions
         ]
         adv = advantage[paths.valid]
+        demo_dist = [
+            directed_distance(p, demo)
+            for p, i in zip(paths.positions, paths.demo_index, strict=True)
+            if len(p) and (demo := train[int(i)].positions) is not None
+        ]
         stats = {
             "train/pg_loss": loss,
             "train/approx_kl": approx_kl,
@@ -1050,6 +1081,10 @@ class SeqGAIL(SafeLoadingAlgorithm):
             "rollout/mean_d": float(paths.d_prob.mean()),
             "rollout/ep_len_mean": float(lengths.mean()),
             "rollout/path_length_m": float(np.mean(path_len)) if path_len else float("nan"),
+            # D(P, P_demo), m: the path term's distance (logged with or without the term)
+            "rollout/demo_path_distance_m": (
+                float(np.mean(demo_dist)) if demo_dist else float("nan")
+            ),
             "time/generate_s": t1 - t0,
             "time/mc_s": t2 - t1,
             "time/g_update_s": time.perf_counter() - t2,

@@ -67,6 +67,8 @@ def _equal_state(a: dict, b: dict) -> bool:
         ({"val_selection": "yes"}, "val_selection must be True or False"),
         ({"shield_margin": -0.1}, "shield_margin must be a finite number >= 0"),
         ({"shield_lookahead": 0}, "shield_lookahead must be an int >= 1"),
+        ({"path_coef": -0.5}, "path_coef must be a finite number >= 0"),
+        ({"path_scale": 0.0}, "path_scale must be > 0"),
     ],
 )
 def test_bad_hyperparameters_raise(room_env, kwargs, match):
@@ -214,6 +216,43 @@ def test_tape_and_copy_engines_agree_exactly(room_env):
     assert ra.mc_steps == rb.mc_steps > 0
     th.testing.assert_close(ra.rewards, rb.rewards, rtol=1e-5, atol=1e-6)
     th.testing.assert_close(ra.values, rb.values, rtol=1e-5, atol=1e-6)
+
+
+def test_path_term_scores_closeness_to_the_scenarios_demonstrated_path(room_env):
+    """R gains path_coef * exp(-D(P, P_demo) / path_scale), D the mean distance of the
+    path's points to the same scenario's demonstrated path; both engines agree on it, in
+    generation and in the completions."""
+    from crowdnav_env.metrics import directed_distance
+
+    kw = dict(TINY, path_coef=2.0, path_scale=0.3, refinement=False)
+    model = SeqGAIL("MlpLstmPolicy", room_env, ROOM, **kw)
+    model.learn(0)
+    demos = model._train_demos[:3]
+    cfg = model.reward_config
+    tape = TapeRollouts(room_env.unwrapped.config, 100, demos, cfg)
+    copies = CopyRollouts(gym.make("CrowdNav-v0"), demos, cfg)
+    idx = np.arange(3)
+    a = tape.generate(model.policy, model.discriminator, idx, deterministic=True)
+    b = copies.generate(model.policy, model.discriminator, idx, deterministic=True)
+    d = np.array(
+        [
+            directed_distance(p, demos[i].positions)
+            for p, i in zip(a.positions, a.demo_index, strict=True)
+        ]
+    )
+    assert (d > 0).all()  # the generated paths are not the demonstrations
+    without = 0.5 * (a.d_prob - 0.5) + 0.5 * a.q
+    np.testing.assert_allclose(a.reward, without + 2.0 * np.exp(-d / 0.3), rtol=1e-9)
+    np.testing.assert_allclose(b.reward, a.reward, rtol=1e-6)
+    ra = tape.step_rewards(a, model.rollout_policy, model.discriminator, 2, deterministic=True)
+    rb = copies.step_rewards(b, model.rollout_policy, model.discriminator, 2, deterministic=True)
+    th.testing.assert_close(ra.rewards, rb.rewards, rtol=1e-5, atol=1e-6)
+    hi = cfg.bounds[1]
+    assert hi == pytest.approx(0.25 + 0.5 + 2.0)
+    assert float(ra.rewards[a.valid].max()) <= hi
+    with pytest.raises(ValueError, match="needs the path term T"):
+        cfg.reward(a.d_prob, a.q, a.invalid)
+    assert cfg.path_value(0.0) == 1.0  # the demonstration itself
 
 
 def test_state_values_are_the_previous_steps_reward(room_env):
@@ -415,6 +454,8 @@ def test_generic_env_fallback_copies_the_env_and_learns():
     env = gym.wrappers.TimeLimit(LineWorld(), 20)
     with pytest.raises(ValueError, match=r"lambda_=1\.0"):
         SeqGAIL("MlpLstmPolicy", env, _line_demos(6), seed=0).learn(0)
+    with pytest.raises(ValueError, match="path_coef > 0 needs a CrowdNav env"):
+        SeqGAIL("MlpLstmPolicy", env, _line_demos(6), lambda_=1.0, path_coef=1.0)
     model = SeqGAIL(
         "MlpLstmPolicy",
         env,

@@ -22,6 +22,11 @@ from seqgail_algo.seqgail.discriminator import SequenceDiscriminator
 from seqgail_algo.seqgail.policies import SeqGAILPolicy
 from seqgail_algo.seqgail.rewards import RewardConfig
 
+#: Columns of the cumulative per-step sums an engine carries along a path: the three
+#: feature counts (goal, people, obstacles), then the summed distance of its points to the
+#: demonstrated path (the path term of :class:`~seqgail_algo.seqgail.rewards.RewardConfig`).
+N_COUNTS = 4
+
 
 class GeneratedPaths(NamedTuple):
     """A batch of generated paths (padded, batch first) and their outcomes."""

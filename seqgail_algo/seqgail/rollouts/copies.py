@@ -18,6 +18,7 @@ import torch as th
 from crowdnav_env.detection import is_crowdnav
 from crowdnav_env.env import unwrapped_crowdnav
 from crowdnav_env.features import path_feature_counts_on_tape
+from crowdnav_env.metrics import directed_distance
 from crowdnav_env.safety import SafetyShield
 from seqgail_algo.common.demonstrations import Demonstration
 from seqgail_algo.seqgail.discriminator import SequenceDiscriminator
@@ -74,6 +75,11 @@ class CopyRollouts(RolloutEngine):
                 "the feature-count objective Q needs a CrowdNav env; on other envs use "
                 f"lambda_=1.0 (the discriminator alone), got lambda_={reward.lambda_}"
             )
+        if reward.path_coef and (not self.crowdnav or any(d.positions is None for d in demos)):
+            raise ValueError(
+                "the path term (path_coef > 0) needs a CrowdNav env and demonstrations with "
+                "robot paths (CrowdNav datasets made by `crowdnav demos generate`)"
+            )
         #: Reset seeds of demonstrations without a scenario seed (advances over calls).
         self._rng = np.random.default_rng(seed)
         self._demo_counts: dict[int, np.ndarray] = {}
@@ -107,20 +113,27 @@ class CopyRollouts(RolloutEngine):
 
     def _finish(
         self, env: gym.Env, i: int, info: dict, d_logit: float
-    ) -> tuple[float, float, bool, bool, np.ndarray]:
-        """(D probability, Q, invalid, success, path) of a finished episode in ``env``."""
+    ) -> tuple[float, float, float, bool, bool, np.ndarray]:
+        """(D probability, Q, path term T, invalid, success, path) of a finished episode in
+        ``env``."""
         collided = bool(info.get("collision"))
         success = bool(info.get("is_success", False))
         d_prob = float(sigmoid(d_logit))
         if not self.crowdnav:
-            return d_prob, float("nan"), collided, success, np.zeros((0, 2))
+            return d_prob, float("nan"), float("nan"), collided, success, np.zeros((0, 2))
         u = unwrapped_crowdnav(env)
         path = u.robot_path
         counts = path_feature_counts_on_tape(u.scenario, u.world.tape, path)
         demo = self.demo_counts(i)
         goal_distance = float(np.linalg.norm(u.robot_position - u.scenario.robot_goal))
         invalid = path_invalid(path, collided, success, goal_distance, self.reward)
-        return d_prob, float(self.reward.q_value(counts, demo)), invalid, success, path
+        q = float(self.reward.q_value(counts, demo))
+        demo_path = self.demos[i].positions
+        if not self.reward.path_coef or demo_path is None:
+            t = float("nan")
+        else:
+            t = float(self.reward.path_value(directed_distance(path, demo_path)))
+        return d_prob, q, t, invalid, success, path
 
     def _play(
         self,
@@ -159,7 +172,7 @@ class CopyRollouts(RolloutEngine):
             steps += 1
             if terminated or truncated:
                 break
-        d_prob, q, invalid, success, path = self._finish(
+        d_prob, q, t, invalid, success, path = self._finish(
             env, i, info, float(discriminator.logit(d_state)[0])
         )
         return {
@@ -168,6 +181,7 @@ class CopyRollouts(RolloutEngine):
             "masks": np.asarray(safe_masks, dtype=bool).reshape(len(actions), -1),
             "d_prob": d_prob,
             "q": q,
+            "t": t,
             "invalid": invalid,
             "success": success,
             "collision": bool(info.get("collision")),
@@ -222,7 +236,7 @@ class CopyRollouts(RolloutEngine):
             d_prob,
             q,
             invalid,
-            self.reward.reward(d_prob, q, invalid),
+            self.reward.reward(d_prob, q, invalid, np.array([r["t"] for r in runs])),
             CopyTrace(snapshots),
             None if shield is None else [r["masks"] for r in runs],
         )
@@ -269,6 +283,7 @@ class CopyRollouts(RolloutEngine):
                         np.array([run["d_prob"]]),
                         np.array([run["q"]]),
                         np.array([run["invalid"]]),
+                        np.array([run["t"]]),
                     )[0]
                 )
             means.append(np.mean(scores))

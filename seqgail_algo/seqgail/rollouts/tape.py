@@ -19,7 +19,7 @@ import torch as th
 from crowdnav_env.config import CrowdNavConfig
 from crowdnav_env.env import CrowdNavEnv
 from crowdnav_env.features import path_feature_counts_on_tape, segment_feature_counts_on_tape
-from crowdnav_env.metrics import headings, turn_angles
+from crowdnav_env.metrics import distances_to_polyline, headings, turn_angles
 from crowdnav_env.safety import SafetyShield
 from crowdnav_env.sim.world import CrowdWorld
 from seqgail_algo.common.demonstrations import Demonstration
@@ -29,6 +29,7 @@ from seqgail_algo.seqgail.discriminator import SequenceDiscriminator
 from seqgail_algo.seqgail.policies import SeqGAILPolicy, sample_actions
 from seqgail_algo.seqgail.rewards import RewardConfig
 from seqgail_algo.seqgail.rollouts.base import (
+    N_COUNTS,
     CommonNoise,
     Completions,
     GeneratedPaths,
@@ -59,7 +60,9 @@ class TapeTrace(NamedTuple):
     (B, L + 1, ...)): where a completion of the prefix restarts from."""
 
     positions: np.ndarray  # (B, L + 1, 2) robot positions
-    counts: np.ndarray  # (B, L + 1, 3) cumulative feature counts
+    #: (B, L + 1, N_COUNTS) cumulative feature counts, then the summed distance of the
+    #: points after the start to the demonstrated path (0 without a path term)
+    counts: np.ndarray
     invalid: np.ndarray  # (B, L + 1) refinement failed so far (sharp turn)
     heading: np.ndarray  # (B, L + 1) heading of the last move (NaN before any)
 
@@ -262,7 +265,7 @@ class TapeRollouts(RolloutEngine):
                 rec["act"].append((ids, a_np.copy()))
                 rec["mask"].append((ids, safe))
             n = len(ids)
-            new_pos, seg = np.empty((n, 2)), np.empty((n, 3))
+            new_pos, seg = np.empty((n, 2)), np.empty((n, N_COUNTS))
             coll, succ, gdist = np.empty(n, dtype=bool), np.empty(n, dtype=bool), np.empty(n)
             for w, lo, hi in self._groups(W):
                 world = self._worlds[w]
@@ -271,9 +274,10 @@ class TapeRollouts(RolloutEngine):
                 coll[lo:hi] = tr.collision > 0
                 succ[lo:hi] = tr.success
                 gdist[lo:hi] = tr.goal_distance
-                seg[lo:hi] = segment_feature_counts_on_tape(
+                seg[lo:hi, :3] = segment_feature_counts_on_tape(
                     world.scenario, world.tape, P[lo:hi], tr.positions, S[lo:hi]
                 )
+                seg[lo:hi, 3] = self._track(w, tr.positions)
             steps_run += n
             M = new_pos - P
             h_new = headings(M)
@@ -315,14 +319,30 @@ class TapeRollouts(RolloutEngine):
             "record": rec if record else None,
         }
 
+    def _track(self, w: int, points: np.ndarray) -> np.ndarray:
+        """(n,) distances of ``points`` to demonstration ``w``'s path (zeros without a path
+        term: it costs a polyline query per scenario and step)."""
+        if not self.reward.path_coef:
+            return np.zeros(len(points))
+        demo = self.demos[w].positions
+        assert demo is not None  # checked by __init__
+        return distances_to_polyline(points, demo)
+
     def _score(
-        self, demo_rows: np.ndarray, out: dict, counts: np.ndarray, invalid: np.ndarray
+        self,
+        demo_rows: np.ndarray,
+        out: dict,
+        counts: np.ndarray,
+        invalid: np.ndarray,
+        steps: np.ndarray,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(D probability, Q, R) of completed rows."""
+        """(D probability, Q, R) of completed rows after ``steps`` actions each."""
         d_prob = sigmoid(out["d_logit"])
         demo_f = np.stack([self._demo_counts[int(i)] for i in demo_rows])
-        q = self.reward.q_value(counts, demo_f)
-        return d_prob, q, self.reward.reward(d_prob, q, invalid)
+        q = self.reward.q_value(counts[:, :3], demo_f)
+        # the start point lies on the demonstrated path: distance 0
+        t = self.reward.path_value(counts[:, 3] / (np.asarray(steps) + 1))
+        return d_prob, q, self.reward.reward(d_prob, q, invalid, t)
 
     def generate(
         self,
@@ -346,7 +366,7 @@ class TapeRollouts(RolloutEngine):
         obs = np.empty((b, self._packed_dim), dtype=np.float32)
         for w, lo, hi in self._groups(demo_index):
             obs[lo:hi] = self._observe(w, pos[lo:hi], disp[lo:hi], step[lo:hi])
-        counts = np.zeros((b, 3))
+        counts = np.zeros((b, N_COUNTS))
         invalid = np.zeros(b, dtype=bool)
         heading = np.full(b, np.nan)
         with th.no_grad():
@@ -383,7 +403,7 @@ class TapeRollouts(RolloutEngine):
                     mask_seq[r][t] = m[k]
         trace = TapeTrace(*(np.stack(rec[k], 1) for k in ("pos", "counts", "invalid", "heading")))
         positions = [trace.positions[r, : lengths[r] + 1] for r in range(b)]
-        d_prob, q, reward = self._score(demo_index, out, counts, invalid)
+        d_prob, q, reward = self._score(demo_index, out, counts, invalid, lengths)
         return make_paths(
             demo_index,
             obs_seq,
@@ -478,8 +498,8 @@ class TapeRollouts(RolloutEngine):
                 first_actions=np.repeat(np.asarray(actions, dtype=np.int64)[order], n_rollouts),
                 noise=noise,
             )
-        wid, counts, invalid = starts[0], starts[7], starts[8]
-        _, _, r = self._score(wid, out, counts, invalid)
+        wid, steps, counts, invalid = starts[0], starts[3], starts[7], starts[8]
+        _, _, r = self._score(wid, out, counts, invalid, steps)
         values = np.empty(len(path))
         values[order] = r.reshape(-1, n_rollouts).mean(1)
         return values
@@ -505,7 +525,7 @@ class TapeRollouts(RolloutEngine):
             self.world(int(i))
         k = np.repeat(prefixes.t, n_rollouts) + 1  # actions taken before the restart
         starts = self._restarts(paths, path_of, k, g_states, d_states)
-        wid, out_counts, out_invalid = starts[0], starts[7], starts[8]
+        wid, out_steps, out_counts, out_invalid = starts[0], starts[3], starts[7], starts[8]
         noise = None
         if not deterministic:  # common random numbers across the prefixes of a path
             b = len(paths.lengths)
@@ -515,7 +535,7 @@ class TapeRollouts(RolloutEngine):
         out = self._simulate_chunks(
             starts, rollout_policy, discriminator, deterministic, generator, shield, noise
         )
-        _, q, r = self._score(wid, out, out_counts, out_invalid)
+        _, q, r = self._score(wid, out, out_counts, out_invalid, out_steps)
         return Completions(
             r.reshape(-1, n_rollouts).mean(1), out["steps"], q, out_invalid, out["success"]
         )
