@@ -45,6 +45,10 @@ from crowdnav_env.sim.world import PERSON_FEATURES, action_lattice
 #: scores(observations (B, D), state, episode_start) -> (B, n) preference of each move
 #: (higher is better; -inf or masked values rank last), or None when the model has none.
 Scores = Callable[[np.ndarray, Any, Any], "np.ndarray | None"]
+#: scored_step(observations, state, episode_start) -> ((B, n) scores, next state): a
+#: policy's scores and its next recurrent state from one forward pass, for a policy whose
+#: deterministic action is the argmax of those scores (SeqGAIL's LSTM step).
+ScoredStep = Callable[[Any, Any, Any], "tuple[np.ndarray, Any]"]
 
 
 class SafetyShield:
@@ -80,9 +84,13 @@ class SafetyShield:
         return cls(unwrapped_crowdnav(env).config, margin, lookahead)
 
     # ------------------------------------------------------------------------ prediction
+    @staticmethod
+    def vector_of(observations: Any) -> Any:
+        """The flat vector part of observations (the dict's ``"vector"``, or themselves)."""
+        return observations["vector"] if isinstance(observations, dict) else observations
+
     def _vectors(self, observations: Any) -> np.ndarray:
-        obs = observations["vector"] if isinstance(observations, dict) else observations
-        obs = np.asarray(obs, dtype=np.float64)
+        obs = np.asarray(self.vector_of(observations), dtype=np.float64)
         dim = self.mask.stop
         if obs.shape[-1] != dim:
             raise ValueError(
@@ -191,8 +199,13 @@ class ShieldedPolicy:
     :param env: the (wrapped) CrowdNav env it acts in (for the lattice and layout).
     :param shield: the shield (default: ``SafetyShield.for_env(env)``).
     :param scores: the policy's move preferences, ``scores(obs, state, episode_start)`` ->
-        (B, n) (see :func:`seqgail_algo.common.scores.action_scores`); None: rank moves by
+        (B, n) (see :func:`seqgail_algo.common.shield.action_scores`); None: rank moves by
         closeness to the policy's own.
+    :param scored_step: for a policy whose deterministic action is the argmax of its
+        scores, the scores and the next state from one pass
+        (:data:`ScoredStep`); deterministic ``predict`` calls without ``action_masks`` then
+        run the policy once instead of twice (``predict``, then ``scores``), with the same
+        actions and states.
     """
 
     def __init__(
@@ -201,10 +214,12 @@ class ShieldedPolicy:
         env: gym.Env,
         shield: SafetyShield | None = None,
         scores: Scores | None = None,
+        scored_step: ScoredStep | None = None,
     ) -> None:
         self.policy = policy
         self.shield = shield or SafetyShield.for_env(env)
         self.scores = scores
+        self.scored_step = scored_step
         #: Steps seen and changed over this wrapper's life.
         self.stats = ShieldStats()
 
@@ -217,6 +232,13 @@ class ShieldedPolicy:
         action_masks: np.ndarray | None = None,
     ) -> tuple[np.ndarray, Any]:
         """The policy's action, made safe (same shapes as the policy's ``predict``)."""
+        if self.scored_step is not None and deterministic and action_masks is None:
+            ranked, new_state = self.scored_step(observation, state, episode_start)
+            own = np.argmax(ranked, axis=1)  # the policy's deterministic action
+            safe, changed = self.shield.choose(observation, own, ranked)
+            self._count(changed)
+            single = np.ndim(self.shield.vector_of(observation)) == 1
+            return (safe.reshape(()) if single else safe), new_state
         kwargs = {} if action_masks is None else {"action_masks": action_masks}
         action, new_state = self.policy.predict(
             observation,
@@ -227,7 +249,10 @@ class ShieldedPolicy:
         )
         scores = None if self.scores is None else self.scores(observation, state, episode_start)
         safe, changed = self.shield.choose(observation, action, scores)
-        self.stats.steps += len(changed)
-        self.stats.changed += int(changed.sum())
+        self._count(changed)
         shaped = safe.reshape(np.shape(action)).astype(np.asarray(action).dtype)
         return shaped, new_state
+
+    def _count(self, changed: np.ndarray) -> None:
+        self.stats.steps += len(changed)
+        self.stats.changed += int(changed.sum())

@@ -15,7 +15,7 @@ import gymnasium as gym
 import numpy as np
 import torch as th
 
-from crowdnav_env.safety import SafetyShield, Scores, ShieldedPolicy
+from crowdnav_env.safety import SafetyShield, ScoredStep, Scores, ShieldedPolicy
 
 
 def action_scores(model: Any) -> Scores | None:
@@ -75,4 +75,25 @@ def shielded(
     :param model: the model whose scores rank the moves (default: ``policy`` itself).
     """
     shield = SafetyShield.for_env(env, margin=margin, lookahead=lookahead)
-    return ShieldedPolicy(policy, env, shield, action_scores(policy if model is None else model))
+    ranker = policy if model is None else model
+    return ShieldedPolicy(
+        policy,
+        env,
+        shield,
+        action_scores(ranker),
+        # one LSTM pass per step when the policy is the ranking model itself
+        scored_step(ranker) if ranker is policy else None,
+    )
+
+
+def scored_step(model: Any) -> ScoredStep | None:
+    """``scored_step(observation, state, episode_start)`` -> (the logits of
+    :func:`action_scores`, the next state) from one pass, for models whose deterministic
+    action is the argmax of those logits (SeqGAIL); None for the others."""
+    from seqgail_algo.seqgail.policies import SeqGAILPolicy
+
+    policy = getattr(model, "policy", None)
+    if isinstance(policy, SeqGAILPolicy):
+        generator: SeqGAILPolicy = policy
+        return lambda obs, state, start: generator.scored_step(obs, state, start)
+    return None

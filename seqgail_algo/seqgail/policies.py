@@ -207,6 +207,18 @@ class SeqGAILPolicy(BasePolicy):
         logits, _, _ = self._step(observation, state, episode_start, action_masks)
         return logits.cpu().numpy()
 
+    def scored_step(
+        self,
+        observation: np.ndarray | dict[str, np.ndarray],
+        state: tuple[np.ndarray, np.ndarray] | None = None,
+        episode_start: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray]]:
+        """:meth:`action_logits` and :meth:`predict`'s next state from one LSTM step: the
+        deterministic action is the logits' argmax (a safety layer's one-pass step, see
+        :class:`crowdnav_env.safety.ShieldedPolicy`)."""
+        logits, (h, c), _ = self._step(observation, state, episode_start, None)
+        return logits.cpu().numpy(), (h.cpu().numpy(), c.cpu().numpy())
+
     def _step(
         self,
         observation: np.ndarray | dict[str, np.ndarray],
@@ -215,7 +227,8 @@ class SeqGAILPolicy(BasePolicy):
         action_masks: np.ndarray | None,
     ) -> tuple[th.Tensor, tuple[th.Tensor, th.Tensor], bool]:
         """(masked logits (n_envs, n), next (h, c), whether the input was a batch)."""
-        self.set_training_mode(False)
+        if self.training:  # set_training_mode walks every module: most of a step's cost
+            self.set_training_mode(False)
         raw, vectorized = self.obs_to_tensor(observation)
         obs_t = pack(raw)
         assert isinstance(obs_t, th.Tensor)
@@ -229,20 +242,21 @@ class SeqGAILPolicy(BasePolicy):
             raise ValueError(
                 f"state must be (h, c), each of shape {shape}, got {np.shape(state[0])}"
             )
+        device = obs_t.device  # obs_to_tensor's (self.device walks the parameters)
         with th.no_grad():
-            h = th.as_tensor(state[0], dtype=th.float32, device=self.device)
-            c = th.as_tensor(state[1], dtype=th.float32, device=self.device)
+            h = th.as_tensor(state[0], dtype=th.float32, device=device)
+            c = th.as_tensor(state[1], dtype=th.float32, device=device)
             if episode_start is not None:
                 keep = 1.0 - th.as_tensor(
                     np.asarray(episode_start, dtype=np.float32).reshape(n_envs),
-                    device=self.device,
+                    device=device,
                 )
                 h, c = h * keep[None, :, None], c * keep[None, :, None]
             masks = None
             if action_masks is not None:
                 masks = th.as_tensor(
                     np.asarray(action_masks, dtype=bool).reshape(n_envs, self.n_actions),
-                    device=self.device,
+                    device=device,
                 )
             logits, (h, c) = self.step_logits(obs_t, (h, c), masks)
         return logits, (h, c), vectorized

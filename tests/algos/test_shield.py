@@ -102,6 +102,49 @@ def test_shielded_seqgail_keeps_the_recurrent_state(env, models):
     assert policy.stats.steps > 0
 
 
+def test_shielded_seqgail_runs_its_lstm_once_per_step_with_the_same_moves(env, models):
+    """``shielded`` gives SeqGAIL the one-pass step (scores and state from one LSTM step);
+    its moves, states and counts equal the two-call layer's (predict, then scores) on
+    whole episodes, for one observation and for a batch."""
+    from crowdnav_env.safety import SafetyShield
+
+    model = models["seqgail"]
+    fast = shielded(model, env, margin=1.0)  # a wide margin: the layer changes moves
+    assert fast.scored_step is not None
+    layer = SafetyShield.for_env(env, margin=1.0)
+    slow = ShieldedPolicy(model, env, layer, action_scores(model))
+    calls = {"n": 0}
+    step = model.policy._step
+
+    def counted(*args, **kwargs):
+        calls["n"] += 1
+        return step(*args, **kwargs)
+
+    model.policy._step = counted  # count the LSTM steps of the fast layer
+    for seed in (0, 1):
+        obs, _ = env.reset(seed=seed, options={"scenario_seed": 2_000_000 + seed})
+        fast_state = slow_state = None
+        start = np.ones(1, dtype=bool)
+        for _ in range(40):
+            before = calls["n"]
+            a, fast_state = fast.predict(obs, fast_state, start)
+            assert calls["n"] == before + 1
+            b, slow_state = slow.predict(obs, slow_state, start)
+            assert a.shape == b.shape == () and a == b
+            np.testing.assert_array_equal(fast_state[1], slow_state[1])
+            start = np.zeros(1, dtype=bool)
+            obs, _, term, trunc, _ = env.step(a)
+            if term or trunc:
+                break
+    del model.policy._step
+    assert fast.stats == slow.stats and fast.stats.changed > 0
+    batch = _observations(env)
+    a, _ = fast.predict(batch)
+    b, _ = slow.predict(batch)
+    assert a.shape == (len(batch),)
+    np.testing.assert_array_equal(a, b)
+
+
 def test_model_without_scores_ranks_by_closeness(env):
     class Fixed:
         def predict(self, observation, state=None, episode_start=None, deterministic=True):

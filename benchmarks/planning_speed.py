@@ -1,0 +1,81 @@
+"""Planning time per path: the RRT* expert against a SeqGAIL model, plain and behind the
+safety layer, the layer run both ways (one LSTM pass per step, as ``shielded`` builds it,
+and the two-call form: ``predict``, then the model's scores from the same state).
+
+All four play the same validation scenarios in one run, interleaved scenario by scenario,
+so the ratios are measured under the same load.
+
+    python benchmarks/planning_speed.py [--model MODEL.zip] [--set room] [--episodes 30]
+
+Without ``--model`` a generator is pre-trained by maximum likelihood on the set's shipped
+demonstrations (its LSTM is the size of the benchmark's; its paths are not as good).
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import time
+
+import gymnasium as gym
+import numpy as np
+import torch as th
+
+import crowdnav_env  # noqa: F401
+from crowdnav_env.episodes import Policy, run_episode
+from crowdnav_env.planning import RRTStarExpert
+from crowdnav_env.safety import SafetyShield, ShieldedPolicy
+from crowdnav_env.splits import SPLITS
+from seqgail_algo import SeqGAIL, shielded
+from seqgail_algo.benchmark.sets import TEST_SETS
+from seqgail_algo.common.shield import action_scores
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--model", help="a saved SeqGAIL model (default: pre-train one)")
+    p.add_argument("--set", default="room", choices=sorted(TEST_SETS), help="benchmark set")
+    p.add_argument("--episodes", type=int, default=30, help="validation scenarios")
+    args = p.parse_args()
+    th.set_num_threads(1)
+    tset = TEST_SETS[args.set]
+    env = gym.make(tset.env_id)
+    if args.model:
+        model = SeqGAIL.load(args.model, env=env, device="cpu")
+    else:
+        model = SeqGAIL("MlpLstmPolicy", env, tset.demos, seed=0, device="cpu")
+        model.learn(0)
+    policies: dict[str, Policy] = {
+        "expert (RRT*)": RRTStarExpert(env),
+        "seqgail": model,
+        "seqgail + layer, one pass": shielded(model, env),
+        "seqgail + layer, two calls": ShieldedPolicy(
+            model, env, SafetyShield.for_env(env), action_scores(model)
+        ),
+    }
+    wall = {k: 0.0 for k in policies}
+    steps = {k: 0 for k in policies}
+    seeds = [SPLITS["validation"].start + i for i in range(args.episodes)]
+    for seed in seeds:
+        for name, policy in policies.items():
+            t0 = time.perf_counter()
+            rec = run_episode(env, policy, scenario_seed=seed)
+            wall[name] += time.perf_counter() - t0
+            steps[name] += len(rec.robot_path) - 1
+    expert = wall["expert (RRT*)"] / len(seeds)
+    print(f"{args.set}, {len(seeds)} validation scenarios")
+    print(f"{'planner':<28}{'ms/path':>9}{'us/step':>9}{'steps/path':>12}{'expert / it':>13}")
+    for name in policies:
+        per_path = wall[name] / len(seeds)
+        print(
+            f"{name:<28}{1e3 * per_path:>9.1f}{1e6 * wall[name] / max(steps[name], 1):>9.0f}"
+            f"{steps[name] / len(seeds):>12.1f}{expert / per_path:>12.1f}x"
+        )
+    print(
+        f"machine: {platform.machine()}, {platform.python_version()}, torch {th.__version__}, "
+        f"numpy {np.__version__}"
+    )
+
+
+if __name__ == "__main__":
+    main()
