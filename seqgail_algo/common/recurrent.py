@@ -24,6 +24,13 @@ LSTMState = tuple[th.Tensor, th.Tensor]  # (h, c), each (n_layers, B, hidden)
 ImageSlots = tuple[int, int, int, int]
 
 
+#: Batches of at most this many rows take :meth:`RecurrentCore.step` through one
+#: ``th.lstm_cell`` per layer instead of the fused ``nn.LSTM`` (faster below ~256-512 rows on
+#: one CPU thread: 70 against 220 us for one row, 170 against 300 us for 64).
+CELL_STEP_ROWS = 256
+_LSTM_WEIGHTS = ("weight_ih", "weight_hh", "bias_ih", "bias_hh")
+
+
 def image_slice(image: ImageSlots) -> slice:
     """The input slots an image fills."""
     offset, c, h, w = image
@@ -156,11 +163,27 @@ class RecurrentCore(nn.Module):
         return out
 
     def step(self, x: th.Tensor, state: LSTMState) -> tuple[th.Tensor, LSTMState]:
-        """One step for inputs (B, input_dim): (top-layer output (B, hidden), new state)."""
+        """One step for inputs (B, input_dim): (top-layer output (B, hidden), new state).
+
+        Up to :data:`CELL_STEP_ROWS` rows step through ``th.lstm_cell`` layer by layer (the
+        same weights and equations as ``nn.LSTM``, equal to float rounding, ~1e-7): for one
+        row it costs a third of the fused ``nn.LSTM`` call, which is faster for large
+        batches (the Monte-Carlo completions)."""
         if not self.n_layers:
             return self.mlp(self.encode(x)), state
-        out, new = self.lstm(self.encode(x)[:, None], state)
-        return out[:, 0], new
+        inp = self.encode(x)
+        if len(inp) > CELL_STEP_ROWS:
+            out, new = self.lstm(inp[:, None], state)
+            return out[:, 0], new
+        h, c = state
+        hs, cs = [], []
+        for k in range(self.n_layers):
+            weights = [getattr(self.lstm, f"{w}_l{k}") for w in _LSTM_WEIGHTS]
+            hk, ck = th.lstm_cell(inp, (h[k], c[k]), *weights)
+            hs.append(hk)
+            cs.append(ck)
+            inp = hk
+        return inp, (th.stack(hs), th.stack(cs))
 
     def states_along(self, x: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
         """Every intermediate state of a pass over x (B, L, input_dim): h, c each
