@@ -26,6 +26,7 @@ import torch
 from stable_baselines3.common.env_util import make_vec_env
 
 import crowdnav_env
+from crowdnav_env.env import unwrapped_crowdnav
 from seqgail_algo import BC, GAIL
 from seqgail_algo.common.demonstrations import load_episodes
 
@@ -42,7 +43,7 @@ def evaluate(model: BC | GAIL | None, n: int = 100, seed: int = 0) -> dict[str, 
         s = crowdnav_env.SPLITS["test"].start + i
         obs, _ = env.reset(seed=s, options={"scenario_seed": s})
         while True:
-            mask = env.unwrapped.action_masks()
+            mask = unwrapped_crowdnav(env).action_masks()
             if model is None:
                 action = rng.choice(np.flatnonzero(mask))
             else:

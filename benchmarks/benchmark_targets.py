@@ -69,12 +69,16 @@ def main() -> None:
             if not a or not b:
                 continue
             for key, better in (("distance_metric", -1), ("success", 1)):
-                m, se, n = paired(seed_means(a, key), seed_means(b, key))
+                diff, se, n = paired(seed_means(a, key), seed_means(b, key))
                 verdict = (
-                    "better" if better * m > 2 * se else "worse" if -better * m > 2 * se else "="
+                    "better"
+                    if better * diff > 2 * se
+                    else "worse"
+                    if -better * diff > 2 * se
+                    else "="
                 )
                 print(
-                    f"  seqgail{suffix} - bc-lstm{suffix} {key}: {m:+.3f} +- {se:.3f} "
+                    f"  seqgail{suffix} - bc-lstm{suffix} {key}: {diff:+.3f} +- {se:.3f} "
                     f"({n} seeds; {verdict} beyond 2 SE)"
                 )
         for suffix in ("", "+shield"):

@@ -27,6 +27,7 @@ import gymnasium as gym
 import numpy as np
 import torch
 
+from crowdnav_env.env import unwrapped_crowdnav
 from crowdnav_env.metrics import within_one_heading
 from crowdnav_env.planning import RRTStarExpert
 from crowdnav_env.splits import SPLITS
@@ -94,7 +95,12 @@ def learner_scores(
                 _, state = model.predict(o, state, start, deterministic=True)
                 start = np.zeros(1, dtype=bool)
             continue
-        s = action_scores(model)(obs, None, None)
+        scores = action_scores(model)
+        if scores is None:
+            raise TypeError(f"a {type(model).__name__} has no action scores to rank moves by")
+        s = scores(obs, None, None)
+        if s is None:
+            raise TypeError(f"a {type(model).__name__} gave no scores of its moves")
         rows.extend(np.where(mask, s, -np.inf))
     return np.asarray(rows)
 
@@ -110,7 +116,8 @@ def main() -> None:
         t0 = time.perf_counter()
         tset = get_set(name)
         env = tset.make_env()
-        cfg = env.unwrapped.config
+        base = unwrapped_crowdnav(env)
+        cfg = base.config
         seeds = list(SPLITS["validation"][: args.episodes])
         eps = demonstrations(env, seeds)
         labels = np.concatenate([e["labels"] for e in eps])
@@ -136,9 +143,7 @@ def main() -> None:
         for kind in ("bc", "bc-lstm"):
             ctx = TrainContext(env_id, env_kwargs, tset.demos, args.seed, budget)
             models[kind] = TRAINERS[kind].fit(ctx)
-            scores = learner_scores(
-                models[kind], eps, env.unwrapped.mask_slice, recurrent=kind == "bc-lstm"
-            )
+            scores = learner_scores(models[kind], eps, base.mask_slice, recurrent=kind == "bc-lstm")
             top = np.argsort(-scores, axis=1)
             top1 = top[:, 0]
             top3 = (top[:, :3] == labels[:, None]).any(axis=1).mean()

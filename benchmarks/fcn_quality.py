@@ -30,6 +30,8 @@ OUTCOMES = ("success", "human", "obstacle", "timeout")
 
 def play(env: gym.Env, seed: int, act: Callable[[Any], int]) -> tuple[str, np.ndarray]:
     """One episode on scenario ``seed``: its outcome and the robot's path (T + 1, 2)."""
+    from crowdnav_env.env import unwrapped_crowdnav
+
     obs, _ = env.reset(seed=seed, options={"scenario_seed": seed})
     while True:
         obs, _, terminated, truncated, info = env.step(act(obs))
@@ -37,7 +39,7 @@ def play(env: gym.Env, seed: int, act: Callable[[Any], int]) -> tuple[str, np.nd
             break
     m = info["episode_metrics"]
     outcome = "success" if m["success"] else (m["collision"] or "timeout")
-    return outcome, env.unwrapped.robot_path
+    return outcome, unwrapped_crowdnav(env).robot_path
 
 
 def goal_greedy(model: Any, obs: Any) -> int:
@@ -57,6 +59,7 @@ def evaluate(dataset_id: str, episodes: int, epochs: int, save: str | None) -> N
     """Train on ``dataset_id`` and print the table for its env on the first test seeds."""
     import crowdnav_env
     from crowdnav_env.datasets import dataset_info, load_demonstrations
+    from crowdnav_env.env import unwrapped_crowdnav
     from crowdnav_env.metrics import distance_metric
     from crowdnav_env.planning import RRTStarExpert
     from seqgail_algo.fcn import FCN, FCNRRTStarExpert
@@ -94,7 +97,7 @@ def evaluate(dataset_id: str, episodes: int, epochs: int, save: str | None) -> N
         expert_paths.append(p)
     expert_time = time.perf_counter() - t1
     rng = np.random.default_rng(0)
-    mask = env.unwrapped.mask_slice
+    mask = unwrapped_crowdnav(env).mask_slice
     fcn_rrt = FCNRRTStarExpert(model, env, fcn_bias=0.5)
 
     def fcn_rrt_act(obs: Any) -> int:
@@ -124,9 +127,9 @@ def evaluate(dataset_id: str, episodes: int, epochs: int, save: str | None) -> N
     rows.append(("RRT* expert", expert_outcomes, np.zeros(len(seeds)), expert_time))
     head = " ".join(f"{k:>9}" for k in OUTCOMES)
     print(f"{'policy':<32} {head}   mu mean  mu median  play s")
-    for name, outcomes, mus, play_time in rows:
+    for name, outcomes, mu, play_time in rows:
         rates = " ".join(f"{outcomes.count(k) / len(outcomes):>9.1%}" for k in OUTCOMES)
-        print(f"{name:<32} {rates}   {mus.mean():7.3f}  {np.median(mus):9.3f}  {play_time:6.1f}")
+        print(f"{name:<32} {rates}   {mu.mean():7.3f}  {np.median(mu):9.3f}  {play_time:6.1f}")
     print(
         f"({len(seeds)} test seeds from {seeds[0]}; mu = distance metric to the expert's path, m)"
     )

@@ -2,7 +2,7 @@
 
 Times ``CrowdWorld.observe``, ``CrowdWorld.transition`` and ``CrowdWorld.costmap`` (the
 ``observation="dict"`` image, 40 x 40 cells) against
-:mod:`crowdnav_env.reference` (the same computations as numpy array expressions) for a batch
+``tests/reference.py`` (the same computations as numpy array expressions) for a batch
 of one (what ``env.step()`` needs) and a batch of 10,000 (Monte-Carlo rollouts), in the
 room (furniture: 40 static segments) and the open crossing (4 segments), and prints ratios.
 
@@ -12,14 +12,21 @@ room (furniture: 40 static segments) and the open crossing (4 segments), and pri
 from __future__ import annotations
 
 import platform
+import sys
+from collections.abc import Callable
 from functools import partial
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
-import reference
 from timing import per_call
 
 import crowdnav_env  # noqa: F401  (registers the ids)
+from crowdnav_env.env import unwrapped_crowdnav
+
+# the numpy reference lives with the tests that check the kernels against it
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+import reference
 
 
 def main() -> None:
@@ -31,16 +38,19 @@ def main() -> None:
     for scenario in ("room", "circle_crossing"):
         env = gym.make("CrowdNav-v0", scenario=scenario, n_humans=5, observation="dict")
         env.reset(seed=0)
-        world = env.unwrapped.world
+        base = unwrapped_crowdnav(env)
+        world = base.world
         world.tape.ensure(101)
         rng = np.random.default_rng(0)
-        x0, y0, x1, y1 = env.unwrapped.scenario.bounds
+        space = env.action_space
+        assert isinstance(space, gym.spaces.Discrete)
+        x0, y0, x1, y1 = base.scenario.bounds
         for batch in (1, 10_000):
             pos = rng.uniform([x0, y0], [x1, y1], size=(batch, 2))
             disp = rng.normal(0, 0.1, size=(batch, 2))
             steps = rng.integers(0, 100, size=batch)
-            actions = rng.integers(0, env.action_space.n, size=batch)
-            pairs = {
+            actions = rng.integers(0, int(space.n), size=batch)
+            pairs: dict[str, tuple[Callable[[], object], Callable[[], object]]] = {
                 "observe": (
                     partial(world.observe, pos, disp, steps, validate=False),
                     partial(reference.observe, world, pos, disp, steps),

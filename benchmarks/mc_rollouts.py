@@ -29,6 +29,7 @@ import numpy as np
 import torch as th
 
 import crowdnav_env  # noqa: F401
+from crowdnav_env.env import unwrapped_crowdnav
 from seqgail_algo import SeqGAIL
 from seqgail_algo.seqgail.rollouts import CopyRollouts, TapeRollouts
 
@@ -54,7 +55,7 @@ def main() -> None:
     model.learn(0)
     data = model.prepare()
     train = data.train
-    engine = TapeRollouts(env.unwrapped.config, args.horizon, train, model.reward_config)
+    engine = TapeRollouts(unwrapped_crowdnav(env).config, args.horizon, train, model.reward_config)
     copies = CopyRollouts(
         gym.make("CrowdNav-v0", max_episode_steps=args.horizon), train, model.reward_config
     )

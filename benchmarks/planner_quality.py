@@ -28,6 +28,7 @@ from timing import per_call
 
 import crowdnav_env
 from crowdnav_env import geometry
+from crowdnav_env.env import unwrapped_crowdnav
 from crowdnav_env.features import DEFAULT_WEIGHTS, CrowdSnapshot, FeatureParams, point_costs
 from crowdnav_env.planning import RRTStarConfig, plan
 from crowdnav_env.planning.rrtstar import _edge as _edge_kernel
@@ -46,11 +47,14 @@ def frozen(snapshot: CrowdSnapshot) -> CrowdSnapshot:
 
 def grid_optimum(snapshot: CrowdSnapshot, start: np.ndarray, cfg: RRTStarConfig) -> float:
     """Least cost from ``start`` to within ``goal_tolerance`` of the goal on the grid."""
+    smap = snapshot.static_map
+    if smap is None:
+        raise ValueError("grid_optimum needs the snapshot's static map (CrowdSnapshot.from_env)")
     x0, y0, x1, y1 = snapshot.bounds
     xs, ys = np.arange(x0, x1 + 1e-9, GRID), np.arange(y0, y1 + 1e-9, GRID)
     nx, ny = len(xs), len(ys)
     pts = np.stack(np.meshgrid(xs, ys), -1).reshape(-1, 2)
-    free = snapshot.static_map.clearance(pts) >= snapshot.robot_radius
+    free = smap.clearance(pts) >= snapshot.robot_radius
     if len(snapshot.people_pos):
         d = np.linalg.norm(pts[:, None] - snapshot.people_pos[None], axis=-1)
         need = snapshot.people_radius + snapshot.robot_radius + cfg.collision_margin
@@ -66,7 +70,7 @@ def grid_optimum(snapshot: CrowdSnapshot, start: np.ndarray, cfg: RRTStarConfig)
         # Both end points free, and the midpoint (knight moves pass between nodes) too.
         mid = (pts[a] + pts[b]) / 2
         keep = free[a] & free[b]
-        keep[keep] = snapshot.static_map.clearance(mid[keep]) >= snapshot.robot_radius
+        keep[keep] = smap.clearance(mid[keep]) >= snapshot.robot_radius
         a, b = a[keep], b[keep]
         length = GRID * np.hypot(ox, oy)
         # Trapezoid with the midpoint: (c_a + 2 c_mid + c_b) / 4 * length.
@@ -124,12 +128,13 @@ def main() -> None:
     print(f"machine: {platform.machine()}, python {platform.python_version()}")
     cfg = RRTStarConfig() if args.goal_bias is None else RRTStarConfig(goal_bias=args.goal_bias)
     env = gym.make("CrowdNav-v0")  # room, 5 people
+    base = unwrapped_crowdnav(env)
     test = crowdnav_env.SPLITS["test"].start
     gaps, t_grid = [], []
     for i in range(args.scenarios):
         env.reset(options={"scenario_seed": test + i})
         snap = frozen(CrowdSnapshot.from_env(env))
-        start = env.unwrapped.robot_position
+        start = base.robot_position
         p = plan(snap, start, cfg, DEFAULT_WEIGHTS, seed=i)
         t0 = time.perf_counter()
         best = grid_optimum(snap, start, cfg)
@@ -153,7 +158,7 @@ def main() -> None:
     for i in range(50):
         env.reset(options={"scenario_seed": test + i})
         snap = CrowdSnapshot.from_env(env)
-        times.append(plan(snap, env.unwrapped.robot_position, cfg, seed=i).planning_time)
+        times.append(plan(snap, base.robot_position, cfg, seed=i).planning_time)
     print(
         f"planning time, room, 5 moving people, {cfg.n_samples} samples: median "
         f"{1e3 * np.median(times):.1f} ms, p90 {1e3 * np.percentile(times, 90):.1f} ms"
@@ -163,15 +168,13 @@ def main() -> None:
     for n in (300, 600, 1200, 2400):
         t = np.median(
             [
-                plan(
-                    snap, env.unwrapped.robot_position, RRTStarConfig(n_samples=n), seed=s
-                ).planning_time
+                plan(snap, base.robot_position, RRTStarConfig(n_samples=n), seed=s).planning_time
                 for s in range(5)
             ]
         )
         print(f"  {n:>5} samples: {1e3 * t:7.1f} ms, {1e6 * t / n:6.1f} us per iteration")
     # The planner's inner step, one 0.5 m edge's cost, compiled vs numpy.
-    a, b = env.unwrapped.robot_position, env.unwrapped.robot_position + np.array([0.5, 0.0])
+    a, b = base.robot_position, base.robot_position + np.array([0.5, 0.0])
     edge = partial(_edge_cost_compiled, snap, a, b)
     t_kernel = per_call(edge)
     t_numpy = per_call(partial(numpy_edge_cost, snap, a, b, 0.0))
@@ -185,9 +188,8 @@ def main() -> None:
         e = gym.make("CrowdNav-v0", n_humans=people)
         e.reset(options={"scenario_seed": test})
         snap = CrowdSnapshot.from_env(e)
-        t = np.median(
-            [plan(snap, e.unwrapped.robot_position, cfg, seed=s).planning_time for s in range(5)]
-        )
+        start = unwrapped_crowdnav(e).robot_position
+        t = np.median([plan(snap, start, cfg, seed=s).planning_time for s in range(5)])
         print(f"  {people:>5} people: {1e3 * t:7.1f} ms")
 
 

@@ -21,6 +21,7 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 import crowdnav_env
+from crowdnav_env.env import unwrapped_crowdnav
 
 ENV_ID = "CrowdNav-CircleCrossing-v0"
 
@@ -36,7 +37,7 @@ def evaluate(model: MaskablePPO | int | None, n: int = 100, seed: int = 0) -> di
     for i in range(n):
         obs, _ = env.reset(options={"scenario_seed": crowdnav_env.SPLITS["test"].start + i})
         while True:
-            mask = env.unwrapped.action_masks()
+            mask = unwrapped_crowdnav(env).action_masks()
             if model is None:
                 action = rng.choice(np.flatnonzero(mask))
             elif isinstance(model, int):

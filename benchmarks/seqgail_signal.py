@@ -32,6 +32,7 @@ import numpy as np
 import torch as th
 
 import crowdnav_env  # noqa: F401
+from crowdnav_env.env import unwrapped_crowdnav
 from crowdnav_env.metrics import within_one_heading
 from crowdnav_env.planning import RRTStarExpert
 from seqgail_algo import SeqGAIL
@@ -94,11 +95,11 @@ def main() -> None:
     )
     data = model.prepare()
     model.pretrain_generator(data.train, data.val)
-    d = model.pretrain_discriminator(data)
+    d_stats = model.pretrain_discriminator(data)
     print(
         f"pre-training {time.perf_counter() - t0:.0f} s; D accuracy on demonstrations "
-        f"{d['d_pretrain/accuracy_expert']:.2f}, on generated paths "
-        f"{d['d_pretrain/accuracy_generated']:.2f}",
+        f"{d_stats['d_pretrain/accuracy_expert']:.2f}, on generated paths "
+        f"{d_stats['d_pretrain/accuracy_generated']:.2f}",
         flush=True,
     )
     shield = model.safety_shield
@@ -119,7 +120,8 @@ def main() -> None:
     acts = paths.actions.numpy()[valid]
     expert = np.concatenate(labels)
     path_of = np.nonzero(valid)[0]
-    cfg = env.unwrapped.config
+    base = unwrapped_crowdnav(env)
+    cfg = base.config
     hit = acts == expert
     near = within_one_heading(acts, expert, cfg.n_headings, cfg.n_actions)
     print(f"generated actions: {hit.mean():.2f} exact, {near.mean():.2f} within one heading")
@@ -176,7 +178,10 @@ def main() -> None:
         "path only": replace(full, lambda_=0.0, q_scale=1e12, refinement=False, path_coef=1.0),
         f"reward + path {args.path_coef:g}": replace(full, path_coef=args.path_coef),
     }
-    config, horizon = env.unwrapped.config, env.spec.max_episode_steps
+    spec = env.spec
+    if spec is None or spec.max_episode_steps is None:
+        raise ValueError(f"{args.env} has no max_episode_steps (the rollouts' horizon)")
+    config, horizon = base.config, spec.max_episode_steps
     print(f"Q(expert) - Q(generated) at the {int(differ.sum())} states where they differ:")
     for shielded in (False, True):
         layer = shield if shielded else None

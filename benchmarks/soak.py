@@ -20,6 +20,7 @@ import gymnasium as gym
 import numpy as np
 
 import crowdnav_env  # noqa: F401  (registers the ids)
+from crowdnav_env.env import unwrapped_crowdnav
 
 
 def rss_mb() -> float:
@@ -39,7 +40,9 @@ def soak(env_id: str, steps: int, every: int, seed: int = 0) -> list[tuple[int, 
     """Run ``steps`` random valid steps; the (steps, RSS MB) checkpoints. Raises
     ``RuntimeError`` at the first non-finite observation or reward."""
     env = gym.make(env_id)
-    base = env.unwrapped
+    base = unwrapped_crowdnav(env)
+    space = base.action_space
+    assert isinstance(space, gym.spaces.Discrete)
     rng = np.random.default_rng(seed)
     obs, _ = env.reset(seed=seed)
     episodes, started = 1, time.perf_counter()
@@ -48,9 +51,9 @@ def soak(env_id: str, steps: int, every: int, seed: int = 0) -> list[tuple[int, 
     print(f"{0:>9} {0:>8} {checkpoints[0][1]:>8.1f} {'':>8}")
     for t in range(1, steps + 1):
         allowed = np.flatnonzero(base.action_masks())
-        action = int(rng.choice(allowed)) if len(allowed) else base.action_space.n - 1
+        action = int(rng.choice(allowed)) if len(allowed) else int(space.n) - 1
         obs, reward, terminated, truncated, _ = env.step(action)
-        if not (np.all(np.isfinite(obs)) and np.isfinite(reward)):
+        if not (np.all(np.isfinite(obs)) and np.isfinite(float(reward))):
             raise RuntimeError(f"step {t} (episode {episodes}): non-finite observation or reward")
         if terminated or truncated:
             obs, _ = env.reset()
