@@ -61,6 +61,9 @@ VARIANTS: dict[str, dict[str, Any]] = {
     # the path term: closeness to the scenario's demonstrated path added to the reward
     "advantage+shield normalized path1": {"path_coef": 1.0},
     "advantage+shield normalized path3": {"path_coef": 3.0},
+    # a discriminator that tells generated paths apart before the adversarial phase: 27 more
+    # pre-training epochs (after the defaults' 3) and rounds at 10x its learning rate
+    "advantage+shield normalized strongD": {"d_learning_rate": 1e-3, "d_pretrain_epochs": 27},
 }
 KEYS = ("success_rate", "collision_rate", "mean_distance_metric", "mean_feature_count_error")
 
@@ -149,6 +152,8 @@ def main() -> None:
                 model = SeqGAIL.load(path, env=env, demonstrations=demos, device="cpu")
                 model.configure(**VARIANTS[name])
                 t0 = time.perf_counter()
+                if "d_pretrain_epochs" in VARIANTS[name]:  # more D pre-training first
+                    model.pretrain_discriminator()
                 model.learn(args.timesteps)
                 train_s = time.perf_counter() - t0
                 row = {"set": args.set, "demos": demos, "obs": args.observation}

@@ -480,6 +480,7 @@ class SeqGAIL(SafeLoadingAlgorithm):
             "g_steps",
             "d_steps",
             "d_epochs",
+            "d_pretrain_epochs",
             "invalid_penalty",
             "refinement",
             "q_scale",
