@@ -71,6 +71,94 @@ def action_masks(positions, goal, lattice, seg_a, seg_b, radius, reach):
     return out
 
 
+@inline
+def observe_row(
+    out_row,
+    mask_row,
+    px,
+    py,
+    dx,
+    dy,
+    step,
+    horizon,
+    goal,
+    tape_pos,
+    tape_vel,
+    human_r,
+    robot_r,
+    sensor_range,
+    k_nearest,
+    ray_local,
+    ray_range,
+    seg_a,
+    seg_b,
+    lattice,
+    reach,
+    best_d,
+    best_i,
+):
+    """One row of :func:`observe` into ``out_row`` / ``mask_row`` (``best_d`` / ``best_i``:
+    scratch of ``max(k_nearest, 1)``); shared with the vector env's many-world kernels."""
+    n_h = human_r.shape[0]
+    n_rays, n_act = ray_local.shape[0], lattice.shape[0]
+    c, s, dist = goal_frame(px, py, goal[0], goal[1])
+    out_row[0] = min(dist, OBS_MAX_DISTANCE)
+    out_row[1] = dx * c + dy * s
+    out_row[2] = -dx * s + dy * c
+    out_row[3] = min(max(1.0 - step / horizon, 0.0), 1.0)
+    # K nearest visible people, nearest first (ties: lower index first).
+    found = 0
+    if k_nearest > 0 and n_h > 0:
+        t = step
+        for h in range(n_h):
+            rx, ry = tape_pos[t, h, 0] - px, tape_pos[t, h, 1] - py
+            d = math.sqrt(rx * rx + ry * ry)
+            if d > sensor_range:
+                continue
+            j = found if found < k_nearest else k_nearest
+            if j == k_nearest and d >= best_d[k_nearest - 1]:
+                continue
+            if j == k_nearest:
+                j = k_nearest - 1
+            else:
+                found += 1
+            while j > 0 and best_d[j - 1] > d:
+                best_d[j], best_i[j] = best_d[j - 1], best_i[j - 1]
+                j -= 1
+            best_d[j], best_i[j] = d, h
+        for slot in range(found):
+            h = best_i[slot]
+            rx, ry = tape_pos[t, h, 0] - px, tape_pos[t, h, 1] - py
+            vx, vy = tape_vel[t, h, 0], tape_vel[t, h, 1]
+            col = 4 + 6 * slot
+            out_row[col] = clip_abs(rx * c + ry * s, OBS_MAX_DISTANCE)
+            out_row[col + 1] = clip_abs(-rx * s + ry * c, OBS_MAX_DISTANCE)
+            out_row[col + 2] = clip_abs(vx * c + vy * s, OBS_MAX_SPEED)
+            out_row[col + 3] = clip_abs(-vx * s + vy * c, OBS_MAX_SPEED)
+            out_row[col + 4] = clip_abs(best_d[slot] - human_r[h] - robot_r, OBS_MAX_DISTANCE)
+            out_row[col + 5] = 1.0
+    col = 4 + 6 * k_nearest
+    for r in range(n_rays):
+        ux = ray_local[r, 0] * c - ray_local[r, 1] * s
+        uy = ray_local[r, 0] * s + ray_local[r, 1] * c
+        best = ray_range
+        for g in range(seg_a.shape[0]):
+            sx, sy = seg_b[g, 0] - seg_a[g, 0], seg_b[g, 1] - seg_a[g, 1]
+            den = ux * sy - uy * sx
+            if abs(den) <= EPS:
+                continue
+            qx, qy = seg_a[g, 0] - px, seg_a[g, 1] - py
+            tt = (qx * sy - qy * sx) / den
+            uu = (qx * uy - qy * ux) / den
+            if tt >= 0.0 and 0.0 <= uu <= 1.0 and tt < best:
+                best = tt
+        out_row[col + r] = best
+    _masks_row(px, py, c, s, lattice, seg_a, seg_b, robot_r, reach, mask_row)
+    col += n_rays
+    for m in range(n_act):
+        out_row[col + m] = 1.0 if mask_row[m] else 0.0
+
+
 @jit
 def observe(
     positions,
@@ -92,7 +180,7 @@ def observe(
     reach,
 ):
     """Flat observations (B, D) float32 and action masks (B, n); layout in env.py."""
-    b, n_h = positions.shape[0], human_r.shape[0]
+    b = positions.shape[0]
     n_rays, n_act = ray_local.shape[0], lattice.shape[0]
     dim = 4 + 6 * k_nearest + n_rays + n_act
     out = np.zeros((b, dim), dtype=np.float32)
@@ -100,64 +188,31 @@ def observe(
     best_d = np.empty(max(k_nearest, 1))
     best_i = np.empty(max(k_nearest, 1), dtype=np.int64)
     for i in range(b):
-        px, py = positions[i, 0], positions[i, 1]
-        c, s, dist = goal_frame(px, py, goal[0], goal[1])
-        dx, dy = displacements[i, 0], displacements[i, 1]
-        out[i, 0] = min(dist, OBS_MAX_DISTANCE)
-        out[i, 1] = dx * c + dy * s
-        out[i, 2] = -dx * s + dy * c
-        out[i, 3] = min(max(1.0 - steps[i] / horizon, 0.0), 1.0)
-        # K nearest visible people, nearest first (ties: lower index first).
-        found = 0
-        if k_nearest > 0 and n_h > 0:
-            t = steps[i]
-            for h in range(n_h):
-                rx, ry = tape_pos[t, h, 0] - px, tape_pos[t, h, 1] - py
-                d = math.sqrt(rx * rx + ry * ry)
-                if d > sensor_range:
-                    continue
-                j = found if found < k_nearest else k_nearest
-                if j == k_nearest and d >= best_d[k_nearest - 1]:
-                    continue
-                if j == k_nearest:
-                    j = k_nearest - 1
-                else:
-                    found += 1
-                while j > 0 and best_d[j - 1] > d:
-                    best_d[j], best_i[j] = best_d[j - 1], best_i[j - 1]
-                    j -= 1
-                best_d[j], best_i[j] = d, h
-            for slot in range(found):
-                h = best_i[slot]
-                rx, ry = tape_pos[t, h, 0] - px, tape_pos[t, h, 1] - py
-                vx, vy = tape_vel[t, h, 0], tape_vel[t, h, 1]
-                col = 4 + 6 * slot
-                out[i, col] = clip_abs(rx * c + ry * s, OBS_MAX_DISTANCE)
-                out[i, col + 1] = clip_abs(-rx * s + ry * c, OBS_MAX_DISTANCE)
-                out[i, col + 2] = clip_abs(vx * c + vy * s, OBS_MAX_SPEED)
-                out[i, col + 3] = clip_abs(-vx * s + vy * c, OBS_MAX_SPEED)
-                out[i, col + 4] = clip_abs(best_d[slot] - human_r[h] - robot_r, OBS_MAX_DISTANCE)
-                out[i, col + 5] = 1.0
-        col = 4 + 6 * k_nearest
-        for r in range(n_rays):
-            ux = ray_local[r, 0] * c - ray_local[r, 1] * s
-            uy = ray_local[r, 0] * s + ray_local[r, 1] * c
-            best = ray_range
-            for g in range(seg_a.shape[0]):
-                sx, sy = seg_b[g, 0] - seg_a[g, 0], seg_b[g, 1] - seg_a[g, 1]
-                den = ux * sy - uy * sx
-                if abs(den) <= EPS:
-                    continue
-                qx, qy = seg_a[g, 0] - px, seg_a[g, 1] - py
-                tt = (qx * sy - qy * sx) / den
-                uu = (qx * uy - qy * ux) / den
-                if tt >= 0.0 and 0.0 <= uu <= 1.0 and tt < best:
-                    best = tt
-            out[i, col + r] = best
-        _masks_row(px, py, c, s, lattice, seg_a, seg_b, robot_r, reach, masks[i])
-        col += n_rays
-        for m in range(n_act):
-            out[i, col + m] = 1.0 if masks[i, m] else 0.0
+        observe_row(
+            out[i],
+            masks[i],
+            positions[i, 0],
+            positions[i, 1],
+            displacements[i, 0],
+            displacements[i, 1],
+            steps[i],
+            horizon,
+            goal,
+            tape_pos,
+            tape_vel,
+            human_r,
+            robot_r,
+            sensor_range,
+            k_nearest,
+            ray_local,
+            ray_range,
+            seg_a,
+            seg_b,
+            lattice,
+            reach,
+            best_d,
+            best_i,
+        )
     return out, masks
 
 
@@ -181,6 +236,38 @@ def _reward_row(prev_dist, dist, code, success, gap, reward_params, terms_row):
     return terms_row[0] + terms_row[1] + terms_row[2] + terms_row[3]
 
 
+@inline
+def transition_row(
+    px, py, a, t, goal, lattice, tape_pos, human_r, robot_r, seg_a, seg_b, reward_params, terms_row
+):
+    """One row of :func:`transition` (terms into ``terms_row``): returns the end point, the
+    collision code, the smallest gap, success, the goal distance and the reward."""
+    c, s, prev_dist = goal_frame(px, py, goal[0], goal[1])
+    qx = px + lattice[a, 0] * c - lattice[a, 1] * s
+    qy = py + lattice[a, 0] * s + lattice[a, 1] * c
+    gap = np.inf
+    for h in range(human_r.shape[0]):
+        r0x, r0y = tape_pos[t, h, 0] - px, tape_pos[t, h, 1] - py
+        r1x, r1y = tape_pos[t + 1, h, 0] - qx, tape_pos[t + 1, h, 1] - qy
+        dvx, dvy = r1x - r0x, r1y - r0y
+        vv = dvx * dvx + dvy * dvy
+        u = -(r0x * dvx + r0y * dvy) / vv if vv > 0.0 else 0.0
+        u = min(max(u, 0.0), 1.0)
+        cx, cy = r0x + u * dvx, r0y + u * dvy
+        g = math.sqrt(cx * cx + cy * cy) - human_r[h] - robot_r
+        gap = min(gap, g)
+    code = 0
+    if gap < 0.0:
+        code = 1
+    if not swept_clear(px, py, qx, qy, seg_a, seg_b, robot_r):
+        code = 2
+    dx, dy = goal[0] - qx, goal[1] - qy
+    dist = math.sqrt(dx * dx + dy * dy)
+    success = dist < robot_r and code == 0
+    reward = _reward_row(prev_dist, dist, code, success, gap, reward_params, terms_row)
+    return qx, qy, code, gap, success, dist, reward
+
+
 @jit
 def transition(
     positions,
@@ -201,7 +288,7 @@ def transition(
     the smallest surface gap to a person during the step (B,), success (B,), the final goal
     distance (B,), the reward (B,) and its terms (B, 4) (see :func:`rewards`).
     """
-    b, n_h = positions.shape[0], human_r.shape[0]
+    b = positions.shape[0]
     p1 = np.empty((b, 2))
     code = np.zeros(b, dtype=np.int8)
     gap = np.full(b, np.inf)
@@ -210,32 +297,20 @@ def transition(
     reward = np.empty(b)
     terms = np.zeros((b, 4))
     for i in range(b):
-        px, py = positions[i, 0], positions[i, 1]
-        c, s, prev_dist = goal_frame(px, py, goal[0], goal[1])
-        a = actions[i]
-        qx = px + lattice[a, 0] * c - lattice[a, 1] * s
-        qy = py + lattice[a, 0] * s + lattice[a, 1] * c
-        p1[i, 0], p1[i, 1] = qx, qy
-        t = steps[i]
-        for h in range(n_h):
-            r0x, r0y = tape_pos[t, h, 0] - px, tape_pos[t, h, 1] - py
-            r1x, r1y = tape_pos[t + 1, h, 0] - qx, tape_pos[t + 1, h, 1] - qy
-            dvx, dvy = r1x - r0x, r1y - r0y
-            vv = dvx * dvx + dvy * dvy
-            u = -(r0x * dvx + r0y * dvy) / vv if vv > 0.0 else 0.0
-            u = min(max(u, 0.0), 1.0)
-            cx, cy = r0x + u * dvx, r0y + u * dvy
-            g = math.sqrt(cx * cx + cy * cy) - human_r[h] - robot_r
-            gap[i] = min(gap[i], g)
-        if gap[i] < 0.0:
-            code[i] = 1
-        if not swept_clear(px, py, qx, qy, seg_a, seg_b, robot_r):
-            code[i] = 2
-        dx, dy = goal[0] - qx, goal[1] - qy
-        dist[i] = math.sqrt(dx * dx + dy * dy)
-        success[i] = dist[i] < robot_r and code[i] == 0
-        reward[i] = _reward_row(
-            prev_dist, dist[i], code[i], success[i], gap[i], reward_params, terms[i]
+        p1[i, 0], p1[i, 1], code[i], gap[i], success[i], dist[i], reward[i] = transition_row(
+            positions[i, 0],
+            positions[i, 1],
+            actions[i],
+            steps[i],
+            goal,
+            lattice,
+            tape_pos,
+            human_r,
+            robot_r,
+            seg_a,
+            seg_b,
+            reward_params,
+            terms[i],
         )
     return p1, code, gap, success, dist, reward, terms
 
