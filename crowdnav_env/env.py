@@ -39,6 +39,15 @@ def mask_slice_of(config: CrowdNavConfig) -> slice:
     return slice(dim, dim + config.n_actions)
 
 
+def check_scenario_seed(scenario_seed: Any) -> int:
+    """A ``scenario_seed`` reset option as an int; ``ValueError`` unless it is an int >= 0."""
+    if isinstance(scenario_seed, bool) or not isinstance(scenario_seed, int | np.integer):
+        raise ValueError(f"scenario_seed must be an int, got {scenario_seed!r}")
+    if scenario_seed < 0:
+        raise ValueError(f"scenario_seed must be >= 0, got {scenario_seed}")
+    return int(scenario_seed)
+
+
 class CrowdNavEnv(gym.Env):
     """A robot crosses a room among moving people; each step picks the next path point.
 
@@ -273,12 +282,7 @@ class CrowdNavEnv(gym.Env):
             raise ValueError(f"unknown reset option(s) {unknown}; valid: {list(RESET_OPTIONS)}")
         c = self.config
         if options.get("scenario_seed") is not None:
-            scenario_seed = options["scenario_seed"]
-            if isinstance(scenario_seed, bool) or not isinstance(scenario_seed, int | np.integer):
-                raise ValueError(f"scenario_seed must be an int, got {scenario_seed!r}")
-            if scenario_seed < 0:
-                raise ValueError(f"scenario_seed must be >= 0, got {scenario_seed}")
-            scenario_seed = int(scenario_seed)
+            scenario_seed = check_scenario_seed(options["scenario_seed"])
         else:
             split = SPLITS[c.seed_split]
             scenario_seed = int(self.np_random.integers(split.start, split.stop))
@@ -374,21 +378,15 @@ class CrowdNavEnv(gym.Env):
         return a
 
     def episode_metrics(self, success: bool, collision: str | None) -> dict[str, Any]:
-        """Navigation metrics of the episode so far."""
-        path = self.robot_path
-        dt = self.config.dt
-        return {
-            "success": success,
-            "collision": collision,
-            "timeout": not success and collision is None,
-            "time_to_goal": self._t * dt if success else float("nan"),
-            "path_length": metrics.path_length(path),
-            "min_human_distance": self._min_gap,
-            "discomfort_frequency": self._discomfort_steps / max(self._t, 1),
-            "heading_change": metrics.heading_change(path),
-            "jerk": metrics.mean_jerk(path, dt),
-            "steps": self._t,
-        }
+        """Navigation metrics of the episode so far (:func:`metrics.episode_metrics`)."""
+        return metrics.episode_metrics(
+            self.robot_path,
+            self.config.dt,
+            success,
+            collision,
+            self._min_gap,
+            self._discomfort_steps,
+        )
 
     def _observe(self) -> Any:
         world = self._check_ready()

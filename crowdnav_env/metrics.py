@@ -39,6 +39,33 @@ COLLISION_KINDS = (None, "human", "obstacle")
 _CHUNK_ELEMENTS = 1 << 20
 
 
+# ---------------------------------------------------------------------- one episode
+def episode_metrics(
+    path: np.ndarray,
+    dt: float,
+    success: bool,
+    collision: str | None,
+    min_gap: float,
+    discomfort_steps: int,
+) -> dict[str, Any]:
+    """The env's ``info["episode_metrics"]`` of an episode whose robot went along ``path``
+    (t + 1, 2) in steps of ``dt`` s, with smallest gap ``min_gap`` (m) and
+    ``discomfort_steps`` steps closer than the discomfort distance."""
+    t = len(path) - 1
+    return {
+        "success": success,
+        "collision": collision,
+        "timeout": not success and collision is None,
+        "time_to_goal": t * dt if success else float("nan"),
+        "path_length": path_length(path),
+        "min_human_distance": min_gap,
+        "discomfort_frequency": discomfort_steps / max(t, 1),
+        "heading_change": heading_change(path),
+        "jerk": mean_jerk(path, dt),
+        "steps": t,
+    }
+
+
 # ------------------------------------------------------------------------------ shape
 def path_length(path: np.ndarray) -> float:
     """Total length of a polyline (T, 2), m."""
