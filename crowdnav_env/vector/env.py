@@ -1,0 +1,440 @@
+"""A natively batched Gymnasium vector env: every env's robot in one kernel call per step."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any, NamedTuple
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from crowdnav_env import metrics
+from crowdnav_env.config import CrowdNavConfig
+from crowdnav_env.env import RESET_OPTIONS, CrowdNavEnv, check_scenario_seed
+from crowdnav_env.scenarios import make_scenario
+from crowdnav_env.sim.world import COLLISION_NAMES, REWARD_TERMS, action_lattice
+from crowdnav_env.splits import SPLITS
+from crowdnav_env.vector import kernels
+from crowdnav_env.vector.batch import WorldBatch
+
+#: Reset options of the vector env: the single env's plus Gymnasium's ``reset_mask``.
+VECTOR_RESET_OPTIONS = (*RESET_OPTIONS, "reset_mask")
+_COLLISIONS = np.array([COLLISION_NAMES[k] for k in range(3)], dtype=object)
+
+
+class StepRows(NamedTuple):
+    """What stepping some envs (``rows``) gave, row ``j`` for env ``rows[j]``."""
+
+    rows: np.ndarray  # (R,) env indices
+    reward: np.ndarray  # (R,)
+    terminated: np.ndarray  # (R,) bool
+    truncated: np.ndarray  # (R,) bool: the episode reached its length
+    success: np.ndarray  # (R,) bool
+    collision: np.ndarray  # (R,) object: None / "human" / "obstacle"
+    min_gap: np.ndarray  # (R,) m
+    reward_terms: np.ndarray  # (R, 4) in REWARD_TERMS order
+    episode_metrics: dict[int, dict[str, Any]]  # env -> metrics, for the episodes that ended
+
+
+class CrowdNavVectorEnv(VectorEnv):
+    """``num_envs`` CrowdNav envs stepped together: one compiled call moves every robot
+    (continuous collisions, rewards) and one observes them all (observations, masks).
+
+    Each env's trajectory is bit for bit that of a ``gym.make(id)`` env reset with the same
+    seed (``reset(seed=s)`` seeds env ``i`` with ``s + i``, as ``SyncVectorEnv`` does), and
+    the infos are laid out as Gymnasium's vector envs lay them out (``info[key]`` an array,
+    ``info["_" + key]`` the mask of the envs that have it). Autoreset is Gymnasium 1.x's
+    next-step mode: the step after an episode ends resets that env (its action is ignored,
+    its reward 0) and returns the reset observation and info.
+
+    :param num_envs: number of envs, >= 1.
+    :param max_episode_steps: episode length in steps (truncation); None for the config's
+        ``time_limit`` (default 25 s = 100 steps).
+    :param render_mode: must be None (render single envs with ``gym.make``).
+    :param config: the env options as a :class:`CrowdNavConfig`, or pass them as keywords.
+    :param options: the single env's options (:class:`CrowdNavConfig`'s fields).
+    """
+
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+    single_action_space: spaces.Discrete
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        max_episode_steps: int | None = None,
+        render_mode: str | None = None,
+        config: CrowdNavConfig | None = None,
+        **options: Any,
+    ) -> None:
+        if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer):
+            raise TypeError(f"num_envs must be an int >= 1, got {num_envs!r}")
+        if num_envs < 1:
+            raise ValueError(f"num_envs must be >= 1, got {num_envs}")
+        if render_mode is not None:
+            raise ValueError(
+                f"CrowdNavVectorEnv does not render (render_mode must be None, got "
+                f"{render_mode!r}); render a single env made with gym.make"
+            )
+        #: A single env with the same options (never stepped): spaces, config, horizon.
+        self.crowdnav_template = CrowdNavEnv(config=config, **options)
+        if max_episode_steps is not None:
+            self.crowdnav_template.set_horizon(int(max_episode_steps))
+        self.config = self.crowdnav_template.config
+        self.horizon = self.crowdnav_template.horizon
+        self.num_envs = int(num_envs)
+        self.render_mode = None
+        self.single_observation_space = self.crowdnav_template.observation_space
+        self.single_action_space = self.crowdnav_template.action_space
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        n, h = self.num_envs, self.horizon
+        self.worlds = WorldBatch(n, self.config, h)
+        self._rngs: list[np.random.Generator | None] = [None] * n
+        self._scenario_seeds = np.zeros(n, dtype=np.int64)
+        self._pos = np.zeros((n, 2))
+        self._disp = np.zeros((n, 2))
+        self._t = np.zeros(n, dtype=np.int64)
+        self._path = np.zeros((n, h + 1, 2))
+        self._min_gap = np.full(n, np.inf)
+        self._discomfort = np.zeros(n, dtype=np.int64)
+        self._mask = np.zeros((n, self.single_action_space.n), dtype=bool)
+        self._autoreset = np.zeros(n, dtype=bool)
+        self._ready = np.zeros(n, dtype=bool)
+        self._all = np.arange(n)
+        c = self.config
+        self._lattice = action_lattice(c)
+        self._reach = float(np.linalg.norm(self._lattice, axis=1).max())
+        angles = 2 * np.pi * np.arange(c.n_rays) / max(c.n_rays, 1)
+        self._ray_local = np.stack([np.cos(angles), np.sin(angles)], -1)
+        self._reward_params = np.array(
+            [
+                c.success_reward,
+                c.collision_penalty,
+                c.discomfort_dist,
+                c.discomfort_penalty_factor * c.dt,
+                c.progress_coef,
+            ]
+        )
+
+    # ------------------------------------------------------------------------ queries
+    def action_masks(self) -> np.ndarray:
+        """(num_envs, n) bool: each env's allowed actions at its current observation."""
+        self._check_ready()
+        return self._mask.copy()
+
+    @property
+    def robot_positions(self) -> np.ndarray:
+        """(num_envs, 2) robot positions."""
+        return self._pos.copy()
+
+    @property
+    def step_counts(self) -> np.ndarray:
+        """(num_envs,) steps since each env's reset."""
+        return self._t.copy()
+
+    @property
+    def scenario_seeds(self) -> np.ndarray:
+        """(num_envs,) each env's current scenario seed."""
+        return self._scenario_seeds.copy()
+
+    def _check_ready(self) -> None:
+        if not self._ready.all():
+            raise gym.error.ResetNeeded("call reset() before using the vector env")
+
+    # ------------------------------------------------------------------------------ API
+    def reset(
+        self,
+        *,
+        seed: int | Sequence[int | None] | None = None,
+        options: dict[str, Any] | None = None,
+    ) -> tuple[Any, dict[str, Any]]:
+        """Reset every env (or those of ``options["reset_mask"]``).
+
+        :param seed: None, an int (env ``i`` gets ``seed + i``) or one seed per env.
+        :param options: ``scenario_seed`` (an int for every env, or one per env) and
+            ``reset_mask`` ((num_envs,) bool: reset only these envs).
+        """
+        n = self.num_envs
+        seeds = self._seeds(seed)
+        options = {} if options is None else options
+        if not isinstance(options, Mapping):
+            raise TypeError(
+                f"reset options must be a dict or None, got {options!r}; valid keys: "
+                f"{list(VECTOR_RESET_OPTIONS)}"
+            )
+        unknown = sorted(set(options) - set(VECTOR_RESET_OPTIONS))
+        if unknown:
+            raise ValueError(
+                f"unknown reset option(s) {unknown}; valid: {list(VECTOR_RESET_OPTIONS)}"
+            )
+        mask = options.get("reset_mask")
+        if mask is None:
+            rows = self._all
+        else:
+            if not isinstance(mask, np.ndarray) or mask.dtype != np.bool_ or mask.shape != (n,):
+                raise ValueError(
+                    f"options['reset_mask'] must be a ({n},) bool numpy array, got {mask!r}"
+                )
+            if not mask.any():
+                raise ValueError("options['reset_mask'] must have at least one True value")
+            rows = np.flatnonzero(mask)
+        scenario_seeds = self._option_scenario_seeds(options.get("scenario_seed"))
+        infos = self.reset_rows(rows, [seeds[e] for e in rows], scenario_seeds)
+        obs = self.observe_rows(self._all)
+        self._autoreset[rows] = False
+        return obs, infos
+
+    def step(self, actions: Any) -> tuple[Any, np.ndarray, np.ndarray, np.ndarray, dict]:
+        """Step every env (next-step autoreset: envs whose episode ended last step reset)."""
+        self._check_ready()
+        a = self._actions(actions)
+        n = self.num_envs
+        resetting = self._autoreset
+        stepping = np.flatnonzero(~resetting)
+        res = self.step_rows(stepping, a[stepping])
+        reward = np.zeros(n)
+        terminated = np.zeros(n, dtype=bool)
+        truncated = np.zeros(n, dtype=bool)
+        reward[stepping] = res.reward
+        terminated[stepping] = res.terminated
+        truncated[stepping] = res.truncated
+        infos = self._step_infos(res)
+        if resetting.any():
+            rows = np.flatnonzero(resetting)
+            reset_infos = self.reset_rows(rows, [None] * len(rows), None)
+            infos = self._merge(infos, reset_infos)
+        obs = self.observe_rows(self._all)
+        self._autoreset = terminated | truncated
+        return obs, reward, terminated, truncated, infos
+
+    # ---------------------------------------------------------- rows (also for the SB3 VecEnv)
+    def reset_rows(
+        self,
+        rows: np.ndarray,
+        seeds: Sequence[int | None],
+        scenario_seeds: Sequence[int | None] | None,
+    ) -> dict[str, Any]:
+        """Start a new episode in envs ``rows`` (re-seeding those given a seed); returns
+        their reset infos, vector-laid-out. Observe them with :meth:`observe_rows`."""
+        c = self.config
+        split = SPLITS[c.seed_split]
+        n = self.num_envs
+        seed_out = np.zeros(n, dtype=np.int64)
+        family_out = np.full(n, None, dtype=object)
+        has = np.zeros(n, dtype=bool)
+        for j, env in enumerate(rows.tolist()):
+            rng = self._rngs[env]
+            if seeds[j] is not None or rng is None:
+                rng, _ = seeding.np_random(seeds[j])
+                self._rngs[env] = rng
+            given = scenario_seeds[env] if scenario_seeds is not None else None
+            s = given if given is not None else int(rng.integers(split.start, split.stop))
+            scenario = make_scenario(c.scenario, s, c.human_params, c.scenario_options)
+            self.worlds.load(env, scenario)
+            self._scenario_seeds[env] = s
+            self._pos[env] = scenario.robot_start
+            self._path[env, 0] = self._pos[env]
+            seed_out[env], family_out[env], has[env] = s, scenario.family, True
+        self._disp[rows] = 0.0
+        self._t[rows] = 0
+        self._min_gap[rows] = np.inf
+        self._discomfort[rows] = 0
+        self._ready[rows] = True
+        return {
+            "scenario_seed": seed_out,
+            "_scenario_seed": has,
+            "scenario": family_out,
+            "_scenario": has.copy(),
+        }
+
+    def step_rows(self, rows: np.ndarray, actions: np.ndarray) -> StepRows:
+        """Move the robots of envs ``rows`` along ``actions`` (validated ints), one kernel
+        call for all of them; updates their state and returns the outcome."""
+        c, w = self.config, self.worlds
+        t = self._t[rows]
+        if c.robot_visible:
+            w.record(rows, self._pos[rows])
+        w.ensure(rows, t + 1)
+        p1, code, gap, success, _, reward, terms = kernels.transition_many(
+            rows,
+            self._pos,
+            actions,
+            self._t,
+            w.goals,
+            self._lattice,
+            w.tape_pos,
+            w.human_r,
+            w.n_humans,
+            w.robot_r,
+            w.seg_a,
+            w.seg_b,
+            w.n_segments,
+            self._reward_params,
+        )
+        self._disp[rows] = p1 - self._pos[rows]
+        self._pos[rows] = p1
+        t = t + 1
+        self._t[rows] = t
+        self._path[rows, t] = p1
+        self._min_gap[rows] = np.minimum(self._min_gap[rows], gap)
+        self._discomfort[rows] += gap < c.discomfort_dist
+        collision = _COLLISIONS[code]
+        terminated = success | (code != 0)
+        truncated = t >= self.horizon
+        ended = {}
+        for j in np.flatnonzero(terminated | truncated).tolist():
+            env = int(rows[j])
+            ended[env] = metrics.episode_metrics(
+                self._path[env, : t[j] + 1],
+                c.dt,
+                bool(success[j]),
+                collision[j],
+                float(self._min_gap[env]),
+                int(self._discomfort[env]),
+            )
+        return StepRows(rows, reward, terminated, truncated, success, collision, gap, terms, ended)
+
+    def observe_rows(self, rows: np.ndarray) -> Any:
+        """Observations of envs ``rows`` (one kernel call; the costmaps of
+        ``observation="dict"`` one call per env); updates their action masks."""
+        c, w = self.config, self.worlds
+        w.ensure(rows, self._t[rows])
+        vec, masks = kernels.observe_many(
+            rows,
+            self._pos,
+            self._disp,
+            self._t,
+            float(self.horizon),
+            w.goals,
+            w.tape_pos,
+            w.tape_vel,
+            w.human_r,
+            w.n_humans,
+            w.robot_r,
+            float(c.sensor_range),
+            c.k_nearest,
+            self._ray_local,
+            float(c.ray_range),
+            w.seg_a,
+            w.seg_b,
+            w.n_segments,
+            self._lattice,
+            self._reach,
+        )
+        self._mask[rows] = masks
+        if c.observation != "dict":
+            return vec
+        costmaps = [
+            w.world(e).costmap(self._pos[e][None], self._t[e][None])[0] for e in rows.tolist()
+        ]
+        return {"vector": vec, "costmap": np.stack(costmaps)}
+
+    # ------------------------------------------------------------------------- helpers
+    def _actions(self, actions: Any) -> np.ndarray:
+        """``actions`` as (num_envs,) int64 in [0, n); ``TypeError`` / ``ValueError`` else."""
+        n, k = self.num_envs, self.single_action_space.n
+        a = np.asarray(actions)
+        if a.dtype.kind not in "iu":
+            raise TypeError(
+                f"actions must be integers (one per env, shape ({n},)), got dtype {a.dtype}"
+            )
+        if a.shape != (n,):
+            raise ValueError(f"actions must have shape ({n},) (one per env), got {a.shape}")
+        if n and not 0 <= a.min() <= a.max() < k:
+            raise ValueError(f"actions must be in [0, {k}), got {a.tolist()}")
+        return a.astype(np.int64, copy=False)
+
+    def _seeds(self, seed: int | Sequence[int | None] | None) -> list[int | None]:
+        n = self.num_envs
+        if seed is None:
+            return [None] * n
+        if isinstance(seed, int | np.integer):
+            if isinstance(seed, bool):
+                raise TypeError(f"seed must be None, an int or {n} seeds, got {seed!r}")
+            return [int(seed) + i for i in range(n)]
+        seeds = list(seed)
+        if len(seeds) != n:
+            raise ValueError(f"seed must be None, an int or {n} seeds, got {len(seeds)} seeds")
+        return seeds
+
+    def _option_scenario_seeds(self, value: Any) -> list[int | None] | None:
+        if value is None:
+            return None
+        if isinstance(value, int | np.integer) and not isinstance(value, bool):
+            return [check_scenario_seed(value)] * self.num_envs
+        values = list(value)
+        if len(values) != self.num_envs:
+            raise ValueError(
+                f"scenario_seed must be an int or {self.num_envs} seeds, got {len(values)}"
+            )
+        return [None if v is None else check_scenario_seed(v) for v in values]
+
+    def _step_infos(self, res: StepRows) -> dict[str, Any]:
+        """The stepped envs' infos as a vector env lays them out (``_key`` masks)."""
+        n, rows = self.num_envs, res.rows
+        if not len(rows):
+            return {}
+        has = np.zeros(n, dtype=bool)
+        has[rows] = True
+        success = np.zeros(n, dtype=bool)
+        success[rows] = res.success
+        collision = np.full(n, None, dtype=object)
+        collision[rows] = res.collision
+        gap = np.zeros(n)
+        gap[rows] = res.min_gap
+        terms: dict[str, Any] = {}
+        for k, name in enumerate(REWARD_TERMS):
+            col = np.zeros(n)
+            col[rows] = res.reward_terms[:, k]
+            terms[name], terms["_" + name] = col, has.copy()
+        infos: dict[str, Any] = {
+            "is_success": success,
+            "_is_success": has,
+            "collision": collision,
+            "_collision": has.copy(),
+            "min_human_distance": gap,
+            "_min_human_distance": has.copy(),
+            "reward_terms": terms,
+            "_reward_terms": has.copy(),
+        }
+        for env, m in res.episode_metrics.items():
+            infos = self._add_info(infos, {"episode_metrics": m}, env)
+        return infos
+
+    def _merge(self, infos: dict[str, Any], other: dict[str, Any]) -> dict[str, Any]:
+        """Infos of disjoint envs merged (keys absent on one side are added)."""
+        for key, value in other.items():
+            if key.startswith("_"):
+                continue
+            if key in infos:
+                mask = other["_" + key]
+                infos[key][mask] = value[mask]
+                infos["_" + key] = infos["_" + key] | mask
+            else:
+                infos[key], infos["_" + key] = value, other["_" + key]
+        return infos
+
+    def __repr__(self) -> str:
+        name = self.spec.id if self.spec is not None else self.config.scenario
+        return f"CrowdNavVectorEnv({name}, num_envs={self.num_envs})"
+
+
+def make_vec(env_id: str = "CrowdNav-v0", num_envs: int = 1, **options: Any) -> CrowdNavVectorEnv:
+    """A :class:`CrowdNavVectorEnv` of a registered CrowdNav id: its options, overridden by
+    ``options``, and its ``max_episode_steps`` (or ``options["max_episode_steps"]``).
+
+    (``gym.make_vec(id, vectorization_mode="vector_entry_point")`` cannot build it: Gymnasium
+    refuses that mode for ids with additional wrappers, and the ids need ``SyncHorizon``.)
+    """
+    spec = gym.spec(env_id)
+    if spec.entry_point != "crowdnav_env.env:CrowdNavEnv":
+        raise ValueError(f"{env_id!r} is not a CrowdNav id (its entry point is {spec.entry_point})")
+    kwargs = {**spec.kwargs, **options}
+    kwargs.setdefault("max_episode_steps", spec.max_episode_steps)
+    env = CrowdNavVectorEnv(num_envs, **kwargs)
+    env.spec = spec
+    return env

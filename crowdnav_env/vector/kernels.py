@@ -1,0 +1,130 @@
+"""Compiled kernels over many worlds at once: row ``j`` is env ``rows[j]`` of a
+:class:`~crowdnav_env.vector.batch.WorldBatch`, with its own goal, tape, people and static
+segments. Each row runs the single-world kernels' row functions
+(:func:`~crowdnav_env.sim.world_kernels.observe_row`, ``transition_row``), so a vector env's
+step gives bit for bit what one env per world gives."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from crowdnav_env.geometry_kernels import jit
+from crowdnav_env.sim.world_kernels import observe_row, transition_row
+
+
+@jit
+def observe_many(
+    rows,
+    positions,
+    displacements,
+    steps,
+    horizon,
+    goals,
+    tape_pos,
+    tape_vel,
+    human_r,
+    n_humans,
+    robot_r,
+    sensor_range,
+    k_nearest,
+    ray_local,
+    ray_range,
+    seg_a,
+    seg_b,
+    n_segments,
+    lattice,
+    reach,
+):
+    """Flat observations (R, D) float32 and action masks (R, n) of envs ``rows`` (R,).
+
+    Per env ``e``: ``positions[e]``, ``displacements[e]``, ``steps[e]``, ``goals[e]``,
+    ``robot_r[e]``, tape ``tape_pos[e]`` / ``tape_vel[e]`` (T, H_max, 2), people
+    ``human_r[e, :n_humans[e]]``, static segments ``seg_a[e, :n_segments[e]]`` (likewise
+    ``seg_b``): the padded arrays of a :class:`~crowdnav_env.vector.batch.WorldBatch`.
+    """
+    b = rows.shape[0]
+    n_rays, n_act = ray_local.shape[0], lattice.shape[0]
+    dim = 4 + 6 * k_nearest + n_rays + n_act
+    out = np.zeros((b, dim), dtype=np.float32)
+    masks = np.empty((b, n_act), dtype=np.bool_)
+    best_d = np.empty(max(k_nearest, 1))
+    best_i = np.empty(max(k_nearest, 1), dtype=np.int64)
+    for j in range(b):
+        e = rows[j]
+        n_seg = n_segments[e]
+        observe_row(
+            out[j],
+            masks[j],
+            positions[e, 0],
+            positions[e, 1],
+            displacements[e, 0],
+            displacements[e, 1],
+            steps[e],
+            horizon,
+            goals[e],
+            tape_pos[e],
+            tape_vel[e],
+            human_r[e, : n_humans[e]],
+            robot_r[e],
+            sensor_range,
+            k_nearest,
+            ray_local,
+            ray_range,
+            seg_a[e, :n_seg],
+            seg_b[e, :n_seg],
+            lattice,
+            reach,
+            best_d,
+            best_i,
+        )
+    return out, masks
+
+
+@jit
+def transition_many(
+    rows,
+    positions,
+    actions,
+    steps,
+    goals,
+    lattice,
+    tape_pos,
+    human_r,
+    n_humans,
+    robot_r,
+    seg_a,
+    seg_b,
+    n_segments,
+    reward_params,
+):
+    """Move envs ``rows`` (R,) along ``actions`` (R,) for one step (continuous collision
+    checks, rewards): end points (R, 2), collision codes (R,) int8, smallest gaps (R,),
+    success (R,), goal distances (R,), rewards (R,), reward terms (R, 4); per-env arrays
+    as in :func:`observe_many`."""
+    b = rows.shape[0]
+    p1 = np.empty((b, 2))
+    code = np.zeros(b, dtype=np.int8)
+    gap = np.full(b, np.inf)
+    dist = np.empty(b)
+    success = np.empty(b, dtype=np.bool_)
+    reward = np.empty(b)
+    terms = np.zeros((b, 4))
+    for j in range(b):
+        e = rows[j]
+        n_seg = n_segments[e]
+        p1[j, 0], p1[j, 1], code[j], gap[j], success[j], dist[j], reward[j] = transition_row(
+            positions[e, 0],
+            positions[e, 1],
+            actions[j],
+            steps[e],
+            goals[e],
+            lattice,
+            tape_pos[e],
+            human_r[e, : n_humans[e]],
+            robot_r[e],
+            seg_a[e, :n_seg],
+            seg_b[e, :n_seg],
+            reward_params,
+            terms[j],
+        )
+    return p1, code, gap, success, dist, reward, terms

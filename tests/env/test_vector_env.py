@@ -1,0 +1,183 @@
+"""The natively batched vector env: bit-identical to single envs, Gymnasium's vector API."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.vector import AutoresetMode
+
+import crowdnav_env
+from crowdnav_env.vector import CrowdNavVectorEnv, make_vec
+
+
+def _assert_infos_equal(a: dict, b: dict, where: str = "info") -> None:
+    assert set(a) == set(b), f"{where}: keys differ: {sorted(set(a) ^ set(b))}"
+    for key in a:
+        if isinstance(a[key], dict):
+            _assert_infos_equal(a[key], b[key], f"{where}[{key!r}]")
+            continue
+        x, y = a[key], b[key]
+        assert x.dtype == y.dtype, f"{where}[{key!r}]: {x.dtype} vs {y.dtype}"
+        assert np.array_equal(x, y, equal_nan=x.dtype.kind == "f"), f"{where}[{key!r}]"
+
+
+def _random_valid_actions(masks: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """A random allowed action per row (any action where none is allowed)."""
+    return np.array([rng.choice(np.flatnonzero(m) if m.any() else len(m)) for m in masks])
+
+
+def _sync_of(env_id: str, n: int, **options) -> gym.vector.SyncVectorEnv:
+    return gym.vector.SyncVectorEnv([lambda: gym.make(env_id, **options) for _ in range(n)])
+
+
+@pytest.mark.parametrize(
+    ("env_id", "options", "steps"),
+    [
+        ("CrowdNav-v0", {}, 260),
+        ("CrowdNav-CircleCrossing-v0", {"max_episode_steps": 12}, 60),
+        ("CrowdNav-DenseCrossing-v0", {}, 150),
+        ("CrowdNav-Corridor-v0", {"observation": "dict", "costmap_size": 8}, 40),
+        ("CrowdNav-Mixed-v0", {"robot_visible": True, "max_episode_steps": 20}, 60),
+    ],
+)
+def test_trajectories_match_single_envs_across_autoresets(env_id, options, steps):
+    """Observations, masks, rewards, terminations, truncations and infos (layout, dtypes,
+    values) equal a SyncVectorEnv of gym.make envs reset with the same seeds, bit for bit,
+    through many autoresets (random valid actions, some masked ones too)."""
+    n = 5
+    single = {k: v for k, v in options.items() if k != "max_episode_steps"}
+    make_kw = {k: v for k, v in options.items() if k == "max_episode_steps"}
+    ref = gym.vector.SyncVectorEnv(
+        [lambda: gym.make(env_id, **single, **make_kw) for _ in range(n)]
+    )
+    vec = make_vec(env_id, num_envs=n, **options)
+    obs, info = vec.reset(seed=7)
+    obs_ref, info_ref = ref.reset(seed=7)
+    rng = np.random.default_rng(0)
+    ends = 0
+    for t in range(steps + 1):
+        if isinstance(obs, dict):
+            for key in obs:
+                assert np.array_equal(obs[key], obs_ref[key]), (t, key)
+        else:
+            assert np.array_equal(obs, obs_ref), t
+        _assert_infos_equal(info, info_ref, f"step {t}")
+        masks = vec.action_masks()
+        assert masks.shape == (n, vec.single_action_space.n)
+        assert np.array_equal(masks, np.stack(ref.call("action_masks")))
+        if t == steps:
+            break
+        actions = _random_valid_actions(masks, rng)
+        if t % 17 == 3:
+            actions[0] = rng.integers(vec.single_action_space.n)  # maybe masked: a collision
+        obs, reward, term, trunc, info = vec.step(actions)
+        obs_ref, reward_ref, term_ref, trunc_ref, info_ref = ref.step(actions)
+        assert np.array_equal(reward, reward_ref), t
+        assert np.array_equal(term, term_ref), t
+        assert np.array_equal(trunc, trunc_ref), t
+        ends += int((term | trunc).sum())
+    assert ends >= n  # the comparison went through autoresets
+
+
+def test_reset_options_seeds_and_reset_mask():
+    vec = make_vec("CrowdNav-CircleCrossing-v0", num_envs=3)
+    _, info = vec.reset(seed=[1, None, 3], options={"scenario_seed": [10, 11, None]})
+    assert info["scenario_seed"][:2].tolist() == [10, 11]
+    assert info["_scenario_seed"].all()
+    single = gym.make("CrowdNav-CircleCrossing-v0")
+    _, single_info = single.reset(seed=3)
+    assert info["scenario_seed"][2] == single_info["scenario_seed"]
+    obs, info = vec.reset(options={"scenario_seed": 5})
+    assert (info["scenario_seed"] == 5).all()
+    assert np.array_equal(obs[0], obs[1])
+    vec.step(np.zeros(3, dtype=np.int64))
+    obs, info = vec.reset(options={"reset_mask": np.array([False, True, False])})
+    assert info["_scenario_seed"].tolist() == [False, True, False]
+    assert vec.step_counts.tolist() == [1, 0, 1]
+
+
+def test_vector_api_and_autoreset_metadata():
+    vec = make_vec("CrowdNav-v0", num_envs=4)
+    assert vec.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
+    assert isinstance(vec, gym.vector.VectorEnv)
+    assert vec.single_action_space == gym.spaces.Discrete(33)
+    assert vec.action_space == gym.spaces.MultiDiscrete([33] * 4)
+    obs, _ = vec.reset(seed=0)
+    assert obs.dtype == np.float32 and obs in vec.observation_space
+    rng = np.random.default_rng(1)
+    for _ in range(30):
+        obs, reward, term, trunc, _ = vec.step(_random_valid_actions(vec.action_masks(), rng))
+        assert obs in vec.observation_space
+        assert reward.shape == term.shape == trunc.shape == (4,)
+        assert reward.dtype == np.float64 and term.dtype == trunc.dtype == np.bool_
+    # Gymnasium's own vector wrappers accept it.
+    wrapped = gym.wrappers.vector.RecordEpisodeStatistics(vec)
+    wrapped.reset(seed=0)
+    wrapped.step(vec.action_space.sample())
+    wrapped.close()
+
+
+def test_step_before_reset_raises():
+    vec = make_vec("CrowdNav-v0", num_envs=2)
+    with pytest.raises(gym.error.ResetNeeded):
+        vec.step(np.zeros(2, dtype=np.int64))
+    with pytest.raises(gym.error.ResetNeeded):
+        vec.action_masks()
+
+
+@pytest.mark.parametrize(
+    ("actions", "error", "match"),
+    [
+        (np.zeros(3, dtype=np.int64), ValueError, r"shape \(2,\)"),
+        (np.zeros((2, 1), dtype=np.int64), ValueError, r"shape \(2,\)"),
+        (np.zeros(2), TypeError, "integers"),
+        (np.array([True, False]), TypeError, "integers"),
+        (["a", "b"], TypeError, "integers"),
+        (np.array([0, 33]), ValueError, r"\[0, 33\)"),
+        (np.array([-1, 0]), ValueError, r"\[0, 33\)"),
+        (5, ValueError, r"shape \(2,\)"),
+    ],
+)
+def test_bad_actions_raise_clear_errors(actions, error, match):
+    vec = make_vec("CrowdNav-v0", num_envs=2)
+    vec.reset(seed=0)
+    with pytest.raises(error, match=match):
+        vec.step(actions)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"num_envs": 0}, "num_envs must be >= 1"),
+        ({"num_envs": 2, "n_humanz": 3}, "n_humanz"),
+        ({"num_envs": 2, "render_mode": "rgb_array"}, "render_mode"),
+        ({"num_envs": 2, "time_limit": 10.0, "max_episode_steps": 100}, "max_episode_steps"),
+    ],
+)
+def test_bad_construction_raises(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        CrowdNavVectorEnv(**kwargs)
+
+
+def test_bad_reset_options_raise():
+    vec = make_vec("CrowdNav-v0", num_envs=2)
+    with pytest.raises(ValueError, match="reset_mask"):
+        vec.reset(options={"reset_mask": [True, False]})
+    with pytest.raises(ValueError, match="unknown reset option"):
+        vec.reset(options={"scenario": 1})
+    with pytest.raises(ValueError, match="scenario_seed must be >= 0"):
+        vec.reset(options={"scenario_seed": -1})
+    with pytest.raises(ValueError, match="2 seeds"):
+        vec.reset(seed=[1, 2, 3])
+
+
+def test_make_vec_of_every_id_matches_its_spec():
+    for env_id, options in crowdnav_env.ENV_IDS.items():
+        vec = make_vec(env_id, num_envs=2)
+        assert vec.spec is not None and vec.spec.id == env_id
+        assert vec.horizon == 100
+        assert vec.config.scenario == options["scenario"]
+        assert vec.config.n_humans == options["n_humans"]
+    with pytest.raises(ValueError, match="not a CrowdNav id"):
+        make_vec("CartPole-v1")
