@@ -17,10 +17,14 @@ from crowdnav_env.env import CrowdNavEnv
 
 def first_env(env: Any) -> gym.Env | None:
     """The (first) Gymnasium env behind ``env``: itself, a sync vector env's or an SB3
-    ``VecEnv``'s first sub-env (fetched from its process for a ``SubprocVecEnv``), else None."""
+    ``VecEnv``'s first sub-env (fetched from its process for a ``SubprocVecEnv``), the
+    single-env template of a batched CrowdNav vector env, else None."""
     if env is None or isinstance(env, gym.Env):
         return env
     base = getattr(env, "unwrapped", env)  # an SB3 VecEnvWrapper's innermost VecEnv
+    template = getattr(base, "crowdnav_template", None)  # CrowdNav's batched vector envs
+    if isinstance(template, gym.Env):
+        return template
     envs = getattr(base, "envs", None)  # SB3 DummyVecEnv, gymnasium SyncVectorEnv
     if envs:
         return envs[0]
