@@ -191,7 +191,7 @@ class CrowdNavVectorEnv(VectorEnv):
     def step(self, actions: Any) -> tuple[Any, np.ndarray, np.ndarray, np.ndarray, dict]:
         """Step every env (next-step autoreset: envs whose episode ended last step reset)."""
         self._check_ready()
-        a = self._actions(actions)
+        a = self.check_actions(actions)
         n = self.num_envs
         resetting = self._autoreset
         stepping = np.flatnonzero(~resetting)
@@ -334,7 +334,7 @@ class CrowdNavVectorEnv(VectorEnv):
         return {"vector": vec, "costmap": np.stack(costmaps)}
 
     # ------------------------------------------------------------------------- helpers
-    def _actions(self, actions: Any) -> np.ndarray:
+    def check_actions(self, actions: Any) -> np.ndarray:
         """``actions`` as (num_envs,) int64 in [0, n); ``TypeError`` / ``ValueError`` else."""
         n, k = self.num_envs, self.single_action_space.n
         a = np.asarray(actions)
