@@ -143,9 +143,12 @@ def polygon_edges(polygons: tuple[np.ndarray, ...]) -> tuple[np.ndarray, np.ndar
         empty = np.zeros((0, 2))
         return empty, empty.copy(), np.zeros(0, dtype=np.int64)
     a = np.concatenate(polygons, axis=0)
-    b = np.concatenate([np.roll(poly, -1, axis=0) for poly in polygons], axis=0)
-    ids = np.concatenate([np.full(len(poly), i, dtype=np.int64) for i, poly in enumerate(polygons)])
-    return a, b, ids
+    sizes = np.array([len(poly) for poly in polygons])
+    ends = np.cumsum(sizes)
+    after = np.arange(1, len(a) + 1)  # each corner's successor, wrapping round per polygon
+    after[ends - 1] = ends - sizes
+    ids = np.repeat(np.arange(len(polygons), dtype=np.int64), sizes)
+    return a, a[after], ids
 
 
 def box_polygon(cx: float, cy: float, w: float, h: float, angle: float = 0.0) -> np.ndarray:

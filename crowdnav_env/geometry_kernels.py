@@ -106,6 +106,30 @@ def point_clearance(points, seg_a, seg_b):
     return out
 
 
+@inline
+def in_polygon(x, y, edge_a, edge_b, first, stop):
+    """Whether (x, y) is inside the polygon of edges ``first:stop`` (even-odd rule)."""
+    inside = False
+    for e in range(first, stop):
+        ay, by = edge_a[e, 1], edge_b[e, 1]
+        if (ay > y) != (by > y):
+            xc = edge_a[e, 0] + (y - ay) * (edge_b[e, 0] - edge_a[e, 0]) / (by - ay)
+            if x < xc:
+                inside = not inside
+    return inside
+
+
+@inline
+def point_blocked(x, y, bounds, edge_a, edge_b, poly_start):
+    """Whether (x, y) lies outside the box ``bounds`` or inside a polygon."""
+    blocked = x < bounds[0] or x > bounds[2] or y < bounds[1] or y > bounds[3]
+    k = 0
+    while not blocked and k < poly_start.shape[0] - 1:
+        blocked = in_polygon(x, y, edge_a, edge_b, poly_start[k], poly_start[k + 1])
+        k += 1
+    return blocked
+
+
 @jit
 def points_blocked(points, bounds, edge_a, edge_b, poly_start):
     """(P,) bool: outside the box ``bounds`` or inside a polygon (even-odd rule).
@@ -114,21 +138,71 @@ def points_blocked(points, bounds, edge_a, edge_b, poly_start):
     """
     out = np.empty(points.shape[0], dtype=np.bool_)
     for i in range(points.shape[0]):
-        x, y = points[i, 0], points[i, 1]
-        blocked = x < bounds[0] or x > bounds[2] or y < bounds[1] or y > bounds[3]
-        k = 0
-        while not blocked and k < poly_start.shape[0] - 1:
-            inside = False
-            for e in range(poly_start[k], poly_start[k + 1]):
-                ay, by = edge_a[e, 1], edge_b[e, 1]
-                if (ay > y) != (by > y):
-                    xc = edge_a[e, 0] + (y - ay) * (edge_b[e, 0] - edge_a[e, 0]) / (by - ay)
-                    if x < xc:
-                        inside = not inside
-            blocked = inside
-            k += 1
-        out[i] = blocked
+        out[i] = point_blocked(points[i, 0], points[i, 1], bounds, edge_a, edge_b, poly_start)
     return out
+
+
+@jit
+def static_clearance(points, bounds, edge_a, edge_b, poly_start, seg_a, seg_b):
+    """(P,) :func:`point_clearance` of points (P, 2), 0 where :func:`points_blocked`."""
+    out = np.empty(points.shape[0])
+    for i in range(points.shape[0]):
+        x, y = points[i, 0], points[i, 1]
+        if point_blocked(x, y, bounds, edge_a, edge_b, poly_start):
+            out[i] = 0.0
+        else:
+            out[i] = min_point_distance(x, y, seg_a, seg_b)
+    return out
+
+
+@inline
+def _cell_range(lo, hi, centres):
+    """Indices ``[i0, i1)`` of the (uniformly spaced) ``centres`` that may lie in [lo, hi],
+    with a cell of margin either side for rounding."""
+    n = centres.shape[0]
+    if n < 2:
+        return 0, n
+    step = centres[1] - centres[0]
+    i0 = math.floor((lo - centres[0]) / step) - 1
+    i1 = math.ceil((hi - centres[0]) / step) + 2
+    return max(min(i0, n), 0), max(min(i1, n), 0)
+
+
+@jit
+def free_cells(xs, ys, inflate, bounds, edge_a, edge_b, poly_start, seg_a, seg_b):
+    """(ny, nx) bool: ``static_clearance(cell centre) >= inflate`` for ``inflate > 0`` on the
+    grid of centres ``xs`` x ``ys`` (uniformly spaced), visiting for each segment and polygon
+    only the cells near its bounding box: the same values at a fraction of the work."""
+    nx, ny = xs.shape[0], ys.shape[0]
+    free = np.ones((ny, nx), dtype=np.bool_)
+    for i in range(nx):
+        if xs[i] < bounds[0] or xs[i] > bounds[2]:
+            free[:, i] = False
+    for j in range(ny):
+        if ys[j] < bounds[1] or ys[j] > bounds[3]:
+            free[j, :] = False
+    for s in range(seg_a.shape[0]):
+        ax, ay, bx, by = seg_a[s, 0], seg_a[s, 1], seg_b[s, 0], seg_b[s, 1]
+        i0, i1 = _cell_range(min(ax, bx) - inflate, max(ax, bx) + inflate, xs)
+        j0, j1 = _cell_range(min(ay, by) - inflate, max(ay, by) + inflate, ys)
+        for j in range(j0, j1):
+            for i in range(i0, i1):
+                if free[j, i] and point_segment_distance(xs[i], ys[j], ax, ay, bx, by) < inflate:
+                    free[j, i] = False
+    for k in range(poly_start.shape[0] - 1):
+        first, stop = poly_start[k], poly_start[k + 1]
+        x0, y0 = np.inf, np.inf
+        x1, y1 = -np.inf, -np.inf
+        for e in range(first, stop):
+            x0, x1 = min(x0, edge_a[e, 0]), max(x1, edge_a[e, 0])
+            y0, y1 = min(y0, edge_a[e, 1]), max(y1, edge_a[e, 1])
+        i0, i1 = _cell_range(x0, x1, xs)
+        j0, j1 = _cell_range(y0, y1, ys)
+        for j in range(j0, j1):
+            for i in range(i0, i1):
+                if free[j, i] and in_polygon(xs[i], ys[j], edge_a, edge_b, first, stop):
+                    free[j, i] = False
+    return free
 
 
 @jit

@@ -20,13 +20,13 @@ class StaticMap:
         self.obstacles = obstacles
         self.bounds = np.asarray(bounds, dtype=np.float64)
         self.edge_a, self.edge_b, self.edge_ids = geometry.polygon_edges(obstacles)
-        sizes = [len(p) for p in obstacles]
-        self._poly_start = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+        self._poly_start = np.zeros(len(obstacles) + 1, dtype=np.int64)
+        np.cumsum([len(p) for p in obstacles], out=self._poly_start[1:])
         x0, y0, x1, y1 = self.bounds
-        box = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
+        box = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1], [x0, y0]])
         #: Every static segment: obstacle edges then the four sides of the box.
-        self.seg_a = np.concatenate([self.edge_a, box])
-        self.seg_b = np.concatenate([self.edge_b, np.roll(box, -1, axis=0)])
+        self.seg_a = np.concatenate([self.edge_a, box[:4]])
+        self.seg_b = np.concatenate([self.edge_b, box[1:]])
         self._grids: dict[float, tuple[np.ndarray, np.ndarray]] = {}
 
     def blocked(self, points: np.ndarray) -> np.ndarray:
@@ -42,8 +42,10 @@ class StaticMap:
         """Distance from points (..., 2) to the nearest static segment; 0 where blocked."""
         pts = np.asarray(points, dtype=np.float64)
         flat = np.ascontiguousarray(pts.reshape(-1, 2))
-        d = geometry_kernels.point_clearance(flat, self.seg_a, self.seg_b).reshape(pts.shape[:-1])
-        return np.where(self.blocked(pts), 0.0, d)
+        d = geometry_kernels.static_clearance(
+            flat, self.bounds, self.edge_a, self.edge_b, self._poly_start, self.seg_a, self.seg_b
+        )
+        return d.reshape(pts.shape[:-1])
 
     def segment_clearance(self, p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
         """Clearance of segments ``p0``-``p1`` (..., 2) from every static segment: (...)."""
@@ -68,8 +70,21 @@ class StaticMap:
         ny = max(int((y1 - y0) / resolution), 1)
         xs = x0 + (np.arange(nx) + 0.5) * (x1 - x0) / nx
         ys = y0 + (np.arange(ny) + 0.5) * (y1 - y0) / ny
-        pts = np.stack(np.meshgrid(xs, ys), axis=-1)
-        return self.clearance(pts) >= inflate, xs, ys
+        if not inflate > 0:  # blocked cells (clearance 0) count as free
+            pts = np.stack(np.meshgrid(xs, ys), axis=-1)
+            return self.clearance(pts) >= inflate, xs, ys
+        free = geometry_kernels.free_cells(
+            xs,
+            ys,
+            float(inflate),
+            self.bounds,
+            self.edge_a,
+            self.edge_b,
+            self._poly_start,
+            self.seg_a,
+            self.seg_b,
+        )
+        return free, xs, ys
 
     def clearance_grid(self, resolution: float = 0.05) -> tuple[np.ndarray, np.ndarray]:
         """Clearance sampled on grid nodes ``origin + (j, i) * resolution`` covering the box:

@@ -74,3 +74,31 @@ def test_costmap_matches_the_numpy_reference(make_env, scenario, options):
     np.testing.assert_allclose(got[:, 2:4], ref[:, 2:4], atol=1e-6)
     if hp.shape[1]:
         assert ref[:, 1].sum() > 0 and np.abs(ref[:, 2:4]).sum() > 0
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_static_map_queries_equal_their_unfused_forms(seed):
+    """``clearance`` and ``free_grid`` (fused / bounding-box kernels) give exactly the values
+    of the point-by-point forms: nearest-segment distance, 0 where blocked, then ``>=``."""
+    from crowdnav_env.geometry import box_polygon
+    from crowdnav_env.geometry_kernels import point_clearance, points_blocked
+    from crowdnav_env.static_map import StaticMap
+
+    rng = np.random.default_rng(seed)
+    half = rng.uniform(2.0, 8.0)
+    polys = tuple(
+        box_polygon(*rng.uniform(-half, half, 2), *rng.uniform(0.2, 3.0, 2), rng.uniform(0, 3))
+        for _ in range(rng.integers(0, 7))
+    )
+    if seed == 5:  # a triangle sticking out of the box and a tiny sliver
+        polys += (np.array([[half - 0.5, 0.0], [half + 1.0, 0.2], [half - 0.2, 1.0]]),)
+        polys += (np.array([[0.0, 0.0], [1e-9, 0.0], [0.0, 1e-9]]),)
+    smap = StaticMap(polys, np.array([-half, -half, half, half * rng.uniform(0.5, 1.0)]))
+    pts = rng.uniform(-half - 1, half + 1, size=(3000, 2))
+    d = point_clearance(pts, smap.seg_a, smap.seg_b)
+    blocked = points_blocked(pts, smap.bounds, smap.edge_a, smap.edge_b, smap._poly_start)
+    np.testing.assert_array_equal(smap.clearance(pts), np.where(blocked, 0.0, d))
+    for inflate, res in ((0.375, 0.15), (0.05, 0.1), (1.3, 0.23), (1e-6, 0.4), (0.0, 0.3)):
+        free, xs, ys = smap.free_grid(inflate, res)
+        grid = np.stack(np.meshgrid(xs, ys), axis=-1)
+        np.testing.assert_array_equal(free, smap.clearance(grid) >= inflate)
