@@ -28,23 +28,22 @@ class StaticMap:
         self.seg_a = np.concatenate([self.edge_a, box[:4]])
         self.seg_b = np.concatenate([self.edge_b, box[1:]])
         self._grids: dict[float, tuple[np.ndarray, np.ndarray]] = {}
+        #: The arguments of the compiled blocked-point test: (bounds, edge_a, edge_b,
+        #: poly_start), polygon ``k`` owning edges ``poly_start[k]:poly_start[k + 1]``.
+        self.blocked_args = (self.bounds, self.edge_a, self.edge_b, self._poly_start)
 
     def blocked(self, points: np.ndarray) -> np.ndarray:
         """Whether points (..., 2) lie inside an obstacle or outside the box."""
         pts = np.asarray(points, dtype=np.float64)
         flat = np.ascontiguousarray(pts.reshape(-1, 2))
-        out = geometry_kernels.points_blocked(
-            flat, self.bounds, self.edge_a, self.edge_b, self._poly_start
-        )
+        out = geometry_kernels.points_blocked(flat, *self.blocked_args)
         return out.reshape(pts.shape[:-1])
 
     def clearance(self, points: np.ndarray) -> np.ndarray:
         """Distance from points (..., 2) to the nearest static segment; 0 where blocked."""
         pts = np.asarray(points, dtype=np.float64)
         flat = np.ascontiguousarray(pts.reshape(-1, 2))
-        d = geometry_kernels.static_clearance(
-            flat, self.bounds, self.edge_a, self.edge_b, self._poly_start, self.seg_a, self.seg_b
-        )
+        d = geometry_kernels.static_clearance(flat, *self.blocked_args, self.seg_a, self.seg_b)
         return d.reshape(pts.shape[:-1])
 
     def segment_clearance(self, p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
@@ -77,10 +76,7 @@ class StaticMap:
             xs,
             ys,
             float(inflate),
-            self.bounds,
-            self.edge_a,
-            self.edge_b,
-            self._poly_start,
+            *self.blocked_args,
             self.seg_a,
             self.seg_b,
         )

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from crowdnav_env.geometry_kernels import jit, swept_clear
+from crowdnav_env.geometry_kernels import jit, min_point_distance, point_blocked, swept_clear
 
 
 @jit
@@ -50,22 +50,48 @@ def first_clear_pair(
 
 
 @jit
-def waypoint_chain(candidates, usable, start, n_legs, min_leg, clearance, seg_a, seg_b):
+def waypoint_chain(
+    candidates,
+    start,
+    n_legs,
+    min_leg,
+    clearance,
+    seg_a,
+    seg_b,
+    usable_clearance,
+    bounds,
+    edge_a,
+    edge_b,
+    poly_start,
+):
     """(n_legs, 2) waypoints: each the first unused usable candidate at least ``min_leg`` from
     the previous point whose straight leg keeps ``clearance`` from every segment (a point
-    with no such candidate repeats the previous one: the person stands)."""
+    with no such candidate repeats the previous one: the person stands).
+
+    A candidate is usable when its static clearance (0 inside an obstacle or out of
+    ``bounds``, see :func:`~crowdnav_env.geometry_kernels.static_clearance`) is at least
+    ``usable_clearance``; it is evaluated only for the candidates the chain visits.
+    """
     out = np.empty((n_legs, 2))
-    used = ~usable.copy()
+    # 0: not yet known, 1: usable, 2: unusable or taken by an earlier leg.
+    state = np.zeros(candidates.shape[0], dtype=np.int8)
     px, py = start[0], start[1]
     for leg in range(n_legs):
         for k in range(candidates.shape[0]):
-            if used[k]:
+            if state[k] == 2:
                 continue
             qx, qy = candidates[k, 0], candidates[k, 1]
             if math.hypot(qx - px, qy - py) < min_leg:
                 continue
+            if state[k] == 0:
+                d = 0.0
+                if not point_blocked(qx, qy, bounds, edge_a, edge_b, poly_start):
+                    d = min_point_distance(qx, qy, seg_a, seg_b)
+                state[k] = 1 if d >= usable_clearance else 2
+                if state[k] == 2:
+                    continue
             if swept_clear(px, py, qx, qy, seg_a, seg_b, clearance):
-                used[k] = True
+                state[k] = 2
                 px, py = qx, qy
                 break
         out[leg, 0], out[leg, 1] = px, py

@@ -194,16 +194,16 @@ def _waypoint_chain(
 ) -> np.ndarray:
     """Waypoints reachable from each other by straight legs clear of the furniture."""
     cand = rng.uniform(smap.bounds[:2], smap.bounds[2:], size=(N_WAYPOINTS * 48, 2))
-    usable = smap.clearance(cand) >= radius + 0.1
     return kernels.waypoint_chain(
         cand,
-        usable,
         np.asarray(start, dtype=np.float64),
         N_WAYPOINTS,
         2.0,
         radius + 0.05,
         smap.seg_a,
         smap.seg_b,
+        radius + 0.1,
+        *smap.blocked_args,
     )
 
 
