@@ -1,5 +1,5 @@
-"""Compiled (numba) kernels of scenario sampling: clear start/goal pairs, walkers'
-waypoint chains."""
+"""Compiled (numba) kernels of scenario sampling: free points, clear start/goal pairs,
+walkers' waypoint chains, path existence on a grid."""
 
 from __future__ import annotations
 
@@ -96,3 +96,52 @@ def waypoint_chain(
                 break
         out[leg, 0], out[leg, 1] = px, py
     return out
+
+
+@jit
+def first_free_point(
+    points, min_clearance, away, min_distance, bounds, edge_a, edge_b, poly_start, seg_a, seg_b
+):
+    """Index of the first of ``points`` (P, 2) whose static clearance (0 where blocked) is at
+    least ``min_clearance`` and whose distance to ``away`` (2,) is at least ``min_distance``
+    (skipped when ``away`` is empty; the distance rounds as numpy's ``norm`` does), or -1."""
+    for k in range(points.shape[0]):
+        x, y = points[k, 0], points[k, 1]
+        if away.shape[0]:
+            dx, dy = x - away[0], y - away[1]
+            if math.sqrt(dx * dx + dy * dy) < min_distance:
+                continue
+        d = 0.0
+        if not point_blocked(x, y, bounds, edge_a, edge_b, poly_start):
+            d = min_point_distance(x, y, seg_a, seg_b)
+        if d >= min_clearance:
+            return k
+    return -1
+
+
+@jit
+def grid_reachable(free, start, goal):
+    """Whether cell ``goal`` (row, column) is in the 4-connected free component of cell
+    ``start`` of the bool grid ``free`` (a flood fill that stops on reaching it)."""
+    ny, nx = free.shape
+    if not (free[start[0], start[1]] and free[goal[0], goal[1]]):
+        return False
+    seen = np.zeros((ny, nx), dtype=np.bool_)
+    stack = np.empty(ny * nx, dtype=np.int64)
+    seen[start[0], start[1]] = True
+    stack[0] = start[0] * nx + start[1]
+    top = 1
+    target = goal[0] * nx + goal[1]
+    while top:
+        top -= 1
+        c = stack[top]
+        if c == target:
+            return True
+        j, i = c // nx, c % nx
+        for dj, di in ((-1, 0), (1, 0), (0, -1), (0, 1)):
+            jj, ii = j + dj, i + di
+            if 0 <= jj < ny and 0 <= ii < nx and free[jj, ii] and not seen[jj, ii]:
+                seen[jj, ii] = True
+                stack[top] = jj * nx + ii
+                top += 1
+    return False

@@ -20,8 +20,8 @@ from crowdnav_env.scenarios.sampling import (
     MAX_TRIES,
     SPAWN_GAP,
     ScenarioGenerationError,
-    connected,
     human_attributes,
+    path_exists,
     place_people,
 )
 from crowdnav_env.static_map import StaticMap
@@ -34,6 +34,7 @@ PATH_GRID = 0.15  # m, resolution of the path-existence check
 #: (100 m: ~1 s; 1e5 m asked for a 3.2 TiB path-existence grid).
 ROOM_SIZE = (4.0, 50.0)
 MAX_FURNITURE = 50
+_NOWHERE = np.zeros(0)
 
 
 def _check(options: Mapping[str, Any]) -> Iterator[str]:
@@ -69,16 +70,16 @@ def _free_point(
 ) -> np.ndarray | None:
     """A uniform point with ``clearance`` from the static map (and ``min_distance`` from
     ``away_from``), or None after MAX_TRIES proposals."""
-    x0, y0, x1, y1 = smap.bounds
+    low, high = smap.bounds[:2], smap.bounds[2:]
+    away = _NOWHERE if away_from is None else np.asarray(away_from, dtype=np.float64)
     for _ in range(MAX_TRIES // 32):
-        # Propose a batch at once and take the first that fits (one vectorised check).
-        p = rng.uniform([x0, y0], [x1, y1], size=(32, 2))
-        ok = smap.clearance(p) >= clearance
-        if away_from is not None:
-            ok &= np.linalg.norm(p - away_from, axis=1) >= min_distance
-        hit = np.flatnonzero(ok)
-        if len(hit):
-            return p[hit[0]]
+        # Propose a batch at once and take the first that fits (one compiled check).
+        p = rng.uniform(low, high, size=(32, 2))
+        hit = kernels.first_free_point(
+            p, clearance, away, min_distance, *smap.blocked_args, smap.seg_a, smap.seg_b
+        )
+        if hit >= 0:
+            return p[hit]
     return None
 
 
@@ -131,7 +132,7 @@ def room(
         # 4-connected cells a disc of radius rr + res / 2 can occupy: any two neighbours are
         # joined by a segment with clearance >= rr, so a connected pair proves a real path.
         free, xs, ys = smap.free_grid(rr + PATH_GRID / 2, resolution=PATH_GRID)
-        if connected(free, xs, ys, np.stack([start, goal]))[1]:
+        if path_exists(free, xs, ys, start, goal):
             break
     else:
         raise ScenarioGenerationError("could not draw a room layout with a feasible robot path")

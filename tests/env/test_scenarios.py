@@ -7,7 +7,7 @@ import pytest
 
 from crowdnav_env import geometry
 from crowdnav_env.scenarios import SCENARIOS, HumanParams, Scenario, make_scenario
-from crowdnav_env.scenarios.sampling import connected
+from crowdnav_env.scenarios.sampling import connected, path_exists
 
 FAMILIES = ("circle_crossing", "square_crossing", "corridor", "room", "mixed")
 DENSE_FAMILIES = ("circle_crossing", "square_crossing", "room")
@@ -93,6 +93,17 @@ def test_room_has_a_path_from_start_to_goal(seed):
     assert s.obstacles, "a room has walls"
     assert _path_exists(s)
     assert np.linalg.norm(s.robot_goal - s.robot_start) >= 6.0  # min_separation
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_path_exists_agrees_with_labelling_the_grid(seed):
+    rng = np.random.default_rng(seed)
+    ny, nx = rng.integers(1, 40, 2)
+    free = rng.random((ny, nx)) < rng.uniform(0.4, 0.8)
+    xs, ys = -2.0 + 0.1 * np.arange(nx), 1.0 + 0.1 * np.arange(ny)
+    for _ in range(30):
+        a, b = rng.uniform([-2.5, 0.5], [2.5, 5.0], (2, 2))
+        assert path_exists(free, xs, ys, a, b) == connected(free, xs, ys, np.stack([a, b]))[1]
 
 
 def test_path_check_can_fail():
