@@ -129,7 +129,7 @@ class CrowdSimulator:
         space = pymunk.Space()
         space.iterations = 10
         for poly in self.scenario.obstacles:
-            shape = pymunk.Poly(space.static_body, [tuple(v) for v in poly])
+            shape = pymunk.Poly(space.static_body, poly.tolist())
             shape.friction = 0.0
             space.add(shape)
         self._person_bodies = []

@@ -12,6 +12,7 @@ robot to its goal and +y to the left of that.
 
 from __future__ import annotations
 
+import functools
 from typing import NamedTuple
 
 import numpy as np
@@ -37,10 +38,26 @@ def action_lattice(config: CrowdNavConfig) -> np.ndarray:
     along heading ``2 pi k / n_headings``; the last action (0, 0) is "stay".
     """
     c = config
-    angles = 2 * np.pi * np.arange(c.n_headings) / c.n_headings
-    radii = np.asarray(c.speed_fractions) * c.robot_speed * c.dt
+    return _lattice(c.n_headings, tuple(c.speed_fractions), c.robot_speed, c.dt)[0].copy()
+
+
+@functools.lru_cache(maxsize=64)
+def _lattice(
+    n_headings: int, speed_fractions: tuple[float, ...], robot_speed: float, dt: float
+) -> tuple[np.ndarray, float]:
+    """:func:`action_lattice` and its longest step, computed once per process (callers copy)."""
+    angles = 2 * np.pi * np.arange(n_headings) / n_headings
+    radii = np.asarray(speed_fractions) * robot_speed * dt
     ring = radii[:, None, None] * np.stack([np.cos(angles), np.sin(angles)], -1)[None]
-    return np.concatenate([ring.reshape(-1, 2), np.zeros((1, 2))])
+    lattice = np.concatenate([ring.reshape(-1, 2), np.zeros((1, 2))])
+    return lattice, float(np.linalg.norm(lattice, axis=1).max())
+
+
+@functools.lru_cache(maxsize=64)
+def _ray_directions(n_rays: int) -> np.ndarray:
+    """(R, 2) unit ray directions in the goal-aligned frame (callers copy)."""
+    ray_angles = 2 * np.pi * np.arange(n_rays) / max(n_rays, 1)
+    return np.stack([np.cos(ray_angles), np.sin(ray_angles)], -1)
 
 
 class Transition(NamedTuple):
@@ -77,11 +94,12 @@ class CrowdWorld:
         self.config = config
         self.horizon = int(horizon)
         c = config
+        lattice, self.max_step = _lattice(
+            c.n_headings, tuple(c.speed_fractions), c.robot_speed, c.dt
+        )
         #: (n, 2) lattice in the goal-aligned frame (see :func:`action_lattice`).
-        self.lattice = action_lattice(config)
-        self.max_step = float(np.linalg.norm(self.lattice, axis=1).max())
-        ray_angles = 2 * np.pi * np.arange(c.n_rays) / max(c.n_rays, 1)
-        self._ray_local = np.stack([np.cos(ray_angles), np.sin(ray_angles)], -1)
+        self.lattice = lattice.copy()
+        self._ray_local = _ray_directions(c.n_rays).copy()
         smap = scenario.static_map
         self._seg_a, self._seg_b = smap.seg_a, smap.seg_b
         self._goal = np.asarray(scenario.robot_goal)
