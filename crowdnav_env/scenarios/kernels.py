@@ -7,7 +7,13 @@ import math
 
 import numpy as np
 
-from crowdnav_env.geometry_kernels import jit, min_point_distance, point_blocked, swept_clear
+from crowdnav_env.geometry_kernels import (
+    inline,
+    jit,
+    min_point_distance,
+    point_blocked,
+    swept_clear,
+)
 
 
 @jit
@@ -119,19 +125,30 @@ def first_free_point(
     return -1
 
 
+@inline
+def _nearest_cell(x, centres):
+    """Index of the cell centre nearest to ``x`` (uniform centres; as ``np.rint`` rounds)."""
+    n = centres.shape[0]
+    step = centres[1] - centres[0] if n > 1 else 1.0
+    return min(max(int(np.rint((x - centres[0]) / step)), 0), n - 1)
+
+
 @jit
-def grid_reachable(free, start, goal):
-    """Whether cell ``goal`` (row, column) is in the 4-connected free component of cell
-    ``start`` of the bool grid ``free`` (a flood fill that stops on reaching it)."""
+def grid_reachable(free, xs, ys, a, b):
+    """Whether point ``b`` is in the 4-connected free component of point ``a`` on the bool
+    grid ``free`` (ny, nx) of cell centres ``xs`` x ``ys`` (each point in its nearest cell):
+    a flood fill from ``a`` that stops on reaching ``b``."""
     ny, nx = free.shape
-    if not (free[start[0], start[1]] and free[goal[0], goal[1]]):
+    j0, i0 = _nearest_cell(a[1], ys), _nearest_cell(a[0], xs)
+    j1, i1 = _nearest_cell(b[1], ys), _nearest_cell(b[0], xs)
+    if not (free[j0, i0] and free[j1, i1]):
         return False
     seen = np.zeros((ny, nx), dtype=np.bool_)
     stack = np.empty(ny * nx, dtype=np.int64)
-    seen[start[0], start[1]] = True
-    stack[0] = start[0] * nx + start[1]
+    seen[j0, i0] = True
+    stack[0] = j0 * nx + i0
     top = 1
-    target = goal[0] * nx + goal[1]
+    target = j1 * nx + i1
     while top:
         top -= 1
         c = stack[top]

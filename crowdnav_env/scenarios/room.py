@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Iterator, Mapping
 from typing import Any
 
@@ -51,7 +52,9 @@ def _check(options: Mapping[str, Any]) -> Iterator[str]:
     yield from (e for e in errors if e is not None)
 
 
+@functools.lru_cache(maxsize=16)
 def _walls(half: float) -> tuple[np.ndarray, ...]:
+    """The four wall boxes around a room of half side ``half`` (cached: Scenario copies them)."""
     t, size = WALL_THICKNESS, 2 * half + 2 * WALL_THICKNESS
     return (
         box_polygon(0.0, half + t / 2, size, t),

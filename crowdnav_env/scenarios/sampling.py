@@ -96,18 +96,12 @@ def place_people(
     return starts, goals
 
 
-def grid_cells(xs: np.ndarray, ys: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """(P, 2) (row, column) of the grid cells (centres ``xs`` x ``ys``) nearest to points (P, 2)."""
-    res = xs[1] - xs[0] if len(xs) > 1 else 1.0
-    ix = np.clip(np.rint((points[:, 0] - xs[0]) / res).astype(int), 0, len(xs) - 1)
-    iy = np.clip(np.rint((points[:, 1] - ys[0]) / res).astype(int), 0, len(ys) - 1)
-    return np.stack([iy, ix], axis=1)
-
-
 def connected(free: np.ndarray, xs: np.ndarray, ys: np.ndarray, points: np.ndarray) -> np.ndarray:
     """For points (P, 2): whether each lies in the free component of the first point."""
     labels, _ = ndimage.label(free)
-    iy, ix = grid_cells(xs, ys, points).T
+    res = xs[1] - xs[0] if len(xs) > 1 else 1.0
+    ix = np.clip(np.rint((points[:, 0] - xs[0]) / res).astype(int), 0, len(xs) - 1)
+    iy = np.clip(np.rint((points[:, 1] - ys[0]) / res).astype(int), 0, len(ys) - 1)
     lab = labels[iy, ix]
     return (lab == lab[0]) & (lab > 0)
 
@@ -115,7 +109,7 @@ def connected(free: np.ndarray, xs: np.ndarray, ys: np.ndarray, points: np.ndarr
 def path_exists(
     free: np.ndarray, xs: np.ndarray, ys: np.ndarray, a: np.ndarray, b: np.ndarray
 ) -> bool:
-    """``connected(free, xs, ys, [a, b])[1]`` by a flood fill from ``a`` that stops on
-    reaching ``b`` (no labelling of the whole grid)."""
-    cells = grid_cells(xs, ys, np.stack([a, b]))
-    return bool(kernels.grid_reachable(free, cells[0], cells[1]))
+    """``connected(free, xs, ys, [a, b])[1]`` by a compiled flood fill from ``a`` that stops
+    on reaching ``b`` (no labelling of the whole grid)."""
+    pa, pb = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    return bool(kernels.grid_reachable(free, xs, ys, pa, pb))
