@@ -126,21 +126,18 @@ class CrowdSimulator:
         self._attach_buffers(record=False)
 
     def _build_space(self) -> pymunk.Space:
+        # Shapes keep pymunk's defaults, friction 0 and elasticity 0 (checked by the tests):
+        # setting them again costs ~5 us a person.
         space = pymunk.Space()
         space.iterations = 10
-        for poly in self.scenario.obstacles:
-            shape = pymunk.Poly(space.static_body, poly.tolist())
-            shape.friction = 0.0
-            space.add(shape)
+        static = space.static_body
+        space.add(*(pymunk.Poly(static, poly.tolist()) for poly in self.scenario.obstacles))
         self._person_bodies = []
-        for p, r in zip(self.position, self.radii, strict=True):
+        for p, r in zip(self.position.tolist(), self.radii.tolist(), strict=True):
             body = pymunk.Body(1.0, float("inf"))
             self._person_bodies.append(body)
-            body.position = (float(p[0]), float(p[1]))
-            disc = pymunk.Circle(body, float(r))
-            disc.friction = 0.0
-            disc.elasticity = 0.0
-            space.add(body, disc)
+            body.position = (p[0], p[1])
+            space.add(body, pymunk.Circle(body, r))
         return space
 
     def _person_rows(self) -> np.ndarray:

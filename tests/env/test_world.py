@@ -776,3 +776,14 @@ def test_tape_views_are_read_only_and_follow_the_growing_tape():
     np.testing.assert_array_equal(grown, pos)
     np.testing.assert_array_equal(tape.velocities, vel)
     np.testing.assert_array_equal(tape.headings, head)
+
+
+def test_crowd_shapes_are_frictionless_and_inelastic():
+    """The crowd simulator relies on pymunk's shape defaults (friction 0, elasticity 0)."""
+    from crowdnav_env.scenarios import make_scenario
+    from crowdnav_env.sim.crowd import CrowdSimulator
+
+    sim = CrowdSimulator(make_scenario("room", 3), 0.25)
+    shapes = sim._space.shapes
+    assert len(shapes) == len(sim.scenario.obstacles) + sim.scenario.n_humans
+    assert all(s.friction == 0.0 and s.elasticity == 0.0 for s in shapes)
