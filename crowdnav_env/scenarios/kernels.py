@@ -29,12 +29,21 @@ def first_clear_pair(
     occupied,
     occupied_need,
     separate_goals,
+    min_clearance,
+    bounds,
+    edge_a,
+    edge_b,
+    poly_start,
+    seg_a,
+    seg_b,
 ):
     """Index of the first proposed (start, goal) pair keeping every required gap, or -1.
 
     A start keeps ``robot_gap`` from the robot's start, ``need[j]`` from ``placed_starts[j]``
     and ``occupied_need[j]`` from ``occupied[j]``; a goal keeps ``robot_gap`` from the
-    robot's goal and (if ``separate_goals``) ``need[j]`` from ``placed_goals[j]``.
+    robot's goal and (if ``separate_goals``) ``need[j]`` from ``placed_goals[j]``. A start
+    also has a static clearance (0 where blocked by the map of ``bounds``, the polygons and
+    the segments) of at least ``min_clearance`` (not tested when it is -inf).
     """
     for k in range(starts.shape[0]):
         sx, sy, gx, gy = starts[k, 0], starts[k, 1], goals[k, 0], goals[k, 1]
@@ -50,6 +59,11 @@ def first_clear_pair(
             if ok and separate_goals:
                 ok = math.hypot(gx - placed_goals[j, 0], gy - placed_goals[j, 1]) >= need[j]
             j += 1
+        if ok and min_clearance > -np.inf:
+            d = 0.0
+            if not point_blocked(sx, sy, bounds, edge_a, edge_b, poly_start):
+                d = min_point_distance(sx, sy, seg_a, seg_b)
+            ok = d >= min_clearance
         if ok:
             return k
     return -1

@@ -146,8 +146,7 @@ def room(
 
     def pair(r: np.random.Generator, i: int, k: int) -> tuple[np.ndarray, np.ndarray]:
         p = r.uniform(bounds[:2], bounds[2:], size=(k, 2))
-        p = p[smap.clearance(p) >= walkers[i] + 0.1]
-        return p, p
+        return p, p  # place_people keeps those with walkers + 0.1 of clearance
 
     w_starts, _ = place_people(
         rng,
@@ -159,6 +158,8 @@ def room(
         "room",
         occupied=standing,
         occupied_radii=radii[:n_standing],
+        static_map=smap,
+        start_clearance=walkers + 0.1,
     )
     waypoints = np.empty((params.n_humans, N_WAYPOINTS, 2))
     waypoints[:n_standing] = standing[:, None, :]

@@ -9,6 +9,7 @@ from scipy import ndimage
 
 from crowdnav_env.scenarios import kernels
 from crowdnav_env.scenarios.base import HumanParams
+from crowdnav_env.static_map import StaticMap
 
 #: Extra gap kept between spawned discs (CrowdNav's discomfort distance), m.
 SPAWN_GAP = 0.2
@@ -35,6 +36,16 @@ def human_attributes(
 #: Proposals drawn per rejection round (checked in one vectorised expression).
 BATCH = 16
 
+#: The static-map arguments of ``first_clear_pair`` when no clearance is required.
+_NO_MAP = (
+    np.zeros(4),
+    np.zeros((0, 2)),
+    np.zeros((0, 2)),
+    np.zeros(1, dtype=np.int64),
+    np.zeros((0, 2)),
+    np.zeros((0, 2)),
+)
+
 PairSampler = Callable[[np.random.Generator, int, int], tuple[np.ndarray, np.ndarray]]
 
 
@@ -49,6 +60,8 @@ def place_people(
     occupied: np.ndarray | None = None,
     occupied_radii: np.ndarray | None = None,
     separate_goals: bool = True,
+    static_map: StaticMap | None = None,
+    start_clearance: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Rejection-sample a (start, goal) pair per person, CrowdNav style.
 
@@ -57,7 +70,10 @@ def place_people(
 
     A start must keep ``r_i + r_j + SPAWN_GAP`` from every other start, from the robot's
     start and from the ``occupied`` discs (e.g. people standing still), and a goal the same
-    from every other goal (if ``separate_goals``) and the robot's goal.
+    from every other goal (if ``separate_goals``) and the robot's goal. With a
+    ``static_map``, the start of person ``i`` must also have a static clearance (0 where
+    blocked) of at least ``start_clearance[i]`` (tested in the compiled check, only for the
+    proposals it reaches).
     """
     n = len(radii)
     starts, goals = np.zeros((n, 2)), np.zeros((n, 2))
@@ -66,6 +82,12 @@ def place_people(
     radii = np.asarray(radii, dtype=np.float64)
     robot_start = np.asarray(robot_start, dtype=np.float64)
     robot_goal = np.asarray(robot_goal, dtype=np.float64)
+    if static_map is None:
+        smap_args = _NO_MAP
+        min_clear = np.full(n, -np.inf)
+    else:
+        smap_args = (*static_map.blocked_args, static_map.seg_a, static_map.seg_b)
+        min_clear = np.asarray(start_clearance, dtype=np.float64)
     for i, r in enumerate(radii):
         robot_gap = r + robot_radius + SPAWN_GAP
         need = radii[:i] + r + SPAWN_GAP
@@ -84,6 +106,8 @@ def place_people(
                 occ,
                 occ_need,
                 separate_goals,
+                min_clear[i],
+                *smap_args,
             )
             if hit >= 0:
                 starts[i], goals[i] = s[hit], g[hit]
