@@ -1,5 +1,5 @@
-"""Compiled (numba) kernels of scenario sampling: clear start/goal pairs, walkers'
-waypoint chains."""
+"""Compiled (numba) kernels of scenario sampling: free points, clear start/goal pairs,
+walkers' waypoint chains, path existence on a grid."""
 
 from __future__ import annotations
 
@@ -7,7 +7,13 @@ import math
 
 import numpy as np
 
-from crowdnav_env.geometry_kernels import jit, swept_clear
+from crowdnav_env.geometry_kernels import (
+    inline,
+    jit,
+    min_point_distance,
+    point_blocked,
+    swept_clear,
+)
 
 
 @jit
@@ -23,12 +29,21 @@ def first_clear_pair(
     occupied,
     occupied_need,
     separate_goals,
+    min_clearance,
+    bounds,
+    edge_a,
+    edge_b,
+    poly_start,
+    seg_a,
+    seg_b,
 ):
     """Index of the first proposed (start, goal) pair keeping every required gap, or -1.
 
     A start keeps ``robot_gap`` from the robot's start, ``need[j]`` from ``placed_starts[j]``
     and ``occupied_need[j]`` from ``occupied[j]``; a goal keeps ``robot_gap`` from the
-    robot's goal and (if ``separate_goals``) ``need[j]`` from ``placed_goals[j]``.
+    robot's goal and (if ``separate_goals``) ``need[j]`` from ``placed_goals[j]``. A start
+    also has a static clearance (0 where blocked by the map of ``bounds``, the polygons and
+    the segments) of at least ``min_clearance`` (not tested when it is -inf).
     """
     for k in range(starts.shape[0]):
         sx, sy, gx, gy = starts[k, 0], starts[k, 1], goals[k, 0], goals[k, 1]
@@ -44,29 +59,120 @@ def first_clear_pair(
             if ok and separate_goals:
                 ok = math.hypot(gx - placed_goals[j, 0], gy - placed_goals[j, 1]) >= need[j]
             j += 1
+        if ok and min_clearance > -np.inf:
+            d = 0.0
+            if not point_blocked(sx, sy, bounds, edge_a, edge_b, poly_start):
+                d = min_point_distance(sx, sy, seg_a, seg_b)
+            ok = d >= min_clearance
         if ok:
             return k
     return -1
 
 
 @jit
-def waypoint_chain(candidates, usable, start, n_legs, min_leg, clearance, seg_a, seg_b):
+def waypoint_chain(
+    candidates,
+    start,
+    n_legs,
+    min_leg,
+    clearance,
+    seg_a,
+    seg_b,
+    usable_clearance,
+    bounds,
+    edge_a,
+    edge_b,
+    poly_start,
+):
     """(n_legs, 2) waypoints: each the first unused usable candidate at least ``min_leg`` from
     the previous point whose straight leg keeps ``clearance`` from every segment (a point
-    with no such candidate repeats the previous one: the person stands)."""
+    with no such candidate repeats the previous one: the person stands).
+
+    A candidate is usable when its static clearance (0 inside an obstacle or out of
+    ``bounds``, see :func:`~crowdnav_env.geometry_kernels.static_clearance`) is at least
+    ``usable_clearance``; it is evaluated only for the candidates the chain visits.
+    """
     out = np.empty((n_legs, 2))
-    used = ~usable.copy()
+    # 0: not yet known, 1: usable, 2: unusable or taken by an earlier leg.
+    state = np.zeros(candidates.shape[0], dtype=np.int8)
     px, py = start[0], start[1]
     for leg in range(n_legs):
         for k in range(candidates.shape[0]):
-            if used[k]:
+            if state[k] == 2:
                 continue
             qx, qy = candidates[k, 0], candidates[k, 1]
             if math.hypot(qx - px, qy - py) < min_leg:
                 continue
+            if state[k] == 0:
+                d = 0.0
+                if not point_blocked(qx, qy, bounds, edge_a, edge_b, poly_start):
+                    d = min_point_distance(qx, qy, seg_a, seg_b)
+                state[k] = 1 if d >= usable_clearance else 2
+                if state[k] == 2:
+                    continue
             if swept_clear(px, py, qx, qy, seg_a, seg_b, clearance):
-                used[k] = True
+                state[k] = 2
                 px, py = qx, qy
                 break
         out[leg, 0], out[leg, 1] = px, py
     return out
+
+
+@jit
+def first_free_point(
+    points, min_clearance, away, min_distance, bounds, edge_a, edge_b, poly_start, seg_a, seg_b
+):
+    """Index of the first of ``points`` (P, 2) whose static clearance (0 where blocked) is at
+    least ``min_clearance`` and whose distance to ``away`` (2,) is at least ``min_distance``
+    (skipped when ``away`` is empty; the distance rounds as numpy's ``norm`` does), or -1."""
+    for k in range(points.shape[0]):
+        x, y = points[k, 0], points[k, 1]
+        if away.shape[0]:
+            dx, dy = x - away[0], y - away[1]
+            if math.sqrt(dx * dx + dy * dy) < min_distance:
+                continue
+        d = 0.0
+        if not point_blocked(x, y, bounds, edge_a, edge_b, poly_start):
+            d = min_point_distance(x, y, seg_a, seg_b)
+        if d >= min_clearance:
+            return k
+    return -1
+
+
+@inline
+def _nearest_cell(x, centres):
+    """Index of the cell centre nearest to ``x`` (uniform centres; as ``np.rint`` rounds)."""
+    n = centres.shape[0]
+    step = centres[1] - centres[0] if n > 1 else 1.0
+    return min(max(int(np.rint((x - centres[0]) / step)), 0), n - 1)
+
+
+@jit
+def grid_reachable(free, xs, ys, a, b):
+    """Whether point ``b`` is in the 4-connected free component of point ``a`` on the bool
+    grid ``free`` (ny, nx) of cell centres ``xs`` x ``ys`` (each point in its nearest cell):
+    a flood fill from ``a`` that stops on reaching ``b``."""
+    ny, nx = free.shape
+    j0, i0 = _nearest_cell(a[1], ys), _nearest_cell(a[0], xs)
+    j1, i1 = _nearest_cell(b[1], ys), _nearest_cell(b[0], xs)
+    if not (free[j0, i0] and free[j1, i1]):
+        return False
+    seen = np.zeros((ny, nx), dtype=np.bool_)
+    stack = np.empty(ny * nx, dtype=np.int64)
+    seen[j0, i0] = True
+    stack[0] = j0 * nx + i0
+    top = 1
+    target = j1 * nx + i1
+    while top:
+        top -= 1
+        c = stack[top]
+        if c == target:
+            return True
+        j, i = c // nx, c % nx
+        for dj, di in ((-1, 0), (1, 0), (0, -1), (0, 1)):
+            jj, ii = j + dj, i + di
+            if 0 <= jj < ny and 0 <= ii < nx and free[jj, ii] and not seen[jj, ii]:
+                seen[jj, ii] = True
+                stack[top] = jj * nx + ii
+                top += 1
+    return False

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Iterator, Mapping
 from typing import Any
 
@@ -20,8 +21,8 @@ from crowdnav_env.scenarios.sampling import (
     MAX_TRIES,
     SPAWN_GAP,
     ScenarioGenerationError,
-    connected,
     human_attributes,
+    path_exists,
     place_people,
 )
 from crowdnav_env.static_map import StaticMap
@@ -34,6 +35,7 @@ PATH_GRID = 0.15  # m, resolution of the path-existence check
 #: (100 m: ~1 s; 1e5 m asked for a 3.2 TiB path-existence grid).
 ROOM_SIZE = (4.0, 50.0)
 MAX_FURNITURE = 50
+_NOWHERE = np.zeros(0)
 
 
 def _check(options: Mapping[str, Any]) -> Iterator[str]:
@@ -50,7 +52,9 @@ def _check(options: Mapping[str, Any]) -> Iterator[str]:
     yield from (e for e in errors if e is not None)
 
 
+@functools.lru_cache(maxsize=16)
 def _walls(half: float) -> tuple[np.ndarray, ...]:
+    """The four wall boxes around a room of half side ``half`` (cached: Scenario copies them)."""
     t, size = WALL_THICKNESS, 2 * half + 2 * WALL_THICKNESS
     return (
         box_polygon(0.0, half + t / 2, size, t),
@@ -69,16 +73,16 @@ def _free_point(
 ) -> np.ndarray | None:
     """A uniform point with ``clearance`` from the static map (and ``min_distance`` from
     ``away_from``), or None after MAX_TRIES proposals."""
-    x0, y0, x1, y1 = smap.bounds
+    low, high = smap.bounds[:2], smap.bounds[2:]
+    away = _NOWHERE if away_from is None else np.asarray(away_from, dtype=np.float64)
     for _ in range(MAX_TRIES // 32):
-        # Propose a batch at once and take the first that fits (one vectorised check).
-        p = rng.uniform([x0, y0], [x1, y1], size=(32, 2))
-        ok = smap.clearance(p) >= clearance
-        if away_from is not None:
-            ok &= np.linalg.norm(p - away_from, axis=1) >= min_distance
-        hit = np.flatnonzero(ok)
-        if len(hit):
-            return p[hit[0]]
+        # Propose a batch at once and take the first that fits (one compiled check).
+        p = rng.uniform(low, high, size=(32, 2))
+        hit = kernels.first_free_point(
+            p, clearance, away, min_distance, *smap.blocked_args, smap.seg_a, smap.seg_b
+        )
+        if hit >= 0:
+            return p[hit]
     return None
 
 
@@ -131,7 +135,7 @@ def room(
         # 4-connected cells a disc of radius rr + res / 2 can occupy: any two neighbours are
         # joined by a segment with clearance >= rr, so a connected pair proves a real path.
         free, xs, ys = smap.free_grid(rr + PATH_GRID / 2, resolution=PATH_GRID)
-        if connected(free, xs, ys, np.stack([start, goal]))[1]:
+        if path_exists(free, xs, ys, start, goal):
             break
     else:
         raise ScenarioGenerationError("could not draw a room layout with a feasible robot path")
@@ -142,8 +146,7 @@ def room(
 
     def pair(r: np.random.Generator, i: int, k: int) -> tuple[np.ndarray, np.ndarray]:
         p = r.uniform(bounds[:2], bounds[2:], size=(k, 2))
-        p = p[smap.clearance(p) >= walkers[i] + 0.1]
-        return p, p
+        return p, p  # place_people keeps those with walkers + 0.1 of clearance
 
     w_starts, _ = place_people(
         rng,
@@ -155,6 +158,8 @@ def room(
         "room",
         occupied=standing,
         occupied_radii=radii[:n_standing],
+        static_map=smap,
+        start_clearance=walkers + 0.1,
     )
     waypoints = np.empty((params.n_humans, N_WAYPOINTS, 2))
     waypoints[:n_standing] = standing[:, None, :]
@@ -194,16 +199,16 @@ def _waypoint_chain(
 ) -> np.ndarray:
     """Waypoints reachable from each other by straight legs clear of the furniture."""
     cand = rng.uniform(smap.bounds[:2], smap.bounds[2:], size=(N_WAYPOINTS * 48, 2))
-    usable = smap.clearance(cand) >= radius + 0.1
     return kernels.waypoint_chain(
         cand,
-        usable,
         np.asarray(start, dtype=np.float64),
         N_WAYPOINTS,
         2.0,
         radius + 0.05,
         smap.seg_a,
         smap.seg_b,
+        radius + 0.1,
+        *smap.blocked_args,
     )
 
 
