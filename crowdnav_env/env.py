@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any, SupportsFloat
 
 import gymnasium as gym
@@ -46,6 +46,21 @@ def check_scenario_seed(scenario_seed: Any) -> int:
     if scenario_seed < 0:
         raise ValueError(f"scenario_seed must be >= 0, got {scenario_seed}")
     return int(scenario_seed)
+
+
+def check_reset_options(options: Any, valid: Sequence[str]) -> Mapping[str, Any]:
+    """Reset ``options`` as a mapping ({} for None); ``TypeError`` for a non-mapping and
+    ``ValueError`` for keys not in ``valid``."""
+    if options is None:
+        return {}
+    if not isinstance(options, Mapping):
+        raise TypeError(
+            f"reset options must be a dict or None, got {options!r}; valid keys: {list(valid)}"
+        )
+    unknown = sorted(set(options) - set(valid))
+    if unknown:
+        raise ValueError(f"unknown reset option(s) {unknown}; valid: {list(valid)}")
+    return options
 
 
 class CrowdNavEnv(gym.Env):
@@ -270,19 +285,10 @@ class CrowdNavEnv(gym.Env):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[Any, dict[str, Any]]:
         super().reset(seed=seed)
-        if options is None:
-            options = {}
-        elif not isinstance(options, Mapping):
-            raise TypeError(
-                f"reset options must be a dict or None, got {options!r}; valid keys: "
-                f"{list(RESET_OPTIONS)}"
-            )
-        unknown = sorted(set(options) - set(RESET_OPTIONS))
-        if unknown:
-            raise ValueError(f"unknown reset option(s) {unknown}; valid: {list(RESET_OPTIONS)}")
+        opts = check_reset_options(options, RESET_OPTIONS)
         c = self.config
-        if options.get("scenario_seed") is not None:
-            scenario_seed = check_scenario_seed(options["scenario_seed"])
+        if opts.get("scenario_seed") is not None:
+            scenario_seed = check_scenario_seed(opts["scenario_seed"])
         else:
             split = SPLITS[c.seed_split]
             scenario_seed = int(self.np_random.integers(split.start, split.stop))

@@ -60,6 +60,26 @@ def _ray_directions(n_rays: int) -> np.ndarray:
     return np.stack([np.cos(ray_angles), np.sin(ray_angles)], -1)
 
 
+def ray_directions(n_rays: int) -> np.ndarray:
+    """(R, 2) unit directions of the obstacle rays in the goal-aligned frame."""
+    return _ray_directions(n_rays).copy()
+
+
+def reward_params(config: CrowdNavConfig) -> np.ndarray:
+    """The reward kernel's parameters (success reward, collision penalty, discomfort
+    distance, discomfort penalty per m and step, progress coefficient)."""
+    c = config
+    return np.array(
+        [
+            c.success_reward,
+            c.collision_penalty,
+            c.discomfort_dist,
+            c.discomfort_penalty_factor * c.dt,
+            c.progress_coef,
+        ]
+    )
+
+
 class Transition(NamedTuple):
     """Outcome of moving each robot of a batch along one lattice action for one step."""
 
@@ -99,19 +119,11 @@ class CrowdWorld:
         )
         #: (n, 2) lattice in the goal-aligned frame (see :func:`action_lattice`).
         self.lattice = lattice.copy()
-        self._ray_local = _ray_directions(c.n_rays).copy()
+        self._ray_local = ray_directions(c.n_rays)
         smap = scenario.static_map
         self._seg_a, self._seg_b = smap.seg_a, smap.seg_b
         self._goal = np.asarray(scenario.robot_goal)
-        self._reward_params = np.array(
-            [
-                c.success_reward,
-                c.collision_penalty,
-                c.discomfort_dist,
-                c.discomfort_penalty_factor * c.dt,
-                c.progress_coef,
-            ]
-        )
+        self._reward_params = reward_params(c)
         self._robot_r = float(scenario.robot_radius)
         self._human_r = np.asarray(scenario.human_radii)
         #: Length of the flat observation.

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from typing import Any, NamedTuple
 
 import gymnasium as gym
@@ -14,9 +14,20 @@ from gymnasium.vector.utils import batch_space
 
 from crowdnav_env import metrics
 from crowdnav_env.config import CrowdNavConfig
-from crowdnav_env.env import RESET_OPTIONS, CrowdNavEnv, check_scenario_seed
+from crowdnav_env.env import (
+    RESET_OPTIONS,
+    CrowdNavEnv,
+    check_reset_options,
+    check_scenario_seed,
+)
 from crowdnav_env.scenarios import make_scenario
-from crowdnav_env.sim.world import COLLISION_NAMES, REWARD_TERMS, action_lattice
+from crowdnav_env.sim.world import (
+    COLLISION_NAMES,
+    REWARD_TERMS,
+    action_lattice,
+    ray_directions,
+    reward_params,
+)
 from crowdnav_env.splits import SPLITS
 from crowdnav_env.vector import kernels
 from crowdnav_env.vector.batch import WorldBatch
@@ -108,17 +119,8 @@ class CrowdNavVectorEnv(VectorEnv):
         c = self.config
         self._lattice = action_lattice(c)
         self._reach = float(np.linalg.norm(self._lattice, axis=1).max())
-        angles = 2 * np.pi * np.arange(c.n_rays) / max(c.n_rays, 1)
-        self._ray_local = np.stack([np.cos(angles), np.sin(angles)], -1)
-        self._reward_params = np.array(
-            [
-                c.success_reward,
-                c.collision_penalty,
-                c.discomfort_dist,
-                c.discomfort_penalty_factor * c.dt,
-                c.progress_coef,
-            ]
-        )
+        self._ray_local = ray_directions(c.n_rays)
+        self._reward_params = reward_params(c)
 
     # ------------------------------------------------------------------------ queries
     def action_masks(self) -> np.ndarray:
@@ -160,18 +162,8 @@ class CrowdNavVectorEnv(VectorEnv):
         """
         n = self.num_envs
         seeds = self._seeds(seed)
-        options = {} if options is None else options
-        if not isinstance(options, Mapping):
-            raise TypeError(
-                f"reset options must be a dict or None, got {options!r}; valid keys: "
-                f"{list(VECTOR_RESET_OPTIONS)}"
-            )
-        unknown = sorted(set(options) - set(VECTOR_RESET_OPTIONS))
-        if unknown:
-            raise ValueError(
-                f"unknown reset option(s) {unknown}; valid: {list(VECTOR_RESET_OPTIONS)}"
-            )
-        mask = options.get("reset_mask")
+        opts = check_reset_options(options, VECTOR_RESET_OPTIONS)
+        mask = opts.get("reset_mask")
         if mask is None:
             rows = self._all
         else:
@@ -182,7 +174,7 @@ class CrowdNavVectorEnv(VectorEnv):
             if not mask.any():
                 raise ValueError("options['reset_mask'] must have at least one True value")
             rows = np.flatnonzero(mask)
-        scenario_seeds = self._option_scenario_seeds(options.get("scenario_seed"))
+        scenario_seeds = self._option_scenario_seeds(opts.get("scenario_seed"))
         infos = self.reset_rows(rows, [seeds[e] for e in rows], scenario_seeds)
         obs = self.observe_rows(self._all)
         self._autoreset[rows] = False
