@@ -54,14 +54,18 @@ def _check(options: Mapping[str, Any]) -> Iterator[str]:
 
 @functools.lru_cache(maxsize=16)
 def _walls(half: float) -> tuple[np.ndarray, ...]:
-    """The four wall boxes around a room of half side ``half`` (cached: Scenario copies them)."""
+    """The four wall boxes around a room of half side ``half`` (cached, so read-only;
+    Scenario copies them)."""
     t, size = WALL_THICKNESS, 2 * half + 2 * WALL_THICKNESS
-    return (
+    walls = (
         box_polygon(0.0, half + t / 2, size, t),
         box_polygon(0.0, -half - t / 2, size, t),
         box_polygon(half + t / 2, 0.0, t, size),
         box_polygon(-half - t / 2, 0.0, t, size),
     )
+    for wall in walls:
+        wall.setflags(write=False)
+    return walls
 
 
 def _free_point(
