@@ -56,11 +56,15 @@ class TrainContext:
         return gym.make(self.env_id, **{**self.env_kwargs, **extra})
 
     def make_vec_env(self) -> Any:
-        from stable_baselines3.common.env_util import make_vec_env
+        """``n_envs`` envs stepped in one batched call (:class:`CrowdNavVecEnv`, the same
+        episodes as SB3's ``make_vec_env`` of single envs), with SB3's episode statistics."""
+        from stable_baselines3.common.vec_env import VecMonitor
 
-        return make_vec_env(
-            self.env_id, n_envs=self.budget.n_envs, seed=self.seed, env_kwargs=self.env_kwargs
-        )
+        from seqgail_algo.common.vec_env import CrowdNavVecEnv
+
+        env = CrowdNavVecEnv(self.env_id, self.budget.n_envs, **self.env_kwargs)
+        env.seed(self.seed)
+        return VecMonitor(env)
 
 
 def _with_logger(model: Any, ctx: TrainContext) -> Any:
