@@ -48,6 +48,27 @@ def check_scenario_seed(scenario_seed: Any) -> int:
     return int(scenario_seed)
 
 
+def episode_scenario(
+    config: CrowdNavConfig, rng: np.random.Generator, scenario_seed: int | None = None
+) -> tuple[int, Scenario]:
+    """An episode's scenario seed and scenario: ``scenario_seed`` (a checked int) or, when
+    None, one drawn from ``rng`` in the config's seed split."""
+    c = config
+    if scenario_seed is None:
+        split = SPLITS[c.seed_split]
+        scenario_seed = int(rng.integers(split.start, split.stop))
+    return scenario_seed, make_scenario(
+        c.scenario, scenario_seed, c.human_params, c.scenario_options
+    )
+
+
+def new_crowd(scenario: Scenario, config: CrowdNavConfig) -> tuple[CrowdSimulator, CrowdTape]:
+    """A fresh crowd simulator for ``scenario`` and the tape of its frames (simulated in
+    chunks, or recorded step by step when the robot is visible)."""
+    sim = CrowdSimulator(scenario, config.dt)
+    return sim, CrowdTape(sim, chunk=0 if config.robot_visible else config.tape_chunk)
+
+
 def check_reset_options(options: Any, valid: Sequence[str]) -> Mapping[str, Any]:
     """Reset ``options`` as a mapping ({} for None); ``TypeError`` for a non-mapping and
     ``ValueError`` for keys not in ``valid``."""
@@ -287,18 +308,13 @@ class CrowdNavEnv(gym.Env):
         super().reset(seed=seed)
         opts = check_reset_options(options, RESET_OPTIONS)
         c = self.config
-        if opts.get("scenario_seed") is not None:
-            scenario_seed = check_scenario_seed(opts["scenario_seed"])
-        else:
-            split = SPLITS[c.seed_split]
-            scenario_seed = int(self.np_random.integers(split.start, split.stop))
-        horizon = self.horizon
-        scenario = make_scenario(c.scenario, scenario_seed, c.human_params, c.scenario_options)
+        given = opts.get("scenario_seed")
+        scenario_seed, scenario = episode_scenario(
+            c, self.np_random, None if given is None else check_scenario_seed(given)
+        )
         self._scenario = scenario
-        sim = CrowdSimulator(scenario, c.dt)
-        self._sim = sim
-        tape = CrowdTape(sim, chunk=0 if c.robot_visible else c.tape_chunk)
-        self._world = CrowdWorld(scenario, tape, c, horizon)
+        self._sim, tape = new_crowd(scenario, c)
+        self._world = CrowdWorld(scenario, tape, c, self.horizon)
         self._pos = np.array(scenario.robot_start, dtype=np.float64)
         self._t = 0
         self._disp = np.zeros(2)

@@ -37,8 +37,14 @@ def action_lattice(config: CrowdNavConfig) -> np.ndarray:
     Action ``i * n_headings + k`` is step length ``speed_fractions[i] * robot_speed * dt``
     along heading ``2 pi k / n_headings``; the last action (0, 0) is "stay".
     """
+    return lattice_and_reach(config)[0]
+
+
+def lattice_and_reach(config: CrowdNavConfig) -> tuple[np.ndarray, float]:
+    """:func:`action_lattice` (a fresh copy) and its longest step, m."""
     c = config
-    return _lattice(c.n_headings, tuple(c.speed_fractions), c.robot_speed, c.dt)[0].copy()
+    lattice, reach = _lattice(c.n_headings, tuple(c.speed_fractions), c.robot_speed, c.dt)
+    return lattice.copy(), reach
 
 
 @functools.lru_cache(maxsize=64)
@@ -114,11 +120,8 @@ class CrowdWorld:
         self.config = config
         self.horizon = int(horizon)
         c = config
-        lattice, self.max_step = _lattice(
-            c.n_headings, tuple(c.speed_fractions), c.robot_speed, c.dt
-        )
         #: (n, 2) lattice in the goal-aligned frame (see :func:`action_lattice`).
-        self.lattice = lattice.copy()
+        self.lattice, self.max_step = lattice_and_reach(c)
         self._ray_local = ray_directions(c.n_rays)
         smap = scenario.static_map
         self._seg_a, self._seg_b = smap.seg_a, smap.seg_b

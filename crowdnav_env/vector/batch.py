@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from crowdnav_env.config import CrowdNavConfig
+from crowdnav_env.env import new_crowd
 from crowdnav_env.scenarios import Scenario
 from crowdnav_env.sim.crowd import CrowdSimulator
 from crowdnav_env.sim.tape import CrowdTape
@@ -52,9 +53,7 @@ class WorldBatch:
 
     def load(self, env: int, scenario: Scenario) -> None:
         """Start env ``env``'s episode in ``scenario``: a new crowd simulator and tape."""
-        c = self.config
-        sim = CrowdSimulator(scenario, c.dt)
-        tape = CrowdTape(sim, chunk=0 if c.robot_visible else c.tape_chunk)
+        sim, tape = new_crowd(scenario, self.config)
         self.scenarios[env], self.simulators[env], self.tapes[env] = scenario, sim, tape
         self._worlds[env] = None
         self.goals[env] = scenario.robot_goal

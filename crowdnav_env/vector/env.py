@@ -19,16 +19,15 @@ from crowdnav_env.env import (
     CrowdNavEnv,
     check_reset_options,
     check_scenario_seed,
+    episode_scenario,
 )
-from crowdnav_env.scenarios import make_scenario
 from crowdnav_env.sim.world import (
     COLLISION_NAMES,
     REWARD_TERMS,
-    action_lattice,
+    lattice_and_reach,
     ray_directions,
     reward_params,
 )
-from crowdnav_env.splits import SPLITS
 from crowdnav_env.vector import kernels
 from crowdnav_env.vector.batch import WorldBatch
 
@@ -117,8 +116,7 @@ class CrowdNavVectorEnv(VectorEnv):
         self._ready = np.zeros(n, dtype=bool)
         self._all = np.arange(n)
         c = self.config
-        self._lattice = action_lattice(c)
-        self._reach = float(np.linalg.norm(self._lattice, axis=1).max())
+        self._lattice, self._reach = lattice_and_reach(c)
         self._ray_local = ray_directions(c.n_rays)
         self._reward_params = reward_params(c)
 
@@ -212,8 +210,6 @@ class CrowdNavVectorEnv(VectorEnv):
     ) -> dict[str, Any]:
         """Start a new episode in envs ``rows`` (re-seeding those given a seed); returns
         their reset infos, vector-laid-out. Observe them with :meth:`observe_rows`."""
-        c = self.config
-        split = SPLITS[c.seed_split]
         n = self.num_envs
         seed_out = np.zeros(n, dtype=np.int64)
         family_out = np.full(n, None, dtype=object)
@@ -224,8 +220,7 @@ class CrowdNavVectorEnv(VectorEnv):
                 rng, _ = seeding.np_random(seeds[j])
                 self._rngs[env] = rng
             given = scenario_seeds[env] if scenario_seeds is not None else None
-            s = given if given is not None else int(rng.integers(split.start, split.stop))
-            scenario = make_scenario(c.scenario, s, c.human_params, c.scenario_options)
+            s, scenario = episode_scenario(self.config, rng, given)
             self.worlds.load(env, scenario)
             self._scenario_seeds[env] = s
             self._pos[env] = scenario.robot_start
