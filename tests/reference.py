@@ -1,4 +1,5 @@
-"""Pure-numpy reference versions of the compiled kernels (:mod:`crowdnav_env.sim.world_kernels`).
+"""Pure-numpy reference versions of the compiled kernels (:mod:`crowdnav_env.sim.world_kernels`,
+and the room's path check ``scenarios.sampling.path_exists`` against scipy's labelling).
 
 Written with the array functions of :mod:`crowdnav_env.geometry` and no loops, they are
 what the tests check the kernels against and what ``benchmarks/kernels_vs_numpy.py`` times
@@ -8,6 +9,7 @@ them against (the measured reason the hot paths are compiled).
 from __future__ import annotations
 
 import numpy as np
+from scipy import ndimage
 
 from crowdnav_env import geometry
 from crowdnav_env.sim import world_kernels
@@ -164,3 +166,14 @@ def costmap(world: CrowdWorld, positions: np.ndarray, steps: np.ndarray) -> np.n
         out[:, 3] = np.clip(np.einsum("bijh,bh->bij", on, vy), -lim, lim)
     out[:, 4] = np.linalg.norm(cells - world._goal, axis=-1) < world._robot_r
     return out
+
+
+def connected(free: np.ndarray, xs: np.ndarray, ys: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """For points (P, 2): whether each lies in the free component of the first point (scipy
+    labelling; the reference of ``scenarios.sampling.path_exists``)."""
+    labels, _ = ndimage.label(free)
+    res = xs[1] - xs[0] if len(xs) > 1 else 1.0
+    ix = np.clip(np.rint((points[:, 0] - xs[0]) / res).astype(int), 0, len(xs) - 1)
+    iy = np.clip(np.rint((points[:, 1] - ys[0]) / res).astype(int), 0, len(ys) - 1)
+    lab = labels[iy, ix]
+    return (lab == lab[0]) & (lab > 0)

@@ -5,7 +5,6 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-from scipy import ndimage
 
 from crowdnav_env.scenarios import kernels
 from crowdnav_env.scenarios.base import HumanParams
@@ -120,20 +119,11 @@ def place_people(
     return starts, goals
 
 
-def connected(free: np.ndarray, xs: np.ndarray, ys: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """For points (P, 2): whether each lies in the free component of the first point."""
-    labels, _ = ndimage.label(free)
-    res = xs[1] - xs[0] if len(xs) > 1 else 1.0
-    ix = np.clip(np.rint((points[:, 0] - xs[0]) / res).astype(int), 0, len(xs) - 1)
-    iy = np.clip(np.rint((points[:, 1] - ys[0]) / res).astype(int), 0, len(ys) - 1)
-    lab = labels[iy, ix]
-    return (lab == lab[0]) & (lab > 0)
-
-
 def path_exists(
     free: np.ndarray, xs: np.ndarray, ys: np.ndarray, a: np.ndarray, b: np.ndarray
 ) -> bool:
-    """``connected(free, xs, ys, [a, b])[1]`` by a compiled flood fill from ``a`` that stops
-    on reaching ``b`` (no labelling of the whole grid)."""
+    """Whether the free cell of ``b`` is in the free component of ``a``'s cell (4-connected,
+    the cells nearest each point): a compiled flood fill from ``a`` that stops on reaching
+    ``b`` (``tests/reference.py``'s ``connected`` labels the whole grid instead)."""
     pa, pb = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
     return bool(kernels.grid_reachable(free, xs, ys, pa, pb))

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from reference import connected
 
 from crowdnav_env import geometry
 from crowdnav_env.scenarios import SCENARIOS, HumanParams, Scenario, make_scenario
-from crowdnav_env.scenarios.sampling import connected, path_exists
+from crowdnav_env.scenarios.sampling import path_exists
 
 FAMILIES = ("circle_crossing", "square_crossing", "corridor", "room", "mixed")
 DENSE_FAMILIES = ("circle_crossing", "square_crossing", "room")
