@@ -120,15 +120,19 @@ def main() -> None:
     p.add_argument("--observation", default="flat", choices=("flat", "dict"))
     p.add_argument("--costmap-size", type=int, default=16, help="cells (dict observations)")
     p.add_argument("--costmap-resolution", type=float, default=0.4, help="m per cell (dict)")
+    p.add_argument(
+        "--cost-to-go", action="store_true", help="the goal-distance slots (cost_to_go=True)"
+    )
     args = p.parse_args()
     th.set_num_threads(1)
     tset = TEST_SETS[args.set]
     demos = args.demos or tset.demos
     flat = gym.make(tset.env_id)
-    env, policy = flat, "MlpLstmPolicy"
+    view: dict[str, Any] = {"cost_to_go": True} if args.cost_to_go else {}
+    env, policy = gym.make(tset.env_id, **view), "MlpLstmPolicy"
     if args.observation == "dict":
-        options = dict(costmap_size=args.costmap_size, costmap_resolution=args.costmap_resolution)
-        env, policy = gym.make(tset.env_id, observation="dict", **options), "MultiInputLstmPolicy"
+        view |= dict(costmap_size=args.costmap_size, costmap_resolution=args.costmap_resolution)
+        env, policy = gym.make(tset.env_id, observation="dict", **view), "MultiInputLstmPolicy"
     t0 = time.perf_counter()
     seeds, expert = validation_runs(flat, args.episodes)
     print(f"expert on {len(seeds)} validation scenarios: {time.perf_counter() - t0:.0f} s")
@@ -146,7 +150,7 @@ def main() -> None:
             path = Path(tmp) / f"pretrained{seed}.zip"
             base.save(path)
             row = {"set": args.set, "demos": demos, "obs": args.observation}
-            row |= {"variant": "bc-lstm", "seed": seed}
+            row |= {"cost_to_go": args.cost_to_go, "variant": "bc-lstm", "seed": seed}
             emit(row | evaluate(base, env, seeds, expert) | {"train_s": time.perf_counter() - t0})
             for name in args.variants:
                 model = SeqGAIL.load(path, env=env, demonstrations=demos, device="cpu")
@@ -157,7 +161,7 @@ def main() -> None:
                 model.learn(args.timesteps)
                 train_s = time.perf_counter() - t0
                 row = {"set": args.set, "demos": demos, "obs": args.observation}
-                row |= {"variant": name, "seed": seed}
+                row |= {"cost_to_go": args.cost_to_go, "variant": name, "seed": seed}
                 extra: dict[str, Any] = {
                     "train_s": round(train_s, 1),
                     "mc_steps": model.mc_timesteps,

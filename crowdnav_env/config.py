@@ -85,6 +85,9 @@ class CrowdNavConfig:
     :param observation: ``"flat"`` (a Box) or ``"dict"`` (adds a local costmap image).
     :param costmap_size: costmap side in cells (``observation="dict"``), 4..256.
     :param costmap_resolution: costmap cell size, m.
+    :param cost_to_go: append the free-path length to the goal through the static map
+        (``crowdnav_env.geodesic``) at the robot and at each candidate point, as ``n + 1``
+        slots after the action mask (see the env's slot table).
     :param success_reward: reward on reaching the goal.
     :param collision_penalty: reward on a collision (negative).
     :param discomfort_dist: gap below which the discomfort penalty applies, m.
@@ -120,6 +123,7 @@ class CrowdNavConfig:
     observation: str = "flat"
     costmap_size: int = 40
     costmap_resolution: float = 0.2
+    cost_to_go: bool = False
     success_reward: float = 1.0
     collision_penalty: float = -0.25
     discomfort_dist: float = 0.2
@@ -164,7 +168,7 @@ class CrowdNavConfig:
             v = getattr(self, name)
             if not isinstance(v, (int, np.integer)) or isinstance(v, bool):
                 yield f"{name} must be an int in {lo}..{hi}, got {v!r}"
-        for name in ("randomize_attributes", "robot_visible"):
+        for name in ("randomize_attributes", "robot_visible", "cost_to_go"):
             if not isinstance(getattr(self, name), (bool, np.bool_)):
                 yield f"{name} must be True or False, got {getattr(self, name)!r}"
         for name in ("scenario", "observation", "seed_split"):

@@ -17,10 +17,12 @@ from crowdnav_env.sim.crowd import CrowdSimulator
 from crowdnav_env.sim.tape import CrowdTape
 from crowdnav_env.sim.world import (
     COLLISION_NAMES,
+    COST_TO_GO_CLIP,
     COSTMAP_CHANNELS,
     PERSON_FEATURES,
     REWARD_TERMS,
     CrowdWorld,
+    flat_dim,
 )
 from crowdnav_env.sim.world_kernels import OBS_MAX_DISTANCE, OBS_MAX_SPEED
 from crowdnav_env.splits import SPLITS
@@ -34,7 +36,8 @@ DEFAULT_TIME_LIMIT = 25.0
 
 def mask_slice_of(config: CrowdNavConfig) -> slice:
     """Where the action mask sits in the flat observation (the dict's ``"vector"``) of an env
-    with this config: its last ``n_actions`` slots."""
+    with this config: the ``n_actions`` slots after the rays (the last ones unless
+    ``cost_to_go``)."""
     dim = 4 + config.k_nearest * PERSON_FEATURES + config.n_rays
     return slice(dim, dim + config.n_actions)
 
@@ -127,6 +130,12 @@ class CrowdNavEnv(gym.Env):
     |                 | to the nearest obstacle or arena side, capped at ray_range   |      |
     | 4 + 6K + R + a  | action mask of action a (1 = allowed)                        | -    |
 
+    ``cost_to_go=True`` appends n + 1 slots (:mod:`crowdnav_env.geodesic`): at 4 + 6K + R + n
+    the free-path length from the robot to the goal through the static map (m; the Euclidean
+    slot 0 ignores furniture), then at 4 + 6K + R + n + 1 + a how much action a's point
+    shortens or lengthens it, in longest steps, clipped to +-2 (+2 where the point is cut
+    off from the goal).
+
     Distances and positions are clipped to +-100 m and velocities to +-10 m/s (never reached
     in the shipped scenarios; they make the Box finite). Padded person slots are all zero.
     ``observation="dict"`` gives
@@ -199,7 +208,7 @@ class CrowdNavEnv(gym.Env):
         n = config.n_actions
         self.action_space = spaces.Discrete(n)
         k, r = config.k_nearest, config.n_rays
-        high = np.full(4 + k * PERSON_FEATURES + r + n, OBS_MAX_DISTANCE, dtype=np.float32)
+        high = np.full(flat_dim(config), OBS_MAX_DISTANCE, dtype=np.float32)
         # A step is at most the longest lattice step (float32 rounding margin added).
         high[1:3] = max(config.speed_fractions) * config.robot_speed * config.dt * 1.001 + 1e-6
         high[3] = 1.0
@@ -210,7 +219,11 @@ class CrowdNavEnv(gym.Env):
         low[person + 5], high[person + 5] = 0.0, 1.0
         rays = 4 + k * PERSON_FEATURES + np.arange(r)
         low[rays], high[rays] = 0.0, config.ray_range
-        low[-n:], high[-n:] = 0.0, 1.0
+        mask = mask_slice_of(config)
+        low[mask], high[mask] = 0.0, 1.0
+        if config.cost_to_go:
+            low[mask.stop] = 0.0
+            low[mask.stop + 1 :], high[mask.stop + 1 :] = -COST_TO_GO_CLIP, COST_TO_GO_CLIP
         vector = spaces.Box(low, high, dtype=np.float32)
         if config.observation == "dict":
             s = config.costmap_size

@@ -40,7 +40,7 @@ import numpy as np
 from crowdnav_env import safety_kernels as kernels
 from crowdnav_env.config import CrowdNavConfig
 from crowdnav_env.env import mask_slice_of, unwrapped_crowdnav
-from crowdnav_env.sim.world import PERSON_FEATURES, action_lattice
+from crowdnav_env.sim.world import PERSON_FEATURES, action_lattice, flat_dim
 
 #: scores(observations (B, D), state, episode_start) -> (B, n) preference of each move
 #: (higher is better; -inf or masked values rank last), or None when the model has none.
@@ -91,7 +91,7 @@ class SafetyShield:
 
     def _vectors(self, observations: Any) -> np.ndarray:
         obs = np.asarray(self.vector_of(observations), dtype=np.float64)
-        dim = self.mask.stop
+        dim = flat_dim(self.config)
         if obs.shape[-1] != dim:
             raise ValueError(
                 f"observations must have {dim} slots (CrowdNav's flat layout for this config), "

@@ -177,3 +177,52 @@ def connected(free: np.ndarray, xs: np.ndarray, ys: np.ndarray, points: np.ndarr
     iy = np.clip(np.rint((points[:, 1] - ys[0]) / res).astype(int), 0, len(ys) - 1)
     lab = labels[iy, ix]
     return (lab == lab[0]) & (lab > 0)
+
+
+def goal_distance(
+    free: np.ndarray, origin: np.ndarray, cell: tuple[float, float], goal: np.ndarray
+) -> np.ndarray:
+    """The free-path length field of ``crowdnav_env.geodesic`` by scipy's Dijkstra over an
+    explicit graph: the same cells, 16-neighbour moves with both crossed cells free, and a
+    virtual source joined to the free centres within two cells of the goal."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    ny, nx = free.shape
+    rx, ry = cell
+    idx = np.arange(ny * nx).reshape(ny, nx)
+    rows, cols, w = [], [], []
+    moves = [(di, dj) for di in range(-2, 3) for dj in range(-2, 3)]
+    moves = [m for m in moves if m != (0, 0) and np.gcd(abs(m[0]), abs(m[1])) == 1]
+    for i in range(ny):
+        for j in range(nx):
+            if not free[i, j]:
+                continue
+            for di, dj in moves:
+                a, b = i + di, j + dj
+                if not (0 <= a < ny and 0 <= b < nx and free[a, b]):
+                    continue
+                if abs(di) == 2:
+                    crossed = [(i + di // 2, j), (i + di // 2, b)]
+                elif abs(dj) == 2:
+                    crossed = [(i, j + dj // 2), (a, j + dj // 2)]
+                elif di and dj:
+                    crossed = [(a, j), (i, b)]
+                else:
+                    crossed = []
+                if all(free[c] for c in crossed):
+                    rows.append(idx[i, j])
+                    cols.append(idx[a, b])
+                    w.append(np.hypot(di * ry, dj * rx))
+    source = ny * nx
+    ci = int(np.floor((goal[1] - origin[1]) / ry))
+    cj = int(np.floor((goal[0] - origin[0]) / rx))
+    for i in range(max(ci - 2, 0), min(ci + 3, ny)):
+        for j in range(max(cj - 2, 0), min(cj + 3, nx)):
+            if free[i, j]:
+                centre = origin + np.array([(j + 0.5) * rx, (i + 0.5) * ry])
+                rows.append(source)
+                cols.append(idx[i, j])
+                w.append(max(np.linalg.norm(centre - goal), 1e-12))  # 0 is "no edge"
+    graph = coo_matrix((w, (rows, cols)), shape=(source + 1, source + 1)).tocsr()
+    return dijkstra(graph, indices=source)[:-1].reshape(ny, nx)

@@ -48,7 +48,10 @@ class GoalSeekingPolicy:
         obs = np.atleast_2d(obs)
         c = self.config
         n = c.n_actions
-        masks = obs[:, -n:] > 0.5 if action_masks is None else np.atleast_2d(action_masks)
+        start = 4 + c.k_nearest * PERSON_FEATURES + c.n_rays  # the mask slots (mask_slice_of)
+        masks = (
+            obs[:, start : start + n] > 0.5 if action_masks is None else np.atleast_2d(action_masks)
+        )
         goal = np.stack([obs[:, 0], np.zeros(len(obs))], axis=1)  # goal on the +x axis
         cost = np.linalg.norm(goal[:, None, :] - self.lattice[None], axis=-1)  # (B, n)
         allowed = masks.copy()

@@ -18,6 +18,7 @@ from typing import NamedTuple
 import numpy as np
 
 from crowdnav_env.config import CrowdNavConfig
+from crowdnav_env.geodesic import GoalDistanceField
 from crowdnav_env.scenarios import Scenario
 from crowdnav_env.sim import world_kernels
 from crowdnav_env.sim.tape import CrowdTape
@@ -29,6 +30,8 @@ COLLISION_NAMES = {NO_COLLISION: None, HUMAN_COLLISION: "human", OBSTACLE_COLLIS
 PERSON_FEATURES = 6
 REWARD_TERMS = ("success", "collision", "discomfort", "progress")
 COSTMAP_CHANNELS = ("obstacles", "people", "people_vx", "people_vy", "goal")
+#: Bound of the ``cost_to_go`` slots' per-candidate change, in longest steps.
+COST_TO_GO_CLIP = 2.0
 
 
 def action_lattice(config: CrowdNavConfig) -> np.ndarray:
@@ -130,7 +133,8 @@ class CrowdWorld:
         self._robot_r = float(scenario.robot_radius)
         self._human_r = np.asarray(scenario.human_radii)
         #: Length of the flat observation.
-        self.obs_dim = 4 + c.k_nearest * PERSON_FEATURES + c.n_rays + c.n_actions
+        self.obs_dim = flat_dim(c)
+        self._field: GoalDistanceField | None = None
 
     # ----------------------------------------------------------------- frames and lattice
     def goal_frame(self, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -265,6 +269,41 @@ class CrowdWorld:
         self, positions: np.ndarray, disp: np.ndarray, steps: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`observe` on validated arrays (tape already extended)."""
+        obs, masks = self._observe_base(positions, disp, steps)
+        if self.config.cost_to_go:
+            obs = np.concatenate([obs, self.cost_to_go(positions)], axis=1)
+        return obs, masks
+
+    @property
+    def goal_distance(self) -> GoalDistanceField:
+        """The free-path length to the goal through the static map (built on first use)."""
+        if self._field is None:
+            self._field = GoalDistanceField.build(
+                self.scenario.static_map, self._goal, self._robot_r
+            )
+        return self._field
+
+    def cost_to_go(self, positions: np.ndarray) -> np.ndarray:
+        """The ``cost_to_go`` slots (B, n + 1) float32 of ``positions``: the free-path length
+        to the goal (m, capped at 100), then each candidate point's change of it in units of
+        the longest step, clipped to +-:data:`COST_TO_GO_CLIP` (the cap where the point is cut
+        off from the goal; 0 for every point where the robot itself is)."""
+        field = self.goal_distance
+        here = field(positions)
+        cands = self.candidate_points(positions)
+        there = field(cands.reshape(-1, 2)).reshape(cands.shape[:2])
+        with np.errstate(invalid="ignore"):
+            delta = (there - here[:, None]) / self.max_step
+        delta = np.where(np.isinf(here)[:, None], 0.0, delta)
+        delta = np.clip(np.nan_to_num(delta, nan=0.0), -COST_TO_GO_CLIP, COST_TO_GO_CLIP)
+        out = np.empty((len(positions), delta.shape[1] + 1), dtype=np.float32)
+        out[:, 0] = np.minimum(here, world_kernels.OBS_MAX_DISTANCE)
+        out[:, 1:] = delta
+        return out
+
+    def _observe_base(
+        self, positions: np.ndarray, disp: np.ndarray, steps: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         c = self.config
         return world_kernels.observe(
             positions,
@@ -314,6 +353,14 @@ class CrowdWorld:
             int(c.costmap_size),
             float(c.costmap_resolution),
         )
+
+
+def flat_dim(config: CrowdNavConfig) -> int:
+    """Length of the flat observation of an env with ``config``: 4 + 6 K + R + n, plus
+    n + 1 with ``cost_to_go``."""
+    c = config
+    dim = 4 + c.k_nearest * PERSON_FEATURES + c.n_rays + c.n_actions
+    return dim + (c.n_actions + 1 if c.cost_to_go else 0)
 
 
 def _points(a: np.ndarray) -> np.ndarray:

@@ -313,6 +313,9 @@ class CrowdNavVectorEnv(VectorEnv):
             self._reach,
         )
         self._mask[rows] = masks
+        if c.cost_to_go:  # one call per env: each has its own goal distance field
+            slots = [w.world(e).cost_to_go(self._pos[e][None])[0] for e in rows.tolist()]
+            vec = np.concatenate([vec, np.stack(slots)], axis=1)
         if c.observation != "dict":
             return vec
         costmaps = [

@@ -42,7 +42,6 @@ from torch.nn import functional as F
 
 from crowdnav_env.detection import mask_slice, masks_in_observations
 from seqgail_algo.common.demonstrations import (
-    check_spaces,
     load_episodes,
     split_episodes,
     transitions,
@@ -55,7 +54,6 @@ from seqgail_algo.common.observations import (
     pack,
     unpack,
     vector_part,
-    vector_space,
 )
 from seqgail_algo.common.saving import SafeLoadingAlgorithm, attach_spec, spec_names
 
@@ -254,8 +252,7 @@ class BC(SafeLoadingAlgorithm):
         :param demonstrations: see the class docstring.
         """
         episodes = load_episodes(demonstrations)
-        check_spaces(episodes, vector_space(self.observation_space), self.action_space)
-        episodes = as_observed(episodes, self.observation_space, self.env, "BC")
+        episodes = as_observed(episodes, self.observation_space, self.action_space, self.env, "BC")
         train, val = split_episodes(episodes, self.val_fraction, seed=self.seed or 0)
         self.demonstrations = episodes
         self._train = self.make_batch(*transitions(train))

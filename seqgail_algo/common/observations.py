@@ -19,7 +19,7 @@ import numpy as np
 import torch as th
 from gymnasium import spaces
 
-from seqgail_algo.common.demonstrations import Demonstration
+from seqgail_algo.common.demonstrations import Demonstration, check_spaces
 from seqgail_algo.common.recurrent import ImageSlots
 
 
@@ -118,19 +118,69 @@ def vector_part(observation: Any) -> Any:
     return observation["vector"] if isinstance(observation, dict) else observation
 
 
-def as_observed(
-    episodes: Sequence[Demonstration], space: spaces.Space, env: Any, learner: str
-) -> list[Demonstration]:
-    """The episodes as ``space`` observes them: with each step's costmap rendered in
-    ``env``'s world (:func:`with_costmaps`) for CrowdNav's dict space, else unchanged.
+def with_cost_to_go(episodes: Sequence[Demonstration], config: Any) -> list[Demonstration]:
+    """The demonstrations re-observed in the world of ``config`` (a ``CrowdNavConfig`` with
+    ``cost_to_go``): each step's flat vector, goal-distance slots included, from the env's own
+    ``world.observe`` at the recorded robot path. Episodes that already have those slots are
+    kept.
 
-    :raises ValueError: a dict space and no CrowdNav ``env`` (``learner`` names the caller).
+    :raises ValueError: a demonstration without a scenario seed or robot path, or one whose
+        recorded observations do not replay in this world (another dataset's world).
     """
-    if not is_dict_space(space):
-        return list(episodes)
+    from crowdnav_env.env import CrowdNavEnv, mask_slice_of
+
+    base_dim = mask_slice_of(config).stop
+    env = CrowdNavEnv(config=config)
+    out = []
+    for i, e in enumerate(episodes):
+        if e.observations.shape[1] != base_dim:
+            out.append(e)
+            continue
+        if e.seed is None or e.positions is None:
+            raise ValueError(
+                f"demonstration {i} has no scenario seed or robot path: cost_to_go observations "
+                "are computed from CrowdNav datasets (recorded by `crowdnav demos generate`)"
+            )
+        env.reset(seed=int(e.seed), options={"scenario_seed": int(e.seed)})
+        world = env.world
+        steps = np.arange(len(e.observations))  # T + 1: the final observation too
+        pos = np.asarray(e.positions[: len(steps)], dtype=np.float64)
+        disp = np.diff(pos, axis=0, prepend=pos[:1])  # zero at the reset, as the env's
+        vec = world.observe(pos, disp, steps)[0]
+        if not np.allclose(vec[:, :base_dim], e.observations, atol=1e-4):
+            raise ValueError(
+                f"demonstration {i} (scenario seed {e.seed}) does not replay in this env's "
+                "world: its recorded observations differ from the env's at its robot path"
+            )
+        out.append(e._replace(observations=vec))
+    env.close()
+    return out
+
+
+def as_observed(
+    episodes: Sequence[Demonstration],
+    space: spaces.Space,
+    action_space: spaces.Space,
+    env: Any,
+    learner: str,
+) -> list[Demonstration]:
+    """The episodes as ``space`` observes them, checked against it and ``action_space``:
+    re-observed with the goal-distance slots (:func:`with_cost_to_go`) for a CrowdNav env
+    with ``cost_to_go``, and with each step's costmap rendered in ``env``'s world
+    (:func:`with_costmaps`) for CrowdNav's dict space.
+
+    :raises ValueError: episodes that do not fit the spaces (``check_spaces``); a dict space
+        and no CrowdNav ``env`` (``learner`` names the caller).
+    """
     from crowdnav_env.detection import crowdnav_of
 
     base = crowdnav_of(env) if env is not None else None
+    episodes = list(episodes)
+    if base is not None and base.config.cost_to_go:
+        episodes = with_cost_to_go(episodes, base.config)
+    check_spaces(episodes, vector_space(space), action_space)
+    if not is_dict_space(space):
+        return episodes
     if base is None:
         raise ValueError(f"{learner} renders dict observations' costmaps in CrowdNav: pass its env")
     return with_costmaps(episodes, base.config)

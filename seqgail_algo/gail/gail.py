@@ -53,7 +53,7 @@ from torch.nn import functional as F
 
 from crowdnav_env.detection import mask_slice, masks_in_observations
 from seqgail_algo.bc.bc import BC
-from seqgail_algo.common.demonstrations import check_spaces, load_episodes, transitions
+from seqgail_algo.common.demonstrations import load_episodes, transitions
 from seqgail_algo.common.extractors import CostmapExtractor
 from seqgail_algo.common.observations import (
     as_observed,
@@ -61,7 +61,6 @@ from seqgail_algo.common.observations import (
     pack,
     packed_layout,
     vector_part,
-    vector_space,
 )
 from seqgail_algo.common.recurrent import (
     ImageEncoder,
@@ -429,9 +428,10 @@ class GAIL(SafeLoadingAlgorithm):
         :param demonstrations: see the class docstring.
         """
         episodes = load_episodes(demonstrations)
-        check_spaces(episodes, vector_space(self.observation_space), self.action_space)
         self.demonstrations = episodes  # the warm start renders its own costmaps
-        episodes = as_observed(episodes, self.observation_space, self.env, "GAIL")
+        episodes = as_observed(
+            episodes, self.observation_space, self.action_space, self.env, "GAIL"
+        )
         obs, actions = transitions(episodes)
         self._expert_obs = th.as_tensor(obs, device=self.device)
         self._expert_actions = th.as_tensor(actions, device=self.device)

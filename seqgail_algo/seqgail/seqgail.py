@@ -38,7 +38,6 @@ from crowdnav_env.safety import SafetyShield
 from seqgail_algo.common.demonstrations import (
     Demonstration,
     SequenceBatch,
-    check_spaces,
     load_episodes,
     pad_episodes,
     split_episodes,
@@ -48,7 +47,6 @@ from seqgail_algo.common.observations import (
     as_observed,
     is_dict_space,
     packed_layout,
-    vector_space,
 )
 from seqgail_algo.common.saving import SafeLoadingAlgorithm, attach_spec, spec_names
 from seqgail_algo.seqgail.discriminator import SequenceDiscriminator
@@ -697,8 +695,9 @@ class SeqGAIL(SafeLoadingAlgorithm):
         if self._crowdnav is not None:
             _check_world(demos, self._crowdnav[0])
         episodes = load_episodes(demos, max_episodes=self.max_demos)
-        check_spaces(episodes, vector_space(self.observation_space), self.action_space)
-        episodes = as_observed(episodes, self.observation_space, self.env, "SeqGAIL")
+        episodes = as_observed(
+            episodes, self.observation_space, self.action_space, self.env, "SeqGAIL"
+        )
         train, val = split_episodes(episodes, self.val_fraction, seed=0)
         if not self._pretrained:
             obs = np.concatenate([e.observations[:-1] for e in train])
