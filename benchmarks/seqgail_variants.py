@@ -123,12 +123,15 @@ def main() -> None:
     p.add_argument(
         "--cost-to-go", action="store_true", help="the goal-distance slots (cost_to_go=True)"
     )
+    p.add_argument(
+        "--predicted-gaps", action="store_true", help="the people-gap slots (predicted_gaps=True)"
+    )
     args = p.parse_args()
     th.set_num_threads(1)
     tset = TEST_SETS[args.set]
     demos = args.demos or tset.demos
     flat = gym.make(tset.env_id)
-    view: dict[str, Any] = {"cost_to_go": True} if args.cost_to_go else {}
+    view: dict[str, Any] = {"cost_to_go": args.cost_to_go, "predicted_gaps": args.predicted_gaps}
     env, policy = gym.make(tset.env_id, **view), "MlpLstmPolicy"
     if args.observation == "dict":
         view |= dict(costmap_size=args.costmap_size, costmap_resolution=args.costmap_resolution)
@@ -150,7 +153,12 @@ def main() -> None:
             path = Path(tmp) / f"pretrained{seed}.zip"
             base.save(path)
             row = {"set": args.set, "demos": demos, "obs": args.observation}
-            row |= {"cost_to_go": args.cost_to_go, "variant": "bc-lstm", "seed": seed}
+            row |= {
+                "cost_to_go": args.cost_to_go,
+                "gaps": args.predicted_gaps,
+                "variant": "bc-lstm",
+                "seed": seed,
+            }
             emit(row | evaluate(base, env, seeds, expert) | {"train_s": time.perf_counter() - t0})
             for name in args.variants:
                 model = SeqGAIL.load(path, env=env, demonstrations=demos, device="cpu")
@@ -161,7 +169,12 @@ def main() -> None:
                 model.learn(args.timesteps)
                 train_s = time.perf_counter() - t0
                 row = {"set": args.set, "demos": demos, "obs": args.observation}
-                row |= {"cost_to_go": args.cost_to_go, "variant": name, "seed": seed}
+                row |= {
+                    "cost_to_go": args.cost_to_go,
+                    "gaps": args.predicted_gaps,
+                    "variant": name,
+                    "seed": seed,
+                }
                 extra: dict[str, Any] = {
                     "train_s": round(train_s, 1),
                     "mc_steps": model.mc_timesteps,

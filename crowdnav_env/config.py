@@ -88,6 +88,9 @@ class CrowdNavConfig:
     :param cost_to_go: append the free-path length to the goal through the static map
         (``crowdnav_env.geodesic``) at the robot and at each candidate point, as ``n + 1``
         slots after the action mask (see the env's slot table).
+    :param predicted_gaps: append each candidate point's smallest surface gap to the observed
+        people over the next two steps, all moving at constant velocity (the safety layer's
+        prediction), m, clipped to [-1, 2], as ``n`` slots after those.
     :param success_reward: reward on reaching the goal.
     :param collision_penalty: reward on a collision (negative).
     :param discomfort_dist: gap below which the discomfort penalty applies, m.
@@ -124,6 +127,7 @@ class CrowdNavConfig:
     costmap_size: int = 40
     costmap_resolution: float = 0.2
     cost_to_go: bool = False
+    predicted_gaps: bool = False
     success_reward: float = 1.0
     collision_penalty: float = -0.25
     discomfort_dist: float = 0.2
@@ -168,7 +172,12 @@ class CrowdNavConfig:
             v = getattr(self, name)
             if not isinstance(v, (int, np.integer)) or isinstance(v, bool):
                 yield f"{name} must be an int in {lo}..{hi}, got {v!r}"
-        for name in ("randomize_attributes", "robot_visible", "cost_to_go"):
+        for name in (
+            "randomize_attributes",
+            "robot_visible",
+            "cost_to_go",
+            "predicted_gaps",
+        ):
             if not isinstance(getattr(self, name), (bool, np.bool_)):
                 yield f"{name} must be True or False, got {getattr(self, name)!r}"
         for name in ("scenario", "observation", "seed_split"):

@@ -19,6 +19,7 @@ from crowdnav_env.sim.world import (
     COLLISION_NAMES,
     COST_TO_GO_CLIP,
     COSTMAP_CHANNELS,
+    GAP_RANGE,
     PERSON_FEATURES,
     REWARD_TERMS,
     CrowdWorld,
@@ -135,6 +136,9 @@ class CrowdNavEnv(gym.Env):
     slot 0 ignores furniture), then at 4 + 6K + R + n + 1 + a how much action a's point
     shortens or lengthens it, in longest steps, clipped to +-2 (+2 where the point is cut
     off from the goal).
+    ``predicted_gaps=True`` then appends n slots: action a's smallest surface gap to the
+    observed people over the next two steps, all moving at constant velocity (m, clipped to
+    [-1, 2]; 2 where nobody is observed), what the safety layer predicts.
 
     Distances and positions are clipped to +-100 m and velocities to +-10 m/s (never reached
     in the shipped scenarios; they make the Box finite). Padded person slots are all zero.
@@ -221,9 +225,14 @@ class CrowdNavEnv(gym.Env):
         low[rays], high[rays] = 0.0, config.ray_range
         mask = mask_slice_of(config)
         low[mask], high[mask] = 0.0, 1.0
+        tail = mask.stop
         if config.cost_to_go:
-            low[mask.stop] = 0.0
-            low[mask.stop + 1 :], high[mask.stop + 1 :] = -COST_TO_GO_CLIP, COST_TO_GO_CLIP
+            low[tail] = 0.0
+            low[tail + 1 : tail + n + 1] = -COST_TO_GO_CLIP
+            high[tail + 1 : tail + n + 1] = COST_TO_GO_CLIP
+            tail += n + 1
+        if config.predicted_gaps:
+            low[tail:], high[tail:] = GAP_RANGE
         vector = spaces.Box(low, high, dtype=np.float32)
         if config.observation == "dict":
             s = config.costmap_size

@@ -32,6 +32,9 @@ REWARD_TERMS = ("success", "collision", "discomfort", "progress")
 COSTMAP_CHANNELS = ("obstacles", "people", "people_vx", "people_vy", "goal")
 #: Bound of the ``cost_to_go`` slots' per-candidate change, in longest steps.
 COST_TO_GO_CLIP = 2.0
+#: Range of the ``predicted_gaps`` slots (m) and their look-ahead (steps).
+GAP_RANGE = (-1.0, 2.0)
+GAP_LOOKAHEAD = 2
 
 
 def action_lattice(config: CrowdNavConfig) -> np.ndarray:
@@ -270,8 +273,13 @@ class CrowdWorld:
     ) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`observe` on validated arrays (tape already extended)."""
         obs, masks = self._observe_base(positions, disp, steps)
+        extra = []
         if self.config.cost_to_go:
-            obs = np.concatenate([obs, self.cost_to_go(positions)], axis=1)
+            extra.append(self.cost_to_go(positions))
+        if self.config.predicted_gaps:
+            extra.append(candidate_gaps(obs, self.config, self.lattice))
+        if extra:
+            obs = np.concatenate([obs, *extra], axis=1)
         return obs, masks
 
     @property
@@ -357,10 +365,26 @@ class CrowdWorld:
 
 def flat_dim(config: CrowdNavConfig) -> int:
     """Length of the flat observation of an env with ``config``: 4 + 6 K + R + n, plus
-    n + 1 with ``cost_to_go``."""
+    n + 1 with ``cost_to_go`` and n with ``predicted_gaps``."""
     c = config
     dim = 4 + c.k_nearest * PERSON_FEATURES + c.n_rays + c.n_actions
-    return dim + (c.n_actions + 1 if c.cost_to_go else 0)
+    return dim + (c.n_actions + 1 if c.cost_to_go else 0) + (c.n_actions if c.predicted_gaps else 0)
+
+
+def candidate_gaps(obs: np.ndarray, config: CrowdNavConfig, lattice: np.ndarray) -> np.ndarray:
+    """The ``predicted_gaps`` slots (B, n) float32 of flat observations ``obs`` (B, >= 4 + 6 K):
+    each move's smallest predicted surface gap to the observed people over
+    :data:`GAP_LOOKAHEAD` steps (``safety_kernels.predicted_gaps``), clipped to
+    :data:`GAP_RANGE` (the top where nobody is observed)."""
+    from crowdnav_env import safety_kernels
+
+    k = config.k_nearest
+    people = np.ascontiguousarray(obs[:, 4 : 4 + k * PERSON_FEATURES], dtype=np.float64)
+    dt = float(config.dt)
+    gaps = safety_kernels.predicted_gaps(
+        people.reshape(len(obs), k, PERSON_FEATURES), lattice, dt, GAP_LOOKAHEAD * dt
+    )
+    return np.clip(gaps, *GAP_RANGE).astype(np.float32)
 
 
 def _points(a: np.ndarray) -> np.ndarray:

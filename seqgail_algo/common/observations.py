@@ -118,11 +118,11 @@ def vector_part(observation: Any) -> Any:
     return observation["vector"] if isinstance(observation, dict) else observation
 
 
-def with_cost_to_go(episodes: Sequence[Demonstration], config: Any) -> list[Demonstration]:
+def with_candidate_slots(episodes: Sequence[Demonstration], config: Any) -> list[Demonstration]:
     """The demonstrations re-observed in the world of ``config`` (a ``CrowdNavConfig`` with
-    ``cost_to_go``): each step's flat vector, goal-distance slots included, from the env's own
-    ``world.observe`` at the recorded robot path. Episodes that already have those slots are
-    kept.
+    ``cost_to_go`` or ``predicted_gaps``): each step's flat vector, those slots included,
+    from the env's own ``world.observe`` at the recorded robot path. Episodes that do not
+    have the recorded layout (e.g. already re-observed) are kept.
 
     :raises ValueError: a demonstration without a scenario seed or robot path, or one whose
         recorded observations do not replay in this world (another dataset's world).
@@ -138,8 +138,9 @@ def with_cost_to_go(episodes: Sequence[Demonstration], config: Any) -> list[Demo
             continue
         if e.seed is None or e.positions is None:
             raise ValueError(
-                f"demonstration {i} has no scenario seed or robot path: cost_to_go observations "
-                "are computed from CrowdNav datasets (recorded by `crowdnav demos generate`)"
+                f"demonstration {i} has no scenario seed or robot path: cost_to_go and "
+                "predicted_gaps observations are computed from CrowdNav datasets (recorded by "
+                "`crowdnav demos generate`)"
             )
         env.reset(seed=int(e.seed), options={"scenario_seed": int(e.seed)})
         world = env.world
@@ -165,9 +166,9 @@ def as_observed(
     learner: str,
 ) -> list[Demonstration]:
     """The episodes as ``space`` observes them, checked against it and ``action_space``:
-    re-observed with the goal-distance slots (:func:`with_cost_to_go`) for a CrowdNav env
-    with ``cost_to_go``, and with each step's costmap rendered in ``env``'s world
-    (:func:`with_costmaps`) for CrowdNav's dict space.
+    re-observed with the per-candidate slots (:func:`with_candidate_slots`) for a CrowdNav
+    env with ``cost_to_go`` or ``predicted_gaps``, and with each step's costmap rendered in
+    ``env``'s world (:func:`with_costmaps`) for CrowdNav's dict space.
 
     :raises ValueError: episodes that do not fit the spaces (``check_spaces``); a dict space
         and no CrowdNav ``env`` (``learner`` names the caller).
@@ -176,8 +177,8 @@ def as_observed(
 
     base = crowdnav_of(env) if env is not None else None
     episodes = list(episodes)
-    if base is not None and base.config.cost_to_go:
-        episodes = with_cost_to_go(episodes, base.config)
+    if base is not None and (base.config.cost_to_go or base.config.predicted_gaps):
+        episodes = with_candidate_slots(episodes, base.config)
     check_spaces(episodes, vector_space(space), action_space)
     if not is_dict_space(space):
         return episodes

@@ -35,7 +35,11 @@ def _sync_of(env_id: str, n: int, **options) -> gym.vector.SyncVectorEnv:
     ("env_id", "options", "steps"),
     [
         ("CrowdNav-v0", {}, 260),
-        ("CrowdNav-v0", {"cost_to_go": True, "max_episode_steps": 15}, 60),
+        (
+            "CrowdNav-v0",
+            {"cost_to_go": True, "predicted_gaps": True, "max_episode_steps": 15},
+            60,
+        ),
         ("CrowdNav-CircleCrossing-v0", {"max_episode_steps": 12}, 60),
         ("CrowdNav-DenseCrossing-v0", {}, 150),
         ("CrowdNav-Corridor-v0", {"observation": "dict", "costmap_size": 8}, 40),

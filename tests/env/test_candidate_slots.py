@@ -1,4 +1,6 @@
-"""The goal-distance field (``crowdnav_env.geodesic``) and the env's ``cost_to_go`` slots."""
+"""The per-candidate observation slots: the goal-distance field (``crowdnav_env.geodesic``)
+behind ``cost_to_go`` and the people gaps behind ``predicted_gaps``, in the envs and the
+learners."""
 
 from __future__ import annotations
 
@@ -10,9 +12,10 @@ from gymnasium.utils.env_checker import check_env
 import crowdnav_env  # noqa: F401
 from crowdnav_env.geodesic import GoalDistanceField
 from crowdnav_env.geometry import box_polygon
+from crowdnav_env.safety import SafetyShield
 from crowdnav_env.static_map import StaticMap
 from seqgail_algo.common.demonstrations import load_episodes
-from seqgail_algo.common.observations import with_cost_to_go
+from seqgail_algo.common.observations import with_candidate_slots
 from tests.reference import goal_distance
 
 ROOM = "crowdnav/room/rrtstar-v0"
@@ -95,11 +98,35 @@ def test_env_slots_space_and_checker():
             break
 
 
+@pytest.mark.parametrize("env_id", ["CrowdNav-v0", "CrowdNav-DenseCrossing-v0"])
+def test_predicted_gap_slots_are_the_safety_layers_prediction(env_id):
+    env = gym.make(env_id, cost_to_go=True, predicted_gaps=True)
+    flat = gym.make(env_id)
+    shield = SafetyShield(flat.unwrapped.config, lookahead=2)
+    n = flat.action_space.n
+    assert env.observation_space.shape == (flat.observation_space.shape[0] + 2 * n + 1,)
+    obs, _ = env.reset(seed=4)
+    ref, _ = flat.reset(seed=4)
+    rng = np.random.default_rng(0)
+    clipped = 0
+    for _ in range(25):
+        assert env.observation_space.contains(obs)
+        want = np.clip(shield.predicted_gaps(ref)[0], -1.0, 2.0)
+        np.testing.assert_allclose(obs[-n:], want, atol=1e-6)
+        clipped += int((want < 2.0).any())
+        a = int(rng.choice(np.flatnonzero(env.unwrapped.action_masks())))
+        obs, _, term, trunc, _ = env.step(a)
+        ref, *_ = flat.step(a)
+        if term or trunc:
+            break
+    assert clipped > 0  # somebody came within 2 m
+
+
 def test_demonstrations_are_re_observed_exactly():
-    env = gym.make("CrowdNav-v0", cost_to_go=True)
+    env = gym.make("CrowdNav-v0", cost_to_go=True, predicted_gaps=True)
     episodes = load_episodes(ROOM, max_episodes=4)
-    out = with_cost_to_go(episodes, env.unwrapped.config)
-    assert with_cost_to_go(out, env.unwrapped.config)[0] is out[0]  # already re-observed
+    out = with_candidate_slots(episodes, env.unwrapped.config)
+    assert with_candidate_slots(out, env.unwrapped.config)[0] is out[0]  # already re-observed
     for e in out:
         obs, _ = env.reset(seed=int(e.seed), options={"scenario_seed": int(e.seed)})
         got = [obs]
@@ -113,25 +140,26 @@ def test_demonstrations_of_another_world_are_refused():
     episodes = load_episodes(ROOM, max_episodes=1)
     shifted = episodes[0]._replace(seed=int(episodes[0].seed) + 1)
     with pytest.raises(ValueError, match="does not replay"):
-        with_cost_to_go([shifted], env.unwrapped.config)
+        with_candidate_slots([shifted], env.unwrapped.config)
     with pytest.raises(ValueError, match="no scenario seed"):
-        with_cost_to_go([episodes[0]._replace(seed=None)], env.unwrapped.config)
+        with_candidate_slots([episodes[0]._replace(seed=None)], env.unwrapped.config)
 
 
-def test_bad_cost_to_go_value_raises():
-    with pytest.raises(ValueError, match="cost_to_go must be True or False"):
-        gym.make("CrowdNav-v0", cost_to_go="yes")
+@pytest.mark.parametrize("name", ["cost_to_go", "predicted_gaps"])
+def test_bad_slot_option_values_raise(name):
+    with pytest.raises(ValueError, match=f"{name} must be True or False"):
+        gym.make("CrowdNav-v0", **{name: "yes"})
 
 
 @pytest.mark.parametrize("kind", ["seqgail", "bc", "gail"])
-def test_learners_train_on_the_recorded_datasets_with_cost_to_go(tmp_path, kind):
+def test_learners_train_on_the_recorded_datasets_with_candidate_slots(tmp_path, kind):
     """The shipped datasets (recorded without the slots) train every learner on an env with
     them: the demonstrations are re-observed, and the models act, save and load."""
     from stable_baselines3.common.evaluation import evaluate_policy
 
     from seqgail_algo import BC, GAIL, SeqGAIL
 
-    env = gym.make("CrowdNav-v0", cost_to_go=True)
+    env = gym.make("CrowdNav-v0", cost_to_go=True, predicted_gaps=kind != "gail")
     if kind == "seqgail":
         tiny = dict(pretrain_epochs=2, d_pretrain_epochs=1, d_epochs=1, batch_size=4)
         model = SeqGAIL("MlpLstmPolicy", env, ROOM, n_rollouts=2, max_demos=12, seed=0, **tiny)
