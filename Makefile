@@ -4,7 +4,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: setup run test lint typecheck format bench clean
+.PHONY: setup run test lint typecheck format bench bench-ray clean
 
 # Idempotent: a second run only re-installs when pyproject.toml changed.
 # torch is pinned to the CPU build on disk first, so nothing pulls a CUDA build.
@@ -12,7 +12,7 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --disable-pip-version-check --upgrade pip
 	$(PY) -m pip install -q --disable-pip-version-check torch==2.13.0
-	$(PY) -m pip install -q --disable-pip-version-check -e ".[dev]"
+	$(PY) -m pip install -q --disable-pip-version-check -e ".[dev,ray]"
 	$(PY) -c "import crowdnav_env, gymnasium as gym; gym.make('CrowdNav-v0').reset(seed=0)"
 	touch $(STAMP)
 
@@ -23,8 +23,10 @@ setup: $(STAMP)
 run: setup
 	$(VENV)/bin/crowdnav benchmark --preset quick --out results/quick
 
+# The whole suite, the Ray tests included (one xdist group: one local Ray cluster), inside a
+# loopback-only network namespace when unshare -n works (root), else as it is (scripts/loopback).
 test: setup lint typecheck
-	$(PY) -m pytest -q -n 2
+	scripts/loopback $(PY) -m pytest -q -n 2 --dist loadgroup
 
 lint: setup
 	$(VENV)/bin/ruff check .
@@ -40,6 +42,10 @@ format: setup
 bench: setup
 	$(PY) benchmarks/env_throughput.py
 	$(PY) benchmarks/mc_rollouts.py
+
+# Local process pool against the Ray backend (Ray only inside the loopback namespace).
+bench-ray: setup
+	scripts/loopback $(PY) benchmarks/ray_backend.py
 
 clean:
 	rm -rf $(VENV) results .pytest_cache .ruff_cache .mypy_cache

@@ -24,3 +24,20 @@ def add_shield_arguments(p: argparse.ArgumentParser) -> None:
 def shield_setting(args: argparse.Namespace) -> tuple[float, int] | None:
     """(margin, look-ahead) when --shield was given, else None."""
     return (args.shield_margin, args.shield_lookahead) if args.shield else None
+
+
+def add_backend_arguments(p: argparse.ArgumentParser) -> None:
+    """--backend and --address (the Ray backend: ``crowdnav_env.cluster``)."""
+    p.add_argument(
+        "--backend",
+        choices=["local", "ray"],
+        default="local",
+        help="local: processes of this machine; ray: Ray tasks, on a local Ray instance or "
+        "the cluster at --address (pip install 'crowdnav-seqgail[ray]') (default: local)",
+    )
+    p.add_argument(
+        "--address",
+        default=None,
+        help="the Ray cluster: 'auto' (the one this node joined with 'ray start') or "
+        "HOST:PORT of its head (default: start a local one; needs --backend ray)",
+    )

@@ -1,0 +1,136 @@
+"""The Ray backend's connection: ``--backend ray [--address ADDR]`` for any command.
+
+Nothing here imports ray until a Ray backend is asked for, so the package imports without the
+``ray`` extra. :func:`ray_session` connects to a running cluster (``address``: ``"auto"``, a
+``host:port`` of its head node, or a ``ray://`` client address) or, with no address, starts a
+local one; a missing ray or an unreachable address is a :class:`RayBackendError` (a
+``ValueError``: the command line prints it as one ``crowdnav: error:`` line) naming the fix.
+
+Tasks run on the cluster's workers, which import this package: install it on every node.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import socket
+import sys
+from collections.abc import Iterator
+from typing import Any
+
+#: The backends of the commands that take ``--backend``.
+BACKENDS = ("local", "ray")
+
+#: Seconds to wait for a TCP connection to an explicit ``host:port`` address before giving up
+#: (``ray.init`` itself retries an unreachable head for minutes).
+CONNECT_TIMEOUT_S = 5.0
+
+INSTALL_HINT = "pip install 'crowdnav-seqgail[ray]'"
+
+
+class RayBackendError(ValueError):
+    """The Ray backend cannot be used: ray is missing, or the cluster is unreachable."""
+
+
+def check_backend(backend: str, address: str | None = None) -> None:
+    """``ValueError`` for an unknown backend, or an ``address`` without the Ray backend."""
+    if backend not in BACKENDS:
+        raise ValueError(f"unknown backend {backend!r}; valid: {list(BACKENDS)}")
+    if address is not None and backend != "ray":
+        raise ValueError(f"an address ({address!r}) needs backend='ray' (--backend ray)")
+    if address is not None and (not isinstance(address, str) or not address.strip()):
+        raise ValueError(f"address must be 'auto', HOST:PORT or ray://HOST:PORT, got {address!r}")
+
+
+def import_ray() -> Any:
+    """The ``ray`` module; :class:`RayBackendError` with the install command when missing."""
+    try:
+        import ray
+    except ImportError as e:
+        raise RayBackendError(
+            f"the Ray backend needs ray, which is not installed ({e}): {INSTALL_HINT}, "
+            "or use --backend local"
+        ) from None
+    return ray
+
+
+def _host_port(address: str) -> tuple[str, int] | None:
+    """The ``(host, port)`` of an explicit address (None for ``auto``/``local``)."""
+    bare = address.removeprefix("ray://")
+    host, sep, port = bare.rpartition(":")
+    if not sep or not port.isdigit():
+        return None
+    return host.strip("[]") or "127.0.0.1", int(port)
+
+
+def _check_reachable(address: str) -> None:
+    """Fail fast when nothing listens at an explicit ``host:port`` address."""
+    hp = _host_port(address)
+    if hp is None:
+        return
+    try:
+        socket.create_connection(hp, timeout=CONNECT_TIMEOUT_S).close()
+    except OSError as e:
+        raise RayBackendError(
+            f"cannot reach a Ray cluster at {address} ({e}): start one there with "
+            "'ray start --head' (its port is the one to pass), check the address, or omit "
+            "--address to start a local one"
+        ) from None
+
+
+def _quiet_init_kwargs() -> dict[str, Any]:
+    return {"include_dashboard": False, "log_to_driver": False, "configure_logging": False}
+
+
+def _local_runtime_env() -> dict[str, Any]:
+    """Workers of a local cluster import this very checkout of the package, as the driver does
+    (not another install of it)."""
+    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    path = [here, *(p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p)]
+    return {"env_vars": {"PYTHONPATH": os.pathsep.join(dict.fromkeys(path))}}
+
+
+@contextlib.contextmanager
+def ray_session(address: str | None = None, num_cpus: int | None = None) -> Iterator[Any]:
+    """Ray, connected for the duration of the block; yields the ``ray`` module.
+
+    An already initialised Ray (e.g. a test's session) is used as it is and left running
+    (``address`` is only checked to answer).
+    Otherwise connect to ``address`` or, when None, start a local cluster of ``num_cpus``
+    CPUs (None: all of this machine's), and shut it down (or disconnect) afterwards.
+
+    :raises RayBackendError: ray is not installed, or no cluster answers at ``address``.
+    """
+    ray = import_ray()
+    if address is not None:
+        _check_reachable(address)
+    if ray.is_initialized():
+        yield ray
+        return
+    if address is not None:
+        try:
+            ray.init(address=address, **_quiet_init_kwargs())
+        except ConnectionError as e:
+            raise RayBackendError(
+                f"cannot connect to a Ray cluster at {address!r} ({e}): start one with "
+                "'ray start --head' (then --address auto on its nodes), or omit --address to "
+                "start a local one"
+            ) from None
+    else:
+        ray.init(num_cpus=num_cpus, runtime_env=_local_runtime_env(), **_quiet_init_kwargs())
+    try:
+        yield ray
+    finally:
+        ray.shutdown()
+
+
+def cluster_cpus(ray: Any) -> int:
+    """The CPUs of the connected cluster (at least 1)."""
+    return max(1, int(ray.cluster_resources().get("CPU", 1)))
+
+
+def one_torch_thread() -> None:
+    """One intra-op thread in a task process (when torch is loaded there)."""
+    torch = sys.modules.get("torch")
+    if torch is not None:
+        torch.set_num_threads(1)
