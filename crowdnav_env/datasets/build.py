@@ -65,6 +65,7 @@ def _arguments(req: _Request) -> dict[str, Any]:
         "policy_kwargs": req.policy_kwargs,
         "overwrite": req.overwrite,
         "chunk_size": req.chunk_size,
+        "backend": req.backend,
     }
 
 

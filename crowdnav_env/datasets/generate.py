@@ -29,7 +29,7 @@ from crowdnav_env.datasets.work import (
 def generate_demonstrations(
     scenario: str = "room",
     episodes: int = 100,
-    workers: int = 1,
+    workers: int | None = 1,
     out: str | os.PathLike | None = None,
     dataset_id: str | None = None,
     policy: str | None = None,
@@ -43,18 +43,22 @@ def generate_demonstrations(
     chunk_size: int | None = None,
     command: str | None = None,
     on_chunk: Callable[[dict[str, Any]], None] | None = None,
+    backend: str = "local",
+    address: str | None = None,
 ) -> Path:
     """Play an expert over training seeds and write a Minari dataset; its folder.
 
     Episode ``i`` plays scenario seed ``seed_start + i`` (all in ``SPLITS["train"]``, else
     ``ValueError``), reset with ``env.reset(options={"scenario_seed": s})``. Seeds are cut
-    into chunks played by ``workers`` processes; finished chunks are kept under
-    ``<root>/.crowdnav-work/`` so that rerunning an interrupted generation resumes it. The
-    result does not depend on ``workers`` (except the measured ``planning_time``).
+    into chunks played by ``workers`` processes (or Ray tasks); finished chunks are kept under
+    ``<root>/.crowdnav-work/`` so that rerunning an interrupted generation resumes it (with
+    either backend). The result does not depend on ``workers`` or ``backend`` (except the
+    measured ``planning_time``).
 
     :param scenario: scenario family (``crowdnav_env.SCENARIOS``).
     :param episodes: number of episodes (one per seed).
-    :param workers: processes (1: in this process).
+    :param workers: processes (1: in this process); with ``backend="ray"``, Ray tasks at once
+        (None: one per CPU of the cluster).
     :param out: datasets root folder (like ``MINARI_DATASETS_PATH``); the dataset goes to
         ``<out>/<dataset_id>/``. Default: Minari's datasets path. Use ``demos`` to ship it.
     :param dataset_id: Minari id ``namespace/name-vN``; default
@@ -76,9 +80,15 @@ def generate_demonstrations(
     :param on_chunk: called in this process after each chunk (finished or reused) with
         ``{"start", "stop", "episodes", "reused", ...}``; an exception raised by it stops the
         generation, keeping the finished chunks.
+    :param backend: ``"local"`` (processes of this machine) or ``"ray"``: each chunk a Ray
+        task of one CPU (``pip install 'crowdnav-seqgail[ray]'``), saved by this process.
+    :param address: the Ray cluster to use (``"auto"``, ``host:port``; only with
+        ``backend="ray"``); None starts a local one of ``workers`` CPUs.
     :raises DatasetExistsError: the id exists and ``overwrite`` is False, or it exists in
         another searched root.
     :raises DatasetLockedError: another live process is generating this id.
+    :raises RayBackendError: ``backend="ray"`` without ray installed, or no cluster at
+        ``address`` (a ``ValueError``).
     """
     req = _resolve_request(
         scenario,
@@ -94,6 +104,8 @@ def generate_demonstrations(
         overwrite,
         chunk_size,
         command,
+        backend,
+        address,
     )
     root = _destination(req.out, req.dataset_id, req.overwrite)
     env_id, env_kwargs, env, demo = _make_env(req)
@@ -120,6 +132,8 @@ def generate_demonstrations(
             f"demos {req.dataset_id}",
             progress,
             on_chunk,
+            req.backend,
+            req.address,
         )
         records = _read_chunks(work, chunks, config_hash)
         built = _build_dataset(

@@ -1,7 +1,8 @@
 """Playing and recording episodes: one episode, a chunk of seeds, chunks in worker processes.
 
-A chunk of seeds is played by :func:`_run_chunk` (in this process or a worker of a process
-pool) and saved, atomically, as a pickle file; :func:`_play_chunks` runs the missing chunks of a
+A chunk of seeds is played by :func:`_play_chunk` (in this process, a worker of a process
+pool, or a Ray task: :mod:`~crowdnav_env.datasets.ray_chunks`) and saved, atomically, as a
+pickle file by :func:`_save_chunk`; :func:`_play_chunks` runs the missing chunks of a
 generation with a progress bar.
 """
 
@@ -115,30 +116,21 @@ def record_episode(env: gym.Env, demonstrator: Any, scenario_seed: int) -> dict[
     }
 
 
-def _run_chunk(task: dict[str, Any]) -> dict[str, Any]:
-    """Play the seeds ``[start, stop)`` and save them (atomically) to ``task["path"]``."""
+def _play_chunk(task: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Play the seeds ``[start, stop)`` of ``task``: the chunk (what is saved) and its
+    summary (what ``on_chunk`` gets; ``pid`` is the process that played it)."""
     env, demo = _worker_setup(
         task["env_id"], task["env_kwargs"], task["factory"], task["policy_kwargs"]
     )
     started = time.perf_counter()
     episodes = [record_episode(env, demo, s) for s in range(task["start"], task["stop"])]
-    path = Path(task["path"])
-    tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
-    with open(tmp, "wb") as f:
-        pickle.dump(
-            {
-                "config_hash": task["config_hash"],
-                "start": task["start"],
-                "stop": task["stop"],
-                "episodes": episodes,
-            },
-            f,
-            protocol=pickle.HIGHEST_PROTOCOL,
-        )
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-    return {
+    chunk = {
+        "config_hash": task["config_hash"],
+        "start": task["start"],
+        "stop": task["stop"],
+        "episodes": episodes,
+    }
+    summary = {
         "start": task["start"],
         "stop": task["stop"],
         "episodes": len(episodes),
@@ -147,6 +139,25 @@ def _run_chunk(task: dict[str, Any]) -> dict[str, Any]:
         "pid": os.getpid(),
         "reused": False,
     }
+    return chunk, summary
+
+
+def _save_chunk(path: str | os.PathLike, chunk: dict[str, Any]) -> None:
+    """Write a played chunk to ``path`` atomically (a temporary file, fsync, ``os.replace``)."""
+    path = Path(path)
+    tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+    with open(tmp, "wb") as f:
+        pickle.dump(chunk, f, protocol=pickle.HIGHEST_PROTOCOL)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def _run_chunk(task: dict[str, Any]) -> dict[str, Any]:
+    """Play the seeds ``[start, stop)`` and save them (atomically) to ``task["path"]``."""
+    chunk, summary = _play_chunk(task)
+    _save_chunk(task["path"], chunk)
+    return summary
 
 
 # --------------------------------------------------------------- running the chunks
@@ -154,14 +165,17 @@ def _play_chunks(
     tasks: list[dict],
     done: list[tuple[int, int]],
     total: int,
-    workers: int,
+    workers: int | None,
     factory: Any,
     desc: str,
     progress: bool,
     on_chunk: Callable | None,
+    backend: str = "local",
+    address: str | None = None,
 ) -> float:
-    """Report the ``done`` chunks, play the ``tasks`` in up to ``workers`` processes, with a
-    progress bar over the ``total`` episodes; the seconds it took."""
+    """Report the ``done`` chunks, play the ``tasks`` in up to ``workers`` processes (or Ray
+    tasks, ``backend="ray"``; ``workers`` None: one per CPU of the cluster), with a progress
+    bar over the ``total`` episodes; the seconds it took."""
     import tqdm
 
     started = time.perf_counter()
@@ -177,6 +191,13 @@ def _play_chunks(
         for start, stop in done:
             if on_chunk is not None:
                 on_chunk({"start": start, "stop": stop, "episodes": stop - start, "reused": True})
+        if backend == "ray":
+            if tasks:
+                from crowdnav_env.datasets.ray_chunks import run_chunks_on_ray
+
+                run_chunks_on_ray(tasks, workers, address, bar, on_chunk)
+            return time.perf_counter() - started
+        assert workers is not None  # only the Ray backend takes "all the cluster's CPUs"
         n_proc = min(workers, len(tasks))
         if n_proc > 1:
             try:

@@ -44,7 +44,7 @@ class _Request:
 
     scenario: str
     episodes: int
-    workers: int
+    workers: int | None
     out: str | os.PathLike | None
     dataset_id: str
     policy: str
@@ -56,6 +56,8 @@ class _Request:
     overwrite: bool
     chunk_size: int
     command: str | None
+    backend: str = "local"
+    address: str | None = None
 
 
 def _jsonable(x: Any) -> Any:
@@ -87,13 +89,19 @@ def _env_id_for(scenario: str) -> str:
     return "CrowdNav-v0"
 
 
-def _check_numbers(episodes: Any, workers: Any, seed_start: Any) -> tuple[int, int, int]:
-    """``episodes``, ``workers`` and ``seed_start`` as ints; ``ValueError`` unless the seeds
-    lie in the training split."""
-    for name, value, lo in (("episodes", episodes, 1), ("workers", workers, 1)):
+def _check_numbers(
+    episodes: Any, workers: Any, seed_start: Any, backend: str = "local"
+) -> tuple[int, int | None, int]:
+    """``episodes``, ``workers`` (None: the Ray cluster's CPUs, with ``backend="ray"`` only)
+    and ``seed_start`` as ints; ``ValueError`` unless the seeds lie in the training split."""
+    checked = [("episodes", episodes, 1)]
+    if workers is not None or backend != "ray":
+        checked.append(("workers", workers, 1))
+    for name, value, lo in checked:
         if not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < lo:
             raise ValueError(f"{name} must be an int >= {lo}, got {value!r}")
-    episodes, workers = int(episodes), int(workers)
+    episodes = int(episodes)
+    workers = None if workers is None else int(workers)
     train = SPLITS["train"]
     if not isinstance(seed_start, (int, np.integer)) or isinstance(seed_start, bool):
         raise ValueError(f"seed_start must be an int, got {seed_start!r}")
@@ -121,7 +129,7 @@ def _resolve_policy(policy: str | None) -> tuple[str, Any]:
 def _resolve_request(
     scenario: str,
     episodes: int,
-    workers: int,
+    workers: int | None,
     out: str | os.PathLike | None,
     dataset_id: str | None,
     policy: str | None,
@@ -132,13 +140,17 @@ def _resolve_request(
     overwrite: bool,
     chunk_size: int | None,
     command: str | None,
+    backend: str = "local",
+    address: str | None = None,
 ) -> _Request:
     """Validate the arguments of a generation (``ValueError``) and fill in the defaults."""
     from crowdnav_env import SCENARIOS
+    from crowdnav_env.cluster import check_backend
 
     if scenario not in SCENARIOS:
         raise ValueError(f"unknown scenario {scenario!r}; valid: {sorted(SCENARIOS)}")
-    episodes, workers, seed_start = _check_numbers(episodes, workers, seed_start)
+    check_backend(backend, address)
+    episodes, workers, seed_start = _check_numbers(episodes, workers, seed_start, backend)
     policy, factory = _resolve_policy(policy)
     policy_kwargs = dict(policy_kwargs or {})
     env_options = dict(env_options or {})
@@ -166,6 +178,8 @@ def _resolve_request(
         overwrite=overwrite,
         chunk_size=chunk_size,
         command=command,
+        backend=backend,
+        address=address,
     )
 
 

@@ -7,6 +7,7 @@ import json
 import time
 
 import crowdnav_env
+from seqgail_algo.cli.options import add_backend_arguments
 
 
 def _demos_generate(args: argparse.Namespace) -> None:
@@ -17,8 +18,11 @@ def _demos_generate(args: argparse.Namespace) -> None:
 
     policy_kwargs = _json_object("--policy-kwargs", args.policy_kwargs)
     env_options = _json_object("--env-options", args.env_options)
+    workers = 1 if args.workers is None and args.backend == "local" else args.workers
     argv = ["crowdnav", "demos", "generate", "--scenario", args.scenario]
-    argv += ["--episodes", str(args.episodes), "--workers", str(args.workers)]
+    argv += ["--episodes", str(args.episodes)]
+    if workers is not None:
+        argv += ["--workers", str(workers)]
     argv += ["--n-humans", str(args.n_humans), "--seed-start", str(args.seed_start)]
     for flag, value in (("--policy", args.policy), ("--out", args.out), ("--id", args.id)):
         if value is not None:
@@ -29,11 +33,15 @@ def _demos_generate(args: argparse.Namespace) -> None:
         argv += ["--env-options", json.dumps(env_options)]
     if args.overwrite:
         argv.append("--overwrite")
+    if args.backend != "local":
+        argv += ["--backend", args.backend]
+    if args.address is not None:
+        argv += ["--address", args.address]
     started = time.perf_counter()
     path = generate_demonstrations(
         scenario=args.scenario,
         episodes=args.episodes,
-        workers=args.workers,
+        workers=workers,
         out=args.out,
         dataset_id=args.id,
         policy=args.policy,
@@ -44,6 +52,8 @@ def _demos_generate(args: argparse.Namespace) -> None:
         policy_kwargs=policy_kwargs,
         overwrite=args.overwrite,
         command=shlex.join(argv),
+        backend=args.backend,
+        address=args.address,
     )
     seconds = time.perf_counter() - started
     dataset = load_demonstrations(path)
@@ -100,9 +110,10 @@ def add_demos_parser(sub: argparse._SubParsersAction) -> None:
         "generate",
         help="run an expert over training seeds and write a Minari dataset",
         description="Run a demonstrator over scenario seeds of the training split, in "
-        "parallel processes, and write a Minari dataset (hdf5). An interrupted run keeps its "
-        "finished chunks under <out>/.crowdnav-work/ and resumes when rerun with the same "
-        "arguments; the dataset only appears under its id once complete.",
+        "parallel processes (or Ray tasks: --backend ray), and write a Minari dataset (hdf5). "
+        "An interrupted run keeps its finished chunks under <out>/.crowdnav-work/ and resumes "
+        "when rerun with the same arguments (on either backend); the dataset only appears "
+        "under its id once complete.",
     )
     g.add_argument(
         "--scenario",
@@ -113,7 +124,14 @@ def add_demos_parser(sub: argparse._SubParsersAction) -> None:
     g.add_argument(
         "--episodes", type=int, default=1000, help="episodes, one per seed (default: 1000)"
     )
-    g.add_argument("--workers", type=int, default=1, help="worker processes (default: 1)")
+    g.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="worker processes, or Ray tasks at once with --backend ray (default: 1; with "
+        "--backend ray, one per CPU of the cluster)",
+    )
+    add_backend_arguments(g)
     g.add_argument(
         "--out",
         default=None,
