@@ -47,9 +47,15 @@ def training_demos(tset: TestSet, budget: Budget) -> str:
 
 
 def ensure_demos(
-    tset: TestSet, budget: Budget, workers: int = 1, progress: bool = True
+    tset: TestSet,
+    budget: Budget,
+    workers: int | None = 1,
+    progress: bool = True,
+    backend: str = "local",
+    address: str | None = None,
 ) -> str | None:
-    """Generate (or resume, or reuse) the set's cached dataset when the budget asks for one;
+    """Generate (or resume, or reuse) the set's cached dataset when the budget asks for one
+    (``backend``, ``address``, ``workers``: as :func:`generate_demonstrations` takes them);
     its folder, or None for the shipped demonstrations."""
     if budget.demo_episodes is None:
         return None
@@ -71,5 +77,7 @@ def ensure_demos(
         n_humans=n_humans,
         env_options=options,
         progress=progress,
+        backend=backend,
+        address=address,
     )
     return str(target)

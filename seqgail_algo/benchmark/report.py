@@ -366,7 +366,8 @@ def write_report(
         "| item | value |",
         "|---|---|",
         *[f"| {k} | {v} |" for k, v in info.items()],
-        f"| workers | {header.get('workers')} (1 torch thread each) |",
+        f"| workers | {header.get('workers')} (1 torch thread each)"
+        f"{', Ray tasks' if header.get('backend') == 'ray' else ''} |",
         f"| this run | {header.get('wall_s', math.nan):.0f} s wall, "
         f"{header.get('n_ran', 0)} jobs run, {header.get('n_skipped', 0)} skipped (finished) |",
         f"| all jobs' time (one worker) | train {job_train:.0f} s + eval {job_eval:.0f} s |",

@@ -26,7 +26,8 @@ class BenchmarkConfig:
     :param seeds: training seeds of the learned methods.
     :param episodes: test scenarios per set (the first test seeds).
     :param budget: training budget.
-    :param workers: worker processes (1: run in this process).
+    :param workers: worker processes (1: run in this process); with the Ray backend, the
+        CPUs of the local Ray instance it starts (on a cluster, its CPUs).
     :param out: output folder.
     :param overwrite: redo jobs finished with another budget.
     :param progress: show a progress bar.
@@ -34,6 +35,8 @@ class BenchmarkConfig:
     :param command: the command line, for the report.
     :param ablation_sets: the SeqGAIL ablation rows run on these of ``sets`` only (None: all).
     :param ablation_seeds: ... and with these of ``seeds`` only (None: all).
+    :param backend: ``"local"`` (processes) or ``"ray"`` (each job a Ray task).
+    :param address: the Ray cluster (``"auto"``, ``host:port``; None: a local instance).
     """
 
     preset: str
@@ -50,8 +53,13 @@ class BenchmarkConfig:
     command: str = ""
     ablation_sets: tuple[str, ...] | None = None
     ablation_seeds: tuple[int, ...] | None = None
+    backend: str = "local"
+    address: str | None = None
 
     def __post_init__(self) -> None:
+        from crowdnav_env.cluster import check_backend
+
+        check_backend(self.backend, self.address)
         if not self.methods:
             raise ValueError(f"choose at least one method; valid: {list(METHODS)}")
         get_methods(list(self.methods))
@@ -130,11 +138,24 @@ def run_benchmark(config: BenchmarkConfig) -> BenchmarkOutcome:
     test_seeds = sets[0].seeds(config.episodes)
     methods = get_methods(list(config.methods))
     jobs = plan_jobs(methods, sets, config.seeds, config.ablation_sets, config.ablation_seeds)
+    demo_sets: list[str] = []
     if any(m.model_trainer is not None and m.model_trainer.needs_demos for m in methods):
-        for s in sets:  # the cached datasets the learners need, before any job starts
-            ensure_demos(s, config.budget, config.workers, config.progress)
+        if config.backend == "ray":  # Ray tasks the learners wait on
+            demo_sets = [s.name for s in sets if config.budget.demo_episodes is not None]
+        else:
+            for s in sets:  # the cached datasets the learners need, before any job starts
+                ensure_demos(s, config.budget, config.workers, config.progress)
     run = run_jobs(
-        jobs, out, config.budget, test_seeds, config.workers, config.overwrite, config.progress
+        jobs,
+        out,
+        config.budget,
+        test_seeds,
+        config.workers,
+        config.overwrite,
+        config.progress,
+        backend=config.backend,
+        address=config.address,
+        demo_sets=demo_sets,
     )
     results = load_results(out, jobs, test_seeds)
     figures = write_figures(out, results, config.sets, test_seeds) if config.figures else []
@@ -142,6 +163,7 @@ def run_benchmark(config: BenchmarkConfig) -> BenchmarkOutcome:
         "command": config.command,
         "preset": config.preset,
         "workers": config.workers,
+        "backend": config.backend,
         "wall_s": run.wall_s,
         "n_ran": len(run.ran),
         "n_skipped": len(run.skipped),

@@ -8,9 +8,9 @@ Layout under the output folder::
 
 A job is finished when its ``metrics.json`` covers the requested test seeds with the same
 budget; rerunning skips it. A model whose json matches the budget is reused (e.g. after more
-``--episodes``). Jobs run in worker processes (forkserver, else spawn) with one torch thread
-each; a job starts once the jobs it needs (the set's expert runs, SeqGAIL's BC-LSTM, FCN-RRT*'s
-FCN) have finished.
+``--episodes``). Jobs run in worker processes (forkserver, else spawn), or as Ray tasks
+(``backend="ray"``), with one torch thread each; a job starts once the jobs it needs (the set's
+expert runs, SeqGAIL's BC-LSTM, FCN-RRT*'s FCN) have finished.
 """
 
 from __future__ import annotations
@@ -369,11 +369,23 @@ def run_jobs(
     overwrite: bool = False,
     progress: bool = True,
     on_done: Callable[[Job, dict[str, Any]], None] | None = None,
+    backend: str = "local",
+    address: str | None = None,
+    demo_sets: Sequence[str] = (),
 ) -> RunResult:
-    """Run the unfinished ``jobs`` (``workers`` processes; 1: in this process).
+    """Run the unfinished ``jobs`` (``workers`` processes; 1: in this process), or each as a
+    Ray task (``backend="ray"``: :mod:`~seqgail_algo.benchmark.ray_jobs`).
 
     :param overwrite: redo jobs finished with another budget (else ``ValueError``).
+    :param address: the Ray cluster (``"auto"``, ``host:port``); None starts a local Ray
+        instance of ``workers`` CPUs.
+    :param demo_sets: with the Ray backend, the sets whose cached demonstrations are
+        generated as Ray tasks that the sets' learners wait on (the local backend's caller
+        generates them first).
     """
+    from crowdnav_env.cluster import check_backend
+
+    check_backend(backend, address)
     if not isinstance(workers, int) or workers < 1:
         raise ValueError(f"workers must be an int >= 1, got {workers!r}")
     out = Path(out)
@@ -426,6 +438,14 @@ def run_jobs(
         return True
 
     queue = list(todo)
+    if backend == "ray":
+        from seqgail_algo.benchmark.ray_jobs import run_jobs_on_ray
+
+        try:
+            run_jobs_on_ray(todo, out, budget, seeds, workers, address, finish, demo_sets)
+        finally:
+            bar.close()
+        return RunResult(ran, skipped, failed, time.perf_counter() - t0)
     if workers == 1:
         while queue:
             # A job's dependencies are planned before it or already done: one is ready.

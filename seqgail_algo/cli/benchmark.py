@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from seqgail_algo.cli.options import add_backend_arguments
+
 
 def _names(values: list[str] | None) -> list[str] | None:
     """Space- and/or comma-separated names."""
@@ -37,6 +39,8 @@ def _benchmark(args: argparse.Namespace) -> int:
         progress=not args.no_progress,
         figures=not args.no_figures,
         command=shlex.join(["crowdnav", *args.argv]),
+        backend=args.backend,
+        address=args.address,
     )
     outcome = run_benchmark(config)
     run = outcome.run
@@ -126,8 +130,13 @@ def add_benchmark_parser(sub: argparse._SubParsersAction) -> None:
         "(repeatable; keys: see --list)",
     )
     b.add_argument(
-        "--workers", type=int, default=2, help="worker processes (default: 2; 1: no pool)"
+        "--workers",
+        type=int,
+        default=2,
+        help="worker processes (default: 2; 1: no pool); with --backend ray, the CPUs of the "
+        "local Ray instance (with --address, the cluster's CPUs bound the jobs at once)",
     )
+    add_backend_arguments(b)
     b.add_argument("--out", default=None, help="output folder (default: results/<preset>/)")
     b.add_argument(
         "--overwrite",

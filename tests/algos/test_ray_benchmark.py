@@ -1,0 +1,103 @@
+"""``crowdnav benchmark --backend ray`` on a real local Ray cluster: the local backend's report
+and metrics, resume, and the demonstration generation as a task the learners wait on.
+
+Run inside a loopback-only namespace on the project's machines: ``make test``, or
+``scripts/loopback python -m pytest -m ray tests/algos/test_ray_benchmark.py``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import re
+from pathlib import Path
+
+import pytest
+from test_benchmark import TINY, _rows, _without_wall
+
+from seqgail_algo.cli.main import main
+
+pytestmark = [pytest.mark.ray, pytest.mark.xdist_group("ray")]
+
+#: TINY with BC-LSTM as a job of its own: SeqGAIL's task waits on its result.
+RAY_TINY = [*TINY[2:], "--methods", "straight,bc-lstm,seqgail", "--no-figures"]
+assert TINY[:2] == ["--methods", "straight,seqgail"]
+
+#: Report lines that hold wall-clock times, the command and the backend.
+_VARYING = re.compile(r"^(`crowdnav|\| workers \||\| this run \||\| all jobs' time)")
+
+
+def _stable_report(out: Path) -> list[str]:
+    """report.md without wall-clock times: the lines above, and the cells of the table columns
+    headed by a time (wall / path, train time, eval time)."""
+    kept: list[str] = []
+    timed: list[int] = []
+    for line in (out / "report.md").read_text().splitlines():
+        if _VARYING.match(line):
+            continue
+        if not line.startswith("|"):
+            timed = []
+        else:
+            cells = line.strip("|").split("|")
+            if not timed and any(_TIME_HEADER.search(c) for c in cells):
+                timed = [i for i, c in enumerate(cells) if _TIME_HEADER.search(c)]
+            line = "|".join("<time>" if i in timed else c for i, c in enumerate(cells))
+        kept.append(line)
+    return kept
+
+
+_TIME_HEADER = re.compile(r"wall|time \(s\)|time per job")
+
+
+def _run(*argv: str) -> tuple[int, str]:
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        code = main(["benchmark", *argv])
+    return code, buf.getvalue()
+
+
+@pytest.fixture(scope="module")
+def local_run(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("bench") / "local"
+    code, printed = _run(*RAY_TINY, "--workers", "1", "--out", str(out))
+    assert code == 0, printed
+    return out
+
+
+def test_ray_report_is_the_local_one_and_resumes(ray_cluster, local_run, tmp_path):
+    out = tmp_path / "ray"
+    code, printed = _run(*RAY_TINY, "--backend", "ray", "--workers", "2", "--out", str(out))
+    assert code == 0, printed
+    assert "4 jobs run, 0 already finished, 0 failed" in printed
+    assert _without_wall(_rows(out)) == _without_wall(_rows(local_run))
+    assert _stable_report(out) == _stable_report(local_run)
+    assert "Ray tasks" in (out / "report.md").read_text()
+    # Rerun: every job finished, nothing rewritten.
+    files = sorted((out / "jobs").rglob("metrics.json")) + sorted((out / "jobs").rglob("*.zip"))
+    before = {p: p.stat().st_mtime_ns for p in files}
+    code, printed = _run(*RAY_TINY, "--backend", "ray", "--out", str(out))
+    assert code == 0 and "0 jobs run, 4 already finished" in printed
+    assert {p: p.stat().st_mtime_ns for p in files} == before
+
+
+def test_ray_generates_the_demonstrations_the_learners_wait_on(ray_cluster, tmp_path, monkeypatch):
+    from crowdnav_env.datasets import load_demonstrations
+    from seqgail_algo.benchmark.data import CACHE_VARIABLE, cached_id
+    from seqgail_algo.benchmark.sets import TEST_SETS
+
+    argv = ["--methods", "bc", "--sets", "corridor", "--episodes", "1", "--no-progress"]
+    argv += ["--no-figures", "--budget", "demo_episodes=3", "--budget", "bc_epochs=1"]
+    monkeypatch.setenv(CACHE_VARIABLE, str(tmp_path / "ray-cache"))
+    code, printed = _run(*argv, "--backend", "ray", "--out", str(tmp_path / "ray"))
+    assert code == 0, printed
+    folder = tmp_path / "ray-cache" / cached_id(TEST_SETS["corridor"], 3)
+    assert load_demonstrations(str(folder)).total_episodes == 3
+    monkeypatch.setenv(CACHE_VARIABLE, str(tmp_path / "local-cache"))
+    code, printed = _run(*argv, "--workers", "1", "--out", str(tmp_path / "local"))
+    assert code == 0, printed
+    assert _without_wall(_rows(tmp_path / "ray")) == _without_wall(_rows(tmp_path / "local"))
+
+
+def test_benchmark_address_needs_the_ray_backend(tmp_path, capsys):
+    assert main(["benchmark", *TINY, "--address", "auto", "--out", str(tmp_path)]) == 2
+    assert "needs backend='ray'" in capsys.readouterr().err
