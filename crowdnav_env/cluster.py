@@ -63,7 +63,7 @@ def _host_port(address: str) -> tuple[str, int] | None:
     return host.strip("[]") or "127.0.0.1", int(port)
 
 
-def _check_reachable(address: str) -> None:
+def check_reachable(address: str) -> None:
     """Fail fast when nothing listens at an explicit ``host:port`` address."""
     hp = _host_port(address)
     if hp is None:
@@ -103,7 +103,7 @@ def ray_session(address: str | None = None, num_cpus: int | None = None) -> Iter
     """
     ray = import_ray()
     if address is not None:
-        _check_reachable(address)
+        check_reachable(address)
     if ray.is_initialized():
         yield ray
         return

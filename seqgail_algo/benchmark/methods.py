@@ -114,7 +114,9 @@ def _fit_bc_lstm(ctx: TrainContext) -> Any:
 
 def _fit_seqgail(**settings: Any) -> Callable[[TrainContext], Any]:
     def fit(ctx: TrainContext) -> Any:
-        model = _seqgail(ctx, **settings)
+        # The budget's hyperparameters (the adversarial phase's only: BC-LSTM's pre-training
+        # does not depend on them); an ablation row's own setting wins.
+        model = _seqgail(ctx, **{**ctx.budget.seqgail_settings(), **settings})
         return model.learn(ctx.budget.seqgail_timesteps, progress_bar=ctx.progress_bar)
 
     return fit
@@ -289,7 +291,14 @@ class Trainer:
 #: Learners of demonstrations depend on which ones (the shipped 200 or a cached dataset).
 _DEMO = "demo_episodes"
 _SEQ_KEYS = ("seqgail_pretrain_epochs", "seqgail_batch_size", _DEMO)
-_SEQGAIL_KEYS = (*_SEQ_KEYS, "seqgail_timesteps", "seqgail_n_rollouts")
+_SEQGAIL_KEYS = (
+    *_SEQ_KEYS,
+    "seqgail_timesteps",
+    "seqgail_n_rollouts",
+    "seqgail_pg_learning_rate",
+    "seqgail_d_learning_rate",
+    "seqgail_lambda",
+)
 _PPO_KEYS = ("ppo_timesteps", "n_envs")
 
 TRAINERS: dict[str, Trainer] = {

@@ -20,6 +20,7 @@ def _benchmark(args: argparse.Namespace) -> int:
     import shlex
 
     from seqgail_algo.benchmark import PRESETS, BenchmarkConfig, parse_budget, run_benchmark
+    from seqgail_algo.benchmark.tune import budget_items_from_file
 
     if args.list:
         _print_catalogue()
@@ -32,7 +33,10 @@ def _benchmark(args: argparse.Namespace) -> int:
         sets=_names(args.sets),
         seeds=args.seeds,
         episodes=args.episodes,
-        budget=parse_budget(args.budget, PRESETS[args.preset]["budget"]),
+        budget=parse_budget(
+            [*(budget_items_from_file(args.budget_file) if args.budget_file else []), *args.budget],
+            PRESETS[args.preset]["budget"],
+        ),
         out=args.out,
         workers=args.workers,
         overwrite=args.overwrite,
@@ -128,6 +132,13 @@ def add_benchmark_parser(sub: argparse._SubParsersAction) -> None:
         metavar="KEY=VALUE",
         help="override a training budget of the preset, e.g. --budget gail_timesteps=50000 "
         "(repeatable; keys: see --list)",
+    )
+    b.add_argument(
+        "--budget-file",
+        default=None,
+        metavar="FILE",
+        help="budget values from a JSON file's \"budget\" object, e.g. crowdnav tune's "
+        "best.json (before --budget overrides)",
     )
     b.add_argument(
         "--workers",

@@ -12,7 +12,9 @@ from seqgail_algo.cli.options import add_shield_arguments, shield_setting
 def _train(args: argparse.Namespace) -> None:
     """``crowdnav train``: one model, saved with its json."""
     from seqgail_algo.benchmark.commands import train
+    from seqgail_algo.benchmark.tune import budget_items_from_file
 
+    items = budget_items_from_file(args.budget_file) if args.budget_file else []
     path, info = train(
         args.kind,
         Path(args.out),
@@ -21,7 +23,7 @@ def _train(args: argparse.Namespace) -> None:
         timesteps=args.timesteps,
         seed=args.seed,
         preset=args.preset,
-        budget_items=tuple(args.budget),
+        budget_items=(*items, *args.budget),
         progress_bar=not args.no_progress,
     )
     steps = f", {info.env_steps:,} env steps" if info.env_steps else ""
@@ -79,6 +81,13 @@ def add_train_parser(sub: argparse._SubParsersAction) -> None:
         default=[],
         metavar="KEY=VALUE",
         help="override a budget value, e.g. --budget seqgail_n_rollouts=4 (repeatable)",
+    )
+    t.add_argument(
+        "--budget-file",
+        default=None,
+        metavar="FILE",
+        help="budget values from a JSON file's \"budget\" object, e.g. crowdnav tune's "
+        "best.json (before --budget overrides)",
     )
     t.add_argument("--no-progress", action="store_true", help="no progress bars")
     t.set_defaults(func=_train)
