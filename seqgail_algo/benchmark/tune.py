@@ -2,7 +2,8 @@
 
 The BC-LSTM pre-training is trained once (the budget's ``seqgail_pretrain_epochs``, the
 training seed); every trial continues it with its sampled SeqGAIL budget keys for the budget's
-``seqgail_timesteps``, in ``iterations`` equal parts. After each part the trial plays the first
+``seqgail_timesteps``, in ``iterations`` equal parts (each of whole adversarial rounds, the
+last round kept: no ``val_selection`` inside a trial). After each part the trial plays the first
 ``episodes`` scenarios of the **validation** split (never the test seeds) and reports their
 mean distance metric to the RRT* expert's paths there (m, lower is better); ASHA stops the
 trials that trail at each rung. The best trial's keys are written to ``best.json`` as a budget
@@ -119,9 +120,13 @@ def _trial(config: dict[str, Any], setup: SweepSetup) -> None:
     budget = setup.budget.replace(**{k: _as_budget_value(k, v) for k, v in config.items()})
     env = gym.make(setup.env_id, **setup.env_kwargs)
     model = SeqGAIL.load(setup.pretrained, env=env, demonstrations=setup.demos, device="cpu")
+    # The validation scenarios score each part's last round: SeqGAIL's own choice of a round
+    # on held-out demonstrations (val_selection) would hand back the part's starting point
+    # whenever no round beat it there, and the configurations would all score alike.
     model.configure(
         n_rollouts=budget.seqgail_n_rollouts,
         batch_size=budget.seqgail_batch_size,
+        val_selection=False,
         **budget.seqgail_settings(),
     )
     part = max(1, budget.seqgail_timesteps // setup.iterations)

@@ -9,7 +9,12 @@ from __future__ import annotations
 
 import contextlib
 import io
+import json
+import os
 import re
+import signal
+import threading
+import time
 from pathlib import Path
 
 import pytest
@@ -78,6 +83,49 @@ def test_ray_report_is_the_local_one_and_resumes(ray_cluster, local_run, tmp_pat
     code, printed = _run(*RAY_TINY, "--backend", "ray", "--out", str(out))
     assert code == 0 and "0 jobs run, 4 already finished" in printed
     assert {p: p.stat().st_mtime_ns for p in files} == before
+
+
+def _task_pids(title: bytes) -> list[int]:
+    """Processes whose title (``ray::<function>`` while a task runs) starts with ``title``."""
+    pids = []
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/cmdline", "rb") as f:
+                    if f.read().startswith(title):
+                        pids.append(int(entry))
+            except OSError:
+                continue
+    return pids
+
+
+def test_killed_job_worker_is_retried_and_the_report_is_the_same(ray_cluster, local_run, tmp_path):
+    """SIGKILL the worker of the first job (the expert's runs: every other job waits on it)
+    while it runs; Ray retries it elsewhere and the results are the local backend's."""
+    killed: list[int] = []
+
+    def kill_first_job() -> None:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and not killed:
+            for pid in _task_pids(b"ray::_job_task"):
+                os.kill(pid, signal.SIGKILL)
+                killed.append(pid)
+                break
+            time.sleep(0.005)
+
+    killer = threading.Thread(target=kill_first_job)
+    killer.start()
+    out = tmp_path / "ray"
+    try:
+        code, printed = _run(*RAY_TINY, "--backend", "ray", "--out", str(out))
+    finally:
+        killer.join()
+    assert code == 0, printed
+    assert len(killed) == 1, "no job task was seen running"
+    pids = {json.loads(p.read_text())["summary"]["pid"] for p in out.rglob("metrics.json")}
+    assert killed[0] not in pids  # its job finished in another worker
+    assert _without_wall(_rows(out)) == _without_wall(_rows(local_run))
+    assert _stable_report(out) == _stable_report(local_run)
 
 
 def test_ray_generates_the_demonstrations_the_learners_wait_on(ray_cluster, tmp_path, monkeypatch):

@@ -107,3 +107,14 @@ def test_unreachable_cluster_fails_before_any_training(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("crowdnav: error: cannot reach a Ray cluster")
     assert not (tmp_path / "s").exists()
+
+
+def test_benchmark_and_train_read_the_budget_file(tmp_path, capsys):
+    bad = tmp_path / "best.json"
+    bad.write_text(json.dumps({"budget": {"seqgail_lambda": 2.0}}))
+    for argv in (
+        ["benchmark", "--methods", "straight", "--sets", "room", "--no-progress"],
+        ["train", "seqgail", "--demos", "crowdnav/room/rrtstar-v0", "--no-progress"],
+    ):
+        assert main([*argv, "--budget-file", str(bad), "--out", str(tmp_path / "o")]) == 2
+        assert "seqgail_lambda must be in [0, 1] or None, got 2.0" in capsys.readouterr().err
