@@ -24,7 +24,6 @@ import argparse
 import functools
 import os
 import platform
-import socket
 import statistics
 import sys
 import tempfile
@@ -34,7 +33,7 @@ from pathlib import Path
 from typing import Any
 
 import crowdnav_env  # noqa: F401  (registers the ids)
-from crowdnav_env.cluster import ray_session
+from crowdnav_env.cluster import loopback_problem, ray_session
 from crowdnav_env.datasets import generate_demonstrations
 
 #: The benchmark's test sets' training worlds: (scenario, people).
@@ -47,12 +46,9 @@ FAMILIES = {
 
 
 def _refuse_outside_loopback() -> None:
-    others = [name for _, name in socket.if_nameindex() if name != "lo"]
-    if os.geteuid() == 0 and others:
-        sys.exit(
-            f"refusing to start Ray as root with network interfaces {others}: run "
-            "scripts/loopback python benchmarks/ray_backend.py"
-        )
+    problem = loopback_problem()
+    if problem:
+        sys.exit(problem)
 
 
 def _generate(out: Path, tag: str, episodes: int, scenario: str, **kwargs: Any) -> float:

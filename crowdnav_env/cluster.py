@@ -134,3 +134,25 @@ def one_torch_thread() -> None:
     torch = sys.modules.get("torch")
     if torch is not None:
         torch.set_num_threads(1)
+
+
+def loopback_problem() -> str | None:
+    """Why starting Ray here would break the project machines' loopback-only rule, or None.
+
+    On those machines (root, ``unshare -n`` available) Ray runs only inside a network
+    namespace that has just the loopback (``scripts/loopback``); elsewhere (not root, or no
+    namespaces, e.g. an unprivileged container) there is no such rule.
+    """
+    import shutil
+    import subprocess
+
+    others = [name for _, name in socket.if_nameindex() if name != "lo"]
+    if os.geteuid() != 0 or not others or shutil.which("unshare") is None:
+        return None
+    can_unshare = subprocess.run(["unshare", "-n", "true"], capture_output=True).returncode == 0
+    if not can_unshare:
+        return None
+    return (
+        f"refusing to start Ray as root with network interfaces {others} while a loopback-only "
+        "namespace is available: run the command through scripts/loopback (make test does)"
+    )

@@ -6,7 +6,6 @@ Headless rendering back-ends are selected before anything imports pygame or matp
 from __future__ import annotations
 
 import os
-import socket
 
 os.environ["SDL_VIDEODRIVER"] = "dummy"
 os.environ["SDL_AUDIODRIVER"] = "dummy"
@@ -60,28 +59,16 @@ def small_env(make_env):
     return env
 
 
-def _why_not_ray() -> str | None:
-    """Why Ray must not start here: as root with a network interface besides the loopback,
-    this is one of the project's machines outside a loopback-only namespace."""
-    others = [name for _, name in socket.if_nameindex() if name != "lo"]
-    if os.geteuid() == 0 and others:
-        return (
-            f"refusing to start Ray as root with network interfaces {others}: run the Ray "
-            "tests inside a loopback-only namespace, scripts/loopback python -m pytest -m ray "
-            "(make test does)"
-        )
-    return None
-
-
 @pytest.fixture(scope="session")
 def ray_cluster():
     """A real local Ray cluster of 2 CPUs for the session (the tests marked ``ray``, one
     xdist group); skipped only when ray is not installed."""
     pytest.importorskip("ray", reason="the ray extra is not installed")
-    reason = _why_not_ray()
-    if reason:
-        pytest.fail(reason)
-    from crowdnav_env.cluster import ray_session
+    from crowdnav_env.cluster import loopback_problem, ray_session
+
+    problem = loopback_problem()
+    if problem:
+        pytest.fail(problem)
 
     with ray_session(num_cpus=2) as ray:
         yield ray

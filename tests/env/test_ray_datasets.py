@@ -177,8 +177,12 @@ def _crowdnav(*argv: str, timeout: float = 300) -> subprocess.CompletedProcess:
 
 def test_cli_starts_a_local_cluster(tmp_path, local_reference):
     """The command as a user runs it: its own local Ray instance, started and stopped."""
-    if not _loopback_only():
-        pytest.skip("starts Ray in a subprocess: only inside a loopback-only namespace here")
+    pytest.importorskip("ray", reason="the ray extra is not installed")
+    from crowdnav_env.cluster import loopback_problem
+
+    problem = loopback_problem()
+    if problem:
+        pytest.fail(problem)
     r = _crowdnav(
         "demos", "generate", "--scenario", "circle_crossing", "--episodes", "6",
         "--policy", "goal-seeking", "--workers", "2", "--backend", "ray",
@@ -189,12 +193,6 @@ def test_cli_starts_a_local_cluster(tmp_path, local_reference):
     ds = load_demonstrations(tmp_path / "cli/circle/gs-v0")
     _assert_same(ds, load_demonstrations(local_reference))
     assert dataset_info(ds)["command"].endswith("--backend ray")
-
-
-def _loopback_only() -> bool:
-    import socket
-
-    return os.geteuid() != 0 or [n for _, n in socket.if_nameindex()] == ["lo"]
 
 
 def test_unreachable_address_is_one_error_line(tmp_path, capsys):
