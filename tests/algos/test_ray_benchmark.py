@@ -128,6 +128,35 @@ def test_killed_job_worker_is_retried_and_the_report_is_the_same(ray_cluster, lo
     assert _stable_report(out) == _stable_report(local_run)
 
 
+def test_interrupted_ray_driver_resumes(ray_cluster, local_run, tmp_path):
+    """The driver stops after the first job (an error in its ``on_done``); the running tasks
+    are cancelled, and a rerun runs only the unfinished jobs, to the local backend's results."""
+    from seqgail_algo.benchmark import PRESETS, parse_budget
+    from seqgail_algo.benchmark.methods import get_methods
+    from seqgail_algo.benchmark.runner import plan_jobs, run_jobs
+    from seqgail_algo.benchmark.sets import TEST_SETS
+
+    items = [TINY[i + 1] for i, flag in enumerate(TINY) if flag == "--budget"]
+    budget = parse_budget(items, PRESETS["quick"]["budget"])
+    room = TEST_SETS["room"]
+    jobs = plan_jobs(get_methods(["straight", "bc-lstm", "seqgail"]), [room], [0])
+    out = tmp_path / "ray"
+
+    def stop(job, summary) -> None:
+        raise RuntimeError(f"driver stopped after {job.key}")
+
+    with pytest.raises(RuntimeError, match="driver stopped after expert/room"):
+        run_jobs(jobs, out, budget, room.seeds(2), progress=False, on_done=stop, backend="ray")
+    assert (out / "jobs/room/expert/metrics.json").is_file()
+    assert not (out / "jobs/room/seqgail/seed0/metrics.json").exists()
+    code, printed = _run(*RAY_TINY, "--backend", "ray", "--out", str(out))
+    assert code == 0, printed
+    ran, skipped = map(int, re.search(r"(\d+) jobs run, (\d+) already finished", printed).groups())
+    assert skipped >= 1 and ran >= 1 and ran + skipped == 4
+    assert _without_wall(_rows(out)) == _without_wall(_rows(local_run))
+    assert _stable_report(out) == _stable_report(local_run)
+
+
 def test_ray_generates_the_demonstrations_the_learners_wait_on(ray_cluster, tmp_path, monkeypatch):
     from crowdnav_env.datasets import load_demonstrations
     from seqgail_algo.benchmark.data import CACHE_VARIABLE, cached_id
