@@ -57,3 +57,18 @@ def small_env(make_env):
     env = make_env("CrowdNav-v0", n_humans=3)
     env.reset(seed=0, options={"scenario_seed": 3})
     return env
+
+
+@pytest.fixture(scope="session")
+def ray_cluster():
+    """A real local Ray cluster of 2 CPUs for the session (the tests marked ``ray``, one
+    xdist group); skipped only when ray is not installed."""
+    pytest.importorskip("ray", reason="the ray extra is not installed")
+    from crowdnav_env.cluster import loopback_problem, ray_session
+
+    problem = loopback_problem()
+    if problem:
+        pytest.fail(problem)
+
+    with ray_session(num_cpus=2) as ray:
+        yield ray

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from seqgail_algo.cli.options import add_backend_arguments
+
 
 def _names(values: list[str] | None) -> list[str] | None:
     """Space- and/or comma-separated names."""
@@ -18,6 +20,7 @@ def _benchmark(args: argparse.Namespace) -> int:
     import shlex
 
     from seqgail_algo.benchmark import PRESETS, BenchmarkConfig, parse_budget, run_benchmark
+    from seqgail_algo.benchmark.tune import budget_items_from_file
 
     if args.list:
         _print_catalogue()
@@ -30,13 +33,18 @@ def _benchmark(args: argparse.Namespace) -> int:
         sets=_names(args.sets),
         seeds=args.seeds,
         episodes=args.episodes,
-        budget=parse_budget(args.budget, PRESETS[args.preset]["budget"]),
+        budget=parse_budget(
+            [*(budget_items_from_file(args.budget_file) if args.budget_file else []), *args.budget],
+            PRESETS[args.preset]["budget"],
+        ),
         out=args.out,
         workers=args.workers,
         overwrite=args.overwrite,
         progress=not args.no_progress,
         figures=not args.no_figures,
         command=shlex.join(["crowdnav", *args.argv]),
+        backend=args.backend,
+        address=args.address,
     )
     outcome = run_benchmark(config)
     run = outcome.run
@@ -126,8 +134,20 @@ def add_benchmark_parser(sub: argparse._SubParsersAction) -> None:
         "(repeatable; keys: see --list)",
     )
     b.add_argument(
-        "--workers", type=int, default=2, help="worker processes (default: 2; 1: no pool)"
+        "--budget-file",
+        default=None,
+        metavar="FILE",
+        help="budget values from a JSON file's \"budget\" object, e.g. crowdnav tune's "
+        "best.json (before --budget overrides)",
     )
+    b.add_argument(
+        "--workers",
+        type=int,
+        default=2,
+        help="worker processes (default: 2; 1: no pool); with --backend ray, the CPUs of the "
+        "local Ray instance (with --address, the cluster's CPUs bound the jobs at once)",
+    )
+    add_backend_arguments(b)
     b.add_argument("--out", default=None, help="output folder (default: results/<preset>/)")
     b.add_argument(
         "--overwrite",
