@@ -38,6 +38,10 @@ class Budget:
     :param seqgail_d_learning_rate: SeqGAIL's discriminator step size, > 0 (None: default).
     :param seqgail_lambda: SeqGAIL's weight of the discriminator in the reward, in [0, 1]
         (None: default).
+    :param candidate_slots: every learned method reads the per-candidate observation slots
+        (the env options ``cost_to_go`` and ``predicted_gaps``: the free-path length to the
+        goal through the furniture and the predicted gap to the people at each candidate
+        point), in training and in the test sets (False: the flat default observation).
     """
 
     bc_epochs: int = 50
@@ -62,10 +66,15 @@ class Budget:
     seqgail_pg_learning_rate: float | None = None
     seqgail_d_learning_rate: float | None = None
     seqgail_lambda: float | None = None
+    candidate_slots: bool = False
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)
+            if f.name == "candidate_slots":
+                if not isinstance(v, bool):
+                    raise ValueError(f"budget candidate_slots must be True or False, got {v!r}")
+                continue
             if f.name in _HYPERPARAMETERS:
                 high = 1.0 if f.name == "seqgail_lambda" else math.inf
                 ok = isinstance(v, int | float) and not isinstance(v, bool)
@@ -100,12 +109,18 @@ class Budget:
 
     def subset(self, keys: tuple[str, ...]) -> dict[str, Any]:
         """The values of ``keys`` as a dict (what one method's results depend on); the
-        SeqGAIL hyperparameters only when set (so results saved before they existed match)."""
+        SeqGAIL hyperparameters only when set and ``candidate_slots`` only when True (so
+        results saved before they existed match)."""
         return {
             k: getattr(self, k)
             for k in keys
             if not (k in _HYPERPARAMETERS and getattr(self, k) is None)
+            and not (k == "candidate_slots" and not self.candidate_slots)
         }
+
+    def env_options(self) -> dict[str, Any]:
+        """The env options of what the learned methods observe (``candidate_slots``)."""
+        return dict.fromkeys(SLOT_OPTIONS, True) if self.candidate_slots else {}
 
     def seqgail_settings(self) -> dict[str, float]:
         """The SeqGAIL hyperparameters this budget sets, as ``SeqGAIL`` arguments."""
@@ -119,6 +134,8 @@ class Budget:
         return dataclasses.asdict(self)
 
 
+#: The env options ``candidate_slots`` turns on.
+SLOT_OPTIONS = ("cost_to_go", "predicted_gaps")
 _MAY_BE_ZERO = {"seqgail_timesteps", "gail_warm_start_epochs", "dagger_rounds"}
 _OPTIONAL = {"bc_pairs", "fcn_max_episodes", "fcn_images", "demo_episodes"}
 #: The SeqGAIL hyperparameters of a budget (None: SeqGAIL's default) -> SeqGAIL's arguments.
@@ -183,12 +200,16 @@ def parse_budget(items: list[str], base: Budget) -> Budget:
         key = key.strip().replace("-", "_")
         text = text.strip()
         try:
-            if text.lower() == "none":
-                value: Any = None
+            if key == "candidate_slots":
+                value: Any = {"1": True, "true": True, "0": False, "false": False}[text.lower()]
+            elif text.lower() == "none":
+                value = None
             elif key in _FLOATS:
                 value = float(text)
             else:
                 value = int(text.replace("_", ""))
+        except KeyError:
+            raise ValueError(f"--budget {key}: {text!r} is not 0, 1, true or false") from None
         except ValueError:
             raise ValueError(f"--budget {key}: {text!r} is not a number") from None
         changes[key] = value

@@ -11,14 +11,14 @@ import torch
 
 from crowdnav_env.episodes import Policy
 from crowdnav_env.evaluation import compare, play
-from seqgail_algo.benchmark.budget import PRESETS, parse_budget
+from seqgail_algo.benchmark.budget import PRESETS, SLOT_OPTIONS, parse_budget
 from seqgail_algo.benchmark.methods import (
     ModelInfo,
     TrainContext,
     get_trainer,
+    learner_world,
     read_info,
     train_model,
-    training_world,
 )
 from seqgail_algo.benchmark.report import rows_table, write_rows_csv
 from seqgail_algo.benchmark.runner import (
@@ -60,7 +60,7 @@ def train(
             budget = budget.replace(**{trainer.timesteps_key: timesteps})
     if trainer.needs_demos and demos is None:
         raise ValueError(f"{kind} learns from demonstrations: give --demos ID")
-    world_id, kwargs = training_world(demos, env_id)
+    world_id, kwargs = learner_world(demos, env_id, budget)
     out = Path(out)
     torch.set_num_threads(1)
     ctx = TrainContext(
@@ -129,7 +129,8 @@ def model_env(model_path: Path, env_id: str | None = None, **extra: Any) -> gym.
         extra["observation"] = "dict"
     if env_id is None:
         return gym.make(info.env_id, **{**info.env_kwargs, **extra})
-    return gym.make(env_id, **extra)
+    slots = {k: v for k, v in info.env_kwargs.items() if k in SLOT_OPTIONS}  # what it reads
+    return gym.make(env_id, **{**slots, **extra})
 
 
 def evaluate(

@@ -290,7 +290,9 @@ class Trainer:
 
 #: Learners of demonstrations depend on which ones (the shipped 200 or a cached dataset).
 _DEMO = "demo_episodes"
-_SEQ_KEYS = ("seqgail_pretrain_epochs", "seqgail_batch_size", _DEMO)
+#: Every learner depends on what it observes.
+_VIEW = "candidate_slots"
+_SEQ_KEYS = ("seqgail_pretrain_epochs", "seqgail_batch_size", _DEMO, _VIEW)
 _SEQGAIL_KEYS = (
     *_SEQ_KEYS,
     "seqgail_timesteps",
@@ -299,7 +301,7 @@ _SEQGAIL_KEYS = (
     "seqgail_d_learning_rate",
     "seqgail_lambda",
 )
-_PPO_KEYS = ("ppo_timesteps", "n_envs")
+_PPO_KEYS = ("ppo_timesteps", "n_envs", _VIEW)
 
 TRAINERS: dict[str, Trainer] = {
     t.kind: t
@@ -307,7 +309,7 @@ TRAINERS: dict[str, Trainer] = {
         Trainer(
             "bc",
             "demonstrations (masked NLL, MLP)",
-            ("bc_epochs", "bc_pairs", _DEMO),
+            ("bc_epochs", "bc_pairs", _DEMO, _VIEW),
             _fit_bc,
             _loader("bc"),
             "bc_pairs",
@@ -316,7 +318,7 @@ TRAINERS: dict[str, Trainer] = {
         Trainer(
             "dagger",
             "demonstrations + the expert labelling the learner's states (interactive)",
-            ("bc_epochs", "dagger_rounds", "dagger_episodes", _DEMO),
+            ("bc_epochs", "dagger_rounds", "dagger_episodes", _DEMO, _VIEW),
             _fit_dagger,
             _loader("dagger"),
             "dagger_episodes",
@@ -358,7 +360,7 @@ TRAINERS: dict[str, Trainer] = {
         Trainer(
             "gail",
             "demonstrations (discriminator reward, MaskablePPO generator)",
-            ("gail_timesteps", "gail_warm_start_epochs", "n_envs", _DEMO),
+            ("gail_timesteps", "gail_warm_start_epochs", "n_envs", _DEMO, _VIEW),
             _fit_gail,
             _loader("gail"),
             "gail_timesteps",
@@ -390,7 +392,7 @@ TRAINERS: dict[str, Trainer] = {
         Trainer(
             "fcn",
             "demonstrations (costmap -> path map, supervised)",
-            ("fcn_epochs", "fcn_max_episodes", "fcn_images", _DEMO),
+            ("fcn_epochs", "fcn_max_episodes", "fcn_images", _DEMO, _VIEW),
             _fit_fcn,
             _loader("fcn"),
             "fcn_images",
@@ -605,6 +607,15 @@ class ModelInfo:
 
 def info_path(model_path: Path) -> Path:
     return Path(model_path).with_suffix(".json")
+
+
+def learner_world(
+    demos: str | None, env_id: str | None, budget: Budget
+) -> tuple[str, dict[str, Any]]:
+    """:func:`training_world` with what the budget's learners observe
+    (:meth:`Budget.env_options`)."""
+    world_id, kwargs = training_world(demos, env_id)
+    return world_id, {**kwargs, **budget.env_options()}
 
 
 def training_world(demos: str | None, env_id: str | None) -> tuple[str, dict[str, Any]]:

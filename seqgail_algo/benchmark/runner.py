@@ -42,10 +42,10 @@ from seqgail_algo.benchmark.methods import (
     Method,
     TrainContext,
     is_ablation,
+    learner_world,
     load_model,
     read_info,
     train_model,
-    training_world,
 )
 from seqgail_algo.benchmark.sets import TEST_SETS, TestSet
 
@@ -248,7 +248,7 @@ def ensure_model(job: Job, out: Path, budget: Budget) -> tuple[Any, dict[str, An
     assert trainer is not None  # the method's own trainer
     keys = trainer.budget_keys
     tset = TEST_SETS[job.set]
-    env_id, env_kwargs = training_world(tset.demos, tset.env_id)
+    env_id, env_kwargs = learner_world(tset.demos, tset.env_id, budget)
     demos = training_demos(tset, budget) if trainer.needs_demos else None
     env = _training_env(method, env_id, env_kwargs)
     if path.is_file() and read_info(path).budget == budget.subset(keys):
@@ -301,6 +301,8 @@ def run_job(job: Job, out: Path, budget: Budget, seeds: Sequence[int]) -> dict[s
         model, model_info = ensure_model(Job(method.needs, job.set, job.seed), out, budget)
     t1 = time.perf_counter()
     extra = {"observation": "dict"} if method.observation == "dict" else {}
+    if method.learned:  # what its model observes
+        extra |= budget.env_options()
     env = tset.make_env(**extra)
     policy = method.policy(model, env, budget)
     runs = play(env, policy, seeds)

@@ -169,7 +169,7 @@ def run_sweep(
 
     from crowdnav_env.evaluation import play
     from crowdnav_env.planning import RRTStarExpert
-    from seqgail_algo.benchmark.methods import TRAINERS, TrainContext, train_model, training_world
+    from seqgail_algo.benchmark.methods import TRAINERS, TrainContext, learner_world, train_model
 
     for name, value, low in (("num_samples", num_samples, 1), ("iterations", iterations, 1)):
         if isinstance(value, bool) or not isinstance(value, int) or value < low:
@@ -187,7 +187,7 @@ def run_sweep(
     out.mkdir(parents=True, exist_ok=True)
     one_torch_thread()
     t0 = time.perf_counter()
-    env_id, env_kwargs = training_world(demos, None)
+    env_id, env_kwargs = learner_world(demos, None, budget)
     pretrained = out / "pretrained" / "model.zip"
     ctx = TrainContext(env_id, env_kwargs, demos, seed, budget, log_dir=pretrained.parent)
     train_model(TRAINERS["bc-lstm"], ctx, pretrained)

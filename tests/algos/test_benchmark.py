@@ -303,3 +303,42 @@ def test_every_trainer_saves_with_a_log_dir(tmp_path):
         suffix = TRAINERS[kind].suffix
         _, info = train_model(TRAINERS[kind], ctx, tmp_path / kind / f"model{suffix}")
         assert info.kind == kind and (tmp_path / kind / f"model{suffix}").is_file()
+
+
+def test_candidate_slots_reach_every_learner_in_training_and_on_the_test_set(tmp_path, capsys):
+    """``--budget candidate_slots=1``: the models train and play on the env with the slots
+    (recorded in their json), untrained rows on the plain env; a budget without it does not
+    reuse those models."""
+    out = tmp_path / "slots"
+    argv = [
+        "benchmark",
+        "--methods",
+        "expert,bc+shield,bc-lstm,maskable-ppo,fcn",
+        "--sets",
+        "room",
+        "--episodes",
+        "2",
+        "--no-progress",
+        "--workers",
+        "1",
+        "--out",
+        str(out),
+        "--budget",
+        "candidate_slots=1",
+    ]
+    small = ["bc_epochs=1", "seqgail_pretrain_epochs=1", "ppo_timesteps=64", "n_envs=2"]
+    small += ["fcn_epochs=1", "fcn_max_episodes=4", "fcn_images=4"]
+    for item in small:
+        argv += ["--budget", item]
+    assert main(argv) == 0, capsys.readouterr().out
+    for method in ("bc", "bc-lstm", "maskable-ppo", "fcn"):
+        info = json.loads(next((out / "jobs" / "room" / method).glob("seed0/model.json")).read_text())
+        assert info["env_kwargs"]["cost_to_go"] and info["env_kwargs"]["predicted_gaps"], method
+        assert info["budget"]["candidate_slots"] is True, method
+    rows = {r["method"]: r for r in _rows(out)}
+    assert set(rows) >= {"expert", "bc+shield", "bc-lstm", "maskable-ppo", "fcn"}
+    with pytest.raises(ValueError, match="candidate_slots must be True or False"):
+        Budget(candidate_slots=1)
+    with pytest.raises(ValueError, match="not 0, 1, true or false"):
+        parse_budget(["candidate_slots=maybe"], Budget())
+    assert "candidate_slots" not in Budget().subset(METHODS["bc"].budget_keys())
