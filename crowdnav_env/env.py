@@ -38,7 +38,7 @@ DEFAULT_TIME_LIMIT = 25.0
 def mask_slice_of(config: CrowdNavConfig) -> slice:
     """Where the action mask sits in the flat observation (the dict's ``"vector"``) of an env
     with this config: the ``n_actions`` slots after the rays (the last ones unless
-    ``cost_to_go``)."""
+    ``cost_to_go`` or ``predicted_gaps`` append theirs)."""
     dim = 4 + config.k_nearest * PERSON_FEATURES + config.n_rays
     return slice(dim, dim + config.n_actions)
 

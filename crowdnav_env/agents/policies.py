@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 
 from crowdnav_env.config import CrowdNavConfig
+from crowdnav_env.env import mask_slice_of
 from crowdnav_env.sim.world import PERSON_FEATURES, action_lattice
 
 
@@ -48,10 +49,8 @@ class GoalSeekingPolicy:
         obs = np.atleast_2d(obs)
         c = self.config
         n = c.n_actions
-        start = 4 + c.k_nearest * PERSON_FEATURES + c.n_rays  # the mask slots (mask_slice_of)
-        masks = (
-            obs[:, start : start + n] > 0.5 if action_masks is None else np.atleast_2d(action_masks)
-        )
+        mask = mask_slice_of(c)
+        masks = obs[:, mask] > 0.5 if action_masks is None else np.atleast_2d(action_masks)
         goal = np.stack([obs[:, 0], np.zeros(len(obs))], axis=1)  # goal on the +x axis
         cost = np.linalg.norm(goal[:, None, :] - self.lattice[None], axis=-1)  # (B, n)
         allowed = masks.copy()

@@ -17,6 +17,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from crowdnav_env import safety_kernels
 from crowdnav_env.config import CrowdNavConfig
 from crowdnav_env.geodesic import GoalDistanceField
 from crowdnav_env.scenarios import Scenario
@@ -376,8 +377,6 @@ def candidate_gaps(obs: np.ndarray, config: CrowdNavConfig, lattice: np.ndarray)
     each move's smallest predicted surface gap to the observed people over
     :data:`GAP_LOOKAHEAD` steps (``safety_kernels.predicted_gaps``), clipped to
     :data:`GAP_RANGE` (the top where nobody is observed)."""
-    from crowdnav_env import safety_kernels
-
     k = config.k_nearest
     people = np.ascontiguousarray(obs[:, 4 : 4 + k * PERSON_FEATURES], dtype=np.float64)
     dt = float(config.dt)

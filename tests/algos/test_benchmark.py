@@ -332,7 +332,9 @@ def test_candidate_slots_reach_every_learner_in_training_and_on_the_test_set(tmp
         argv += ["--budget", item]
     assert main(argv) == 0, capsys.readouterr().out
     for method in ("bc", "bc-lstm", "maskable-ppo", "fcn"):
-        info = json.loads(next((out / "jobs" / "room" / method).glob("seed0/model.json")).read_text())
+        info = json.loads(
+            next((out / "jobs" / "room" / method).glob("seed0/model.json")).read_text()
+        )
         assert info["env_kwargs"]["cost_to_go"] and info["env_kwargs"]["predicted_gaps"], method
         assert info["budget"]["candidate_slots"] is True, method
     rows = {r["method"]: r for r in _rows(out)}
