@@ -44,6 +44,7 @@ _INTS = {
     "n_rays": (0, 360),
     "costmap_size": (4, 256),
     "tape_chunk": (1, 4096),
+    "gap_lookahead": (1, 100),
 }
 #: At most this many step lengths in the action lattice.
 MAX_SPEED_FRACTIONS = 16
@@ -89,8 +90,9 @@ class CrowdNavConfig:
         (``crowdnav_env.geodesic``) at the robot and at each candidate point, as ``n + 1``
         slots after the action mask (see the env's slot table).
     :param predicted_gaps: append each candidate point's smallest surface gap to the observed
-        people over the next two steps, all moving at constant velocity (the safety layer's
-        prediction), m, clipped to [-1, 2], as ``n`` slots after those.
+        people over the next ``gap_lookahead`` steps, all moving at constant velocity (the
+        safety layer's prediction), m, clipped to [-1, 2], as ``n`` slots after those.
+    :param gap_lookahead: the look-ahead of ``predicted_gaps``, steps, 1..100.
     :param success_reward: reward on reaching the goal.
     :param collision_penalty: reward on a collision (negative).
     :param discomfort_dist: gap below which the discomfort penalty applies, m.
@@ -128,6 +130,7 @@ class CrowdNavConfig:
     costmap_resolution: float = 0.2
     cost_to_go: bool = False
     predicted_gaps: bool = False
+    gap_lookahead: int = 2
     success_reward: float = 1.0
     collision_penalty: float = -0.25
     discomfort_dist: float = 0.2

@@ -137,8 +137,9 @@ class CrowdNavEnv(gym.Env):
     shortens or lengthens it, in longest steps, clipped to +-2 (+2 where the point is cut
     off from the goal).
     ``predicted_gaps=True`` then appends n slots: action a's smallest surface gap to the
-    observed people over the next two steps, all moving at constant velocity (m, clipped to
-    [-1, 2]; 2 where nobody is observed), what the safety layer predicts.
+    observed people over the next ``gap_lookahead`` steps (default 2), all moving at constant
+    velocity (m, clipped to [-1, 2]; 2 where nobody is observed), what the safety layer
+    predicts.
 
     Distances and positions are clipped to +-100 m and velocities to +-10 m/s (never reached
     in the shipped scenarios; they make the Box finite). Padded person slots are all zero.

@@ -33,9 +33,8 @@ REWARD_TERMS = ("success", "collision", "discomfort", "progress")
 COSTMAP_CHANNELS = ("obstacles", "people", "people_vx", "people_vy", "goal")
 #: Bound of the ``cost_to_go`` slots' per-candidate change, in longest steps.
 COST_TO_GO_CLIP = 2.0
-#: Range of the ``predicted_gaps`` slots (m) and their look-ahead (steps).
+#: Range of the ``predicted_gaps`` slots, m.
 GAP_RANGE = (-1.0, 2.0)
-GAP_LOOKAHEAD = 2
 
 
 def action_lattice(config: CrowdNavConfig) -> np.ndarray:
@@ -374,14 +373,14 @@ def flat_dim(config: CrowdNavConfig) -> int:
 
 def candidate_gaps(obs: np.ndarray, config: CrowdNavConfig, lattice: np.ndarray) -> np.ndarray:
     """The ``predicted_gaps`` slots (B, n) float32 of flat observations ``obs`` (B, >= 4 + 6 K):
-    each move's smallest predicted surface gap to the observed people over
-    :data:`GAP_LOOKAHEAD` steps (``safety_kernels.predicted_gaps``), clipped to
-    :data:`GAP_RANGE` (the top where nobody is observed)."""
+    each move's smallest predicted surface gap to the observed people over the config's
+    ``gap_lookahead`` steps (``safety_kernels.predicted_gaps``), clipped to :data:`GAP_RANGE`
+    (the top where nobody is observed)."""
     k = config.k_nearest
     people = np.ascontiguousarray(obs[:, 4 : 4 + k * PERSON_FEATURES], dtype=np.float64)
     dt = float(config.dt)
     gaps = safety_kernels.predicted_gaps(
-        people.reshape(len(obs), k, PERSON_FEATURES), lattice, dt, GAP_LOOKAHEAD * dt
+        people.reshape(len(obs), k, PERSON_FEATURES), lattice, dt, config.gap_lookahead * dt
     )
     return np.clip(gaps, *GAP_RANGE).astype(np.float32)
 

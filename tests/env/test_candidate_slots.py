@@ -98,11 +98,15 @@ def test_env_slots_space_and_checker():
             break
 
 
-@pytest.mark.parametrize("env_id", ["CrowdNav-v0", "CrowdNav-DenseCrossing-v0"])
-def test_predicted_gap_slots_are_the_safety_layers_prediction(env_id):
-    env = gym.make(env_id, cost_to_go=True, predicted_gaps=True)
+@pytest.mark.parametrize(
+    ("env_id", "lookahead"),
+    [("CrowdNav-v0", 2), ("CrowdNav-DenseCrossing-v0", 2), ("CrowdNav-v0", 8)],
+)
+def test_predicted_gap_slots_are_the_safety_layers_prediction(env_id, lookahead):
+    options = {"gap_lookahead": lookahead} if lookahead != 2 else {}  # 2: the default
+    env = gym.make(env_id, cost_to_go=True, predicted_gaps=True, **options)
     flat = gym.make(env_id)
-    shield = SafetyShield(flat.unwrapped.config, lookahead=2)
+    shield = SafetyShield(flat.unwrapped.config, lookahead=lookahead)
     n = flat.action_space.n
     assert env.observation_space.shape == (flat.observation_space.shape[0] + 2 * n + 1,)
     obs, _ = env.reset(seed=4)
@@ -149,6 +153,8 @@ def test_demonstrations_of_another_world_are_refused():
 def test_bad_slot_option_values_raise(name):
     with pytest.raises(ValueError, match=f"{name} must be True or False"):
         gym.make("CrowdNav-v0", **{name: "yes"})
+    with pytest.raises(ValueError, match=r"gap_lookahead must be an int in 1\.\.100"):
+        gym.make("CrowdNav-v0", predicted_gaps=True, gap_lookahead=0)
 
 
 @pytest.mark.parametrize("kind", ["seqgail", "bc", "gail"])
