@@ -126,12 +126,15 @@ def main() -> None:
     p.add_argument(
         "--predicted-gaps", action="store_true", help="the people-gap slots (predicted_gaps=True)"
     )
+    p.add_argument("--gap-lookahead", type=int, default=2, help="their look-ahead, steps")
     args = p.parse_args()
     th.set_num_threads(1)
     tset = TEST_SETS[args.set]
     demos = args.demos or tset.demos
     flat = gym.make(tset.env_id)
     view: dict[str, Any] = {"cost_to_go": args.cost_to_go, "predicted_gaps": args.predicted_gaps}
+    if args.predicted_gaps:
+        view["gap_lookahead"] = args.gap_lookahead
     env, policy = gym.make(tset.env_id, **view), "MlpLstmPolicy"
     if args.observation == "dict":
         view |= dict(costmap_size=args.costmap_size, costmap_resolution=args.costmap_resolution)
@@ -156,6 +159,7 @@ def main() -> None:
             row |= {
                 "cost_to_go": args.cost_to_go,
                 "gaps": args.predicted_gaps,
+                "gap_lookahead": args.gap_lookahead if args.predicted_gaps else None,
                 "variant": "bc-lstm",
                 "seed": seed,
             }
@@ -172,6 +176,7 @@ def main() -> None:
                 row |= {
                     "cost_to_go": args.cost_to_go,
                     "gaps": args.predicted_gaps,
+                    "gap_lookahead": args.gap_lookahead if args.predicted_gaps else None,
                     "variant": name,
                     "seed": seed,
                 }
