@@ -16,7 +16,12 @@ import time
 from pathlib import Path
 
 import pytest
-from test_datasets import GEN, _assert_same, _stop_after_first_new_chunk
+from test_datasets import (  # isolated_paths: the same autouse fixture
+    GEN,
+    _assert_same,
+    _stop_after_first_new_chunk,
+    isolated_paths,  # noqa: F401
+)
 
 from crowdnav_env.agents.demonstrators import DEMONSTRATORS, GoalSeekingDemonstrator
 from crowdnav_env.datasets import (
@@ -30,16 +35,6 @@ from seqgail_algo.cli.main import main
 pytestmark = [pytest.mark.ray, pytest.mark.xdist_group("ray")]
 
 REPO = Path(__file__).resolve().parents[2]
-
-
-@pytest.fixture(autouse=True)
-def isolated_paths(tmp_path, monkeypatch):
-    """Minari's path and the shipped demos/ folder both point into tmp_path."""
-    from crowdnav_env.datasets import layout
-
-    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "minari"))
-    monkeypatch.setattr(layout, "DEMOS_DIR", tmp_path / "demos")
-    return tmp_path
 
 
 @pytest.fixture(scope="module")
