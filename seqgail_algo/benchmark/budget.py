@@ -42,6 +42,8 @@ class Budget:
         (the env options ``cost_to_go`` and ``predicted_gaps``: the free-path length to the
         goal through the furniture and the predicted gap to the people at each candidate
         point), in training and in the test sets (False: the flat default observation).
+    :param gap_lookahead: with ``candidate_slots``, the people gaps' look-ahead, steps, >= 1
+        (None: 2, the env's default; left out of saved budgets when None).
     """
 
     bc_epochs: int = 50
@@ -67,6 +69,7 @@ class Budget:
     seqgail_d_learning_rate: float | None = None
     seqgail_lambda: float | None = None
     candidate_slots: bool = False
+    gap_lookahead: int | None = None
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -116,11 +119,17 @@ class Budget:
             for k in keys
             if not (k in _HYPERPARAMETERS and getattr(self, k) is None)
             and not (k == "candidate_slots" and not self.candidate_slots)
+            and not (k == "gap_lookahead" and self.gap_lookahead is None)
         }
 
     def env_options(self) -> dict[str, Any]:
-        """The env options of what the learned methods observe (``candidate_slots``)."""
-        return dict.fromkeys(SLOT_OPTIONS, True) if self.candidate_slots else {}
+        """The env options of what the learned methods observe (``candidate_slots``; the
+        look-ahead always explicit, so a later change of the env's default cannot reach
+        saved models)."""
+        if not self.candidate_slots:
+            return {}
+        lookahead = DEFAULT_GAP_LOOKAHEAD if self.gap_lookahead is None else self.gap_lookahead
+        return {**dict.fromkeys(SLOT_OPTIONS, True), "gap_lookahead": lookahead}
 
     def seqgail_settings(self) -> dict[str, float]:
         """The SeqGAIL hyperparameters this budget sets, as ``SeqGAIL`` arguments."""
@@ -134,10 +143,11 @@ class Budget:
         return dataclasses.asdict(self)
 
 
-#: The env options ``candidate_slots`` turns on.
+#: The env options ``candidate_slots`` turns on, and the look-ahead it gives by default.
 SLOT_OPTIONS = ("cost_to_go", "predicted_gaps")
+DEFAULT_GAP_LOOKAHEAD = 2
 _MAY_BE_ZERO = {"seqgail_timesteps", "gail_warm_start_epochs", "dagger_rounds"}
-_OPTIONAL = {"bc_pairs", "fcn_max_episodes", "fcn_images", "demo_episodes"}
+_OPTIONAL = {"bc_pairs", "fcn_max_episodes", "fcn_images", "demo_episodes", "gap_lookahead"}
 #: The SeqGAIL hyperparameters of a budget (None: SeqGAIL's default) -> SeqGAIL's arguments.
 _HYPERPARAMETERS = {
     "seqgail_pg_learning_rate": "pg_learning_rate",

@@ -129,7 +129,8 @@ def model_env(model_path: Path, env_id: str | None = None, **extra: Any) -> gym.
         extra["observation"] = "dict"
     if env_id is None:
         return gym.make(info.env_id, **{**info.env_kwargs, **extra})
-    slots = {k: v for k, v in info.env_kwargs.items() if k in SLOT_OPTIONS}  # what it reads
+    reads = (*SLOT_OPTIONS, "gap_lookahead")
+    slots = {k: v for k, v in info.env_kwargs.items() if k in reads}  # what it reads
     return gym.make(env_id, **{**slots, **extra})
 
 

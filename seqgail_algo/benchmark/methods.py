@@ -291,8 +291,8 @@ class Trainer:
 #: Learners of demonstrations depend on which ones (the shipped 200 or a cached dataset).
 _DEMO = "demo_episodes"
 #: Every learner depends on what it observes.
-_VIEW = "candidate_slots"
-_SEQ_KEYS = ("seqgail_pretrain_epochs", "seqgail_batch_size", _DEMO, _VIEW)
+_VIEW = ("candidate_slots", "gap_lookahead")
+_SEQ_KEYS = ("seqgail_pretrain_epochs", "seqgail_batch_size", _DEMO, *_VIEW)
 _SEQGAIL_KEYS = (
     *_SEQ_KEYS,
     "seqgail_timesteps",
@@ -301,7 +301,7 @@ _SEQGAIL_KEYS = (
     "seqgail_d_learning_rate",
     "seqgail_lambda",
 )
-_PPO_KEYS = ("ppo_timesteps", "n_envs", _VIEW)
+_PPO_KEYS = ("ppo_timesteps", "n_envs", *_VIEW)
 
 TRAINERS: dict[str, Trainer] = {
     t.kind: t
@@ -309,7 +309,7 @@ TRAINERS: dict[str, Trainer] = {
         Trainer(
             "bc",
             "demonstrations (masked NLL, MLP)",
-            ("bc_epochs", "bc_pairs", _DEMO, _VIEW),
+            ("bc_epochs", "bc_pairs", _DEMO, *_VIEW),
             _fit_bc,
             _loader("bc"),
             "bc_pairs",
@@ -318,7 +318,7 @@ TRAINERS: dict[str, Trainer] = {
         Trainer(
             "dagger",
             "demonstrations + the expert labelling the learner's states (interactive)",
-            ("bc_epochs", "dagger_rounds", "dagger_episodes", _DEMO, _VIEW),
+            ("bc_epochs", "dagger_rounds", "dagger_episodes", _DEMO, *_VIEW),
             _fit_dagger,
             _loader("dagger"),
             "dagger_episodes",
@@ -360,7 +360,7 @@ TRAINERS: dict[str, Trainer] = {
         Trainer(
             "gail",
             "demonstrations (discriminator reward, MaskablePPO generator)",
-            ("gail_timesteps", "gail_warm_start_epochs", "n_envs", _DEMO, _VIEW),
+            ("gail_timesteps", "gail_warm_start_epochs", "n_envs", _DEMO, *_VIEW),
             _fit_gail,
             _loader("gail"),
             "gail_timesteps",
@@ -392,7 +392,7 @@ TRAINERS: dict[str, Trainer] = {
         Trainer(
             "fcn",
             "demonstrations (costmap -> path map, supervised)",
-            ("fcn_epochs", "fcn_max_episodes", "fcn_images", _DEMO, _VIEW),
+            ("fcn_epochs", "fcn_max_episodes", "fcn_images", _DEMO, *_VIEW),
             _fit_fcn,
             _loader("fcn"),
             "fcn_images",

@@ -344,3 +344,8 @@ def test_candidate_slots_reach_every_learner_in_training_and_on_the_test_set(tmp
     with pytest.raises(ValueError, match="not 0, 1, true or false"):
         parse_budget(["candidate_slots=maybe"], Budget())
     assert "candidate_slots" not in Budget().subset(METHODS["bc"].budget_keys())
+    assert info["env_kwargs"]["gap_lookahead"] == 2  # explicit, whatever the env's default
+    assert "gap_lookahead" not in info["budget"]
+    longer = parse_budget(["candidate_slots=true", "gap_lookahead=16"], Budget())
+    assert longer.env_options() == {"cost_to_go": True, "predicted_gaps": True, "gap_lookahead": 16}
+    assert longer.subset(METHODS["seqgail"].budget_keys())["gap_lookahead"] == 16
