@@ -24,6 +24,7 @@ from crowdnav_env.sim.world import (
     REWARD_TERMS,
     CrowdWorld,
     flat_dim,
+    mask_slice_of,
 )
 from crowdnav_env.sim.world_kernels import OBS_MAX_DISTANCE, OBS_MAX_SPEED
 from crowdnav_env.splits import SPLITS
@@ -33,14 +34,6 @@ if TYPE_CHECKING:
 
 RESET_OPTIONS = ("scenario_seed",)
 DEFAULT_TIME_LIMIT = 25.0
-
-
-def mask_slice_of(config: CrowdNavConfig) -> slice:
-    """Where the action mask sits in the flat observation (the dict's ``"vector"``) of an env
-    with this config: the ``n_actions`` slots after the rays (the last ones unless
-    ``cost_to_go`` or ``predicted_gaps`` append theirs)."""
-    dim = 4 + config.k_nearest * PERSON_FEATURES + config.n_rays
-    return slice(dim, dim + config.n_actions)
 
 
 def check_scenario_seed(scenario_seed: Any) -> int:

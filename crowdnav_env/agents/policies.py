@@ -7,8 +7,7 @@ from typing import Any
 import numpy as np
 
 from crowdnav_env.config import CrowdNavConfig
-from crowdnav_env.env import mask_slice_of
-from crowdnav_env.sim.world import PERSON_FEATURES, action_lattice
+from crowdnav_env.sim.world import PERSON_FEATURES, action_lattice, mask_slice_of
 
 
 class GoalSeekingPolicy:

@@ -13,6 +13,7 @@ robot to its goal and +y to the left of that.
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
@@ -137,7 +138,6 @@ class CrowdWorld:
         self._human_r = np.asarray(scenario.human_radii)
         #: Length of the flat observation.
         self.obs_dim = flat_dim(c)
-        self._field: GoalDistanceField | None = None
 
     # ----------------------------------------------------------------- frames and lattice
     def goal_frame(self, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -273,23 +273,15 @@ class CrowdWorld:
     ) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`observe` on validated arrays (tape already extended)."""
         obs, masks = self._observe_base(positions, disp, steps)
-        extra = []
-        if self.config.cost_to_go:
-            extra.append(self.cost_to_go(positions))
-        if self.config.predicted_gaps:
-            extra.append(candidate_gaps(obs, self.config, self.lattice))
-        if extra:
-            obs = np.concatenate([obs, *extra], axis=1)
+        obs = append_candidate_slots(
+            obs, self.config, self.lattice, lambda: self.cost_to_go(positions)
+        )
         return obs, masks
 
-    @property
+    @functools.cached_property
     def goal_distance(self) -> GoalDistanceField:
         """The free-path length to the goal through the static map (built on first use)."""
-        if self._field is None:
-            self._field = GoalDistanceField.build(
-                self.scenario.static_map, self._goal, self._robot_r
-            )
-        return self._field
+        return GoalDistanceField.build(self.scenario.static_map, self._goal, self._robot_r)
 
     def cost_to_go(self, positions: np.ndarray) -> np.ndarray:
         """The ``cost_to_go`` slots (B, n + 1) float32 of ``positions``: the free-path length
@@ -363,12 +355,36 @@ class CrowdWorld:
         )
 
 
+def mask_slice_of(config: CrowdNavConfig) -> slice:
+    """Where the action mask sits in the flat observation (the dict's ``"vector"``) of an env
+    with this config: the ``n_actions`` slots after the rays (the last ones unless
+    ``cost_to_go`` or ``predicted_gaps`` append theirs)."""
+    dim = 4 + config.k_nearest * PERSON_FEATURES + config.n_rays
+    return slice(dim, dim + config.n_actions)
+
+
 def flat_dim(config: CrowdNavConfig) -> int:
     """Length of the flat observation of an env with ``config``: 4 + 6 K + R + n, plus
     n + 1 with ``cost_to_go`` and n with ``predicted_gaps``."""
     c = config
-    dim = 4 + c.k_nearest * PERSON_FEATURES + c.n_rays + c.n_actions
-    return dim + (c.n_actions + 1 if c.cost_to_go else 0) + (c.n_actions if c.predicted_gaps else 0)
+    extra = (c.n_actions + 1 if c.cost_to_go else 0) + (c.n_actions if c.predicted_gaps else 0)
+    return mask_slice_of(c).stop + extra
+
+
+def append_candidate_slots(
+    obs: np.ndarray,
+    config: CrowdNavConfig,
+    lattice: np.ndarray,
+    cost_to_go: Callable[[], np.ndarray],
+) -> np.ndarray:
+    """Flat observations ``obs`` (B, 4 + 6 K + R + n) with the config's per-candidate slots
+    appended in their order: ``cost_to_go()`` (B, n + 1), then :func:`candidate_gaps`."""
+    extra = []
+    if config.cost_to_go:
+        extra.append(cost_to_go())
+    if config.predicted_gaps:
+        extra.append(candidate_gaps(obs, config, lattice))
+    return np.concatenate([obs, *extra], axis=1) if extra else obs
 
 
 def candidate_gaps(obs: np.ndarray, config: CrowdNavConfig, lattice: np.ndarray) -> np.ndarray:

@@ -24,7 +24,7 @@ from crowdnav_env.env import (
 from crowdnav_env.sim.world import (
     COLLISION_NAMES,
     REWARD_TERMS,
-    candidate_gaps,
+    append_candidate_slots,
     lattice_and_reach,
     ray_directions,
     reward_params,
@@ -314,11 +314,12 @@ class CrowdNavVectorEnv(VectorEnv):
             self._reach,
         )
         self._mask[rows] = masks
-        if c.cost_to_go:  # one call per env: each has its own goal distance field
-            slots = [w.world(e).cost_to_go(self._pos[e][None])[0] for e in rows.tolist()]
-            vec = np.concatenate([vec, np.stack(slots)], axis=1)
-        if c.predicted_gaps:
-            vec = np.concatenate([vec, candidate_gaps(vec, c, self._lattice)], axis=1)
+        vec = append_candidate_slots(  # cost_to_go: one call per env (its own goal distance)
+            vec,
+            c,
+            self._lattice,
+            lambda: np.stack([w.world(e).cost_to_go(self._pos[e][None])[0] for e in rows.tolist()]),
+        )
         if c.observation != "dict":
             return vec
         costmaps = [
