@@ -23,7 +23,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from crowdnav_env.cluster import check_reachable, import_ray, one_torch_thread, ray_session
+from crowdnav_env.cluster import (
+    check_reachable,
+    cluster_cpus,
+    import_ray,
+    one_torch_thread,
+    ray_session,
+)
 from crowdnav_env.splits import SPLITS
 from seqgail_algo.benchmark.budget import Budget
 
@@ -171,11 +177,13 @@ def run_sweep(
     from crowdnav_env.planning import RRTStarExpert
     from seqgail_algo.benchmark.methods import TRAINERS, TrainContext, learner_world, train_model
 
-    for name, value, low in (("num_samples", num_samples, 1), ("iterations", iterations, 1)):
-        if isinstance(value, bool) or not isinstance(value, int) or value < low:
-            raise ValueError(f"{name} must be an int >= {low}, got {value!r}")
-    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
-        raise ValueError(f"episodes must be an int >= 1, got {episodes!r}")
+    for name, value in (
+        ("num_samples", num_samples),
+        ("iterations", iterations),
+        ("episodes", episodes),
+    ):
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise ValueError(f"{name} must be an int >= 1, got {value!r}")
     if budget.seqgail_timesteps < iterations:
         raise ValueError(
             f"seqgail_timesteps ({budget.seqgail_timesteps}) must be >= iterations ({iterations})"
@@ -203,7 +211,7 @@ def run_sweep(
         from ray import tune
         from ray.tune.schedulers import ASHAScheduler
 
-        limit = workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
+        limit = workers or cluster_cpus(ray)
         trainable = tune.with_resources(tune.with_parameters(_trial, setup=setup), {"cpu": 1})
         tuner = tune.Tuner(
             trainable,

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from seqgail_algo.cli.options import add_backend_arguments
+from seqgail_algo.cli.options import add_backend_arguments, add_budget_file_argument, budget_items
 
 
 def _names(values: list[str] | None) -> list[str] | None:
@@ -20,7 +20,6 @@ def _benchmark(args: argparse.Namespace) -> int:
     import shlex
 
     from seqgail_algo.benchmark import PRESETS, BenchmarkConfig, parse_budget, run_benchmark
-    from seqgail_algo.benchmark.tune import budget_items_from_file
 
     if args.list:
         _print_catalogue()
@@ -33,10 +32,7 @@ def _benchmark(args: argparse.Namespace) -> int:
         sets=_names(args.sets),
         seeds=args.seeds,
         episodes=args.episodes,
-        budget=parse_budget(
-            [*(budget_items_from_file(args.budget_file) if args.budget_file else []), *args.budget],
-            PRESETS[args.preset]["budget"],
-        ),
+        budget=parse_budget(budget_items(args), PRESETS[args.preset]["budget"]),
         out=args.out,
         workers=args.workers,
         overwrite=args.overwrite,
@@ -133,13 +129,7 @@ def add_benchmark_parser(sub: argparse._SubParsersAction) -> None:
         help="override a training budget of the preset, e.g. --budget gail_timesteps=50000 "
         "(repeatable; keys: see --list)",
     )
-    b.add_argument(
-        "--budget-file",
-        default=None,
-        metavar="FILE",
-        help="budget values from a JSON file's \"budget\" object, e.g. crowdnav tune's "
-        "best.json (before --budget overrides)",
-    )
+    add_budget_file_argument(b)
     b.add_argument(
         "--workers",
         type=int,

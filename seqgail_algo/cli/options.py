@@ -41,3 +41,22 @@ def add_backend_arguments(p: argparse.ArgumentParser) -> None:
         help="the Ray cluster: 'auto' (the one this node joined with 'ray start') or "
         "HOST:PORT of its head (default: start a local one; needs --backend ray)",
     )
+
+
+def add_budget_file_argument(p: argparse.ArgumentParser) -> None:
+    """--budget-file: budget values read before the --budget overrides (:func:`budget_items`)."""
+    p.add_argument(
+        "--budget-file",
+        default=None,
+        metavar="FILE",
+        help="budget values from a JSON file's \"budget\" object, e.g. crowdnav tune's "
+        "best.json (before --budget overrides)",
+    )
+
+
+def budget_items(args: argparse.Namespace) -> list[str]:
+    """The ``KEY=VALUE`` budget items of --budget-file, then of --budget (which win)."""
+    from seqgail_algo.benchmark.tune import budget_items_from_file
+
+    items = budget_items_from_file(args.budget_file) if args.budget_file else []
+    return [*items, *args.budget]

@@ -6,15 +6,18 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from seqgail_algo.cli.options import add_shield_arguments, shield_setting
+from seqgail_algo.cli.options import (
+    add_budget_file_argument,
+    add_shield_arguments,
+    budget_items,
+    shield_setting,
+)
 
 
 def _train(args: argparse.Namespace) -> None:
     """``crowdnav train``: one model, saved with its json."""
     from seqgail_algo.benchmark.commands import train
-    from seqgail_algo.benchmark.tune import budget_items_from_file
 
-    items = budget_items_from_file(args.budget_file) if args.budget_file else []
     path, info = train(
         args.kind,
         Path(args.out),
@@ -23,7 +26,7 @@ def _train(args: argparse.Namespace) -> None:
         timesteps=args.timesteps,
         seed=args.seed,
         preset=args.preset,
-        budget_items=(*items, *args.budget),
+        budget_items=tuple(budget_items(args)),
         progress_bar=not args.no_progress,
     )
     steps = f", {info.env_steps:,} env steps" if info.env_steps else ""
@@ -82,13 +85,7 @@ def add_train_parser(sub: argparse._SubParsersAction) -> None:
         metavar="KEY=VALUE",
         help="override a budget value, e.g. --budget seqgail_n_rollouts=4 (repeatable)",
     )
-    t.add_argument(
-        "--budget-file",
-        default=None,
-        metavar="FILE",
-        help="budget values from a JSON file's \"budget\" object, e.g. crowdnav tune's "
-        "best.json (before --budget overrides)",
-    )
+    add_budget_file_argument(t)
     t.add_argument("--no-progress", action="store_true", help="no progress bars")
     t.set_defaults(func=_train)
 

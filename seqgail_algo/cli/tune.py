@@ -7,16 +7,17 @@ import json
 import shlex
 from pathlib import Path
 
+from seqgail_algo.cli.options import add_budget_file_argument, budget_items
+
 
 def _tune(args: argparse.Namespace) -> None:
     from seqgail_algo.benchmark.budget import PRESETS, parse_budget
-    from seqgail_algo.benchmark.tune import budget_items_from_file, read_search_space, run_sweep
+    from seqgail_algo.benchmark.tune import read_search_space, run_sweep
 
     if args.preset not in PRESETS:
         raise ValueError(f"unknown preset {args.preset!r}; valid: {sorted(PRESETS)}")
     space = read_search_space(args.search_space, args.method)
-    items = budget_items_from_file(args.budget_file) if args.budget_file else []
-    budget = parse_budget([*items, *args.budget], PRESETS[args.preset]["budget"])
+    budget = parse_budget(budget_items(args), PRESETS[args.preset]["budget"])
     result = run_sweep(
         args.method,
         args.demos,
@@ -73,7 +74,7 @@ def add_tune_parser(sub: argparse._SubParsersAction) -> None:
         metavar="KEY=VALUE",
         help="override a base budget value (repeatable)",
     )
-    t.add_argument("--budget-file", default=None, metavar="FILE", help="a base budget file")
+    add_budget_file_argument(t)
     t.add_argument("--seed", type=int, default=0, help="training seed (default: 0)")
     t.add_argument("--out", required=True, help="output folder (best.json, Ray Tune's files)")
     t.add_argument(
