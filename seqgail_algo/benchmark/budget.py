@@ -111,15 +111,13 @@ class Budget:
         return dataclasses.replace(self, **changes)
 
     def subset(self, keys: tuple[str, ...]) -> dict[str, Any]:
-        """The values of ``keys`` as a dict (what one method's results depend on); the
-        SeqGAIL hyperparameters only when set and ``candidate_slots`` only when True (so
-        results saved before they existed match)."""
+        """The values of ``keys`` as a dict (what one method's results depend on); the keys
+        added after results were first saved (:data:`_NEWER_KEYS`) only when they differ from
+        their default, so results saved before they existed match."""
         return {
             k: getattr(self, k)
             for k in keys
-            if not (k in _HYPERPARAMETERS and getattr(self, k) is None)
-            and not (k == "candidate_slots" and not self.candidate_slots)
-            and not (k == "gap_lookahead" and self.gap_lookahead is None)
+            if not (k in _NEWER_KEYS and getattr(self, k) == _DEFAULTS[k])
         }
 
     def env_options(self) -> dict[str, Any]:
@@ -155,6 +153,9 @@ _HYPERPARAMETERS = {
     "seqgail_lambda": "lambda_",
 }
 _FLOATS = {"fcn_bias", "shield_margin", *_HYPERPARAMETERS}
+#: Keys that saved budgets leave out at their default (they came after results were saved).
+_NEWER_KEYS = {*_HYPERPARAMETERS, "candidate_slots", "gap_lookahead"}
+_DEFAULTS = {f.name: f.default for f in dataclasses.fields(Budget)}
 
 #: Presets: training budgets, test episodes per set, training seeds, and where the SeqGAIL
 #: ablation rows run when no methods are named (``ablations``: False, or the sets and training
