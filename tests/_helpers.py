@@ -64,6 +64,19 @@ class ScriptedCrowd:
         self.position = new.copy()
         return self.position.copy(), self.velocity.copy(), self.heading.copy()
 
+    def run(
+        self,
+        out_position,
+        out_velocity,
+        out_heading,
+        start,
+        stop,
+        robot_position=None,
+        robot_radius=0.3,
+    ):
+        for t in range(start, stop):
+            out_position[t], out_velocity[t], out_heading[t] = self.step()
+
 
 def scripted_world(
     scenario: Scenario,

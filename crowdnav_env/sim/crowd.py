@@ -10,34 +10,14 @@ a wall or another person.
 
 from __future__ import annotations
 
-import threading
-import weakref
 from dataclasses import dataclass
 
 import numpy as np
 import pymunk
-import pymunk.batch
 
 from crowdnav_env.scenarios.base import Scenario
-from crowdnav_env.sim import crowd_kernels
-
-#: Free pymunk batch buffers, for reading and for writing bodies. pymunk 7.4 never frees a
-#: ``Buffer``'s C arrays (no ``ffi.gc``): a new pair per simulator (per episode) grew the RSS
-#: by ~2 MB per 100k env steps (``benchmarks/soak.py``), so simulators reuse them.
-_FREE_BUFFERS: dict[str, list[pymunk.batch.Buffer]] = {"get": [], "set": []}
-_FREE_LOCK = threading.Lock()
-
-
-def _take_buffer(kind: str) -> pymunk.batch.Buffer:
-    with _FREE_LOCK:
-        free = _FREE_BUFFERS[kind]
-        return free.pop() if free else pymunk.batch.Buffer()
-
-
-def _give_back(get_buffer: pymunk.batch.Buffer, set_buffer: pymunk.batch.Buffer) -> None:
-    with _FREE_LOCK:
-        _FREE_BUFFERS["get"].append(get_buffer)
-        _FREE_BUFFERS["set"].append(set_buffer)
+from crowdnav_env.sim import chipmunk, crowd_kernels
+from crowdnav_env.sim.chipmunk import BodyRecords
 
 
 @dataclass(frozen=True)
@@ -66,15 +46,16 @@ class SocialForceParams:
     substeps: int = 2
 
 
-_FIELDS = pymunk.batch.BodyFields.POSITION | pymunk.batch.BodyFields.VELOCITY
-
-
 class CrowdSimulator:
-    """Steps every person of a :class:`Scenario` by ``dt`` per call to :meth:`step`.
+    """Steps every person of a :class:`Scenario` by ``dt`` per frame.
 
     :param scenario: the world (people, waypoints, obstacles).
     :param dt: frame length, s.
     :param params: social-force constants.
+
+    :meth:`run` simulates many frames in one compiled call (pymunk's C engine is called from
+    the kernel, see :mod:`crowdnav_env.sim.chipmunk`); :meth:`step` is one frame, optionally
+    reacting to the robot.
     """
 
     def __init__(
@@ -97,33 +78,38 @@ class CrowdSimulator:
         self._obs_b = scenario.static_map.edge_b
         # Speed cap; people who stand (speed 0) are never steered, only pushed by contacts.
         self._cap = self.params.max_speed_factor * self.speeds
+        prm = self.params
+        self._constants = np.array(
+            [
+                prm.tau,
+                prm.human_strength,
+                prm.human_range,
+                prm.anisotropy,
+                prm.obstacle_strength,
+                prm.obstacle_range,
+                self.dt,
+                prm.goal_tolerance,
+            ]
+        )
         self._space = self._build_space()
-        # Two batch buffers: one bound once to ``_record`` (written in place every frame),
-        # one pymunk fills on reads. Records follow pymunk's native body order, which
-        # includes the static body when obstacles are attached to it: map it once.
-        self._attach_buffers(record=True)
+        self._attach_records()
 
-    def _attach_buffers(self, record: bool) -> None:
-        """Take the two batch buffers (given back when this simulator is collected), map the
-        body order and (``record``) read the first records."""
-        self._get_buffer = _take_buffer("get")
-        self._set_buffer = _take_buffer("set")
-        weakref.finalize(self, _give_back, self._get_buffer, self._set_buffer)
-        self._rows = self._person_rows()
-        if record:
-            self._record = self._read_records()
-        self._set_buffer.set_float_buf(self._record)
+    def _attach_records(self) -> None:
+        """Records of every body in pymunk's batch order (which includes the static body
+        when obstacles are attached to it) and each person's row in them."""
+        self._records = BodyRecords(self._space)
+        self._rows = self._records.rows_of(self._person_bodies)
 
     def __getstate__(self) -> dict:
-        """Copy/pickle support (env copies for exact rollouts): pymunk's batch buffers are
-        C objects; the copy takes its own."""
+        """Copy/pickle support (env copies for exact rollouts): the records hold C pointers
+        into this simulator's space; a copy builds its own."""
         state = self.__dict__.copy()
-        del state["_get_buffer"], state["_set_buffer"]
+        del state["_records"]
         return state
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
-        self._attach_buffers(record=False)
+        self._attach_records()
 
     def _build_space(self) -> pymunk.Space:
         # Shapes keep pymunk's defaults, friction 0 and elasticity 0 (checked by the tests):
@@ -140,31 +126,33 @@ class CrowdSimulator:
             space.add(body, pymunk.Circle(body, r))
         return space
 
-    def _person_rows(self) -> np.ndarray:
-        """Record row of each person in pymunk's batch order."""
-        self._get_buffer.clear()
-        pymunk.batch.get_space_bodies(
-            self._space, pymunk.batch.BodyFields.BODY_ID, self._get_buffer
-        )
-        ids = list(memoryview(self._get_buffer.int_buf()).cast("P"))
-        row = {body_id: i for i, body_id in enumerate(ids)}
-        return np.array([row[b.id] for b in self._person_bodies], dtype=np.int64)
-
-    def _read_records(self) -> np.ndarray:
-        self._get_buffer.clear()
-        pymunk.batch.get_space_bodies(self._space, _FIELDS, self._get_buffer)
-        return np.frombuffer(self._get_buffer.float_buf(), dtype=np.float64).reshape(-1, 4).copy()
-
-    def desired_velocity(
-        self, robot_position: np.ndarray | None = None, robot_radius: float = 0.3
-    ) -> np.ndarray:
-        """Velocity each person steers to this frame (social force, one explicit step)."""
-        prm = self.params
+    def run(
+        self,
+        out_position: np.ndarray,
+        out_velocity: np.ndarray,
+        out_heading: np.ndarray,
+        start: int,
+        stop: int,
+        robot_position: np.ndarray | None = None,
+        robot_radius: float = 0.3,
+    ) -> None:
+        """Simulate ``stop - start`` frames and write them to ``out_*[start:stop]`` ((T, H, 2)
+        and (T, H) arrays), in one compiled call. With ``robot_position`` people avoid a
+        robot standing there in every frame."""
+        if stop <= start or len(self.position) == 0:
+            return
         has_robot = robot_position is not None
         robot = np.asarray(robot_position if has_robot else (0.0, 0.0), dtype=np.float64)
-        return crowd_kernels.social_force_velocity(
+        rec = self._records
+        crowd_kernels.advance(
+            stop - start,
+            out_position,
+            out_velocity,
+            out_heading,
+            start,
             self.position,
             self.velocity,
+            self.heading,
             self.waypoints,
             self.waypoint_index,
             self.speeds,
@@ -176,15 +164,18 @@ class CrowdSimulator:
             has_robot,
             self._obs_a,
             self._obs_b,
-            prm.tau,
-            prm.human_strength,
-            prm.human_range,
-            prm.anisotropy,
-            prm.obstacle_strength,
-            prm.obstacle_range,
-            self.dt,
-            self._record,
+            self._constants,
+            self.scenario.on_goal == "new_goal",
+            self.params.substeps,
+            rec.records,
             self._rows,
+            rec.counter,
+            rec.space,
+            rec.data,
+            chipmunk.SET_BODIES,
+            chipmunk.GET_BODIES,
+            chipmunk.EACH_BODY,
+            chipmunk.SPACE_STEP,
         )
 
     def step(
@@ -192,28 +183,13 @@ class CrowdSimulator:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Advance one frame; returns the simulator's own (positions, velocities, headings)
         arrays, which the next call overwrites: copy them to keep them."""
-        n = len(self.position)
-        if n == 0:
-            return self.position, self.velocity, self.heading
-        self.desired_velocity(robot_position, robot_radius)  # fills self._record
-        pymunk.batch.set_space_bodies(self._space, _FIELDS, self._set_buffer)
-        h = self.dt / self.params.substeps
-        for _ in range(self.params.substeps):
-            self._space.step(h)
-        self._get_buffer.clear()
-        pymunk.batch.get_space_bodies(self._space, _FIELDS, self._get_buffer)
-        out = np.frombuffer(self._get_buffer.float_buf(), dtype=np.float64).reshape(-1, 4)
-        crowd_kernels.crowd_update(
-            out,
-            self._rows,
-            self.position,
-            self.velocity,
-            self.heading,
-            self.waypoints,
-            self.waypoint_index,
-            self.stopped,
-            self.dt,
-            self.params.goal_tolerance,
-            self.scenario.on_goal == "new_goal",
+        self.run(
+            self.position[None],
+            self.velocity[None],
+            self.heading[None],
+            0,
+            1,
+            robot_position,
+            robot_radius,
         )
         return self.position, self.velocity, self.heading

@@ -118,3 +118,106 @@ def crowd_update(
                 waypoint_index[i] = (w + 1) % n_w
             else:
                 stopped[i] = True
+
+
+@jit
+def advance(
+    frames,
+    out_pos,
+    out_vel,
+    out_head,
+    start,
+    pos,
+    vel,
+    heading,
+    waypoints,
+    waypoint_index,
+    speeds,
+    stopped,
+    cap,
+    radii,
+    robot_pos,
+    robot_r,
+    has_robot,
+    seg_a,
+    seg_b,
+    params,
+    cycle,
+    substeps,
+    records,
+    rows,
+    counter,
+    space,
+    data,
+    set_bodies,
+    get_bodies,
+    each_body,
+    space_step,
+):
+    """Step the crowd ``frames`` frames and write frame ``f`` to ``out_*[start + f]``.
+
+    Each frame: the social-force velocities into ``records``, pymunk's batch write of every
+    body, ``substeps`` chipmunk steps, its batch read back into ``records`` (``counter`` is
+    the records' element count, zeroed before each pass) and :func:`crowd_update`; the same
+    C calls as ``pymunk.batch.set_space_bodies``, ``Space.step`` and ``get_space_bodies``.
+    ``params``: tau, A and B of people, anisotropy, A and B of obstacles, dt, goal tolerance.
+    """
+    tau, a_h, b_h, anisotropy, a_o, b_o, dt, tolerance = (
+        params[0],
+        params[1],
+        params[2],
+        params[3],
+        params[4],
+        params[5],
+        params[6],
+        params[7],
+    )
+    h = dt / substeps
+    for f in range(frames):
+        social_force_velocity(
+            pos,
+            vel,
+            waypoints,
+            waypoint_index,
+            speeds,
+            stopped,
+            cap,
+            radii,
+            robot_pos,
+            robot_r,
+            has_robot,
+            seg_a,
+            seg_b,
+            tau,
+            a_h,
+            b_h,
+            anisotropy,
+            a_o,
+            b_o,
+            dt,
+            records,
+            rows,
+        )
+        counter[0] = 0
+        each_body(space, set_bodies, data)
+        for _ in range(substeps):
+            space_step(space, h)
+        counter[0] = 0
+        each_body(space, get_bodies, data)
+        crowd_update(
+            records,
+            rows,
+            pos,
+            vel,
+            heading,
+            waypoints,
+            waypoint_index,
+            stopped,
+            dt,
+            tolerance,
+            cycle,
+        )
+        t = start + f
+        out_pos[t] = pos
+        out_vel[t] = vel
+        out_head[t] = heading

@@ -84,9 +84,7 @@ class CrowdTape:
         target = last_frame + 1
         target += (-(target - 1)) % self.chunk  # round up to whole chunks
         self._grow(target)
-        sim = self.simulator
-        for t in range(self.length, target):
-            self._pos[t], self._vel[t], self._head[t] = sim.step()
+        self.simulator.run(self._pos, self._vel, self._head, self.length, target)
         self.length = target
 
     def append(self, position: np.ndarray, velocity: np.ndarray, heading: np.ndarray) -> None:

@@ -286,28 +286,28 @@ def test_plan_checks_the_whole_path_within_the_horizon(make_env):
 
 
 # ------------------------------------------------------------------------------ memory
-def test_crowd_simulators_reuse_pymunk_buffers():
-    """pymunk 7.4 never frees a batch Buffer's C arrays: a simulator per episode must not
-    make new ones (they leaked ~2 MB per 100k steps in benchmarks/soak.py)."""
+def test_crowd_records_live_in_numpy_memory():
+    """pymunk 7.4 never frees a batch Buffer's C arrays (they leaked ~2 MB per 100k steps in
+    benchmarks/soak.py): a simulator's batch records are numpy arrays that pymunk's iterators
+    write in place (never reallocated), and an env copy gets its own."""
     import copy
-    import gc
+
+    from pymunk._chipmunk import ffi
 
     from crowdnav_env.scenarios import make_scenario
-    from crowdnav_env.sim import crowd
     from crowdnav_env.sim.crowd import CrowdSimulator
 
-    scenario = make_scenario("room", 0)
-    sim = CrowdSimulator(scenario, 0.25)
-    buffers = {id(sim._get_buffer), id(sim._set_buffer)}
-    twin = copy.deepcopy(sim)  # an env copy takes its own pair
-    assert not buffers & {id(twin._get_buffer), id(twin._set_buffer)}
-    buffers |= {id(twin._get_buffer), id(twin._set_buffer)}
+    sim = CrowdSimulator(make_scenario("room", 0), 0.25)
+    twin = copy.deepcopy(sim)
+    for s in (sim, twin):
+        pos = np.empty((40, s.scenario.n_humans, 2))
+        vel, head = np.empty_like(pos), np.empty((40, s.scenario.n_humans))
+        s.run(pos, vel, head, 0, 40)
+        rec = s._records
+        data = ffi.cast("pmBatchedData *", rec.data)
+        assert int(ffi.cast("uintptr_t", data.floatArray.arr)) == rec.records.ctypes.data
+        assert data.floatArray.num == rec.records.size == 4 * len(rec.ids)
+        np.testing.assert_array_equal(rec.records[s._rows, :2], pos[-1])
+    assert sim._records.space != twin._records.space
+    assert sim._records.records.ctypes.data != twin._records.records.ctypes.data
     np.testing.assert_array_equal(sim.step()[0], twin.step()[0])
-    del sim, twin
-    gc.collect()  # other simulators of this process may be collected too: their pairs join
-    free = {kind: {id(b) for b in crowd._FREE_BUFFERS[kind]} for kind in ("get", "set")}
-    assert buffers <= free["get"] | free["set"]
-    again = CrowdSimulator(scenario, 0.25)  # takes a free pair, makes none
-    assert id(again._get_buffer) in free["get"] and id(again._set_buffer) in free["set"]
-    fresh = CrowdSimulator(scenario, 0.25)
-    np.testing.assert_array_equal(again.step()[0], fresh.step()[0])
