@@ -1,12 +1,13 @@
 """Vector env throughput: the batched CrowdNavVectorEnv against vectors of single envs.
 
-One run, one process, random valid actions, resets included: env-steps/s of the batched
+One run, one process, random valid actions, resets included (timed after one horizon of
+warm-up, so that resets come at their steady-state rate): env-steps/s of the batched
 vector env at each N, of gymnasium's ``SyncVectorEnv`` and SB3's ``DummyVecEnv`` of
 ``gym.make`` envs, and of one env, for each scenario family and number of people; the cost
 of a reset; then PPO and MaskablePPO wall time (``learn``) on a ``DummyVecEnv`` against the
 batched SB3 ``CrowdNavVecEnv``.
 
-    python benchmarks/vector_env_throughput.py [--seconds 0.5] [--sizes 1 16 64 256]
+    python benchmarks/vector_env_throughput.py [--seconds 1.0] [--sizes 1 16 64 256]
         [--humans 5 20 50] [--scenarios circle_crossing room] [--ppo-steps 4096]
 """
 
@@ -32,9 +33,15 @@ def _valid(masks: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     return (rng.random(masks.shape) * masks).argmax(1)
 
 
+WARM_UP_STEPS = 100  # calls of ``step`` before timing: one horizon, so that the envs'
+# episodes no longer start together and resets come at their steady-state rate
+
+
 def _rate(step: Callable[[], int], seconds: float) -> float:
-    """env-steps/s of ``step`` (which returns the env-steps it made), run for ``seconds``."""
-    step()
+    """env-steps/s of ``step`` (which returns the env-steps it made), run for ``seconds``
+    after WARM_UP_STEPS calls."""
+    for _ in range(WARM_UP_STEPS):
+        step()
     n, start = 0, time.perf_counter()
     while (elapsed := time.perf_counter() - start) < seconds:
         n += step()
@@ -133,7 +140,7 @@ def ppo_seconds(algo: str, batched: bool, steps: int, n_envs: int = 8) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seconds", type=float, default=0.5, help="time per measurement, s")
+    parser.add_argument("--seconds", type=float, default=1.0, help="time per measurement, s")
     parser.add_argument("--sizes", type=int, nargs="+", default=[1, 16, 64, 256])
     parser.add_argument("--humans", type=int, nargs="+", default=[5, 20, 50])
     parser.add_argument("--scenarios", nargs="+", default=["circle_crossing", "room"])

@@ -787,3 +787,25 @@ def test_crowd_shapes_are_frictionless_and_inelastic():
     shapes = sim._space.shapes
     assert len(shapes) == len(sim.scenario.obstacles) + sim.scenario.n_humans
     assert all(s.friction == 0.0 and s.elasticity == 0.0 for s in shapes)
+
+
+@pytest.mark.parametrize("family", ["circle_crossing", "room", "corridor"])
+def test_crowd_run_equals_frame_by_frame_steps(family):
+    """``CrowdSimulator.run`` (many frames in one compiled call) equals as many ``step``
+    calls, with and without a robot to avoid."""
+    from crowdnav_env.scenarios import HumanParams, make_scenario
+    from crowdnav_env.sim.crowd import CrowdSimulator
+
+    scenario = make_scenario(family, 11, HumanParams(n_humans=12))
+    robot = np.array([0.2, -0.1])
+    for robot_position in (None, robot):
+        sim, twin = CrowdSimulator(scenario, 0.25), CrowdSimulator(scenario, 0.25)
+        h = scenario.n_humans
+        pos, vel, head = np.zeros((50, h, 2)), np.zeros((50, h, 2)), np.zeros((50, h))
+        sim.run(pos, vel, head, 10, 50, robot_position=robot_position)
+        for t in range(10, 50):
+            p, v, a = twin.step(robot_position=robot_position)
+            np.testing.assert_array_equal(pos[t], p)
+            np.testing.assert_array_equal(vel[t], v)
+            np.testing.assert_array_equal(head[t], a)
+        assert not pos[:10].any()  # frames outside [start, stop) are not written
