@@ -1,11 +1,12 @@
-"""Pedestrian motion: social-force steering integrated by one pymunk space for all people.
+"""Pedestrian motion: social-force steering integrated by one chipmunk space for all people.
 
 Each frame (the env's ``dt``) the steering of every person is computed in one vectorised
 expression (Helbing & Molnar's social force: goal attraction, anisotropic exponential
 repulsion from other people and from obstacles); the resulting desired velocities are
-written to all pymunk bodies in one batch call and the space is stepped, so contacts
-between people and with walls are resolved by the physics engine and nobody passes through
-a wall or another person.
+written to all bodies in one batch call and the space is stepped, so contacts between
+people and with walls are resolved by the physics engine (chipmunk, pymunk's C engine, driven
+through the C calls pymunk makes: :mod:`crowdnav_env.sim.chipmunk`) and nobody passes
+through a wall or another person.
 """
 
 from __future__ import annotations
@@ -13,11 +14,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import pymunk
 
 from crowdnav_env.scenarios.base import Scenario
 from crowdnav_env.sim import chipmunk, crowd_kernels
-from crowdnav_env.sim.chipmunk import BodyRecords
+from crowdnav_env.sim.chipmunk import CrowdSpace
 
 
 @dataclass(frozen=True)
@@ -91,40 +91,25 @@ class CrowdSimulator:
                 prm.goal_tolerance,
             ]
         )
-        self._space = self._build_space()
-        self._attach_records()
-
-    def _attach_records(self) -> None:
-        """Records of every body in pymunk's batch order (which includes the static body
-        when obstacles are attached to it) and each person's row in them."""
-        self._records = BodyRecords(self._space)
-        self._rows = self._records.rows_of(self._person_bodies)
+        self._space = CrowdSpace(scenario.obstacles, self.position, self.radii, iterations=10)
+        #: The frames simulated so far, to replay for copies: [frames, robot x, y, radius]
+        #: per :meth:`run` call (NaN x without a robot).
+        self._log: list[tuple[int, float, float, float]] = []
 
     def __getstate__(self) -> dict:
-        """Copy/pickle support (env copies for exact rollouts): the records hold C pointers
-        into this simulator's space; a copy builds its own."""
-        state = self.__dict__.copy()
-        del state["_records"]
-        return state
+        """Copy/pickle support (env copies for exact rollouts): the scenario and the frames
+        simulated so far; the copy rebuilds its space and replays them. (The crowd is
+        deterministic, and a replay also rebuilds chipmunk's contact state, which copying
+        the arrays alone would not.)"""
+        return {"scenario": self.scenario, "dt": self.dt, "params": self.params, "log": self._log}
 
     def __setstate__(self, state: dict) -> None:
-        self.__dict__.update(state)
-        self._attach_records()
-
-    def _build_space(self) -> pymunk.Space:
-        # Shapes keep pymunk's defaults, friction 0 and elasticity 0 (checked by the tests):
-        # setting them again costs ~5 us a person.
-        space = pymunk.Space()
-        space.iterations = 10
-        static = space.static_body
-        space.add(*(pymunk.Poly(static, poly.tolist()) for poly in self.scenario.obstacles))
-        self._person_bodies = []
-        for p, r in zip(self.position.tolist(), self.radii.tolist(), strict=True):
-            body = pymunk.Body(1.0, float("inf"))
-            self._person_bodies.append(body)
-            body.position = (p[0], p[1])
-            space.add(body, pymunk.Circle(body, r))
-        return space
+        self.__init__(state["scenario"], state["dt"], state["params"])  # type: ignore[misc]
+        for frames, x, y, radius in state["log"]:
+            h = len(self.position)
+            out = np.empty((frames, h, 2)), np.empty((frames, h, 2)), np.empty((frames, h))
+            robot = None if np.isnan(x) else np.array([x, y])
+            self.run(*out, 0, frames, robot_position=robot, robot_radius=radius)
 
     def run(
         self,
@@ -143,7 +128,9 @@ class CrowdSimulator:
             return
         has_robot = robot_position is not None
         robot = np.asarray(robot_position if has_robot else (0.0, 0.0), dtype=np.float64)
-        rec = self._records
+        x, y = (float(robot[0]), float(robot[1])) if has_robot else (np.nan, np.nan)
+        self._log.append((stop - start, x, y, float(robot_radius)))
+        space = self._space
         crowd_kernels.advance(
             stop - start,
             out_position,
@@ -167,11 +154,11 @@ class CrowdSimulator:
             self._constants,
             self.scenario.on_goal == "new_goal",
             self.params.substeps,
-            rec.records,
-            self._rows,
-            rec.counter,
-            rec.space,
-            rec.data,
+            space.records,
+            space.rows,
+            space.counter,
+            space.space,
+            space.data,
             chipmunk.SET_BODIES,
             chipmunk.GET_BODIES,
             chipmunk.EACH_BODY,

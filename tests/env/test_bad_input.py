@@ -289,7 +289,7 @@ def test_plan_checks_the_whole_path_within_the_horizon(make_env):
 def test_crowd_records_live_in_numpy_memory():
     """pymunk 7.4 never frees a batch Buffer's C arrays (they leaked ~2 MB per 100k steps in
     benchmarks/soak.py): a simulator's batch records are numpy arrays that pymunk's iterators
-    write in place (never reallocated), and an env copy gets its own."""
+    write in place (never reallocated), and an env copy gets its own space and records."""
     import copy
 
     from pymunk._chipmunk import ffi
@@ -303,11 +303,35 @@ def test_crowd_records_live_in_numpy_memory():
         pos = np.empty((40, s.scenario.n_humans, 2))
         vel, head = np.empty_like(pos), np.empty((40, s.scenario.n_humans))
         s.run(pos, vel, head, 0, 40)
-        rec = s._records
-        data = ffi.cast("pmBatchedData *", rec.data)
-        assert int(ffi.cast("uintptr_t", data.floatArray.arr)) == rec.records.ctypes.data
-        assert data.floatArray.num == rec.records.size == 4 * len(rec.ids)
-        np.testing.assert_array_equal(rec.records[s._rows, :2], pos[-1])
-    assert sim._records.space != twin._records.space
-    assert sim._records.records.ctypes.data != twin._records.records.ctypes.data
+        space = s._space
+        data = ffi.cast("pmBatchedData *", space.data)
+        assert int(ffi.cast("uintptr_t", data.floatArray.arr)) == space.records.ctypes.data
+        assert data.floatArray.num == space.records.size == 4 * (s.scenario.n_humans + 1)
+        np.testing.assert_array_equal(space.records[space.rows, :2], pos[-1])
+    assert sim._space.space != twin._space.space
+    assert sim._space.records.ctypes.data != twin._space.records.ctypes.data
     np.testing.assert_array_equal(sim.step()[0], twin.step()[0])
+
+
+def test_crowd_spaces_are_freed():
+    """The C spaces the simulators build are freed with them: many episodes' worth of
+    simulators leave the resident memory flat."""
+    import gc
+
+    from crowdnav_env.scenarios import HumanParams, make_scenario
+    from crowdnav_env.sim.crowd import CrowdSimulator
+
+    scenario = make_scenario("room", 0, HumanParams(n_humans=50))
+
+    def rss_kb() -> int:
+        with open("/proc/self/status") as f:
+            return next(int(line.split()[1]) for line in f if line.startswith("VmRSS"))
+
+    for _ in range(300):  # warm-up: allocator pools, compiled code
+        CrowdSimulator(scenario, 0.25).step()
+    gc.collect()
+    before = rss_kb()
+    for _ in range(3000):  # ~5 KB of chipmunk objects each: 15 MB if never freed
+        CrowdSimulator(scenario, 0.25).step()
+    gc.collect()
+    assert rss_kb() - before < 4000

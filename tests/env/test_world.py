@@ -784,9 +784,9 @@ def test_crowd_shapes_are_frictionless_and_inelastic():
     from crowdnav_env.sim.crowd import CrowdSimulator
 
     sim = CrowdSimulator(make_scenario("room", 3), 0.25)
-    shapes = sim._space.shapes
+    shapes = sim._space.friction_and_elasticity()
     assert len(shapes) == len(sim.scenario.obstacles) + sim.scenario.n_humans
-    assert all(s.friction == 0.0 and s.elasticity == 0.0 for s in shapes)
+    assert shapes == [(0.0, 0.0)] * len(shapes)
 
 
 @pytest.mark.parametrize("family", ["circle_crossing", "room", "corridor"])
@@ -809,3 +809,26 @@ def test_crowd_run_equals_frame_by_frame_steps(family):
             np.testing.assert_array_equal(vel[t], v)
             np.testing.assert_array_equal(head[t], a)
         assert not pos[:10].any()  # frames outside [start, stop) are not written
+
+
+@pytest.mark.parametrize("family", ["room", "corridor"])
+def test_crowd_copies_continue_exactly_in_dense_crowds(family):
+    """A copy of a simulator (an env copy for exact rollouts) continues exactly as the
+    original, with and without a robot to avoid, even in a 50-person crowd full of contacts.
+    (pymunk's own space copies did not: 59 of 128 such scenarios drifted, up to 0.28 m
+    within 20 s.)"""
+    import copy
+
+    from crowdnav_env.scenarios import HumanParams, make_scenario
+    from crowdnav_env.sim.crowd import CrowdSimulator
+
+    robot = np.array([0.3, 0.2])
+    for seed in range(4):
+        sim = CrowdSimulator(make_scenario(family, seed, HumanParams(n_humans=50)), 0.25)
+        for t in range(40):
+            sim.step(robot_position=robot if t % 2 else None)
+        twin = copy.deepcopy(sim)
+        for t in range(80):
+            robot_position = robot if t % 3 else None
+            for a, b in zip(sim.step(robot_position), twin.step(robot_position), strict=True):
+                np.testing.assert_array_equal(a, b)
