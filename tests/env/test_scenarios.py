@@ -293,3 +293,17 @@ def test_circle_crossing_goals_are_opposite_starts():
     np.testing.assert_allclose(s.human_waypoints[:, 0], -s.human_starts)
     np.testing.assert_allclose(s.robot_start, [0.0, -4.0])
     np.testing.assert_allclose(s.robot_goal, [0.0, 4.0])
+
+
+def test_uniform_equals_numpy_uniform_bit_for_bit():
+    """The generators' ``uniform`` (no per-call argument checks) gives exactly what
+    ``Generator.uniform`` gives, from the same draws, for scalar and array bounds."""
+    from crowdnav_env.scenarios.sampling import uniform
+
+    a, b = np.random.default_rng(7), np.random.default_rng(7)
+    low, high = np.array([-5.0, -2.5]), np.array([5.0, 7.25])
+    for _ in range(200):
+        np.testing.assert_array_equal(uniform(a, low, high, (32, 2)), b.uniform(low, high, (32, 2)))
+        np.testing.assert_array_equal(uniform(a, 0.3, 0.5, 5), b.uniform(0.3, 0.5, 5))
+        assert uniform(a, 0.0, np.pi) == b.uniform(0.0, np.pi)
+    assert a.random() == b.random()  # the streams are still in step
