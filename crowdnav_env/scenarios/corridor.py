@@ -9,7 +9,7 @@ import numpy as np
 
 from crowdnav_env.geometry import box_polygon
 from crowdnav_env.scenarios.base import HumanParams, Scenario, number_error, register_scenario
-from crowdnav_env.scenarios.sampling import human_attributes, place_people, uniform
+from crowdnav_env.scenarios.sampling import human_attributes, place_people
 
 WALL_THICKNESS = 0.2
 #: Bounds of the options, m.
@@ -51,9 +51,9 @@ def corridor(
     rmax = radii.max(initial=0.3)
 
     def pair(r: np.random.Generator, i: int, k: int) -> tuple[np.ndarray, np.ndarray]:
-        y = uniform(r, -half_w + rmax + 0.05, half_w - rmax - 0.05, (k, 2))
-        x = uniform(r, -half_l + 0.5, half_l - 0.5, k)
-        end = directions[i] * (half_l - uniform(r, 0.4, 0.4 * half_l, k))
+        y = r.uniform(-half_w + rmax + 0.05, half_w - rmax - 0.05, (k, 2))
+        x = r.uniform(-half_l + 0.5, half_l - 0.5, k)
+        end = directions[i] * (half_l - r.uniform(0.4, 0.4 * half_l, k))
         return np.stack([x, y[:, 0]], 1), np.stack([end, y[:, 1]], 1)
 
     on_goal = params.on_goal or "new_goal"

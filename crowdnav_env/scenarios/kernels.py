@@ -1,5 +1,5 @@
-"""Compiled (numba) kernels of scenario sampling: free points, clear start/goal pairs,
-walkers' waypoint chains, path existence on a grid."""
+"""Compiled (numba) kernels of scenario sampling: uniform points, free points, clear
+start/goal pairs, walkers' waypoint chains, path existence on a grid."""
 
 from __future__ import annotations
 
@@ -14,6 +14,16 @@ from crowdnav_env.geometry_kernels import (
     point_blocked,
     swept_clear,
 )
+
+
+@jit
+def scale_rows(u: np.ndarray, low: np.ndarray, span: np.ndarray) -> np.ndarray:
+    """``u[i, j] = low[j] + span[j] * u[i, j]`` in place: numpy's ``Generator.uniform``
+    expression, element by element, without a broadcast over a 2-wide inner axis."""
+    for i in range(u.shape[0]):
+        for j in range(u.shape[1]):
+            u[i, j] = low[j] + span[j] * u[i, j]
+    return u
 
 
 @jit

@@ -24,7 +24,7 @@ from crowdnav_env.scenarios.sampling import (
     human_attributes,
     path_exists,
     place_people,
-    uniform,
+    uniform_points,
 )
 from crowdnav_env.static_map import StaticMap
 
@@ -82,7 +82,7 @@ def _free_point(
     away = _NOWHERE if away_from is None else np.asarray(away_from, dtype=np.float64)
     for _ in range(MAX_TRIES // 32):
         # Propose a batch at once and take the first that fits (one compiled check).
-        p = uniform(rng, low, high, (32, 2))
+        p = uniform_points(rng, low, high, 32)
         hit = kernels.first_free_point(
             p, clearance, away, min_distance, *smap.blocked_args, smap.seg_a, smap.seg_b
         )
@@ -126,9 +126,9 @@ def room(
     for _ in range(100):
         furniture = []
         for _ in range(int(rng.integers(lo, hi + 1))):
-            w, h = uniform(rng, *furniture_size, 2)
-            c = uniform(rng, -half + 1.0, half - 1.0, 2)
-            furniture.append(box_polygon(c[0], c[1], w, h, uniform(rng, 0.0, np.pi)))
+            w, h = rng.uniform(*furniture_size, 2)
+            c = rng.uniform(-half + 1.0, half - 1.0, 2)
+            furniture.append(box_polygon(c[0], c[1], w, h, rng.uniform(0, np.pi)))
         furniture_t = tuple(furniture)
         smap = StaticMap(furniture_t, bounds)
         start = _free_point(rng, smap, rr + 0.3)
@@ -150,7 +150,7 @@ def room(
     walkers = radii[n_standing:]
 
     def pair(r: np.random.Generator, i: int, k: int) -> tuple[np.ndarray, np.ndarray]:
-        p = uniform(r, bounds[:2], bounds[2:], (k, 2))
+        p = uniform_points(r, bounds[:2], bounds[2:], k)
         return p, p  # place_people keeps those with walkers + 0.1 of clearance
 
     w_starts, _ = place_people(
@@ -203,7 +203,7 @@ def _waypoint_chain(
     smap: StaticMap,
 ) -> np.ndarray:
     """Waypoints reachable from each other by straight legs clear of the furniture."""
-    cand = uniform(rng, smap.bounds[:2], smap.bounds[2:], (N_WAYPOINTS * 48, 2))
+    cand = uniform_points(rng, smap.bounds[:2], smap.bounds[2:], N_WAYPOINTS * 48)
     return kernels.waypoint_chain(
         cand,
         np.asarray(start, dtype=np.float64),
@@ -245,7 +245,7 @@ def _standing_groups(
                 continue
             if out and np.min(np.linalg.norm(np.asarray(out) - c, axis=1)) < 2 * GROUP_RADIUS + 0.8:
                 continue
-            phase = uniform(rng, 0.0, 2 * np.pi)
+            phase = rng.uniform(0, 2 * np.pi)
             angles = phase + 2 * np.pi * np.arange(size) / max(size, 1)
             radius = GROUP_RADIUS if size > 1 else 0.0
             out.extend(c + radius * np.stack([np.cos(angles), np.sin(angles)], axis=1))

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
 
 import numpy as np
 
@@ -23,21 +22,13 @@ class ScenarioGenerationError(RuntimeError, ValueError):
     for the scenario seed being drawn), and the command line reports it in one line."""
 
 
-def uniform(
-    rng: np.random.Generator,
-    low: float | np.ndarray,
-    high: float | np.ndarray,
-    size: int | tuple[int, ...] | None = None,
-) -> Any:
-    """``rng.uniform(low, high, size)``, bit for bit and from the same draws, without its
-    argument checks (about 10 us a call with array bounds, as much as the rest of a
-    rejection round): ``low + (high - low) * u`` is the very expression numpy evaluates."""
-    if size is None:
-        return low + (high - low) * rng.random()
-    u = rng.random(size)
-    u *= np.subtract(high, low)
-    u += low
-    return u
+def uniform_points(
+    rng: np.random.Generator, low: np.ndarray, high: np.ndarray, k: int
+) -> np.ndarray:
+    """``rng.uniform(low, high, (k, 2))`` for 2-vector bounds, bit for bit and from the same
+    draws, at a third of its cost (its argument checks and a broadcast over the 2-wide axis
+    took about 10 us a call, as much as the rest of a rejection round)."""
+    return kernels.scale_rows(rng.random((k, 2)), low, high - low)
 
 
 def human_attributes(
@@ -46,7 +37,7 @@ def human_attributes(
     """Radii and preferred speeds of ``params.n_humans`` people."""
     n = params.n_humans
     if params.randomize_attributes:
-        return uniform(rng, 0.3, 0.5, n), uniform(rng, 0.5, 1.5, n)
+        return rng.uniform(0.3, 0.5, n), rng.uniform(0.5, 1.5, n)
     return np.full(n, params.human_radius), np.full(n, params.human_speed)
 
 

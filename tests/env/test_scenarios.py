@@ -295,15 +295,13 @@ def test_circle_crossing_goals_are_opposite_starts():
     np.testing.assert_allclose(s.robot_goal, [0.0, 4.0])
 
 
-def test_uniform_equals_numpy_uniform_bit_for_bit():
-    """The generators' ``uniform`` (no per-call argument checks) gives exactly what
-    ``Generator.uniform`` gives, from the same draws, for scalar and array bounds."""
-    from crowdnav_env.scenarios.sampling import uniform
+def test_uniform_points_equal_numpy_uniform_bit_for_bit():
+    """The generators' ``uniform_points`` gives exactly what ``Generator.uniform`` gives
+    for the same box, from the same draws."""
+    from crowdnav_env.scenarios.sampling import uniform_points
 
     a, b = np.random.default_rng(7), np.random.default_rng(7)
     low, high = np.array([-5.0, -2.5]), np.array([5.0, 7.25])
-    for _ in range(200):
-        np.testing.assert_array_equal(uniform(a, low, high, (32, 2)), b.uniform(low, high, (32, 2)))
-        np.testing.assert_array_equal(uniform(a, 0.3, 0.5, 5), b.uniform(0.3, 0.5, 5))
-        assert uniform(a, 0.0, np.pi) == b.uniform(0.0, np.pi)
+    for k in (1, 32, 288) * 50:
+        np.testing.assert_array_equal(uniform_points(a, low, high, k), b.uniform(low, high, (k, 2)))
     assert a.random() == b.random()  # the streams are still in step
