@@ -5,7 +5,10 @@ its ratio to gymnasium's CartPole-v1 measured in the same run, the time of a ste
 of a reset, then the batched observation function's throughput (robot positions per second
 for a batch of 10,000).
 
-    python benchmarks/env_throughput.py [--steps 20000] [--humans 5 10 20 50]
+    python benchmarks/env_throughput.py [--steps 20000] [--humans 5 10 20 50] [--slots]
+
+``--slots`` measures every case a second time with the candidate slots on
+(``cost_to_go=True, predicted_gaps=True``), rows marked ``+slots``.
 """
 
 from __future__ import annotations
@@ -35,6 +38,9 @@ def main() -> None:
         default=["circle_crossing", "room"],
         help="scenario families to measure",
     )
+    parser.add_argument(
+        "--slots", action="store_true", help="also measure with cost_to_go and predicted_gaps"
+    )
     args = parser.parse_args()
 
     print(f"machine: {platform.machine()}, {platform.system()}, python {platform.python_version()}")
@@ -45,17 +51,20 @@ def main() -> None:
         f" {'reset us':>9} {'episodes':>8}"
     )
     step_us = {}
+    slot_options = ({}, {"cost_to_go": True, "predicted_gaps": True}) if args.slots else ({},)
     for scenario in args.scenarios:
         for n in args.humans:
-            r = random_valid_steps(
-                gym.make("CrowdNav-v0", scenario=scenario, n_humans=n), args.steps
-            )
-            step_us[(scenario, n)] = r["step_us"]
-            print(
-                f"{scenario:<16} {n:>6} {r['steps_per_s']:>9,.0f} "
-                f"{r['steps_per_s'] / cart:>9.3f} {r['step_us']:>8.1f} {r['reset_us']:>9.0f}"
-                f" {r['episodes']:>8}"
-            )
+            for options in slot_options:
+                env = gym.make("CrowdNav-v0", scenario=scenario, n_humans=n, **options)
+                r = random_valid_steps(env, args.steps)
+                if not options:
+                    step_us[(scenario, n)] = r["step_us"]
+                name = scenario + ("+slots" if options else "")
+                print(
+                    f"{name:<16} {n:>6} {r['steps_per_s']:>9,.0f} "
+                    f"{r['steps_per_s'] / cart:>9.3f} {r['step_us']:>8.1f} {r['reset_us']:>9.0f}"
+                    f" {r['episodes']:>8}"
+                )
     lo = args.humans[0]
     for scenario in args.scenarios:
         base = step_us[(scenario, lo)]

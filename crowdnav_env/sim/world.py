@@ -288,18 +288,14 @@ class CrowdWorld:
         to the goal (m, capped at 100), then each candidate point's change of it in units of
         the longest step, clipped to +-:data:`COST_TO_GO_CLIP` (the cap where the point is cut
         off from the goal; 0 for every point where the robot itself is)."""
-        field = self.goal_distance
-        here = field(positions)
-        cands = self.candidate_points(positions)
-        there = field(cands.reshape(-1, 2)).reshape(cands.shape[:2])
-        with np.errstate(invalid="ignore"):
-            delta = (there - here[:, None]) / self.max_step
-        delta = np.where(np.isinf(here)[:, None], 0.0, delta)
-        delta = np.clip(np.nan_to_num(delta, nan=0.0), -COST_TO_GO_CLIP, COST_TO_GO_CLIP)
-        out = np.empty((len(positions), delta.shape[1] + 1), dtype=np.float32)
-        out[:, 0] = np.minimum(here, world_kernels.OBS_MAX_DISTANCE)
-        out[:, 1:] = delta
-        return out
+        return self.goal_distance.slots(
+            _points(positions),
+            self._goal,
+            self.lattice,
+            self.max_step,
+            COST_TO_GO_CLIP,
+            world_kernels.OBS_MAX_DISTANCE,
+        )
 
     def _observe_base(
         self, positions: np.ndarray, disp: np.ndarray, steps: np.ndarray
