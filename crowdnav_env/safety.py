@@ -107,7 +107,9 @@ class SafetyShield:
         """(B, n) smallest predicted surface gap (m) to any observed person over the next
         ``lookahead`` steps if the robot takes each move and keeps its velocity; +inf when
         nobody is observed."""
-        obs = self._vectors(observations)
+        return self._gaps(self._vectors(observations))
+
+    def _gaps(self, obs: np.ndarray) -> np.ndarray:
         people = obs[:, self._people].reshape(len(obs), -1, PERSON_FEATURES)  # (B, K, 6)
         dt = float(self.config.dt)
         return kernels.predicted_gaps(
@@ -141,14 +143,17 @@ class SafetyShield:
             :meth:`closeness_scores` of ``actions``.
         """
         acts = np.asarray(actions, dtype=np.int64).reshape(-1)
-        allowed = self.allowed(observations)
+        obs = self._vectors(observations)
+        allowed = obs[:, self.mask] > 0.5
         if len(acts) != len(allowed):
             raise ValueError(f"{len(acts)} actions for {len(allowed)} observations")
-        choices = self._choices(allowed, self.predicted_gaps(observations))
+        choices = self._choices(allowed, self._gaps(obs))
         rows = np.arange(len(acts))
         rank = self.closeness_scores(acts) if scores is None else np.asarray(scores, float)
-        # -inf or NaN scores still rank above the moves the layer rules out
-        rank = np.nan_to_num(rank.reshape(len(acts), -1), nan=-1e300, neginf=-1e300)
+        rank = rank.reshape(len(acts), -1)
+        if not np.isfinite(rank).all():  # (np.nan_to_num costs ~20 us even when idle)
+            # -inf or NaN scores still rank above the moves the layer rules out
+            rank = np.nan_to_num(rank, nan=-1e300, neginf=-1e300)
         best = np.argmax(np.where(choices, rank, -np.inf), axis=1)
         out = np.where(choices[rows, acts], acts, best)
         out = np.where(allowed.any(axis=1), out, acts)  # nothing allowed: leave it
@@ -162,7 +167,8 @@ class SafetyShield:
         The argmax of a policy's scores over these moves is what :meth:`choose` returns for
         the policy's own argmax, so sampling from a policy masked by them is the stochastic
         form of the layer (SeqGAIL's shielded generation and completions)."""
-        return self._choices(self.allowed(observations), self.predicted_gaps(observations))
+        obs = self._vectors(observations)
+        return self._choices(obs[:, self.mask] > 0.5, self._gaps(obs))
 
     def _choices(self, allowed: np.ndarray, gaps: np.ndarray) -> np.ndarray:
         """:meth:`safe_masks` from the allowed moves and their predicted gaps (B, n)."""

@@ -451,7 +451,7 @@ class BC(SafeLoadingAlgorithm):
             masks = th.as_tensor(np.asarray(action_masks), device=self.device).reshape(-1, n)
             masks = masks.bool()
         self.policy.set_training_mode(False)
-        with th.no_grad():
+        with th.inference_mode():
             logits = policy_logits(self.policy, obs_t, masks)
             if deterministic:
                 actions = logits.argmax(-1)

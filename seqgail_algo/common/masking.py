@@ -1,4 +1,4 @@
-"""Action masks as torch tensors: reading them from observations, applying them to logits.
+"""Action masks: reading them from observations, applying them to logits (torch or numpy).
 
 Where CrowdNav keeps its mask in the observation is the env's to say
 (:func:`crowdnav_env.detection.mask_slice`); these helpers only apply that slice.
@@ -6,6 +6,7 @@ Where CrowdNav keeps its mask in the observation is the env's to say
 
 from __future__ import annotations
 
+import numpy as np
 import torch as th
 
 #: Logit given to masked actions (finite, so that all-masked rows stay well defined).
@@ -19,6 +20,15 @@ def masks_from_observations(
     if mask is None:
         return th.ones((*observations.shape[:-1], n_actions), dtype=th.bool)
     return observations[..., mask] > 0.5
+
+
+def apply_mask_numpy(logits: np.ndarray, masks: np.ndarray | None) -> np.ndarray:
+    """:func:`apply_mask` on numpy arrays (the same values; for one-row predicts, where each
+    torch op costs more than the arithmetic)."""
+    if masks is None:
+        return logits
+    masks = masks | ~masks.any(-1, keepdims=True)
+    return np.where(masks, logits, np.float32(MASKED_LOGIT))
 
 
 def apply_mask(logits: th.Tensor, masks: th.Tensor | None) -> th.Tensor:

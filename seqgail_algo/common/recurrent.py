@@ -13,6 +13,8 @@ turns those slots into features beside the other, normalised, slots.
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 import torch as th
 from torch import nn
@@ -117,6 +119,9 @@ class RecurrentCore(nn.Module):
         self.features = width
         if n_layers:
             self.lstm = nn.LSTM(width, hidden_size, num_layers=n_layers, batch_first=True)
+            names = [f"{w}_l{k}" for k in range(n_layers) for w in _LSTM_WEIGHTS]
+            if self.lstm._flat_weights_names != names:  # what step() reads
+                raise RuntimeError(f"unexpected nn.LSTM weights {self.lstm._flat_weights_names}")
         else:
             self.mlp = nn.Sequential(
                 nn.Linear(width, hidden_size),
@@ -177,9 +182,11 @@ class RecurrentCore(nn.Module):
             return out[:, 0], new
         h, c = state
         hs, cs = [], []
+        # nn.LSTM's own list of its parameters, layer by layer in _LSTM_WEIGHTS' order
+        # (checked at construction); a getattr per weight cost a tenth of a one-row step.
+        flat = cast(list[th.Tensor], self.lstm._flat_weights)
         for k in range(self.n_layers):
-            weights = [getattr(self.lstm, f"{w}_l{k}") for w in _LSTM_WEIGHTS]
-            hk, ck = th.lstm_cell(inp, (h[k], c[k]), *weights)
+            hk, ck = th.lstm_cell(inp, (h[k], c[k]), *flat[4 * k : 4 * k + 4])
             hs.append(hk)
             cs.append(ck)
             inp = hk

@@ -53,7 +53,7 @@ def _actor_logits(policy: Any) -> Scores:
         obs_t, _ = policy.obs_to_tensor(observation)
         n = int(policy.action_space.n)
         everything = th.ones((len(obs_t), n), dtype=th.bool, device=policy.device)
-        with th.no_grad():
+        with th.inference_mode():
             return policy_logits(policy, obs_t, everything).cpu().numpy()
 
     return scores

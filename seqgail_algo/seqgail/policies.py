@@ -22,7 +22,7 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 from torch import nn
 
-from seqgail_algo.common.masking import apply_mask
+from seqgail_algo.common.masking import apply_mask, apply_mask_numpy
 from seqgail_algo.common.observations import pack, packed_layout
 from seqgail_algo.common.recurrent import LSTMState, RecurrentCore
 
@@ -120,6 +120,12 @@ class SeqGAILPolicy(BasePolicy):
         return data
 
     @property
+    def device(self) -> th.device:
+        """The parameters' device, read off one buffer (SB3's ``device`` walks every module:
+        about a tenth of a one-row ``predict``)."""
+        return self.core.in_mean.device
+
+    @property
     def lstm_hidden_state_shape(self) -> tuple[int, int, int]:
         layers, size = self.core.state_size
         return (layers, 1, size)
@@ -188,12 +194,12 @@ class SeqGAILPolicy(BasePolicy):
         :param action_masks: (n,) or (n_envs, n) allowed actions; by default the mask in the
             observation (CrowdNav) or every action.
         """
-        logits, (h, c), vectorized = self._step(observation, state, episode_start, action_masks)
-        with th.no_grad():
-            actions = sample_actions(logits, deterministic).cpu().numpy()
+        logits, new_state, vectorized = self._step(observation, state, episode_start, action_masks)
+        with th.inference_mode():
+            actions = sample_actions(th.from_numpy(logits), deterministic).numpy()
         if not vectorized:
             actions = actions.squeeze(axis=0)
-        return actions, (h.cpu().numpy(), c.cpu().numpy())
+        return actions, new_state
 
     def action_logits(
         self,
@@ -204,8 +210,7 @@ class SeqGAILPolicy(BasePolicy):
     ) -> np.ndarray:
         """(n_envs, n) the masked logits :meth:`predict` chooses from for the same arguments
         (a safety layer's ranking of the moves)."""
-        logits, _, _ = self._step(observation, state, episode_start, action_masks)
-        return logits.cpu().numpy()
+        return self._step(observation, state, episode_start, action_masks)[0]
 
     def scored_step(
         self,
@@ -216,8 +221,8 @@ class SeqGAILPolicy(BasePolicy):
         """:meth:`action_logits` and :meth:`predict`'s next state from one LSTM step: the
         deterministic action is the logits' argmax (a safety layer's one-pass step, see
         :class:`crowdnav_env.safety.ShieldedPolicy`)."""
-        logits, (h, c), _ = self._step(observation, state, episode_start, None)
-        return logits.cpu().numpy(), (h.cpu().numpy(), c.cpu().numpy())
+        logits, new_state, _ = self._step(observation, state, episode_start, None)
+        return logits, new_state
 
     def _step(
         self,
@@ -225,8 +230,9 @@ class SeqGAILPolicy(BasePolicy):
         state: tuple[np.ndarray, np.ndarray] | None,
         episode_start: np.ndarray | None,
         action_masks: np.ndarray | None,
-    ) -> tuple[th.Tensor, tuple[th.Tensor, th.Tensor], bool]:
-        """(masked logits (n_envs, n), next (h, c), whether the input was a batch)."""
+    ) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray], bool]:
+        """(masked logits (n_envs, n), next (h, c), whether the input was a batch), as numpy
+        arrays (one LSTM step; the masks applied in numpy)."""
         if self.training:  # set_training_mode walks every module: most of a step's cost
             self.set_training_mode(False)
         raw, vectorized = self.obs_to_tensor(observation)
@@ -242,24 +248,27 @@ class SeqGAILPolicy(BasePolicy):
             raise ValueError(
                 f"state must be (h, c), each of shape {shape}, got {np.shape(state[0])}"
             )
-        device = obs_t.device  # obs_to_tensor's (self.device walks the parameters)
-        with th.no_grad():
-            h = th.as_tensor(state[0], dtype=th.float32, device=device)
-            c = th.as_tensor(state[1], dtype=th.float32, device=device)
-            if episode_start is not None:
-                keep = 1.0 - th.as_tensor(
-                    np.asarray(episode_start, dtype=np.float32).reshape(n_envs),
-                    device=device,
-                )
-                h, c = h * keep[None, :, None], c * keep[None, :, None]
-            masks = None
-            if action_masks is not None:
-                masks = th.as_tensor(
-                    np.asarray(action_masks, dtype=bool).reshape(n_envs, self.n_actions),
-                    device=device,
-                )
-            logits, (h, c) = self.step_logits(obs_t, (h, c), masks)
-        return logits, (h, c), vectorized
+        device = obs_t.device
+        h, c = np.asarray(state[0], dtype=np.float32), np.asarray(state[1], dtype=np.float32)
+        if episode_start is not None:  # in numpy: a torch op costs ~10 us for one row
+            keep = 1.0 - np.asarray(episode_start, dtype=np.float32).reshape(1, n_envs, 1)
+            h, c = h * keep, c * keep
+        # inference_mode, not no_grad: half the cost of an LSTM cell for one row (its
+        # outputs leave as numpy arrays, never into autograd)
+        with th.inference_mode():
+            h_t = th.as_tensor(h, device=device)
+            c_t = th.as_tensor(c, device=device)
+            out, (h_t, c_t) = self.core.step(obs_t, (h_t, c_t))
+            logits = self._logits(out, obs_t).cpu().numpy()
+            packed = obs_t.cpu().numpy()
+        masks: np.ndarray | None
+        if action_masks is not None:
+            masks = np.asarray(action_masks, dtype=bool).reshape(n_envs, self.n_actions)
+        else:
+            cut = self.mask_slice  # as observation_masks reads it
+            masks = None if cut is None else packed[..., cut] > 0.5
+        state_out = (h_t.cpu().numpy(), c_t.cpu().numpy())
+        return apply_mask_numpy(logits, masks), state_out, vectorized
 
 
 class SeqGAILMlpPolicy(SeqGAILPolicy):
