@@ -383,6 +383,33 @@ def test_masks_are_respected(room_env):
             start, done = np.zeros(1), term or trunc
 
 
+def test_predict_path_equals_the_training_path(room_env):
+    """``predict`` / ``action_logits`` (one-row steps, masks applied in numpy) give the logits
+    and states of the torch path that training differentiates (``step_logits``), bit for
+    bit, with episode starts and all-masked rows."""
+    model = SeqGAIL("MlpLstmPolicy", room_env, ROOM, **TINY)
+    model.learn(0)
+    policy = model.policy
+    space = room_env.observation_space
+    space.seed(0)
+    obs = np.stack([space.sample() for _ in range(4)])
+    obs[2, policy.mask_slice] = 0.0  # nothing allowed: that row stays unmasked
+    rng = np.random.default_rng(0)
+    state = tuple(rng.normal(size=(2, 4, 64)).astype(np.float32) for _ in range(2))
+    start = np.array([True, False, False, True])
+    logits = policy.action_logits(obs, state, start)
+    _, (h, c) = model.predict(obs, state=state, episode_start=start, deterministic=True)
+    keep = th.as_tensor(1.0 - start.astype(np.float32))[None, :, None]
+    with th.no_grad():
+        ref, (h_ref, c_ref) = policy.step_logits(
+            th.as_tensor(obs), (th.as_tensor(state[0]) * keep, th.as_tensor(state[1]) * keep)
+        )
+    np.testing.assert_array_equal(logits, ref.numpy())
+    np.testing.assert_array_equal(h, h_ref.numpy())
+    np.testing.assert_array_equal(c, c_ref.numpy())
+    assert (logits[2] > -1e7).all() and (logits[[0, 1, 3]] <= -1e7).any()
+
+
 def test_save_load_round_trip(room_env, tmp_path):
     model = SeqGAIL("MlpLstmPolicy", room_env, ROOM, **TINY)
     model.learn(30)
