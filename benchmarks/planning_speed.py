@@ -5,7 +5,11 @@ and the two-call form: ``predict``, then the model's scores from the same state)
 All four play the same validation scenarios in one run, interleaved scenario by scenario,
 so the ratios are measured under the same load.
 
-    python benchmarks/planning_speed.py [--model MODEL.zip] [--set room] [--episodes 30]
+    python benchmarks/planning_speed.py [--model MODEL.zip] [--set room] [--episodes 30] [--slots]
+
+``--slots`` plays in the env with both candidate slots (``cost_to_go`` and
+``predicted_gaps``, the benchmark's ``--budget candidate_slots=1``); a ``--model`` must then
+have been trained with them.
 
 Without ``--model`` a generator is pre-trained by maximum likelihood on the set's shipped
 demonstrations (its LSTM is the size of the benchmark's; its paths are not as good).
@@ -17,7 +21,6 @@ import argparse
 import platform
 import time
 
-import gymnasium as gym
 import numpy as np
 import torch as th
 
@@ -36,10 +39,11 @@ def main() -> None:
     p.add_argument("--model", help="a saved SeqGAIL model (default: pre-train one)")
     p.add_argument("--set", default="room", choices=sorted(TEST_SETS), help="benchmark set")
     p.add_argument("--episodes", type=int, default=30, help="validation scenarios")
+    p.add_argument("--slots", action="store_true", help="cost_to_go and predicted_gaps on")
     args = p.parse_args()
     th.set_num_threads(1)
     tset = TEST_SETS[args.set]
-    env = gym.make(tset.env_id)
+    env = tset.make_env(**({"cost_to_go": True, "predicted_gaps": True} if args.slots else {}))
     if args.model:
         model = SeqGAIL.load(args.model, env=env, device="cpu")
     else:
@@ -63,7 +67,7 @@ def main() -> None:
             wall[name] += time.perf_counter() - t0
             steps[name] += len(rec.robot_path) - 1
     expert = wall["expert (RRT*)"] / len(seeds)
-    print(f"{args.set}, {len(seeds)} validation scenarios")
+    print(f"{args.set}{' with the slots' if args.slots else ''}, {len(seeds)} validation scenarios")
     print(f"{'planner':<28}{'ms/path':>9}{'us/step':>9}{'steps/path':>12}{'expert / it':>13}")
     for name in policies:
         per_path = wall[name] / len(seeds)
