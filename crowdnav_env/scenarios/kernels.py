@@ -80,51 +80,56 @@ def first_clear_pair(
 
 
 @jit
-def waypoint_chain(
+def waypoint_chains(
     candidates,
-    start,
+    starts,
     n_legs,
     min_leg,
-    clearance,
+    clearances,
     seg_a,
     seg_b,
-    usable_clearance,
+    usable_clearances,
     bounds,
     edge_a,
     edge_b,
     poly_start,
 ):
-    """(n_legs, 2) waypoints: each the first unused usable candidate at least ``min_leg`` from
-    the previous point whose straight leg keeps ``clearance`` from every segment (a point
-    with no such candidate repeats the previous one: the person stands).
+    """(W, n_legs, 2) waypoints of W walkers, walker i's from its own candidates
+    ``candidates[i]`` (C, 2), ``starts[i]``, ``clearances[i]`` and ``usable_clearances[i]``:
+    each the first unused usable candidate at least ``min_leg`` from the previous point whose
+    straight leg keeps the clearance from every segment (a point with no such candidate
+    repeats the previous one: the person stands).
 
     A candidate is usable when its static clearance (0 inside an obstacle or out of
-    ``bounds``, see :func:`~crowdnav_env.geometry_kernels.static_clearance`) is at least
-    ``usable_clearance``; it is evaluated only for the candidates the chain visits.
+    ``bounds``, see :func:`~crowdnav_env.geometry_kernels.static_clearance`) is at least the
+    usable clearance; it is evaluated only for the candidates the chain visits.
     """
-    out = np.empty((n_legs, 2))
+    n_walkers, n_cand = candidates.shape[0], candidates.shape[1]
+    out = np.empty((n_walkers, n_legs, 2))
     # 0: not yet known, 1: usable, 2: unusable or taken by an earlier leg.
-    state = np.zeros(candidates.shape[0], dtype=np.int8)
-    px, py = start[0], start[1]
-    for leg in range(n_legs):
-        for k in range(candidates.shape[0]):
-            if state[k] == 2:
-                continue
-            qx, qy = candidates[k, 0], candidates[k, 1]
-            if math.hypot(qx - px, qy - py) < min_leg:
-                continue
-            if state[k] == 0:
-                d = 0.0
-                if not point_blocked(qx, qy, bounds, edge_a, edge_b, poly_start):
-                    d = min_point_distance(qx, qy, seg_a, seg_b)
-                state[k] = 1 if d >= usable_clearance else 2
+    state = np.empty(n_cand, dtype=np.int8)
+    for w in range(n_walkers):
+        state[:] = 0
+        px, py = starts[w, 0], starts[w, 1]
+        for leg in range(n_legs):
+            for k in range(n_cand):
                 if state[k] == 2:
                     continue
-            if swept_clear(px, py, qx, qy, seg_a, seg_b, clearance):
-                state[k] = 2
-                px, py = qx, qy
-                break
-        out[leg, 0], out[leg, 1] = px, py
+                qx, qy = candidates[w, k, 0], candidates[w, k, 1]
+                if math.hypot(qx - px, qy - py) < min_leg:
+                    continue
+                if state[k] == 0:
+                    d = 0.0
+                    if not point_blocked(qx, qy, bounds, edge_a, edge_b, poly_start):
+                        d = min_point_distance(qx, qy, seg_a, seg_b)
+                    state[k] = 1 if d >= usable_clearances[w] else 2
+                    if state[k] == 2:
+                        continue
+                if swept_clear(px, py, qx, qy, seg_a, seg_b, clearances[w]):
+                    state[k] = 2
+                    px, py = qx, qy
+                    break
+            out[w, leg, 0], out[w, leg, 1] = px, py
     return out
 
 

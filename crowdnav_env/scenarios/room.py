@@ -168,8 +168,7 @@ def room(
     )
     waypoints = np.empty((params.n_humans, N_WAYPOINTS, 2))
     waypoints[:n_standing] = standing[:, None, :]
-    for i, (p, r) in enumerate(zip(w_starts, walkers, strict=True)):
-        waypoints[n_standing + i] = _waypoint_chain(rng, p, r, smap)
+    waypoints[n_standing:] = _waypoint_chains(rng, w_starts, walkers, smap)
     speeds = speeds.copy()
     speeds[:n_standing] = 0.0
     return Scenario(
@@ -196,23 +195,28 @@ def room(
     )
 
 
-def _waypoint_chain(
+def _waypoint_chains(
     rng: np.random.Generator,
-    start: np.ndarray,
-    radius: float,
+    starts: np.ndarray,
+    radii: np.ndarray,
     smap: StaticMap,
 ) -> np.ndarray:
-    """Waypoints reachable from each other by straight legs clear of the furniture."""
-    cand = uniform_points(rng, smap.bounds[:2], smap.bounds[2:], N_WAYPOINTS * 48)
-    return kernels.waypoint_chain(
-        cand,
-        np.asarray(start, dtype=np.float64),
+    """Each walker's waypoints (W, N_WAYPOINTS, 2), reachable from each other by straight
+    legs clear of the furniture; walker i's chain from its own N_WAYPOINTS * 48 uniform
+    candidates, drawn for all walkers at once (the same draws, in the same order, as one
+    draw per walker)."""
+    n = N_WAYPOINTS * 48
+    cand = uniform_points(rng, smap.bounds[:2], smap.bounds[2:], len(radii) * n)
+    radii = np.asarray(radii, dtype=np.float64)
+    return kernels.waypoint_chains(
+        cand.reshape(len(radii), n, 2),
+        np.ascontiguousarray(starts, dtype=np.float64).reshape(-1, 2),
         N_WAYPOINTS,
         2.0,
-        radius + 0.05,
+        radii + 0.05,
         smap.seg_a,
         smap.seg_b,
-        radius + 0.1,
+        radii + 0.1,
         *smap.blocked_args,
     )
 
