@@ -99,7 +99,8 @@ def heading_change(path: np.ndarray, min_step: float = MIN_HEADING_STEP) -> floa
     h = h[~np.isnan(h)]
     if len(h) < 2:
         return 0.0
-    return float(turn_angles(h[:-1], h[1:]).sum())
+    # turn_angles without its nan_to_num (a third of this function's time): no NaN is left
+    return float(np.abs(np.angle(np.exp(1j * (h[1:] - h[:-1])))).sum())
 
 
 def within_one_heading(a: np.ndarray, b: np.ndarray, n_headings: int, n_actions: int) -> np.ndarray:
