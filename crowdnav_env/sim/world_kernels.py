@@ -15,6 +15,8 @@ from crowdnav_env.geometry_kernels import (
     inline,
     jit,
     min_point_distance,
+    point_segment_distance,
+    segment_segment_distance,
     swept_clear,
 )
 
@@ -53,10 +55,31 @@ def _masks_row(px, py, c, s, lattice, seg_a, seg_b, radius, reach, out_row):
         for m in range(lattice.shape[0]):
             out_row[m] = True
         return
+    # Only segments within reach + radius of the robot can come within radius of a move (a
+    # move is at most reach long): test the candidates against those alone. The 1 um of
+    # slack dwarfs any rounding, so no mask changes (the distances of the others exceed
+    # radius by at least that much).
+    cut = reach + radius + 1e-6
+    near = np.empty(seg_a.shape[0], dtype=np.int64)
+    k = 0
+    for j in range(seg_a.shape[0]):
+        d = point_segment_distance(px, py, seg_a[j, 0], seg_a[j, 1], seg_b[j, 0], seg_b[j, 1])
+        if d <= cut:
+            near[k] = j
+            k += 1
     for m in range(lattice.shape[0]):
         qx = px + lattice[m, 0] * c - lattice[m, 1] * s
         qy = py + lattice[m, 0] * s + lattice[m, 1] * c
-        out_row[m] = swept_clear(px, py, qx, qy, seg_a, seg_b, radius)
+        clear = True
+        for jj in range(k):
+            j = near[jj]
+            d = segment_segment_distance(
+                px, py, qx, qy, seg_a[j, 0], seg_a[j, 1], seg_b[j, 0], seg_b[j, 1]
+            )
+            if d < radius:
+                clear = False
+                break
+        out_row[m] = clear
 
 
 @jit
