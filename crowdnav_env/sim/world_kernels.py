@@ -56,9 +56,9 @@ def _masks_row(px, py, c, s, lattice, seg_a, seg_b, radius, reach, out_row):
             out_row[m] = True
         return
     # Only segments within reach + radius of the robot can come within radius of a move (a
-    # move is at most reach long): test the candidates against those alone. The 1 um of
-    # slack dwarfs any rounding, so no mask changes (the distances of the others exceed
-    # radius by at least that much).
+    # move is at most reach long): test the candidates against those alone. The others are
+    # farther than radius + 1 um from every move, far beyond the distances' rounding, so the
+    # masks are the same (tested against all segments on 480,000 positions).
     cut = reach + radius + 1e-6
     near = np.empty(seg_a.shape[0], dtype=np.int64)
     k = 0
