@@ -154,11 +154,11 @@ def _slots(dist, x0, y0, rx, ry, positions, goal, lattice, step, clip, cap):  # 
         px, py = positions[k, 0], positions[k, 1]
         here = _value(dist, x0, y0, rx, ry, px, py)
         out[k, 0] = min(here, cap)
+        if math.isinf(here):  # cut off from the goal: no change anywhere
+            out[k, 1:] = 0.0
+            continue
         c, s, _ = goal_frame(px, py, goal[0], goal[1])
         for m in range(n):
-            if math.isinf(here):
-                out[k, m + 1] = 0.0
-                continue
             qx = px + lattice[m, 0] * c - lattice[m, 1] * s
             qy = py + lattice[m, 0] * s + lattice[m, 1] * c
             d = (_value(dist, x0, y0, rx, ry, qx, qy) - here) / step

@@ -87,7 +87,9 @@ def headings(displacements: np.ndarray, min_step: float = MIN_HEADING_STEP) -> n
 
 def turn_angles(prev_heading: np.ndarray, heading: np.ndarray) -> np.ndarray:
     """|heading change| (rad) wrapped to [0, pi]; 0 where either heading is NaN."""
-    return np.nan_to_num(np.abs(np.angle(np.exp(1j * (heading - prev_heading)))), nan=0.0)
+    turn = np.abs(np.angle(np.exp(1j * (heading - prev_heading))))  # in [0, pi] or NaN
+    # np.nan_to_num costs more than the rest when there is nothing to replace
+    return np.nan_to_num(turn, nan=0.0) if np.isnan(turn).any() else turn
 
 
 def heading_change(path: np.ndarray, min_step: float = MIN_HEADING_STEP) -> float:
@@ -99,8 +101,7 @@ def heading_change(path: np.ndarray, min_step: float = MIN_HEADING_STEP) -> floa
     h = h[~np.isnan(h)]
     if len(h) < 2:
         return 0.0
-    # turn_angles without its nan_to_num (a third of this function's time): no NaN is left
-    return float(np.abs(np.angle(np.exp(1j * (h[1:] - h[:-1])))).sum())
+    return float(turn_angles(h[:-1], h[1:]).sum())
 
 
 def within_one_heading(a: np.ndarray, b: np.ndarray, n_headings: int, n_actions: int) -> np.ndarray:

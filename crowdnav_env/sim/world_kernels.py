@@ -14,9 +14,7 @@ from crowdnav_env.geometry_kernels import (
     goal_frame,
     inline,
     jit,
-    min_point_distance,
     point_segment_distance,
-    segment_segment_distance,
     swept_clear,
 )
 
@@ -50,36 +48,29 @@ def candidate_points(positions, goal, lattice):
 
 @inline
 def _masks_row(px, py, c, s, lattice, seg_a, seg_b, radius, reach, out_row):
-    # Broad phase: far from every static segment, every candidate is clear.
-    if min_point_distance(px, py, seg_a, seg_b) > reach + radius:
+    # One pass over the segments gives both phases. Broad: far from every segment (their
+    # least distance, as min_point_distance computes it), every candidate is clear. Narrow:
+    # only segments within reach + radius of the robot can come within radius of a move (a
+    # move is at most reach long), so the candidates are tested against those alone. The
+    # others are farther than radius + 1 um from every move, far beyond the distances'
+    # rounding, so the masks are the same (tested against all segments on 480,000 positions).
+    cut = reach + radius + 1e-6
+    near_a, near_b = np.empty_like(seg_a), np.empty_like(seg_b)
+    k, nearest = 0, np.inf
+    for j in range(seg_a.shape[0]):
+        d = point_segment_distance(px, py, seg_a[j, 0], seg_a[j, 1], seg_b[j, 0], seg_b[j, 1])
+        nearest = min(nearest, d)
+        if d <= cut:
+            near_a[k], near_b[k] = seg_a[j], seg_b[j]
+            k += 1
+    if nearest > reach + radius:
         for m in range(lattice.shape[0]):
             out_row[m] = True
         return
-    # Only segments within reach + radius of the robot can come within radius of a move (a
-    # move is at most reach long): test the candidates against those alone. The others are
-    # farther than radius + 1 um from every move, far beyond the distances' rounding, so the
-    # masks are the same (tested against all segments on 480,000 positions).
-    cut = reach + radius + 1e-6
-    near = np.empty(seg_a.shape[0], dtype=np.int64)
-    k = 0
-    for j in range(seg_a.shape[0]):
-        d = point_segment_distance(px, py, seg_a[j, 0], seg_a[j, 1], seg_b[j, 0], seg_b[j, 1])
-        if d <= cut:
-            near[k] = j
-            k += 1
     for m in range(lattice.shape[0]):
         qx = px + lattice[m, 0] * c - lattice[m, 1] * s
         qy = py + lattice[m, 0] * s + lattice[m, 1] * c
-        clear = True
-        for jj in range(k):
-            j = near[jj]
-            d = segment_segment_distance(
-                px, py, qx, qy, seg_a[j, 0], seg_a[j, 1], seg_b[j, 0], seg_b[j, 1]
-            )
-            if d < radius:
-                clear = False
-                break
-        out_row[m] = clear
+        out_row[m] = swept_clear(px, py, qx, qy, near_a[:k], near_b[:k], radius)
 
 
 @jit
