@@ -101,7 +101,10 @@ class SafetyShield:
 
     def allowed(self, observations: Any) -> np.ndarray:
         """(B, n) bool: the action mask read from the observations."""
-        return self._vectors(observations)[:, self.mask] > 0.5
+        return self._allowed(self._vectors(observations))
+
+    def _allowed(self, obs: np.ndarray) -> np.ndarray:
+        return obs[:, self.mask] > 0.5
 
     def predicted_gaps(self, observations: Any) -> np.ndarray:
         """(B, n) smallest predicted surface gap (m) to any observed person over the next
@@ -144,7 +147,7 @@ class SafetyShield:
         """
         acts = np.asarray(actions, dtype=np.int64).reshape(-1)
         obs = self._vectors(observations)
-        allowed = obs[:, self.mask] > 0.5
+        allowed = self._allowed(obs)
         if len(acts) != len(allowed):
             raise ValueError(f"{len(acts)} actions for {len(allowed)} observations")
         choices = self._choices(allowed, self._gaps(obs))
@@ -168,7 +171,7 @@ class SafetyShield:
         the policy's own argmax, so sampling from a policy masked by them is the stochastic
         form of the layer (SeqGAIL's shielded generation and completions)."""
         obs = self._vectors(observations)
-        return self._choices(obs[:, self.mask] > 0.5, self._gaps(obs))
+        return self._choices(self._allowed(obs), self._gaps(obs))
 
     def _choices(self, allowed: np.ndarray, gaps: np.ndarray) -> np.ndarray:
         """:meth:`safe_masks` from the allowed moves and their predicted gaps (B, n)."""
