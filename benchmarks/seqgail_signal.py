@@ -15,9 +15,12 @@ completion failed:
 
 Last, the oracle question: at the states where the generated action is not the expert's, is
 Q(s, expert's action) above Q(s, generated action) (``TapeRollouts.action_values``)? For the
-whole reward, each of its parts alone, and the path term (``path_coef``) alone and added.
+whole reward, each of its parts alone, Q with ``q_mode="cost"`` alone and in the reward,
+and the path term (``path_coef``) alone and added. ``--greedy-completions`` asks it of one
+argmax completion per action instead of N sampled ones.
 
     python benchmarks/seqgail_signal.py [--paths 24] [--n 16] [--seed 0] [--shield-generation]
+        [--greedy-completions]
 """
 
 from __future__ import annotations
@@ -78,6 +81,11 @@ def main() -> None:
     )
     p.add_argument(
         "--path-coef", type=float, default=0.5, help="path term weight of 'reward + path'"
+    )
+    p.add_argument(
+        "--greedy-completions",
+        action="store_true",
+        help="the oracle question with one deterministic (argmax) completion per action",
     )
     p.add_argument("--d-lr", type=float, default=1e-4, help="discriminator learning rate")
     p.add_argument("--d-epochs", type=int, default=3, help="discriminator pre-training epochs")
@@ -173,6 +181,9 @@ def main() -> None:
         "reward": full,
         "D only": replace(full, lambda_=1.0, refinement=False),
         "Q only": replace(full, lambda_=0.0, refinement=False),
+        # Q of the expert's cost above the demonstration's only (q_mode="cost")
+        "Q cost only": replace(full, lambda_=0.0, refinement=False, q_mode="cost"),
+        "reward, Q cost": replace(full, q_mode="cost"),
         "refinement only": replace(full, lambda_=0.0, q_scale=1e12),
         # the path term T (closeness to the scenario's demonstrated path), alone and added
         "path only": replace(full, lambda_=0.0, q_scale=1e12, refinement=False, path_coef=1.0),
@@ -195,7 +206,8 @@ def main() -> None:
                     a,
                     model.rollout_policy,
                     model.discriminator,
-                    args.n,
+                    1 if args.greedy_completions else args.n,
+                    deterministic=args.greedy_completions,
                     generator=th.Generator().manual_seed(args.seed + 1),
                     shield=layer,
                 )
@@ -204,7 +216,7 @@ def main() -> None:
             gap = q[0] - q[1]
             lo, hi = reward.bounds
             print(
-                f"  {part:<16}{' shielded' if shielded else '         '} "
+                f"  {part:<18}{' shielded' if shielded else '         '} "
                 f"{gap.mean():+.3f} +- {gap.std() / np.sqrt(len(gap)):.3f} (SE), "
                 f"expert better on {(gap > 0).mean():.2f}, equal on {(gap == 0).mean():.2f}, "
                 f"|gap| {np.abs(gap).mean():.3f} (reward range {hi - lo:.2f})",

@@ -64,6 +64,10 @@ VARIANTS: dict[str, dict[str, Any]] = {
     # a discriminator that tells generated paths apart before the adversarial phase: 27 more
     # pre-training epochs (after the defaults' 3) and rounds at 10x its learning rate
     "advantage+shield normalized strongD": {"d_learning_rate": 1e-3, "d_pretrain_epochs": 27},
+    # fewer Monte-Carlo completions per prefix (the defaults' N = 16): the completions are
+    # most of a round's cost, and two N = 16 estimates of R_t correlate at 0.98
+    "advantage+shield normalized N4": {"n_rollouts": 4},
+    "advantage+shield normalized N8": {"n_rollouts": 8},
 }
 KEYS = ("success_rate", "collision_rate", "mean_distance_metric", "mean_feature_count_error")
 

@@ -3,10 +3,12 @@
 R = lambda * (D - b) + (1 - lambda) * Q + c_path * T, or ``invalid_penalty`` for a path that
 breaks a requirement (collision, too-sharp steering, ending far from the goal). Q is the
 feature-count objective: Q = exp(-sum_j w_j |F_j(P) - F_j(P_demo)| / q_scale), 1 for
-identical feature counts. T, the optional path term (c_path = 0 in the thesis), is the
-closeness of the path's points to the demonstrated path of the same scenario:
-T = exp(-D(P, P_demo) / path_scale), D the mean distance of P's points to the polyline P_demo
-(:func:`crowdnav_env.metrics.directed_distance`, one half of the distance metric).
+identical feature counts (``q_mode="cost"``: only a weighted cost above the demonstration's
+counts, sum_j w_j (F_j(P) - F_j(P_demo)) when positive). T, the optional path term
+(c_path = 0 in the thesis), is the closeness of the path's points to the demonstrated path
+of the same scenario: T = exp(-D(P, P_demo) / path_scale), D the mean distance of P's points
+to the polyline P_demo (:func:`crowdnav_env.metrics.directed_distance`, one half of the
+distance metric).
 """
 
 from __future__ import annotations
@@ -18,6 +20,9 @@ import numpy as np
 
 from crowdnav_env.features import DEFAULT_WEIGHTS
 from crowdnav_env.metrics import headings, turn_angles
+
+#: How Q compares a path's feature counts with the demonstration's (``RewardConfig.q_mode``).
+Q_MODES = ("match", "cost")
 
 
 @dataclass(frozen=True)
@@ -36,6 +41,9 @@ class RewardConfig:
     :param weights: feature weights of the error (the expert's).
     :param path_coef: weight c_path of the path term T (0: no path term, the thesis).
     :param path_scale: mean distance to the demonstrated path, m, at which T = 1/e.
+    :param q_mode: ``"match"``: Q rewards feature counts equal to the demonstration's (the
+        thesis); ``"cost"``: Q penalises only a weighted cost above the demonstration's (a path
+        cheaper for the expert's cost scores 1). Measured in ``benchmarks/seqgail_signal.py``.
     """
 
     lambda_: float = 0.5
@@ -48,10 +56,19 @@ class RewardConfig:
     weights: tuple[float, float, float] = tuple(DEFAULT_WEIGHTS.tolist())
     path_coef: float = 0.0
     path_scale: float = 0.5
+    q_mode: str = "match"
+
+    def __post_init__(self) -> None:
+        if self.q_mode not in Q_MODES:
+            raise ValueError(f"q_mode must be one of {Q_MODES}, got {self.q_mode!r}")
 
     def q_value(self, counts: np.ndarray, demo_counts: np.ndarray) -> np.ndarray:
         """Q (B,) of feature counts (B, 3) against the demonstrations' (B, 3)."""
-        err = np.abs(np.asarray(counts) - np.asarray(demo_counts)) @ np.asarray(self.weights)
+        diff = np.asarray(counts) - np.asarray(demo_counts)
+        if self.q_mode == "cost":
+            err = np.maximum(diff @ np.asarray(self.weights), 0.0)
+        else:
+            err = np.abs(diff) @ np.asarray(self.weights)
         return np.exp(-err / self.q_scale)
 
     def path_value(self, mean_distance: np.ndarray | float) -> np.ndarray:

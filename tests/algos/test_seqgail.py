@@ -255,6 +255,26 @@ def test_path_term_scores_closeness_to_the_scenarios_demonstrated_path(room_env)
     assert cfg.path_value(0.0) == 1.0  # the demonstration itself
 
 
+def test_q_modes_match_counts_or_cap_the_cost():
+    """q_mode "match" (the thesis) penalises any weighted count difference; "cost" only a
+    weighted cost above the demonstration's. Unknown modes raise."""
+    from seqgail_algo.seqgail.rewards import RewardConfig
+
+    demo = np.array([[2.0, 1.0, 0.5]])
+    cheaper = demo - np.array([[0.2, 0.1, 0.0]])
+    dearer = demo + np.array([[0.2, 0.0, 0.1]])
+    match, cost = RewardConfig(), RewardConfig(q_mode="cost")
+    w = np.asarray(match.weights)
+    for counts in (cheaper, dearer):
+        expected = np.exp(-np.abs(counts - demo) @ w)
+        np.testing.assert_allclose(match.q_value(counts, demo), expected)
+    np.testing.assert_allclose(cost.q_value(cheaper, demo), [1.0])
+    np.testing.assert_allclose(cost.q_value(dearer, demo), np.exp(-(dearer - demo) @ w))
+    assert match.q_value(demo, demo)[0] == cost.q_value(demo, demo)[0] == 1.0
+    with pytest.raises(ValueError, match="q_mode must be one of"):
+        RewardConfig(q_mode="feature")
+
+
 def test_state_values_are_the_previous_steps_reward(room_env):
     """V_t = R_{t-1}, V_0 from completions of the empty prefix; when generation and the
     completions are the same greedy policy, every R_t and V_t is the path's own reward (an
