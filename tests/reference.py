@@ -8,6 +8,8 @@ them against (the measured reason the hot paths are compiled).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from scipy import ndimage
 
@@ -226,3 +228,75 @@ def goal_distance(
                 w.append(max(np.linalg.norm(centre - goal), 1e-12))  # 0 is "no edge"
     graph = coo_matrix((w, (rows, cols)), shape=(source + 1, source + 1)).tocsr()
     return dijkstra(graph, indices=source)[:-1].reshape(ny, nx)
+
+
+# ------------------------------------------------------------------ scenario generation
+def proposal_pairs(
+    proposals: Any, r: np.random.Generator, i: int, k: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """``k`` (start, goal) proposals for person ``i``: the numpy expressions the generators
+    drew them with, one draw call per array (what ``kernels.place_from_draws`` compiles)."""
+    from crowdnav_env.scenarios import kernels
+
+    prm = proposals.params
+    if proposals.kind == kernels.CIRCLE:
+        angle = r.random(k) * 2 * np.pi
+        noise = (r.random((k, 2)) - 0.5) * prm[1]
+        start = prm[0] * np.stack([np.cos(angle), np.sin(angle)], axis=1) + noise
+        return start, -start
+    if proposals.kind == kernels.SQUARE:
+        w = prm[0]
+        sign = np.where(r.random(k) > 0.5, -1.0, 1.0)
+        u = r.random((k, 4))
+        start = np.stack([u[:, 0] * w * 0.5 * sign, (u[:, 1] - 0.5) * w], 1)
+        goal = np.stack([u[:, 2] * w * 0.5 * -sign, (u[:, 3] - 0.5) * w], 1)
+        return start, goal
+    if proposals.kind == kernels.BOX:
+        p = r.uniform(np.array(prm[:2]), np.array(prm[2:]), (k, 2))
+        return p, p
+    half_l = prm[4]
+    y = r.uniform(prm[0], prm[1], (k, 2))
+    x = r.uniform(prm[2], prm[3], k)
+    end = proposals.sides[i] * (half_l - r.uniform(0.4, 0.4 * half_l, k))
+    return np.stack([x, y[:, 0]], 1), np.stack([end, y[:, 1]], 1)
+
+
+def place_people_loop(
+    rng: np.random.Generator,
+    radii: np.ndarray,
+    proposals: Any,
+    robot_start: np.ndarray,
+    robot_goal: np.ndarray,
+    robot_radius: float,
+    occupied: np.ndarray,
+    occupied_radii: np.ndarray,
+    separate_goals: bool = True,
+) -> tuple[np.ndarray, np.ndarray] | int:
+    """The rejection loop ``sampling.place_people`` stands for: person after person, rounds
+    of BATCH :func:`proposal_pairs`, each checked with numpy; the placed (starts, goals), or
+    the index of the person it gave up on (no static map)."""
+    from crowdnav_env.scenarios.sampling import BATCH, MAX_TRIES, SPAWN_GAP
+
+    n = len(radii)
+    starts, goals = np.zeros((n, 2)), np.zeros((n, 2))
+    for i, r in enumerate(radii):
+        for _ in range(MAX_TRIES // BATCH):
+            s, g = proposal_pairs(proposals, rng, i, BATCH)
+            ok = np.linalg.norm(s - robot_start, axis=1) >= r + robot_radius + SPAWN_GAP
+            ok &= np.linalg.norm(g - robot_goal, axis=1) >= r + robot_radius + SPAWN_GAP
+            if len(occupied):
+                d = np.linalg.norm(s[:, None] - occupied[None], axis=2)
+                ok &= (d >= occupied_radii + r + SPAWN_GAP).all(1)
+            if i:
+                need = radii[:i] + r + SPAWN_GAP
+                ok &= (np.linalg.norm(s[:, None] - starts[None, :i], axis=2) >= need).all(1)
+                if separate_goals:
+                    d = np.linalg.norm(g[:, None] - goals[None, :i], axis=2)
+                    ok &= (d >= need).all(1)
+            if ok.any():
+                hit = int(np.argmax(ok))
+                starts[i], goals[i] = s[hit], g[hit]
+                break
+        else:
+            return i
+    return starts, goals

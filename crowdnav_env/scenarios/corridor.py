@@ -9,7 +9,7 @@ import numpy as np
 
 from crowdnav_env.geometry import box_polygon
 from crowdnav_env.scenarios.base import HumanParams, Scenario, number_error, register_scenario
-from crowdnav_env.scenarios.sampling import human_attributes, place_people
+from crowdnav_env.scenarios.sampling import Proposals, human_attributes, place_people
 
 WALL_THICKNESS = 0.2
 #: Bounds of the options, m.
@@ -50,18 +50,19 @@ def corridor(
     directions = np.where(np.arange(params.n_humans) % 2 == 0, 1.0, -1.0)
     rmax = radii.max(initial=0.3)
 
-    def pair(r: np.random.Generator, i: int, k: int) -> tuple[np.ndarray, np.ndarray]:
-        y = r.uniform(-half_w + rmax + 0.05, half_w - rmax - 0.05, (k, 2))
-        x = r.uniform(-half_l + 0.5, half_l - 0.5, k)
-        end = directions[i] * (half_l - r.uniform(0.4, 0.4 * half_l, k))
-        return np.stack([x, y[:, 0]], 1), np.stack([end, y[:, 1]], 1)
-
+    # start: a uniform point along the corridor; goal: towards the end the person walks to
+    proposals = Proposals.corridor(
+        (-half_w + rmax + 0.05, half_w - rmax - 0.05),
+        (-half_l + 0.5, half_l - 0.5),
+        half_l,
+        directions,
+    )
     on_goal = params.on_goal or "new_goal"
     # People who walk on may share goal areas; people who stop there may not.
     starts, goals = place_people(
         rng,
         radii,
-        pair,
+        proposals,
         robot_start,
         robot_goal,
         params.robot_radius,

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from crowdnav_env.scenarios.base import HumanParams, Scenario, number_error, register_scenario
-from crowdnav_env.scenarios.sampling import SPAWN_GAP, human_attributes, place_people
+from crowdnav_env.scenarios.sampling import SPAWN_GAP, Proposals, human_attributes, place_people
 
 ROBOT_START = np.array([0.0, -4.0])
 ROBOT_GOAL = np.array([0.0, 4.0])
@@ -96,14 +96,10 @@ def circle_crossing(
     radius = max(circle_radius, needed)
     arena_half_size = max(arena_half_size, radius + 2.0)
 
-    def pair(r: np.random.Generator, _: int, k: int) -> tuple[np.ndarray, np.ndarray]:
-        angle = r.random(k) * 2 * np.pi
-        noise = (r.random((k, 2)) - 0.5) * params.human_speed
-        start = radius * np.stack([np.cos(angle), np.sin(angle)], axis=1) + noise
-        return start, -start
-
+    # start: a point of the circle plus uniform noise of +-human_speed / 2; goal: -start
+    proposals = Proposals.circle(radius, params.human_speed)
     starts, goals = place_people(
-        rng, radii, pair, ROBOT_START, ROBOT_GOAL, params.robot_radius, "circle_crossing"
+        rng, radii, proposals, ROBOT_START, ROBOT_GOAL, params.robot_radius, "circle_crossing"
     )
     options = {"circle_radius": circle_radius, "arena_half_size": arena_half_size}
     return _open_scenario(
@@ -127,15 +123,15 @@ def square_crossing(
     """
     radii, speeds = human_attributes(rng, params)
 
-    def pair(r: np.random.Generator, _: int, k: int) -> tuple[np.ndarray, np.ndarray]:
-        sign = np.where(r.random(k) > 0.5, -1.0, 1.0)
-        u = r.random((k, 4))
-        start = np.stack([u[:, 0] * square_width * 0.5 * sign, (u[:, 1] - 0.5) * square_width], 1)
-        goal = np.stack([u[:, 2] * square_width * 0.5 * -sign, (u[:, 3] - 0.5) * square_width], 1)
-        return start, goal
-
+    # start: a uniform point of a random half of the square; goal: one of the other half
     starts, goals = place_people(
-        rng, radii, pair, ROBOT_START, ROBOT_GOAL, params.robot_radius, "square_crossing"
+        rng,
+        radii,
+        Proposals.square(square_width),
+        ROBOT_START,
+        ROBOT_GOAL,
+        params.robot_radius,
+        "square_crossing",
     )
     options = {"square_width": square_width, "arena_half_size": arena_half_size}
     return _open_scenario(

@@ -79,6 +79,134 @@ def first_clear_pair(
     return -1
 
 
+#: Proposal layouts of :func:`place_from_draws` (what each family's (start, goal) pairs are
+#: made of), and the uniform draws one round of ``k`` proposals takes in each.
+CIRCLE, SQUARE, BOX, CORRIDOR = 0, 1, 2, 3
+DRAWS_PER_PROPOSAL = (3, 5, 2, 4)
+
+
+@inline
+def _proposals(kind, prm, side, v, k, starts, goals):
+    """Fill ``starts`` / ``goals`` (k, 2) from one round's uniform draws ``v``, laid out as the
+    numpy expressions of each family drew them (same draws, same operations, same order):
+
+    - CIRCLE, ``prm`` (radius, speed): ``angle = u(k) * 2 * pi``, ``noise = (u(k, 2) - 0.5) *
+      speed``, start ``radius * (cos, sin) + noise``, goal ``-start``;
+    - SQUARE, ``prm`` (width,): ``sign = -1 if u(k) > 0.5 else 1``, then ``u(k, 4)``: start
+      ``(u0 * w * 0.5 * sign, (u1 - 0.5) * w)``, goal ``(u2 * w * 0.5 * -sign, (u3 - 0.5) * w)``;
+    - BOX, ``prm`` (x0, y0, x1, y1): ``low + (high - low) * u(k, 2)``, start = goal;
+    - CORRIDOR, ``prm`` (y_low, y_high, x_low, x_high, half_length), ``side`` +-1:
+      ``y = uniform(y_low, y_high, (k, 2))``, ``x = uniform(x_low, x_high, k)``,
+      ``end = side * (half_length - uniform(0.4, 0.4 * half_length, k))``: start ``(x, y0)``,
+      goal ``(end, y1)`` (``uniform(a, b)`` is numpy's ``a + (b - a) * u``).
+    """
+    if kind == CIRCLE:
+        radius, speed = prm[0], prm[1]
+        for j in range(k):
+            angle = v[j] * 2 * np.pi
+            sx = radius * math.cos(angle) + (v[k + 2 * j] - 0.5) * speed
+            sy = radius * math.sin(angle) + (v[k + 2 * j + 1] - 0.5) * speed
+            starts[j, 0], starts[j, 1], goals[j, 0], goals[j, 1] = sx, sy, -sx, -sy
+    elif kind == SQUARE:
+        w = prm[0]
+        for j in range(k):
+            sign = -1.0 if v[j] > 0.5 else 1.0
+            u = v[k + 4 * j : k + 4 * j + 4]
+            starts[j, 0], starts[j, 1] = u[0] * w * 0.5 * sign, (u[1] - 0.5) * w
+            goals[j, 0], goals[j, 1] = u[2] * w * 0.5 * -sign, (u[3] - 0.5) * w
+    elif kind == BOX:
+        span_x, span_y = prm[2] - prm[0], prm[3] - prm[1]
+        for j in range(k):
+            starts[j, 0] = prm[0] + span_x * v[2 * j]
+            starts[j, 1] = prm[1] + span_y * v[2 * j + 1]
+            goals[j, 0], goals[j, 1] = starts[j, 0], starts[j, 1]
+    else:
+        y_lo, y_span = prm[0], prm[1] - prm[0]
+        x_lo, x_span = prm[2], prm[3] - prm[2]
+        half_l = prm[4]
+        e_span = 0.4 * half_l - 0.4
+        for j in range(k):
+            starts[j, 0] = x_lo + x_span * v[2 * k + j]
+            starts[j, 1] = y_lo + y_span * v[2 * j]
+            goals[j, 0] = side * (half_l - (0.4 + e_span * v[3 * k + j]))
+            goals[j, 1] = y_lo + y_span * v[2 * j + 1]
+
+
+@jit
+def place_from_draws(
+    draws,
+    kind,
+    prm,
+    sides,
+    k,
+    first,
+    starts,
+    goals,
+    radii,
+    robot_start,
+    robot_goal,
+    robot_radius,
+    spawn_gap,
+    occupied,
+    occupied_radii,
+    separate_goals,
+    min_clearances,
+    bounds,
+    edge_a,
+    edge_b,
+    poly_start,
+    seg_a,
+    seg_b,
+):
+    """Place people ``first``, ``first + 1``, ... one round of ``k`` proposals each, person
+    ``i``'s made by :func:`_proposals` from its slice of ``draws`` (the rounds laid end to
+    end, ``DRAWS_PER_PROPOSAL[kind] * k`` each), taking the first pair
+    :func:`first_clear_pair` accepts into ``starts[i]`` / ``goals[i]``. Returns the first
+    person whose round found none (its draws are used; the later rounds' are not), or the
+    number of people when all were placed. The gaps are numpy's ``r + robot_radius + gap``,
+    ``radii[:i] + r + gap`` and ``occupied_radii + r + gap``, evaluated in that order."""
+    n = radii.shape[0]
+    per_round = DRAWS_PER_PROPOSAL[kind] * k
+    s = np.empty((k, 2))
+    g = np.empty((k, 2))
+    need = np.empty(n)
+    occ_need = np.empty(occupied_radii.shape[0])
+    for i in range(first, n):
+        if (i - first + 1) * per_round > draws.shape[0]:
+            return i
+        r = radii[i]
+        _proposals(kind, prm, sides[i], draws[(i - first) * per_round :], k, s, g)
+        for j in range(i):
+            need[j] = radii[j] + r + spawn_gap
+        for j in range(occupied_radii.shape[0]):
+            occ_need[j] = occupied_radii[j] + r + spawn_gap
+        hit = first_clear_pair(
+            s,
+            g,
+            starts[:i],
+            goals[:i],
+            need[:i],
+            robot_start,
+            robot_goal,
+            r + robot_radius + spawn_gap,
+            occupied,
+            occ_need,
+            separate_goals,
+            min_clearances[i],
+            bounds,
+            edge_a,
+            edge_b,
+            poly_start,
+            seg_a,
+            seg_b,
+        )
+        if hit < 0:
+            return i
+        starts[i, 0], starts[i, 1] = s[hit, 0], s[hit, 1]
+        goals[i, 0], goals[i, 1] = g[hit, 0], g[hit, 1]
+    return n
+
+
 @jit
 def waypoint_chains(
     candidates,

@@ -20,6 +20,7 @@ from crowdnav_env.scenarios.base import (
 from crowdnav_env.scenarios.sampling import (
     MAX_TRIES,
     SPAWN_GAP,
+    Proposals,
     ScenarioGenerationError,
     human_attributes,
     path_exists,
@@ -149,14 +150,11 @@ def room(
     standing = _standing_groups(rng, n_standing, smap, start, goal, rr)
     walkers = radii[n_standing:]
 
-    def pair(r: np.random.Generator, i: int, k: int) -> tuple[np.ndarray, np.ndarray]:
-        p = uniform_points(r, bounds[:2], bounds[2:], k)
-        return p, p  # place_people keeps those with walkers + 0.1 of clearance
-
+    # uniform points of the room: place_people keeps those with walkers + 0.1 of clearance
     w_starts, _ = place_people(
         rng,
         walkers,
-        pair,
+        Proposals.box(bounds),
         start,
         goal,
         rr,

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -41,10 +41,12 @@ def human_attributes(
     return np.full(n, params.human_radius), np.full(n, params.human_speed)
 
 
-#: Proposals drawn per rejection round (checked in one vectorised expression).
+#: Proposals drawn per rejection round (checked in one compiled call).
 BATCH = 16
+#: People whose first rounds are drawn and placed in one compiled call.
+WINDOW = 16
 
-#: The static-map arguments of ``first_clear_pair`` when no clearance is required.
+#: The static-map arguments of ``place_from_draws`` when no clearance is required.
 _NO_MAP = (
     np.zeros(4),
     np.zeros((0, 2)),
@@ -54,13 +56,54 @@ _NO_MAP = (
     np.zeros((0, 2)),
 )
 
-PairSampler = Callable[[np.random.Generator, int, int], tuple[np.ndarray, np.ndarray]]
+
+@dataclass(frozen=True)
+class Proposals:
+    """How a family proposes (start, goal) pairs from uniform draws, compiled in
+    :func:`~crowdnav_env.scenarios.kernels.place_from_draws` (``kernels._proposals`` gives
+    each layout's expressions; ``tests/reference.py`` the numpy ones they equal).
+
+    :param kind: ``kernels.CIRCLE``, ``SQUARE``, ``BOX`` or ``CORRIDOR``.
+    :param params: the layout's numbers (circle: radius, speed; square: width; box: x0, y0,
+        x1, y1; corridor: y_low, y_high, x_low, x_high, half_length).
+    :param sides: per person, the corridor's walking direction (+-1; None elsewhere).
+    """
+
+    kind: int
+    params: tuple[float, ...]
+    sides: np.ndarray | None = None
+
+    @classmethod
+    def circle(cls, radius: float, speed: float) -> Proposals:
+        """Starts on a circle with noise of ``speed``, goals opposite (CrowdNav)."""
+        return cls(kernels.CIRCLE, (radius, speed))
+
+    @classmethod
+    def square(cls, width: float) -> Proposals:
+        """Starts on one side of a square of ``width``, goals on the other (CrowdNav)."""
+        return cls(kernels.SQUARE, (width,))
+
+    @classmethod
+    def box(cls, bounds: np.ndarray) -> Proposals:
+        """Uniform points of ``bounds`` (x0, y0, x1, y1), start = goal."""
+        return cls(kernels.BOX, tuple(float(b) for b in bounds))
+
+    @classmethod
+    def corridor(
+        cls,
+        y_range: tuple[float, float],
+        x_range: tuple[float, float],
+        half_length: float,
+        sides: np.ndarray,
+    ) -> Proposals:
+        """Starts along a corridor, goals towards its ends by each person's side."""
+        return cls(kernels.CORRIDOR, (*y_range, *x_range, half_length), sides)
 
 
 def place_people(
     rng: np.random.Generator,
     radii: np.ndarray,
-    sample_pairs: PairSampler,
+    proposals: Proposals,
     robot_start: np.ndarray,
     robot_goal: np.ndarray,
     robot_radius: float,
@@ -71,61 +114,86 @@ def place_people(
     static_map: StaticMap | None = None,
     start_clearance: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Rejection-sample a (start, goal) pair per person, CrowdNav style.
-
-    ``sample_pairs(rng, i, k)`` proposes up to ``k`` (start, goal) pairs for person ``i`` as
-    two (k', 2) arrays; the first acceptable one is taken.
+    """Rejection-sample a (start, goal) pair per person, CrowdNav style: rounds of BATCH
+    ``proposals`` per person, the first acceptable one taken.
 
     A start must keep ``r_i + r_j + SPAWN_GAP`` from every other start, from the robot's
     start and from the ``occupied`` discs (e.g. people standing still), and a goal the same
     from every other goal (if ``separate_goals``) and the robot's goal. With a
     ``static_map``, the start of person ``i`` must also have a static clearance (0 where
-    blocked) of at least ``start_clearance[i]`` (tested in the compiled check, only for the
-    proposals it reaches).
+    blocked) of at least ``start_clearance[i]`` (tested only for the proposals reached).
+
+    The draws are those of one ``rng.random`` call per round, person after person. To make
+    one compiled call for many people, the first rounds of the next WINDOW people are drawn
+    at once; when a person's round finds no pair, the generator is stepped back over the
+    later people's draws (``advance``) so that person's next round draws next, as in a loop
+    of one call per round (generators without ``advance`` draw one round per call).
     """
     n = len(radii)
     starts, goals = np.zeros((n, 2)), np.zeros((n, 2))
     occ = np.zeros((0, 2)) if occupied is None else np.asarray(occupied, dtype=np.float64)
     occ_r = np.zeros(0) if occupied_radii is None else np.asarray(occupied_radii, dtype=np.float64)
     radii = np.asarray(radii, dtype=np.float64)
-    robot_start = np.asarray(robot_start, dtype=np.float64)
-    robot_goal = np.asarray(robot_goal, dtype=np.float64)
     if static_map is None:
         smap_args = _NO_MAP
         min_clear = np.full(n, -np.inf)
     else:
         smap_args = (*static_map.blocked_args, static_map.seg_a, static_map.seg_b)
         min_clear = np.asarray(start_clearance, dtype=np.float64)
-    for i, r in enumerate(radii):
-        robot_gap = r + robot_radius + SPAWN_GAP
-        need = radii[:i] + r + SPAWN_GAP
-        occ_need = occ_r + r + SPAWN_GAP
-        for _ in range(MAX_TRIES // BATCH):
-            s, g = sample_pairs(rng, i, BATCH)
-            hit = kernels.first_clear_pair(
-                np.ascontiguousarray(s, dtype=np.float64),
-                np.ascontiguousarray(g, dtype=np.float64),
-                starts[:i],
-                goals[:i],
-                need,
-                robot_start,
-                robot_goal,
-                robot_gap,
-                occ,
-                occ_need,
-                separate_goals,
-                min_clear[i],
-                *smap_args,
-            )
-            if hit >= 0:
-                starts[i], goals[i] = s[hit], g[hit]
-                break
-        else:
+    sides = np.zeros(n) if proposals.sides is None else np.asarray(proposals.sides, float)
+    args = (
+        proposals.kind,
+        np.asarray(proposals.params, dtype=np.float64),
+        sides,
+        BATCH,
+    )
+    rest = (
+        starts,
+        goals,
+        radii,
+        np.asarray(robot_start, dtype=np.float64),
+        np.asarray(robot_goal, dtype=np.float64),
+        float(robot_radius),
+        SPAWN_GAP,
+        occ,
+        occ_r,
+        separate_goals,
+        min_clear,
+        *smap_args,
+    )
+    bitgen = rng.bit_generator
+    window = WINDOW if hasattr(bitgen, "advance") else 1
+    per_round = kernels.DRAWS_PER_PROPOSAL[proposals.kind] * BATCH
+    failed = np.zeros(n, dtype=np.int64)
+    placed = 0
+    while placed < n:
+        ahead = min(n - placed, window)
+        nxt = kernels.place_from_draws(rng.random(per_round * ahead), *args, placed, *rest)
+        if nxt == placed + ahead:
+            placed = nxt
+            continue
+        unused = placed + ahead - nxt - 1  # later people's rounds, drawn too early
+        if unused:
+            _step_back(bitgen, per_round * unused)
+        failed[nxt] += 1
+        if failed[nxt] == MAX_TRIES // BATCH:
             raise ScenarioGenerationError(
                 f"could not place {n} people in {what} without overlaps "
-                f"(placed {i}); use fewer people or a larger space"
+                f"(placed {nxt}); use fewer people or a larger space"
             )
+        placed = nxt
     return starts, goals
+
+
+def _step_back(bitgen: np.random.BitGenerator, draws: int) -> None:
+    """Undo the last ``draws`` 64-bit draws of ``bitgen`` (their doubles), keeping a buffered
+    32-bit half that ``advance`` would clear (uniform doubles never use it)."""
+    state = bitgen.state
+    bitgen.advance(-draws)  # type: ignore[attr-defined]
+    if state.get("has_uint32"):
+        back = dict(bitgen.state)
+        back["has_uint32"], back["uinteger"] = state["has_uint32"], state["uinteger"]
+        bitgen.state = back
 
 
 def path_exists(

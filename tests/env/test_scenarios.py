@@ -305,3 +305,93 @@ def test_uniform_points_equal_numpy_uniform_bit_for_bit():
     for k in (1, 32, 288) * 50:
         np.testing.assert_array_equal(uniform_points(a, low, high, k), b.uniform(low, high, (k, 2)))
     assert a.random() == b.random()  # the streams are still in step
+
+
+def _layouts(n: int) -> list:
+    from crowdnav_env.scenarios.sampling import Proposals
+
+    sides = np.where(np.arange(n) % 2 == 0, 1.0, -1.0)
+    return [
+        Proposals.circle(4.0, 1.0),
+        Proposals.square(10.0),
+        Proposals.box(np.array([-5.0, -5.0, 5.0, 5.0])),
+        Proposals.corridor((-1.55, 1.55), (-6.5, 6.5), 7.0, sides),
+    ]
+
+
+def test_proposal_layouts_equal_their_numpy_expressions():
+    """Each compiled layout makes, from one round's draws, exactly the pairs the numpy
+    expressions make from the same draws (drawn one array at a time)."""
+    from crowdnav_env.scenarios import kernels
+    from tests.reference import proposal_pairs
+
+    k = 16
+    for proposals in _layouts(2):
+        for seed in range(20):
+            a, b = np.random.default_rng(seed), np.random.default_rng(seed)
+            draws = a.random(kernels.DRAWS_PER_PROPOSAL[proposals.kind] * k)
+            s, g = np.empty((k, 2)), np.empty((k, 2))
+            sides = np.zeros(2) if proposals.sides is None else proposals.sides
+            prm = np.asarray(proposals.params)
+            kernels._proposals(proposals.kind, prm, sides[seed % 2], draws, k, s, g)
+            rs, rg = proposal_pairs(proposals, b, seed % 2, k)
+            np.testing.assert_array_equal(s, rs)
+            np.testing.assert_array_equal(g, rg)
+            assert a.random() == b.random()  # the same number of draws
+
+
+@pytest.mark.parametrize("buffered", [False, True])
+def test_place_people_equals_the_one_round_per_call_loop(buffered, monkeypatch):
+    """Placing many people in one compiled call (the next people's first rounds drawn ahead,
+    the generator stepped back after a failed round) gives the same people, the same error
+    and leaves the generator where the plain loop does; crowded enough that rounds fail.
+    ``buffered``: a pending 32-bit half in the generator (kept by the step back)."""
+    from crowdnav_env.scenarios import sampling
+    from crowdnav_env.scenarios.sampling import ScenarioGenerationError, place_people
+    from tests.reference import place_people_loop
+
+    steps_back = []
+    step_back = sampling._step_back
+    monkeypatch.setattr(
+        sampling, "_step_back", lambda g, d: (steps_back.append(d), step_back(g, d))
+    )
+    fails = 0
+    for n in (3, 24, 40):
+        for proposals in _layouts(n):
+            for seed in range(6):
+                a, b = np.random.default_rng(seed), np.random.default_rng(seed)
+                if buffered:
+                    a.integers(0, 7, dtype=np.uint32), b.integers(0, 7, dtype=np.uint32)
+                    assert a.bit_generator.state["has_uint32"]
+                radii = np.random.default_rng(99).uniform(0.3, 0.5, n)
+                occ, occ_r = np.array([[1.0, 1.0]]), np.array([0.4])
+                args = (radii, proposals, np.array([0.0, -4.0]), np.array([0.0, 4.0]), 0.3)
+                want = place_people_loop(b, *args, occ, occ_r)
+                if isinstance(want, int):
+                    fails += 1
+                    with pytest.raises(ScenarioGenerationError, match=f"placed {want}\\)"):
+                        place_people(a, *args, "test", occupied=occ, occupied_radii=occ_r)
+                else:
+                    got = place_people(a, *args, "test", occupied=occ, occupied_radii=occ_r)
+                    np.testing.assert_array_equal(got[0], want[0])
+                    np.testing.assert_array_equal(got[1], want[1])
+                assert a.bit_generator.state == b.bit_generator.state
+    assert fails  # the give-up path is covered too
+    assert len(steps_back) > 100  # and many rounds failed inside a window
+
+
+def test_place_people_without_advance_draws_one_round_per_call():
+    """A bit generator without ``advance`` (MT19937) is never stepped back: one round per
+    call, the same people as the plain loop."""
+    from crowdnav_env.scenarios.sampling import place_people
+    from tests.reference import place_people_loop
+
+    radii = np.full(20, 0.3)
+    proposals = _layouts(20)[0]
+    a, b = (np.random.Generator(np.random.MT19937(5)) for _ in range(2))
+    args = (radii, proposals, np.array([0.0, -4.0]), np.array([0.0, 4.0]), 0.3)
+    got = place_people(a, *args, "test")
+    want = place_people_loop(b, *args, np.zeros((0, 2)), np.zeros(0))
+    assert not isinstance(want, int)
+    np.testing.assert_array_equal(got[0], want[0])
+    assert a.random() == b.random()
