@@ -103,6 +103,9 @@ ScenarioGenerator = Callable[..., Scenario]
 OptionsCheck = Callable[[Mapping[str, Any]], Iterator[str]]
 SCENARIOS: dict[str, ScenarioGenerator] = {}
 _OPTION_CHECKS: dict[str, OptionsCheck] = {}
+#: (family, repr of the sorted options) of options found valid: an env checks the same
+#: options at every reset (about 10 us). repr tells 1, 1.0, True and lists from tuples apart.
+_VALID_OPTIONS: set[tuple[str, str]] = set()
 
 
 def register_scenario(
@@ -118,6 +121,7 @@ def register_scenario(
         SCENARIOS[name] = fn
         if check is not None:
             _OPTION_CHECKS[name] = check
+        _VALID_OPTIONS.clear()
         return fn
 
     return deco
@@ -181,9 +185,19 @@ def _option_defaults(fn: ScenarioGenerator) -> dict[str, Any]:
     return {n: sig.parameters[n].default for n in _option_names(fn)}
 
 
+def _options_key(family: str, options: Any) -> tuple[str, str] | None:
+    try:
+        return (family, repr(sorted(options.items())))
+    except (AttributeError, TypeError):  # not a mapping, or keys that do not sort
+        return None
+
+
 def validate_scenario_options(family: str, options: Mapping[str, Any]) -> None:
     """Raise ``ValueError`` for an unknown family or option (naming the valid ones) or an
     invalid option value (its type, range or bound, checked by the family's ``check``)."""
+    key = _options_key(family, options)
+    if key in _VALID_OPTIONS:
+        return
     if family not in SCENARIOS:
         raise ValueError(f"unknown scenario {family!r}; valid: {sorted(SCENARIOS)}")
     if not isinstance(options, Mapping):
@@ -197,6 +211,8 @@ def validate_scenario_options(family: str, options: Mapping[str, Any]) -> None:
         errors = list(check({**_option_defaults(SCENARIOS[family]), **options}))
         if errors:
             raise ValueError(f"invalid options for scenario {family!r}: " + "; ".join(errors))
+    if key is not None and len(_VALID_OPTIONS) < 1024:
+        _VALID_OPTIONS.add(key)
 
 
 def make_scenario(

@@ -395,3 +395,19 @@ def test_place_people_without_advance_draws_one_round_per_call():
     assert not isinstance(want, int)
     np.testing.assert_array_equal(got[0], want[0])
     assert a.random() == b.random()
+
+
+def test_valid_options_are_remembered_by_value_and_type():
+    """Options found valid are not checked again, but options equal in value and of
+    another type (True for 1, a number as a string) still are."""
+    from crowdnav_env.scenarios.base import _VALID_OPTIONS, validate_scenario_options
+
+    validate_scenario_options("room", {"room_size": 8, "n_furniture": (1, 3)})
+    assert ("room", repr(sorted({"room_size": 8, "n_furniture": (1, 3)}.items()))) in (
+        _VALID_OPTIONS
+    )
+    for bad in ({"room_size": True, "n_furniture": (1, 3)}, {"room_size": "8"}):
+        with pytest.raises(ValueError, match="room_size must be"):
+            validate_scenario_options("room", bad)
+    with pytest.raises(ValueError, match="scenario_options must be a dict"):
+        validate_scenario_options("room", [("room_size", 8)])  # type: ignore[arg-type]
