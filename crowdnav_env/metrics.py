@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from crowdnav_env.features import DEFAULT_WEIGHTS, check_weights
+from crowdnav_env.metrics_kernels import shape_of
 
 #: Keys of the env's ``info["episode_metrics"]`` that :func:`summarize` reads.
 EPISODE_METRIC_KEYS = (
@@ -52,16 +53,17 @@ def episode_metrics(
     (t + 1, 2) in steps of ``dt`` s, with smallest gap ``min_gap`` (m) and
     ``discomfort_steps`` steps closer than the discomfort distance."""
     t = len(path) - 1
+    length, turning, jerk = shape_of(path, dt, MIN_HEADING_STEP)  # one compiled pass
     return {
         "success": success,
         "collision": collision,
         "timeout": not success and collision is None,
         "time_to_goal": t * dt if success else float("nan"),
-        "path_length": path_length(path),
+        "path_length": length,
         "min_human_distance": min_gap,
         "discomfort_frequency": discomfort_steps / max(t, 1),
-        "heading_change": heading_change(path),
-        "jerk": mean_jerk(path, dt),
+        "heading_change": turning,
+        "jerk": jerk,
         "steps": t,
     }
 
@@ -69,9 +71,7 @@ def episode_metrics(
 # ------------------------------------------------------------------------------ shape
 def path_length(path: np.ndarray) -> float:
     """Total length of a polyline (T, 2), m."""
-    if len(path) < 2:
-        return 0.0
-    return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+    return shape_of(path, 1.0, MIN_HEADING_STEP)[0]
 
 
 #: Moves shorter than this (m) have no heading: the robot stays.
@@ -97,11 +97,7 @@ def heading_change(path: np.ndarray, min_step: float = MIN_HEADING_STEP) -> floa
 
     Zero-length steps (the robot staying) are skipped: they have no heading.
     """
-    h = headings(np.diff(path, axis=0), min_step)
-    h = h[~np.isnan(h)]
-    if len(h) < 2:
-        return 0.0
-    return float(turn_angles(h[:-1], h[1:]).sum())
+    return shape_of(path, 1.0, min_step)[1]
 
 
 def within_one_heading(a: np.ndarray, b: np.ndarray, n_headings: int, n_actions: int) -> np.ndarray:
@@ -117,10 +113,7 @@ def within_one_heading(a: np.ndarray, b: np.ndarray, n_headings: int, n_actions:
 
 def mean_jerk(path: np.ndarray, dt: float) -> float:
     """Mean magnitude of the third finite difference of positions / dt^3, m/s^3."""
-    if len(path) < 4:
-        return 0.0
-    j = np.diff(path, n=3, axis=0) / dt**3
-    return float(np.linalg.norm(j, axis=1).mean())
+    return shape_of(path, dt, MIN_HEADING_STEP)[2]
 
 
 # ------------------------------------------------------------------------- similarity

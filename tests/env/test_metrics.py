@@ -398,3 +398,34 @@ def test_metrics_agree_with_the_env_on_a_goal_seeking_episode():
     )
     s = metrics.summarize([m])
     assert s["n_episodes"] == 1 and s["mean_path_length"] == m["path_length"]
+
+
+def test_path_shape_kernel_equals_the_numpy_expressions():
+    """Length, heading change and jerk from one compiled pass equal the numpy array forms
+    (the same operations; only the summation order differs), on random paths with standing
+    steps and on paths too short for a heading or a jerk."""
+    rng = np.random.default_rng(0)
+
+    def numpy_shape(path: np.ndarray, dt: float) -> tuple[float, float, float]:
+        d = np.diff(path, axis=0)
+        length = float(np.linalg.norm(d, axis=1).sum()) if len(path) > 1 else 0.0
+        h = metrics.headings(d)
+        h = h[~np.isnan(h)]
+        turning = float(metrics.turn_angles(h[:-1], h[1:]).sum()) if len(h) > 1 else 0.0
+        j = np.diff(path, n=3, axis=0) / dt**3
+        jerk = float(np.linalg.norm(j, axis=1).mean()) if len(path) >= 4 else 0.0
+        return length, turning, jerk
+
+    for n in [0, 1, 2, 3, 4, *rng.integers(5, 150, 300).tolist()]:
+        moves = rng.normal(size=(max(n, 1), 2)) * 0.2
+        moves[rng.random(len(moves)) < 0.25] = 0.0  # the robot stays
+        path = np.cumsum(moves, axis=0)[:n]
+        want = numpy_shape(path, 0.25)
+        got = (
+            metrics.path_length(path),
+            metrics.heading_change(path),
+            metrics.mean_jerk(path, 0.25),
+        )
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
+        m = metrics.episode_metrics(path, 0.25, False, None, 1.0, 0)
+        assert (m["path_length"], m["heading_change"], m["jerk"]) == got
