@@ -227,3 +227,34 @@ def segment_clearance(p0, p1, seg_a, seg_b):
             )
         out[i] = best
     return out
+
+
+@jit
+def map_segments(corners, sizes, bounds):
+    """A static map's arrays from its polygons' corners laid end to end (C, 2), ``sizes``
+    (P,) corners each: (edge_a, edge_b, edge_ids, poly_start, seg_a, seg_b), as
+    ``geometry.polygon_edges`` gives the edges (each corner to the next, wrapping round per
+    polygon), ``poly_start`` (P + 1,) each polygon's first edge, and the segments every
+    clearance query reads: the edges, then the sides of ``bounds`` (x0, y0, x1, y1)."""
+    n_edges, n_polys = corners.shape[0], sizes.shape[0]
+    edge_a = corners.copy()
+    edge_b = np.empty((n_edges, 2))
+    ids = np.empty(n_edges, dtype=np.int64)
+    poly_start = np.zeros(n_polys + 1, dtype=np.int64)
+    for p in range(n_polys):
+        first = poly_start[p]
+        poly_start[p + 1] = first + sizes[p]
+        for k in range(sizes[p]):
+            nxt = first + (k + 1) % sizes[p]
+            edge_b[first + k, 0], edge_b[first + k, 1] = corners[nxt, 0], corners[nxt, 1]
+            ids[first + k] = p
+    seg_a = np.empty((n_edges + 4, 2))
+    seg_b = np.empty((n_edges + 4, 2))
+    seg_a[:n_edges] = edge_a
+    seg_b[:n_edges] = edge_b
+    x0, y0, x1, y1 = bounds[0], bounds[1], bounds[2], bounds[3]
+    box = ((x0, y0), (x1, y0), (x1, y1), (x0, y1))
+    for k in range(4):
+        seg_a[n_edges + k, 0], seg_a[n_edges + k, 1] = box[k][0], box[k][1]
+        seg_b[n_edges + k, 0], seg_b[n_edges + k, 1] = box[(k + 1) % 4][0], box[(k + 1) % 4][1]
+    return edge_a, edge_b, ids, poly_start, seg_a, seg_b

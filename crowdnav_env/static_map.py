@@ -6,7 +6,7 @@ from functools import cached_property
 
 import numpy as np
 
-from crowdnav_env import geometry, geometry_kernels
+from crowdnav_env import geometry_kernels
 
 
 class StaticMap:
@@ -19,14 +19,14 @@ class StaticMap:
     def __init__(self, obstacles: tuple[np.ndarray, ...], bounds: np.ndarray) -> None:
         self.obstacles = obstacles
         self.bounds = np.asarray(bounds, dtype=np.float64)
-        self.edge_a, self.edge_b, self.edge_ids = geometry.polygon_edges(obstacles)
-        self._poly_start = np.zeros(len(obstacles) + 1, dtype=np.int64)
-        np.cumsum([len(p) for p in obstacles], out=self._poly_start[1:])
-        x0, y0, x1, y1 = self.bounds
-        box = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1], [x0, y0]])
-        #: Every static segment: obstacle edges then the four sides of the box.
-        self.seg_a = np.concatenate([self.edge_a, box[:4]])
-        self.seg_b = np.concatenate([self.edge_b, box[1:]])
+        corners = np.concatenate(obstacles, axis=0) if obstacles else np.zeros((0, 2))
+        sizes = np.array([len(p) for p in obstacles], dtype=np.int64)
+        # geometry.polygon_edges' edges, the polygons' first edges and every static segment
+        # (obstacle edges, then the four sides of the box) in one compiled call
+        arrays = geometry_kernels.map_segments(
+            np.ascontiguousarray(corners, dtype=np.float64), sizes, self.bounds
+        )
+        self.edge_a, self.edge_b, self.edge_ids, self._poly_start, self.seg_a, self.seg_b = arrays
         self._grids: dict[float, tuple[np.ndarray, np.ndarray]] = {}
         #: The arguments of the compiled blocked-point test: (bounds, edge_a, edge_b,
         #: poly_start), polygon ``k`` owning edges ``poly_start[k]:poly_start[k + 1]``.

@@ -292,3 +292,29 @@ def test_rotate_preserves_length_and_turns_by_angle(v, angle):
     if np.linalg.norm(v) > 1e-3:
         turn = np.arctan2(geometry.cross(v, out), float(v @ out))
         assert np.angle(np.exp(1j * (turn - angle))) == pytest.approx(0.0, abs=1e-6)
+
+
+@given(st.lists(boxes, min_size=0, max_size=6))
+def test_static_map_arrays_equal_the_numpy_edges(box_list):
+    """StaticMap's compiled arrays are polygon_edges' edges, the polygons' first edges and
+    the edges followed by the box's four sides, exactly (a triangle among the boxes)."""
+    from crowdnav_env.static_map import StaticMap
+
+    polys = (*(geometry.box_polygon(*bx) for bx in box_list), np.array([[3.0, 0], [5, 0], [4, 2]]))
+    bounds = np.array([-7.0, -6.5, 7.5, 6.0])
+    m = StaticMap(polys, bounds)
+    a, b, ids = geometry.polygon_edges(polys)
+    box = np.array([[-7.0, -6.5], [7.5, -6.5], [7.5, 6.0], [-7.0, 6.0], [-7.0, -6.5]])
+    starts = np.concatenate([[0], np.cumsum([len(p) for p in polys])])
+    for got, want in (
+        (m.edge_a, a),
+        (m.edge_b, b),
+        (m.edge_ids, ids),
+        (m.blocked_args[3], starts),
+        (m.seg_a, np.concatenate([a, box[:4]])),
+        (m.seg_b, np.concatenate([b, box[1:]])),
+    ):
+        assert got.dtype == want.dtype
+        np.testing.assert_array_equal(got, want)
+    empty = StaticMap((), bounds)
+    assert empty.edge_a.shape == (0, 2) and len(empty.seg_a) == 4
