@@ -17,10 +17,12 @@ Last, the oracle question: at the states where the generated action is not the e
 Q(s, expert's action) above Q(s, generated action) (``TapeRollouts.action_values``)? For the
 whole reward, each of its parts alone, Q with ``q_mode="cost"`` alone and in the reward,
 and the path term (``path_coef``) alone and added. ``--greedy-completions`` asks it of one
-argmax completion per action instead of N sampled ones.
+argmax completion per action instead of N sampled ones. ``--step-discriminator PATHS`` also
+asks it of a per-step MLP D(s, a) trained to tell the demonstrations' (state, action) pairs
+from those of PATHS generated paths, and of the generator's own logits.
 
     python benchmarks/seqgail_signal.py [--paths 24] [--n 16] [--seed 0] [--shield-generation]
-        [--greedy-completions]
+        [--greedy-completions] [--step-discriminator 200]
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ import argparse
 import platform
 import time
 from dataclasses import replace
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -57,6 +60,53 @@ def expert_choices(env: gym.Env, paths: GeneratedPaths, seeds: list[int]) -> lis
     return out
 
 
+def step_discriminator(
+    demos: list, generated: GeneratedPaths, n_actions: int, epochs: int, seed: int
+) -> tuple[th.nn.Module, float, float]:
+    """A per-step discriminator: an MLP D(s, a) trained (Adam, BCE, balanced batches) to tell
+    the demonstrations' (state, action) pairs from the generated paths'. Returns it and its
+    accuracy on held-out expert / generated pairs (a tenth of each)."""
+    obs_e = np.concatenate([d.observations[:-1] for d in demos]).astype(np.float32)
+    act_e = np.concatenate([d.actions for d in demos])
+    valid = generated.valid.numpy()
+    obs_g = generated.observations.numpy()[valid]
+    act_g = generated.actions.numpy()[valid]
+    rng = np.random.default_rng(seed)
+    th.manual_seed(seed)
+
+    def split(n: int) -> tuple[np.ndarray, np.ndarray]:
+        order = rng.permutation(n)
+        return order[n // 10 :], order[: n // 10]
+
+    (tr_e, te_e), (tr_g, te_g) = split(len(act_e)), split(len(act_g))
+    net = th.nn.Sequential(
+        th.nn.Linear(obs_e.shape[1] + n_actions, 128),
+        th.nn.ReLU(),
+        th.nn.Linear(128, 128),
+        th.nn.ReLU(),
+        th.nn.Linear(128, 1),
+    )
+    opt = th.optim.Adam(net.parameters(), lr=1e-3)
+
+    def inputs(obs: np.ndarray, act: np.ndarray) -> th.Tensor:
+        one_hot = th.nn.functional.one_hot(th.as_tensor(act), n_actions).float()
+        return th.cat([th.as_tensor(obs), one_hot], -1)
+
+    for _ in range(epochs):
+        for _ in range(max(len(tr_e), len(tr_g)) // 256):
+            e, g = rng.choice(tr_e, 256), rng.choice(tr_g, 256)
+            x = th.cat([inputs(obs_e[e], act_e[e]), inputs(obs_g[g], act_g[g])])
+            y = th.cat([th.ones(256), th.zeros(256)])
+            loss = th.nn.functional.binary_cross_entropy_with_logits(net(x).squeeze(-1), y)
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+    with th.no_grad():
+        acc_e = float((net(inputs(obs_e[te_e], act_e[te_e])) > 0).float().mean())
+        acc_g = float((net(inputs(obs_g[te_g], act_g[te_g])) <= 0).float().mean())
+    return net, acc_e, acc_g
+
+
 def correlations(score: np.ndarray, hit: np.ndarray, path: np.ndarray) -> tuple[float, float]:
     """(overall, within-path) Pearson correlation of step scores with a 0/1 outcome."""
     overall = float(np.corrcoef(score, hit)[0, 1])
@@ -67,6 +117,56 @@ def correlations(score: np.ndarray, hit: np.ndarray, path: np.ndarray) -> tuple[
         h[k] -= h[k].mean()
     within = float(np.corrcoef(s, h)[0, 1]) if s.std() > 0 and h.std() > 0 else float("nan")
     return overall, within
+
+
+def step_oracle(
+    model: SeqGAIL,
+    data: Any,
+    paths: GeneratedPaths,
+    rows: np.ndarray,
+    ts: np.ndarray,
+    acts: np.ndarray,
+    expert: np.ndarray,
+    differ: np.ndarray,
+    shield: Any,
+    gen: th.Generator,
+    args: argparse.Namespace,
+) -> None:
+    """The oracle question of a per-step D(s, a) (:func:`step_discriminator`, its negatives
+    generated as the adversarial phase generates), and of the generator's own logits."""
+    t0 = time.perf_counter()
+    idx = np.random.default_rng(args.seed + 2).integers(0, len(data.train), args.step_discriminator)
+    negatives = data.engine.generate(
+        model.policy,
+        model.discriminator,
+        idx,
+        generator=gen,
+        shield=shield if args.shield_generation else None,
+    )
+    n = int(model.action_space.n)
+    net, acc_e, acc_g = step_discriminator(data.train, negatives, n, 30, args.seed)
+    obs = paths.observations[rows[differ], ts[differ]]
+    with th.no_grad():
+        hot = th.nn.functional.one_hot
+        score = [
+            net(th.cat([obs, hot(th.as_tensor(a), n).float()], -1)).squeeze(-1).numpy()
+            for a in (expert[differ], acts[differ])
+        ]
+        logits = model.policy.sequence_logits(paths.observations)[rows[differ], ts[differ]]
+    gap = score[0] - score[1]
+    own = logits.gather(1, th.as_tensor(np.stack([expert[differ], acts[differ]], 1)))
+    own_gap = (own[:, 0] - own[:, 1]).numpy()
+    print(
+        f"per-step D(s, a) on {int(negatives.valid.sum())} generated steps "
+        f"({time.perf_counter() - t0:.0f} s; held-out accuracy {acc_e:.2f} expert, "
+        f"{acc_g:.2f} generated), at the {int(differ.sum())} states where they differ:"
+    )
+    for name, g in (("D(s, a) logit", gap), ("generator logit", own_gap)):
+        print(
+            f"  {name:<18} {g.mean():+.3f} +- {g.std() / np.sqrt(len(g)):.3f} (SE), "
+            f"expert better on {(g > 0).mean():.2f}",
+            flush=True,
+        )
 
 
 def main() -> None:
@@ -86,6 +186,13 @@ def main() -> None:
         "--greedy-completions",
         action="store_true",
         help="the oracle question with one deterministic (argmax) completion per action",
+    )
+    p.add_argument(
+        "--step-discriminator",
+        type=int,
+        default=0,
+        metavar="PATHS",
+        help="also ask it of a per-step D(s, a) trained on this many generated paths",
     )
     p.add_argument("--d-lr", type=float, default=1e-4, help="discriminator learning rate")
     p.add_argument("--d-epochs", type=int, default=3, help="discriminator pre-training epochs")
@@ -189,6 +296,8 @@ def main() -> None:
         "path only": replace(full, lambda_=0.0, q_scale=1e12, refinement=False, path_coef=1.0),
         f"reward + path {args.path_coef:g}": replace(full, path_coef=args.path_coef),
     }
+    if args.step_discriminator:
+        step_oracle(model, data, paths, rows, ts, acts, expert, differ, shield, gen, args)
     spec = env.spec
     if spec is None or spec.max_episode_steps is None:
         raise ValueError(f"{args.env} has no max_episode_steps (the rollouts' horizon)")
