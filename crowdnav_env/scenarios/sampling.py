@@ -169,18 +169,16 @@ def place_people(
     while placed < n:
         ahead = min(n - placed, window)
         nxt = kernels.place_from_draws(rng.random(per_round * ahead), *args, placed, *rest)
-        if nxt == placed + ahead:
-            placed = nxt
-            continue
-        unused = placed + ahead - nxt - 1  # later people's rounds, drawn too early
-        if unused:
-            _step_back(bitgen, per_round * unused)
-        failed[nxt] += 1
-        if failed[nxt] == MAX_TRIES // BATCH:
-            raise ScenarioGenerationError(
-                f"could not place {n} people in {what} without overlaps "
-                f"(placed {nxt}); use fewer people or a larger space"
-            )
+        if nxt < placed + ahead:  # person nxt's round found no pair
+            unused = placed + ahead - nxt - 1  # later people's rounds, drawn too early
+            if unused:
+                _step_back(bitgen, per_round * unused)
+            failed[nxt] += 1
+            if failed[nxt] == MAX_TRIES // BATCH:
+                raise ScenarioGenerationError(
+                    f"could not place {n} people in {what} without overlaps "
+                    f"(placed {nxt}); use fewer people or a larger space"
+                )
         placed = nxt
     return starts, goals
 
