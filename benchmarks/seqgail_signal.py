@@ -119,47 +119,49 @@ def correlations(score: np.ndarray, hit: np.ndarray, path: np.ndarray) -> tuple[
     return overall, within
 
 
+def generate(
+    model: SeqGAIL, data: Any, idx: np.ndarray, gen: th.Generator, layer: Any
+) -> GeneratedPaths:
+    """Paths in the scenarios of training demonstrations ``idx``, sampled with ``gen`` by
+    the generator (behind ``layer`` when not None), as the adversarial phase makes them."""
+    return data.engine.generate(model.policy, model.discriminator, idx, generator=gen, shield=layer)
+
+
 def step_oracle(
     model: SeqGAIL,
     data: Any,
     paths: GeneratedPaths,
-    rows: np.ndarray,
-    ts: np.ndarray,
-    acts: np.ndarray,
-    expert: np.ndarray,
-    differ: np.ndarray,
-    shield: Any,
+    states: tuple[np.ndarray, np.ndarray],
+    choices: tuple[np.ndarray, np.ndarray],
     gen: th.Generator,
-    args: argparse.Namespace,
+    layer: Any,
+    n_paths: int,
+    seed: int,
 ) -> None:
     """The oracle question of a per-step D(s, a) (:func:`step_discriminator`, its negatives
-    generated as the adversarial phase generates), and of the generator's own logits."""
+    ``n_paths`` paths generated as the adversarial phase generates), and of the generator's
+    own logits, at ``states`` (path rows, steps) of ``paths`` between ``choices`` (the
+    expert's actions, the generated ones)."""
     t0 = time.perf_counter()
-    idx = np.random.default_rng(args.seed + 2).integers(0, len(data.train), args.step_discriminator)
-    negatives = data.engine.generate(
-        model.policy,
-        model.discriminator,
-        idx,
-        generator=gen,
-        shield=shield if args.shield_generation else None,
-    )
+    idx = np.random.default_rng(seed + 2).integers(0, len(data.train), n_paths)
+    negatives = generate(model, data, idx, gen, layer)
     n = int(model.action_space.n)
-    net, acc_e, acc_g = step_discriminator(data.train, negatives, n, 30, args.seed)
-    obs = paths.observations[rows[differ], ts[differ]]
+    net, acc_e, acc_g = step_discriminator(data.train, negatives, n, 30, seed)
+    obs = paths.observations[states]
     with th.no_grad():
         hot = th.nn.functional.one_hot
         score = [
             net(th.cat([obs, hot(th.as_tensor(a), n).float()], -1)).squeeze(-1).numpy()
-            for a in (expert[differ], acts[differ])
+            for a in choices
         ]
-        logits = model.policy.sequence_logits(paths.observations)[rows[differ], ts[differ]]
+        logits = model.policy.sequence_logits(paths.observations)[states]
     gap = score[0] - score[1]
-    own = logits.gather(1, th.as_tensor(np.stack([expert[differ], acts[differ]], 1)))
+    own = logits.gather(1, th.as_tensor(np.stack(choices, 1)))
     own_gap = (own[:, 0] - own[:, 1]).numpy()
     print(
         f"per-step D(s, a) on {int(negatives.valid.sum())} generated steps "
         f"({time.perf_counter() - t0:.0f} s; held-out accuracy {acc_e:.2f} expert, "
-        f"{acc_g:.2f} generated), at the {int(differ.sum())} states where they differ:"
+        f"{acc_g:.2f} generated), at the {len(gap)} states where they differ:"
     )
     for name, g in (("D(s, a) logit", gap), ("generator logit", own_gap)):
         print(
@@ -218,15 +220,10 @@ def main() -> None:
         flush=True,
     )
     shield = model.safety_shield
+    gen_layer = shield if args.shield_generation else None
     gen = th.Generator().manual_seed(args.seed)
     idx = np.random.default_rng(args.seed).choice(len(data.train), args.paths, replace=False)
-    paths = data.engine.generate(
-        model.policy,
-        model.discriminator,
-        idx,
-        generator=gen,
-        shield=shield if args.shield_generation else None,
-    )
+    paths = generate(model, data, idx, gen, gen_layer)
     seeds = [int(data.train[int(i)].seed) for i in paths.demo_index]  # type: ignore[arg-type]
     t1 = time.perf_counter()
     labels = expert_choices(gym.make(args.env), paths, seeds)
@@ -297,7 +294,10 @@ def main() -> None:
         f"reward + path {args.path_coef:g}": replace(full, path_coef=args.path_coef),
     }
     if args.step_discriminator:
-        step_oracle(model, data, paths, rows, ts, acts, expert, differ, shield, gen, args)
+        differing = (rows[differ], ts[differ]), (expert[differ], acts[differ])
+        step_oracle(
+            model, data, paths, *differing, gen, gen_layer, args.step_discriminator, args.seed
+        )
     spec = env.spec
     if spec is None or spec.max_episode_steps is None:
         raise ValueError(f"{args.env} has no max_episode_steps (the rollouts' horizon)")
