@@ -1,6 +1,7 @@
 """Navigation and evaluation metrics of robot paths (vectorised over the paths' points).
 
-- Path shape: :func:`path_length`, :func:`heading_change`, :func:`mean_jerk`.
+- Path shape: :func:`path_length`, :func:`heading_change`, :func:`mean_jerk` (one compiled
+  pass, :mod:`crowdnav_env.metrics_kernels`).
 - Path similarity (thesis ch. 4): :func:`directed_distance` D(P1, P2) and
   :func:`distance_metric` mu = (D(P1, P2) + D(P2, P1)) / 2.
 - Feature count errors |F(P_gen) - F(P_demo)|: :func:`feature_count_error`,
