@@ -185,9 +185,13 @@ PRESETS: dict[str, dict[str, Any]] = {
         # 1,000 demonstrations. To keep the preset inside one session, the FCN keeps its
         # earlier training (its first 300 demonstrations, 4 epochs: 2 epochs on all 1,000 took
         # 470 s per corridor job under load) and DAgger labels 2 x 25 episodes (4 x 50 took
-        # 230-250 s per corridor job). The report's budgets table gives what each costs.
+        # 230-250 s per corridor job). SeqGAIL draws 4 Monte-Carlo completions per prefix,
+        # not 16: in the room at 1,000 demonstrations N = 4 measured +0.012 +- 0.009 m against
+        # N = 16 (within noise, 3 seeds, validation) for 0.56x the adversarial phase's time.
+        # The report's budgets table gives what each costs.
         "budget": Budget(
             demo_episodes=1_000,
+            seqgail_n_rollouts=4,
             fcn_epochs=4,
             fcn_max_episodes=300,
             dagger_rounds=2,
