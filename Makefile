@@ -12,7 +12,10 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --disable-pip-version-check --upgrade pip
 	$(PY) -m pip install -q --disable-pip-version-check torch==2.13.0
-	$(PY) -m pip install -q --disable-pip-version-check -e ".[dev,ray]"
+	# pygame and pygame-ce install the same files: drop a pygame an older set-up installed
+	# (and pygame-ce with it, whose files that removal would break; it is installed again).
+	if $(PY) -m pip show -q pygame >/dev/null 2>&1; then $(PY) -m pip uninstall -q -y pygame pygame-ce; fi
+	$(PY) -m pip install -q --disable-pip-version-check -e ".[dev,ray,highway]"
 	$(PY) -c "import crowdnav_env, gymnasium as gym; gym.make('CrowdNav-v0').reset(seed=0)"
 	touch $(STAMP)
 
