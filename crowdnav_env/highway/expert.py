@@ -3,8 +3,8 @@ FASTER, SLOWER).
 
 - :class:`IDMExpert` drives with highway-env's own behaviour models: MOBIL (the lane-change
   rule of its ``IDMVehicle``, with a keep-right bias) picks a lane change, else IDM's
-  acceleration towards the top target speed picks FASTER, SLOWER or IDLE. A few
-  microseconds of arithmetic a decision.
+  acceleration towards the top target speed picks FASTER, SLOWER or IDLE. About 2 ms of
+  highway-env's neighbour searches a decision (27 against 25 ms of CPU a step with the env).
 - :class:`LookaheadExpert` tries each available action on a deep copy of the env, continues
   every copy for a few steps with :class:`IDMExpert`, and takes the action of the best return
   (a crash ends a copy with the env's own collision reward).
