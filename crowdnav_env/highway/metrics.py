@@ -50,7 +50,7 @@ def play_episode(
     obs, _ = env.reset(seed=int(seed))
     if on_reset is not None:
         on_reset(env)
-    ego = ego_vehicle(env)
+    ego = ego_vehicle(env)  # the same vehicle object until the next reset
     lane = ego.lane_index[2]
     speeds: list[float] = []
     actions: list[int] = []
@@ -60,7 +60,6 @@ def play_episode(
         obs, reward, terminated, truncated, _ = env.step(action)
         actions.append(action)
         total += float(reward)
-        ego = ego_vehicle(env)
         speeds.append(float(ego.speed))
         changes += int(ego.lane_index[2] != lane)
         lane = ego.lane_index[2]
@@ -68,7 +67,7 @@ def play_episode(
     return EpisodeStats(
         seed=int(seed),
         steps=len(actions),
-        crashed=bool(ego_vehicle(env).crashed),
+        crashed=bool(ego.crashed),
         mean_speed=float(np.mean(speeds)) if speeds else 0.0,
         lane_changes=changes,
         episode_return=total,
