@@ -27,13 +27,13 @@ from crowdnav_env.datasets.work import (
 
 
 def generate_demonstrations(
-    scenario: str = "room",
+    scenario: str | None = None,
     episodes: int = 100,
     workers: int | None = 1,
     out: str | os.PathLike | None = None,
     dataset_id: str | None = None,
     policy: str | None = None,
-    n_humans: int = 5,
+    n_humans: int | None = None,
     env_options: Mapping[str, Any] | None = None,
     seed_start: int = 0,
     progress: bool = True,
@@ -45,31 +45,38 @@ def generate_demonstrations(
     on_chunk: Callable[[dict[str, Any]], None] | None = None,
     backend: str = "local",
     address: str | None = None,
+    env_id: str | None = None,
 ) -> Path:
     """Play an expert over training seeds and write a Minari dataset; its folder.
 
     Episode ``i`` plays scenario seed ``seed_start + i`` (all in ``SPLITS["train"]``, else
-    ``ValueError``), reset with ``env.reset(options={"scenario_seed": s})``. Seeds are cut
+    ``ValueError``), reset with ``env.reset(options={"scenario_seed": s})``; in another env
+    than CrowdNav (``env_id``, e.g. ``"highway-fast-v0"``), with ``env.reset(seed=s)``, the
+    same seed ranges splitting its episodes (:func:`~crowdnav_env.datasets.recording.
+    record_generic_episode` says what such a dataset records). Seeds are cut
     into chunks played by ``workers`` processes (or Ray tasks); finished chunks are kept under
     ``<root>/.crowdnav-work/`` so that rerunning an interrupted generation resumes it (with
     either backend). The result does not depend on ``workers`` or ``backend`` (except the
     measured ``planning_time``).
 
-    :param scenario: scenario family (``crowdnav_env.SCENARIOS``).
+    :param scenario: scenario family (``crowdnav_env.SCENARIOS``; default ``"room"``).
     :param episodes: number of episodes (one per seed).
     :param workers: processes (1: in this process); with ``backend="ray"``, Ray tasks at once
         (None: one per CPU of the cluster).
     :param out: datasets root folder (like ``MINARI_DATASETS_PATH``); the dataset goes to
         ``<out>/<dataset_id>/``. Default: Minari's datasets path. Use ``demos`` to ship it.
     :param dataset_id: Minari id ``namespace/name-vN``; default
-        ``crowdnav/<scenario>/<policy>-vN`` with the least N that no other datasets root
+        ``crowdnav/<scenario>/<policy>-vN`` (``<env id without -vN>/<policy>-vN`` for
+        another env, e.g. ``highway-fast/highway-idm-v0``) with the least N that no other
+        datasets root
         searched by id holds (``-v0`` unless, e.g., ``demos/`` ships that id). An id that
         another searched root (``demos/``, Minari's path) holds is refused: loading by id
         would find only one of them.
     :param policy: demonstrator name (``crowdnav_env.agents.demonstrators.DEMONSTRATORS``); default
         ``"rrtstar"`` when registered, else required.
-    :param n_humans: people per scenario.
-    :param env_options: other ``gym.make`` options (``CrowdNavConfig`` fields).
+    :param n_humans: people per scenario (default 5).
+    :param env_options: other ``gym.make`` options (``CrowdNavConfig`` fields; another env's
+        own keyword arguments, e.g. highway-env's ``config``).
     :param seed_start: first scenario seed.
     :param progress: show a tqdm progress bar over episodes.
     :param policy_kwargs: keyword arguments of the demonstrator's factory.
@@ -84,6 +91,10 @@ def generate_demonstrations(
         task of one CPU (``pip install 'crowdnav-seqgail[ray]'``), saved by this process.
     :param address: the Ray cluster to use (``"auto"``, ``host:port``; only with
         ``backend="ray"``); None starts a local one of ``workers`` CPUs.
+    :param env_id: the registered env to play: None (CrowdNav, ``scenario``'s id), a CrowdNav
+        id (its family and people), or another Gymnasium id with a Discrete action space;
+        then ``scenario`` and ``n_humans`` must be None and ``policy`` is required (e.g.
+        ``"highway-idm"``, whose import registers highway-env's ids).
     :raises DatasetExistsError: the id exists and ``overwrite`` is False, or it exists in
         another searched root.
     :raises DatasetLockedError: another live process is generating this id.
@@ -106,6 +117,7 @@ def generate_demonstrations(
         command,
         backend,
         address,
+        env_id,
     )
     root = _destination(req.out, req.dataset_id, req.overwrite)
     env_id, env_kwargs, env, demo = _make_env(req)

@@ -56,14 +56,24 @@ def _checked_storage(data_path: Path, where: str) -> Any:
 
 
 def _check_binding(data_path: Path, meta: dict[str, Any], where: str) -> None:
-    """``DatasetIntegrityError`` unless the metadata records the env config and the hdf5
-    file's checksum matches the recorded one (a warning when none is recorded)."""
+    """``DatasetIntegrityError`` unless the metadata records the env (a CrowdNav world's
+    config, or another env's id) and the hdf5 file's checksum matches the recorded one (a
+    warning when none is recorded)."""
     crowdnav = meta.get("crowdnav")
-    if not isinstance(crowdnav, dict) or not isinstance(crowdnav.get("env_config"), dict):
+    generic = isinstance(crowdnav, dict) and crowdnav.get("domain") == "gymnasium"
+    if generic:
+        assert isinstance(crowdnav, dict)
+        if not isinstance(crowdnav.get("env_id"), str):
+            raise DatasetIntegrityError(
+                f"{where} records no env (its metadata.json has no crowdnav.env_id), so "
+                "nothing ties its episodes to an env; " + REGENERATE
+            )
+    elif not isinstance(crowdnav, dict) or not isinstance(crowdnav.get("env_config"), dict):
         raise DatasetIntegrityError(
             f"{where} records no CrowdNav world (its metadata.json has no crowdnav.env_config), "
             "so nothing ties its episodes to an env; " + REGENERATE
         )
+    assert isinstance(crowdnav, dict)
     recorded = crowdnav.get(CHECKSUM_KEY)
     if recorded is None:
         warnings.warn(
@@ -267,8 +277,10 @@ def episode_plans(episode: Any) -> list[np.ndarray]:
 
 
 def episode_seed(episode: Any) -> int:
-    """The scenario seed of an episode (``EpisodeData``)."""
-    return int(episode.infos["scenario_seed"][0])
+    """The scenario seed of an episode (``EpisodeData``; the ``env.reset`` seed of another
+    env's dataset)."""
+    infos = episode.infos
+    return int(infos["scenario_seed" if "scenario_seed" in infos else "seed"][0])
 
 
 def dataset_info(dataset: Any) -> dict[str, Any]:

@@ -21,6 +21,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from crowdnav_env.detection import crowdnav_of
 from crowdnav_env.env import unwrapped_crowdnav
 from crowdnav_env.sim.world import COLLISION_NAMES
 
@@ -59,8 +60,11 @@ def _stack(items: list) -> Any:
 def record_episode(env: gym.Env, demonstrator: Any, scenario_seed: int) -> dict[str, Any]:
     """Play one episode of ``demonstrator`` on scenario ``scenario_seed``; the arrays of it.
 
-    The env is reset with ``env.reset(seed=s, options={"scenario_seed": s})``.
+    A CrowdNav env is reset with ``env.reset(seed=s, options={"scenario_seed": s})``; any
+    other env with ``env.reset(seed=s)`` (:func:`record_generic_episode`).
     """
+    if crowdnav_of(env) is None:
+        return record_generic_episode(env, demonstrator, scenario_seed)
     s = int(scenario_seed)
     obs, _ = env.reset(seed=s, options={"scenario_seed": s})
     demonstrator.reset(env)
@@ -113,6 +117,66 @@ def record_episode(env: gym.Env, demonstrator: Any, scenario_seed: int) -> dict[
             "plan_path": plan_path,
         },
         "metrics": info["episode_metrics"],
+        "options": {"scenario_seed": s},
+    }
+
+
+def _is_scalar(value: Any) -> bool:
+    return isinstance(value, (bool, int, float, np.bool_, np.integer, np.floating))
+
+
+def record_generic_episode(env: gym.Env, demonstrator: Any, seed: int) -> dict[str, Any]:
+    """Play one episode of ``demonstrator`` in any Gymnasium env reset with ``seed``.
+
+    Its infos hold ``seed`` and the demonstrator's ``planning_time`` at every observation
+    (0 at the last), and each of the env's own infos that is a number at every observation,
+    the reset's included (e.g. highway-env's ``speed``, ``crashed``; others are dropped).
+    Its metrics are the return, the length and how it ended.
+    """
+    s = int(seed)
+    obs, info = env.reset(seed=s)
+    demonstrator.reset(env)
+    observations, actions, rewards, terms, truncs = [obs], [], [], [], []
+    planning: list[float] = []
+    env_infos = [info]
+    while True:
+        a = int(demonstrator.act(env, obs))
+        planning.append(float(demonstrator.last_planning_time))
+        obs, reward, terminated, truncated, info = env.step(a)
+        observations.append(obs)
+        actions.append(a)
+        rewards.append(float(reward))
+        terms.append(bool(terminated))
+        truncs.append(bool(truncated))
+        env_infos.append(info)
+        if terminated or truncated:
+            break
+    n = len(actions) + 1
+    planning.append(0.0)
+    infos: dict[str, np.ndarray] = {}
+    for key in sorted(env_infos[0]):
+        values = [i.get(key) for i in env_infos]
+        if key not in ("seed", "planning_time") and all(_is_scalar(v) for v in values):
+            infos[str(key)] = np.asarray(values)
+    infos["seed"] = np.full(n, s, dtype=np.int64)
+    infos["planning_time"] = np.asarray(planning, dtype=np.float64)
+    spec = env.spec
+    return {
+        "seed": s,
+        "scenario": spec.id if spec is not None else type(env.unwrapped).__name__,
+        "observations": _stack(observations),
+        "actions": np.asarray(actions, dtype=np.int64),
+        "rewards": np.asarray(rewards, dtype=np.float64),
+        "terminations": np.asarray(terms, dtype=bool),
+        "truncations": np.asarray(truncs, dtype=bool),
+        "infos": infos,
+        "metrics": {
+            "return": float(np.sum(rewards)),
+            "length": len(actions),
+            "terminated": bool(terms[-1]),
+            "truncated": bool(truncs[-1]),
+        },
+        "options": None,
     }
 
 

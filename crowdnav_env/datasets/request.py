@@ -1,5 +1,8 @@
 """A generation request: its arguments validated, where it goes, its env and configuration.
 
+A request plays a CrowdNav scenario family (``scenario``, ``n_humans``) or any other
+registered Gymnasium env (``env_id``, with the env's own ``env_options``).
+
 The configuration (everything the recorded episodes depend on) is hashed; the hash ties the
 finished chunks of the work folder to it.
 """
@@ -40,9 +43,10 @@ from crowdnav_env.splits import SPLITS
 @dataclasses.dataclass(frozen=True)
 class _Request:
     """The arguments of :func:`~crowdnav_env.datasets.generate_demonstrations`, validated and
-    with their defaults filled in (``out``, ``n_humans`` and ``overwrite`` as given)."""
+    with their defaults filled in (``out`` and ``overwrite`` as given). ``scenario`` and
+    ``n_humans`` are None for another env than CrowdNav (``env_id``)."""
 
-    scenario: str
+    scenario: str | None
     episodes: int
     workers: int | None
     out: str | os.PathLike | None
@@ -50,7 +54,7 @@ class _Request:
     policy: str
     factory: Any
     policy_kwargs: dict[str, Any]
-    n_humans: int
+    n_humans: int | None
     env_options: dict[str, Any]
     seed_start: int
     overwrite: bool
@@ -58,6 +62,13 @@ class _Request:
     command: str | None
     backend: str = "local"
     address: str | None = None
+    #: The env to play: a CrowdNav id (the scenario's), or another registered Gymnasium id.
+    env_id: str = "CrowdNav-v0"
+
+    @property
+    def crowdnav(self) -> bool:
+        """Whether it plays a CrowdNav scenario family (else a generic Gymnasium env)."""
+        return self.scenario is not None
 
 
 def _jsonable(x: Any) -> Any:
@@ -126,14 +137,53 @@ def _resolve_policy(policy: str | None) -> tuple[str, Any]:
     return policy, get_demonstrator_factory(policy)  # ValueError for an unknown name
 
 
+def _resolve_env(
+    scenario: str | None, n_humans: int | None, env_id: str | None, env_options: dict[str, Any]
+) -> tuple[str | None, int | None, str]:
+    """(scenario, people, env id) of a request: a CrowdNav family (``scenario``, default
+    ``"room"``, ``n_humans``, default 5), a CrowdNav id (its registered family and people), or
+    another registered Gymnasium id (scenario and people None). ``ValueError`` otherwise."""
+    from crowdnav_env import ENV_IDS, SCENARIOS
+
+    if env_id is not None and env_id not in ENV_IDS:
+        if scenario is not None or n_humans is not None:
+            raise ValueError(
+                f"scenario and n_humans are CrowdNav's; {env_id!r} is another env: pass its "
+                "own options in env_options"
+            )
+        try:
+            gym.spec(env_id)
+        except gym.error.Error as e:
+            raise ValueError(
+                f"unknown env id {env_id!r} ({e}); register it (import its package) first"
+            ) from None
+        return None, None, env_id
+    if env_id is not None:
+        registered = ENV_IDS[env_id]
+        for name, given in (("scenario", scenario), ("n_humans", n_humans)):
+            if given is not None and given != registered[name]:
+                raise ValueError(
+                    f"{env_id} is {name}={registered[name]!r}, not {given!r}: give one of them"
+                )
+        scenario, n_humans = registered["scenario"], registered["n_humans"]
+    scenario = "room" if scenario is None else scenario
+    n_humans = 5 if n_humans is None else n_humans
+    if scenario not in SCENARIOS:
+        raise ValueError(f"unknown scenario {scenario!r}; valid: {sorted(SCENARIOS)}")
+    clash = sorted({"scenario", "n_humans"} & set(env_options))
+    if clash:
+        raise ValueError(f"pass {clash} as arguments, not in env_options")
+    return scenario, n_humans, env_id or _env_id_for(scenario)
+
+
 def _resolve_request(
-    scenario: str,
+    scenario: str | None,
     episodes: int,
     workers: int | None,
     out: str | os.PathLike | None,
     dataset_id: str | None,
     policy: str | None,
-    n_humans: int,
+    n_humans: int | None,
     env_options: Mapping[str, Any] | None,
     seed_start: int,
     policy_kwargs: Mapping[str, Any] | None,
@@ -142,26 +192,31 @@ def _resolve_request(
     command: str | None,
     backend: str = "local",
     address: str | None = None,
+    env_id: str | None = None,
 ) -> _Request:
     """Validate the arguments of a generation (``ValueError``) and fill in the defaults."""
-    from crowdnav_env import SCENARIOS
     from crowdnav_env.cluster import check_backend
 
-    if scenario not in SCENARIOS:
-        raise ValueError(f"unknown scenario {scenario!r}; valid: {sorted(SCENARIOS)}")
+    env_options = dict(env_options or {})
+    if env_id is not None and policy is None:
+        from crowdnav_env import ENV_IDS
+
+        if env_id not in ENV_IDS:
+            raise ValueError(
+                f"choose the demonstrator for {env_id!r} (policy=...; registered: "
+                f"{sorted(DEMONSTRATORS)})"
+            )
     check_backend(backend, address)
     episodes, workers, seed_start = _check_numbers(episodes, workers, seed_start, backend)
+    # The demonstrator first: importing its factory may register the env id (highway-env's).
     policy, factory = _resolve_policy(policy)
+    scenario, n_humans, env_id = _resolve_env(scenario, n_humans, env_id, env_options)
     policy_kwargs = dict(policy_kwargs or {})
-    env_options = dict(env_options or {})
-    clash = sorted({"scenario", "n_humans"} & set(env_options))
-    if clash:
-        raise ValueError(f"pass {clash} as arguments, not in env_options")
     chunk_size = _default_chunk_size(episodes) if chunk_size is None else int(chunk_size)
     if chunk_size < 1:
         raise ValueError(f"chunk_size must be >= 1, got {chunk_size}")
     if dataset_id is None:
-        dataset_id = _free_default_id(scenario, policy, out)
+        dataset_id = _free_default_id(scenario or _env_name(env_id), policy, out, scenario is None)
     _validate_id(dataset_id)
     return _Request(
         scenario=scenario,
@@ -180,7 +235,16 @@ def _resolve_request(
         command=command,
         backend=backend,
         address=address,
+        env_id=env_id,
     )
+
+
+def _env_name(env_id: str) -> str:
+    """An env id without its version (``"highway-fast-v0"`` -> ``"highway-fast"``), and
+    any ``module:`` prefix or namespace slash dropped."""
+    name = env_id.rpartition(":")[2].replace("/", "-")
+    base, sep, version = name.rpartition("-v")
+    return base if sep and version.isdigit() else name
 
 
 def _root_of(out: str | os.PathLike | None) -> Path:
@@ -193,14 +257,23 @@ def _copies_elsewhere(root: Path, dataset_id: str) -> list[Path]:
     return [r / dataset_id for r in search_roots() if r != root and (r / dataset_id).is_dir()]
 
 
-def _free_default_id(scenario: str, policy: str, out: str | os.PathLike | None) -> str:
-    """``crowdnav/<scenario>/<policy>-vN`` with the least N whose id no other search root holds
-    (``-v0`` unless e.g. a shipped dataset of ``demos/`` has it)."""
+def _free_default_id(
+    name: str, policy: str, out: str | os.PathLike | None, generic: bool = False
+) -> str:
+    """``crowdnav/<scenario>/<policy>-vN`` (``<env name>/<policy>-vN`` for another env than
+    CrowdNav) with the least N whose id no other search root holds (``-v0`` unless e.g. a
+    shipped dataset of ``demos/`` has it)."""
+
+    def of(version: int) -> str:
+        if generic:
+            return f"{name}/{policy}-v{version}"
+        return default_dataset_id(name, policy, version)
+
     root = _root_of(out)
     version = 0
-    while _copies_elsewhere(root, default_dataset_id(scenario, policy, version)):
+    while _copies_elsewhere(root, of(version)):
         version += 1
-    return default_dataset_id(scenario, policy, version)
+    return of(version)
 
 
 def _destination(out: str | os.PathLike | None, dataset_id: str, overwrite: bool) -> Path:
@@ -231,9 +304,16 @@ def _destination(out: str | os.PathLike | None, dataset_id: str, overwrite: bool
 
 def _make_env(req: _Request) -> tuple[str, dict[str, Any], gym.Env, Any]:
     """The env id and options of the request, the env (validating them) and the demonstrator."""
-    env_id = _env_id_for(req.scenario)
-    env_kwargs = {"scenario": req.scenario, "n_humans": int(req.n_humans), **req.env_options}
-    env = gym.make(env_id, **env_kwargs)  # validates the options
+    env_id = req.env_id
+    if req.crowdnav:
+        assert req.n_humans is not None
+        env_kwargs = {"scenario": req.scenario, "n_humans": int(req.n_humans), **req.env_options}
+    else:
+        env_kwargs = dict(req.env_options)
+    try:
+        env = gym.make(env_id, **env_kwargs)  # validates the options
+    except (TypeError, gym.error.Error) as e:
+        raise ValueError(f"bad env_options for {env_id}: {e}") from e
     demo = make_demonstrator(req.policy, **req.policy_kwargs)
     return env_id, env_kwargs, env, demo
 

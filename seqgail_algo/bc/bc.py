@@ -233,10 +233,10 @@ class BC(SafeLoadingAlgorithm):
         if not isinstance(self.action_space, spaces.Discrete):
             raise ValueError(f"BC needs a Discrete action space, got {self.action_space}")
         obs_space = self.observation_space
-        flat = isinstance(obs_space, spaces.Box) and len(obs_space.shape) == 1
-        if not flat and not is_dict_space(obs_space):
+        box = isinstance(obs_space, spaces.Box) and len(obs_space.shape) >= 1
+        if not box and not is_dict_space(obs_space):
             raise ValueError(
-                "BC needs a flat Box observation space or CrowdNav's dict one, got "
+                "BC needs a Box observation space or CrowdNav's dict one, got "
                 f"{self.observation_space}"
             )
         if self.env is not None:
@@ -439,7 +439,7 @@ class BC(SafeLoadingAlgorithm):
         :return: (actions, state): an int array, () for one observation, (N,) for a batch.
         """
         raw, vectorized = self.policy.obs_to_tensor(observation)
-        obs_t = pack(raw)
+        obs_t = pack(raw, self.observation_space)
         assert isinstance(obs_t, th.Tensor)
         if action_masks is None:
             action_masks = self.action_masks_of(observation)

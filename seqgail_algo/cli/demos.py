@@ -19,11 +19,16 @@ def _demos_generate(args: argparse.Namespace) -> None:
     policy_kwargs = _json_object("--policy-kwargs", args.policy_kwargs)
     env_options = _json_object("--env-options", args.env_options)
     workers = 1 if args.workers is None and args.backend == "local" else args.workers
-    argv = ["crowdnav", "demos", "generate", "--scenario", args.scenario]
+    argv = ["crowdnav", "demos", "generate"]
+    for flag, value in (("--env", args.env), ("--scenario", args.scenario)):
+        if value is not None:
+            argv += [flag, value]
     argv += ["--episodes", str(args.episodes)]
     if workers is not None:
         argv += ["--workers", str(workers)]
-    argv += ["--n-humans", str(args.n_humans), "--seed-start", str(args.seed_start)]
+    if args.n_humans is not None:
+        argv += ["--n-humans", str(args.n_humans)]
+    argv += ["--seed-start", str(args.seed_start)]
     for flag, value in (("--policy", args.policy), ("--out", args.out), ("--id", args.id)):
         if value is not None:
             argv += [flag, str(value)]
@@ -54,6 +59,7 @@ def _demos_generate(args: argparse.Namespace) -> None:
         command=shlex.join(argv),
         backend=args.backend,
         address=args.address,
+        env_id=args.env,
     )
     seconds = time.perf_counter() - started
     dataset = load_demonstrations(path)
@@ -117,9 +123,17 @@ def add_demos_parser(sub: argparse._SubParsersAction) -> None:
     )
     g.add_argument(
         "--scenario",
-        default="room",
+        default=None,
         choices=sorted(crowdnav_env.SCENARIOS),
         help="scenario family (default: room)",
+    )
+    g.add_argument(
+        "--env",
+        default=None,
+        metavar="ID",
+        help="the Gymnasium env to play instead of a CrowdNav scenario, e.g. highway-fast-v0 "
+        "with --policy highway-idm (pip install 'crowdnav-seqgail[highway]'); its own "
+        "options go in --env-options",
     )
     g.add_argument(
         "--episodes", type=int, default=1000, help="episodes, one per seed (default: 1000)"
@@ -141,15 +155,16 @@ def add_demos_parser(sub: argparse._SubParsersAction) -> None:
     g.add_argument(
         "--id",
         default=None,
-        help="dataset id namespace/name-vN (default: crowdnav/<scenario>/<policy>-vN, the "
-        "first version no other searched folder holds: -v0 unless demos/ ships it)",
+        help="dataset id namespace/name-vN (default: crowdnav/<scenario>/<policy>-vN, or "
+        "<env name>/<policy>-vN with --env; the first version no other searched folder "
+        "holds: -v0 unless demos/ ships it)",
     )
     default = default_demonstrator()
     g.add_argument(
         "--policy",
-        default=default,
-        help=f"demonstrator, one of {sorted(DEMONSTRATORS)} (default: rrtstar when "
-        f"registered; now: {default or 'none, so choose one'})",
+        default=None,
+        help=f"demonstrator, one of {sorted(DEMONSTRATORS)} (default in CrowdNav: rrtstar "
+        f"when registered; now: {default or 'none, so choose one'}; required with --env)",
     )
     g.add_argument(
         "--policy-kwargs",
@@ -157,12 +172,13 @@ def add_demos_parser(sub: argparse._SubParsersAction) -> None:
         metavar="JSON",
         help="demonstrator arguments as a JSON object, e.g. '{\"margin\": 0.2}'",
     )
-    g.add_argument("--n-humans", type=int, default=5, help="people per scenario (default: 5)")
+    g.add_argument("--n-humans", type=int, default=None, help="people per scenario (default: 5)")
     g.add_argument(
         "--env-options",
         default=None,
         metavar="JSON",
-        help="other env options (CrowdNavConfig fields) as a JSON object",
+        help="other env options (CrowdNavConfig fields; another env's keyword arguments, "
+        'e.g. \'{"config": {"lanes_count": 4}}\' for highway-env) as a JSON object',
     )
     train = crowdnav_env.SPLITS["train"]
     g.add_argument(

@@ -3,6 +3,8 @@
 ``demonstrations`` may be a Minari id (``"crowdnav/room/rrtstar-v0"``), a dataset path, a
 ``minari.MinariDataset``, or a sequence of episodes (Minari ``EpisodeData``, dicts with
 ``observations`` (T + 1, D) and ``actions`` (T,), or ``(observations, actions)`` pairs).
+Observations of more than one dimension per step (T + 1, *S) are flattened to
+(T + 1, prod(S)), as the learners flatten such a Box.
 """
 
 from __future__ import annotations
@@ -21,9 +23,9 @@ from seqgail_algo.common.masking import masks_from_observations
 class Demonstration(NamedTuple):
     """One demonstrated episode."""
 
-    observations: np.ndarray  # (T + 1, D) float32; the last is the final observation
+    observations: np.ndarray  # (T + 1, D) float32, flat; the last is the final observation
     actions: np.ndarray  # (T,) int64
-    seed: int | None  # the scenario seed to reset the env to (None when unknown)
+    seed: int | None  # the scenario (or reset) seed to reset the env to (None when unknown)
     positions: np.ndarray | None  # (T + 1, 2) robot path (CrowdNav datasets), else None
     success: bool | None  # reached the goal (CrowdNav datasets), else None
 
@@ -64,9 +66,11 @@ def _episode_from(item: Any) -> Demonstration:
         raise ValueError("dict observations are not supported: use observation='flat'")
     obs = np.asarray(obs, dtype=np.float32)
     actions = np.asarray(actions)
+    if obs.ndim > 2:  # a Box of more than one dimension (e.g. highway-env's (V, F))
+        obs = obs.reshape(len(obs), -1)
     if obs.ndim != 2 or actions.ndim != 1:
         raise ValueError(
-            f"a demonstration needs observations (T + 1, D) and actions (T,), got "
+            f"a demonstration needs observations (T + 1, ...) and actions (T,), got "
             f"{obs.shape} and {actions.shape}"
         )
     if len(obs) == len(actions):  # observations without the final one
@@ -83,6 +87,8 @@ def _episode_from(item: Any) -> Demonstration:
     if not np.issubdtype(actions.dtype, np.integer):
         raise ValueError(f"actions must be integers (a Discrete space), got {actions.dtype}")
     positions = success = None
+    if infos is not None and seed is None and "seed" in infos and "robot_position" not in infos:
+        seed = int(np.asarray(infos["seed"])[0])  # another env's dataset: the reset seed
     if infos is not None and "robot_position" in infos:
         positions = np.asarray(infos["robot_position"], dtype=np.float64)
         if seed is None and "scenario_seed" in infos:
@@ -131,16 +137,19 @@ def load_episodes(
 def check_spaces(
     episodes: Sequence[Demonstration], observation_space: gym.Space, action_space: gym.Space
 ) -> None:
-    """Raise ``ValueError`` unless the episodes fit a flat Box / Discrete pair of spaces."""
+    """Raise ``ValueError`` unless the episodes fit a Box / Discrete pair of spaces (the
+    episodes' observations flattened: a Box of shape S holds ``prod(S)`` values)."""
     if not isinstance(action_space, gym.spaces.Discrete):
         raise ValueError(f"the action space must be Discrete, got {action_space}")
-    if not isinstance(observation_space, gym.spaces.Box) or len(observation_space.shape) != 1:
-        raise ValueError(f"the observation space must be a flat Box, got {observation_space}")
+    if not isinstance(observation_space, gym.spaces.Box) or len(observation_space.shape) < 1:
+        raise ValueError(f"the observation space must be a Box, got {observation_space}")
     dim = episodes[0].observations.shape[1]
-    if dim != observation_space.shape[0]:
+    size = int(np.prod(observation_space.shape))
+    if dim != size:
+        shape = "" if len(observation_space.shape) == 1 else f" (a {observation_space.shape} Box)"
         raise ValueError(
             f"demonstrations have {dim}-dimensional observations, the env's are "
-            f"{observation_space.shape[0]}-dimensional"
+            f"{size}-dimensional{shape}"
         )
     top = max(int(e.actions.max()) for e in episodes)
     low = min(int(e.actions.min()) for e in episodes)

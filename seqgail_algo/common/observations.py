@@ -1,4 +1,5 @@
-"""CrowdNav's ``observation="dict"`` as one flat vector, for the recurrent learners.
+"""Observations as one flat vector, for the learners: CrowdNav's ``observation="dict"``
+packed, and any other Box (e.g. highway-env's (V, F) Kinematics) flattened row-major.
 
 A dict observation ``{"vector": (D,), "costmap": (C, S, S)}`` is *packed* as
 ``[vector, costmap.ravel()]`` (D + C S S slots): the vector first, so that the action mask
@@ -38,10 +39,10 @@ def is_dict_space(space: spaces.Space) -> bool:
 
 
 def packed_layout(space: spaces.Space) -> tuple[int, ImageSlots | None]:
-    """(packed size, image slots or None) of a flat Box or a CrowdNav dict space
-    (``ValueError`` for anything else)."""
-    if isinstance(space, spaces.Box) and len(space.shape) == 1:
-        return int(space.shape[0]), None
+    """(packed size, image slots or None) of a Box (of any shape: flattened) or a CrowdNav
+    dict space (``ValueError`` for anything else)."""
+    if isinstance(space, spaces.Box) and len(space.shape) >= 1:
+        return int(np.prod(space.shape)), None
     if is_dict_space(space):
         assert isinstance(space, spaces.Dict)
         vec, img = space.spaces["vector"], space.spaces["costmap"]
@@ -50,26 +51,37 @@ def packed_layout(space: spaces.Space) -> tuple[int, ImageSlots | None]:
         c, h, w = (int(v) for v in img.shape)
         return d + c * h * w, (d, c, h, w)
     raise ValueError(
-        "expected a flat Box observation space or CrowdNav's dict one "
+        "expected a Box observation space or CrowdNav's dict one "
         f"({{'vector': Box(D,), 'costmap': Box(C, H, W)}}), got {space}"
     )
 
 
 def vector_space(space: spaces.Space) -> spaces.Box:
-    """The flat part of an observation space (the space itself when it is flat)."""
+    """The flat part of an observation space: a dict's ``vector``, a Box of more than one
+    dimension flattened (``gymnasium.spaces.flatten_space``), a flat Box itself."""
     if is_dict_space(space):
         assert isinstance(space, spaces.Dict)
         vec = space.spaces["vector"]
         assert isinstance(vec, spaces.Box)
         return vec
     assert isinstance(space, spaces.Box)
-    return space
+    if len(space.shape) == 1:
+        return space
+    flat = spaces.flatten_space(space)
+    assert isinstance(flat, spaces.Box)
+    return flat
 
 
-def pack(observation: Any) -> Any:
-    """A dict observation (numpy or torch, one or a batch) packed into one array; a flat
-    one unchanged."""
+def pack(observation: Any, space: spaces.Space | None = None) -> Any:
+    """A dict observation (numpy or torch, one or a batch) packed into one array; an
+    observation of a Box ``space`` of more than one dimension flattened (its leading batch
+    dimensions kept); a flat one (or rows already flattened) unchanged."""
     if not isinstance(observation, dict):
+        if isinstance(space, spaces.Box) and len(space.shape) > 1:
+            k = len(space.shape)
+            if tuple(observation.shape[-k:]) == tuple(space.shape):
+                lead = tuple(observation.shape[: observation.ndim - k])
+                return observation.reshape(*lead, int(np.prod(space.shape)))
         return observation
     vec, img = observation["vector"], observation["costmap"]
     if isinstance(vec, th.Tensor):

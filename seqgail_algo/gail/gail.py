@@ -40,6 +40,7 @@ import torch as th
 from gymnasium import spaces
 from sb3_contrib import MaskablePPO
 from sb3_contrib.common.maskable.policies import MaskableActorCriticPolicy
+from sb3_contrib.common.maskable.utils import is_masking_supported
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, ConvertCallback
 from stable_baselines3.common.logger import Logger
@@ -216,11 +217,11 @@ class DiscriminatorCallback(BaseCallback):
     def _on_rollout_end(self) -> None:
         buffer = self.model.rollout_buffer
         raw = buffer.observations  # a dict of arrays for dict observations
+        n = buffer.buffer_size * buffer.n_envs
         if isinstance(raw, dict):
-            n = buffer.buffer_size * buffer.n_envs
             obs = pack({k: v.reshape(n, *v.shape[2:]) for k, v in raw.items()})
         else:
-            obs = raw.reshape(-1, raw.shape[-1])
+            obs = raw.reshape(n, -1)  # a Box of any shape, flattened
         actions = buffer.actions.reshape(-1)
         stats = self.gail.train_discriminator(obs, actions)
         for name, value in stats._asdict().items():
@@ -379,6 +380,11 @@ class GAIL(SafeLoadingAlgorithm):
         generator_cls = GENERATORS[self.generator_name]
         reward_env = None
         if self.env is not None:
+            if self.generator_name == "maskable-ppo" and not is_masking_supported(self.env):
+                raise ValueError(
+                    "generator='maskable-ppo' needs an env with action_masks() (CrowdNav "
+                    "has it); this env has none: use generator='ppo'"
+                )
             reward_env = DiscriminatorRewardVecEnv(self.env, self.reward_of)
             self.obs_mask = mask_slice(self.env)
         try:
@@ -443,7 +449,9 @@ class GAIL(SafeLoadingAlgorithm):
         """(N,) logits log D - log(1 - D) of (N, D) observations (or a dict of them) and
         (N,) actions."""
         with th.no_grad():
-            obs = th.as_tensor(pack(observations), dtype=th.float32, device=self.device)
+            obs = th.as_tensor(
+                pack(observations, self.observation_space), dtype=th.float32, device=self.device
+            )
             act = th.as_tensor(np.asarray(actions).reshape(-1), device=self.device).long()
             return self.discriminator(obs, act).cpu().numpy()
 

@@ -171,7 +171,7 @@ class SeqGAILPolicy(BasePolicy):
         return self._predict(obs, deterministic)
 
     def _predict(self, observation: PyTorchObs, deterministic: bool = False) -> th.Tensor:
-        obs = pack(observation)
+        obs = pack(observation, self.observation_space)
         assert isinstance(obs, th.Tensor)
         logits, _ = self.step_logits(obs, self.core.initial_state(len(obs)))
         return sample_actions(logits, deterministic)
@@ -236,7 +236,7 @@ class SeqGAILPolicy(BasePolicy):
         if self.training:  # set_training_mode walks every module: most of a step's cost
             self.set_training_mode(False)
         raw, vectorized = self.obs_to_tensor(observation)
-        obs_t = pack(raw)
+        obs_t = pack(raw, self.observation_space)
         assert isinstance(obs_t, th.Tensor)
         n_envs = obs_t.shape[0]
         layers, size = self.core.state_size

@@ -17,7 +17,7 @@ import crowdnav_env  # noqa: F401
 from seqgail_algo import BC, GAIL, SeqGAIL
 from seqgail_algo.common.demonstrations import load_episodes
 from seqgail_algo.common.extractors import CostmapExtractor
-from seqgail_algo.common.observations import pack, packed_layout, with_costmaps
+from seqgail_algo.common.observations import pack, packed_layout, vector_space, with_costmaps
 from seqgail_algo.common.recurrent import RecurrentCore
 
 ROOM = "crowdnav/room/rrtstar-v0"
@@ -44,8 +44,23 @@ def test_packed_layout_and_pack():
     np.testing.assert_array_equal(flat[7:].reshape(5, 4, 4), obs["costmap"])
     batch = {k: th.as_tensor(np.stack([v, v])) for k, v in obs.items()}
     assert pack(batch).shape == (2, 87)
-    with pytest.raises(ValueError, match="flat Box observation space or CrowdNav's dict"):
+    with pytest.raises(ValueError, match="expected a Box observation space or CrowdNav's dict"):
         packed_layout(spaces.Dict({"vector": vec}))
+
+
+def test_a_box_of_more_dimensions_is_flattened_row_major():
+    space = spaces.Box(-1, 1, (5, 4))
+    assert packed_layout(space) == (20, None)
+    assert vector_space(space) == spaces.Box(-1, 1, (20,))
+    one = space.sample()
+    np.testing.assert_array_equal(pack(one, space), one.reshape(20))
+    batch = np.stack([one, -one, one])
+    assert pack(batch, space).shape == (3, 20)
+    np.testing.assert_array_equal(pack(batch, space)[1], -one.ravel())
+    rows = batch.reshape(3, 20)
+    assert pack(rows, space) is rows  # already flat: unchanged
+    assert pack(th.as_tensor(batch), space).shape == (3, 20)
+    assert pack(one) is one  # no space: as it is
 
 
 def test_rendered_demonstrations_equal_what_the_env_observes(make_env):

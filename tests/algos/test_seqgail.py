@@ -95,10 +95,15 @@ def test_needs_demonstrations_and_flat_or_dict_observations(make_env):
         SeqGAIL("MlpLstmPolicy", make_env("CrowdNav-v0"))
     with pytest.raises(ValueError, match="take 'MultiInputLstmPolicy'"):
         SeqGAIL("MlpLstmPolicy", make_env("CrowdNav-v0", observation="dict"), demonstrations=ROOM)
+    tuple_env = make_env("CrowdNav-v0")
+    tuple_env.observation_space = spaces.Tuple((spaces.Box(0, 1, (3,)), spaces.Discrete(2)))
+    with pytest.raises(ValueError, match="expected a Box observation space or CrowdNav's dict"):
+        SeqGAIL("MlpLstmPolicy", tuple_env, demonstrations=ROOM)
+    # A Box of more than one dimension is flattened: here 192 values, not the room's.
     image_env = make_env("CrowdNav-v0")
     image_env.observation_space = spaces.Box(0, 1, (3, 8, 8))
-    with pytest.raises(ValueError, match="flat Box observation space or CrowdNav's dict"):
-        SeqGAIL("MlpLstmPolicy", image_env, demonstrations=ROOM)
+    model = SeqGAIL("MlpLstmPolicy", image_env, demonstrations=ROOM, **TINY)
+    assert model.policy.core.lstm.input_size == 192
 
 
 def test_demonstrations_from_another_world_are_refused(make_env):

@@ -34,6 +34,11 @@ from seqgail_algo.seqgail.rollouts.base import (
 )
 
 
+def _flat(observation: Any) -> np.ndarray:
+    """A Box observation of any shape as the (D,) float32 vector the policy reads."""
+    return np.asarray(observation, dtype=np.float32).reshape(-1)
+
+
 class CopyTrace(NamedTuple):
     """Env snapshots of a :class:`CopyRollouts` batch: ``snapshots[r][k]`` is path r's env
     after its first k actions (k < L_r: the start and every prefix that is completed)."""
@@ -109,7 +114,7 @@ class CopyRollouts(RolloutEngine):
         else:
             s = int(seed) if seed is not None else int(self._rng.integers(2**31))
             obs, _ = env.reset(seed=s)
-        return env, np.asarray(obs, dtype=np.float32)
+        return env, _flat(obs)
 
     def _finish(
         self, env: gym.Env, i: int, info: dict, d_logit: float
@@ -168,7 +173,7 @@ class CopyRollouts(RolloutEngine):
                 safe_masks.append(safe[0])
             actions.append(int(a[0]))
             obs, _, terminated, truncated, info = env.step(int(a[0]))
-            obs = np.asarray(obs, dtype=np.float32)
+            obs = _flat(obs)
             steps += 1
             if terminated or truncated:
                 break
