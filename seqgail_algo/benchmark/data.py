@@ -6,6 +6,10 @@ A cached dataset is ``<cache>/crowdnav/<family>/rrtstar-n<N>-v0``: the set's shi
 :func:`crowdnav_env.datasets.generate_demonstrations` (resumable chunks, lock, atomic move into
 place), reused by later runs and never shipped. The cache is ``$CROWDNAV_DEMO_CACHE``, else
 ``~/.cache/crowdnav-seqgail/demos``.
+
+A set without shipped demonstrations (``highway``) always trains on a cached dataset:
+``<env name>/<expert>-n<N>-v0`` of :data:`GENERATED_EPISODES` episodes unless the budget
+names another number.
 """
 
 from __future__ import annotations
@@ -18,6 +22,16 @@ from seqgail_algo.benchmark.sets import TestSet
 
 #: The environment variable naming the cache folder.
 CACHE_VARIABLE = "CROWDNAV_DEMO_CACHE"
+#: Demonstrations generated for a set that ships none, when the budget names no number.
+GENERATED_EPISODES = 200
+
+
+def demo_episodes(tset: TestSet, budget: Budget) -> int | None:
+    """How many demonstrations the set's learners train on: the budget's number (None: the
+    shipped 200 of a CrowdNav set; :data:`GENERATED_EPISODES` generated for another set)."""
+    if budget.demo_episodes is None and not tset.crowdnav:
+        return GENERATED_EPISODES
+    return budget.demo_episodes
 
 
 def demo_cache() -> Path:
@@ -35,12 +49,13 @@ def cached_id(tset: TestSet, episodes: int) -> str:
 def training_demos(tset: TestSet, budget: Budget) -> str:
     """What the set's learners train on: the shipped id, or the cached dataset's folder
     (``ValueError`` when it was not generated: :func:`ensure_demos` first)."""
-    if budget.demo_episodes is None:
+    n = demo_episodes(tset, budget)
+    if n is None:
         return tset.demos
-    path = demo_cache() / cached_id(tset, budget.demo_episodes)
+    path = demo_cache() / cached_id(tset, n)
     if not (path / "data").is_dir():
         raise ValueError(
-            f"no cached dataset of {budget.demo_episodes} demonstrations for set {tset.name} "
+            f"no cached dataset of {n} demonstrations for set {tset.name} "
             f"at {path}: run the benchmark (it generates it) or `crowdnav demos generate`"
         )
     return str(path)
@@ -57,12 +72,26 @@ def ensure_demos(
     """Generate (or resume, or reuse) the set's cached dataset when the budget asks for one
     (``backend``, ``address``, ``workers``: as :func:`generate_demonstrations` takes them);
     its folder, or None for the shipped demonstrations."""
-    if budget.demo_episodes is None:
+    n = demo_episodes(tset, budget)
+    if n is None:
         return None
     from crowdnav_env.datasets import dataset_info, generate_demonstrations, load_demonstrations
 
-    target = demo_cache() / cached_id(tset, budget.demo_episodes)
+    target = demo_cache() / cached_id(tset, n)
     if (target / "data").is_dir():
+        return str(target)
+    if not tset.crowdnav:  # nothing shipped: the set's env and expert
+        generate_demonstrations(
+            env_id=tset.env_id,
+            policy=tset.expert,
+            episodes=n,
+            workers=workers,
+            out=demo_cache(),
+            dataset_id=cached_id(tset, n),
+            progress=progress,
+            backend=backend,
+            address=address,
+        )
         return str(target)
     info = dataset_info(load_demonstrations(tset.demos, verify="none"))
     options = dict(info["env_kwargs"])
@@ -70,10 +99,10 @@ def ensure_demos(
     n_humans = int(options.pop("n_humans", 5))
     generate_demonstrations(
         scenario,
-        budget.demo_episodes,
+        n,
         workers=workers,
         out=demo_cache(),
-        dataset_id=cached_id(tset, budget.demo_episodes),
+        dataset_id=cached_id(tset, n),
         n_humans=n_humans,
         env_options=options,
         progress=progress,

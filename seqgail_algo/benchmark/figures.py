@@ -1,6 +1,7 @@
 """The benchmark's figures (matplotlib, object-oriented API, no display needed): thesis
 Fig. 4.1/4.2 (generated vs expert paths), 4.3/4.4 (distance metric and feature-count error
-per set), 4.5 (distance metric vs expert path length) and learning curves."""
+per set), 4.5 (distance metric vs expert path length) and learning curves; on the highway
+set, the drivers' crash rate, return and agreement with the expert."""
 
 from __future__ import annotations
 
@@ -191,21 +192,57 @@ def learning_curves(
     return path
 
 
+def highway_bars(results: Sequence[JobResult], sets: Sequence[str], path: Path) -> Path:
+    """Per highway set, bars of the crash rate, the return and the agreement with the
+    expert per method (mean over test seeds; error bars: std over training seeds)."""
+    agg = aggregate(results)
+    methods = _methods_in(results)
+    keys = (
+        ("crash_rate", "crash rate"),
+        ("mean_return", "return"),
+        ("agreement", "agreement with the expert"),
+    )
+    fig = Figure(figsize=(3.4 * len(keys) + 0.5, 3.4 * len(sets)), layout="constrained")
+    axes = fig.subplots(len(sets), len(keys), squeeze=False)
+    x = np.arange(len(methods))
+    for i, s in enumerate(sets):
+        for j, (key, label) in enumerate(keys):
+            ax = axes[i, j]
+            vals = [agg.get((s, m), {}).get(key, np.array([np.nan])) for m in methods]
+            mean = [np.nanmean(v) if np.isfinite(v).any() else np.nan for v in vals]
+            std = [np.nanstd(v, ddof=1) if np.isfinite(v).sum() > 1 else 0.0 for v in vals]
+            colors = ["tab:red" if m == "expert" else "tab:blue" for m in methods]
+            ax.bar(x, mean, yerr=std, color=colors, alpha=0.8, capsize=3)
+            ax.set_xticks(x, methods, rotation=45, ha="right", fontsize="small")
+            ax.set_ylabel(label)
+            if j == 1:
+                ax.set_title(TEST_SETS[s].title, fontsize="small")
+    fig.savefig(path, dpi=110)
+    return path
+
+
 def write_figures(
     out: Path, results: Sequence[JobResult], sets: Sequence[str], test_seeds: Sequence[int]
 ) -> list[Path]:
     """All figures under ``out/figures/``; returns the files written."""
     d = Path(out) / "figures"
     d.mkdir(parents=True, exist_ok=True)
-    written = [
-        error_bars(results, sets, d / "distance_and_fc_error.png"),
-        distance_vs_length(results, sets, d / "distance_vs_expert_length.png"),
-    ]
-    for s in sets:
+    crowd = [s for s in sets if TEST_SETS[s].crowdnav]
+    roads = [s for s in sets if not TEST_SETS[s].crowdnav]
+    written = []
+    if crowd:
+        written += [
+            error_bars(results, crowd, d / "distance_and_fc_error.png"),
+            distance_vs_length(results, crowd, d / "distance_vs_expert_length.png"),
+        ]
+    for s in crowd:
         p = path_grid(out, results, s, test_seeds, d / f"paths_{s}.png")
         if p is not None:
             written.append(p)
-    curves = learning_curves(out, results, sets, d / "learning_curves.png")
-    if curves is not None:
-        written.append(curves)
+    if crowd:
+        curves = learning_curves(out, results, crowd, d / "learning_curves.png")
+        if curves is not None:
+            written.append(curves)
+    if roads:
+        written.append(highway_bars(results, roads, d / "highway.png"))
     return written

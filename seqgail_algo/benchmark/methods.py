@@ -9,6 +9,7 @@ the budget and the measured training time and env steps (:func:`save_model`,
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import time
@@ -27,6 +28,24 @@ from seqgail_algo.benchmark.budget import Budget
 
 #: Generator / PPO rollout settings that worked on CrowdNav (benchmarks/ppo_shaping.py).
 PPO_SETTINGS: dict[str, Any] = {"n_steps": 256, "batch_size": 256, "gamma": 0.99}
+
+#: The methods that apply to an env other than CrowdNav (the ``highway`` set): the rest
+#: plan with CrowdNav's RRT* or its geometry (DAgger's labels, FCN, the safety layer).
+GENERIC_METHODS = ("expert", "bc", "bc-lstm", "seqgail", "gail", "ppo")
+
+
+def is_crowdnav_id(env_id: str) -> bool:
+    """Whether ``env_id`` is one of CrowdNav's registered ids."""
+    return env_id in crowdnav_env.ENV_IDS
+
+
+def make_env(env_id: str, **kwargs: Any) -> gym.Env:
+    """``gym.make(env_id, **kwargs)``, registering highway-env's ids first when ``env_id``
+    is not registered yet (a fresh worker process has imported only ``crowdnav_env``)."""
+    if env_id not in gym.registry:
+        with contextlib.suppress(ImportError):  # without the extra gym.make names the id
+            import crowdnav_env.highway  # noqa: F401  (registers highway-env's ids)
+    return gym.make(env_id, **kwargs)
 
 
 @dataclass(frozen=True)
@@ -52,17 +71,26 @@ class TrainContext:
     init: Path | None = None
     progress_bar: bool = False
 
+    @property
+    def crowdnav(self) -> bool:
+        return is_crowdnav_id(self.env_id)
+
     def make_env(self, **extra: Any) -> gym.Env:
-        return gym.make(self.env_id, **{**self.env_kwargs, **extra})
+        return make_env(self.env_id, **{**self.env_kwargs, **extra})
 
     def make_vec_env(self) -> Any:
         """``n_envs`` envs stepped in one batched call (:class:`CrowdNavVecEnv`, the same
-        episodes as SB3's ``make_vec_env`` of single envs), with SB3's episode statistics."""
-        from stable_baselines3.common.vec_env import VecMonitor
+        episodes as SB3's ``make_vec_env`` of single envs), with SB3's episode statistics;
+        another env than CrowdNav in SB3's ``DummyVecEnv``."""
+        from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
 
         from seqgail_algo.common.vec_env import CrowdNavVecEnv
 
-        env = CrowdNavVecEnv(self.env_id, self.budget.n_envs, **self.env_kwargs)
+        env: Any
+        if self.crowdnav:
+            env = CrowdNavVecEnv(self.env_id, self.budget.n_envs, **self.env_kwargs)
+        else:
+            env = DummyVecEnv([self.make_env] * self.budget.n_envs)
         env.seed(self.seed)
         return VecMonitor(env)
 
@@ -90,6 +118,8 @@ def _seqgail(ctx: TrainContext, **settings: Any) -> Any:
 
     b = ctx.budget
     env = ctx.make_env()
+    if not ctx.crowdnav:  # no feature-count objective off CrowdNav: the discriminator alone
+        settings = {**settings, "lambda_": 1.0}
     if ctx.init is not None:
         model = SeqGAIL.load(ctx.init, env=env, demonstrations=ctx.demos, device="cpu")
         model.configure(n_rollouts=b.seqgail_n_rollouts, **settings)
@@ -156,7 +186,7 @@ def _fit_gail(ctx: TrainContext) -> Any:
         "MlpPolicy",
         ctx.make_vec_env(),
         ctx.demos,
-        generator="maskable-ppo",
+        generator="maskable-ppo" if ctx.crowdnav else "ppo",  # masks are CrowdNav's
         bc_warm_start_epochs=b.gail_warm_start_epochs,
         generator_kwargs=dict(PPO_SETTINGS),
         seed=ctx.seed,
@@ -411,6 +441,12 @@ def get_trainer(kind: str) -> Trainer:
 
 
 def _expert(model: Any, env: gym.Env, budget: Budget) -> Policy:
+    from crowdnav_env.detection import crowdnav_of
+
+    if crowdnav_of(env) is None:  # the highway set's demonstrator
+        from crowdnav_env.highway import IDMExpert
+
+        return IDMExpert(env)
     from crowdnav_env.planning import RRTStarExpert
 
     return RRTStarExpert(env)
@@ -515,7 +551,12 @@ class Method:
 
 
 _BASE_METHODS = (
-    Method("expert", "RRT* expert (the reference)", make_policy=_expert, cost=2),
+    Method(
+        "expert",
+        "the set's expert, the reference (RRT*; highway: IDM / MOBIL)",
+        make_policy=_expert,
+        cost=2,
+    ),
     Method(
         "expert-other-seed",
         "RRT* expert, planner seed 1 (each metric's noise floor)",
@@ -613,9 +654,15 @@ def learner_world(
     demos: str | None, env_id: str | None, budget: Budget
 ) -> tuple[str, dict[str, Any]]:
     """:func:`training_world` with what the budget's learners observe
-    (:meth:`Budget.env_options`)."""
+    (:meth:`Budget.env_options`, CrowdNav's; none for another env)."""
     world_id, kwargs = training_world(demos, env_id)
-    return world_id, {**kwargs, **budget.env_options()}
+    return world_id, {**kwargs, **learner_options(world_id, budget)}
+
+
+def learner_options(env_id: str, budget: Budget) -> dict[str, Any]:
+    """The env options of what the learned methods observe in ``env_id`` (the budget's
+    candidate slots in CrowdNav; none in another env)."""
+    return budget.env_options() if is_crowdnav_id(env_id) else {}
 
 
 def training_world(demos: str | None, env_id: str | None) -> tuple[str, dict[str, Any]]:
@@ -634,7 +681,13 @@ def training_world(demos: str | None, env_id: str | None) -> tuple[str, dict[str
     if env_id is None:
         raise ValueError("give the demonstrations (--demos) or an env id (--env)")
     if env_id not in crowdnav_env.ENV_IDS:
-        raise ValueError(f"unknown env id {env_id!r}; valid: {sorted(crowdnav_env.ENV_IDS)}")
+        try:
+            make_env(env_id).close()
+        except gym.error.Error:
+            raise ValueError(
+                f"unknown env id {env_id!r}; valid: {sorted(crowdnav_env.ENV_IDS)} or another "
+                "registered Gymnasium id (highway-env's with the highway extra)"
+            ) from None
     return env_id, {}
 
 

@@ -16,6 +16,7 @@ import numpy as np
 
 from crowdnav_env.evaluation import summarize_comparison
 from seqgail_algo.benchmark.budget import Budget
+from seqgail_algo.benchmark.highway import HIGHWAY_COLUMNS, summarize_highway
 from seqgail_algo.benchmark.methods import METHODS, TRAINERS
 from seqgail_algo.benchmark.runner import Job, read_metrics
 from seqgail_algo.benchmark.sets import TEST_SETS
@@ -59,15 +60,21 @@ def load_results(out: Path, jobs: Sequence[Job], seeds: Sequence[int]) -> list[J
     return results
 
 
+def columns_of(set_name: str) -> tuple[tuple[str, str, float, int], ...]:
+    """The table columns of a set: CrowdNav's (:data:`COLUMNS`) or highway-env's."""
+    return COLUMNS if TEST_SETS[set_name].crowdnav else HIGHWAY_COLUMNS
+
+
 def aggregate(results: Sequence[JobResult]) -> dict[tuple[str, str], dict[str, np.ndarray]]:
     """(set, method) -> column -> per-training-seed values."""
     per: dict[tuple[str, str], dict[str, list[float]]] = {}
     for r in results:
         if not r.rows:
             continue
-        s = summarize_comparison(r.rows)
+        crowdnav = TEST_SETS[r.job.set].crowdnav
+        s = summarize_comparison(r.rows) if crowdnav else summarize_highway(r.rows)
         cell = per.setdefault((r.job.set, r.job.method), {})
-        for key, *_ in COLUMNS:
+        for key, *_ in columns_of(r.job.set):
             cell.setdefault(key, []).append(float(s[key]))
     return {k: {c: np.asarray(v) for c, v in cols.items()} for k, cols in per.items()}
 
@@ -83,16 +90,17 @@ def _cell(values: np.ndarray, scale: float, decimals: int) -> str:
 
 def set_table(agg: dict[tuple[str, str], dict[str, np.ndarray]], set_name: str) -> str:
     """The markdown table of one set (methods in registry order)."""
-    head = "| method | seeds | " + " | ".join(h for _, h, _, _ in COLUMNS) + " |"
-    rule = "|---|---:|" + "---:|" * len(COLUMNS)
+    columns = columns_of(set_name)
+    head = "| method | seeds | " + " | ".join(h for _, h, _, _ in columns) + " |"
+    rule = "|---|---:|" + "---:|" * len(columns)
     lines = [head, rule]
     for name in METHODS:
         cols = agg.get((set_name, name))
         if cols is None:
             continue
-        n = len(cols["success_rate"])
+        n = len(cols[columns[0][0]])
         seeds = str(n) if METHODS[name].learned else "-"
-        cells = " | ".join(_cell(cols[k], sc, d) for k, _, sc, d in COLUMNS)
+        cells = " | ".join(_cell(cols[k], sc, d) for k, _, sc, d in columns)
         lines.append(f"| {name} | {seeds} | {cells} |")
     return "\n".join(lines)
 
@@ -100,7 +108,10 @@ def set_table(agg: dict[tuple[str, str], dict[str, np.ndarray]], set_name: str) 
 def length_table(results: Sequence[JobResult], set_name: str) -> str:
     """Distance metric on the shortest and the longest quarter of the set's scenarios (by
     the expert's path length), and their ratio: how a method degrades on long paths (the
-    thesis's Fig. 4.5 weakness). Episodes of all training seeds are pooled."""
+    thesis's Fig. 4.5 weakness). Episodes of all training seeds are pooled. Empty for a set
+    without paths to compare (``highway``)."""
+    if not TEST_SETS[set_name].crowdnav:
+        return ""
     by_method: dict[str, list[dict[str, Any]]] = {}
     for r in results:
         if r.job.set == set_name:
@@ -209,7 +220,7 @@ def sets_table(
 ) -> str:
     """The test sets, their scenario seeds and the demonstrations learners trained on (the
     shipped ones, or ``demo_episodes`` generated into the benchmark's cache)."""
-    from seqgail_algo.benchmark.data import cached_id
+    from seqgail_algo.benchmark.data import GENERATED_EPISODES, cached_id
 
     lines = [
         "| set | env id | test scenario seeds | demonstrations (training seeds) |",
@@ -217,12 +228,13 @@ def sets_table(
     ]
     for name in set_names:
         s = TEST_SETS[name]
+        n = GENERATED_EPISODES if demo_episodes is None and not s.crowdnav else demo_episodes
         lines.append(
             f"| {s.title} (`{name}`) | {s.env_id} | {len(seeds)}: {seeds[0]}..{seeds[-1]} "
             + (
                 f"| `{s.demos}` (shipped, 200) |"
-                if demo_episodes is None
-                else f"| `{cached_id(s, demo_episodes)}` ({demo_episodes}, the cache) |"
+                if n is None
+                else f"| `{cached_id(s, n)}` ({n} of the `{s.expert}` expert, the cache) |"
             )
         )
     return "\n".join(lines)
@@ -317,6 +329,13 @@ def write_report(
         "as the RRT* expert, whose executed paths are the reference of the distance metric "
         "(m) and the feature-count errors. Time to goal is over successes; min distance "
         "over episodes with people; smoothness is the total heading change of the path."
+        + (
+            " On the highway set (highway-env) each method drives the test seeds: crash rate, "
+            "mean speed (m/s), lane changes and return per episode, and its agreement with "
+            "the IDM expert (the share of its own steps where it takes the expert's action)."
+            if any(not TEST_SETS[n].crowdnav for n in set_names)
+            else ""
+        )
         + (f" {header['ablation_scope']}" if header.get("ablation_scope") else ""),
         "",
         "## Test sets",

@@ -8,12 +8,12 @@ from pathlib import Path
 from typing import Any
 
 from seqgail_algo.benchmark.budget import PRESETS, Budget
-from seqgail_algo.benchmark.data import ensure_demos
+from seqgail_algo.benchmark.data import demo_episodes, ensure_demos
 from seqgail_algo.benchmark.figures import write_figures
 from seqgail_algo.benchmark.methods import METHODS, Method, get_methods, is_ablation
 from seqgail_algo.benchmark.report import load_results, write_report
 from seqgail_algo.benchmark.runner import Job, RunResult, plan_jobs, run_jobs
-from seqgail_algo.benchmark.sets import TEST_SETS, get_set
+from seqgail_algo.benchmark.sets import DEFAULT_SETS, TEST_SETS, get_set
 
 
 @dataclass(frozen=True)
@@ -94,7 +94,8 @@ class BenchmarkConfig:
         **kwargs: Any,
     ) -> BenchmarkConfig:
         """The preset's settings, with the given ones instead (None: the preset's; methods:
-        all, the SeqGAIL ablation rows only where the preset has them; sets: all; out:
+        all, the SeqGAIL ablation rows only where the preset has them; sets: the four
+        CrowdNav sets (``DEFAULT_SETS``; ``"highway"`` by name only); out:
         ``results/<preset>``)."""
         if preset not in PRESETS:
             raise ValueError(f"unknown preset {preset!r}; valid: {sorted(PRESETS)}")
@@ -108,7 +109,7 @@ class BenchmarkConfig:
             methods=tuple(
                 m.name for m in get_methods(None if methods is None else list(methods), bool(scope))
             ),
-            sets=tuple(TEST_SETS if sets is None else sets),
+            sets=tuple(DEFAULT_SETS if sets is None else sets),
             seeds=tuple(p["seeds"] if seeds is None else seeds),
             episodes=p["episodes"] if episodes is None else episodes,
             budget=p["budget"] if budget is None else budget,
@@ -141,7 +142,7 @@ def run_benchmark(config: BenchmarkConfig) -> BenchmarkOutcome:
     demo_sets: list[str] = []
     if any(m.model_trainer is not None and m.model_trainer.needs_demos for m in methods):
         if config.backend == "ray":  # Ray tasks the learners wait on
-            demo_sets = [s.name for s in sets if config.budget.demo_episodes is not None]
+            demo_sets = [s.name for s in sets if demo_episodes(s, config.budget) is not None]
         else:
             for s in sets:  # the cached datasets the learners need, before any job starts
                 ensure_demos(s, config.budget, config.workers, config.progress)

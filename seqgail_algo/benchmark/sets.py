@@ -1,4 +1,8 @@
-"""The benchmark's four fixed test sets (thesis ch. 4): test-split scenario seeds only."""
+"""The benchmark's fixed test sets: test-split scenario seeds only.
+
+The four CrowdNav sets of the thesis (ch. 4) are the default; ``highway`` (highway-env's
+``highway-fast-v0``, an IDM / MOBIL expert; the ``highway`` extra) is chosen by name only.
+"""
 
 from __future__ import annotations
 
@@ -18,7 +22,11 @@ class TestSet:
     :param name: short name used on the command line and in file names.
     :param title: human-readable title for the report.
     :param env_id: the registered env the methods are evaluated in.
-    :param demos: the Minari id of the RRT* demonstrations (training seeds) for this set.
+    :param demos: the Minari id of the expert's demonstrations (training seeds) for this
+        set: shipped (CrowdNav) or generated into the benchmark's cache (``highway``).
+    :param domain: ``"crowdnav"`` or ``"highway"``: which methods apply, how episodes are
+        measured and which table the report draws.
+    :param expert: the demonstrator (``DEMONSTRATORS``) whose episodes the learners imitate.
     """
 
     __test__ = False  # not a pytest class
@@ -27,6 +35,12 @@ class TestSet:
     title: str
     env_id: str
     demos: str
+    domain: str = "crowdnav"
+    expert: str = "rrtstar"
+
+    @property
+    def crowdnav(self) -> bool:
+        return self.domain == "crowdnav"
 
     def seeds(self, episodes: int) -> list[int]:
         """The first ``episodes`` scenario seeds of the test split."""
@@ -37,11 +51,14 @@ class TestSet:
 
     def make_env(self, **kwargs: Any) -> gym.Env:
         """The evaluation env (``kwargs``: extra options such as ``observation="dict"``)."""
+        if self.domain == "highway":
+            import crowdnav_env.highway  # noqa: F401  (registers highway-env's ids)
         return gym.make(self.env_id, **kwargs)
 
     def env_options(self) -> dict[str, Any]:
-        """The registered options of :attr:`env_id` (scenario family, people)."""
-        return dict(crowdnav_env.ENV_IDS[self.env_id])
+        """The registered options of :attr:`env_id` (scenario family, people; none for
+        another env than CrowdNav)."""
+        return dict(crowdnav_env.ENV_IDS.get(self.env_id, {}))
 
 
 TEST_SETS: dict[str, TestSet] = {
@@ -71,8 +88,19 @@ TEST_SETS: dict[str, TestSet] = {
             "CrowdNav-Corridor-v0",
             "crowdnav/corridor/rrtstar-v0",
         ),
+        TestSet(
+            "highway",
+            "highway-fast-v0 (highway-env, 3 lanes, IDM / MOBIL expert)",
+            "highway-fast-v0",
+            "highway-fast/highway-idm-v0",
+            domain="highway",
+            expert="highway-idm",
+        ),
     )
 }
+
+#: The sets a benchmark runs when none are named: the four CrowdNav sets.
+DEFAULT_SETS: tuple[str, ...] = ("open", "room", "dense", "corridor")
 
 
 def get_set(name: str) -> TestSet:

@@ -432,11 +432,12 @@ def safe_load_arguments(
 
 def _check_kind(cls: type, what: str, policy_class: Any) -> None:
     """``ValueError`` when a file's policy class is none of ``cls``'s (a model of another
-    kind, e.g. a BC zip given to ``SeqGAIL.load``)."""
+    kind, e.g. a BC zip given to ``SeqGAIL.load``): its ``loadable_policies`` when it has
+    them (GAIL's two generators), else its ``policy_aliases``."""
     aliases = getattr(cls, "policy_aliases", None)
     if not aliases or not isinstance(policy_class, type):
         return
-    bases = tuple(set(aliases.values()))
+    bases = tuple(getattr(cls, "loadable_policies", None) or set(aliases.values()))
     if not issubclass(policy_class, bases):
         names = sorted(b.__name__ for b in bases)
         raise ValueError(

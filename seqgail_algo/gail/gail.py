@@ -268,6 +268,11 @@ class GAIL(SafeLoadingAlgorithm):
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
         "MlpPolicy": MaskableActorCriticPolicy,
     }
+    #: The policies of a saved GAIL: its MaskablePPO or its PPO generator's.
+    loadable_policies: ClassVar[tuple[type[BasePolicy], ...]] = (
+        MaskableActorCriticPolicy,
+        ActorCriticPolicy,
+    )
     policy: MaskableActorCriticPolicy | ActorCriticPolicy
     action_space: spaces.Discrete  # supported_action_spaces (or the saved model's)
 

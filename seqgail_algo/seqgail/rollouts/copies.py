@@ -55,7 +55,8 @@ class CopyRollouts(RolloutEngine):
 
     On a CrowdNav env Q and the refinement checks use the executed path and the crowd tape
     (exactly as :class:`~seqgail_algo.seqgail.rollouts.tape.TapeRollouts`); on other envs Q
-    is undefined (``lambda_`` must be 1) and refinement only sees ``info["collision"]``.
+    is undefined (``lambda_`` must be 1) and refinement only sees ``info["collision"]`` (or
+    highway-env's ``info["crashed"]``).
     ``generate`` attaches a :class:`CopyTrace` (env snapshots) to its paths; ``step_rewards``
     completes from it.
 
@@ -121,7 +122,8 @@ class CopyRollouts(RolloutEngine):
     ) -> tuple[float, float, float, bool, bool, np.ndarray]:
         """(D probability, Q, path term T, invalid, success, path) of a finished episode in
         ``env``."""
-        collided = bool(info.get("collision"))
+        # CrowdNav's info["collision"], highway-env's info["crashed"]
+        collided = bool(info.get("collision") or info.get("crashed"))
         success = bool(info.get("is_success", False))
         d_prob = float(sigmoid(d_logit))
         if not self.crowdnav:
@@ -189,7 +191,7 @@ class CopyRollouts(RolloutEngine):
             "t": t,
             "invalid": invalid,
             "success": success,
-            "collision": bool(info.get("collision")),
+            "collision": bool(info.get("collision") or info.get("crashed")),
             "path": path,
             "steps": steps,
             "obs_next": obs,

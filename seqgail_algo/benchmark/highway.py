@@ -1,0 +1,96 @@
+"""The ``highway`` set's episodes and figures: each method drives highway-env's test seeds
+and is measured as drivers are (crash rate, mean speed, lane changes, return), with its
+agreement with the IDM expert on the states it visits itself.
+
+Agreement is the share of a method's steps where its action equals the one the expert
+(:class:`~crowdnav_env.highway.expert.IDMExpert`, the demonstrator) would take in the same
+state: DAgger's label, asked of every step, not only of the demonstrated states.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from crowdnav_env.episodes import Policy
+
+#: The highway table's columns: (key of the per-seed summary, header, scale, decimals).
+HIGHWAY_COLUMNS: tuple[tuple[str, str, float, int], ...] = (
+    ("crash_rate", "crash", 1.0, 2),
+    ("mean_speed", "speed (m/s)", 1.0, 1),
+    ("lane_changes", "lane changes", 1.0, 1),
+    ("mean_return", "return", 1.0, 2),
+    ("agreement", "agreement with the expert", 1.0, 2),
+    ("steps", "steps", 1.0, 1),
+    ("wall_ms_per_step", "wall / decision (ms)", 1.0, 1),
+)
+
+
+def play_highway(env: gym.Env, policy: Policy, seeds: Sequence[int]) -> list[dict[str, Any]]:
+    """One row per test seed: ``policy`` (SB3-style ``predict``, recurrent state carried)
+    drives ``env`` reset with the seed; the expert's action is asked at every state."""
+    from crowdnav_env.highway.expert import IDMParams, ego_vehicle, idm_decision
+
+    params = IDMParams()
+    rows = []
+    for seed in seeds:
+        obs, _ = env.reset(seed=int(seed))
+        reset = getattr(policy, "reset", None)
+        if callable(reset):  # an expert: Demonstrator.reset
+            reset(env)
+        ego = ego_vehicle(env)  # the same vehicle until the next reset
+        lane = ego.lane_index[2]
+        state, start = None, np.ones(1, dtype=bool)
+        speeds, agree, changes, total, wall, done = [], 0, 0, 0.0, 0.0, False
+        while not done:
+            expert_action = idm_decision(env, params)
+            t0 = time.perf_counter()
+            action, state = policy.predict(
+                obs, state=state, episode_start=start, deterministic=True
+            )
+            wall += time.perf_counter() - t0
+            start = np.zeros(1, dtype=bool)
+            a = int(np.asarray(action).reshape(-1)[0])
+            agree += int(a == expert_action)
+            obs, reward, terminated, truncated, _ = env.step(a)
+            total += float(reward)
+            speeds.append(float(ego.speed))
+            changes += int(ego.lane_index[2] != lane)
+            lane = ego.lane_index[2]
+            done = bool(terminated or truncated)
+        steps = len(speeds)
+        rows.append(
+            {
+                "seed": int(seed),
+                "crashed": bool(ego.crashed),
+                "mean_speed": float(np.mean(speeds)),
+                "lane_changes": changes,
+                "return": total,
+                "steps": steps,
+                "agreement": agree / steps,
+                "wall_time_s": wall,
+            }
+        )
+    return rows
+
+
+def summarize_highway(rows: Sequence[dict[str, Any]]) -> dict[str, float]:
+    """Means over a job's episodes (the keys of :data:`HIGHWAY_COLUMNS`)."""
+    if not rows:
+        raise ValueError("summarize_highway needs at least one episode")
+    steps = float(np.sum([r["steps"] for r in rows]))
+    return {
+        "episodes": float(len(rows)),
+        "crash_rate": float(np.mean([r["crashed"] for r in rows])),
+        "mean_speed": float(np.mean([r["mean_speed"] for r in rows])),
+        "lane_changes": float(np.mean([r["lane_changes"] for r in rows])),
+        "mean_return": float(np.mean([r["return"] for r in rows])),
+        # Pooled over the steps: each decision counts once.
+        "agreement": float(np.sum([r["agreement"] * r["steps"] for r in rows]) / steps),
+        "steps": float(np.mean([r["steps"] for r in rows])),
+        "wall_ms_per_step": 1000.0 * float(np.sum([r["wall_time_s"] for r in rows])) / steps,
+    }
