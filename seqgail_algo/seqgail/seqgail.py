@@ -136,6 +136,9 @@ class SeqGAIL(SafeLoadingAlgorithm):
     :param batch_size: paths per generator update and discriminator minibatch.
     :param pretrain_batch_size: demonstrations per maximum-likelihood minibatch.
     :param n_rollouts: Monte-Carlo completions N per prefix (SeqGAN: 16).
+    :param rollout_workers: processes the completions on env copies run in (the generic
+        engine; the crowd tape's batched completions ignore it); the rewards are the same for
+        any number.
     :param lambda_: weight of the discriminator in the reward (1 - lambda_ weighs Q).
     :param baseline: the constant baseline b subtracted from D (0.5).
     :param clip_value: discriminator weight clamp (1.0); None disables clamping.
@@ -224,6 +227,7 @@ class SeqGAIL(SafeLoadingAlgorithm):
         batch_size: int = 32,
         pretrain_batch_size: int = 32,
         n_rollouts: int = 16,
+        rollout_workers: int = 1,
         lambda_: float = 0.5,
         baseline: float = 0.5,
         clip_value: float | None = 1.0,
@@ -283,6 +287,7 @@ class SeqGAIL(SafeLoadingAlgorithm):
         self.batch_size = batch_size
         self.pretrain_batch_size = pretrain_batch_size
         self.n_rollouts = n_rollouts
+        self.rollout_workers = rollout_workers
         self.lambda_ = lambda_
         self.baseline = baseline
         self.clip_value = clip_value
@@ -355,6 +360,7 @@ class SeqGAIL(SafeLoadingAlgorithm):
             "batch_size",
             "pretrain_batch_size",
             "n_rollouts",
+            "rollout_workers",
             "g_steps",
             "pg_epochs",
             "d_layers",
@@ -471,6 +477,7 @@ class SeqGAIL(SafeLoadingAlgorithm):
             "d_learning_rate",
             "batch_size",
             "n_rollouts",
+            "rollout_workers",
             "lambda_",
             "baseline",
             "clip_value",
@@ -525,7 +532,9 @@ class SeqGAIL(SafeLoadingAlgorithm):
             for key, value in before.items():
                 setattr(self, key, value)
             raise
-        if self._engine is not None and self.reward_config != reward:
+        if self._engine is not None and (
+            self.reward_config != reward or "rollout_workers" in settings
+        ):
             self._engine = None  # rebuilt with the new reward by the next prepare()
             self._val_engine = None
         return self
@@ -724,7 +733,8 @@ class SeqGAIL(SafeLoadingAlgorithm):
         reward = self.reward_config
         if self._crowdnav is not None and not self._crowdnav[0].robot_visible:
             return TapeRollouts(*self._crowdnav, demos, reward)
-        return CopyRollouts(self._single_env(), demos, reward, seed=self.seed or 0)
+        workers = getattr(self, "rollout_workers", 1)  # models saved before it existed: 1
+        return CopyRollouts(self._single_env(), demos, reward, seed=self.seed or 0, workers=workers)
 
     def val_scores(self, data: TrainingData | None = None) -> dict[str, float]:
         """The generator's deterministic paths in the held-out demonstrations' scenarios

@@ -2,13 +2,18 @@
 
 The generic engine: any env with a Discrete action space, and CrowdNav with
 ``robot_visible=True`` (people react to the robot, so there is no crowd tape). Every
-completion steps a deep copy of the env snapshot taken after its prefix. Exact and slow.
+completion steps a deep copy of the env snapshot taken after its prefix. Exact and slow: the
+env's own step is the cost (about 25 ms in highway-env). ``workers > 1`` completes the
+prefixes in that many processes, each sampling from a generator of its prefix's own seed, so
+the rewards do not depend on the number of workers.
 """
 
 from __future__ import annotations
 
 import copy
+import multiprocessing as mp
 from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
 from typing import Any, NamedTuple
 
 import gymnasium as gym
@@ -64,17 +69,27 @@ class CopyRollouts(RolloutEngine):
     :param demos: the demonstrations (scenario seeds are used to reset when known).
     :param reward: how completed paths are scored.
     :param seed: seeds the resets of demonstrations without a scenario seed.
+    :param workers: processes the completions of one :meth:`step_rewards` call run in (1: in
+        this one); the env, its snapshots and the networks are pickled to them.
     """
 
     trace_type = CopyTrace
 
     def __init__(
-        self, env: gym.Env, demos: Sequence[Demonstration], reward: RewardConfig, seed: int = 0
+        self,
+        env: gym.Env,
+        demos: Sequence[Demonstration],
+        reward: RewardConfig,
+        seed: int = 0,
+        workers: int = 1,
     ) -> None:
         if not isinstance(env.action_space, gym.spaces.Discrete):
             raise ValueError(f"SeqGAIL needs a Discrete action space, got {env.action_space}")
+        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+            raise ValueError(f"workers must be an int >= 1, got {workers!r}")
         super().__init__(demos, reward, int(env.action_space.n))
         self.env = env
+        self.workers = workers
         self.crowdnav = is_crowdnav(env)
         if not self.crowdnav and reward.lambda_ != 1.0:
             raise ValueError(
@@ -261,39 +276,45 @@ class CopyRollouts(RolloutEngine):
         generator: th.Generator | None,
         shield: SafetyShield | None,
     ) -> Completions:
-        """Each prefix's ``n_rollouts`` completions, one after the other, each stepping a
-        deep copy of the :class:`CopyTrace` snapshot after the prefix."""
+        """Each prefix's ``n_rollouts`` completions, each stepping a deep copy of the
+        :class:`CopyTrace` snapshot after the prefix and sampling from a generator seeded for
+        the prefix (its seed drawn from ``generator``), in ``workers`` processes."""
         snapshots = paths.trace.snapshots
         (gh, gc), (dh, dc) = g_states, d_states
+        pairs = list(zip(prefixes.path.tolist(), prefixes.t.tolist(), strict=True))
+        seeds = th.randint(0, 2**62, (len(pairs),), generator=generator).tolist()
+        tasks = [
+            _Prefix(
+                snapshots[r][t + 1],
+                int(paths.demo_index[r]),
+                paths.observations[r, t + 1].numpy(),
+                (gh[t + 1, :, r : r + 1], gc[t + 1, :, r : r + 1]),
+                (dh[t + 1, :, r : r + 1], dc[t + 1, :, r : r + 1]),
+                int(seed),
+            )
+            for (r, t), seed in zip(pairs, seeds, strict=True)
+        ]
+        job = (rollout_policy, discriminator, n_rollouts, deterministic, shield)
+        n_proc = min(self.workers, len(tasks))
+        if n_proc <= 1:
+            runs = self._complete_prefixes(tasks, *job)
+        else:
+            if self.crowdnav:  # workers score against the demonstrations' counts
+                for i in sorted({task.demo for task in tasks}):
+                    self.demo_counts(i)
+            # Interleaved shares (early prefixes have the longest completions), put back in
+            # order after.
+            chunks = [tasks[k::n_proc] for k in range(n_proc)]
+            with ProcessPoolExecutor(n_proc, mp_context=_mp_context()) as pool:
+                parts = list(pool.map(_complete_chunk, [(self, c, *job) for c in chunks]))
+            runs = [parts[i % n_proc][i // n_proc] for i in range(len(tasks))]
         means, qs, invalids, successes, mc_steps = [], [], [], [], 0
-        for r, t in zip(prefixes.path.tolist(), prefixes.t.tolist(), strict=True):
-            scores = []
-            for _ in range(n_rollouts):
-                run = self._play(
-                    copy.deepcopy(snapshots[r][t + 1]),
-                    int(paths.demo_index[r]),
-                    paths.observations[r, t + 1].numpy(),
-                    (gh[t + 1, :, r : r + 1], gc[t + 1, :, r : r + 1]),
-                    (dh[t + 1, :, r : r + 1], dc[t + 1, :, r : r + 1]),
-                    rollout_policy,
-                    discriminator,
-                    deterministic,
-                    generator,
-                    shield,
-                )
-                mc_steps += run["steps"]
-                qs.append(run["q"])
-                invalids.append(run["invalid"])
-                successes.append(run["success"])
-                scores.append(
-                    self.reward.reward(
-                        np.array([run["d_prob"]]),
-                        np.array([run["q"]]),
-                        np.array([run["invalid"]]),
-                        np.array([run["t"]]),
-                    )[0]
-                )
+        for scores, steps, q, invalid, success in runs:
             means.append(np.mean(scores))
+            mc_steps += steps
+            qs += q
+            invalids += invalid
+            successes += success
         return Completions(
             np.array(means),
             mc_steps,
@@ -301,3 +322,78 @@ class CopyRollouts(RolloutEngine):
             np.array(invalids, dtype=bool),
             np.array(successes, dtype=bool),
         )
+
+    def _complete_prefixes(
+        self,
+        tasks: Sequence[_Prefix],
+        rollout_policy: SeqGAILPolicy,
+        discriminator: SequenceDiscriminator,
+        n_rollouts: int,
+        deterministic: bool,
+        shield: SafetyShield | None,
+    ) -> list[tuple[list[float], int, list[float], list[bool], list[bool]]]:
+        """Per prefix: (its completions' rewards, their steps, Q, invalid and success flags)."""
+        out = []
+        with th.no_grad():
+            for task in tasks:
+                gen = None if deterministic else th.Generator().manual_seed(task.seed)
+                scores, steps, qs, invalids, successes = [], 0, [], [], []
+                for _ in range(n_rollouts):
+                    run = self._play(
+                        copy.deepcopy(task.snapshot),
+                        task.demo,
+                        task.obs,
+                        task.g_state,
+                        task.d_state,
+                        rollout_policy,
+                        discriminator,
+                        deterministic,
+                        gen,
+                        shield,
+                    )
+                    steps += run["steps"]
+                    qs.append(run["q"])
+                    invalids.append(run["invalid"])
+                    successes.append(run["success"])
+                    scores.append(
+                        float(
+                            self.reward.reward(
+                                np.array([run["d_prob"]]),
+                                np.array([run["q"]]),
+                                np.array([run["invalid"]]),
+                                np.array([run["t"]]),
+                            )[0]
+                        )
+                    )
+                out.append((scores, steps, qs, invalids, successes))
+        return out
+
+
+class _Prefix(NamedTuple):
+    """One prefix to complete: the env after it, its demonstration, the observation and
+    the LSTM states there, and the seed of its completions' sampling."""
+
+    snapshot: gym.Env
+    demo: int
+    obs: np.ndarray
+    g_state: tuple[th.Tensor, th.Tensor]
+    d_state: tuple[th.Tensor, th.Tensor]
+    seed: int
+
+
+def _complete_chunk(
+    args: tuple,
+) -> list[tuple[list[float], int, list[float], list[bool], list[bool]]]:
+    """A worker process's share of :meth:`CopyRollouts._complete` (one torch thread)."""
+    th.set_num_threads(1)
+    engine, tasks, *job = args
+    return engine._complete_prefixes(tasks, *job)
+
+
+def _mp_context() -> mp.context.BaseContext:
+    """Forkserver (its server imports this module once), else spawn."""
+    if "forkserver" in mp.get_all_start_methods():
+        ctx = mp.get_context("forkserver")
+        ctx.set_forkserver_preload(["seqgail_algo.seqgail.rollouts.copies"])
+        return ctx
+    return mp.get_context("spawn")
