@@ -1,4 +1,4 @@
-"""The ``highway`` set's episodes and figures: each method drives highway-env's test seeds
+"""The ``highway`` set's episodes and their summary: each method drives highway-env's test seeds
 and is measured as drivers are (crash rate, mean speed, lane changes, return), with its
 agreement with the IDM expert on the states it visits itself.
 
@@ -33,15 +33,15 @@ HIGHWAY_COLUMNS: tuple[tuple[str, str, float, int], ...] = (
 def play_highway(env: gym.Env, policy: Policy, seeds: Sequence[int]) -> list[dict[str, Any]]:
     """One row per test seed: ``policy`` (SB3-style ``predict``, recurrent state carried)
     drives ``env`` reset with the seed; the expert's action is asked at every state."""
+    from crowdnav_env.agents.demonstrators import Demonstrator
     from crowdnav_env.highway.expert import IDMParams, ego_vehicle, idm_decision
 
     params = IDMParams()
     rows = []
     for seed in seeds:
         obs, _ = env.reset(seed=int(seed))
-        reset = getattr(policy, "reset", None)
-        if callable(reset):  # an expert: Demonstrator.reset
-            reset(env)
+        if isinstance(policy, Demonstrator):  # the expert
+            policy.reset(env)
         ego = ego_vehicle(env)  # the same vehicle until the next reset
         lane = ego.lane_index[2]
         state, start = None, np.ones(1, dtype=bool)

@@ -757,6 +757,7 @@ class SeqGAIL(SafeLoadingAlgorithm):
             np.arange(len(data.val)),
             deterministic=True,
             shield=self._shields()[0],
+            trace=False,
         )
         demos = [data.val[int(i)] for i in paths.demo_index]
         dist = [
@@ -1170,6 +1171,7 @@ class SeqGAIL(SafeLoadingAlgorithm):
             np.arange(len(train)),
             generator=self._sampler,
             shield=self._shields()[0],
+            trace=False,  # no completions from D's paths
         )
         pos = pad_episodes(train, n, obs_mask)
         pos_len = pos.lengths

@@ -30,11 +30,13 @@ def _demos(env: gym.Env, seeds: range) -> list[dict]:
             observations.append(obs)
             actions.append(a)
             done = terminated or truncated
-        out.append({"observations": np.array(observations), "actions": np.array(actions), "seed": s})
+        out.append(
+            {"observations": np.array(observations), "actions": np.array(actions), "seed": s}
+        )
     return out
 
 
-def test_completions_in_worker_processes_equal_those_in_this_one():
+def test_paths_and_completions_in_worker_processes_equal_those_in_this_one():
     env = gym.make("highway-fast-v0", **SHORT)
     model = SeqGAIL(
         "MlpLstmPolicy",
@@ -49,10 +51,23 @@ def test_completions_in_worker_processes_equal_those_in_this_one():
     )
     model.learn(0)
     engine = model.prepare().engine
-    paths = engine.generate(
-        model.policy, model.discriminator, np.arange(3), generator=th.Generator().manual_seed(1)
-    )
+
+    def generate(workers: int, trace: bool = True):
+        engine.workers = workers
+        gen = th.Generator().manual_seed(1)
+        return engine.generate(
+            model.policy, model.discriminator, np.arange(4), generator=gen, trace=trace
+        )
+
+    paths = generate(1)
     assert int(paths.lengths.min()) >= 2
+    for other in (generate(2), generate(1, trace=False)):  # the same paths
+        assert th.equal(paths.actions, other.actions) and th.equal(paths.lengths, other.lengths)
+        np.testing.assert_array_equal(paths.d_prob, other.d_prob)
+    assert generate(2, trace=False).trace is None
+    assert [len(s) for s in generate(2).trace.snapshots] == paths.lengths.tolist()
+    with pytest.raises(ValueError, match="needs paths made by its generate"):
+        engine.step_rewards(generate(1, trace=False), model.rollout_policy, model.discriminator, 2)
 
     def rewards(workers: int):
         engine.workers = workers

@@ -160,10 +160,13 @@ class RolloutEngine(ABC):
         deterministic: bool = False,
         generator: th.Generator | None = None,
         shield: SafetyShield | None = None,
+        trace: bool = True,
     ) -> GeneratedPaths:
         """One path per demonstration index, sampled from ``policy`` in its scenario (the
         batch comes back sorted by demonstration index); with a ``shield``, every action
-        is sampled among the moves of its ``safe_masks`` (recorded in ``masks``)."""
+        is sampled among the moves of its ``safe_masks`` (recorded in ``masks``). Without
+        ``trace`` the paths need not carry one (no completion will start from them: the
+        copies engine then keeps no env snapshots)."""
 
     @abstractmethod
     def _complete(

@@ -3,9 +3,9 @@
 The generic engine: any env with a Discrete action space, and CrowdNav with
 ``robot_visible=True`` (people react to the robot, so there is no crowd tape). Every
 completion steps a deep copy of the env snapshot taken after its prefix. Exact and slow: the
-env's own step is the cost (about 25 ms in highway-env). ``workers > 1`` completes the
-prefixes in that many processes, each sampling from a generator of its prefix's own seed, so
-the rewards do not depend on the number of workers.
+env's own step is the cost (about 25 ms in highway-env). ``workers > 1`` generates the paths
+and completes the prefixes in that many processes; each path and each prefix samples from a
+generator of its own seed, so paths and rewards do not depend on the number of workers.
 """
 
 from __future__ import annotations
@@ -122,14 +122,17 @@ class CopyRollouts(RolloutEngine):
             )
         return self._demo_counts[i]
 
-    def _reset(self, i: int) -> tuple[gym.Env, np.ndarray]:
+    def _reset(self, i: int, fallback: int | None = None) -> tuple[gym.Env, np.ndarray]:
+        """A copy of the env reset to demonstration ``i``'s seed (``fallback``, else one
+        drawn from this engine's generator, when the demonstration has none)."""
         env = copy.deepcopy(self.env)
         seed = self.demos[i].seed
         if self.crowdnav and seed is not None:
             obs, _ = env.reset(seed=int(seed), options={"scenario_seed": int(seed)})
         else:
-            s = int(seed) if seed is not None else int(self._rng.integers(2**31))
-            obs, _ = env.reset(seed=s)
+            if seed is None:
+                seed = fallback if fallback is not None else int(self._rng.integers(2**31))
+            obs, _ = env.reset(seed=int(seed))
         return env, _flat(obs)
 
     def _finish(
@@ -220,29 +223,21 @@ class CopyRollouts(RolloutEngine):
         deterministic: bool = False,
         generator: th.Generator | None = None,
         shield: SafetyShield | None = None,
+        trace: bool = True,
     ) -> GeneratedPaths:
+        """Paths as the base class says, each sampled from a generator of its own seed
+        (drawn from ``generator``), in ``workers`` processes; without ``trace`` no env
+        snapshot is kept (paths for the discriminator: no completions start from them)."""
         demo_index = np.sort(np.asarray(demo_index), kind="stable")
-        runs, snapshots = [], []
-        with th.no_grad():
-            for i in demo_index:
-                env, obs = self._reset(int(i))
-                snaps: list[gym.Env] = []
-                runs.append(
-                    self._play(
-                        env,
-                        int(i),
-                        obs,
-                        policy.core.initial_state(1),
-                        discriminator.core.initial_state(1),
-                        policy,
-                        discriminator,
-                        deterministic,
-                        generator,
-                        shield,
-                        snaps,
-                    )
-                )
-                snapshots.append(snaps)
+        seeds = th.randint(0, 2**62, (len(demo_index),), generator=generator).tolist()
+        resets = [  # drawn here, in order, for demonstrations without a seed
+            None if self.demos[int(i)].seed is not None else int(self._rng.integers(2**31))
+            for i in demo_index
+        ]
+        tasks = list(zip(demo_index.tolist(), seeds, resets, strict=True))
+        job = (policy, discriminator, deterministic, shield, trace)
+        runs = self._in_workers("_generate_paths", tasks, job, {int(i) for i in demo_index})
+        snapshots = [run.pop("snapshots") for run in runs]
         lengths = np.array([len(r["act"]) for r in runs], dtype=np.int64)
         d_prob = np.array([r["d_prob"] for r in runs])
         q = np.array([r["q"] for r in runs])
@@ -259,9 +254,57 @@ class CopyRollouts(RolloutEngine):
             q,
             invalid,
             self.reward.reward(d_prob, q, invalid, np.array([r["t"] for r in runs])),
-            CopyTrace(snapshots),
+            CopyTrace(snapshots) if trace else None,
             None if shield is None else [r["masks"] for r in runs],
         )
+
+    def _generate_paths(
+        self,
+        tasks: Sequence[tuple[int, int, int | None]],
+        policy: SeqGAILPolicy,
+        discriminator: SequenceDiscriminator,
+        deterministic: bool,
+        shield: SafetyShield | None,
+        trace: bool,
+    ) -> list[dict[str, Any]]:
+        """One finished run per (demonstration, sampling seed, reset seed) task, with its
+        ``snapshots`` (empty without ``trace``)."""
+        runs = []
+        with th.no_grad():
+            for i, seed, reset in tasks:
+                env, obs = self._reset(i, reset)
+                snaps: list[gym.Env] = []
+                run = self._play(
+                    env,
+                    i,
+                    obs,
+                    policy.core.initial_state(1),
+                    discriminator.core.initial_state(1),
+                    policy,
+                    discriminator,
+                    deterministic,
+                    None if deterministic else th.Generator().manual_seed(seed),
+                    shield,
+                    snaps if trace else None,
+                )
+                runs.append({**run, "snapshots": snaps})
+        return runs
+
+    def _in_workers(self, method: str, tasks: list, job: tuple, demos: set[int]) -> list:
+        """``self.<method>(tasks, *job)``'s results in task order: in this process, or in
+        ``workers`` processes on interleaved shares of the tasks (early prefixes have the
+        longest completions). ``demos``: the demonstrations whose feature counts the workers
+        score against (CrowdNav), computed here once."""
+        n_proc = min(self.workers, len(tasks))
+        if n_proc <= 1:
+            return getattr(self, method)(tasks, *job)
+        if self.crowdnav:
+            for i in sorted(demos):
+                self.demo_counts(i)
+        chunks = [tasks[k::n_proc] for k in range(n_proc)]
+        with ProcessPoolExecutor(n_proc, mp_context=_mp_context()) as pool:
+            parts = list(pool.map(_run_chunk, [(self, method, c, *job) for c in chunks]))
+        return [parts[i % n_proc][i // n_proc] for i in range(len(tasks))]
 
     def _complete(
         self,
@@ -295,19 +338,7 @@ class CopyRollouts(RolloutEngine):
             for (r, t), seed in zip(pairs, seeds, strict=True)
         ]
         job = (rollout_policy, discriminator, n_rollouts, deterministic, shield)
-        n_proc = min(self.workers, len(tasks))
-        if n_proc <= 1:
-            runs = self._complete_prefixes(tasks, *job)
-        else:
-            if self.crowdnav:  # workers score against the demonstrations' counts
-                for i in sorted({task.demo for task in tasks}):
-                    self.demo_counts(i)
-            # Interleaved shares (early prefixes have the longest completions), put back in
-            # order after.
-            chunks = [tasks[k::n_proc] for k in range(n_proc)]
-            with ProcessPoolExecutor(n_proc, mp_context=_mp_context()) as pool:
-                parts = list(pool.map(_complete_chunk, [(self, c, *job) for c in chunks]))
-            runs = [parts[i % n_proc][i // n_proc] for i in range(len(tasks))]
+        runs = self._in_workers("_complete_prefixes", tasks, job, {task.demo for task in tasks})
         means, qs, invalids, successes, mc_steps = [], [], [], [], 0
         for scores, steps, q, invalid, success in runs:
             means.append(np.mean(scores))
@@ -381,13 +412,11 @@ class _Prefix(NamedTuple):
     seed: int
 
 
-def _complete_chunk(
-    args: tuple,
-) -> list[tuple[list[float], int, list[float], list[bool], list[bool]]]:
-    """A worker process's share of :meth:`CopyRollouts._complete` (one torch thread)."""
+def _run_chunk(args: tuple) -> list:
+    """A worker process's share of :meth:`CopyRollouts._in_workers` (one torch thread)."""
     th.set_num_threads(1)
-    engine, tasks, *job = args
-    return engine._complete_prefixes(tasks, *job)
+    engine, method, tasks, *job = args
+    return getattr(engine, method)(tasks, *job)
 
 
 def _mp_context() -> mp.context.BaseContext:

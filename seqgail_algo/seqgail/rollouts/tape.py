@@ -352,6 +352,7 @@ class TapeRollouts(RolloutEngine):
         deterministic: bool = False,
         generator: th.Generator | None = None,
         shield: SafetyShield | None = None,
+        trace: bool = True,  # the tape's trace costs nothing: always kept
     ) -> GeneratedPaths:
         order = np.argsort(demo_index, kind="stable")
         demo_index = np.asarray(demo_index)[order]
@@ -401,8 +402,8 @@ class TapeRollouts(RolloutEngine):
                 act_seq[r][t] = a[k]
                 if mask_seq is not None:
                     mask_seq[r][t] = m[k]
-        trace = TapeTrace(*(np.stack(rec[k], 1) for k in ("pos", "counts", "invalid", "heading")))
-        positions = [trace.positions[r, : lengths[r] + 1] for r in range(b)]
+        kept = TapeTrace(*(np.stack(rec[k], 1) for k in ("pos", "counts", "invalid", "heading")))
+        positions = [kept.positions[r, : lengths[r] + 1] for r in range(b)]
         d_prob, q, reward = self._score(demo_index, out, counts, invalid, lengths)
         return make_paths(
             demo_index,
@@ -416,7 +417,7 @@ class TapeRollouts(RolloutEngine):
             q,
             invalid,
             reward,
-            trace,
+            kept,
             mask_seq,
         )
 
