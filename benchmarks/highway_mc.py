@@ -5,11 +5,13 @@ SeqGAIL (``lambda_=1``, the generic engine :class:`CopyRollouts`) is pre-trained
 expert demonstrations of ``highway-fast-v0``; then, in one run:
 
 - generation: ``--batch`` paths from the demonstrations' reset seeds (a deep copy of the env
-  is kept before every action: the completions start from them);
-- completions: ``step_rewards`` with ``--n`` completions of every prefix;
-- unit costs, measured on the same states: one ``env.step`` of a copy, one ``copy.deepcopy``
-  of the env, one generator + discriminator LSTM step (batch of one). Their counts times
-  their unit costs estimate each part's share of the completions' wall time.
+  is kept before every action: the completions start from them), and the same paths without
+  the copies (``trace=False``: the discriminator's paths);
+- completions: ``step_rewards`` with ``--n`` completions of every prefix, in this process and
+  in ``--workers`` processes (``rollout_workers``; the same rewards);
+- where the one-process completions' time goes: the env's own ``step`` timed inside them (a
+  wrapper whose clock every copy shares), and one ``copy.deepcopy`` of the env and one
+  generator + discriminator LSTM step (batch of one) timed apart, times their counts.
 
     python benchmarks/highway_mc.py [--batch 4] [--n 2] [--demos 8]
 """
@@ -29,6 +31,23 @@ import torch as th
 from crowdnav_env.datasets import generate_demonstrations
 from seqgail_algo import SeqGAIL
 from seqgail_algo.seqgail.policies import sample_actions
+from seqgail_algo.seqgail.rollouts import CopyRollouts
+
+
+class _Timed(gym.Wrapper):
+    """Adds the wall time of every ``step`` of every copy of the env to one class clock."""
+
+    seconds = 0.0
+
+    def step(self, action):
+        t0 = time.perf_counter()
+        out = self.env.step(action)
+        _Timed.seconds += time.perf_counter() - t0
+        return out
+
+
+def _gen() -> th.Generator:
+    return th.Generator().manual_seed(0)
 
 
 def _per_call(fn, repeats: int) -> float:
@@ -47,6 +66,7 @@ def main() -> None:
     p.add_argument("--n", type=int, default=2, help="completions per prefix (N)")
     p.add_argument("--demos", type=int, default=8, help="IDM expert demonstrations")
     p.add_argument("--repeats", type=int, default=60, help="calls per unit cost")
+    p.add_argument("--workers", type=int, default=2, help="processes of the parallel run")
     args = p.parse_args()
     th.set_num_threads(1)
     with tempfile.TemporaryDirectory() as root:
@@ -71,28 +91,36 @@ def main() -> None:
         model.learn(0)
         data = model.prepare()
     engine = data.engine
+    assert isinstance(engine, CopyRollouts)  # the generic engine
+    engine.env = _Timed(engine.env)  # copied into every snapshot
     index = np.arange(args.batch) % len(data.train)
     t0 = time.perf_counter()
-    paths = engine.generate(model.policy, model.discriminator, index)
+    paths = engine.generate(model.policy, model.discriminator, index, generator=_gen())
     gen_s = time.perf_counter() - t0
     gen_steps = int(paths.lengths.sum())
     t0 = time.perf_counter()
-    scored = engine.step_rewards(paths, model.rollout_policy, model.discriminator, args.n)
+    engine.generate(model.policy, model.discriminator, index, generator=_gen(), trace=False)
+    bare_s = time.perf_counter() - t0
+    _Timed.seconds = 0.0
+    t0 = time.perf_counter()
+    scored = engine.step_rewards(
+        paths, model.rollout_policy, model.discriminator, args.n, generator=_gen()
+    )
     mc_s = time.perf_counter() - t0
+    step_total = _Timed.seconds
     mc_steps = int(scored.mc_steps)
+    engine.workers = args.workers
+    t0 = time.perf_counter()
+    parallel = engine.step_rewards(
+        paths, model.rollout_policy, model.discriminator, args.n, generator=_gen()
+    )
+    par_s = time.perf_counter() - t0
+    engine.workers = 1
+    same = bool(th.equal(parallel.rewards, scored.rewards))
     completions = int(paths.lengths.sum()) * args.n  # one set of N per prefix (incl. the last)
 
     # Unit costs on a snapshot of the first generated path, half-way.
     snap = paths.trace.snapshots[0][len(paths.trace.snapshots[0]) // 2]
-    sim = copy.deepcopy(snap)
-
-    def env_step() -> None:
-        nonlocal sim
-        _, _, terminated, truncated, _ = sim.step(1)
-        if terminated or truncated:
-            sim = copy.deepcopy(snap)
-
-    step_s = _per_call(env_step, args.repeats)
     copy_s = _per_call(lambda: copy.deepcopy(snap), args.repeats)
     obs = paths.observations[0, :1]
     g_state = model.rollout_policy.core.initial_state(1)
@@ -107,7 +135,8 @@ def main() -> None:
     print(f"machine: {platform.machine()}, {platform.python_version()}, torch 1 thread")
     print(
         f"generation: {args.batch} paths, {gen_steps} steps, {gen_s:.1f} s "
-        f"({1000 * gen_s / gen_steps:.1f} ms a step, a snapshot copied before each)"
+        f"({1000 * gen_s / gen_steps:.1f} ms a step, a snapshot copied before each); "
+        f"without snapshots {bare_s:.1f} s ({1000 * bare_s / gen_steps:.1f} ms a step)"
     )
     print(
         f"completions: N = {args.n}, {completions} completions, {mc_steps} steps, {mc_s:.1f} s "
@@ -115,11 +144,12 @@ def main() -> None:
         f"{mc_s / args.batch:.1f} s a path, {mc_steps / args.batch:.0f} steps a path)"
     )
     print(
-        f"unit costs: env.step {1000 * step_s:.2f} ms, deepcopy {1000 * copy_s:.2f} ms, "
-        f"generator + discriminator step {1000 * nets_s:.2f} ms"
+        f"env.step inside the completions: {1000 * step_total / mc_steps:.2f} ms a step; "
+        f"apart: deepcopy {1000 * copy_s:.2f} ms, generator + discriminator step "
+        f"{1000 * nets_s:.2f} ms"
     )
     parts = {
-        "env.step": mc_steps * step_s,
+        "env.step (timed inside)": step_total,
         "deepcopy (one per completion)": completions * copy_s,
         "LSTM steps": mc_steps * nets_s,
     }
@@ -127,6 +157,10 @@ def main() -> None:
         print(f"  {name:<30} ~{s:6.1f} s  {100 * s / mc_s:5.1f}% of the completions")
     rest = mc_s - sum(parts.values())
     print(f"  {'the rest (Python, bookkeeping)':<30} ~{rest:6.1f} s  {100 * rest / mc_s:5.1f}%")
+    print(
+        f"completions in {args.workers} processes: {par_s:.1f} s, {mc_s / par_s:.2f}x the "
+        f"one-process time (process start and pickling included); same rewards: {same}"
+    )
 
 
 if __name__ == "__main__":

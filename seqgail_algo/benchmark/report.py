@@ -318,6 +318,13 @@ def write_report(
     job_train = sum(r.summary.get("train_s", 0.0) for r in results)
     job_eval = sum(r.summary.get("eval_s", 0.0) for r in results)
     info = machine_info()
+    crowd = [n for n in set_names if TEST_SETS[n].crowdnav]
+    roads = [n for n in set_names if not TEST_SETS[n].crowdnav]
+    long_paths = [
+        f"### {TEST_SETS[name].title}\n\n{length_table(results, name)}\n"
+        for name in crowd
+        if length_table(results, name)
+    ]
     lines = [
         "# CrowdNav benchmark",
         "",
@@ -325,15 +332,20 @@ def write_report(
         "",
         f"Preset **{header.get('preset')}**: {len(test_seeds)} test scenarios per set, "
         f"training seeds {list(train_seeds)}. Learned methods: mean ± std (sample) of the "
-        "per-seed means over the training seeds; every method plays the same test scenarios "
-        "as the RRT* expert, whose executed paths are the reference of the distance metric "
-        "(m) and the feature-count errors. Time to goal is over successes; min distance "
-        "over episodes with people; smoothness is the total heading change of the path."
+        "per-seed means over the training seeds."
+        + (
+            " On the CrowdNav sets every method plays the same test scenarios as the RRT* "
+            "expert, whose executed paths are the reference of the distance metric (m) and the "
+            "feature-count errors. Time to goal is over successes; min distance over episodes "
+            "with people; smoothness is the total heading change of the path."
+            if crowd
+            else ""
+        )
         + (
             " On the highway set (highway-env) each method drives the test seeds: crash rate, "
             "mean speed (m/s), lane changes and return per episode, and its agreement with "
             "the IDM expert (the share of its own steps where it takes the expert's action)."
-            if any(not TEST_SETS[n].crowdnav for n in set_names)
+            if roads
             else ""
         )
         + (f" {header['ablation_scope']}" if header.get("ablation_scope") else ""),
@@ -360,23 +372,32 @@ def write_report(
             if shields
             else []
         ),
-        "## Long paths",
-        "",
-        "The distance metric (m) on the quarter of each set's scenarios with the shortest "
-        "expert paths against the quarter with the longest ones.",
-        "",
-        *[
-            f"### {TEST_SETS[name].title}\n\n{length_table(results, name)}\n"
-            for name in set_names
-            if length_table(results, name)
-        ],
+        *(
+            [
+                "## Long paths",
+                "",
+                "The distance metric (m) on the quarter of each set's scenarios with the "
+                "shortest expert paths against the quarter with the longest ones.",
+                "",
+                *long_paths,
+            ]
+            if long_paths
+            else []
+        ),
         "## Budgets",
         "",
-        "Demonstration learners train on the set's RRT* dataset (its training seeds, in the "
-        "dataset's env); PPO and MaskablePPO learn from the env reward in the same world. "
-        "Env steps are the steps the learner generated (SeqGAIL's Monte-Carlo completions "
-        "on the crowd tape are counted apart); SeqGAIL continues from BC-LSTM's saved "
-        "pre-training, so its train time is the adversarial part only.",
+        "Demonstration learners train on the set's expert's dataset (its training seeds, in "
+        "the dataset's env); PPO and MaskablePPO learn from the env reward in the same world. "
+        "Env steps are the steps the learner generated (SeqGAIL's Monte-Carlo completions, "
+        "on the crowd tape in CrowdNav and on env copies elsewhere, are counted apart); "
+        "SeqGAIL continues from BC-LSTM's saved pre-training, so its train time is the "
+        "adversarial part only."
+        + (
+            " Off CrowdNav, GAIL's generator is PPO (no action masks) and SeqGAIL has no "
+            "feature-count objective (lambda = 1)."
+            if roads
+            else ""
+        ),
         "",
         budget_table(results, budget),
         "",
