@@ -32,7 +32,7 @@ import crowdnav_env  # noqa: F401
 from seqgail_algo import SeqGAIL
 from seqgail_algo.benchmark.budget import Budget
 from seqgail_algo.benchmark.data import ensure_demos
-from seqgail_algo.benchmark.sets import TEST_SETS
+from seqgail_algo.benchmark.sets import DEFAULT_SETS, TEST_SETS
 
 METRICS = (("success_rate", "success"), ("mean_distance_metric", "distance metric (m)"))
 
@@ -62,7 +62,9 @@ def draw(rows: list[dict[str, Any]], path: Path, title: str) -> None:
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--set", default="room", choices=sorted(TEST_SETS), help="benchmark set")
+    p.add_argument(
+        "--set", default="room", choices=sorted(DEFAULT_SETS), help="benchmark set (CrowdNav)"
+    )
     p.add_argument("--sizes", type=int, nargs="+", default=[100, 300, 1000, 3000])
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2], help="training seeds")
     p.add_argument("--timesteps", type=int, default=20_000, help="SeqGAIL adversarial steps")

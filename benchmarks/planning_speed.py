@@ -30,14 +30,16 @@ from crowdnav_env.planning import RRTStarExpert
 from crowdnav_env.safety import SafetyShield, ShieldedPolicy
 from crowdnav_env.splits import SPLITS
 from seqgail_algo import SeqGAIL, shielded
-from seqgail_algo.benchmark.sets import TEST_SETS
+from seqgail_algo.benchmark.sets import DEFAULT_SETS, TEST_SETS
 from seqgail_algo.common.shield import action_scores
 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--model", help="a saved SeqGAIL model (default: pre-train one)")
-    p.add_argument("--set", default="room", choices=sorted(TEST_SETS), help="benchmark set")
+    p.add_argument(
+        "--set", default="room", choices=sorted(DEFAULT_SETS), help="benchmark set (CrowdNav)"
+    )
     p.add_argument("--episodes", type=int, default=30, help="validation scenarios")
     p.add_argument("--slots", action="store_true", help="cost_to_go and predicted_gaps on")
     args = p.parse_args()

@@ -20,12 +20,14 @@ from seqgail_variants import evaluate, validation_runs
 
 import crowdnav_env  # noqa: F401
 from seqgail_algo import SeqGAIL
-from seqgail_algo.benchmark.sets import TEST_SETS
+from seqgail_algo.benchmark.sets import DEFAULT_SETS, TEST_SETS
 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--set", default="room", choices=sorted(TEST_SETS), help="benchmark set")
+    p.add_argument(
+        "--set", default="room", choices=sorted(DEFAULT_SETS), help="benchmark set (CrowdNav)"
+    )
     p.add_argument("--models", nargs="+", required=True, help="NAME=DIR of seed<k>/model.zip")
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2], help="training seeds")
     p.add_argument("--episodes", type=int, default=100, help="validation scenarios")

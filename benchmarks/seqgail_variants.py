@@ -33,7 +33,7 @@ from crowdnav_env.evaluation import compare, play, summarize_comparison
 from crowdnav_env.planning import RRTStarExpert
 from crowdnav_env.splits import SPLITS
 from seqgail_algo import SeqGAIL, shielded
-from seqgail_algo.benchmark.sets import TEST_SETS
+from seqgail_algo.benchmark.sets import DEFAULT_SETS, TEST_SETS
 from seqgail_algo.common.demonstrations import pad_episodes
 
 #: name -> SeqGAIL attributes set on the pre-trained model before its adversarial phase.
@@ -108,7 +108,9 @@ def drift(model: SeqGAIL, base: SeqGAIL) -> dict[str, float]:
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--set", default="room", choices=sorted(TEST_SETS), help="benchmark set")
+    p.add_argument(
+        "--set", default="room", choices=sorted(DEFAULT_SETS), help="benchmark set (CrowdNav)"
+    )
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2], help="training seeds")
     p.add_argument("--timesteps", type=int, default=20_000, help="adversarial env steps")
     p.add_argument("--episodes", type=int, default=100, help="validation scenarios")

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Any
 
 from seqgail_algo.benchmark.budget import Budget
 from seqgail_algo.benchmark.sets import TestSet
@@ -80,33 +81,25 @@ def ensure_demos(
     target = demo_cache() / cached_id(tset, n)
     if (target / "data").is_dir():
         return str(target)
+    world: dict[str, Any]
     if not tset.crowdnav:  # nothing shipped: the set's env and expert
-        generate_demonstrations(
-            env_id=tset.env_id,
-            policy=tset.expert,
-            episodes=n,
-            workers=workers,
-            out=demo_cache(),
-            dataset_id=cached_id(tset, n),
-            progress=progress,
-            backend=backend,
-            address=address,
-        )
-        return str(target)
-    info = dataset_info(load_demonstrations(tset.demos, verify="none"))
-    options = dict(info["env_kwargs"])
-    scenario = options.pop("scenario", "room")
-    n_humans = int(options.pop("n_humans", 5))
+        world = {"env_id": tset.env_id, "policy": tset.expert}
+    else:  # the shipped dataset's world, more episodes
+        info = dataset_info(load_demonstrations(tset.demos, verify="none"))
+        options = dict(info["env_kwargs"])
+        world = {
+            "scenario": options.pop("scenario", "room"),
+            "n_humans": int(options.pop("n_humans", 5)),
+            "env_options": options,
+        }
     generate_demonstrations(
-        scenario,
-        n,
+        episodes=n,
         workers=workers,
         out=demo_cache(),
         dataset_id=cached_id(tset, n),
-        n_humans=n_humans,
-        env_options=options,
         progress=progress,
         backend=backend,
         address=address,
+        **world,
     )
     return str(target)

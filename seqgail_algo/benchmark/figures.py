@@ -29,6 +29,17 @@ def _methods_in(results: Sequence[JobResult]) -> list[str]:
     return [m for m in METHODS if m in present]
 
 
+def _over_seeds(
+    agg: dict[tuple[str, str], dict[str, np.ndarray]], s: str, methods: Sequence[str], key: str
+) -> tuple[list[float], list[float]]:
+    """Per method, the mean and the std over training seeds of column ``key`` on set ``s``
+    (NaN and 0 where it has no value)."""
+    vals = [agg.get((s, m), {}).get(key, np.array([np.nan])) for m in methods]
+    mean = [float(np.nanmean(v)) if np.isfinite(v).any() else np.nan for v in vals]
+    std = [float(np.nanstd(v, ddof=1)) if np.isfinite(v).sum() > 1 else 0.0 for v in vals]
+    return mean, std
+
+
 def error_bars(results: Sequence[JobResult], sets: Sequence[str], path: Path) -> Path:
     """Per set, bars of the distance metric and the feature-count error per method (mean
     over test scenarios, error bars: std over training seeds), with the expert's noise floor
@@ -46,9 +57,7 @@ def error_bars(results: Sequence[JobResult], sets: Sequence[str], path: Path) ->
     for j, s in enumerate(sets):
         for i, (key, label) in enumerate(keys):
             ax = axes[i, j]
-            vals = [agg.get((s, m), {}).get(key, np.array([np.nan])) for m in methods]
-            mean = [np.nanmean(v) if np.isfinite(v).any() else np.nan for v in vals]
-            std = [np.nanstd(v, ddof=1) if np.isfinite(v).sum() > 1 else 0.0 for v in vals]
+            mean, std = _over_seeds(agg, s, methods, key)
             ax.bar(x, mean, yerr=std, color="tab:blue", alpha=0.8, capsize=3)
             if (s, floor) in agg:
                 level = float(np.nanmean(agg[(s, floor)][key]))
@@ -208,9 +217,7 @@ def highway_bars(results: Sequence[JobResult], sets: Sequence[str], path: Path) 
     for i, s in enumerate(sets):
         for j, (key, label) in enumerate(keys):
             ax = axes[i, j]
-            vals = [agg.get((s, m), {}).get(key, np.array([np.nan])) for m in methods]
-            mean = [np.nanmean(v) if np.isfinite(v).any() else np.nan for v in vals]
-            std = [np.nanstd(v, ddof=1) if np.isfinite(v).sum() > 1 else 0.0 for v in vals]
+            mean, std = _over_seeds(agg, s, methods, key)
             colors = ["tab:red" if m == "expert" else "tab:blue" for m in methods]
             ax.bar(x, mean, yerr=std, color=colors, alpha=0.8, capsize=3)
             ax.set_xticks(x, methods, rotation=45, ha="right", fontsize="small")

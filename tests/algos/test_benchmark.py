@@ -21,7 +21,7 @@ from seqgail_algo.benchmark.methods import (
 )
 from seqgail_algo.benchmark.run import BenchmarkConfig
 from seqgail_algo.benchmark.runner import Job, plan_jobs
-from seqgail_algo.benchmark.sets import TEST_SETS
+from seqgail_algo.benchmark.sets import DEFAULT_SETS, TEST_SETS
 from seqgail_algo.cli.main import main
 
 #: Cheap methods: a reference, a fixed rule, SeqGAIL (whose BC-LSTM pre-training is trained
@@ -198,7 +198,7 @@ def test_full_preset_runs_the_ablation_rows_on_fewer_sets_and_seeds():
     ablation_jobs = {(j.set, j.seed) for j in jobs if j.method in SEQGAIL_ABLATIONS}
     assert ablation_jobs == {("room", 0)}
     seqgail_jobs = {(j.set, j.seed) for j in jobs if j.method == "seqgail"}
-    assert seqgail_jobs == {(s, k) for s in TEST_SETS for k in (0, 1, 2)}
+    assert seqgail_jobs == {(s, k) for s in DEFAULT_SETS for k in (0, 1, 2)}
     # Named methods get the named sets and seeds, not the preset's ablation scope.
     named = BenchmarkConfig.from_preset("full", methods=["seqgail-no-mc"], workers=1)
     assert named.ablation_sets is None and named.ablation_seeds is None
