@@ -69,8 +69,9 @@ class CopyRollouts(RolloutEngine):
     :param demos: the demonstrations (scenario seeds are used to reset when known).
     :param reward: how completed paths are scored.
     :param seed: seeds the resets of demonstrations without a scenario seed.
-    :param workers: processes the completions of one :meth:`step_rewards` call run in (1: in
-        this one); the env, its snapshots and the networks are pickled to them.
+    :param workers: processes a :meth:`generate` or :meth:`step_rewards` call runs its paths
+        or completions in (1: this one); the env, its snapshots and the networks are pickled
+        to them, for each call.
     """
 
     trace_type = CopyTrace
