@@ -3,8 +3,9 @@ FASTER, SLOWER).
 
 - :class:`IDMExpert` drives with highway-env's own behaviour models: MOBIL (the lane-change
   rule of its ``IDMVehicle``, with a keep-right bias) picks a lane change, else IDM's
-  acceleration towards the top target speed picks FASTER, SLOWER or IDLE. About 2 ms of
-  highway-env's neighbour searches a decision (27 against 25 ms of CPU a step with the env).
+  acceleration towards the top target speed picks FASTER, SLOWER or IDLE. About 0.5 ms a
+  decision, timed around each one on the highway set's 100 test seeds (2026-12-20), against
+  about 25 ms of CPU for the env's own step.
 - :class:`LookaheadExpert` tries each available action on a deep copy of the env, continues
   every copy for a few steps with :class:`IDMExpert`, and takes the action of the best return
   (a crash ends a copy with the env's own collision reward).
