@@ -9,7 +9,6 @@ the budget and the measured training time and env steps (:func:`save_model`,
 
 from __future__ import annotations
 
-import contextlib
 import json
 import os
 import time
@@ -25,6 +24,7 @@ from crowdnav_env.detection import masks_in_observations
 from crowdnav_env.env import unwrapped_crowdnav
 from crowdnav_env.episodes import Policy
 from seqgail_algo.benchmark.budget import Budget
+from seqgail_algo.benchmark.sets import ensure_registered, make_env
 
 #: Generator / PPO rollout settings that worked on CrowdNav (benchmarks/ppo_shaping.py).
 PPO_SETTINGS: dict[str, Any] = {"n_steps": 256, "batch_size": 256, "gamma": 0.99}
@@ -37,15 +37,6 @@ GENERIC_METHODS = ("expert", "bc", "bc-lstm", "seqgail", "gail", "ppo")
 def is_crowdnav_id(env_id: str) -> bool:
     """Whether ``env_id`` is one of CrowdNav's registered ids."""
     return env_id in crowdnav_env.ENV_IDS
-
-
-def make_env(env_id: str, **kwargs: Any) -> gym.Env:
-    """``gym.make(env_id, **kwargs)``, registering highway-env's ids first when ``env_id``
-    is not registered yet (a fresh worker process has imported only ``crowdnav_env``)."""
-    if env_id not in gym.registry:
-        with contextlib.suppress(ImportError):  # without the extra gym.make names the id
-            import crowdnav_env.highway  # noqa: F401  (registers highway-env's ids)
-    return gym.make(env_id, **kwargs)
 
 
 @dataclass(frozen=True)
@@ -681,8 +672,9 @@ def training_world(demos: str | None, env_id: str | None) -> tuple[str, dict[str
     if env_id is None:
         raise ValueError("give the demonstrations (--demos) or an env id (--env)")
     if env_id not in crowdnav_env.ENV_IDS:
+        ensure_registered(env_id)
         try:
-            make_env(env_id).close()
+            gym.spec(env_id)
         except gym.error.Error:
             raise ValueError(
                 f"unknown env id {env_id!r}; valid: {sorted(crowdnav_env.ENV_IDS)} or another "

@@ -46,11 +46,10 @@ from seqgail_algo.benchmark.methods import (
     learner_options,
     learner_world,
     load_model,
-    make_env,
     read_info,
     train_model,
 )
-from seqgail_algo.benchmark.sets import TEST_SETS, TestSet
+from seqgail_algo.benchmark.sets import TEST_SETS, TestSet, make_env
 
 METRICS_FILE = "metrics.json"
 PATHS_FILE = "paths.npz"

@@ -6,6 +6,7 @@ The four CrowdNav sets of the thesis (ch. 4) are the default; ``highway`` (highw
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass
 from typing import Any
 
@@ -13,6 +14,21 @@ import gymnasium as gym
 
 import crowdnav_env
 from crowdnav_env.splits import SPLITS
+
+
+def ensure_registered(env_id: str) -> None:
+    """Register highway-env's ids when ``env_id`` is not registered yet (a fresh worker
+    process has imported only ``crowdnav_env``); without the extra, nothing happens and
+    Gymnasium names the missing id."""
+    if env_id not in gym.registry:
+        with contextlib.suppress(ImportError):
+            import crowdnav_env.highway  # noqa: F401  (registers highway-env's ids)
+
+
+def make_env(env_id: str, **kwargs: Any) -> gym.Env:
+    """``gym.make(env_id, **kwargs)`` after :func:`ensure_registered`."""
+    ensure_registered(env_id)
+    return gym.make(env_id, **kwargs)
 
 
 @dataclass(frozen=True)
@@ -51,9 +67,7 @@ class TestSet:
 
     def make_env(self, **kwargs: Any) -> gym.Env:
         """The evaluation env (``kwargs``: extra options such as ``observation="dict"``)."""
-        if self.domain == "highway":
-            import crowdnav_env.highway  # noqa: F401  (registers highway-env's ids)
-        return gym.make(self.env_id, **kwargs)
+        return make_env(self.env_id, **kwargs)
 
     def env_options(self) -> dict[str, Any]:
         """The registered options of :attr:`env_id` (scenario family, people; none for
