@@ -32,50 +32,47 @@ HIGHWAY_COLUMNS: tuple[tuple[str, str, float, int], ...] = (
 
 def play_highway(env: gym.Env, policy: Policy, seeds: Sequence[int]) -> list[dict[str, Any]]:
     """One row per test seed: ``policy`` (SB3-style ``predict``, recurrent state carried)
-    drives ``env`` reset with the seed; the expert's action is asked at every state."""
+    drives ``env`` reset with the seed (:func:`~crowdnav_env.highway.metrics.play_episode`);
+    the expert's action is asked at every state."""
+    return [_drive(env, policy, int(seed)) for seed in seeds]
+
+
+def _drive(env: gym.Env, policy: Policy, seed: int) -> dict[str, Any]:
     from crowdnav_env.agents.demonstrators import Demonstrator
-    from crowdnav_env.highway.expert import IDMParams, ego_vehicle, idm_decision
+    from crowdnav_env.highway.expert import IDMParams, idm_decision
+    from crowdnav_env.highway.metrics import play_episode
 
     params = IDMParams()
-    rows = []
-    for seed in seeds:
-        obs, _ = env.reset(seed=int(seed))
+    state: Any = None
+    start = np.ones(1, dtype=bool)
+    agree, wall = 0, 0.0
+
+    def on_reset(env: gym.Env) -> None:
         if isinstance(policy, Demonstrator):  # the expert
             policy.reset(env)
-        ego = ego_vehicle(env)  # the same vehicle until the next reset
-        lane = ego.lane_index[2]
-        state, start = None, np.ones(1, dtype=bool)
-        speeds, agree, changes, total, wall, done = [], 0, 0, 0.0, 0.0, False
-        while not done:
-            expert_action = idm_decision(env, params)
-            t0 = time.perf_counter()
-            action, state = policy.predict(
-                obs, state=state, episode_start=start, deterministic=True
-            )
-            wall += time.perf_counter() - t0
-            start = np.zeros(1, dtype=bool)
-            a = int(np.asarray(action).reshape(-1)[0])
-            agree += int(a == expert_action)
-            obs, reward, terminated, truncated, _ = env.step(a)
-            total += float(reward)
-            speeds.append(float(ego.speed))
-            changes += int(ego.lane_index[2] != lane)
-            lane = ego.lane_index[2]
-            done = bool(terminated or truncated)
-        steps = len(speeds)
-        rows.append(
-            {
-                "seed": int(seed),
-                "crashed": bool(ego.crashed),
-                "mean_speed": float(np.mean(speeds)),
-                "lane_changes": changes,
-                "return": total,
-                "steps": steps,
-                "agreement": agree / steps,
-                "wall_time_s": wall,
-            }
-        )
-    return rows
+
+    def act(env: gym.Env, obs: Any) -> int:
+        nonlocal state, start, agree, wall
+        expert_action = idm_decision(env, params)
+        t0 = time.perf_counter()
+        action, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
+        wall += time.perf_counter() - t0
+        start = np.zeros(1, dtype=bool)
+        a = int(np.asarray(action).reshape(-1)[0])
+        agree += int(a == expert_action)
+        return a
+
+    stats = play_episode(env, act, seed, on_reset=on_reset)
+    return {
+        "seed": stats.seed,
+        "crashed": stats.crashed,
+        "mean_speed": stats.mean_speed,
+        "lane_changes": stats.lane_changes,
+        "return": stats.episode_return,
+        "steps": stats.steps,
+        "agreement": agree / stats.steps,
+        "wall_time_s": wall,
+    }
 
 
 def summarize_highway(rows: Sequence[dict[str, Any]]) -> dict[str, float]:
