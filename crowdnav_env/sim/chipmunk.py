@@ -43,6 +43,18 @@ GET_BODIES = _address("pmSpaceBodyGetIteratorFuncBatched")
 
 _FIELDS = (pymunk.batch.BodyFields.POSITION | pymunk.batch.BodyFields.VELOCITY).value
 _SPARE_ROWS = 8  # room past the bodies pymunk reports, so a batch read can never realloc
+#: int64 words of a space's batch structs (``pmFloatArray``, ``pmIntArray``, ``pmBatchedData``).
+BLOCK_WORDS = -(
+    -(ffi.sizeof("pmFloatArray") + ffi.sizeof("pmIntArray") + ffi.sizeof("pmBatchedData")) // 8
+)
+#: Index of the float array's element count in a block viewed as int32.
+COUNTER_INDEX = ffi.offsetof("pmFloatArray", "num") // 4
+assert ffi.sizeof("int") == 4 and ffi.offsetof("pmFloatArray", "num") % 4 == 0
+
+
+def record_rows(n_discs: int) -> int:
+    """Rows of batch records a space of ``n_discs`` discs needs (its bodies and spare rows)."""
+    return n_discs + 1 + _SPARE_ROWS
 
 
 def _free(space: int, shapes: list[int], bodies: list[int]) -> None:
@@ -62,6 +74,8 @@ class CrowdSpace:
     :param positions: (H, 2) disc centres; ``radii``: (H,). Each disc has mass 1 and
         infinite moment (no rotation).
     :param iterations: the solver's iterations.
+    :param records, block: memory for the batch records and structs (see :meth:`attach`);
+        None allocates them.
 
     Built with the C calls pymunk makes for ``Space()``, ``space.iterations``,
     ``space.static_body``, ``Poly(static, vertices)``, ``Body(1, inf)``, ``body.position``,
@@ -81,6 +95,8 @@ class CrowdSpace:
         positions: np.ndarray,
         radii: np.ndarray,
         iterations: int = 10,
+        records: np.ndarray | None = None,
+        block: np.ndarray | None = None,
     ) -> None:
         space = lib.cpSpaceNew()
         lib.cpSpaceSetIterations(space, iterations)
@@ -106,43 +122,66 @@ class CrowdSpace:
         self.space = as_int[0]
         self.shapes = as_int[1 : 1 + len(shapes)]
         weakref.finalize(self, _free, self.space, self.shapes, as_int[1 + len(shapes) :])
-        self._attach_records(len(bodies), len(positions))
+        self._attach_records(len(bodies), len(positions), records, block)
 
-    def _attach_records(self, n_bodies: int, n_discs: int) -> None:
+    def _attach_records(
+        self, n_bodies: int, n_discs: int, records: np.ndarray | None, block: np.ndarray | None
+    ) -> None:
         capacity = n_bodies + _SPARE_ROWS
-        self._records = np.zeros((capacity, 4))
         self._ids = np.zeros(capacity, dtype=np.uintp)
-        f_size, i_size = ffi.sizeof("pmFloatArray"), ffi.sizeof("pmIntArray")
-        n_bytes = f_size + i_size + ffi.sizeof("pmBatchedData")
-        self._block = np.zeros(-(-n_bytes // 8), dtype=np.int64)  # 8-byte aligned
-        base = ffi.cast("char *", self._block.ctypes.data)
-        floats = ffi.cast("pmFloatArray *", base)
-        ints = ffi.cast("pmIntArray *", base + f_size)
-        data = ffi.cast("pmBatchedData *", base + f_size + i_size)
-        floats.arr = ffi.cast("cpFloat *", self._records.ctypes.data)
-        floats.max = self._records.size
-        ints.arr = ffi.cast("uintptr_t *", self._ids.ctypes.data)
-        ints.max = self._ids.size
-        data.floatArray, data.intArray = floats, ints
-        self.data = int(ffi.cast("uintptr_t", data))
-        offset = ffi.offsetof("pmFloatArray", "num")
-        assert ffi.sizeof("int") == 4 and offset % 4 == 0  # counter is an int32 view
-        self.counter = self._block.view(np.int32)[offset // 4 : offset // 4 + 1]
+        self.attach(
+            np.zeros((capacity, 4)) if records is None else records,
+            np.zeros(BLOCK_WORDS, dtype=np.int64) if block is None else block,
+            n_bodies,
+        )
+        data = ffi.cast("pmBatchedData *", self.data)
         # One read of the row markers, then of positions and velocities.
         read = ffi.addressof(lib, "pmSpaceBodyGetIteratorFuncBatched")
         space = ffi.cast("cpSpace *", self.space)
         data.fields = pymunk.batch.BodyFields.BODY_ID.value
         lib.cpSpaceEachBody(space, read, data)
-        if ints.num != n_bodies:
-            raise RuntimeError(f"chipmunk iterated {ints.num} bodies, {n_bodies} were added")
+        if data.intArray.num != n_bodies:
+            raise RuntimeError(
+                f"chipmunk iterated {data.intArray.num} bodies, {n_bodies} were added"
+            )
         markers = self._ids[:n_bodies].astype(np.int64)
         data.fields = _FIELDS
-        floats.num = 0
+        data.floatArray.num = 0
         lib.cpSpaceEachBody(space, read, data)
-        self.records = self._records[:n_bodies]
         row = np.full(n_discs + 1, -1, dtype=np.int64)
         row[markers] = np.arange(n_bodies)  # the static body's marker is 0
         self.rows = row[1:]
+
+    def attach(self, records: np.ndarray, block: np.ndarray, n_bodies: int | None = None) -> None:
+        """Keep the batch records in ``records`` ((capacity, 4) float64, C-contiguous,
+        capacity >= bodies + 8) and the batch structs in ``block`` ((BLOCK_WORDS,) int64):
+        memory a caller owns, such as a vector env's rows of padded arrays. Moving a space's
+        records (after the first call, with ``n_bodies`` None) copies the rows it holds."""
+        n = len(self.records) if n_bodies is None else n_bodies
+        if records.dtype != np.float64 or records.ndim != 2 or records.shape[1] != 4:
+            raise ValueError(f"records must be (capacity, 4) float64, got {records.shape}")
+        if not records.flags.c_contiguous or len(records) < n + _SPARE_ROWS:
+            raise ValueError(f"records must be C-contiguous with >= {n + _SPARE_ROWS} rows")
+        if block.dtype != np.int64 or block.shape != (BLOCK_WORDS,):
+            raise ValueError(f"block must be ({BLOCK_WORDS},) int64, got {block.shape}")
+        if n_bodies is None:
+            records[:n] = self.records
+        f_size, i_size = ffi.sizeof("pmFloatArray"), ffi.sizeof("pmIntArray")
+        base = ffi.cast("char *", block.ctypes.data)
+        floats = ffi.cast("pmFloatArray *", base)
+        ints = ffi.cast("pmIntArray *", base + f_size)
+        data = ffi.cast("pmBatchedData *", base + f_size + i_size)
+        floats.arr = ffi.cast("cpFloat *", records.ctypes.data)
+        floats.max = records.size
+        floats.num = 0
+        ints.arr = ffi.cast("uintptr_t *", self._ids.ctypes.data)
+        ints.max = self._ids.size
+        ints.num = 0
+        data.floatArray, data.intArray, data.fields = floats, ints, _FIELDS
+        self._records, self._block = records, block
+        self.records = records[:n]
+        self.data = int(ffi.cast("uintptr_t", data))
+        self.counter = block.view(np.int32)[COUNTER_INDEX : COUNTER_INDEX + 1]
 
     def friction_and_elasticity(self) -> list[tuple[float, float]]:
         """(friction, elasticity) of every shape."""

@@ -52,6 +52,8 @@ class CrowdSimulator:
     :param scenario: the world (people, waypoints, obstacles).
     :param dt: frame length, s.
     :param params: social-force constants.
+    :param records: memory for the chipmunk space's batch records and structs
+        (:meth:`CrowdSpace.attach`); None allocates its own.
 
     :meth:`run` simulates many frames in one compiled call (pymunk's C engine is called from
     the kernel, see :mod:`crowdnav_env.sim.chipmunk`); :meth:`step` is one frame, optionally
@@ -59,7 +61,11 @@ class CrowdSimulator:
     """
 
     def __init__(
-        self, scenario: Scenario, dt: float, params: SocialForceParams | None = None
+        self,
+        scenario: Scenario,
+        dt: float,
+        params: SocialForceParams | None = None,
+        records: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> None:
         self.scenario = scenario
         self.dt = float(dt)
@@ -91,10 +97,25 @@ class CrowdSimulator:
                 prm.goal_tolerance,
             ]
         )
-        self._space = CrowdSpace(scenario.obstacles, self.position, self.radii, iterations=10)
+        buffers = (None, None) if records is None else records
+        self._space = CrowdSpace(
+            scenario.obstacles, self.position, self.radii, 10, buffers[0], buffers[1]
+        )
         #: The frames simulated so far, to replay for copies: [frames, robot x, y, radius]
         #: per :meth:`run` call (NaN x without a robot).
         self._log: list[tuple[int, float, float, float]] = []
+
+    @property
+    def space(self) -> CrowdSpace:
+        """The chipmunk space of the people and obstacles."""
+        return self._space
+
+    @property
+    def kernel_constants(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool]:
+        """What the crowd kernel takes besides the state: the obstacles' edges from and to
+        ((E, 2) each), the speed caps (H,), the constants (8,) and whether waypoints cycle."""
+        cycle = self.scenario.on_goal == "new_goal"
+        return self._obs_a, self._obs_b, self._cap, self._constants, cycle
 
     def __getstate__(self) -> dict:
         """Copy/pickle support (env copies for exact rollouts): the scenario and the frames

@@ -1,10 +1,17 @@
 """The worlds of a vector env packed into padded arrays for the many-world kernels.
 
-Each env keeps its own :class:`~crowdnav_env.sim.crowd.CrowdSimulator` and
-:class:`~crowdnav_env.sim.tape.CrowdTape` (the same objects a single env builds, so the
-crowd is the same bit for bit); :class:`WorldBatch` copies each tape's frames, as they are
-simulated, into one (envs, frames, people, 2) array, and each scenario's goal, radii and
-static segments into per-env slots, so one kernel call reads every env's world.
+Each scenario's goal, radii and static segments go into per-env slots, and the crowd's
+frames into one (envs, frames, people, 2) array, so one kernel call reads every env's world.
+
+The crowds are advanced in batch too. When people ignore the robot (the default), each env's
+crowd state (positions, velocities, headings, waypoints, ...) lives in padded arrays, its
+chipmunk space writes its batch records into this batch's memory, and one compiled call
+(:func:`~crowdnav_env.vector.kernels.advance_many`) simulates the missing frames of every
+env that needs them, straight into the packed frames: the same kernel and C calls, frame by
+frame, as a single env's :class:`~crowdnav_env.sim.tape.CrowdTape` makes, so the crowd is
+the same bit for bit. (Each env's :class:`~crowdnav_env.sim.crowd.CrowdSimulator` is kept
+for its space; its own arrays stay at frame 0.) With ``robot_visible=True`` people react to
+the robot: each env keeps its simulator and recorded tape and is stepped one frame a step.
 """
 
 from __future__ import annotations
@@ -14,9 +21,33 @@ import numpy as np
 from crowdnav_env.config import CrowdNavConfig
 from crowdnav_env.env import new_crowd
 from crowdnav_env.scenarios import Scenario
-from crowdnav_env.sim.crowd import CrowdSimulator
+from crowdnav_env.sim import chipmunk
+from crowdnav_env.sim.crowd import CrowdSimulator, SocialForceParams
 from crowdnav_env.sim.tape import CrowdTape
 from crowdnav_env.sim.world import CrowdWorld
+from crowdnav_env.vector import kernels
+
+#: Padded arrays and their shapes past the env axis: "H" people, "W" waypoints a person,
+#: "S" static segments, "E" obstacle edges, "R" batch-record rows, "F" frames; ints fixed.
+_LAYOUT: dict[str, tuple[tuple[str | int, ...], type]] = {
+    "human_r": (("H",), np.float64),
+    "tape_pos": (("F", "H", 2), np.float64),
+    "tape_vel": (("F", "H", 2), np.float64),
+    "seg_a": (("S", 2), np.float64),
+    "seg_b": (("S", 2), np.float64),
+    "crowd_pos": (("H", 2), np.float64),
+    "crowd_vel": (("H", 2), np.float64),
+    "crowd_head": (("H",), np.float64),
+    "waypoints": (("H", "W", 2), np.float64),
+    "waypoint_index": (("H",), np.int64),
+    "speeds": (("H",), np.float64),
+    "stopped": (("H",), np.bool_),
+    "speed_cap": (("H",), np.float64),
+    "edge_a": (("E", 2), np.float64),
+    "edge_b": (("E", 2), np.float64),
+    "record_rows": (("H",), np.int64),
+    "records": (("R", 4), np.float64),
+}
 
 
 class WorldBatch:
@@ -32,66 +63,152 @@ class WorldBatch:
         self.config = config
         self.horizon = int(horizon)
         self.frames = self.horizon + 1
+        self.chunk = int(config.tape_chunk)
+        #: People react to the robot: per-env simulators and recorded tapes (module doc).
+        self.recorded = bool(config.robot_visible)
         self.scenarios: list[Scenario | None] = [None] * n
         self.simulators: list[CrowdSimulator | None] = [None] * n
         self.tapes: list[CrowdTape | None] = [None] * n
         self._worlds: list[CrowdWorld | None] = [None] * n
-        #: (N, 2) robot goals; (N,) robot radii.
+        self._sizes: dict[str | int, int] = {"H": 0, "W": 0, "S": 0, "E": 0, "R": 0}
+        self._sizes["F"] = self.frames
+        #: (N, 2) robot goals; (N,) robot radii, people, static segments, obstacle edges,
+        #: waypoints a person, frames copied or simulated so far.
         self.goals = np.zeros((n, 2))
         self.robot_r = np.zeros(n)
-        #: (N,) people per env and (N, H_max) their radii.
         self.n_humans = np.zeros(n, dtype=np.int64)
-        self.human_r = np.zeros((n, 0))
-        #: (N, frames, H_max, 2) tape positions and velocities; (N,) frames copied so far.
-        self.tape_pos = np.zeros((n, self.frames, 0, 2))
-        self.tape_vel = np.zeros((n, self.frames, 0, 2))
-        self.filled = np.zeros(n, dtype=np.int64)
-        #: (N,) static segments per env and (N, S_max, 2) their end points.
         self.n_segments = np.zeros(n, dtype=np.int64)
-        self.seg_a = np.zeros((n, 0, 2))
-        self.seg_b = np.zeros((n, 0, 2))
+        self.n_edges = np.zeros(n, dtype=np.int64)
+        self.n_waypoints = np.zeros(n, dtype=np.int64)
+        self.filled = np.zeros(n, dtype=np.int64)
+        #: (N,) whether people walk on through their waypoints; chipmunk space and batch
+        #: struct addresses; (N, BLOCK_WORDS) the batch structs.
+        self.cycle = np.zeros(n, dtype=np.bool_)
+        self.space = np.zeros(n, dtype=np.int64)
+        self.data = np.zeros(n, dtype=np.int64)
+        self.blocks = np.zeros((n, chipmunk.BLOCK_WORDS), dtype=np.int64)
+        self.constants = np.zeros(8)
+        self.substeps = SocialForceParams().substeps
+        # The padded arrays of _LAYOUT (declared for type checkers).
+        self.human_r = self.tape_pos = self.tape_vel = self.seg_a = self.seg_b = np.zeros(0)
+        self.crowd_pos = self.crowd_vel = self.crowd_head = self.waypoints = np.zeros(0)
+        self.waypoint_index = self.speeds = self.stopped = self.speed_cap = np.zeros(0)
+        self.edge_a = self.edge_b = self.record_rows = self.records = np.zeros(0)
+        for name, (dims, dtype) in _LAYOUT.items():
+            setattr(self, name, np.zeros((n, *(self._size(d) for d in dims)), dtype=dtype))
+
+    def _size(self, dim: str | int) -> int:
+        return dim if isinstance(dim, int) else self._sizes[dim]
 
     def load(self, env: int, scenario: Scenario) -> None:
-        """Start env ``env``'s episode in ``scenario``: a new crowd simulator and tape."""
-        sim, tape = new_crowd(scenario, self.config)
-        self.scenarios[env], self.simulators[env], self.tapes[env] = scenario, sim, tape
+        """Start env ``env``'s episode in ``scenario``: a new crowd at frame 0."""
+        h = scenario.n_humans
+        smap = scenario.static_map
+        s = len(smap.seg_a)
+        w = scenario.human_waypoints.shape[1]
+        self._fit(H=h, W=w, S=s, E=len(smap.edge_a), R=chipmunk.record_rows(h))
+        self.scenarios[env] = scenario
         self._worlds[env] = None
         self.goals[env] = scenario.robot_goal
         self.robot_r[env] = scenario.robot_radius
-        h = scenario.n_humans
-        self._fit_people(h)
         self.n_humans[env] = h
         self.human_r[env, :h] = scenario.human_radii
-        smap = scenario.static_map
-        s = len(smap.seg_a)
-        self._fit_segments(s)
         self.n_segments[env] = s
         self.seg_a[env, :s] = smap.seg_a
         self.seg_b[env, :s] = smap.seg_b
         self.filled[env] = 0
-        self._copy_frames(env)
+        if self.recorded:
+            sim, tape = new_crowd(scenario, self.config)
+            self.simulators[env], self.tapes[env] = sim, tape
+            self._copy_frames(env)
+            return
+        buffers = (self.records[env], self.blocks[env])
+        sim = CrowdSimulator(scenario, self.config.dt, records=buffers)
+        self.simulators[env] = sim
+        edge_a, edge_b, cap, constants, cycle = sim.kernel_constants
+        e = len(edge_a)
+        self.n_edges[env] = e
+        self.edge_a[env, :e], self.edge_b[env, :e] = edge_a, edge_b
+        self.crowd_pos[env, :h] = self.tape_pos[env, 0, :h] = sim.position
+        self.crowd_vel[env, :h] = self.tape_vel[env, 0, :h] = sim.velocity
+        self.crowd_head[env, :h] = sim.heading
+        self.n_waypoints[env] = w
+        self.waypoints[env, :h, :w] = sim.waypoints
+        self.waypoint_index[env, :h] = sim.waypoint_index
+        self.speeds[env, :h] = sim.speeds
+        self.stopped[env, :h] = sim.stopped
+        self.speed_cap[env, :h] = cap
+        self.constants[:] = constants
+        self.cycle[env] = cycle
+        space = sim.space
+        self.record_rows[env, :h] = space.rows
+        self.space[env], self.data[env] = space.space, space.data
+        self.filled[env] = 1
 
     def world(self, env: int) -> CrowdWorld:
         """Env ``env``'s :class:`CrowdWorld` (built on first use: the vector env's own steps
-        do not need it)."""
+        do not need it). Its tape is its own (a recorded crowd's, or simulated afresh from
+        the scenario: the same frames as the packed ones)."""
         world = self._worlds[env]
         if world is None:
-            scenario, tape = self.scenarios[env], self.tapes[env]
-            if scenario is None or tape is None:
+            scenario = self.scenarios[env]
+            if scenario is None:
                 raise RuntimeError(f"env {env} has not been reset")
+            tape = self.tapes[env] if self.recorded else new_crowd(scenario, self.config)[1]
+            assert tape is not None
             world = CrowdWorld(scenario, tape, self.config, self.horizon)
             self._worlds[env] = world
         return world
 
     def ensure(self, rows: np.ndarray, frame: np.ndarray) -> None:
         """Make frames ``0..frame[j]`` of env ``rows[j]`` available in the packed tape,
-        simulating each env's crowd in whole chunks where it lacks them."""
+        simulating the crowds that lack them in whole chunks, all in one compiled call."""
         short = self.filled[rows] <= frame
-        for env, f in zip(rows[short].tolist(), frame[short].tolist(), strict=True):
-            tape = self.tapes[env]
-            assert tape is not None
-            tape.ensure(min(f, self.horizon))
-            self._copy_frames(env)
+        if not short.any():
+            return
+        envs, last = rows[short], np.minimum(frame[short], self.horizon)
+        if self.recorded:
+            raise IndexError(
+                f"frames {last.tolist()} of envs {envs.tolist()} are not recorded yet "
+                "(robot_visible=True: people react to the robot)"
+            )
+        # As CrowdTape.ensure: up to the end of the chunk holding the last frame.
+        stops = np.minimum(1 + self.chunk * -(-last // self.chunk), self.frames)
+        kernels.advance_many(
+            envs,
+            self.filled[envs],
+            stops,
+            self.tape_pos,
+            self.tape_vel,
+            self.crowd_pos,
+            self.crowd_vel,
+            self.crowd_head,
+            self.waypoints,
+            self.n_waypoints,
+            self.waypoint_index,
+            self.speeds,
+            self.stopped,
+            self.speed_cap,
+            self.human_r,
+            self.n_humans,
+            self.edge_a,
+            self.edge_b,
+            self.n_edges,
+            self.cycle,
+            self.constants,
+            self.substeps,
+            self.records,
+            self.record_rows,
+            self.blocks.view(np.int32),
+            chipmunk.COUNTER_INDEX,
+            self.space,
+            self.data,
+            chipmunk.SET_BODIES,
+            chipmunk.GET_BODIES,
+            chipmunk.EACH_BODY,
+            chipmunk.SPACE_STEP,
+        )
+        self.filled[envs] = stops
 
     def record(self, rows: np.ndarray, robot_positions: np.ndarray) -> None:
         """Robot-visible crowds: step env ``rows[j]``'s people one frame, reacting to the
@@ -113,25 +230,21 @@ class WorldBatch:
             self.tape_vel[env, start:stop, :h] = tape.velocities[start:stop]
             self.filled[env] = stop
 
-    def _fit_people(self, h: int) -> None:
-        if h <= self.human_r.shape[1]:
+    def _fit(self, **sizes: int) -> None:
+        """Grow the padded arrays whose dimensions are smaller than ``sizes``."""
+        grown = {d: v for d, v in sizes.items() if v > self._sizes[d]}
+        if not grown:
             return
-        n = len(self.goals)
-        human_r = np.zeros((n, h))
-        human_r[:, : self.human_r.shape[1]] = self.human_r
-        self.human_r = human_r
-        for name in ("tape_pos", "tape_vel"):
+        self._sizes.update(grown)
+        for name, (dims, dtype) in _LAYOUT.items():
+            if not grown.keys() & set(dims):
+                continue
             old = getattr(self, name)
-            new = np.zeros((n, self.frames, h, 2))
-            new[:, :, : old.shape[2]] = old
+            new = np.zeros((len(old), *(self._size(d) for d in dims)), dtype=dtype)
+            new[tuple(slice(0, k) for k in old.shape)] = old
             setattr(self, name, new)
-
-    def _fit_segments(self, s: int) -> None:
-        if s <= self.seg_a.shape[1]:
-            return
-        n = len(self.goals)
-        for name in ("seg_a", "seg_b"):
-            old = getattr(self, name)
-            new = np.zeros((n, s, 2))
-            new[:, : old.shape[1]] = old
-            setattr(self, name, new)
+        if "R" in grown:  # the live spaces write their records into the moved rows
+            for env, sim in enumerate(self.simulators):
+                if sim is not None and not self.recorded:
+                    sim.space.attach(self.records[env], self.blocks[env])
+                    self.data[env] = sim.space.data

@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from crowdnav_env.geometry_kernels import jit
+from crowdnav_env.sim.crowd_kernels import advance
 from crowdnav_env.sim.world_kernels import observe_row, transition_row
 
 
@@ -128,3 +129,85 @@ def transition_many(
             terms[j],
         )
     return p1, code, gap, success, dist, reward, terms
+
+
+@jit
+def advance_many(
+    rows,
+    starts,
+    stops,
+    tape_pos,
+    tape_vel,
+    pos,
+    vel,
+    heading,
+    waypoints,
+    n_waypoints,
+    waypoint_index,
+    speeds,
+    stopped,
+    cap,
+    radii,
+    n_humans,
+    edge_a,
+    edge_b,
+    n_edges,
+    cycle,
+    params,
+    substeps,
+    records,
+    record_rows,
+    blocks32,
+    counter_index,
+    space,
+    data,
+    set_bodies,
+    get_bodies,
+    each_body,
+    space_step,
+):
+    """Simulate frames ``starts[j]..stops[j] - 1`` of env ``rows[j]``'s crowd into
+    ``tape_pos[e]`` / ``tape_vel[e]``: :func:`~crowdnav_env.sim.crowd_kernels.advance` on
+    each env's rows of the padded crowd state (a :class:`~crowdnav_env.vector.batch.WorldBatch`),
+    its chipmunk space ``space[e]`` and batch structs ``data[e]`` (their element count is
+    ``blocks32[e, counter_index]``)."""
+    robot = np.zeros(2)
+    head_out = np.empty((tape_pos.shape[1], pos.shape[1]))
+    for j in range(rows.shape[0]):
+        e = rows[j]
+        h, w, n_e = n_humans[e], n_waypoints[e], n_edges[e]
+        if h == 0 or stops[j] <= starts[j]:
+            continue
+        advance(
+            stops[j] - starts[j],
+            tape_pos[e, :, :h],
+            tape_vel[e, :, :h],
+            head_out[:, :h],
+            starts[j],
+            pos[e, :h],
+            vel[e, :h],
+            heading[e, :h],
+            waypoints[e, :h, :w],
+            waypoint_index[e, :h],
+            speeds[e, :h],
+            stopped[e, :h],
+            cap[e, :h],
+            radii[e, :h],
+            robot,
+            0.3,
+            False,
+            edge_a[e, :n_e],
+            edge_b[e, :n_e],
+            params,
+            cycle[e],
+            substeps,
+            records[e],
+            record_rows[e, :h],
+            blocks32[e, counter_index : counter_index + 1],
+            space[e],
+            data[e],
+            set_bodies,
+            get_bodies,
+            each_body,
+            space_step,
+        )
