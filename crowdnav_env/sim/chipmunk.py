@@ -179,9 +179,9 @@ class CrowdSpace:
         ints.num = 0
         data.floatArray, data.intArray, data.fields = floats, ints, _FIELDS
         self._records, self._block = records, block
-        self.records = records[:n]
-        self.data = int(ffi.cast("uintptr_t", data))
-        self.counter = block.view(np.int32)[COUNTER_INDEX : COUNTER_INDEX + 1]
+        self.records: np.ndarray = records[:n]
+        self.data: int = int(ffi.cast("uintptr_t", data))
+        self.counter: np.ndarray = block.view(np.int32)[COUNTER_INDEX : COUNTER_INDEX + 1]
 
     def friction_and_elasticity(self) -> list[tuple[float, float]]:
         """(friction, elasticity) of every shape."""

@@ -240,7 +240,7 @@ class WorldBatch:
             if not grown.keys() & set(dims):
                 continue
             old = getattr(self, name)
-            new = np.zeros((len(old), *(self._size(d) for d in dims)), dtype=dtype)
+            new: np.ndarray = np.zeros((len(old), *(self._size(d) for d in dims)), dtype=dtype)
             new[tuple(slice(0, k) for k in old.shape)] = old
             setattr(self, name, new)
         if "R" in grown:  # the live spaces write their records into the moved rows

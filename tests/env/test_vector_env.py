@@ -186,3 +186,36 @@ def test_make_vec_of_every_id_matches_its_spec():
         assert vec.config.n_humans == options["n_humans"]
     with pytest.raises(ValueError, match="not a CrowdNav id"):
         make_vec("CartPole-v1")
+
+
+def test_batched_crowds_survive_padded_arrays_growing():
+    """Crowds of different sizes in one WorldBatch: loading a larger crowd grows the padded
+    arrays and moves the live spaces' batch records, and every env's frames still equal a
+    CrowdTape's of its scenario, bit for bit (chunked in batch, mid-episode growth)."""
+    from crowdnav_env.config import CrowdNavConfig
+    from crowdnav_env.env import new_crowd
+    from crowdnav_env.scenarios import HumanParams, make_scenario
+    from crowdnav_env.vector.batch import WorldBatch
+
+    config = CrowdNavConfig(scenario="room")
+    batch = WorldBatch(3, config, horizon=40)
+    sizes = [(0, "room", 2), (1, "circle_crossing", 0), (2, "room", 9)]
+    scenarios = {
+        e: make_scenario(family, 11 + e, HumanParams(n_humans=h)) for e, family, h in sizes
+    }
+    batch.load(0, scenarios[0])
+    batch.load(1, scenarios[1])
+    batch.ensure(np.array([0, 1]), np.array([5, 5]))
+    before = batch.records.shape
+    batch.load(2, scenarios[2])  # 9 people: more rows for everyone
+    assert batch.records.shape[1] > before[1]
+    rows = np.arange(3)
+    for t in (7, 23, 40):
+        batch.ensure(rows, np.full(3, t))
+    for e, scenario in scenarios.items():
+        _, tape = new_crowd(scenario, config)
+        tape.ensure(40)
+        h = scenario.n_humans
+        assert batch.filled[e] == 41
+        np.testing.assert_array_equal(batch.tape_pos[e, :, :h], tape.positions[:41])
+        np.testing.assert_array_equal(batch.tape_vel[e, :, :h], tape.velocities[:41])
