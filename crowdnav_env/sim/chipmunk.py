@@ -17,7 +17,7 @@ iterators write it in place and nothing is allocated in C for it (pymunk 7.4 nev
 
 from __future__ import annotations
 
-import ctypes
+import platform
 import weakref
 
 import numpy as np
@@ -25,31 +25,75 @@ import pymunk
 import pymunk.batch
 from pymunk._chipmunk import ffi, lib
 
+from crowdnav_env.sim import chipmunk_kernels
+
 
 def _address(name: str) -> int:
     return int(ffi.cast("uintptr_t", ffi.addressof(lib, name)))
 
 
-# Pointers are passed as size_t: the same register class on every 64-bit ABI numba targets.
-#: ``cpSpaceStep(space, dt)``.
-SPACE_STEP = ctypes.CFUNCTYPE(None, ctypes.c_size_t, ctypes.c_double)(_address("cpSpaceStep"))
-#: ``cpSpaceEachBody(space, iterator, data)``.
-EACH_BODY = ctypes.CFUNCTYPE(None, ctypes.c_size_t, ctypes.c_size_t, ctypes.c_size_t)(
-    _address("cpSpaceEachBody")
-)
-#: pymunk's batch iterators: write each body from the records / append it to them.
+def _as_int(pointer: object) -> int:
+    return int(ffi.cast("uintptr_t", pointer))
+
+
+#: Addresses of the C functions a crowd's kernels call (:mod:`crowdnav_env.sim.native`):
+#: ``cpSpaceStep(space, dt)``, ``cpSpaceEachBody(space, iterator, data)`` and pymunk's batch
+#: iterators, which write each body from the records / append it to them.
+SPACE_STEP = _address("cpSpaceStep")
+EACH_BODY = _address("cpSpaceEachBody")
 SET_BODIES = _address("pmSpaceBodySetIteratorFuncBatched")
 GET_BODIES = _address("pmSpaceBodyGetIteratorFuncBatched")
 
 _FIELDS = (pymunk.batch.BodyFields.POSITION | pymunk.batch.BodyFields.VELOCITY).value
+_BODY_ID = pymunk.batch.BodyFields.BODY_ID.value
 _SPARE_ROWS = 8  # room past the bodies pymunk reports, so a batch read can never realloc
-#: int64 words of a space's batch structs (``pmFloatArray``, ``pmIntArray``, ``pmBatchedData``).
-BLOCK_WORDS = -(
-    -(ffi.sizeof("pmFloatArray") + ffi.sizeof("pmIntArray") + ffi.sizeof("pmBatchedData")) // 8
+
+#: Addresses of the C calls that add a disc (:func:`chipmunk_kernels.add_discs`) and that
+#: free a space. A ``cpVect`` argument is passed as its two doubles: the same registers under
+#: the System V x86-64 and the AArch64 ABIs. (Windows x64 passes it by reference: there the
+#: discs are added through cffi, :data:`NATIVE_DISCS`.)
+DISC_CALLS = tuple(
+    _address(f)
+    for f in (
+        "cpBodyNew",
+        "cpBodySetUserData",
+        "cpBodySetPosition",
+        "cpCircleShapeNew",
+        "cpSpaceAddBody",
+        "cpSpaceAddShape",
+    )
 )
+FREE_CALLS = tuple(_address(f) for f in ("cpSpaceFree", "cpShapeFree", "cpBodyFree"))
+NATIVE_DISCS = platform.system() != "Windows" and platform.machine().lower() in (
+    "x86_64",
+    "amd64",
+    "aarch64",
+    "arm64",
+)
+
+# The batch structs (pmFloatArray, pmIntArray, pmBatchedData) one after the other in a block
+# of int64 words: byte offsets of their fields.
+_F_SIZE, _I_SIZE = ffi.sizeof("pmFloatArray"), ffi.sizeof("pmIntArray")
+_DATA = _F_SIZE + _I_SIZE
+_INT32_AT = {
+    "floats.num": ffi.offsetof("pmFloatArray", "num"),
+    "floats.max": ffi.offsetof("pmFloatArray", "max"),
+    "ints.num": _F_SIZE + ffi.offsetof("pmIntArray", "num"),
+    "ints.max": _F_SIZE + ffi.offsetof("pmIntArray", "max"),
+    "fields": _DATA + ffi.offsetof("pmBatchedData", "fields"),
+}
+_POINTER_AT = {
+    "floats.arr": ffi.offsetof("pmFloatArray", "arr"),
+    "ints.arr": _F_SIZE + ffi.offsetof("pmIntArray", "arr"),
+    "data.floatArray": _DATA + ffi.offsetof("pmBatchedData", "floatArray"),
+    "data.intArray": _DATA + ffi.offsetof("pmBatchedData", "intArray"),
+}
+assert ffi.sizeof("int") == 4 and all(v % 4 == 0 for v in _INT32_AT.values())
+assert ffi.sizeof("void *") == 8 and all(v % 8 == 0 for v in _POINTER_AT.values())
+#: int64 words of a space's batch structs.
+BLOCK_WORDS = -(-(_DATA + ffi.sizeof("pmBatchedData")) // 8)
 #: Index of the float array's element count in a block viewed as int32.
-COUNTER_INDEX = ffi.offsetof("pmFloatArray", "num") // 4
-assert ffi.sizeof("int") == 4 and ffi.offsetof("pmFloatArray", "num") % 4 == 0
+COUNTER_INDEX = _INT32_AT["floats.num"] // 4
 
 
 def record_rows(n_discs: int) -> int:
@@ -57,14 +101,10 @@ def record_rows(n_discs: int) -> int:
     return n_discs + 1 + _SPARE_ROWS
 
 
-def _free(space: int, shapes: list[int], bodies: list[int]) -> None:
+def _free(space: int, shapes: np.ndarray, bodies: np.ndarray) -> None:
     """Free a space built by :class:`CrowdSpace`: the space first (its destructor wakes the
     bodies), then its shapes and bodies."""
-    lib.cpSpaceFree(ffi.cast("cpSpace *", space))
-    for shape in shapes:
-        lib.cpShapeFree(ffi.cast("cpShape *", shape))
-    for body in bodies:
-        lib.cpBodyFree(ffi.cast("cpBody *", body))
+    chipmunk_kernels.free_space(space, shapes, bodies, *FREE_CALLS)
 
 
 class CrowdSpace:
@@ -76,6 +116,8 @@ class CrowdSpace:
     :param iterations: the solver's iterations.
     :param records, block: memory for the batch records and structs (see :meth:`attach`);
         None allocates them.
+    :param native_discs: add the discs in one compiled call (default where the ABI allows,
+        :data:`NATIVE_DISCS`) rather than through cffi; the space is the same.
 
     Built with the C calls pymunk makes for ``Space()``, ``space.iterations``,
     ``space.static_body``, ``Poly(static, vertices)``, ``Body(1, inf)``, ``body.position``,
@@ -97,32 +139,35 @@ class CrowdSpace:
         iterations: int = 10,
         records: np.ndarray | None = None,
         block: np.ndarray | None = None,
+        native_discs: bool = NATIVE_DISCS,
     ) -> None:
         space = lib.cpSpaceNew()
         lib.cpSpaceSetIterations(space, iterations)
         static = lib.cpBodyNewStatic()
         lib.cpSpaceAddBody(space, static)
-        bodies, shapes = [static], []
         identity = (1.0, 0.0, 0.0, 1.0, 0.0, 0.0)
         polys = [lib.cpPolyShapeNew(static, len(v), v.tolist(), identity, 0.0) for v in obstacles]
         for poly in polys:
             lib.cpSpaceAddShape(space, poly)
-        shapes += polys
-        inf = float("inf")
-        for i, (p, r) in enumerate(zip(positions.tolist(), radii.tolist(), strict=True)):
-            body = lib.cpBodyNew(1.0, inf)
-            lib.cpBodySetUserData(body, ffi.cast("void *", i + 1))  # its row marker
-            lib.cpBodySetPosition(body, p)
-            circle = lib.cpCircleShapeNew(body, r, (0.0, 0.0))
-            lib.cpSpaceAddBody(space, body)
-            lib.cpSpaceAddShape(space, circle)
-            bodies.append(body)
-            shapes.append(circle)
-        as_int = [int(ffi.cast("uintptr_t", c)) for c in (space, *shapes, *bodies)]
-        self.space = as_int[0]
-        self.shapes = as_int[1 : 1 + len(shapes)]
-        weakref.finalize(self, _free, self.space, self.shapes, as_int[1 + len(shapes) :])
-        self._attach_records(len(bodies), len(positions), records, block)
+        self.space = _as_int(space)
+        h = len(positions)
+        bodies = np.empty(h + 1, dtype=np.int64)
+        shapes = np.empty(len(polys) + h, dtype=np.int64)
+        bodies[0] = _as_int(static)
+        shapes[: len(polys)] = [_as_int(p) for p in polys]
+        add = chipmunk_kernels.add_discs if native_discs else _add_discs_cffi
+        add(
+            self.space,
+            np.ascontiguousarray(positions, dtype=np.float64),
+            np.ascontiguousarray(radii, dtype=np.float64),
+            bodies[1:],
+            shapes[len(polys) :],
+            *DISC_CALLS,
+        )
+        #: Addresses of the shapes: the polygons, then the discs.
+        self.shapes = shapes
+        weakref.finalize(self, _free, self.space, shapes, bodies)
+        self._attach_records(h + 1, h, records, block)
 
     def _attach_records(
         self, n_bodies: int, n_discs: int, records: np.ndarray | None, block: np.ndarray | None
@@ -134,20 +179,17 @@ class CrowdSpace:
             np.zeros(BLOCK_WORDS, dtype=np.int64) if block is None else block,
             n_bodies,
         )
-        data = ffi.cast("pmBatchedData *", self.data)
         # One read of the row markers, then of positions and velocities.
-        read = ffi.addressof(lib, "pmSpaceBodyGetIteratorFuncBatched")
-        space = ffi.cast("cpSpace *", self.space)
-        data.fields = pymunk.batch.BodyFields.BODY_ID.value
-        lib.cpSpaceEachBody(space, read, data)
-        if data.intArray.num != n_bodies:
-            raise RuntimeError(
-                f"chipmunk iterated {data.intArray.num} bodies, {n_bodies} were added"
-            )
+        words = self._block.view(np.int32)
+        words[_INT32_AT["fields"] // 4] = _BODY_ID
+        chipmunk_kernels.each_body(self.space, GET_BODIES, self.data, EACH_BODY)
+        if words[_INT32_AT["ints.num"] // 4] != n_bodies:
+            got = words[_INT32_AT["ints.num"] // 4]
+            raise RuntimeError(f"chipmunk iterated {got} bodies, {n_bodies} were added")
         markers = self._ids[:n_bodies].astype(np.int64)
-        data.fields = _FIELDS
-        data.floatArray.num = 0
-        lib.cpSpaceEachBody(space, read, data)
+        words[_INT32_AT["fields"] // 4] = _FIELDS
+        words[COUNTER_INDEX] = 0
+        chipmunk_kernels.each_body(self.space, GET_BODIES, self.data, EACH_BODY)
         row = np.full(n_discs + 1, -1, dtype=np.int64)
         row[markers] = np.arange(n_bodies)  # the static body's marker is 0
         self.rows = row[1:]
@@ -166,22 +208,29 @@ class CrowdSpace:
             raise ValueError(f"block must be ({BLOCK_WORDS},) int64, got {block.shape}")
         if n_bodies is None:
             records[:n] = self.records
-        f_size, i_size = ffi.sizeof("pmFloatArray"), ffi.sizeof("pmIntArray")
-        base = ffi.cast("char *", block.ctypes.data)
-        floats = ffi.cast("pmFloatArray *", base)
-        ints = ffi.cast("pmIntArray *", base + f_size)
-        data = ffi.cast("pmBatchedData *", base + f_size + i_size)
-        floats.arr = ffi.cast("cpFloat *", records.ctypes.data)
-        floats.max = records.size
-        floats.num = 0
-        ints.arr = ffi.cast("uintptr_t *", self._ids.ctypes.data)
-        ints.max = self._ids.size
-        ints.num = 0
-        data.floatArray, data.intArray, data.fields = floats, ints, _FIELDS
+        base = block.ctypes.data
+        words, pointers = block.view(np.int32), block.view(np.int64)
+        values = {
+            "floats.num": 0,
+            "floats.max": records.size,
+            "ints.num": 0,
+            "ints.max": self._ids.size,
+            "fields": _FIELDS,
+        }
+        for name, value in values.items():
+            words[_INT32_AT[name] // 4] = value
+        addresses = {
+            "floats.arr": records.ctypes.data,
+            "ints.arr": self._ids.ctypes.data,
+            "data.floatArray": base,
+            "data.intArray": base + _F_SIZE,
+        }
+        for name, address in addresses.items():
+            pointers[_POINTER_AT[name] // 8] = address
         self._records, self._block = records, block
         self.records: np.ndarray = records[:n]
-        self.data: int = int(ffi.cast("uintptr_t", data))
-        self.counter: np.ndarray = block.view(np.int32)[COUNTER_INDEX : COUNTER_INDEX + 1]
+        self.data: int = base + _DATA
+        self.counter: np.ndarray = words[COUNTER_INDEX : COUNTER_INDEX + 1]
 
     def friction_and_elasticity(self) -> list[tuple[float, float]]:
         """(friction, elasticity) of every shape."""
@@ -192,3 +241,24 @@ class CrowdSpace:
             )
             for s in self.shapes
         ]
+
+
+def _add_discs_cffi(
+    space: int,
+    positions: np.ndarray,
+    radii: np.ndarray,
+    bodies: np.ndarray,
+    shapes: np.ndarray,
+    *calls: object,
+) -> None:
+    """:func:`chipmunk_kernels.add_discs` through cffi (``calls`` unused)."""
+    s = ffi.cast("cpSpace *", space)
+    inf = float("inf")
+    for i, (p, r) in enumerate(zip(positions.tolist(), radii.tolist(), strict=True)):
+        body = lib.cpBodyNew(1.0, inf)
+        lib.cpBodySetUserData(body, ffi.cast("void *", i + 1))  # its row marker
+        lib.cpBodySetPosition(body, p)
+        circle = lib.cpCircleShapeNew(body, r, (0.0, 0.0))
+        lib.cpSpaceAddBody(s, body)
+        lib.cpSpaceAddShape(s, circle)
+        bodies[i], shapes[i] = _as_int(body), _as_int(circle)

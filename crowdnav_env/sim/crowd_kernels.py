@@ -7,6 +7,7 @@ import math
 import numpy as np
 
 from crowdnav_env.geometry_kernels import EPS, jit
+from crowdnav_env.sim.chipmunk_kernels import call_each_body, call_space_step
 
 
 # ------------------------------------------------------------------------------- crowd
@@ -199,11 +200,11 @@ def advance(
             rows,
         )
         counter[0] = 0
-        each_body(space, set_bodies, data)
+        call_each_body(each_body, (space, set_bodies, data))
         for _ in range(substeps):
-            space_step(space, h)
+            call_space_step(space_step, (space, h))
         counter[0] = 0
-        each_body(space, get_bodies, data)
+        call_each_body(each_body, (space, get_bodies, data))
         crowd_update(
             records,
             rows,

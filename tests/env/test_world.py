@@ -789,6 +789,28 @@ def test_crowd_shapes_are_frictionless_and_inelastic():
     assert shapes == [(0.0, 0.0)] * len(shapes)
 
 
+def test_discs_added_in_one_kernel_call_equal_cffi_calls():
+    """The compiled disc construction (cpVect passed as two doubles) builds the same space
+    as pymunk's cffi calls: the same rows and the same 50-person frames full of contacts."""
+    from crowdnav_env.scenarios import HumanParams, make_scenario
+    from crowdnav_env.sim.chipmunk import NATIVE_DISCS, CrowdSpace
+    from crowdnav_env.sim.crowd import CrowdSimulator
+
+    assert NATIVE_DISCS  # the machines CI runs on
+    scenario = make_scenario("room", 5, HumanParams(n_humans=50))
+    frames = []
+    for native in (True, False):
+        sim = CrowdSimulator(scenario, 0.25)
+        starts = np.array(scenario.human_starts)
+        sim._space = CrowdSpace(scenario.obstacles, starts, sim.radii, native_discs=native)
+        out = np.zeros((60, 50, 2)), np.zeros((60, 50, 2)), np.zeros((60, 50))
+        sim.run(*out, 0, 60)
+        frames.append((sim._space.rows.copy(), *out))
+    for a, b in zip(*frames, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert np.abs(np.diff(frames[0][1], axis=0)).max() > 0.05  # people moved
+
+
 @pytest.mark.parametrize("family", ["circle_crossing", "room", "corridor"])
 def test_crowd_run_equals_frame_by_frame_steps(family):
     """``CrowdSimulator.run`` (many frames in one compiled call) equals as many ``step``

@@ -1,0 +1,67 @@
+"""Compiled (numba) chipmunk calls: building and freeing a crowd's space, iterating its
+bodies. The C functions come as addresses (:data:`crowdnav_env.sim.chipmunk.DISC_CALLS`,
+``FREE_CALLS``, ``EACH_BODY``) and are called through :mod:`crowdnav_env.sim.native`."""
+
+from __future__ import annotations
+
+import numpy as np
+from numba.core import types
+
+from crowdnav_env.geometry_kernels import jit
+from crowdnav_env.sim.native import c_function
+
+_P, _D, _VOID = types.uintp, types.float64, types.void
+_body_new = c_function(_P, _D, _D)
+_set_user_data = c_function(_VOID, _P, _P)
+_set_position = c_function(_VOID, _P, _D, _D)  # cpVect by value: its two doubles
+_circle_new = c_function(_P, _P, _D, _D, _D)  # body, radius, cpVect offset
+_add = c_function(_P, _P, _P)
+_free = c_function(_VOID, _P)
+#: ``cpSpaceEachBody(space, iterator, data)``; ``cpSpaceStep(space, dt)``.
+call_each_body = c_function(_VOID, _P, _P, _P)
+call_space_step = c_function(_VOID, _P, _D)
+
+
+@jit
+def add_discs(
+    space,
+    positions,
+    radii,
+    bodies,
+    shapes,
+    body_new,
+    body_set_user_data,
+    body_set_position,
+    circle_new,
+    space_add_body,
+    space_add_shape,
+):
+    """Add a disc of radius ``radii[i]`` at ``positions[i]`` on a body of mass 1 and
+    infinite moment, user data ``i + 1`` (its row marker), for each ``i``, in order: the
+    calls of pymunk's ``Body(1, inf)``, ``body.position = p``, ``Circle(body, r)`` and
+    ``space.add(body, circle)``. Writes the bodies' and shapes' addresses."""
+    for i in range(positions.shape[0]):
+        body = _body_new(body_new, (1.0, np.inf))
+        _set_user_data(body_set_user_data, (body, i + 1))
+        _set_position(body_set_position, (body, positions[i, 0], positions[i, 1]))
+        circle = _circle_new(circle_new, (body, radii[i], 0.0, 0.0))
+        _add(space_add_body, (space, body))
+        _add(space_add_shape, (space, circle))
+        bodies[i] = body
+        shapes[i] = circle
+
+
+@jit
+def free_space(space, shapes, bodies, space_free, shape_free, body_free):
+    """Free ``space``, then its ``shapes`` and ``bodies`` (addresses), as pymunk does."""
+    _free(space_free, (space,))
+    for i in range(shapes.shape[0]):
+        _free(shape_free, (shapes[i],))
+    for i in range(bodies.shape[0]):
+        _free(body_free, (bodies[i],))
+
+
+@jit
+def each_body(space, iterator, data, each_body_address):
+    """``cpSpaceEachBody(space, iterator, data)``."""
+    call_each_body(each_body_address, (space, iterator, data))
