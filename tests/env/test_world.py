@@ -802,7 +802,10 @@ def test_discs_added_in_one_kernel_call_equal_cffi_calls():
     for native in (True, False):
         sim = CrowdSimulator(scenario, 0.25)
         starts = np.array(scenario.human_starts)
-        sim._space = CrowdSpace(scenario.obstacles, starts, sim.radii, native_discs=native)
+        space = CrowdSpace(scenario.obstacles, starts, sim.radii, native_discs=native)
+        np.testing.assert_array_equal(space.records[space.rows, :2], starts)  # read from C
+        assert space.friction_and_elasticity() == [(0.0, 0.0)] * (len(scenario.obstacles) + 50)
+        sim._space = space
         out = np.zeros((60, 50, 2)), np.zeros((60, 50, 2)), np.zeros((60, 50))
         sim.run(*out, 0, 60)
         frames.append((sim._space.rows.copy(), *out))
