@@ -12,6 +12,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from crowdnav_env.scenarios.seeds import seeded_generator
 from crowdnav_env.static_map import StaticMap
 
 ON_GOAL_CHOICES = ("stop", "new_goal")
@@ -231,7 +232,8 @@ def make_scenario(
         raise ValueError(
             f"on_goal must be one of {ON_GOAL_CHOICES} or None, got {params.on_goal!r}"
         )
-    rng = np.random.default_rng(np.random.SeedSequence([int(seed), _family_key(family)]))
+    # = np.random.default_rng(np.random.SeedSequence([seed, family key])), bit for bit
+    rng = seeded_generator(int(seed), _family_key(family))
     return SCENARIOS[family](rng, int(seed), params, **options)
 
 
