@@ -11,6 +11,8 @@ numpy's own ``SeedSequence`` on thousands of entropies.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.random.bit_generator import ISeedSequence
 
@@ -99,7 +101,7 @@ class MixedSeed(ISeedSequence):
         # PCG64 asks for 4 uint64 words: made with the pool, in the same call.
         self.pool, self._first = mix_entropy(entropy_words(entropy), 8)
 
-    def generate_state(self, n_words: int, dtype: type = np.uint32) -> np.ndarray:
+    def generate_state(self, n_words: int, dtype: Any = np.uint32) -> np.ndarray:  # type: ignore[override]
         """``n_words`` words of ``dtype`` (uint32 or uint64), as ``SeedSequence`` gives."""
         dt = np.dtype(dtype)
         if dt not in (np.dtype(np.uint32), np.dtype(np.uint64)):
@@ -113,4 +115,4 @@ class MixedSeed(ISeedSequence):
 def seeded_generator(*entropy: int) -> np.random.Generator:
     """``np.random.default_rng(np.random.SeedSequence(list(entropy)))``, bit for bit
     (a PCG64 generator; little-endian machines, as numpy's own word order)."""
-    return np.random.Generator(np.random.PCG64(MixedSeed(*entropy)))
+    return np.random.Generator(np.random.PCG64(MixedSeed(*entropy)))  # type: ignore[arg-type]
