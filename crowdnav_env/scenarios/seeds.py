@@ -101,7 +101,7 @@ class MixedSeed(ISeedSequence):
         # PCG64 asks for 4 uint64 words: made with the pool, in the same call.
         self.pool, self._first = mix_entropy(entropy_words(entropy), 8)
 
-    def generate_state(self, n_words: int, dtype: Any = np.uint32) -> np.ndarray:  # type: ignore[override]
+    def generate_state(self, n_words: int, dtype: Any = np.uint32) -> np.ndarray:
         """``n_words`` words of ``dtype`` (uint32 or uint64), as ``SeedSequence`` gives."""
         dt = np.dtype(dtype)
         if dt not in (np.dtype(np.uint32), np.dtype(np.uint64)):
