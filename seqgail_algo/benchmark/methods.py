@@ -204,9 +204,12 @@ def _fit_dagger(ctx: TrainContext) -> Any:
 def _fit_ppo(masked: bool) -> Callable[[TrainContext], Any]:
     def fit(ctx: TrainContext) -> Any:
         cls = _ppo_class(masked)
+        from seqgail_algo.common.distributions import unvalidated_distributions
+
         model = cls("MlpPolicy", ctx.make_vec_env(), seed=ctx.seed, device="cpu", **PPO_SETTINGS)
         model = _with_logger(model, ctx)
-        return model.learn(ctx.budget.ppo_timesteps, progress_bar=ctx.progress_bar)
+        with unvalidated_distributions():
+            return model.learn(ctx.budget.ppo_timesteps, progress_bar=ctx.progress_bar)
 
     return fit
 

@@ -55,6 +55,7 @@ from torch.nn import functional as F
 from crowdnav_env.detection import mask_slice, masks_in_observations
 from seqgail_algo.bc.bc import BC
 from seqgail_algo.common.demonstrations import load_episodes, transitions
+from seqgail_algo.common.distributions import unvalidated_distributions
 from seqgail_algo.common.extractors import CostmapExtractor
 from seqgail_algo.common.observations import (
     as_observed,
@@ -568,14 +569,15 @@ class GAIL(SafeLoadingAlgorithm):
             callbacks.append(callback)
         elif callback is not None:
             callbacks.append(ConvertCallback(callback))
-        self.generator.learn(
-            total_timesteps,
-            callback=CallbackList(callbacks),
-            log_interval=log_interval,
-            tb_log_name=tb_log_name,
-            reset_num_timesteps=reset_num_timesteps,
-            progress_bar=progress_bar,
-        )
+        with unvalidated_distributions():  # the same numbers, 10-20% faster
+            self.generator.learn(
+                total_timesteps,
+                callback=CallbackList(callbacks),
+                log_interval=log_interval,
+                tb_log_name=tb_log_name,
+                reset_num_timesteps=reset_num_timesteps,
+                progress_bar=progress_bar,
+            )
         self.num_timesteps = self.generator.num_timesteps
         self._logger = self.generator.logger
         return self

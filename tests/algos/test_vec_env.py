@@ -95,3 +95,29 @@ def test_gail_learns_on_it():
     assert model.obs_mask == slice(50, 83)
     model.learn(total_timesteps=64)
     assert model.num_timesteps >= 64
+
+
+def test_unvalidated_distributions_change_no_number_and_restore_the_default():
+    """MaskablePPO on the batched env learns the same weights, bit for bit, with torch's
+    distribution checks off (what the benchmark's RL jobs use); the default comes back."""
+    import torch
+    from sb3_contrib import MaskablePPO
+
+    from seqgail_algo.common.distributions import unvalidated_distributions
+    from seqgail_algo.common.vec_env import CrowdNavVecEnv
+
+    def weights(fast: bool) -> torch.Tensor:
+        venv = CrowdNavVecEnv("CrowdNav-CircleCrossing-v0", 2)
+        venv.seed(0)
+        model = MaskablePPO("MlpPolicy", venv, n_steps=64, batch_size=64, seed=0, device="cpu")
+        if fast:
+            with unvalidated_distributions():
+                assert not torch.distributions.Distribution._validate_args
+                model.learn(256)
+        else:
+            model.learn(256)
+        return torch.cat([p.detach().flatten() for p in model.policy.parameters()])
+
+    before = torch.distributions.Distribution._validate_args
+    assert torch.equal(weights(True), weights(False))
+    assert torch.distributions.Distribution._validate_args == before
