@@ -4,19 +4,28 @@ One run, one process, random valid actions, resets included (timed after one hor
 warm-up, so that resets come at their steady-state rate): env-steps/s of the batched
 vector env at each N, of gymnasium's ``SyncVectorEnv`` and SB3's ``DummyVecEnv`` of
 ``gym.make`` envs, and of one env, for each scenario family and number of people; the cost
-of a reset; then PPO and MaskablePPO wall time (``learn``) on a ``DummyVecEnv`` against the
-batched SB3 ``CrowdNavVecEnv``.
+of a reset. Then the benchmark's PPO and MaskablePPO jobs (its ``PPO_SETTINGS``, ``n_envs``
+envs, the room): ``learn`` on a ``DummyVecEnv`` of single envs with torch's distribution
+checks (before issue 15) against the batched SB3 ``CrowdNavVecEnv`` without them (now).
+
+Times are CPU seconds of this process (``time.process_time``), and every figure is the
+median of ``--repeats`` measurements taken in turn (cell 1, cell 2, ..., cell 1, ...):
+these machines are shared, and their speed drifts by a factor of up to 2 within minutes.
 
     python benchmarks/vector_env_throughput.py [--seconds 1.0] [--sizes 1 16 64 256]
-        [--humans 5 20 50] [--scenarios circle_crossing room] [--ppo-steps 4096]
+        [--humans 5 20 50] [--scenarios circle_crossing room] [--repeats 3]
+        [--ppo-steps 8192] [--n-envs 4]
 """
 
 from __future__ import annotations
 
 import argparse
 import platform
+import statistics
 import time
 from collections.abc import Callable
+from functools import partial
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -39,11 +48,11 @@ WARM_UP_STEPS = 100  # calls of ``step`` before timing: one horizon, so that the
 
 def _rate(step: Callable[[], int], seconds: float) -> float:
     """env-steps/s of ``step`` (which returns the env-steps it made), run for ``seconds``
-    after WARM_UP_STEPS calls."""
+    of CPU time after WARM_UP_STEPS calls."""
     for _ in range(WARM_UP_STEPS):
         step()
-    n, start = 0, time.perf_counter()
-    while (elapsed := time.perf_counter() - start) < seconds:
+    n, start = 0, time.process_time()
+    while (elapsed := time.process_time() - start) < seconds:
         n += step()
     return n / elapsed
 
@@ -101,41 +110,65 @@ def single_rate(options: dict, seconds: float) -> float:
     return _rate(step, seconds)
 
 
-def reset_ms(options: dict, resets: int = 30) -> tuple[float, float]:
-    """ms per reset of one env and per env of a batched reset of 64 envs."""
-    env = gym.make("CrowdNav-v0", **options)
-    env.reset(seed=0)
-    start = time.perf_counter()
-    for _ in range(resets):
-        env.reset()
-    single = (time.perf_counter() - start) / resets * 1e3
+def reset_ms(options: dict, resets: int = 30, batched: bool = True) -> float:
+    """ms per reset: per env of a batched reset of 64 envs, or of one env."""
+    if not batched:
+        env = gym.make("CrowdNav-v0", **options)
+        env.reset(seed=0)
+        start = time.process_time()
+        for _ in range(resets):
+            env.reset()
+        return (time.process_time() - start) / resets * 1e3
     vec = CrowdNavVectorEnv(64, max_episode_steps=100, **options)
     vec.reset(seed=0)
-    start = time.perf_counter()
-    for _ in range(max(resets // 10, 1)):
+    rounds = max(resets // 10, 1)
+    start = time.process_time()
+    for _ in range(rounds):
         vec.reset()
-    batched = (time.perf_counter() - start) / max(resets // 10, 1) / 64 * 1e3
-    return single, batched
+    return (time.process_time() - start) / rounds / 64 * 1e3
 
 
-def ppo_seconds(algo: str, batched: bool, steps: int, n_envs: int = 8) -> float:
-    """Wall time of ``learn(steps)`` (model construction excluded) on the crossing."""
+def ppo_seconds(algo: str, now: bool, steps: int, n_envs: int) -> float:
+    """CPU seconds of the benchmark's ``algo`` job's ``learn(steps)`` (model construction
+    excluded) in the room: ``now`` on the batched env without distribution checks, else on a
+    ``DummyVecEnv`` of single envs with them (as before issue 15)."""
+    import torch
     from sb3_contrib import MaskablePPO
     from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecMonitor
 
+    from seqgail_algo.benchmark.methods import PPO_SETTINGS
+    from seqgail_algo.common.distributions import unvalidated_distributions
     from seqgail_algo.common.vec_env import CrowdNavVecEnv
 
-    env_id = "CrowdNav-CircleCrossing-v0"
-    venv = (
+    env_id = "CrowdNav-v0"
+    venv: Any = (
         CrowdNavVecEnv(env_id, n_envs=n_envs)
-        if batched
+        if now
         else DummyVecEnv([lambda: gym.make(env_id)] * n_envs)
     )
+    venv.seed(0)
     cls = MaskablePPO if algo == "MaskablePPO" else PPO
-    model = cls("MlpPolicy", venv, n_steps=256, batch_size=256, n_epochs=2, seed=0, device="cpu")
-    start = time.perf_counter()
-    model.learn(total_timesteps=steps)
-    return time.perf_counter() - start
+    model = cls("MlpPolicy", VecMonitor(venv), seed=0, device="cpu", **PPO_SETTINGS)
+    checks = torch.distributions.Distribution._validate_args
+    start = time.process_time()
+    if now:
+        with unvalidated_distributions():
+            model.learn(total_timesteps=steps)
+    else:
+        torch.distributions.Distribution.set_default_validate_args(True)
+        model.learn(total_timesteps=steps)
+        torch.distributions.Distribution.set_default_validate_args(checks)
+    return time.process_time() - start
+
+
+def _medians(cells: list[Callable[[], float]], repeats: int) -> list[float]:
+    """Each cell's median over ``repeats`` rounds, the cells measured in turn."""
+    values: list[list[float]] = [[] for _ in cells]
+    for _ in range(repeats):
+        for out, cell in zip(values, cells, strict=True):
+            out.append(cell())
+    return [statistics.median(v) for v in values]
 
 
 def main() -> None:
@@ -144,42 +177,61 @@ def main() -> None:
     parser.add_argument("--sizes", type=int, nargs="+", default=[1, 16, 64, 256])
     parser.add_argument("--humans", type=int, nargs="+", default=[5, 20, 50])
     parser.add_argument("--scenarios", nargs="+", default=["circle_crossing", "room"])
+    parser.add_argument("--repeats", type=int, default=3, help="measurements per figure")
     parser.add_argument(
-        "--ppo-steps", type=int, default=4096, help="PPO / MaskablePPO timesteps (0: skip)"
+        "--ppo-steps", type=int, default=8192, help="PPO / MaskablePPO timesteps (0: skip)"
     )
+    parser.add_argument("--n-envs", type=int, default=4, help="envs of the PPO jobs")
     args = parser.parse_args()
     print(f"machine: {platform.machine()}, {platform.system()}, python {platform.python_version()}")
-    print("env-steps/s, random valid actions, resets included, one process")
+    print(
+        "env-steps/s, random valid actions, resets included, one process, CPU time, "
+        f"median of {args.repeats}"
+    )
     sizes = " ".join(f"{'N=' + str(n):>9}" for n in args.sizes)
     print(
         f"{'scenario':<16}{'people':>6}{'one env':>9}{'Sync16':>9}{'Dummy16':>9} {sizes}"
         f"{'x one':>7}{'x Sync':>7}{'reset ms':>9}{'batched':>8}"
     )
+    sec = args.seconds
     for scenario in args.scenarios:
         for humans in args.humans:
             options = {"scenario": scenario, "n_humans": humans}
-            one = single_rate(options, args.seconds)
-            sync = sync_rate(options, VECTOR_OF_SINGLES, args.seconds)
-            dummy = dummy_rate(options, VECTOR_OF_SINGLES, args.seconds)
-            rates = [batched_rate(options, n, args.seconds) for n in args.sizes]
+            cells: list[Callable[[], float]] = [
+                partial(single_rate, options, sec),
+                partial(sync_rate, options, VECTOR_OF_SINGLES, sec),
+                partial(dummy_rate, options, VECTOR_OF_SINGLES, sec),
+            ]
+            cells += [partial(batched_rate, options, n, sec) for n in args.sizes]
+            cells += [partial(reset_ms, options, batched=False), partial(reset_ms, options)]
+            one, sync, dummy, *rest = _medians(cells, args.repeats)
+            rates, (r_single, r_batched) = rest[: len(args.sizes)], rest[len(args.sizes) :]
             best = rates[args.sizes.index(64)] if 64 in args.sizes else max(rates)
-            r_single, r_batched = reset_ms(options)
-            cells = " ".join(f"{r:9.0f}" for r in rates)
+            row = " ".join(f"{r:9.0f}" for r in rates)
             print(
-                f"{scenario:<16}{humans:>6}{one:9.0f}{sync:9.0f}{dummy:9.0f} {cells}"
+                f"{scenario:<16}{humans:>6}{one:9.0f}{sync:9.0f}{dummy:9.0f} {row}"
                 f"{best / one:7.1f}{best / sync:7.1f}{r_single:9.2f}{r_batched:8.2f}"
             )
     print("('x one', 'x Sync': the batched env at N=64 over one env / SyncVectorEnv of 16;")
     print(" 'reset ms': one env's reset; 'batched': per env of a 64-env vector reset)")
     if args.ppo_steps:
-        print(f"\nlearn({args.ppo_steps}) wall time, circle crossing, 8 envs, n_steps=256")
-        ppo_seconds("PPO", False, 256)  # warm-up: torch's first passes
+        print(
+            f"\nbenchmark PPO jobs: learn({args.ppo_steps}) CPU s, room, {args.n_envs} envs, "
+            f"median of {args.repeats}"
+        )
+        for now in (False, True):  # warm-up: torch's first passes, numba's cache loads
+            ppo_seconds("MaskablePPO", now, 512, args.n_envs)
         for algo in ("PPO", "MaskablePPO"):
-            before = ppo_seconds(algo, False, args.ppo_steps)
-            after = ppo_seconds(algo, True, args.ppo_steps)
+            before, after = _medians(
+                [
+                    partial(ppo_seconds, algo, False, args.ppo_steps, args.n_envs),
+                    partial(ppo_seconds, algo, True, args.ppo_steps, args.n_envs),
+                ],
+                args.repeats,
+            )
             print(
-                f"{algo:<12} DummyVecEnv {before:6.2f} s  CrowdNavVecEnv {after:6.2f} s"
-                f"  ({before / after:.2f}x)"
+                f"{algo:<12} DummyVecEnv, checked {before:6.2f} s  CrowdNavVecEnv, "
+                f"unchecked {after:6.2f} s  ({before / after:.2f}x)"
             )
 
 
