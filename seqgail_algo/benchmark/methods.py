@@ -102,6 +102,13 @@ def _fit_bc(ctx: TrainContext) -> Any:
     return _with_logger(model, ctx).learn(b.bc_pairs, progress_bar=ctx.progress_bar)
 
 
+def seqgail_arguments(crowdnav: bool, settings: dict[str, Any]) -> dict[str, Any]:
+    """SeqGAIL's hyperparameters ``settings`` in ``crowdnav`` or another env: off CrowdNav
+    ``lambda_`` defaults to 1 (no feature-count objective: the discriminator alone), and an
+    explicit value is kept, so that SeqGAIL's own clear error rejects one below 1 there."""
+    return dict(settings) if crowdnav else {"lambda_": 1.0, **settings}
+
+
 def _seqgail(ctx: TrainContext, **settings: Any) -> Any:
     """SeqGAIL with the budget's settings and ``settings`` (hyperparameters), continued from
     ``ctx.init`` (its BC-LSTM pre-training) when given."""
@@ -109,8 +116,7 @@ def _seqgail(ctx: TrainContext, **settings: Any) -> Any:
 
     b = ctx.budget
     env = ctx.make_env()
-    if not ctx.crowdnav:  # no feature-count objective off CrowdNav: the discriminator alone
-        settings = {**settings, "lambda_": 1.0}
+    settings = seqgail_arguments(ctx.crowdnav, settings)
     if ctx.init is not None:
         model = SeqGAIL.load(ctx.init, env=env, demonstrations=ctx.demos, device="cpu")
         model.configure(n_rollouts=b.seqgail_n_rollouts, **settings)

@@ -98,3 +98,14 @@ def test_tiny_highway_benchmark_trains_every_learner(tmp_path, monkeypatch):
         assert 0 <= int(action) < 5
     seqgail = read_metrics(Job("seqgail", "highway", 0), out)["summary"]["model"]
     assert seqgail["mc_steps"] > 0  # Monte-Carlo completions on env copies ran
+
+
+def test_an_explicit_seqgail_lambda_is_not_replaced_off_crowdnav():
+    """Off CrowdNav lambda_ defaults to 1; a budget's seqgail_lambda is kept (SeqGAIL's
+    engine then names the problem) instead of being silently replaced."""
+    from seqgail_algo.benchmark.methods import seqgail_arguments
+
+    budget = Budget(seqgail_lambda=0.5)
+    assert seqgail_arguments(False, {}) == {"lambda_": 1.0}
+    assert seqgail_arguments(False, budget.seqgail_settings()) == {"lambda_": 0.5}
+    assert seqgail_arguments(True, {}) == {}
