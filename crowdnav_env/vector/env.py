@@ -115,6 +115,7 @@ class CrowdNavVectorEnv(VectorEnv):
         self._mask = np.zeros((n, self.single_action_space.n), dtype=bool)
         self._autoreset = np.zeros(n, dtype=bool)
         self._ready = np.zeros(n, dtype=bool)
+        self._all_ready = False
         self._all = np.arange(n)
         c = self.config
         self._lattice, self._reach = lattice_and_reach(c)
@@ -143,7 +144,7 @@ class CrowdNavVectorEnv(VectorEnv):
         return self._scenario_seeds.copy()
 
     def _check_ready(self) -> None:
-        if not self._ready.all():
+        if not self._all_ready:
             raise gym.error.ResetNeeded("call reset() before using the vector env")
 
     # ------------------------------------------------------------------------------ API
@@ -232,6 +233,7 @@ class CrowdNavVectorEnv(VectorEnv):
         self._min_gap[rows] = np.inf
         self._discomfort[rows] = 0
         self._ready[rows] = True
+        self._all_ready = bool(self._ready.all())
         return {
             "scenario_seed": seed_out,
             "_scenario_seed": has,
@@ -243,15 +245,20 @@ class CrowdNavVectorEnv(VectorEnv):
         """Move the robots of envs ``rows`` along ``actions`` (validated ints), one kernel
         call for all of them; updates their state and returns the outcome."""
         c, w = self.config, self.worlds
-        t = self._t[rows]
         if c.robot_visible:
             w.record(rows, self._pos[rows])
-        w.ensure(rows, t + 1)
-        p1, code, gap, success, _, reward, terms = kernels.transition_many(
+        w.ensure(rows, self._t[rows] + 1)
+        code, gap, success, reward, terms, terminated, truncated = kernels.step_many(
             rows,
             self._pos,
             actions,
             self._t,
+            self._disp,
+            self._path,
+            self._min_gap,
+            self._discomfort,
+            float(c.discomfort_dist),
+            self.horizon,
             w.goals,
             self._lattice,
             w.tape_pos,
@@ -263,21 +270,12 @@ class CrowdNavVectorEnv(VectorEnv):
             w.n_segments,
             self._reward_params,
         )
-        self._disp[rows] = p1 - self._pos[rows]
-        self._pos[rows] = p1
-        t = t + 1
-        self._t[rows] = t
-        self._path[rows, t] = p1
-        self._min_gap[rows] = np.minimum(self._min_gap[rows], gap)
-        self._discomfort[rows] += gap < c.discomfort_dist
         collision = _COLLISIONS[code]
-        terminated = success | (code != 0)
-        truncated = t >= self.horizon
         ended = {}
         for j in np.flatnonzero(terminated | truncated).tolist():
             env = int(rows[j])
             ended[env] = metrics.episode_metrics(
-                self._path[env, : t[j] + 1],
+                self._path[env, : self._t[env] + 1],
                 c.dt,
                 bool(success[j]),
                 collision[j],
@@ -338,9 +336,10 @@ class CrowdNavVectorEnv(VectorEnv):
             )
         if a.shape != (n,):
             raise ValueError(f"actions must have shape ({n},) (one per env), got {a.shape}")
-        if n and not 0 <= a.min() <= a.max() < k:
+        a = a.astype(np.int64, copy=False)
+        if kernels.out_of_range(a, k):
             raise ValueError(f"actions must be in [0, {k}), got {a.tolist()}")
-        return a.astype(np.int64, copy=False)
+        return a
 
     def _seeds(self, seed: int | Sequence[int | None] | None) -> list[int | None]:
         n = self.num_envs
@@ -372,19 +371,24 @@ class CrowdNavVectorEnv(VectorEnv):
         n, rows = self.num_envs, res.rows
         if not len(rows):
             return {}
-        has = np.zeros(n, dtype=bool)
-        has[rows] = True
-        success = np.zeros(n, dtype=bool)
-        success[rows] = res.success
-        collision = np.full(n, None, dtype=object)
-        collision[rows] = res.collision
-        gap = np.zeros(n)
-        gap[rows] = res.min_gap
+        if len(rows) == n:  # every env stepped (rows is 0..n-1): the arrays as they are
+            has = np.ones(n, dtype=bool)
+            success, collision, gap = res.success, res.collision, res.min_gap
+            columns = res.reward_terms.T.copy()
+        else:
+            has = np.zeros(n, dtype=bool)
+            has[rows] = True
+            success = np.zeros(n, dtype=bool)
+            success[rows] = res.success
+            collision = np.full(n, None, dtype=object)
+            collision[rows] = res.collision
+            gap = np.zeros(n)
+            gap[rows] = res.min_gap
+            columns = np.zeros((len(REWARD_TERMS), n))
+            columns[:, rows] = res.reward_terms.T
         terms: dict[str, Any] = {}
         for k, name in enumerate(REWARD_TERMS):
-            col = np.zeros(n)
-            col[rows] = res.reward_terms[:, k]
-            terms[name], terms["_" + name] = col, has.copy()
+            terms[name], terms["_" + name] = columns[k], has.copy()
         infos: dict[str, Any] = {
             "is_success": success,
             "_is_success": has,

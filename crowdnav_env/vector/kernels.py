@@ -82,11 +82,17 @@ def observe_many(
 
 
 @jit
-def transition_many(
+def step_many(
     rows,
     positions,
     actions,
     steps,
+    displacements,
+    paths,
+    min_gap,
+    discomfort,
+    discomfort_dist,
+    horizon,
     goals,
     lattice,
     tape_pos,
@@ -99,23 +105,27 @@ def transition_many(
     reward_params,
 ):
     """Move envs ``rows`` (R,) along ``actions`` (R,) for one step (continuous collision
-    checks, rewards): end points (R, 2), collision codes (R,) int8, smallest gaps (R,),
-    success (R,), goal distances (R,), rewards (R,), reward terms (R, 4); per-env arrays
-    as in :func:`observe_many`."""
+    checks, rewards) and update their state in place: ``positions``, ``displacements``,
+    ``steps``, ``paths[e, step]``, the smallest gap so far ``min_gap`` and the count of
+    steps closer than ``discomfort_dist`` (``discomfort``). Returns per row the collision
+    code (int8), smallest gap, success, reward, reward terms (R, 4), terminated (success or
+    a collision) and truncated (``horizon`` steps reached); per-env arrays as in
+    :func:`observe_many`."""
     b = rows.shape[0]
-    p1 = np.empty((b, 2))
     code = np.zeros(b, dtype=np.int8)
     gap = np.full(b, np.inf)
-    dist = np.empty(b)
     success = np.empty(b, dtype=np.bool_)
     reward = np.empty(b)
     terms = np.zeros((b, 4))
+    terminated = np.empty(b, dtype=np.bool_)
+    truncated = np.empty(b, dtype=np.bool_)
     for j in range(b):
         e = rows[j]
         n_seg = n_segments[e]
-        p1[j, 0], p1[j, 1], code[j], gap[j], success[j], dist[j], reward[j] = transition_row(
-            positions[e, 0],
-            positions[e, 1],
+        x0, y0 = positions[e, 0], positions[e, 1]
+        x1, y1, code[j], gap[j], success[j], _, reward[j] = transition_row(
+            x0,
+            y0,
             actions[j],
             steps[e],
             goals[e],
@@ -128,7 +138,18 @@ def transition_many(
             reward_params,
             terms[j],
         )
-    return p1, code, gap, success, dist, reward, terms
+        displacements[e, 0], displacements[e, 1] = x1 - x0, y1 - y0
+        positions[e, 0], positions[e, 1] = x1, y1
+        t = steps[e] + 1
+        steps[e] = t
+        paths[e, t, 0], paths[e, t, 1] = x1, y1
+        if not min_gap[e] <= gap[j]:  # np.minimum
+            min_gap[e] = gap[j]
+        if gap[j] < discomfort_dist:
+            discomfort[e] += 1
+        terminated[j] = success[j] or code[j] != 0
+        truncated[j] = t >= horizon
+    return code, gap, success, reward, terms, terminated, truncated
 
 
 @jit
@@ -211,3 +232,12 @@ def advance_many(
             each_body,
             space_step,
         )
+
+
+@jit
+def out_of_range(actions, n):
+    """Whether any of ``actions`` (int64) lies outside [0, n)."""
+    for a in actions:
+        if a < 0 or a >= n:
+            return True
+    return False
