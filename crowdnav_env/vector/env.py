@@ -186,16 +186,20 @@ class CrowdNavVectorEnv(VectorEnv):
         a = self.check_actions(actions)
         n = self.num_envs
         resetting = self._autoreset
-        stepping = np.flatnonzero(~resetting)
-        res = self.step_rows(stepping, a[stepping])
-        reward = np.zeros(n)
-        terminated = np.zeros(n, dtype=bool)
-        truncated = np.zeros(n, dtype=bool)
-        reward[stepping] = res.reward
-        terminated[stepping] = res.terminated
-        truncated[stepping] = res.truncated
+        any_reset = bool(resetting.any())
+        stepping = np.flatnonzero(~resetting) if any_reset else self._all
+        res = self.step_rows(stepping, a[stepping] if any_reset else a)
+        if any_reset:
+            reward = np.zeros(n)
+            terminated = np.zeros(n, dtype=bool)
+            truncated = np.zeros(n, dtype=bool)
+            reward[stepping] = res.reward
+            terminated[stepping] = res.terminated
+            truncated[stepping] = res.truncated
+        else:
+            reward, terminated, truncated = res.reward, res.terminated, res.truncated
         infos = self._step_infos(res)
-        if resetting.any():
+        if any_reset:
             rows = np.flatnonzero(resetting)
             reset_infos = self.reset_rows(rows, [None] * len(rows), None)
             infos = self._merge(infos, reset_infos)

@@ -237,7 +237,7 @@ def advance_many(
 @jit
 def out_of_range(actions, n):
     """Whether any of ``actions`` (int64) lies outside [0, n)."""
-    for a in actions:
+    for a in actions:  # noqa: SIM110 (a plain loop: numba compiles it)
         if a < 0 or a >= n:
             return True
     return False
