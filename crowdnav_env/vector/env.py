@@ -292,7 +292,7 @@ class CrowdNavVectorEnv(VectorEnv):
         """Observations of envs ``rows`` (one kernel call; the costmaps of
         ``observation="dict"`` one call per env); updates their action masks."""
         c, w = self.config, self.worlds
-        w.ensure(rows, self._t[rows])
+        # Frame t of every env is packed already: load packs frame 0 and step_rows frame t.
         vec, masks = kernels.observe_many(
             rows,
             self._pos,
