@@ -46,14 +46,41 @@ class SocialForceParams:
     substeps: int = 2
 
 
+#: Iterations of the crowd space's solver.
+CROWD_ITERATIONS = 10
+
+
+def initial_headings(positions: np.ndarray, waypoints: np.ndarray) -> np.ndarray:
+    """Each person's walking direction (rad) at frame 0: towards their first waypoint."""
+    if not len(positions):
+        return np.zeros(0)
+    return np.arctan2(*(waypoints[:, 0, :] - positions).T[::-1])
+
+
+def kernel_constants(params: SocialForceParams, dt: float) -> np.ndarray:
+    """The crowd kernel's constants (8,): tau, A and B of people, anisotropy, A and B of
+    obstacles, the frame length and the goal tolerance."""
+    p = params
+    return np.array(
+        [
+            p.tau,
+            p.human_strength,
+            p.human_range,
+            p.anisotropy,
+            p.obstacle_strength,
+            p.obstacle_range,
+            float(dt),
+            p.goal_tolerance,
+        ]
+    )
+
+
 class CrowdSimulator:
     """Steps every person of a :class:`Scenario` by ``dt`` per frame.
 
     :param scenario: the world (people, waypoints, obstacles).
     :param dt: frame length, s.
     :param params: social-force constants.
-    :param records: memory for the chipmunk space's batch records and structs
-        (:meth:`CrowdSpace.attach`); None allocates its own.
 
     :meth:`run` simulates many frames in one compiled call (pymunk's C engine is called from
     the kernel, see :mod:`crowdnav_env.sim.chipmunk`); :meth:`step` is one frame, optionally
@@ -65,7 +92,6 @@ class CrowdSimulator:
         scenario: Scenario,
         dt: float,
         params: SocialForceParams | None = None,
-        records: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> None:
         self.scenario = scenario
         self.dt = float(dt)
@@ -78,29 +104,13 @@ class CrowdSimulator:
         self.stopped = self.speeds <= 0.0
         self.position = np.array(scenario.human_starts, dtype=np.float64)
         self.velocity = np.zeros((n, 2))
-        goal0 = self.waypoints[:, 0, :] if n else np.zeros((0, 2))
-        self.heading = np.arctan2(*(goal0 - self.position).T[::-1]) if n else np.zeros(0)
+        self.heading = initial_headings(self.position, self.waypoints)
         self._obs_a = scenario.static_map.edge_a
         self._obs_b = scenario.static_map.edge_b
         # Speed cap; people who stand (speed 0) are never steered, only pushed by contacts.
         self._cap = self.params.max_speed_factor * self.speeds
-        prm = self.params
-        self._constants = np.array(
-            [
-                prm.tau,
-                prm.human_strength,
-                prm.human_range,
-                prm.anisotropy,
-                prm.obstacle_strength,
-                prm.obstacle_range,
-                self.dt,
-                prm.goal_tolerance,
-            ]
-        )
-        buffers = (None, None) if records is None else records
-        self._space = CrowdSpace(
-            scenario.obstacles, self.position, self.radii, 10, buffers[0], buffers[1]
-        )
+        self._constants = kernel_constants(self.params, self.dt)
+        self._space = CrowdSpace(scenario.obstacles, self.position, self.radii, CROWD_ITERATIONS)
         #: The frames simulated so far, to replay for copies: [frames, robot x, y, radius]
         #: per :meth:`run` call (NaN x without a robot).
         self._log: list[tuple[int, float, float, float]] = []
@@ -109,13 +119,6 @@ class CrowdSimulator:
     def space(self) -> CrowdSpace:
         """The chipmunk space of the people and obstacles."""
         return self._space
-
-    @property
-    def kernel_constants(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool]:
-        """What the crowd kernel takes besides the state: the obstacles' edges from and to
-        ((E, 2) each), the speed caps (H,), the constants (8,) and whether waypoints cycle."""
-        cycle = self.scenario.on_goal == "new_goal"
-        return self._obs_a, self._obs_b, self._cap, self._constants, cycle
 
     def __getstate__(self) -> dict:
         """Copy/pickle support (env copies for exact rollouts): the scenario and the frames

@@ -9,8 +9,7 @@ chipmunk space writes its batch records into this batch's memory, and one compil
 (:func:`~crowdnav_env.vector.kernels.advance_many`) simulates the missing frames of every
 env that needs them, straight into the packed frames: the same kernel and C calls, frame by
 frame, as a single env's :class:`~crowdnav_env.sim.tape.CrowdTape` makes, so the crowd is
-the same bit for bit. (Each env's :class:`~crowdnav_env.sim.crowd.CrowdSimulator` is kept
-for its space; its own arrays stay at frame 0.) With ``robot_visible=True`` people react to
+the same bit for bit. With ``robot_visible=True`` people react to
 the robot: each env keeps its simulator and recorded tape and is stepped one frame a step.
 """
 
@@ -22,7 +21,14 @@ from crowdnav_env.config import CrowdNavConfig
 from crowdnav_env.env import new_crowd
 from crowdnav_env.scenarios import Scenario
 from crowdnav_env.sim import chipmunk
-from crowdnav_env.sim.crowd import CrowdSimulator, SocialForceParams
+from crowdnav_env.sim.chipmunk import CrowdSpace
+from crowdnav_env.sim.crowd import (
+    CROWD_ITERATIONS,
+    CrowdSimulator,
+    SocialForceParams,
+    initial_headings,
+    kernel_constants,
+)
 from crowdnav_env.sim.tape import CrowdTape
 from crowdnav_env.sim.world import CrowdWorld
 from crowdnav_env.vector import kernels
@@ -87,8 +93,11 @@ class WorldBatch:
         self.space = np.zeros(n, dtype=np.int64)
         self.data = np.zeros(n, dtype=np.int64)
         self.blocks = np.zeros((n, chipmunk.BLOCK_WORDS), dtype=np.int64)
-        self.constants = np.zeros(8)
-        self.substeps = SocialForceParams().substeps
+        self._params = SocialForceParams()
+        self.constants = kernel_constants(self._params, config.dt)
+        self.substeps = self._params.substeps
+        #: Each env's chipmunk space (people ignoring the robot).
+        self.spaces: list[CrowdSpace | None] = [None] * n
         # The padded arrays of _LAYOUT (declared for type checkers).
         self.human_r = self.tape_pos = self.tape_vel = self.seg_a = self.seg_b = np.zeros(0)
         self.crowd_pos = self.crowd_vel = self.crowd_head = self.waypoints = np.zeros(0)
@@ -122,25 +131,32 @@ class WorldBatch:
             self.simulators[env], self.tapes[env] = sim, tape
             self._copy_frames(env)
             return
-        buffers = (self.records[env], self.blocks[env])
-        sim = CrowdSimulator(scenario, self.config.dt, records=buffers)
-        self.simulators[env] = sim
-        edge_a, edge_b, cap, constants, cycle = sim.kernel_constants
+        # The state a CrowdSimulator starts from, straight into the padded arrays.
+        starts = scenario.human_starts
+        speeds = scenario.human_speeds
+        edge_a, edge_b = smap.edge_a, smap.edge_b
         e = len(edge_a)
         self.n_edges[env] = e
         self.edge_a[env, :e], self.edge_b[env, :e] = edge_a, edge_b
-        self.crowd_pos[env, :h] = self.tape_pos[env, 0, :h] = sim.position
-        self.crowd_vel[env, :h] = self.tape_vel[env, 0, :h] = sim.velocity
-        self.crowd_head[env, :h] = sim.heading
+        self.crowd_pos[env, :h] = self.tape_pos[env, 0, :h] = starts
+        self.crowd_vel[env, :h] = self.tape_vel[env, 0, :h] = 0.0
+        self.crowd_head[env, :h] = initial_headings(starts, scenario.human_waypoints)
         self.n_waypoints[env] = w
-        self.waypoints[env, :h, :w] = sim.waypoints
-        self.waypoint_index[env, :h] = sim.waypoint_index
-        self.speeds[env, :h] = sim.speeds
-        self.stopped[env, :h] = sim.stopped
-        self.speed_cap[env, :h] = cap
-        self.constants[:] = constants
-        self.cycle[env] = cycle
-        space = sim.space
+        self.waypoints[env, :h, :w] = scenario.human_waypoints
+        self.waypoint_index[env, :h] = 0
+        self.speeds[env, :h] = speeds
+        self.stopped[env, :h] = speeds <= 0.0
+        self.speed_cap[env, :h] = self._params.max_speed_factor * speeds
+        self.cycle[env] = scenario.on_goal == "new_goal"
+        space = CrowdSpace(
+            scenario.obstacles,
+            np.asarray(starts, dtype=np.float64),
+            np.asarray(scenario.human_radii),
+            CROWD_ITERATIONS,
+            self.records[env],
+            self.blocks[env],
+        )
+        self.spaces[env] = space
         self.record_rows[env, :h] = space.rows
         self.space[env], self.data[env] = space.space, space.data
         self.filled[env] = 1
@@ -244,7 +260,7 @@ class WorldBatch:
             new[tuple(slice(0, k) for k in old.shape)] = old
             setattr(self, name, new)
         if "R" in grown:  # the live spaces write their records into the moved rows
-            for env, sim in enumerate(self.simulators):
-                if sim is not None and not self.recorded:
-                    sim.space.attach(self.records[env], self.blocks[env])
-                    self.data[env] = sim.space.data
+            for env, space in enumerate(self.spaces):
+                if space is not None:
+                    space.attach(self.records[env], self.blocks[env])
+                    self.data[env] = space.data
