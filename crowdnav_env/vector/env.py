@@ -375,7 +375,7 @@ class CrowdNavVectorEnv(VectorEnv):
         n, rows = self.num_envs, res.rows
         if not len(rows):
             return {}
-        if len(rows) == n:  # every env stepped (rows is 0..n-1): the arrays as they are
+        if rows is self._all or np.array_equal(rows, self._all):  # every env, in order
             has = np.ones(n, dtype=bool)
             success, collision, gap = res.success, res.collision, res.min_gap
             columns = res.reward_terms.T.copy()
