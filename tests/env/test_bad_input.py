@@ -335,3 +335,28 @@ def test_crowd_spaces_are_freed():
         CrowdSimulator(scenario, 0.25).step()
     gc.collect()
     assert rss_kb() - before < 4000
+
+
+def test_crowd_space_refuses_records_it_cannot_use():
+    """CrowdSpace.attach names what is wrong with memory it is given for its batch records
+    and structs, and moving a live space's records keeps the rows it holds."""
+    from crowdnav_env.scenarios import make_scenario
+    from crowdnav_env.sim.chipmunk import BLOCK_WORDS, CrowdSpace, record_rows
+
+    scenario = make_scenario("room", 0)
+    h = scenario.n_humans
+    space = CrowdSpace(scenario.obstacles, np.array(scenario.human_starts), scenario.human_radii)
+    block = np.zeros(BLOCK_WORDS, dtype=np.int64)
+    with pytest.raises(ValueError, match=r"\(capacity, 4\) float64"):
+        space.attach(np.zeros((record_rows(h), 3)), block)
+    with pytest.raises(ValueError, match="C-contiguous with >= "):
+        space.attach(np.zeros((record_rows(h) - 1, 4)), block)
+    with pytest.raises(ValueError, match="C-contiguous"):
+        space.attach(np.zeros((2 * record_rows(h), 4))[::2], block)
+    with pytest.raises(ValueError, match=f"block must be \\({BLOCK_WORDS},\\) int64"):
+        space.attach(np.zeros((record_rows(h), 4)), np.zeros(BLOCK_WORDS, dtype=np.int32))
+    rows = space.records.copy()
+    moved = np.full((record_rows(h) + 3, 4), np.nan)
+    space.attach(moved, block)
+    np.testing.assert_array_equal(space.records, rows)
+    assert space.records.ctypes.data == moved.ctypes.data
