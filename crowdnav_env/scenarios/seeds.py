@@ -1,12 +1,12 @@
 """Seeding a scenario's generator: ``np.random.default_rng(np.random.SeedSequence(words))``
-bit for bit, in about 5 us instead of 28.
+bit for bit, in about 12 us instead of 28.
 
 numpy's ``SeedSequence`` mixes its entropy and hashes out the bit generator's state in
 Python-level Cython loops (16 us to build, 8 us for ``generate_state``). Here the same mixing
 (Melissa O'Neill's ``seed_seq`` variant numpy implements: ``mix_entropy`` and
 ``generate_state``) runs in one compiled call, and ``PCG64`` takes the result through
 numpy's ``ISeedSequence`` interface. The tests check the pools, states and draws against
-numpy's own ``SeedSequence`` on thousands of entropies.
+numpy's own ``SeedSequence`` on 414 entropies.
 """
 
 from __future__ import annotations
@@ -19,7 +19,6 @@ from numpy.random.bit_generator import ISeedSequence
 from crowdnav_env.geometry_kernels import jit
 
 _MASK32 = 0xFFFFFFFF
-POOL_SIZE = 4  # numpy's DEFAULT_POOL_SIZE
 
 
 @jit

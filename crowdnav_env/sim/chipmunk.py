@@ -227,8 +227,8 @@ class CrowdSpace:
         }
         for name, address in addresses.items():
             pointers[_POINTER_AT[name] // 8] = address
-        self._records, self._block = records, block
-        self.records: np.ndarray = records[:n]
+        self._block = block
+        self.records: np.ndarray = records[:n]  # a view: it keeps the caller's memory alive
         self.data: int = base + _DATA
         self.counter: np.ndarray = words[COUNTER_INDEX : COUNTER_INDEX + 1]
 

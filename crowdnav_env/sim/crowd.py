@@ -12,6 +12,7 @@ through a wall or another person.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -50,11 +51,36 @@ class SocialForceParams:
 CROWD_ITERATIONS = 10
 
 
-def initial_headings(positions: np.ndarray, waypoints: np.ndarray) -> np.ndarray:
-    """Each person's walking direction (rad) at frame 0: towards their first waypoint."""
-    if not len(positions):
-        return np.zeros(0)
-    return np.arctan2(*(waypoints[:, 0, :] - positions).T[::-1])
+class CrowdStart(NamedTuple):
+    """A crowd's state at frame 0 (fresh arrays), as the crowd kernel takes it."""
+
+    position: np.ndarray  # (H, 2)
+    velocity: np.ndarray  # (H, 2), zeros
+    heading: np.ndarray  # (H,) rad, towards the first waypoint
+    waypoint_index: np.ndarray  # (H,) int64, zeros
+    stopped: np.ndarray  # (H,) bool: people of speed 0
+    speed_cap: np.ndarray  # (H,)
+    cycle: bool  # people walk on through their waypoints (on_goal="new_goal")
+
+
+def crowd_start(scenario: Scenario, params: SocialForceParams) -> CrowdStart:
+    """The state a :class:`CrowdSimulator` of ``scenario`` starts from (a vector env writes
+    it into its padded arrays)."""
+    n = scenario.n_humans
+    position = np.array(scenario.human_starts, dtype=np.float64)
+    waypoints = np.asarray(scenario.human_waypoints)
+    heading = np.arctan2(*(waypoints[:, 0, :] - position).T[::-1]) if n else np.zeros(0)
+    speeds = np.asarray(scenario.human_speeds)
+    return CrowdStart(
+        position=position,
+        velocity=np.zeros((n, 2)),
+        heading=heading,
+        waypoint_index=np.zeros(n, dtype=np.int64),
+        stopped=speeds <= 0.0,
+        # People who stand (speed 0) are never steered, only pushed by contacts.
+        speed_cap=params.max_speed_factor * speeds,
+        cycle=scenario.on_goal == "new_goal",
+    )
 
 
 def kernel_constants(params: SocialForceParams, dt: float) -> np.ndarray:
@@ -96,19 +122,15 @@ class CrowdSimulator:
         self.scenario = scenario
         self.dt = float(dt)
         self.params = params or SocialForceParams()
-        n = scenario.n_humans
         self.radii = np.asarray(scenario.human_radii)
         self.speeds = np.asarray(scenario.human_speeds)
         self.waypoints = np.asarray(scenario.human_waypoints)
-        self.waypoint_index = np.zeros(n, dtype=np.int64)
-        self.stopped = self.speeds <= 0.0
-        self.position = np.array(scenario.human_starts, dtype=np.float64)
-        self.velocity = np.zeros((n, 2))
-        self.heading = initial_headings(self.position, self.waypoints)
+        start = crowd_start(scenario, self.params)
+        self.position, self.velocity, self.heading = start.position, start.velocity, start.heading
+        self.waypoint_index, self.stopped = start.waypoint_index, start.stopped
+        self._cap, self._cycle = start.speed_cap, start.cycle
         self._obs_a = scenario.static_map.edge_a
         self._obs_b = scenario.static_map.edge_b
-        # Speed cap; people who stand (speed 0) are never steered, only pushed by contacts.
-        self._cap = self.params.max_speed_factor * self.speeds
         self._constants = kernel_constants(self.params, self.dt)
         self._space = CrowdSpace(scenario.obstacles, self.position, self.radii, CROWD_ITERATIONS)
         #: The frames simulated so far, to replay for copies: [frames, robot x, y, radius]
@@ -176,7 +198,7 @@ class CrowdSimulator:
             self._obs_a,
             self._obs_b,
             self._constants,
-            self.scenario.on_goal == "new_goal",
+            self._cycle,
             self.params.substeps,
             space.records,
             space.rows,

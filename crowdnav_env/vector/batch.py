@@ -9,8 +9,8 @@ chipmunk space writes its batch records into this batch's memory, and one compil
 (:func:`~crowdnav_env.vector.kernels.advance_many`) simulates the missing frames of every
 env that needs them, straight into the packed frames: the same kernel and C calls, frame by
 frame, as a single env's :class:`~crowdnav_env.sim.tape.CrowdTape` makes, so the crowd is
-the same bit for bit. With ``robot_visible=True`` people react to
-the robot: each env keeps its simulator and recorded tape and is stepped one frame a step.
+the same bit for bit. With ``robot_visible=True`` people react to the robot: each env keeps
+its simulator and recorded tape and is stepped one frame a step.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from crowdnav_env.sim.crowd import (
     CROWD_ITERATIONS,
     CrowdSimulator,
     SocialForceParams,
-    initial_headings,
+    crowd_start,
     kernel_constants,
 )
 from crowdnav_env.sim.tape import CrowdTape
@@ -132,25 +132,24 @@ class WorldBatch:
             self._copy_frames(env)
             return
         # The state a CrowdSimulator starts from, straight into the padded arrays.
-        starts = scenario.human_starts
-        speeds = scenario.human_speeds
+        start = crowd_start(scenario, self._params)
         edge_a, edge_b = smap.edge_a, smap.edge_b
         e = len(edge_a)
         self.n_edges[env] = e
         self.edge_a[env, :e], self.edge_b[env, :e] = edge_a, edge_b
-        self.crowd_pos[env, :h] = self.tape_pos[env, 0, :h] = starts
-        self.crowd_vel[env, :h] = self.tape_vel[env, 0, :h] = 0.0
-        self.crowd_head[env, :h] = initial_headings(starts, scenario.human_waypoints)
+        self.crowd_pos[env, :h] = self.tape_pos[env, 0, :h] = start.position
+        self.crowd_vel[env, :h] = self.tape_vel[env, 0, :h] = start.velocity
+        self.crowd_head[env, :h] = start.heading
         self.n_waypoints[env] = w
         self.waypoints[env, :h, :w] = scenario.human_waypoints
-        self.waypoint_index[env, :h] = 0
-        self.speeds[env, :h] = speeds
-        self.stopped[env, :h] = speeds <= 0.0
-        self.speed_cap[env, :h] = self._params.max_speed_factor * speeds
-        self.cycle[env] = scenario.on_goal == "new_goal"
+        self.waypoint_index[env, :h] = start.waypoint_index
+        self.speeds[env, :h] = scenario.human_speeds
+        self.stopped[env, :h] = start.stopped
+        self.speed_cap[env, :h] = start.speed_cap
+        self.cycle[env] = start.cycle
         space = CrowdSpace(
             scenario.obstacles,
-            np.asarray(starts, dtype=np.float64),
+            start.position,
             np.asarray(scenario.human_radii),
             CROWD_ITERATIONS,
             self.records[env],
