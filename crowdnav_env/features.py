@@ -32,6 +32,7 @@ import gymnasium as gym
 import numba
 import numpy as np
 
+from crowdnav_env import libm
 from crowdnav_env.scenarios import Scenario
 from crowdnav_env.sim.tape import CrowdTape
 from crowdnav_env.static_map import StaticMap
@@ -251,8 +252,7 @@ def point_features(
         snapshot.goal,
         snapshot.people_pos,
         snapshot.people_vel,
-        np.cos(heading),
-        np.sin(heading),
+        *libm.cos_sin(heading),
         snapshot.seg_a,
         snapshot.seg_b,
         snapshot.robot_radius,
@@ -341,8 +341,7 @@ def path_feature_counts_on_tape(
     feats = features_placed(
         pts,
         hpos,
-        np.ascontiguousarray(np.cos(head)),
-        np.ascontiguousarray(np.sin(head)),
+        *libm.cos_sin(head),
         np.asarray(scenario.robot_goal, dtype=np.float64),
         smap.seg_a,
         smap.seg_b,

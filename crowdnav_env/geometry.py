@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from crowdnav_env import libm
+
 _EPS = 1e-12
 
 
@@ -154,7 +156,7 @@ def polygon_edges(polygons: tuple[np.ndarray, ...]) -> tuple[np.ndarray, np.ndar
 def box_polygon(cx: float, cy: float, w: float, h: float, angle: float = 0.0) -> np.ndarray:
     """Counter-clockwise corners (4, 2) of a ``w`` x ``h`` rectangle centred at (cx, cy)."""
     corners = np.array([[-w, -h], [w, -h], [w, h], [-w, h]]) * 0.5
-    c, s = np.cos(angle), np.sin(angle)
+    c, s = (float(v) for v in libm.cos_sin(angle))
     rot = np.array([[c, -s], [s, c]])
     return corners @ rot.T + np.array([cx, cy])
 

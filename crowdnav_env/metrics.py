@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from crowdnav_env import libm
 from crowdnav_env.features import DEFAULT_WEIGHTS, check_weights
 from crowdnav_env.metrics_kernels import shape_of
 
@@ -82,7 +83,7 @@ MIN_HEADING_STEP = 1e-6
 def headings(displacements: np.ndarray, min_step: float = MIN_HEADING_STEP) -> np.ndarray:
     """Heading (rad) of each displacement (..., 2); NaN for moves shorter than ``min_step``."""
     d = np.asarray(displacements, dtype=np.float64)
-    h = np.arctan2(d[..., 1], d[..., 0])
+    h = libm.arctan2(d[..., 1], d[..., 0])
     return np.where(np.hypot(d[..., 0], d[..., 1]) > min_step, h, np.nan)
 
 

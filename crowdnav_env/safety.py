@@ -37,6 +37,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from crowdnav_env import libm
 from crowdnav_env import safety_kernels as kernels
 from crowdnav_env.config import CrowdNavConfig
 from crowdnav_env.env import mask_slice_of, unwrapped_crowdnav
@@ -75,7 +76,7 @@ class SafetyShield:
         k = config.k_nearest
         self._people = slice(4, 4 + PERSON_FEATURES * k)
         # Unit-less lattice directions, to rank moves by closeness to a given one.
-        self._heading = np.arctan2(self.lattice[:, 1], self.lattice[:, 0])
+        self._heading = libm.arctan2(self.lattice[:, 1], self.lattice[:, 0])
         self._length = np.linalg.norm(self.lattice, axis=1)
 
     @classmethod

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from crowdnav_env import libm
 from crowdnav_env.features import (
     DEFAULT_WEIGHTS,
     CrowdSnapshot,
@@ -384,8 +385,7 @@ def edge_world(
         snapshot.robot_speed,
         snapshot.people_pos,
         snapshot.people_vel,
-        np.cos(heading),
-        np.sin(heading),
+        *libm.cos_sin(heading),
         np.empty(n),
         np.empty(n),
         snapshot.people_radius,

@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from crowdnav_env import libm
 from crowdnav_env.geometry import box_polygon
 from crowdnav_env.scenarios import kernels
 from crowdnav_env.scenarios.base import (
@@ -250,7 +251,7 @@ def _standing_groups(
             phase = rng.uniform(0, 2 * np.pi)
             angles = phase + 2 * np.pi * np.arange(size) / max(size, 1)
             radius = GROUP_RADIUS if size > 1 else 0.0
-            out.extend(c + radius * np.stack([np.cos(angles), np.sin(angles)], axis=1))
+            out.extend(c + radius * np.stack(libm.cos_sin(angles), axis=1))
             break
         else:
             raise ScenarioGenerationError(f"could not place {n} standing people in the room")

@@ -16,6 +16,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from crowdnav_env import libm
 from crowdnav_env.scenarios.base import Scenario
 from crowdnav_env.sim import chipmunk, crowd_kernels
 from crowdnav_env.sim.chipmunk import CrowdSpace
@@ -69,7 +70,8 @@ def crowd_start(scenario: Scenario, params: SocialForceParams) -> CrowdStart:
     n = scenario.n_humans
     position = np.array(scenario.human_starts, dtype=np.float64)
     waypoints = np.asarray(scenario.human_waypoints)
-    heading = np.arctan2(*(waypoints[:, 0, :] - position).T[::-1]) if n else np.zeros(0)
+    to_first = waypoints[:, 0, :] - position
+    heading = libm.arctan2(to_first[:, 1], to_first[:, 0]) if n else np.zeros(0)
     speeds = np.asarray(scenario.human_speeds)
     return CrowdStart(
         position=position,

@@ -18,7 +18,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from crowdnav_env import safety_kernels
+from crowdnav_env import libm, safety_kernels
 from crowdnav_env.config import CrowdNavConfig
 from crowdnav_env.geodesic import GoalDistanceField
 from crowdnav_env.scenarios import Scenario
@@ -61,7 +61,7 @@ def _lattice(
     """:func:`action_lattice` and its longest step, computed once per process (callers copy)."""
     angles = 2 * np.pi * np.arange(n_headings) / n_headings
     radii = np.asarray(speed_fractions) * robot_speed * dt
-    ring = radii[:, None, None] * np.stack([np.cos(angles), np.sin(angles)], -1)[None]
+    ring = radii[:, None, None] * np.stack(libm.cos_sin(angles), -1)[None]
     lattice = np.concatenate([ring.reshape(-1, 2), np.zeros((1, 2))])
     return lattice, float(np.linalg.norm(lattice, axis=1).max())
 
@@ -70,7 +70,7 @@ def _lattice(
 def _ray_directions(n_rays: int) -> np.ndarray:
     """(R, 2) unit ray directions in the goal-aligned frame (callers copy)."""
     ray_angles = 2 * np.pi * np.arange(n_rays) / max(n_rays, 1)
-    return np.stack([np.cos(ray_angles), np.sin(ray_angles)], -1)
+    return np.stack(libm.cos_sin(ray_angles), -1)
 
 
 def ray_directions(n_rays: int) -> np.ndarray:
