@@ -1,10 +1,12 @@
-"""The datasets shipped under demos/ load with no set-up and replay exactly in today's env."""
+"""The datasets shipped under demos/ load with no set-up and replay in today's env: exactly on the
+machine that recorded them, elsewhere within the reproducibility contract (tests/reset_arrays)."""
 
 from __future__ import annotations
 
 import gymnasium as gym
 import numpy as np
 import pytest
+from reset_arrays import OBS_ATOL
 
 import crowdnav_env
 from crowdnav_env.datasets import episode_seed
@@ -31,7 +33,7 @@ def test_shipped_dataset_loads_and_replays(dataset_id, env_id):
             for a in ep.actions:
                 obs, *_ = env.step(int(a))
                 replay.append(obs)
-            np.testing.assert_array_equal(np.asarray(replay), ep.observations)
+            np.testing.assert_allclose(np.asarray(replay), ep.observations, rtol=0, atol=OBS_ATOL)
     assert len(set(seeds)) == 200
     assert all(s in crowdnav_env.SPLITS["train"] for s in seeds)
     assert ds.observation_space.dtype == np.float32
