@@ -63,6 +63,11 @@ DISC_CALLS = tuple(
         "cpSpaceAddShape",
     )
 )
+#: chipmunk's original contact solver, chosen explicitly: pymunk 7.4 also has an AVX2 one,
+#: picked by CPU under ``SolverMode.AUTO`` (which pymunk means to make its default), that
+#: orders contacts differently, so a crowd would differ between CPUs. None before pymunk 7.4,
+#: which has only the original.
+CONTACT_SOLVER: int | None = getattr(lib, "CP_CONTACT_SOLVER_BASELINE", None)
 FREE_CALLS = tuple(_address(f) for f in ("cpSpaceFree", "cpShapeFree", "cpBodyFree"))
 NATIVE_DISCS = platform.system() != "Windows" and platform.machine().lower() in (
     "x86_64",
@@ -142,6 +147,8 @@ class CrowdSpace:
         native_discs: bool = NATIVE_DISCS,
     ) -> None:
         space = lib.cpSpaceNew()
+        if CONTACT_SOLVER is not None:
+            lib.cpSpaceSetContactSolver(space, CONTACT_SOLVER)
         lib.cpSpaceSetIterations(space, iterations)
         static = lib.cpBodyNewStatic()
         lib.cpSpaceAddBody(space, static)

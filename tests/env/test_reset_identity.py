@@ -18,9 +18,14 @@ import subprocess
 import sys
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 import pytest
+from pymunk._chipmunk import ffi, lib
 from reset_arrays import CASES, PATH, STATE_ATOL, all_arrays, mismatches, reset_arrays
+
+from crowdnav_env.sim.chipmunk import CONTACT_SOLVER
+from crowdnav_env.vector import CrowdNavVectorEnv
 
 STORED = dict(np.load(PATH))
 TESTS = Path(__file__).resolve().parents[1]
@@ -76,3 +81,16 @@ def test_other_maths_library_stays_within_the_state_tolerance(tmp_path):
     ours = all_arrays(frames=100)
     bad = mismatches(other, ours)
     assert not bad, f"over 100 frames, beyond {STATE_ATOL:g}: {bad}"
+
+
+@pytest.mark.skipif(CONTACT_SOLVER is None, reason="this pymunk has only the original solver")
+def test_crowd_spaces_use_chipmunks_original_contact_solver():
+    # pymunk's AVX2 solver orders contacts differently (measured: tapes 4.6e-5 m apart within
+    # 60 frames); under SolverMode.AUTO it is chosen by CPU.
+    env = gym.make("CrowdNav-DenseCrossing-v0")
+    env.reset(seed=0)
+    vec = CrowdNavVectorEnv(2, scenario="circle_crossing", n_humans=20)
+    vec.reset(seed=0)
+    spaces = [env.unwrapped.world.tape.simulator.space, *vec.worlds.spaces]
+    got = [lib.cpSpaceGetContactSolver(ffi.cast("cpSpace *", s.space)) for s in spaces]
+    assert got == [lib.CP_CONTACT_SOLVER_BASELINE] * 3
