@@ -2,11 +2,12 @@
 
 numpy may pick its float64 maths loops by CPU at run time, and SIMD approximations' last bit
 can differ from the C library's (measured: numpy's ``arctan2`` put the crowd's frame-0
-headings of 10 of 29 room scenarios 1 ulp apart between an AVX-512 and an AVX2 machine). Everything that defines an episode (scenarios, the
-crowd's start, the action lattice, the rays, the expert's cost) calls these instead, which
-compute each element with the C library's ``atan2`` / ``cos`` / ``sin``, as the compiled
-kernels do, so the CPU's vector extensions do not change a seeded episode. See the README's
-reproducibility section for what holds across machines.
+headings of 10 of 29 room scenarios 1 ulp apart between an AVX-512 and an AVX2 machine).
+Everything that defines an episode (scenarios, the crowd's start, the action lattice, the
+rays, the expert's cost) calls these instead, which compute each element with the C
+library's ``atan2`` / ``cos`` / ``sin``, as the compiled kernels do, so the CPU's vector
+extensions do not change a seeded episode. See the README's reproducibility section for
+what holds across machines.
 """
 
 from __future__ import annotations
