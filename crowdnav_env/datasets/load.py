@@ -2,16 +2,18 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
-import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.envs.registration import EnvSpec
 
+from crowdnav_env.config import CrowdNavConfig
 from crowdnav_env.datasets.layout import (
     CHECKSUM_KEY,
     HDF5_FILE,
@@ -55,40 +57,77 @@ def _checked_storage(data_path: Path, where: str) -> Any:
     )
 
 
-def _check_binding(data_path: Path, meta: dict[str, Any], where: str) -> None:
-    """``DatasetIntegrityError`` unless the metadata records the env (a CrowdNav world's
-    config, or another env's id) and the hdf5 file's checksum matches the recorded one (a
-    warning when none is recorded)."""
-    crowdnav = meta.get("crowdnav")
-    generic = isinstance(crowdnav, dict) and crowdnav.get("domain") == "gymnasium"
-    if generic:
-        assert isinstance(crowdnav, dict)
-        if not isinstance(crowdnav.get("env_id"), str):
-            raise DatasetIntegrityError(
-                f"{where} records no env (its metadata.json has no crowdnav.env_id), so "
-                "nothing ties its episodes to an env; " + REGENERATE
-            )
-    elif not isinstance(crowdnav, dict) or not isinstance(crowdnav.get("env_config"), dict):
+#: The entry point of a CrowdNav env's spec.
+CROWDNAV_ENTRY_POINT = "crowdnav_env.env:CrowdNavEnv"
+
+
+def _recorded_spec(meta: dict[str, Any], where: str) -> EnvSpec | None:
+    """The spec of the env the episodes were played in (Minari's ``env_spec``), or None."""
+    raw = meta.get("env_spec")
+    if raw is None:
+        return None
+    try:
+        return EnvSpec.from_json(raw if isinstance(raw, str) else json.dumps(raw))
+    except Exception as e:
         raise DatasetIntegrityError(
-            f"{where} records no CrowdNav world (its metadata.json has no crowdnav.env_config), "
-            "so nothing ties its episodes to an env; " + REGENERATE
+            f"{where}: the env_spec of its metadata.json is unreadable ({e}); " + REGENERATE
+        ) from e
+
+
+def _spec_world(spec: EnvSpec, where: str) -> CrowdNavConfig | None:
+    """The CrowdNav config the recorded ``spec`` makes, None when it is another env's."""
+    if spec.entry_point != CROWDNAV_ENTRY_POINT:
+        return None
+    kwargs = {k: v for k, v in spec.kwargs.items() if k != "render_mode"}
+    try:
+        return CrowdNavConfig.from_kwargs(kwargs)
+    except (TypeError, ValueError) as e:
+        raise DatasetIntegrityError(
+            f"{where}: the CrowdNav env_spec of its metadata.json has bad options ({e}); "
+            + REGENERATE
+        ) from e
+
+
+def _check_binding(data_path: Path, meta: dict[str, Any], where: str) -> None:
+    """``DatasetIntegrityError`` unless the metadata records the env (Minari's ``env_spec``;
+    for a CrowdNav env, also the world's full ``crowdnav.env_config``, agreeing with it) and
+    the checksum of the hdf5 file, which matches the file."""
+    spec = _recorded_spec(meta, where)
+    if spec is None:
+        raise DatasetIntegrityError(
+            f"{where} records no env (its metadata.json has no env_spec), so nothing ties its "
+            "episodes to an env; " + REGENERATE
         )
-    assert isinstance(crowdnav, dict)
-    recorded = crowdnav.get(CHECKSUM_KEY)
-    if recorded is None:
-        warnings.warn(
-            f"{where} records no checksum of {HDF5_FILE} (made before crowdnav_env recorded "
-            "one), so its episodes cannot be tied to its metadata; regenerate it, or, if you "
-            "trust the file, record one with crowdnav_env.datasets.record_checksum(data_path)",
-            UserWarning,
-            stacklevel=3,
+    crowdnav = meta.get("crowdnav")
+    crowdnav = crowdnav if isinstance(crowdnav, dict) else {}
+    world = _spec_world(spec, where)
+    if world is not None:
+        recorded = crowdnav.get("env_config")
+        if not isinstance(recorded, dict):
+            raise DatasetIntegrityError(
+                f"{where} records no CrowdNav world (its metadata.json has no "
+                "crowdnav.env_config), so nothing ties its episodes to an env; " + REGENERATE
+            )
+        diff = world.world_differences(recorded)
+        if diff:
+            lines = ", ".join(f"{k}: {a!r} vs {b!r}" for k, (a, b) in diff.items())
+            raise DatasetIntegrityError(
+                f"{where}: the crowdnav.env_config of its metadata.json contradicts its env_spec "
+                f"({lines}); " + REGENERATE
+            )
+    recorded_sum = crowdnav.get(CHECKSUM_KEY)
+    if recorded_sum is None:
+        raise DatasetIntegrityError(
+            f"{where} records no checksum of {HDF5_FILE} (crowdnav.{CHECKSUM_KEY} in its "
+            "metadata.json), so its episodes cannot be tied to its metadata; regenerate it, or, "
+            "if you trust the file, record one with "
+            "crowdnav_env.datasets.record_checksum(data_path) or pass verify='none'"
         )
-        return
     actual = hdf5_sha256(data_path)
-    if actual != recorded:
+    if actual != recorded_sum:
         raise DatasetIntegrityError(
             f"{where}: {data_path / HDF5_FILE} (sha256 {actual[:16]}...) is not the file its "
-            f"metadata.json was written for (sha256 {str(recorded)[:16]}...): it was replaced "
+            f"metadata.json was written for (sha256 {str(recorded_sum)[:16]}...): it was replaced "
             "or is corrupt; " + REGENERATE
         )
 
@@ -96,9 +135,9 @@ def _check_binding(data_path: Path, meta: dict[str, Any], where: str) -> None:
 def _open_dataset(data_path: Path, label: str, verify: str = "quick") -> Any:
     """A ``MinariDataset`` of ``data_path``, ``ValueError`` when corrupt or incomplete.
 
-    ``verify``: ``"none"``, ``"quick"`` (the metadata records the env config and the hdf5
-    file's checksum, which matches; the file holds every episode, and its first and last
-    episodes decode with the declared shapes) or ``"full"`` (every episode decodes).
+    ``verify``: ``"none"``, ``"quick"`` (:func:`_check_binding`: the metadata records the env
+    and the hdf5 file's checksum, which matches; the file holds every episode, and its first
+    and last episodes decode with the declared shapes) or ``"full"`` (every episode decodes).
     """
     import h5py
     from minari import MinariDataset
@@ -145,8 +184,9 @@ def _open_dataset(data_path: Path, label: str, verify: str = "quick") -> Any:
 
 
 def _check_env(dataset: Any, env: Any, label: str) -> None:
-    """``ValueError`` unless ``env``'s spaces equal the dataset's and, for a CrowdNav env, its
-    world (:data:`~crowdnav_env.config.WORLD_FIELDS`) is the recorded one."""
+    """``ValueError`` unless ``env``'s spaces equal the dataset's and, for a CrowdNav env, the
+    dataset's recorded env spec is a CrowdNav world with the env's
+    :data:`~crowdnav_env.config.WORLD_FIELDS` (a free metadata field cannot skip this)."""
     for what in ("observation", "action"):
         ours, theirs = getattr(dataset, f"{what}_space"), getattr(env, f"{what}_space")
         if ours != theirs:
@@ -159,18 +199,41 @@ def _check_env(dataset: Any, env: Any, label: str) -> None:
                 "(dataset.recover_environment() or dataset_info(dataset)['env_kwargs'])"
             )
     base = crowdnav_of(env)
-    recorded = dataset_info(dataset).get("env_config")
-    if base is None or not isinstance(recorded, dict):
-        return  # not CrowdNav, or verify="none" on a dataset without a world
-    diff = base.config.world_differences(recorded)
+    if base is None:
+        return
+    where = f"demonstration dataset {label!r}"
+    spec = _recorded_spec(dataset.storage.metadata, where)
+    world = None if spec is None else _spec_world(spec, where)
+    if spec is None or world is None:
+        recorded_env = "an unrecorded env" if spec is None else f"{spec.id} ({spec.entry_point})"
+        raise ValueError(
+            f"{where} was recorded in {recorded_env}, not in a CrowdNav world, and the env is "
+            "CrowdNav; load it with the env it was recorded in (dataset.recover_environment())"
+        )
+    diff = base.config.world_differences(dataclasses.asdict(world))
     if diff:
         lines = ", ".join(f"{k}: dataset {a!r} vs env {b!r}" for k, (a, b) in diff.items())
-        info = dataset_info(dataset)
         raise ValueError(
-            f"demonstration dataset {label!r} was recorded in another world than the env ({lines})"
-            f"; make the env with the dataset's options: gym.make({info.get('env_id')!r}, "
-            f"**{info.get('env_kwargs')!r})"
+            f"{where} was recorded in another world than the env ({lines}); make the env with "
+            f"the dataset's options: gym.make({spec.id!r}, **{spec.kwargs!r})"
         )
+
+
+def _is_path(id_or_path: str | os.PathLike) -> bool:
+    """Whether ``load_demonstrations`` takes its argument as a path (see its docstring)."""
+    if isinstance(id_or_path, os.PathLike):
+        return True
+    if not isinstance(id_or_path, str):
+        return False
+    if os.path.isabs(id_or_path) or id_or_path.startswith(("./", "../", "~")):
+        return True
+    if id_or_path in (".", ".."):
+        return True
+    try:
+        _validate_id(id_or_path)
+    except ValueError:
+        return True  # not an id: a path (an error naming it when nothing is there)
+    return False
 
 
 def load_demonstrations(
@@ -178,10 +241,13 @@ def load_demonstrations(
 ) -> Any:
     """The demonstration dataset (a ``minari.MinariDataset``) of an id or a folder.
 
-    An id (``"crowdnav/room/rrtstar-v0"``) is looked up under the repository's ``demos/``
-    first, then under Minari's datasets path (``MINARI_DATASETS_PATH``); an existing path
-    (a ``Path``, or a string naming an existing file or folder) is opened directly: the
-    dataset folder, its ``data/`` folder, or a file in it.
+    A string of the id grammar (``namespace/name-vN``, e.g. ``"crowdnav/room/rrtstar-v0"``)
+    is an id, looked up under the repository's ``demos/`` first, then under Minari's datasets
+    path (``MINARI_DATASETS_PATH``), never under the current folder. A path is a
+    ``pathlib.Path`` (any ``os.PathLike``), or a string that is absolute, starts with ``./``,
+    ``../`` or ``~``, or is not of the id grammar (``"out/mydata"``); it is opened directly:
+    the dataset folder, its ``data/`` folder, or a file in it. So a folder of the current
+    directory named like an id loads as ``"./crowdnav/room/rrtstar-v0"`` only.
 
     :param env: when given, its observation and action spaces must equal the dataset's and,
         for a CrowdNav env, its world (the config's ``WORLD_FIELDS``: scenario, people,
@@ -192,17 +258,22 @@ def load_demonstrations(
         files: the opt-out for a dataset you trust). A dataset recording no checksum (made
         before they were recorded) loads with a warning.
     :raises DatasetNotFoundError: (a ``FileNotFoundError``) no such dataset (the message
-        lists where it looked and the ids found there).
+        lists where it looked and the ids found there, and the ``./`` form of an id that names
+        a folder here).
     :raises DatasetIntegrityError: (a ``ValueError``) the dataset is corrupt or unreadable, its
         hdf5 file is not the one its metadata was written for, or it records no env config;
         reading a damaged episode later raises it too.
     :raises ValueError: its spaces or world differ from ``env``'s.
     """
     data_path: Path | None  # None until an id is found
-    if isinstance(id_or_path, os.PathLike) or (
-        isinstance(id_or_path, str) and os.path.exists(id_or_path)
-    ):
-        data_path = _resolve_path(Path(id_or_path).resolve())
+    if _is_path(id_or_path):
+        path = Path(os.fspath(id_or_path)).expanduser()
+        if not path.exists():
+            raise DatasetNotFoundError(
+                f"no demonstration dataset at {id_or_path!r}: no such file or folder (an id "
+                "is 'namespace/name-vN', e.g. 'crowdnav/room/rrtstar-v0')"
+            )
+        data_path = _resolve_path(path.resolve())
         label = str(id_or_path)
     elif isinstance(id_or_path, str):
         label = id_or_path
@@ -217,13 +288,11 @@ def load_demonstrations(
             for root in roots:
                 ids = _ids_under(root)
                 lines.append(f"{root}: {', '.join(ids) if ids else '(no datasets)'}")
-            try:
-                _validate_id(id_or_path)
-                hint = ""
-            except ValueError as e:
-                hint = f" ({e}; or, as a path, it does not exist)"
+            local = f" (for the folder {id_or_path!r} here, pass './{id_or_path}')"
             raise DatasetNotFoundError(
-                f"no demonstration dataset {id_or_path!r}{hint}. Looked in (ids found): "
+                f"no demonstration dataset {id_or_path!r}"
+                + (local if os.path.exists(id_or_path) else "")
+                + ". Looked in (ids found): "
                 + "; ".join(lines)
                 + ". Generate one with `crowdnav demos generate` or pass a dataset folder."
             )

@@ -192,18 +192,84 @@ def test_a_corrupt_hdf5_file_is_a_clear_error_at_load_and_while_iterating(made, 
             pass
 
 
-def test_a_dataset_without_world_info_is_refused_and_one_without_checksum_warns(made, tmp_path):
-    bare = _copy(made["a"], tmp_path / "bare")
-    meta_file = bare / "data" / "metadata.json"
+def _edit_metadata(data: Path, edit) -> None:
+    meta_file = data / "metadata.json"
     meta = json.loads(meta_file.read_text())
-    del meta["crowdnav"][layout.CHECKSUM_KEY]
+    edit(meta)
     meta_file.write_text(json.dumps(meta))
-    with pytest.warns(UserWarning, match="records no checksum"):
+
+
+def test_a_dataset_without_world_info_or_checksum_is_refused(made, tmp_path):
+    bare = _copy(made["a"], tmp_path / "bare")
+    _edit_metadata(bare / "data", lambda m: m["crowdnav"].pop(layout.CHECKSUM_KEY))
+    with pytest.raises(DatasetIntegrityError, match=r"records no checksum.*verify='none'"):
         load_demonstrations(bare)
-    del meta["crowdnav"]["env_config"]
-    meta_file.write_text(json.dumps(meta))
+    _edit_metadata(bare / "data", lambda m: m["crowdnav"].pop("env_config"))
     with pytest.raises(DatasetIntegrityError, match=r"records no CrowdNav world.*regenerate"):
         load_demonstrations(bare)
+
+
+def test_deleting_the_checksum_does_not_let_a_swapped_hdf5_file_load(made, tmp_path):
+    swapped = _copy(made["a"], tmp_path / "swapped")
+    shutil.copy(made["b"] / "data" / "main_data.hdf5", swapped / "data" / "main_data.hdf5")
+    _edit_metadata(swapped / "data", lambda m: m["crowdnav"].pop(layout.CHECKSUM_KEY))
+    for verify in ("quick", "full"):
+        with pytest.raises(DatasetIntegrityError, match=r"records no checksum of main_data"):
+            load_demonstrations(swapped, verify=verify)
+    assert load_demonstrations(swapped, verify="none").total_episodes == 3  # the opt-out
+
+
+def test_the_world_is_read_from_the_recorded_env_spec(made, tmp_path):
+    """Calling a circle-crossing dataset "gymnasium" (and dropping or editing its env config)
+    skips no check: its env spec is CrowdNav's, with its scenario and people."""
+    room = gym.make("CrowdNav-v0")  # the same spaces as the dataset's, another world
+    edited = _copy(made["a"], tmp_path / "edited")
+
+    def as_generic(meta: dict) -> None:
+        meta["crowdnav"]["domain"] = "gymnasium"
+        meta["crowdnav"].pop("env_config")
+
+    _edit_metadata(edited / "data", as_generic)
+    with pytest.raises(DatasetIntegrityError, match=r"records no CrowdNav world"):
+        load_demonstrations(edited, env=room)
+    with pytest.raises(ValueError, match=r"another world.*scenario: dataset 'circle_crossing'"):
+        load_demonstrations(edited, env=room, verify="none")
+    _edit_metadata(
+        edited / "data",
+        lambda m: m["crowdnav"].update(env_config={"scenario": "room", "n_humans": 5}),
+    )
+    with pytest.raises(DatasetIntegrityError, match=r"env_config .*contradicts its env_spec"):
+        load_demonstrations(edited, env=room)
+
+    def not_crowdnav(meta: dict) -> None:
+        spec = json.loads(meta["env_spec"])
+        spec["entry_point"] = "highway_env.envs:HighwayEnv"
+        meta["env_spec"] = json.dumps(spec)
+
+    foreign = _copy(made["a"], tmp_path / "foreign")
+    _edit_metadata(foreign / "data", not_crowdnav)
+    with pytest.raises(ValueError, match=r"not in a CrowdNav world, and the env is CrowdNav"):
+        load_demonstrations(foreign, env=room, verify="none")
+    _edit_metadata(foreign / "data", lambda m: m.pop("env_spec"))
+    with pytest.raises(DatasetIntegrityError, match=r"records no env \(its metadata.json has no"):
+        load_demonstrations(foreign)
+
+
+def test_an_id_never_resolves_to_a_folder_of_the_current_directory(made, tmp_path, monkeypatch):
+    """A circle-crossing copy planted at ./crowdnav/room/rrtstar-v0 loads only as a path."""
+    monkeypatch.chdir(tmp_path)
+    _copy(made["a"], tmp_path / "crowdnav" / "room" / "rrtstar-v0")
+    shipped = load_demonstrations("crowdnav/room/rrtstar-v0", env=gym.make("CrowdNav-v0"))
+    assert shipped.total_episodes == 200
+    assert Path(shipped.storage.data_path) == layout.DEMOS_DIR / "crowdnav/room/rrtstar-v0/data"
+    for path in ("./crowdnav/room/rrtstar-v0", Path("crowdnav/room/rrtstar-v0")):
+        planted = load_demonstrations(path, env=gym.make("CrowdNav-CircleCrossing-v0"))
+        assert planted.total_episodes == 3
+    with pytest.raises(FileNotFoundError, match=r"pass './crowdnav/room/other-v0'"):
+        _copy(made["a"], tmp_path / "crowdnav" / "room" / "other-v0")
+        load_demonstrations("crowdnav/room/other-v0")
+    with pytest.raises(FileNotFoundError, match=r"no such file or folder \(an id is"):
+        load_demonstrations("crowdnav/room/rrtstar")  # neither an id nor a path
 
 
 @pytest.fixture

@@ -77,7 +77,7 @@ def test_loading_checks_the_env(dataset):
     meta_file = path / "data" / "metadata.json"
     meta = json.loads(meta_file.read_text())
     broken = json.loads(meta_file.read_text())
-    del broken["crowdnav"]["env_id"]
+    del broken["env_spec"]  # Minari's record of the env
     meta_file.write_text(json.dumps(broken))
     try:
         with pytest.raises(DatasetIntegrityError, match="records no env"):
