@@ -125,12 +125,18 @@ def _is_scalar(value: Any) -> bool:
     return isinstance(value, (bool, int, float, np.bool_, np.integer, np.floating))
 
 
+#: Env infos not recorded from another env: the two of ours, and ``action`` (see below).
+_SKIPPED_INFOS = ("seed", "planning_time", "action")
+
+
 def record_generic_episode(env: gym.Env, demonstrator: Any, seed: int) -> dict[str, Any]:
     """Play one episode of ``demonstrator`` in any Gymnasium env reset with ``seed``.
 
     Its infos hold ``seed`` and the demonstrator's ``planning_time`` at every observation
     (0 at the last), and each of the env's own infos that is a number at every observation,
-    the reset's included (e.g. highway-env's ``speed``, ``crashed``; others are dropped).
+    the reset's included (e.g. highway-env's ``speed``, ``crashed``; others are dropped, and so
+    is an info ``action``: the actions hold it, and highway-env's reset reports an unseeded
+    random sample there, which would make two identical runs differ).
     Its metrics are the return, the length and how it ended.
     """
     s = int(seed)
@@ -156,7 +162,7 @@ def record_generic_episode(env: gym.Env, demonstrator: Any, seed: int) -> dict[s
     infos: dict[str, np.ndarray] = {}
     for key in sorted(env_infos[0]):
         values = [i.get(key) for i in env_infos]
-        if key not in ("seed", "planning_time") and all(_is_scalar(v) for v in values):
+        if key not in _SKIPPED_INFOS and all(_is_scalar(v) for v in values):
             infos[str(key)] = np.asarray(values)
     infos["seed"] = np.full(n, s, dtype=np.int64)
     infos["planning_time"] = np.asarray(planning, dtype=np.float64)

@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 
 import gymnasium as gym
+import h5py
 import numpy as np
 import pytest
 
@@ -125,3 +126,29 @@ def test_generic_generation_resumes_its_chunks(tmp_path):
     path = generate_demonstrations(**args, progress=False, on_chunk=seen.append)
     assert [c["reused"] for c in seen[1:]] == [True, False]
     assert load_demonstrations(path).total_episodes == 2
+
+
+def _hdf5_contents(path) -> dict[str, object]:
+    """Every array of a dataset's hdf5 file (by name) and every attribute, but the measured
+    (wall-clock) planning times."""
+    out: dict[str, object] = {}
+
+    def visit(name: str, obj) -> None:
+        out.update({f"{name}@{k}": v for k, v in obj.attrs.items()})
+        if isinstance(obj, h5py.Dataset) and not name.endswith("infos/planning_time"):
+            out[name] = obj[()]
+
+    with h5py.File(path / "data" / "main_data.hdf5", "r") as f:
+        f.visititems(visit)
+    return out
+
+
+def test_two_identical_runs_write_identical_files(tmp_path):
+    """highway-env's reset info ``action`` is an unseeded sample: it is not recorded."""
+    args = dict(env_id=ENV, policy="highway-idm", episodes=4, progress=False)
+    args["env_options"] = {"config": {"duration": 5}}
+    a, b = (_hdf5_contents(generate_demonstrations(**args, out=tmp_path / r)) for r in "ab")
+    assert a.keys() == b.keys() and "episode_3/infos/speed" in a
+    for key in a:
+        np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+    assert not any(k.endswith("infos/action") for k in a)
