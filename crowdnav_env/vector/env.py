@@ -156,24 +156,21 @@ class CrowdNavVectorEnv(VectorEnv):
     ) -> tuple[Any, dict[str, Any]]:
         """Reset every env (or those of ``options["reset_mask"]``).
 
-        :param seed: None, an int (env ``i`` gets ``seed + i``) or one seed per env.
+        Every argument is checked before any env changes: a refused call leaves them all as
+        they were. The errors are those of a ``SyncVectorEnv`` of single envs: a bad seed is
+        the single env's ``gymnasium.error.Error``, a bad mask Gymnasium's ``TypeError`` /
+        ``ValueError``.
+
+        :param seed: None, an int (env ``i`` gets ``seed + i``) or one seed per env (each
+            None or an int >= 0, as ``Env.reset`` takes).
         :param options: ``scenario_seed`` (an int for every env, or one per env) and
-            ``reset_mask`` ((num_envs,) bool: reset only these envs).
+            ``reset_mask`` ((num_envs,) bool numpy array: reset only these envs). Gymnasium
+            gives no observation for an env never reset (``SyncVectorEnv`` fails on it), so a
+            mask must cover every env not reset yet: else a ``ValueError``.
         """
-        n = self.num_envs
         seeds = self._seeds(seed)
         opts = check_reset_options(options, VECTOR_RESET_OPTIONS)
-        mask = opts.get("reset_mask")
-        if mask is None:
-            rows = self._all
-        else:
-            if not isinstance(mask, np.ndarray) or mask.dtype != np.bool_ or mask.shape != (n,):
-                raise ValueError(
-                    f"options['reset_mask'] must be a ({n},) bool numpy array, got {mask!r}"
-                )
-            if not mask.any():
-                raise ValueError("options['reset_mask'] must have at least one True value")
-            rows = np.flatnonzero(mask)
+        rows = self._reset_mask_rows(opts.get("reset_mask"))
         scenario_seeds = self._option_scenario_seeds(opts.get("scenario_seed"))
         infos = self.reset_rows(rows, [seeds[e] for e in rows], scenario_seeds)
         obs = self.observe_rows(self._all)
@@ -215,16 +212,21 @@ class CrowdNavVectorEnv(VectorEnv):
         scenario_seeds: Sequence[int | None] | None,
     ) -> dict[str, Any]:
         """Start a new episode in envs ``rows`` (re-seeding those given a seed); returns
-        their reset infos, vector-laid-out. Observe them with :meth:`observe_rows`."""
+        their reset infos, vector-laid-out. Observe them with :meth:`observe_rows`. A bad seed
+        raises ``gymnasium.error.Error`` (as ``Env.reset`` does) before any env changes."""
         n = self.num_envs
         seed_out = np.zeros(n, dtype=np.int64)
         family_out = np.full(n, None, dtype=object)
         has = np.zeros(n, dtype=bool)
-        for j, env in enumerate(rows.tolist()):
-            rng = self._rngs[env]
-            if seeds[j] is not None or rng is None:
-                rng, _ = seeding.np_random(seeds[j])
-                self._rngs[env] = rng
+        fresh = {  # made first: a bad seed raises (the single env's error) before any change
+            env: seeding.np_random(seeds[j])[0]
+            for j, env in enumerate(rows.tolist())
+            if seeds[j] is not None or self._rngs[env] is None
+        }
+        for env in rows.tolist():
+            rng = fresh[env] if env in fresh else self._rngs[env]
+            assert rng is not None
+            self._rngs[env] = rng
             given = scenario_seeds[env] if scenario_seeds is not None else None
             s, scenario = episode_scenario(self.config, rng, given)
             self.worlds.load(env, scenario)
@@ -345,6 +347,31 @@ class CrowdNavVectorEnv(VectorEnv):
             raise ValueError(f"actions must be in [0, {k}), got {a.tolist()}")
         return a
 
+    def _reset_mask_rows(self, mask: Any) -> np.ndarray:
+        """The envs a ``reset_mask`` resets (all for None); Gymnasium's errors for a bad one,
+        a ``ValueError`` for one leaving an env that was never reset."""
+        n = self.num_envs
+        if mask is None:
+            return self._all
+        if not isinstance(mask, np.ndarray):
+            raise TypeError(f"`options['reset_mask']` must be a numpy array, got {type(mask)}")
+        if mask.shape != (n,):
+            raise ValueError(f"`options['reset_mask']` must have shape `({n},)`, got {mask.shape}")
+        if mask.dtype != np.bool_:
+            raise TypeError(f"`options['reset_mask']` must have `dtype=np.bool_`, got {mask.dtype}")
+        if not mask.any():
+            raise ValueError(
+                "`options['reset_mask']` must contain a boolean array with at least one True "
+                f"value, got reset_mask={mask}"
+            )
+        never = np.flatnonzero(~mask & ~self._ready)
+        if len(never):
+            raise ValueError(
+                f"`options['reset_mask']` leaves envs {never.tolist()} that were never reset, "
+                "which have no observation: reset them too (or reset every env first)"
+            )
+        return np.flatnonzero(mask)
+
     def _seeds(self, seed: int | Sequence[int | None] | None) -> list[int | None]:
         n = self.num_envs
         if seed is None:
@@ -353,6 +380,9 @@ class CrowdNavVectorEnv(VectorEnv):
             if isinstance(seed, bool):
                 raise TypeError(f"seed must be None, an int or {n} seeds, got {seed!r}")
             return [int(seed) + i for i in range(n)]
+        if isinstance(seed, str | bytes) or not isinstance(seed, Sequence | np.ndarray):
+            seeding.np_random(seed)  # type: ignore[arg-type]  # the single env's error
+            raise TypeError(f"seed must be None, an int or {n} seeds, got {seed!r}")
         seeds = list(seed)
         if len(seeds) != n:
             raise ValueError(f"seed must be None, an int or {n} seeds, got {len(seeds)} seeds")

@@ -167,7 +167,7 @@ def test_bad_construction_raises(kwargs, match):
 
 def test_bad_reset_options_raise():
     vec = make_vec("CrowdNav-v0", num_envs=2)
-    with pytest.raises(ValueError, match="reset_mask"):
+    with pytest.raises(TypeError, match="reset_mask"):  # as Gymnasium's SyncVectorEnv
         vec.reset(options={"reset_mask": [True, False]})
     with pytest.raises(ValueError, match="unknown reset option"):
         vec.reset(options={"scenario": 1})
@@ -175,6 +175,80 @@ def test_bad_reset_options_raise():
         vec.reset(options={"scenario_seed": -1})
     with pytest.raises(ValueError, match="2 seeds"):
         vec.reset(seed=[1, 2, 3])
+
+
+def _state(vec: CrowdNavVectorEnv) -> tuple:
+    return (
+        vec.step_counts.tolist(),
+        vec.scenario_seeds.tolist(),
+        vec.robot_positions.tolist(),
+        [None if r is None else r.bit_generator.state for r in vec._rngs],
+    )
+
+
+def _single_error(seed) -> tuple[type, str]:
+    try:
+        gym.make("CrowdNav-v0").reset(seed=seed)
+    except Exception as e:
+        return type(e), str(e)
+    raise AssertionError(f"the single env takes seed={seed!r}")
+
+
+@pytest.mark.parametrize("seed", [[5, -1], [5, 1.5], 1.5, "7", -1, [5, np.int64(3)]], ids=repr)
+def test_a_refused_seed_changes_no_env(seed):
+    """Each bad seed is the single env's error, raised before any env changes."""
+    vec = make_vec("CrowdNav-v0", num_envs=2)
+    vec.reset(seed=0)
+    vec.step(np.zeros(2, dtype=np.int64))
+    before = _state(vec)
+    error, message = _single_error(seed[1] if isinstance(seed, list) else seed)
+    with pytest.raises(error) as e:
+        vec.reset(seed=seed)
+    assert str(e.value) == message
+    assert _state(vec) == before
+    vec.step(np.zeros(2, dtype=np.int64))  # the episodes go on
+    assert vec.step_counts.tolist() == [2, 2]
+
+
+def test_a_reset_mask_must_cover_the_envs_never_reset():
+    vec = make_vec("CrowdNav-v0", num_envs=2)
+    with pytest.raises(ValueError, match=r"leaves envs \[1\] that were never reset"):
+        vec.reset(seed=0, options={"reset_mask": np.array([True, False])})
+    assert vec.step_counts.tolist() == [0, 0] and vec._rngs == [None, None]
+    with pytest.raises(gym.error.ResetNeeded):  # still nothing was reset
+        vec.step(np.zeros(2, dtype=np.int64))
+    vec.reset(seed=0)
+    vec.step(np.zeros(2, dtype=np.int64))
+    obs, _ = vec.reset(options={"reset_mask": np.array([True, False])})  # now fine
+    assert vec.step_counts.tolist() == [0, 1] and obs.shape == (
+        2,
+        *vec.single_observation_space.shape,
+    )
+
+
+@pytest.mark.parametrize(
+    ("mask", "error"),
+    [
+        ([True, False], TypeError),
+        (np.array([1, 0]), TypeError),
+        (np.array([True]), ValueError),
+        (np.array([False, False]), ValueError),
+    ],
+    ids=["list", "int-array", "shape", "all-false"],
+)
+def test_bad_reset_masks_are_gymnasiums_errors_and_change_nothing(mask, error):
+    vec = make_vec("CrowdNav-v0", num_envs=2)
+    vec.reset(seed=0)
+    vec.step(np.zeros(2, dtype=np.int64))
+    before = _state(vec)
+    sync = _sync_of("CrowdNav-v0", 2)
+    sync.reset(seed=0)
+    with pytest.raises(error) as expected:
+        sync.reset(options={"reset_mask": mask})
+    with pytest.raises(error) as e:
+        vec.reset(options={"reset_mask": mask})
+    assert str(e.value) == str(expected.value)
+    assert _state(vec) == before
 
 
 def test_make_vec_of_every_id_matches_its_spec():
