@@ -3,8 +3,9 @@
 Nothing here imports ray until a Ray backend is asked for, so the package imports without the
 ``ray`` extra. :func:`ray_session` connects to a running cluster (``address``: ``"auto"``, a
 ``host:port`` of its head node, or a ``ray://`` client address) or, with no address, starts a
-local one; a missing ray or an unreachable address is a :class:`RayBackendError` (a
-``ValueError``: the command line prints it as one ``crowdnav: error:`` line) naming the fix.
+local one bound to 127.0.0.1 only, with no dashboard unless asked; a missing ray or an
+unreachable address is a :class:`RayBackendError` (a ``ValueError``: the command line prints
+it as one ``crowdnav: error:`` line) naming the fix.
 
 Tasks run on the cluster's workers, which import this package: install it on every node.
 """
@@ -15,7 +16,7 @@ import contextlib
 import os
 import socket
 import sys
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Any
 
 #: The backends of the commands that take ``--backend``.
@@ -90,17 +91,39 @@ def _local_runtime_env() -> dict[str, Any]:
     return {"env_vars": {"PYTHONPATH": os.pathsep.join(dict.fromkeys(path))}}
 
 
+#: Ray's switch between cluster and local-only mode (its ``ray_constants.ENABLE_RAY_CLUSTER``,
+#: read when ray is imported): "0" makes a node's address 127.0.0.1, where Ray otherwise
+#: takes the machine's interface address (whatever ``_node_ip_address`` says) and binds its
+#: services on every interface.
+LOCAL_ONLY_ENV = "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"
+LOOPBACK = "127.0.0.1"
+
+
 @contextlib.contextmanager
-def ray_session(address: str | None = None, num_cpus: int | None = None) -> Iterator[Any]:
+def ray_session(
+    address: str | None = None,
+    num_cpus: int | None = None,
+    dashboard: bool = False,
+    on_start: Callable[[str], None] | None = None,
+) -> Iterator[Any]:
     """Ray, connected for the duration of the block; yields the ``ray`` module.
 
-    An already initialised Ray (e.g. a test's session) is used as it is and left running
-    (``address`` is only checked to answer).
-    Otherwise connect to ``address`` or, when None, start a local cluster of ``num_cpus``
-    CPUs (None: all of this machine's), and shut it down (or disconnect) afterwards.
+    An already initialised Ray (e.g. a test's session, or the command line's) is used as it
+    is and left running (``address`` is only checked to answer).
+    Otherwise connect to ``address`` or, when None, start a local instance of ``num_cpus``
+    CPUs (None: all of this machine's) bound to 127.0.0.1 only, and shut it down (or
+    disconnect) afterwards.
 
-    :raises RayBackendError: ray is not installed, or no cluster answers at ``address``.
+    :param dashboard: start the local instance's dashboard (and its job API), on 127.0.0.1;
+        off by default: on another interface they let anyone who reaches it run code.
+    :param on_start: called with one line saying what was started or joined (its address,
+        the dashboard's URL or "no dashboard").
+    :raises RayBackendError: ray is not installed, no cluster answers at ``address``, or a
+        local instance would not be loopback-only (ray imported before this call set
+        :data:`LOCAL_ONLY_ENV`).
     """
+    if address is None and "ray" not in sys.modules:
+        os.environ.setdefault(LOCAL_ONLY_ENV, "0")
     ray = import_ray()
     if address is not None:
         check_reachable(address)
@@ -109,16 +132,39 @@ def ray_session(address: str | None = None, num_cpus: int | None = None) -> Iter
         return
     if address is not None:
         try:
-            ray.init(address=address, **_quiet_init_kwargs())
+            context = ray.init(address=address, **_quiet_init_kwargs())
         except ConnectionError as e:
             raise RayBackendError(
                 f"cannot connect to a Ray cluster at {address!r} ({e}): start one with "
                 "'ray start --head' (then --address auto on its nodes), or omit --address to "
                 "start a local one"
             ) from None
+        started = f"the cluster at {address} (this node {context.address_info['node_ip_address']})"
     else:
-        ray.init(num_cpus=num_cpus, runtime_env=_local_runtime_env(), **_quiet_init_kwargs())
+        ip = ray.util.get_node_ip_address()
+        if ip != LOOPBACK:
+            raise RayBackendError(
+                f"a local Ray instance here would take the address {ip}, not {LOOPBACK} (ray "
+                f"was imported before it could be made local-only, or {LOCAL_ONLY_ENV} is "
+                f"set): set {LOCAL_ONLY_ENV}=0 before importing ray, or pass --address"
+            )
+        kwargs = {**_quiet_init_kwargs(), "include_dashboard": dashboard}
+        if dashboard:
+            kwargs["dashboard_host"] = LOOPBACK
+        context = ray.init(
+            address="local",  # a new instance, whatever RAY_ADDRESS says
+            num_cpus=num_cpus,
+            runtime_env=_local_runtime_env(),
+            _node_ip_address=LOOPBACK,
+            **kwargs,
+        )
+        url = context.dashboard_url
+        started = f"a local instance on {context.address_info['node_ip_address']}, " + (
+            f"dashboard at http://{url}" if url else "no dashboard"
+        )
     try:
+        if on_start is not None:
+            on_start(started)
         yield ray
     finally:
         ray.shutdown()

@@ -10,6 +10,9 @@ import os
 os.environ["SDL_VIDEODRIVER"] = "dummy"
 os.environ["SDL_AUDIODRIVER"] = "dummy"
 os.environ["MPLBACKEND"] = "Agg"
+# A local Ray is loopback-only (crowdnav_env.cluster.LOCAL_ONLY_ENV; read when ray is imported,
+# which a test module may do before the Ray fixture starts it).
+os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
 
 import gymnasium as gym
 import pytest

@@ -19,6 +19,7 @@ import sys
 
 from seqgail_algo.cli.benchmark import add_benchmark_parser
 from seqgail_algo.cli.demos import add_demos_parser
+from seqgail_algo.cli.options import ray_backend
 from seqgail_algo.cli.quickstart import add_quickstart_parser
 from seqgail_algo.cli.render import add_render_parser
 from seqgail_algo.cli.train import add_evaluate_parser, add_train_parser
@@ -47,7 +48,8 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     args.argv = list(sys.argv[1:] if argv is None else argv)
     try:
-        code = args.func(args)
+        with ray_backend(args):  # --backend ray: one Ray session for the command
+            code = args.func(args)
     except (ValueError, TypeError, OSError) as e:  # bad input: what is wrong, no traceback
         if args.debug:
             raise

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import sys
+from collections.abc import Iterator
 
 
 def add_shield_arguments(p: argparse.ArgumentParser) -> None:
@@ -41,6 +44,45 @@ def add_backend_arguments(p: argparse.ArgumentParser) -> None:
         help="the Ray cluster: 'auto' (the one this node joined with 'ray start') or "
         "HOST:PORT of its head (default: start a local one; needs --backend ray)",
     )
+    add_ray_dashboard_argument(p)
+
+
+def add_ray_dashboard_argument(p: argparse.ArgumentParser) -> None:
+    """--ray-dashboard (the local Ray instance's dashboard, off by default)."""
+    p.add_argument(
+        "--ray-dashboard",
+        action="store_true",
+        help="start the local Ray instance's dashboard and job API on 127.0.0.1 (default: "
+        "none; they run code for anyone who reaches them)",
+    )
+
+
+@contextlib.contextmanager
+def ray_backend(args: argparse.Namespace) -> Iterator[None]:
+    """The command's Ray session when it runs on Ray (``--backend ray``, or ``tune``): a local
+    instance of ``--workers`` CPUs on 127.0.0.1 only, with a dashboard only with
+    ``--ray-dashboard``, or the ``--address`` cluster; one stderr line says which. The
+    command's own Ray calls join it (``crowdnav_env.cluster.ray_session``)."""
+    dashboard = getattr(args, "ray_dashboard", False)
+    if getattr(args, "backend", None) != "ray" and args.command != "tune":
+        if dashboard:
+            raise ValueError("--ray-dashboard needs --backend ray")
+        yield
+        return
+    if dashboard and args.address is not None:
+        raise ValueError(
+            "--ray-dashboard starts a local instance's dashboard; a cluster's is its head's "
+            "('ray start --head --include-dashboard true')"
+        )
+    from crowdnav_env.cluster import ray_session
+
+    with ray_session(
+        args.address,
+        num_cpus=args.workers if args.address is None else None,
+        dashboard=dashboard,
+        on_start=lambda line: print(f"crowdnav: Ray: {line}", file=sys.stderr),
+    ):
+        yield
 
 
 def add_budget_file_argument(p: argparse.ArgumentParser) -> None:

@@ -7,7 +7,11 @@ import json
 import shlex
 from pathlib import Path
 
-from seqgail_algo.cli.options import add_budget_file_argument, budget_items
+from seqgail_algo.cli.options import (
+    add_budget_file_argument,
+    add_ray_dashboard_argument,
+    budget_items,
+)
 
 
 def _tune(args: argparse.Namespace) -> None:
@@ -88,4 +92,5 @@ def add_tune_parser(sub: argparse._SubParsersAction) -> None:
         default=None,
         help="the Ray cluster: 'auto' or HOST:PORT of its head (default: start a local one)",
     )
+    add_ray_dashboard_argument(t)
     t.set_defaults(func=_tune)

@@ -8,6 +8,7 @@ Run inside a loopback-only namespace on the project's machines: ``make test``, o
 from __future__ import annotations
 
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -23,6 +24,7 @@ from test_datasets import (  # isolated_paths: the same autouse fixture
     isolated_paths,  # noqa: F401
 )
 
+from crowdnav_env import cluster
 from crowdnav_env.agents.demonstrators import DEMONSTRATORS, GoalSeekingDemonstrator
 from crowdnav_env.datasets import (
     GenerationInterrupted,
@@ -256,3 +258,31 @@ def test_nothing_imports_ray_unless_asked(tmp_path):
         cwd=REPO,
     )
     assert r.returncode == 0, r.stderr
+
+
+def _outside_interface(argv: list[str]) -> list[str]:
+    """``argv`` in a new network namespace whose loopback also holds 10.200.0.1, the default
+    route's source (where Ray's defaults take that address and bind every interface), when
+    this process may make one (root); else ``argv`` as it is."""
+    if shutil.which("unshare") is None or subprocess.run(["unshare", "-n", "true"]).returncode:
+        return argv
+    setup = (
+        "ip link set lo up && ip addr add 10.200.0.1/32 dev lo && "
+        'ip route add default dev lo src 10.200.0.1 && exec "$@"'
+    )
+    return ["unshare", "-n", "sh", "-c", setup, "outside", *argv]
+
+
+def test_the_clis_local_ray_is_loopback_only_without_a_dashboard(tmp_path):
+    """``--backend ray`` without ``--address``: a new local instance (another process, not
+    the tests' cluster), its node on 127.0.0.1 and no dashboard."""
+    argv = [sys.executable, "-m", "seqgail_algo.cli.main", "demos", "generate"]
+    argv += ["--scenario", "circle_crossing", "--episodes", "1", "--policy", "goal-seeking"]
+    argv += ["--backend", "ray", "--workers", "1", "--out", str(tmp_path), "--no-progress"]
+    env = {k: v for k, v in os.environ.items() if k != cluster.LOCAL_ONLY_ENV}
+    env["MINARI_DATASETS_PATH"] = str(tmp_path)
+    run = subprocess.run(
+        _outside_interface(argv), capture_output=True, text=True, env=env, cwd=REPO, timeout=300
+    )
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert "crowdnav: Ray: a local instance on 127.0.0.1, no dashboard\n" in run.stderr
