@@ -1,9 +1,9 @@
 """Playing and recording episodes: one episode, a chunk of seeds, chunks in worker processes.
 
 A chunk of seeds is played by :func:`_play_chunk` (in this process, a worker of a process
-pool, or a Ray task: :mod:`~crowdnav_env.datasets.ray_chunks`) and saved, atomically, as a
-pickle file by :func:`_save_chunk`; :func:`_play_chunks` runs the missing chunks of a
-generation with a progress bar.
+pool, or a Ray task: :mod:`~crowdnav_env.datasets.ray_chunks`) and saved, atomically, as an
+npz file of plain arrays (:func:`~crowdnav_env.datasets.work._save_chunk`); :func:`_play_chunks`
+runs the missing chunks of a generation with a progress bar.
 """
 
 from __future__ import annotations
@@ -15,12 +15,12 @@ import os
 import pickle
 import time
 from collections.abc import Callable, Mapping
-from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
+from crowdnav_env.datasets.work import _save_chunk
 from crowdnav_env.detection import crowdnav_of
 from crowdnav_env.env import unwrapped_crowdnav
 from crowdnav_env.sim.world import COLLISION_NAMES
@@ -204,17 +204,6 @@ def _play_chunk(task: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
         "reused": False,
     }
     return chunk, summary
-
-
-def _save_chunk(path: str | os.PathLike, chunk: dict[str, Any]) -> None:
-    """Write a played chunk to ``path`` atomically (a temporary file, fsync, ``os.replace``)."""
-    path = Path(path)
-    tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
-    with open(tmp, "wb") as f:
-        pickle.dump(chunk, f, protocol=pickle.HIGHEST_PROTOCOL)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
 
 
 def _run_chunk(task: dict[str, Any]) -> dict[str, Any]:

@@ -1,7 +1,10 @@
 """The work folder of a generation, ``<root>/.crowdnav-work/<id>/``: lock, configuration, chunks.
 
-Finished chunks of seeds are kept there as pickle files next to the configuration's hash, so
-that rerunning an interrupted generation with the same arguments resumes it.
+Finished chunks of seeds are kept there next to the configuration's hash, so that rerunning an
+interrupted generation with the same arguments resumes it. A chunk is an ``.npz`` file of plain
+arrays read with ``allow_pickle=False`` (:func:`_save_chunk`, :func:`_load_chunk`): a file planted
+in the work folder can hold wrong data, never code. The ``.pkl`` chunks of earlier versions are
+never read: they are deleted and their seeds played again.
 """
 
 from __future__ import annotations
@@ -10,15 +13,18 @@ import contextlib
 import json
 import math
 import os
-import pickle
 import shutil
 from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from crowdnav_env.datasets.layout import WORK_DIRNAME, DatasetLockedError
 
 _CHUNK_PREFIX = "chunk_"
+#: The npz entry holding a chunk's structure (JSON; arrays stand as ``{"__array__": i}``).
+_LAYOUT = "layout"
 
 
 def _work_dir(root: Path, dataset_id: str) -> Path:
@@ -36,7 +42,62 @@ def _default_chunk_size(episodes: int) -> int:
 
 
 def _chunk_path(work: Path, start: int, stop: int) -> Path:
-    return work / f"{_CHUNK_PREFIX}{start:07d}_{stop:07d}.pkl"
+    return work / f"{_CHUNK_PREFIX}{start:07d}_{stop:07d}.npz"
+
+
+def _plain(value: Any, arrays: list[np.ndarray]) -> Any:
+    """``value`` as JSON data, its arrays appended to ``arrays`` (and named by index)."""
+    if isinstance(value, np.ndarray):
+        if value.dtype.hasobject:
+            raise TypeError(f"a chunk holds an array of dtype {value.dtype}")
+        arrays.append(value)
+        return {"__array__": len(arrays) - 1}
+    if isinstance(value, Mapping):
+        if not all(isinstance(k, str) for k in value):
+            raise TypeError("a chunk holds a dict with non-str keys")
+        return {k: _plain(v, arrays) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v, arrays) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    if value is None or isinstance(value, bool | int | float | str):
+        return value
+    raise TypeError(f"a chunk holds a {type(value).__name__}")
+
+
+def _rebuilt(value: Any, arrays: Any) -> Any:
+    if isinstance(value, dict):
+        if set(value) == {"__array__"}:
+            return arrays[f"a{int(value['__array__'])}"]
+        return {k: _rebuilt(v, arrays) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_rebuilt(v, arrays) for v in value]
+    return value
+
+
+def _save_chunk(path: str | os.PathLike, chunk: dict[str, Any]) -> None:
+    """Write a played chunk to ``path`` atomically (a temporary file, fsync, ``os.replace``):
+    an npz of its arrays and its structure as JSON text (no pickle)."""
+    arrays: list[np.ndarray] = []
+    layout = json.dumps(_plain(chunk, arrays))
+    path = Path(path)
+    tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+    with open(tmp, "wb") as f:
+        entries = {_LAYOUT: np.array(layout), **{f"a{i}": a for i, a in enumerate(arrays)}}
+        np.savez(f, **entries)  # type: ignore[arg-type]  # the stub takes **kwds for allow_pickle
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def _load_chunk(path: Path) -> dict[str, Any]:
+    """A chunk written by :func:`_save_chunk` (``np.load(allow_pickle=False)``: no code runs)."""
+    with np.load(path, allow_pickle=False) as z:
+        arrays = {k: z[k] for k in z.files}
+    chunk = _rebuilt(json.loads(str(arrays.pop(_LAYOUT))), arrays)
+    if not isinstance(chunk, dict):
+        raise ValueError("not a chunk")
+    return chunk
 
 
 @contextlib.contextmanager
@@ -107,7 +168,8 @@ def _prepare_work(
         tmp = work / "config.json.tmp"
         tmp.write_text(json.dumps({"hash": config_hash, "config": config}, indent=2))
         os.replace(tmp, config_file)
-    for leftover in [*work.glob("*.tmp"), work / "build", *work.glob("trash*")]:
+    old = work.glob(f"{_CHUNK_PREFIX}*.pkl")  # earlier versions' chunks: never unpickled
+    for leftover in [*work.glob("*.tmp"), work / "build", *work.glob("trash*"), *old]:
         if leftover.is_dir():
             shutil.rmtree(leftover)
         elif leftover.exists():
@@ -135,8 +197,7 @@ def _read_chunks(work: Path, chunks: list[tuple[int, int]], config_hash: str) ->
     for start, stop in chunks:
         path = _chunk_path(work, start, stop)
         try:
-            with open(path, "rb") as f:
-                chunk = pickle.load(f)
+            chunk = _load_chunk(path)
             ok = chunk["config_hash"] == config_hash and (chunk["start"], chunk["stop"]) == (
                 start,
                 stop,

@@ -367,3 +367,67 @@ def test_a_running_generation_locks_its_id(isolated_paths, capsys):
         lock.write_text(leftover)
         generate_demonstrations(**gen, overwrite=True)
         assert not lock.exists()
+
+
+# ------------------------------------------------------------- chunks hold no pickle
+class _Payload:
+    """Unpickling it creates ``marker`` (what a planted file could do instead)."""
+
+    def __init__(self, marker: Path) -> None:
+        self.marker = marker
+
+    def __reduce__(self):
+        return Path.touch, (self.marker,)
+
+
+def test_chunks_round_trip_as_plain_arrays(tmp_path):
+    from crowdnav_env.agents.demonstrators import get_demonstrator_factory
+    from crowdnav_env.datasets.recording import record_episode
+    from crowdnav_env.datasets.work import _load_chunk, _save_chunk
+
+    flat = record_episode(gym.make(CIRCLE), get_demonstrator_factory("goal-seeking")(), 3)
+    dict_obs = {"vector": np.ones((3, 4), np.float32), "costmap": np.zeros((3, 2, 5, 5), np.uint8)}
+    for episode in (flat, {**flat, "observations": dict_obs, "options": None}):
+        chunk = {"config_hash": "h", "start": 3, "stop": 4, "episodes": [episode]}
+        _save_chunk(tmp_path / "c.npz", chunk)
+        back = _load_chunk(tmp_path / "c.npz")
+        assert back.keys() == chunk.keys() and back["episodes"][0].keys() == episode.keys()
+        _assert_same_tree(back["episodes"][0], episode)
+
+
+def _assert_same_tree(a, b) -> None:
+    if isinstance(b, dict):
+        assert a.keys() == b.keys()
+        for k in b:
+            _assert_same_tree(a[k], b[k])
+    elif isinstance(b, np.ndarray):
+        assert a.dtype == b.dtype and a.shape == b.shape
+        np.testing.assert_array_equal(a, b)
+    else:
+        assert a == b and type(a) is type(np.asarray(b).item() if np.ndim(b) == 0 else b)
+
+
+def test_a_planted_chunk_never_runs_code(tmp_path, capsys):
+    """A pickle planted as a chunk (the old format) or an npz holding a pickled array is never
+    unpickled: the next ``demos generate --out OUT`` plays those seeds again."""
+    import pickle
+
+    out = tmp_path / "OUT"
+    gen = {**GEN, "episodes": 3, "dataset_id": "test/circle/planted-v0", "out": out}
+    with pytest.raises(GenerationInterrupted):
+        generate_demonstrations(**gen, workers=1, on_chunk=_stop_after_first_new_chunk)
+    work = out / layout.WORK_DIRNAME / "test__circle__planted-v0"
+    assert (work / "chunk_0000000_0000001.npz").exists()
+    marker = tmp_path / "marker"
+    (work / "chunk_0000001_0000002.pkl").write_bytes(pickle.dumps(_Payload(marker)))
+    with open(work / "chunk_0000002_0000003.npz", "wb") as f:
+        np.savez(f, layout=np.array([_Payload(marker)], dtype=object), allow_pickle=True)
+    argv = ["demos", "generate", "--scenario", "circle_crossing", "--episodes", "3"]
+    argv += ["--policy", "goal-seeking", "--id", "test/circle/planted-v0", "--out", str(out)]
+    assert main([*argv, "--no-progress"]) == 2  # the npz is refused and deleted
+    err = capsys.readouterr().err
+    assert err.startswith("crowdnav: error: unreadable chunk") and err.count("\n") == 1
+    assert not marker.exists()
+    assert main([*argv, "--no-progress"]) == 0  # the rerun plays the two seeds again
+    assert not marker.exists()
+    assert load_demonstrations(out / "test/circle/planted-v0").total_episodes == 3
