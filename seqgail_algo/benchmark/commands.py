@@ -96,14 +96,16 @@ def model_policy(
     fcn_rrtstar: bool = False,
     fcn_bias: float = 0.5,
     shield: tuple[float, int] | None = None,
+    trusted: bool = False,
 ) -> tuple[Policy, ModelInfo]:
     """A saved model as a policy acting in ``env`` (FCN-RRT* on an FCN if asked).
 
     :param shield: (margin m, look-ahead steps) of the safety layer to act behind, or None.
+    :param trusted: also load a file that needs unpickling (which can run code from it).
     """
     info = read_info(model_path)
     trainer = get_trainer(info.kind)
-    model = trainer.load(model_path, env)
+    model = trainer.load(model_path, env, trusted=trusted)
     if fcn_rrtstar:
         if info.kind != "fcn":
             raise ValueError(f"--fcn-rrtstar needs an FCN model, {model_path} is {info.kind}")
@@ -142,10 +144,12 @@ def evaluate(
     fcn_rrtstar: bool = False,
     progress_bar: bool = True,
     shield: tuple[float, int] | None = None,
+    trusted: bool = False,
 ) -> tuple[str, Path]:
     """Play a saved model on the set's first ``episodes`` test seeds against the expert
     (whose runs are cached under ``out``); write ``metrics.json`` and ``metrics.csv``.
 
+    :param trusted: also load a model file that needs unpickling (which can run code from it).
     :return: the printed table and the output folder.
     """
     path = resolve_model_path(model_path)
@@ -154,12 +158,12 @@ def evaluate(
     out = Path(out) if out is not None else path.parent / f"eval_{set_name}"
     out.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(1)
-    expert_job = Job("expert", set_name)
+    env = model_env(path, tset.env_id)
+    policy, info = model_policy(path, env, fcn_rrtstar, shield=shield, trusted=trusted)
+    expert_job = Job("expert", set_name)  # after the model loaded: its errors come first
     budget = PRESETS["quick"]["budget"]  # the expert has no budget
     if job_status(expert_job, out, budget, seeds) != "done":
         run_job(expert_job, out, budget, seeds)
-    env = model_env(path, tset.env_id)
-    policy, info = model_policy(path, env, fcn_rrtstar, shield=shield)
     runs = play(env, policy, seeds, desc=f"{info.kind} on {set_name}", progress_bar=progress_bar)
     rows = [
         clean_row(r) for r in compare(runs, expert_runs_for(runs, load_reference(out, set_name)))

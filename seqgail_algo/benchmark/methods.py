@@ -221,13 +221,10 @@ def _fit_ppo(masked: bool) -> Callable[[TrainContext], Any]:
 
 
 def _ppo_class(masked: bool) -> Any:
-    if masked:
-        from sb3_contrib import MaskablePPO
+    """This package's PPO / MaskablePPO (SB3's, with a load that runs no code from the file)."""
+    from seqgail_algo.ppo import PPO, MaskablePPO
 
-        return MaskablePPO
-    from stable_baselines3 import PPO
-
-    return PPO
+    return MaskablePPO if masked else PPO
 
 
 def _fit_fcn(ctx: TrainContext) -> Any:
@@ -245,12 +242,12 @@ def _fit_fcn(ctx: TrainContext) -> Any:
     return model.learn(b.fcn_images, progress_bar=ctx.progress_bar)
 
 
-def _loader(name: str) -> Callable[[Path, gym.Env | None], Any]:
-    def load(path: Path, env: gym.Env | None) -> Any:
+def _loader(name: str) -> Callable[..., Any]:
+    def load(path: Path, env: gym.Env | None, trusted: bool = False) -> Any:
         if name == "fcn":
             from seqgail_algo.fcn import FCN
 
-            return FCN.load(path, env=env, device="cpu")
+            return FCN.load(path, env=env, device="cpu", trusted=trusted)
         cls: Any
         if name in ("bc", "dagger"):  # DAgger's output is a BC model
             from seqgail_algo.bc.bc import BC as cls
@@ -260,7 +257,7 @@ def _loader(name: str) -> Callable[[Path, gym.Env | None], Any]:
             from seqgail_algo.gail.gail import GAIL as cls
         else:
             cls = _ppo_class(name == "maskable-ppo")
-        return cls.load(path, env=env, device="cpu")
+        return cls.load(path, env=env, device="cpu", trusted=trusted)
 
     return load
 
@@ -290,7 +287,8 @@ class Trainer:
     :param learns_from: what it learns from, for the report.
     :param budget_keys: the :class:`Budget` fields its result depends on.
     :param fit: trains a model from a :class:`TrainContext`.
-    :param load: loads a saved model (path, env or None).
+    :param load: loads a saved model (path, env or None, ``trusted``: unpickle what the file's
+        plain data does not describe, which can run code from the file).
     :param timesteps_key: the budget field ``crowdnav train --timesteps`` sets (None: none).
     :param steps_help: what ``--timesteps`` counts.
     :param observation: the env observation the model reads ("flat" or "dict").
@@ -303,7 +301,7 @@ class Trainer:
     learns_from: str
     budget_keys: tuple[str, ...]
     fit: Callable[[TrainContext], Any]
-    load: Callable[[Path, gym.Env | None], Any]
+    load: Callable[..., Any]
     timesteps_key: str | None
     steps_help: str
     observation: str = "flat"
@@ -746,14 +744,26 @@ def read_info(model_path: Path) -> ModelInfo:
             f"{model_path} has no {p.name} beside it: save models with `crowdnav train` "
             "or `crowdnav benchmark`"
         )
-    data = json.loads(p.read_text())
     try:
-        return ModelInfo(**data)
-    except TypeError as e:
-        raise ValueError(f"{p} is not a model description: {e}") from None
+        data = json.loads(p.read_text())
+        info = ModelInfo(**data)
+    except (TypeError, RecursionError, json.JSONDecodeError) as e:
+        raise ValueError(f"{p} is not a model description: {type(e).__name__}: {e}") from None
+    wrong = [
+        f"{name} must be {kind.__name__}, got {type(getattr(info, name)).__name__}"
+        for name, kind in (("kind", str), ("env_id", str), ("env_kwargs", dict))
+        if not isinstance(getattr(info, name), kind)
+    ]
+    if wrong:
+        raise ValueError(f"{p} is not a model description: {'; '.join(wrong)}")
+    get_trainer(info.kind)  # a known kind
+    return info
 
 
-def load_model(model_path: Path, env: gym.Env | None = None) -> tuple[Any, ModelInfo]:
-    """A saved model and its :class:`ModelInfo` (``env``: the env to act in)."""
+def load_model(
+    model_path: Path, env: gym.Env | None = None, trusted: bool = False
+) -> tuple[Any, ModelInfo]:
+    """A saved model and its :class:`ModelInfo` (``env``: the env to act in; ``trusted``: see
+    :attr:`Trainer.load`)."""
     info = read_info(model_path)
-    return get_trainer(info.kind).load(Path(model_path), env), info
+    return get_trainer(info.kind).load(Path(model_path), env, trusted=trusted), info

@@ -60,3 +60,14 @@ def budget_items(args: argparse.Namespace) -> list[str]:
 
     items = budget_items_from_file(args.budget_file) if args.budget_file else []
     return [*items, *args.budget]
+
+
+def add_trusted_argument(p: argparse.ArgumentParser) -> None:
+    """``--trusted``: the one opt-in to unpickling a model file."""
+    p.add_argument(
+        "--trusted",
+        action="store_true",
+        help="also load a model file that holds pickled objects its plain data does not "
+        "describe (saved by an earlier version or by other code): unpickling them runs code "
+        "stored in the file, so only for files you trust",
+    )

@@ -15,7 +15,7 @@ from crowdnav_env.detection import masks_in_observations
 from crowdnav_env.env import unwrapped_crowdnav
 from crowdnav_env.episodes import EpisodeRecord, run_episode, save_gif
 from crowdnav_env.safety import SafetyShield, ShieldedPolicy
-from seqgail_algo.cli.options import add_shield_arguments, shield_setting
+from seqgail_algo.cli.options import add_shield_arguments, add_trusted_argument, shield_setting
 
 POLICIES = ("expert", "goal-seeking", "straight", "random")
 
@@ -87,7 +87,9 @@ def _render_setup(args: argparse.Namespace) -> tuple[str, dict, Any, str]:
     return (
         info.env_id,
         options,
-        lambda env: model_policy(path, env, args.fcn_rrtstar, shield=shield_setting(args))[0],
+        lambda env: model_policy(
+            path, env, args.fcn_rrtstar, shield=shield_setting(args), trusted=args.trusted
+        )[0],
         label,
     )
 
@@ -203,4 +205,5 @@ def add_render_parser(sub: argparse._SubParsersAction) -> None:
         help="for an FCN model: plan with FCN-RRT* instead of greedy following",
     )
     add_shield_arguments(r)
+    add_trusted_argument(r)
     r.set_defaults(func=render_episode)

@@ -9,6 +9,7 @@ from pathlib import Path
 from seqgail_algo.cli.options import (
     add_budget_file_argument,
     add_shield_arguments,
+    add_trusted_argument,
     budget_items,
     shield_setting,
 )
@@ -102,6 +103,7 @@ def _evaluate(args: argparse.Namespace) -> None:
         fcn_rrtstar=args.fcn_rrtstar,
         progress_bar=not args.no_progress,
         shield=shield_setting(args),
+        trusted=args.trusted,
     )
     print(table)
     print(f"wrote {out}/metrics.json and metrics.csv")
@@ -128,5 +130,6 @@ def add_evaluate_parser(sub: argparse._SubParsersAction) -> None:
         help="for an FCN model: plan with FCN-RRT* instead of greedy following",
     )
     add_shield_arguments(e)
+    add_trusted_argument(e)
     e.add_argument("--no-progress", action="store_true", help="no progress bar")
     e.set_defaults(func=_evaluate)

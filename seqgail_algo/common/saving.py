@@ -4,17 +4,24 @@ An SB3 zip's ``data`` entry is JSON, except that each attribute JSON cannot hold
 the policy class, schedules, SeqGAIL's CrowdNav config, ...) is stored as a base64
 ``cloudpickle`` (a ``{":serialized:": ...}`` entry), and unpickling one can run any code.
 
-So :class:`~seqgail_algo.SeqGAIL`, :class:`~seqgail_algo.bc.BC` and
-:class:`~seqgail_algo.gail.GAIL` also save every such attribute as plain data, "the spec": JSON
-text in the state-dict entry ``_saved_spec.pth`` of the zip (SB3 reads every ``.pth`` entry with
-``torch.load(weights_only=True)``, which unpickles only tensors and plain containers). Their
-``load`` (:class:`SafeLoadingAlgorithm`, their shared base) reads ``data`` and the spec without
-unpickling, checks that the spec describes every
-pickled entry, rebuilds those from a fixed set of types (:data:`DECODERS`; classes only from
-:func:`safe_classes`) and hands them to SB3 as ``custom_objects``, so SB3 unpickles nothing. A
+So :class:`~seqgail_algo.SeqGAIL`, :class:`~seqgail_algo.bc.BC`,
+:class:`~seqgail_algo.gail.GAIL` and :class:`~seqgail_algo.ppo.PPO` /
+:class:`~seqgail_algo.ppo.MaskablePPO` also save every such attribute as plain data, "the
+spec": JSON text in the state-dict entry ``_saved_spec.pth`` of the zip (SB3 reads every
+``.pth`` entry with ``torch.load(weights_only=True)``, which unpickles only tensors and plain
+containers). Their ``load`` (:class:`SafeLoadingAlgorithm`, their shared base) reads ``data``
+and the spec without unpickling, checks that the spec describes every pickled entry, rebuilds
+those from a fixed set of types (:data:`DECODERS`; classes only from :func:`safe_classes`)
+and hands them to SB3 as ``custom_objects``, so SB3 unpickles nothing. A
 zip with a pickled entry the spec does not describe (saved by an earlier version of this
 package, by other code, or crafted) raises ``ValueError``; ``load(path, trusted=True)`` opts in
 to SB3's unpickling, for files you trust.
+
+Whatever ``trusted``, a file is read only within :data:`MAX_ENTRY_BYTES` per zip entry and
+:data:`MAX_TOTAL_BYTES` in all (:func:`check_sizes`, which also looks inside the torch entries),
+a damaged file is a one-line ``ValueError``, and the model remembers the CrowdNav world it was
+trained in (:data:`WORLD`): ``load`` refuses an env of another world unless
+``allow_other_world=True``.
 
 >>> from gymnasium import spaces
 >>> entry = encode(spaces.Discrete(3))
@@ -36,10 +43,12 @@ import functools
 import io
 import json
 import os
+import pathlib
 import pickle
 import warnings
 import zipfile
-from collections.abc import Callable, Iterable, Iterator
+import zlib
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from typing import Any, TypeVar
 
 import numpy as np
@@ -51,9 +60,20 @@ from stable_baselines3.common.type_aliases import GymEnv
 from stable_baselines3.common.utils import ConstantSchedule, FloatSchedule, LinearSchedule
 
 from crowdnav_env.config import CrowdNavConfig
+from seqgail_algo.common.world import check_world, world_of
 
 #: The attribute (and, with ``.pth``, the zip entry) that holds the spec.
 SPEC = "_saved_spec"
+#: The attribute holding the CrowdNav config a model was trained in (None: another env).
+WORLD = "_trained_world"
+#: Largest uncompressed zip entry a load reads (also each record inside a torch entry). The
+#: largest entry of this package's models is 0.4 MB (SeqGAIL's discriminator; with the default
+#: sizes a whole saved model is at most 2 MB, Adam's moments included): a wide margin for larger
+#: networks, far below a zip bomb's gigabytes.
+MAX_ENTRY_BYTES = 128 * 2**20
+#: Largest total a load decompresses from one file (every entry, torch records included), and
+#: the largest file it reads.
+MAX_TOTAL_BYTES = 512 * 2**20
 #: Version of the spec's layout.
 SPEC_FORMAT = 1
 _NUMERIC_KINDS = "biuf"  # numpy dtype kinds an array may have (no objects)
@@ -80,10 +100,15 @@ class _Unencodable(TypeError):
 # ----------------------------------------------------------------------------- classes
 @functools.cache
 def _builtin_safe_classes() -> dict[str, type]:
+    from sb3_contrib.common.maskable.buffers import (
+        MaskableDictRolloutBuffer,
+        MaskableRolloutBuffer,
+    )
     from sb3_contrib.common.maskable.policies import (
         MaskableActorCriticPolicy,
         MaskableMultiInputActorCriticPolicy,
     )
+    from stable_baselines3.common.buffers import DictRolloutBuffer, RolloutBuffer
     from stable_baselines3.common.policies import ActorCriticPolicy, MultiInputActorCriticPolicy
     from stable_baselines3.common.torch_layers import FlattenExtractor
 
@@ -99,6 +124,10 @@ def _builtin_safe_classes() -> dict[str, type]:
         MultiInputActorCriticPolicy,
         FlattenExtractor,
         CostmapExtractor,
+        RolloutBuffer,  # PPO's rollout_buffer_class
+        DictRolloutBuffer,
+        MaskableRolloutBuffer,
+        MaskableDictRolloutBuffer,
         *(getattr(th.nn, n) for n in ("ReLU", "Tanh", "ELU", "LeakyReLU", "GELU", "SiLU")),
         *(getattr(th.nn, n) for n in ("Sigmoid", "Identity")),
         *(getattr(th.optim, n) for n in ("Adam", "AdamW", "SGD", "RMSprop")),
@@ -334,26 +363,95 @@ def _spec_text(state: Any) -> str:
     return str(state["json"])
 
 
-def _read(path: str | os.PathLike | io.BufferedIOBase) -> io.BytesIO:
-    """The whole file, found as SB3 finds it (``.zip`` appended when missing)."""
+def _too_big(what: Any, detail: str, limit: int) -> ValueError:
+    return ValueError(
+        f"{what} {detail}, more than a load reads ({limit / 2**20:g} MiB, "
+        "seqgail_algo.common.saving.MAX_ENTRY_BYTES / MAX_TOTAL_BYTES): it is damaged or "
+        "crafted (a zip bomb), not a saved model"
+    )
+
+
+def check_sizes(buffer: io.BytesIO, what: Any) -> None:
+    """``ValueError`` unless every entry of the zip in ``buffer`` (and every record of a zip
+    inside it, as torch's ``.pth`` entries are) expands to at most :data:`MAX_ENTRY_BYTES`,
+    and all of them to at most :data:`MAX_TOTAL_BYTES`. The declared sizes are checked first,
+    then each entry is decompressed in pieces and counted, never kept whole beyond the limit
+    (a header can lie). A buffer that is not a zip is left to its reader."""
+    total = 0
+
+    def walk(data: io.BytesIO, depth: int) -> None:
+        nonlocal total
+        if not zipfile.is_zipfile(data):
+            return
+        with zipfile.ZipFile(data) as archive:
+            infos = archive.infolist()
+            for info in infos:
+                if info.file_size > MAX_ENTRY_BYTES:
+                    raise _too_big(
+                        what,
+                        f"has an entry {info.filename!r} of {info.file_size:,} B",
+                        MAX_ENTRY_BYTES,
+                    )
+            declared = sum(i.file_size for i in infos)
+            if total + declared > MAX_TOTAL_BYTES:
+                raise _too_big(what, f"expands to {total + declared:,} B", MAX_TOTAL_BYTES)
+            for info in infos:
+                nested = depth == 0 and info.filename.endswith((".pth", ".pt"))
+                kept, size = io.BytesIO() if nested else None, 0
+                with archive.open(info) as f:
+                    while piece := f.read(2**20):
+                        size += len(piece)
+                        total += len(piece)
+                        if size > MAX_ENTRY_BYTES or total > MAX_TOTAL_BYTES:
+                            raise _too_big(
+                                what,
+                                f"has an entry {info.filename!r} that expands further than "
+                                "it declares",
+                                MAX_ENTRY_BYTES if size > MAX_ENTRY_BYTES else MAX_TOTAL_BYTES,
+                            )
+                        if kept is not None:
+                            kept.write(piece)
+                if kept is not None:
+                    walk(kept, depth + 1)
+
+    try:
+        walk(buffer, 0)
+    except (zipfile.BadZipFile, EOFError, zlib.error, NotImplementedError) as e:
+        raise ValueError(
+            f"{what} is not a readable zip file (truncated, or not a saved model: {e})"
+        ) from e
+    finally:
+        buffer.seek(0)
+
+
+def read_limited(path: str | os.PathLike | io.BufferedIOBase, suffix: str = "zip") -> io.BytesIO:
+    """The whole file (at most :data:`MAX_TOTAL_BYTES`), found as SB3 finds it (``.suffix``
+    appended when missing), its sizes checked by :func:`check_sizes`."""
     if isinstance(path, str | os.PathLike):
         p = os.fspath(path)
-        if not os.path.exists(p) and not os.path.exists(p + ".zip"):
+        if not os.path.exists(p) and not os.path.exists(f"{p}.{suffix}"):
             raise FileNotFoundError(f"no model file {p}")
-    file = open_path(path, "r", suffix="zip")  # type: ignore[arg-type]
+    file = open_path(path, "r", suffix=suffix)  # type: ignore[arg-type]
+    what = os.fspath(path) if isinstance(path, str | os.PathLike) else "the file"
+    buffer = io.BytesIO()
     try:
-        return io.BytesIO(file.read())
+        while piece := file.read(2**20):
+            buffer.write(piece)
+            if buffer.tell() > MAX_TOTAL_BYTES:
+                raise _too_big(what, "is larger", MAX_TOTAL_BYTES)
     finally:
         if not isinstance(path, io.BufferedIOBase):
             file.close()
+    check_sizes(buffer, what)
+    return buffer
 
 
 def _needs_trust(cls: type, what: str, keys: Iterable[str], why: str) -> ValueError:
     return ValueError(
         f"loading {what} would unpickle {sorted(keys)}, and unpickling can run code from the "
         f"file; {why}. Load it only if you trust where it came from, with "
-        f"{cls.__name__}.load(path, trusted=True) (saving it again then writes a file that "
-        "loads without it)"
+        f"{cls.__name__}.load(path, trusted=True) or the command line's --trusted (saving it "
+        "again then writes a file that loads without it)"
     )
 
 
@@ -374,7 +472,7 @@ def safe_load_arguments(
         neither the spec nor ``custom_objects`` provides.
     """
     what = str(path) if isinstance(path, str | os.PathLike) else "the file"
-    buffer = _read(path)
+    buffer = read_limited(path)
     try:
         with zipfile.ZipFile(buffer) as archive:
             names = archive.namelist()
@@ -382,7 +480,7 @@ def safe_load_arguments(
                 raise ValueError(
                     f"{what} has no 'data' entry: it is truncated or not a saved model"
                 )
-            data = json.loads(archive.read("data").decode())
+            data = _json(archive.read("data"), what, "'data' entry")
             text = None
             if f"{SPEC}.pth" in names:
                 with archive.open(f"{SPEC}.pth") as f, unpickling_refused(cls, what):
@@ -411,7 +509,7 @@ def safe_load_arguments(
             "it holds no plain description of them (it was saved by an "
             "earlier version of this package or by other code)",
         )
-    spec = json.loads(text)
+    spec = _json(text, what, "spec")
     if not (isinstance(spec, dict) and spec.get("format") == SPEC_FORMAT):
         raise ValueError(f"{what}'s spec has an unknown format (not {SPEC_FORMAT})")
     objects = spec.get("objects")
@@ -424,10 +522,28 @@ def safe_load_arguments(
     for key in sorted(pickled):
         try:
             rebuilt[key] = decode(objects[key])
+        except RecursionError:
+            raise ValueError(f"{what}: the plain data of {key!r} is nested too deeply") from None
         except ValueError as e:
             raise ValueError(f"{what}: cannot rebuild {key!r} from its plain data: {e}") from e
     _check_kind(cls, what, rebuilt.get("policy_class"))
     return buffer, {**rebuilt, **given}, extra
+
+
+def _json(raw: str | bytes, what: Any, part: str) -> Any:
+    """``raw`` parsed as JSON; ``ValueError`` (one line) when it is not, or nests too deeply."""
+    try:
+        return json.loads(raw)
+    except RecursionError:
+        raise ValueError(f"{what}'s {part} is nested too deeply to be a saved model") from None
+    except (UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise ValueError(f"{what}'s {part} is not JSON ({e})") from None
+
+
+def one_line(e: BaseException, limit: int = 300) -> str:
+    """``e``'s message on one line (torch's state-dict errors span many), cut at ``limit``."""
+    text = " ".join(str(e).split())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def _check_kind(cls: type, what: str, policy_class: Any) -> None:
@@ -478,6 +594,7 @@ class SafeLoadingAlgorithm(BaseAlgorithm):
         print_system_info: bool = False,
         force_reset: bool = True,
         trusted: bool = False,
+        allow_other_world: bool = False,
         **kwargs: Any,
     ) -> SelfSafe:
         """SB3's ``load``, without running code from the file: the zip's pickled entries
@@ -487,11 +604,41 @@ class SafeLoadingAlgorithm(BaseAlgorithm):
         :param trusted: unpickle the zip's pickled entries, as SB3 does: needed for zips saved
             by earlier versions of this package or by other code. Unpickling can run any
             code: only for files you trust.
+        :param allow_other_world: accept an ``env`` whose CrowdNav world (the config's
+            :data:`~crowdnav_env.config.WORLD_FIELDS`: scenario, crowd, robot, lattice)
+            differs from the one the model was trained in (default: ``ValueError``).
         :raises ValueError: (unless ``trusted``) the zip holds a pickled entry that its plain
-            data does not describe.
+            data does not describe; the file is larger than the limits (:func:`check_sizes`),
+            damaged or of another kind of model; ``env`` is another world.
         """
         file, objects, spec = safe_load_arguments(cls, path, custom_objects, trusted)
-        with unpickling_refused(cls, path):
-            return super().load(
-                file, env, device, objects, print_system_info, force_reset, **spec, **kwargs
-            )
+        what = os.fspath(path) if isinstance(path, str | os.PathLike) else "the file"
+        with unpickling_refused(cls, what):
+            try:
+                model = super().load(
+                    file, env, device, objects, print_system_info, force_reset, **spec, **kwargs
+                )
+            except (KeyError, RuntimeError) as e:  # SB3's set_parameters, load_state_dict
+                raise ValueError(
+                    f"{what} does not fit {cls.__name__} ({type(e).__name__}: {one_line(e)}): it "
+                    "is damaged or a model of another kind; load it with the class that saved it"
+                ) from e
+        if env is not None and not allow_other_world:
+            check_world(model._world_trained_in(), model.env)
+        return model
+
+    def _world_trained_in(self) -> CrowdNavConfig | Mapping[str, Any] | None:
+        """The CrowdNav world this model was trained in (:data:`WORLD`), or None."""
+        return vars(self).get(WORLD)
+
+    def save(
+        self,
+        path: str | pathlib.Path | io.BufferedIOBase,
+        exclude: Iterable[str] | None = None,
+        include: Iterable[str] | None = None,
+    ) -> None:
+        """SB3's ``save``, recording first (as :data:`WORLD`) the CrowdNav world of the env,
+        or, without one, the world the model was loaded with."""
+        world = world_of(self.env)
+        self.__dict__[WORLD] = world if world is not None else vars(self).get(WORLD)
+        super().save(path, exclude, include)

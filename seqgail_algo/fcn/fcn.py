@@ -4,6 +4,7 @@ save / load. The package docstring (:mod:`seqgail_algo.fcn`) describes the metho
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 import os
 import pickle
@@ -15,7 +16,10 @@ import numpy as np
 import torch as th
 from torch.nn import functional as F
 
+from crowdnav_env.config import CrowdNavConfig
 from crowdnav_env.detection import masks_in_observations
+from seqgail_algo.common.saving import one_line, read_limited
+from seqgail_algo.common.world import check_world, world_of
 from seqgail_algo.fcn.data import (
     FCNData,
     dataset_env_kwargs,
@@ -148,13 +152,15 @@ class FCN:
         self._configure(device, hyperparameters)
         self.env = env
         self.demonstrations = demonstrations
+        #: The CrowdNav config (its WORLD_FIELDS are the world) the model learns in.
+        self.world: CrowdNavConfig | None
         if env is not None:
             geometry = Geometry.of_env(env)
+            self.world = world_of(env)
         elif demonstrations is not None and not is_episode_list(demonstrations):
-            from crowdnav_env.config import CrowdNavConfig
-
             kwargs = dataset_env_kwargs(open_dataset(demonstrations))
-            geometry = Geometry.of(CrowdNavConfig.from_kwargs(kwargs))
+            self.world = CrowdNavConfig.from_kwargs(kwargs)
+            geometry = Geometry.of(self.world)
         else:
             raise ValueError(
                 "FCN needs env (a CrowdNav env with observation='dict') or a demonstration "
@@ -459,6 +465,7 @@ class FCN:
                 "format": SAVE_FORMAT,
                 "hyperparameters": self._hyperparameters(),
                 "geometry": self.geometry.to_saved(),
+                "world": None if self.world is None else dataclasses.asdict(self.world),
                 "state_dict": {k: v.cpu() for k, v in self.net.state_dict().items()},
                 "history": self.history,
                 "train_time": self.train_time,
@@ -473,6 +480,7 @@ class FCN:
         env: Any = None,
         device: th.device | str = "auto",
         trusted: bool = False,
+        allow_other_world: bool = False,
         **kwargs: Any,
     ) -> FCN:
         """A model saved by :meth:`save`, read without running code from the file: the file is
@@ -485,20 +493,46 @@ class FCN:
         :param trusted: unpickle any object (``weights_only=False``), for a file that holds
             more than tensors and plain data. Unpickling can run any code: only for files you
             trust.
+        :param allow_other_world: accept an ``env`` whose CrowdNav world (the config's
+            :data:`~crowdnav_env.config.WORLD_FIELDS`) differs from the one the model was
+            trained in (default: ``ValueError``).
         :param kwargs: hyperparameters to override (e.g. ``demonstrations`` to train more).
-        :raises ValueError: not an FCN save file, or (unless ``trusted``) one holding other
-            objects.
+        :raises ValueError: not an FCN save file (or a damaged one, or one larger than
+            :func:`~seqgail_algo.common.saving.check_sizes` reads), (unless ``trusted``) one
+            holding other objects, or ``env`` is another world.
         """
+        file = read_limited(path, suffix="pt")
         try:
-            saved = th.load(path, map_location="cpu", weights_only=not trusted)
+            saved = th.load(file, map_location="cpu", weights_only=not trusted)
         except pickle.UnpicklingError as e:
             raise ValueError(
                 f"{path} holds objects other than tensors and plain data, and unpickling them "
                 "can run code from the file: load it only if you trust where it came from, "
-                f"with FCN.load(path, trusted=True) ({e})"
+                f"with FCN.load(path, trusted=True) or the command line's --trusted ({one_line(e)})"
             ) from e
+        except (RuntimeError, EOFError) as e:  # not a torch file (e.g. an SB3 zip)
+            raise ValueError(f"{path} is not an FCN save file ({one_line(e)})") from e
         if not isinstance(saved, dict) or saved.get("format") != SAVE_FORMAT:
             raise ValueError(f"{path} is not an FCN save file (format {SAVE_FORMAT})")
+        try:
+            return cls._from_saved(saved, path, env, device, allow_other_world, kwargs)
+        except (KeyError, TypeError, AttributeError, RuntimeError) as e:
+            raise ValueError(
+                f"{path} is a damaged FCN save file ({type(e).__name__}: {one_line(e)})"
+            ) from e
+
+    @classmethod
+    def _from_saved(
+        cls,
+        saved: dict[str, Any],
+        path: Any,
+        env: Any,
+        device: th.device | str,
+        allow_other_world: bool,
+        kwargs: dict[str, Any],
+    ) -> FCN:
+        if env is not None and not allow_other_world:
+            check_world(saved.get("world"), env)
         params = {**saved["hyperparameters"], **kwargs}
         valid = {"demonstrations", *HYPERPARAMETERS}
         unknown = set(params) - valid
@@ -513,6 +547,10 @@ class FCN:
         model = cls.__new__(cls)
         model.demonstrations = params.pop("demonstrations", None)
         model.env = env
+        world = saved.get("world")
+        model.world = world_of(env) or (
+            None if world is None else CrowdNavConfig.from_kwargs(world)
+        )
         model._configure(device, params)
         model._set_geometry(geometry)
         model._setup_model()

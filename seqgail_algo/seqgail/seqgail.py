@@ -9,7 +9,6 @@ rollout engine) that :meth:`SeqGAIL.pretrain_generator`,
 from __future__ import annotations
 
 import copy
-import dataclasses
 import io
 import math
 import os
@@ -606,20 +605,17 @@ class SeqGAIL(SafeLoadingAlgorithm):
                 print_system_info,
                 force_reset,
                 trusted=trusted,
+                allow_other_world=allow_other_world,
                 **kwargs,
             )
-        trained, now = model._crowdnav, _crowdnav_of(model.env) if env is not None else None
-        if trained is not None and now is not None and not allow_other_world:
-            diff = now[0].world_differences(dataclasses.asdict(trained[0]))
-            if diff:
-                lines = ", ".join(f"{k}: model {a!r} vs env {b!r}" for k, (a, b) in diff.items())
-                raise ValueError(
-                    f"the model was trained in another world than the env ({lines}); make the "
-                    "env with the options it was trained with, or pass allow_other_world=True"
-                )
+        now = _crowdnav_of(model.env) if env is not None else None
         if now is not None:
             model._crowdnav = now
         return model
+
+    def _world_trained_in(self) -> CrowdNavConfig | None:
+        # _crowdnav also holds the world in zips saved before the shared record (WORLD).
+        return None if self._crowdnav is None else self._crowdnav[0]
 
     # -------------------------------------------------------------------------- setup
     def _setup_model(self) -> None:

@@ -1,7 +1,8 @@
-"""Loading a model runs no code from the file (issue 11): SeqGAIL, BC and GAIL zips and FCN
-files round-trip through the default (safe) load; a crafted pickle in a zip's ``data`` entry
-or in an FCN file is never unpickled (a ``ValueError`` says how to opt in); ``trusted=True``
-loads old-style files."""
+"""Loading a model runs no code from the file (issues 11, 29): SeqGAIL, BC, GAIL, PPO and
+MaskablePPO zips and FCN files round-trip through the default (safe) load; a crafted pickle in a
+zip's ``data`` entry or in an FCN file is never unpickled (a ``ValueError`` says how to opt in);
+``trusted=True`` (``--trusted`` on the command line) loads old-style files. Zip bombs, damaged
+files and an env of another world are one-line ``ValueError``s."""
 
 from __future__ import annotations
 
@@ -26,6 +27,7 @@ from seqgail_algo.common.demonstrations import load_episodes
 from seqgail_algo.common.saving import SPEC
 from seqgail_algo.fcn import FCN
 from seqgail_algo.gail import GAIL
+from seqgail_algo.ppo import PPO, MaskablePPO
 
 ROOM = "crowdnav/room/rrtstar-v0"
 SEQGAIL_TINY = dict(
@@ -41,6 +43,7 @@ SEQGAIL_TINY = dict(
     d_layers=1,
 )
 GAIL_TINY = {"n_steps": 64, "batch_size": 64, "n_epochs": 1}
+PPO_TINY = {"n_steps": 64, "batch_size": 64, "n_epochs": 1, "seed": 0}
 
 
 class Payload:
@@ -68,6 +71,8 @@ def models(demos) -> dict[str, Any]:
         "SeqGAIL": seqgail.learn(0),
         "BC": bc.learn(),
         "GAIL": gail.learn(64),
+        "PPO": PPO("MlpPolicy", gym.make("CrowdNav-v0"), **PPO_TINY).learn(64),
+        "MaskablePPO": MaskablePPO("MlpPolicy", gym.make("CrowdNav-v0"), **PPO_TINY).learn(64),
     }
 
 
@@ -81,7 +86,7 @@ def no_unpickling(monkeypatch):
     monkeypatch.setattr(save_util.cloudpickle, "loads", refuse)
 
 
-CLASSES = {"SeqGAIL": SeqGAIL, "BC": BC, "GAIL": GAIL}
+CLASSES = {"SeqGAIL": SeqGAIL, "BC": BC, "GAIL": GAIL, "PPO": PPO, "MaskablePPO": MaskablePPO}
 
 
 def _observations(n: int = 6) -> np.ndarray:
@@ -284,3 +289,267 @@ def test_a_model_of_another_kind_a_truncated_zip_and_a_missing_file_are_clear(mo
         BC.load(tmp_path / "cut.zip")
     with pytest.raises(FileNotFoundError, match=r"no model file .*nothing\.zip$"):
         BC.load(tmp_path / "nothing.zip")
+
+
+# --------------------------------------------------------- the command line (issue 29)
+def _model_dir(models, tmp_path: Path, name: str, kind: str, path: Path | None = None) -> Path:
+    """A folder as ``crowdnav train`` writes it: ``model.zip`` (the model's save, or ``path``)
+    and ``model.json``, trained in CrowdNav-v0 (room, 5 people)."""
+    from seqgail_algo.benchmark.methods import ModelInfo, info_path
+
+    folder = tmp_path / f"models_{kind}"
+    folder.mkdir(exist_ok=True)
+    zip_path = folder / "model.zip"
+    if path is None:
+        models[name].save(zip_path)
+    else:
+        zip_path.write_bytes(path.read_bytes())
+    info = ModelInfo(kind, "CrowdNav-v0", {}, None, 0, {}, 0.0, 0)
+    info_path(zip_path).write_text(json.dumps(info.__dict__))
+    return folder
+
+
+def _cli(argv: list[str], capsys) -> tuple[int, str]:
+    from seqgail_algo.cli.main import main
+
+    code = main(argv)
+    return code, capsys.readouterr().err
+
+
+@pytest.mark.parametrize("name,kind", [("PPO", "ppo"), ("MaskablePPO", "maskable-ppo")])
+def test_cli_refuses_a_payload_in_a_ppo_zip(models, tmp_path, capsys, name, kind):
+    models[name].save(tmp_path / "m.zip")
+    marker = tmp_path / "marker"
+    for key in ("observation_space", "evil"):  # a known key of an old-style zip, a new key
+        crafted = _crafted(tmp_path / "m.zip", tmp_path, key, marker, spec=key == "evil")
+        folder = _model_dir(models, tmp_path, name, kind, crafted)
+        for argv in (
+            ["evaluate", str(folder), "--set", "room", "--episodes", "1", "--no-progress"],
+            ["render", str(folder), "--out", str(tmp_path / "e.gif")],
+        ):
+            code, err = _cli(argv, capsys)
+            assert code == 2 and err.count("\n") == 1, err
+            assert err.startswith("crowdnav: error: loading ") and "--trusted" not in argv
+            assert "would unpickle [" in err and f"'{key}'" in err and "--trusted" in err
+    assert not marker.exists()
+
+
+def test_cli_trusted_loads_an_old_style_zip(models, tmp_path, capsys):
+    models["PPO"].save(tmp_path / "m.zip")
+    old = _rewrite(tmp_path / "m.zip", tmp_path / "old.zip", spec=False)  # as SB3's PPO saves
+    folder = _model_dir(models, tmp_path, "PPO", "ppo", old)
+    argv = ["render", str(folder), "--out", str(tmp_path / "e.gif")]
+    code, err = _cli(argv, capsys)
+    assert code == 2 and "no plain description" in err and err.count("\n") == 1
+    code, err = _cli([*argv, "--trusted"], capsys)
+    assert code == 0, err
+    assert (tmp_path / "e.gif").exists()
+
+
+def test_cli_help_says_what_trusted_allows(capsys):
+    from seqgail_algo.cli.main import main
+
+    for command in ("evaluate", "render"):
+        with pytest.raises(SystemExit):
+            main([command, "--help"])
+        assert "runs code stored in the file" in " ".join(capsys.readouterr().out.split())
+
+
+# ----------------------------------------------------------------- zip bombs (issue 29)
+def _zeros_entry(archive: zipfile.ZipFile, name: str, size: int) -> None:
+    info = zipfile.ZipInfo(name)
+    info.compress_type = zipfile.ZIP_DEFLATED
+    with archive.open(info, "w", force_zip64=True) as f:
+        block = bytes(2**20)
+        for _ in range(size // 2**20):
+            f.write(block)
+
+
+def _bomb(
+    src: Path, dst: Path, entry: str, size: int, nested: bool = False, declare: int | None = None
+) -> Path:
+    """``src`` with ``entry`` replaced by ``size`` bytes of zeros (deflated: a small file), or
+    with ``nested``, by a zip holding them (as a torch entry holds its records); ``declare``:
+    the size its header says instead."""
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w", zipfile.ZIP_DEFLATED) as zout:
+        for name in zin.namelist():
+            if name != entry:
+                zout.writestr(name, zin.read(name))
+        if nested:
+            import io
+
+            inner = io.BytesIO()
+            with zipfile.ZipFile(inner, "w", zipfile.ZIP_DEFLATED) as z:
+                _zeros_entry(z, "archive/data/0", size)
+            zout.writestr(entry, inner.getvalue())
+        else:
+            _zeros_entry(zout, entry, size)
+        if declare is not None:
+            zout.getinfo(entry).file_size = declare
+    return dst
+
+
+def _refused_quickly(load: Any, match: str) -> None:
+    import time
+    import tracemalloc
+
+    tracemalloc.start()
+    t0 = time.perf_counter()
+    try:
+        with pytest.raises(ValueError, match=match) as e:
+            load()
+    finally:
+        peak = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+    assert "\n" not in str(e.value)
+    assert time.perf_counter() - t0 < 10
+    assert peak < 64 * 2**20, f"allocated {peak / 2**20:.0f} MiB"
+
+
+def test_a_zip_bomb_is_refused_without_expanding_it(models, tmp_path):
+    from seqgail_algo.common import saving
+
+    models["BC"].save(tmp_path / "bc.zip")
+    big = saving.MAX_ENTRY_BYTES + 2**20
+    for entry, nested in (("data", False), ("policy.pth", False), ("policy.pth", True)):
+        bomb = _bomb(tmp_path / "bc.zip", tmp_path / "bomb.zip", entry, big, nested)
+        assert bomb.stat().st_size < 2 * 2**20  # a small file ...
+        _refused_quickly(lambda bomb=bomb: BC.load(bomb), r"more than a load reads \(128 MiB")
+    # Many entries, each within the limit, more than the total in all.
+    with (
+        zipfile.ZipFile(tmp_path / "bc.zip") as zin,
+        zipfile.ZipFile(tmp_path / "many.zip", "w", zipfile.ZIP_DEFLATED) as zout,
+    ):
+        for name in zin.namelist():
+            zout.writestr(name, zin.read(name))
+        for i in range(saving.MAX_TOTAL_BYTES // saving.MAX_ENTRY_BYTES + 1):
+            _zeros_entry(zout, f"x{i}.txt", saving.MAX_ENTRY_BYTES - 2**20)
+    _refused_quickly(lambda: BC.load(tmp_path / "many.zip"), r"expands to .* \(512 MiB")
+
+
+def test_an_entry_larger_than_its_header_says_is_refused(models, tmp_path):
+    models["BC"].save(tmp_path / "bc.zip")
+    liar = _bomb(tmp_path / "bc.zip", tmp_path / "liar.zip", "data", 64 * 2**20, declare=1000)
+    _refused_quickly(lambda: BC.load(liar), "not a readable zip file")
+
+
+def test_an_fcn_bomb_is_refused(fcn, tmp_path):
+    from seqgail_algo.common import saving
+
+    fcn.save(tmp_path / "fcn.pt")
+    with zipfile.ZipFile(tmp_path / "fcn.pt") as z:
+        record = next(n for n in z.namelist() if "/data/" in n)
+    bomb = _bomb(tmp_path / "fcn.pt", tmp_path / "bomb.pt", record, saving.MAX_ENTRY_BYTES + 2**20)
+    _refused_quickly(lambda: FCN.load(bomb), "more than a load reads")
+
+
+# ------------------------------------------------------------ damaged files (issue 29)
+def _with_spec(src: Path, dst: Path, edit: Any) -> Path:
+    with zipfile.ZipFile(src) as z:
+        spec = json.loads(th.load(z.open(f"{SPEC}.pth"), weights_only=True)["json"])
+    text = edit(spec)
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w") as zout:
+        for name in zin.namelist():
+            if name == f"{SPEC}.pth":
+                with zout.open(name, "w") as f:
+                    th.save({"json": text}, f)
+            else:
+                zout.writestr(name, zin.read(name))
+    return dst
+
+
+def test_damaged_files_are_one_line_value_errors(models, fcn, tmp_path):
+    import io
+
+    models["BC"].save(tmp_path / "bc.zip")
+    bc = tmp_path / "bc.zip"
+    # KeyError: an extra torch entry.
+    extra, buffer = tmp_path / "extra.zip", io.BytesIO()
+    th.save({"w": th.zeros(2)}, buffer)
+    with zipfile.ZipFile(bc) as zin, zipfile.ZipFile(extra, "w") as zout:
+        for name in zin.namelist():
+            zout.writestr(name, zin.read(name))
+        zout.writestr("extra.pth", buffer.getvalue())
+    # RuntimeError: weights of another shape.
+    other = BC("MlpPolicy", gym.make("CrowdNav-v0"), policy_kwargs={"net_arch": [8]})
+    other.save(tmp_path / "other.zip")
+    resized = tmp_path / "resized.zip"
+    with (
+        zipfile.ZipFile(bc) as zin,
+        zipfile.ZipFile(tmp_path / "other.zip") as zo,
+        zipfile.ZipFile(resized, "w") as zout,
+    ):
+        for name in zin.namelist():
+            zout.writestr(name, (zo if name == "policy.pth" else zin).read(name))
+    cases = {
+        "an extra torch entry": (lambda: BC.load(extra), r"does not fit BC \(KeyError"),
+        "weights of another shape": (lambda: BC.load(resized), r"does not fit BC \(RuntimeError"),
+        "a BC zip loaded as GAIL": (lambda: GAIL.load(bc), "does not fit GAIL"),
+        "a BC zip loaded as an FCN": (lambda: FCN.load(bc), "is not an FCN save file"),
+    }
+    deep = _with_spec(bc, tmp_path / "deep.zip", lambda s: '{"a":' * 100_000 + "1" + "}" * 100_000)
+
+    def nested(spec: dict[str, Any]) -> str:  # JSON parses it; rebuilding it recurses deeper
+        entry = '{"tag": "tuple", "items": [' * 400 + '{"tag": "Discrete", "n": 3}' + "]}" * 400
+        text = json.dumps({**spec, "objects": {**spec["objects"], "action_space": "X"}})
+        return text.replace('"X"', entry)
+
+    with_deep_entry = _with_spec(bc, tmp_path / "deep_entry.zip", nested)
+    cases["a deeply nested spec"] = (lambda: BC.load(deep), "nested too deeply")
+    cases["a deeply nested entry"] = (lambda: BC.load(with_deep_entry), "nested too deeply")
+    for what, (load, match) in cases.items():
+        with pytest.raises(ValueError, match=match) as e:
+            load()
+        assert "\n" not in str(e.value), what
+
+
+def test_a_bad_model_json_is_a_one_line_cli_error(models, tmp_path, capsys):
+    folder = _model_dir(models, tmp_path, "BC", "bc")
+    info = json.loads((folder / "model.json").read_text())
+    for damage, match in (
+        ({"env_kwargs": "n_humans=20"}, "env_kwargs must be dict, got str"),
+        ({"kind": "nothing"}, "unknown"),
+    ):
+        (folder / "model.json").write_text(json.dumps({**info, **damage}))
+        code, err = _cli(["evaluate", str(folder), "--set", "room", "--episodes", "1"], capsys)
+        assert code == 2 and err.count("\n") == 1 and match in err, err
+    (folder / "model.json").write_text(json.dumps({**info, "kind": "fcn"}))  # a BC zip as FCN
+    code, err = _cli(["render", str(folder), "--out", str(tmp_path / "e.gif")], capsys)
+    assert code == 2 and err.count("\n") == 1 and "not an FCN save file" in err, err
+
+
+# ------------------------------------------------------------- another world (issue 29)
+@pytest.mark.parametrize("name", ["BC", "GAIL", "PPO", "MaskablePPO", "SeqGAIL"])
+def test_every_learner_refuses_another_world(models, tmp_path, name):
+    models[name].save(tmp_path / "m.zip")
+    dense = gym.make("CrowdNav-v0", n_humans=20)
+    with pytest.raises(
+        ValueError, match=r"another world than the env \(n_humans: model 5 vs env 20\)"
+    ):
+        CLASSES[name].load(tmp_path / "m.zip", env=dense)
+    CLASSES[name].load(tmp_path / "m.zip", env=dense, allow_other_world=True)
+    CLASSES[name].load(tmp_path / "m.zip", env=gym.make("CrowdNav-v0"))
+    # A model loaded without an env keeps its world when saved again.
+    CLASSES[name].load(tmp_path / "m.zip").save(tmp_path / "again.zip")
+    with pytest.raises(ValueError, match="another world"):
+        CLASSES[name].load(tmp_path / "again.zip", env=dense)
+
+
+def test_fcn_refuses_another_world(fcn, tmp_path):
+    fcn.save(tmp_path / "fcn.pt")
+    dense = gym.make("CrowdNav-v0", observation="dict", n_humans=20)
+    with pytest.raises(
+        ValueError, match=r"another world than the env \(n_humans: model 5 vs env 20\)"
+    ):
+        FCN.load(tmp_path / "fcn.pt", env=dense)
+    FCN.load(tmp_path / "fcn.pt", env=dense, allow_other_world=True)
+    FCN.load(tmp_path / "fcn.pt").save(tmp_path / "again.pt")
+    with pytest.raises(ValueError, match="another world"):
+        FCN.load(tmp_path / "again.pt", env=dense)
+
+
+def test_cli_refuses_a_model_of_another_world(models, tmp_path, capsys):
+    folder = _model_dir(models, tmp_path, "BC", "bc")
+    code, err = _cli(["evaluate", str(folder), "--set", "dense", "--episodes", "1"], capsys)
+    assert code == 2 and err.count("\n") == 1, err
+    assert "another world than the env (scenario: model 'room' vs env 'circle_crossing'" in err

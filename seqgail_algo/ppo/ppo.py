@@ -1,0 +1,43 @@
+"""PPO and MaskablePPO whose ``save`` also writes the plain data (the spec) and whose ``load``
+rebuilds the zip's pickled entries from it, as SeqGAIL, BC and GAIL do
+(:class:`~seqgail_algo.common.saving.SafeLoadingAlgorithm`): the benchmark's reward learners.
+
+>>> import gymnasium as gym, crowdnav_env
+>>> from seqgail_algo.ppo import PPO
+>>> model = PPO("MlpPolicy", gym.make("CrowdNav-v0"), n_steps=64, batch_size=64).learn(64)
+"""
+
+from __future__ import annotations
+
+from sb3_contrib import MaskablePPO as _MaskablePPO
+from stable_baselines3 import PPO as _PPO
+
+from seqgail_algo.common.saving import SafeLoadingAlgorithm, attach_spec, spec_names
+
+
+class PPO(SafeLoadingAlgorithm, _PPO):
+    """SB3's ``PPO`` (every argument as there); ``load`` runs no code from the file unless
+    ``trusted=True`` (needed for zips saved by SB3's own ``PPO``)."""
+
+    def _excluded_save_params(self) -> list[str]:
+        excluded = super()._excluded_save_params()
+        attach_spec(self, excluded)  # the plain data load() rebuilds pickled entries from
+        return excluded
+
+    def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
+        state_dicts, variables = super()._get_torch_save_params()
+        return [*state_dicts, *spec_names(self)], variables
+
+
+class MaskablePPO(SafeLoadingAlgorithm, _MaskablePPO):
+    """sb3-contrib's ``MaskablePPO`` (every argument as there); ``load`` runs no code from the
+    file unless ``trusted=True`` (needed for zips saved by sb3-contrib's own class)."""
+
+    def _excluded_save_params(self) -> list[str]:
+        excluded = super()._excluded_save_params()
+        attach_spec(self, excluded)  # the plain data load() rebuilds pickled entries from
+        return excluded
+
+    def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
+        state_dicts, variables = super()._get_torch_save_params()
+        return [*state_dicts, *spec_names(self)], variables
