@@ -193,7 +193,7 @@ def test_save_load_round_trip(tiny_model, tmp_path):
         assert int(again.predict(obs)[0]) == int(tiny_model.predict(obs)[0])
     assert len(loaded.history) == len(tiny_model.history)
     assert loaded.history[-1]["train_loss"] == tiny_model.history[-1]["train_loss"]
-    with pytest.raises(ValueError, match="another world .*n_headings: model 16 vs env 8"):
+    with pytest.raises(ValueError, match=r"another world .*n_headings: model 16 vs env 8"):
         FCN.load(path, env=make_env(n_headings=8))
     with pytest.raises(ValueError, match="lattice"):  # the model's own check stays
         FCN.load(path, env=make_env(n_headings=8), allow_other_world=True)
