@@ -15,29 +15,24 @@ from stable_baselines3 import PPO as _PPO
 from seqgail_algo.common.saving import SafeLoadingAlgorithm, attach_spec, spec_names
 
 
-class PPO(SafeLoadingAlgorithm, _PPO):
+class _SpecSaving(SafeLoadingAlgorithm):
+    """Saves the spec beside an SB3 algorithm's own entries (put before the SB3 class)."""
+
+    def _excluded_save_params(self) -> list[str]:
+        excluded = super()._excluded_save_params()
+        attach_spec(self, excluded)  # the plain data load() rebuilds pickled entries from
+        return excluded
+
+    def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
+        state_dicts, variables = super()._get_torch_save_params()
+        return [*state_dicts, *spec_names(self)], variables
+
+
+class PPO(_SpecSaving, _PPO):
     """SB3's ``PPO`` (every argument as there); ``load`` runs no code from the file unless
     ``trusted=True`` (needed for zips saved by SB3's own ``PPO``)."""
 
-    def _excluded_save_params(self) -> list[str]:
-        excluded = super()._excluded_save_params()
-        attach_spec(self, excluded)  # the plain data load() rebuilds pickled entries from
-        return excluded
 
-    def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
-        state_dicts, variables = super()._get_torch_save_params()
-        return [*state_dicts, *spec_names(self)], variables
-
-
-class MaskablePPO(SafeLoadingAlgorithm, _MaskablePPO):
+class MaskablePPO(_SpecSaving, _MaskablePPO):
     """sb3-contrib's ``MaskablePPO`` (every argument as there); ``load`` runs no code from the
     file unless ``trusted=True`` (needed for zips saved by sb3-contrib's own class)."""
-
-    def _excluded_save_params(self) -> list[str]:
-        excluded = super()._excluded_save_params()
-        attach_spec(self, excluded)  # the plain data load() rebuilds pickled entries from
-        return excluded
-
-    def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
-        state_dicts, variables = super()._get_torch_save_params()
-        return [*state_dicts, *spec_names(self)], variables
