@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
 
@@ -25,3 +26,15 @@ def test_seqgail_zip_from_the_flat_layout_loads_and_predicts_the_same():
     actions, _ = model.predict(expected["obs"], deterministic=True)
     np.testing.assert_array_equal(actions, expected["actions"])
     assert "seqgail_algo.networks" not in sys.modules  # the alias lived only during the load
+
+
+def test_seqgail_zip_with_flat_settings_loads_and_keeps_them():
+    """tests/data/seqgail_flat_settings.zip was saved at commit 45ce76f, when every
+    hyperparameter was an attribute of its own (before the learner configs): it loads safely,
+    acts the same and keeps its non-default settings."""
+    expected = np.load(DATA / "seqgail_flat_settings_expected.npz")
+    model = SeqGAIL.load(DATA / "seqgail_flat_settings.zip")
+    actions, _ = model.predict(expected["obs"], deterministic=True)
+    np.testing.assert_array_equal(actions, expected["actions"])
+    settings = json.loads(str(expected["settings"]))
+    assert {k: getattr(model, k) for k in settings} == settings
