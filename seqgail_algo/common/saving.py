@@ -60,6 +60,7 @@ from stable_baselines3.common.type_aliases import GymEnv
 from stable_baselines3.common.utils import ConstantSchedule, FloatSchedule, LinearSchedule
 
 from crowdnav_env.config import CrowdNavConfig
+from seqgail_algo.common.config import LearnerConfig
 from seqgail_algo.common.world import check_world, world_of
 
 #: The attribute (and, with ``.pth``, the zip entry) that holds the spec.
@@ -200,6 +201,12 @@ def encode(value: Any) -> Any:
         return {"tag": "DictSpace", "spaces": {k: encode(s) for k, s in value.spaces.items()}}
     if isinstance(value, CrowdNavConfig):
         return {"tag": "CrowdNavConfig", "fields": encode(dataclasses.asdict(value))}
+    if isinstance(value, LearnerConfig):
+        return {
+            "tag": "LearnerConfig",
+            "class": _class_name(type(value)),
+            "parts": encode(value.to_dict()),
+        }
     if isinstance(value, FloatSchedule):
         return {"tag": "FloatSchedule", "schedule": encode(value.value_schedule)}
     if isinstance(value, ConstantSchedule):
@@ -278,6 +285,15 @@ def _decode_deque(e: dict[str, Any]) -> collections.deque:
     )
 
 
+def _decode_learner_config(e: dict[str, Any]) -> LearnerConfig:
+    cls = safe_classes().get(e["class"])
+    _need(
+        isinstance(cls, type) and issubclass(cls, LearnerConfig),
+        f"{e['class']!r} is not a registered learner config",
+    )
+    return cls.from_dict(_decode_dict(e["parts"]))  # type: ignore[union-attr]
+
+
 def _decode_schedule(e: dict[str, Any]) -> FloatSchedule:
     inner = decode(e["schedule"])
     _need(isinstance(inner, ConstantSchedule | LinearSchedule), "FloatSchedule's schedule")
@@ -298,6 +314,7 @@ DECODERS: dict[str, Callable[[dict[str, Any]], Any]] = {
     "MultiBinary": lambda e: spaces.MultiBinary(decode(e["n"])),
     "DictSpace": lambda e: spaces.Dict({k: decode(s) for k, s in e["spaces"].items()}),
     "CrowdNavConfig": lambda e: CrowdNavConfig.from_kwargs(_decode_dict(e["fields"])),
+    "LearnerConfig": _decode_learner_config,
     "FloatSchedule": _decode_schedule,
     "ConstantSchedule": lambda e: ConstantSchedule(_number(e["val"], "val")),
     "LinearSchedule": lambda e: LinearSchedule(

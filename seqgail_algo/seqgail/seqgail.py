@@ -48,12 +48,15 @@ from seqgail_algo.common.observations import (
     packed_layout,
 )
 from seqgail_algo.common.saving import SafeLoadingAlgorithm, attach_spec, spec_names
+from seqgail_algo.seqgail.config import SeqGAILConfig
 from seqgail_algo.seqgail.discriminator import SequenceDiscriminator
 from seqgail_algo.seqgail.policies import SeqGAILMlpPolicy, SeqGAILPolicy
 from seqgail_algo.seqgail.rewards import RewardConfig
 from seqgail_algo.seqgail.rollouts import CopyRollouts, GeneratedPaths, RolloutEngine, TapeRollouts
 
 SelfSeqGAIL = TypeVar("SelfSeqGAIL", bound="SeqGAIL")
+#: The names of SeqGAIL's settings (read as attributes of a model).
+_SETTINGS = frozenset(SeqGAILConfig.names())
 
 
 class TrainingData(NamedTuple):
@@ -129,73 +132,13 @@ class SeqGAIL(SafeLoadingAlgorithm):
     :param demonstrations: a Minari id, a dataset path, a ``MinariDataset`` or a sequence of
         episodes (see :mod:`seqgail_algo.common.demonstrations`). Optional only when loading a
         saved model.
-    :param learning_rate: Adam step size of maximum-likelihood pre-training.
-    :param pg_learning_rate: Adam step size of the policy-gradient updates.
-    :param d_learning_rate: Adam step size of the discriminator.
-    :param batch_size: paths per generator update and discriminator minibatch.
-    :param pretrain_batch_size: demonstrations per maximum-likelihood minibatch.
-    :param n_rollouts: Monte-Carlo completions N per prefix (SeqGAN: 16).
-    :param rollout_workers: processes the completions on env copies run in (the generic
-        engine; the crowd tape's batched completions ignore it); the rewards are the same for
-        any number.
-    :param lambda_: weight of the discriminator in the reward (1 - lambda_ weighs Q).
-    :param baseline: the constant baseline b subtracted from D (0.5).
-    :param clip_value: discriminator weight clamp (1.0); None disables clamping.
-    :param rollout_update_rate: the rollout network follows G as
-        ``theta_roll <- rate * theta_roll + (1 - rate) * theta_G`` after each update (0.8).
-    :param pretrain_epochs: maximum epochs of MLE pre-training (early-stopped).
-    :param pretrain_patience: epochs without a better validation NLL before stopping.
-    :param d_pretrain_epochs: discriminator pre-training epochs on fresh negatives.
-    :param g_steps: generator updates per adversarial round.
-    :param d_steps: discriminator phases per adversarial round (each on fresh negatives).
-    :param d_epochs: epochs k of each discriminator phase.
-    :param invalid_penalty: reward of completed paths that fail refinement.
-    :param refinement: penalise invalid completions (collision, steering sharper than
-        ``max_turn_deg``, ending farther than ``goal_tolerance`` from the goal).
-    :param q_scale: weighted feature-count error at which Q = 1/e.
-    :param max_turn_deg: sharpest allowed turn between consecutive moves, degrees.
-    :param goal_tolerance: farthest allowed end point from the goal for a timed-out path, m.
-    :param path_coef: weight of the path term T = exp(-D(P, P_demo) / path_scale) added to
-        the reward, D the mean distance of the path's points to the demonstrated path of
-        the same scenario (0: none, the thesis). CrowdNav only.
-    :param path_scale: mean distance to the demonstrated path at which T = 1/e, m.
-    :param monte_carlo: False gives every step the whole path's reward (ablation).
-    :param state_baseline: train on the advantage R_t - V_t instead of R_t, V_t the value of
-        the state before action t under the rollout network (R_{t-1}, whose completions
-        sample action t; ``n_rollouts`` extra completions from the start for t = 0), so the
-        gradient credits the action rather than the state (needs ``monte_carlo``).
-    :param shield_generation: sample generated paths (policy-gradient batches and the
-        discriminator's negatives) among the safety layer's moves
-        (:meth:`crowdnav_env.safety.SafetyShield.safe_masks`): the states the shielded
-        planner visits. CrowdNav only (ignored elsewhere).
-    :param shield_rollouts: the same layer inside the Monte-Carlo completions, so they stop
-        dying of collisions the executed planner avoids. CrowdNav only.
-    :param shield_margin: the layer's margin, m (as ``SafetyShield``).
-    :param shield_lookahead: the layer's constant-velocity look-ahead, steps.
-    :param pg_epochs: passes of each policy-gradient update over its batch (1: the thesis's
-        REINFORCE step); more passes reuse the costly Monte-Carlo rewards on PPO's clipped
-        surrogate.
-    :param pg_clip: PPO's clip range of the probability ratio (``pg_epochs`` > 1).
-    :param ent_coef: entropy bonus of the policy-gradient loss (0 in the thesis).
-    :param mle_coef: weight of a maximum-likelihood term on a demonstration minibatch added
-        to every policy-gradient update ("interleaved" training as in LeakGAN; 0 in the
-        thesis).
-    :param val_selection: ``learn`` keeps the generator of the round (its starting point
-        included, e.g. the pre-training) whose deterministic paths in the held-out
-        demonstrations' scenarios (behind the layer when ``shield_generation``) are closest
-        to the demonstrated paths (mean distance metric), so an adversarial phase whose
-        reward does not point at the expert cannot end worse than where it started on
-        held-out data. Needs demonstrations with robot paths (CrowdNav); ignored elsewhere.
-    :param normalize_rewards: standardise the advantage (R_t without ``state_baseline``)
-        over each batch before the update, so every update takes a step of the same scale
-        (default on: with 1,000 room demonstrations it lowered the distance metric by 0.10 m
-        against the pre-training on validation scenarios, 3 seeds; the thesis uses R_t as is).
-    :param max_grad_norm: gradient-norm clip of generator updates (SeqGAN: 5).
-    :param val_fraction: share of demonstrations held out for early stopping.
-    :param max_demos: use only the first demonstrations (None: all).
+    :param config: every SeqGAIL setting (:class:`~seqgail_algo.seqgail.config.SeqGAILConfig`,
+        the README's table); None: the defaults.
+    :param learning_rate: Adam step size of maximum-likelihood pre-training (SB3's argument;
+        a float or a schedule).
     :param policy_kwargs: ``lstm_hidden_size`` (64), ``n_lstm_layers`` (2), optimiser.
-    :param d_hidden_size: discriminator LSTM units per layer.
-    :param d_layers: discriminator LSTM layers.
+    :param settings: settings replacing ``config``'s, by name (``n_rollouts=4``); an unknown
+        name or a bad value raises ``ValueError`` with every error and the valid names.
     :param tensorboard_log: tensorboard log folder (None: none).
     :param verbose: 0 silent, 1 progress messages and logs.
     :param seed: seed of torch, numpy and the env.
@@ -220,53 +163,15 @@ class SeqGAIL(SafeLoadingAlgorithm):
         policy: str | type[SeqGAILPolicy],
         env: GymEnv | str | None,
         demonstrations: Any = None,
-        learning_rate: float = 1e-3,
-        pg_learning_rate: float = 1e-4,
-        d_learning_rate: float = 1e-4,
-        batch_size: int = 32,
-        pretrain_batch_size: int = 32,
-        n_rollouts: int = 16,
-        rollout_workers: int = 1,
-        lambda_: float = 0.5,
-        baseline: float = 0.5,
-        clip_value: float | None = 1.0,
-        rollout_update_rate: float = 0.8,
-        pretrain_epochs: int = 100,
-        pretrain_patience: int = 5,
-        d_pretrain_epochs: int = 3,
-        g_steps: int = 1,
-        d_steps: int = 1,
-        d_epochs: int = 3,
-        invalid_penalty: float = -0.5,
-        refinement: bool = True,
-        q_scale: float = 1.0,
-        max_turn_deg: float = 150.0,
-        goal_tolerance: float = 1.0,
-        path_coef: float = 0.0,
-        path_scale: float = 0.5,
-        monte_carlo: bool = True,
-        state_baseline: bool = True,
-        shield_generation: bool = True,
-        shield_rollouts: bool = True,
-        shield_margin: float = 0.1,
-        shield_lookahead: int = 2,
-        pg_epochs: int = 1,
-        pg_clip: float = 0.2,
-        ent_coef: float = 0.0,
-        mle_coef: float = 0.0,
-        val_selection: bool = True,
-        normalize_rewards: bool = True,
-        max_grad_norm: float = 5.0,
-        val_fraction: float = 0.1,
-        max_demos: int | None = None,
+        config: SeqGAILConfig | None = None,
+        learning_rate: float | Callable[[float], float] = 1e-3,
         policy_kwargs: dict[str, Any] | None = None,
-        d_hidden_size: int = 64,
-        d_layers: int = 2,
         tensorboard_log: str | None = None,
         verbose: int = 0,
         seed: int | None = None,
         device: th.device | str = "auto",
         _init_setup_model: bool = True,
+        **settings: Any,
     ) -> None:
         super().__init__(
             policy,
@@ -281,47 +186,10 @@ class SeqGAIL(SafeLoadingAlgorithm):
             supported_action_spaces=(spaces.Discrete,),
         )
         self.demonstrations = demonstrations
-        self.pg_learning_rate = pg_learning_rate
-        self.d_learning_rate = d_learning_rate
-        self.batch_size = batch_size
-        self.pretrain_batch_size = pretrain_batch_size
-        self.n_rollouts = n_rollouts
-        self.rollout_workers = rollout_workers
-        self.lambda_ = lambda_
-        self.baseline = baseline
-        self.clip_value = clip_value
-        self.rollout_update_rate = rollout_update_rate
-        self.pretrain_epochs = pretrain_epochs
-        self.pretrain_patience = pretrain_patience
-        self.d_pretrain_epochs = d_pretrain_epochs
-        self.g_steps = g_steps
-        self.d_steps = d_steps
-        self.d_epochs = d_epochs
-        self.invalid_penalty = invalid_penalty
-        self.refinement = refinement
-        self.q_scale = q_scale
-        self.max_turn_deg = max_turn_deg
-        self.goal_tolerance = goal_tolerance
-        self.path_coef = path_coef
-        self.path_scale = path_scale
-        self.monte_carlo = monte_carlo
-        self.state_baseline = state_baseline
-        self.shield_generation = shield_generation
-        self.shield_rollouts = shield_rollouts
-        self.shield_margin = shield_margin
-        self.shield_lookahead = shield_lookahead
-        self.pg_epochs = pg_epochs
-        self.pg_clip = pg_clip
-        self.ent_coef = ent_coef
-        self.mle_coef = mle_coef
-        self.val_selection = val_selection
+        if config is not None and not isinstance(config, SeqGAILConfig):
+            raise ValueError(f"config must be a SeqGAILConfig, got {type(config).__name__}")
+        self.config = (config or SeqGAILConfig()).replace(**settings)
         self.selected_round: int | None = None
-        self.normalize_rewards = normalize_rewards
-        self.max_grad_norm = max_grad_norm
-        self.val_fraction = val_fraction
-        self.max_demos = max_demos
-        self.d_hidden_size = d_hidden_size
-        self.d_layers = d_layers
         self._crowdnav = _crowdnav_of(self.env)
         self._pretrained = False
         self._d_pretrained = False
@@ -351,95 +219,18 @@ class SeqGAIL(SafeLoadingAlgorithm):
 
     # --------------------------------------------------------------------- validation
     def _validate(self) -> None:
+        """What the config cannot check alone: the settings against the env and the policy's
+        keywords (the config validated itself)."""
+
         def need(ok: bool, message: str) -> None:
             if not ok:
                 raise ValueError(message)
 
-        for name in (
-            "batch_size",
-            "pretrain_batch_size",
-            "n_rollouts",
-            "rollout_workers",
-            "g_steps",
-            "pg_epochs",
-            "d_layers",
-            "d_hidden_size",
-        ):
-            v = getattr(self, name)
-            need(isinstance(v, int) and v >= 1, f"{name} must be an int >= 1, got {v!r}")
-        for name in ("pretrain_epochs", "d_pretrain_epochs", "d_steps", "d_epochs"):
-            v = getattr(self, name)
-            need(isinstance(v, int) and v >= 0, f"{name} must be an int >= 0, got {v!r}")
-        need(
-            isinstance(self.pretrain_patience, int) and self.pretrain_patience >= 1,
-            f"pretrain_patience must be an int >= 1, got {self.pretrain_patience!r}",
-        )
-        for name in ("lambda_", "baseline", "rollout_update_rate"):
-            v = getattr(self, name)
-            need(_finite(v) and 0.0 <= v <= 1.0, f"{name} must be in [0, 1], got {v!r}")
-        for name in (
-            "learning_rate",
-            "pg_learning_rate",
-            "d_learning_rate",
-            "q_scale",
-            "path_scale",
-        ):
-            v = getattr(self, name)
-            if name == "learning_rate" and callable(v):
-                continue
-            need(_finite(v) and v > 0, f"{name} must be > 0, got {v!r}")
-        need(
-            self.clip_value is None or (_finite(self.clip_value) and self.clip_value > 0),
-            f"clip_value must be > 0 or None (no clamping), got {self.clip_value!r}",
-        )
-        need(_finite(self.invalid_penalty), "invalid_penalty must be a finite number")
-        need(
-            _finite(self.max_turn_deg) and 0 < self.max_turn_deg <= 180,
-            f"max_turn_deg must be in (0, 180], got {self.max_turn_deg!r}",
-        )
-        need(
-            _finite(self.goal_tolerance) and self.goal_tolerance > 0,
-            f"goal_tolerance must be > 0 (m), got {self.goal_tolerance!r}",
-        )
-        for name in (
-            "monte_carlo",
-            "state_baseline",
-            "shield_generation",
-            "shield_rollouts",
-            "val_selection",
-        ):
-            v = getattr(self, name)
-            need(isinstance(v, bool | np.bool_), f"{name} must be True or False, got {v!r}")
-        need(
-            _finite(self.shield_margin) and self.shield_margin >= 0,
-            f"shield_margin must be a finite number >= 0 (m), got {self.shield_margin!r}",
-        )
-        need(
-            isinstance(self.shield_lookahead, int) and self.shield_lookahead >= 1,
-            f"shield_lookahead must be an int >= 1 (steps), got {self.shield_lookahead!r}",
-        )
-        need(
-            _finite(self.pg_clip) and 0 < self.pg_clip < 1,
-            f"pg_clip must be in (0, 1), got {self.pg_clip!r}",
-        )
-        need(_finite(self.ent_coef) and self.ent_coef >= 0, "ent_coef must be >= 0")
-        need(_finite(self.mle_coef) and self.mle_coef >= 0, "mle_coef must be >= 0")
-        need(
-            _finite(self.path_coef) and self.path_coef >= 0,
-            f"path_coef must be a finite number >= 0, got {self.path_coef!r}",
-        )
+        lr = self.learning_rate
+        need(callable(lr) or (_finite(lr) and lr > 0), f"learning_rate must be > 0, got {lr!r}")
         need(
             not self.path_coef or self.env is None or self._crowdnav is not None,
             "path_coef > 0 needs a CrowdNav env (the path term compares robot paths)",
-        )
-        need(_finite(self.max_grad_norm) and self.max_grad_norm > 0, "max_grad_norm must be > 0")
-        need(
-            _finite(self.val_fraction) and 0 <= self.val_fraction < 1,
-            f"val_fraction must be in [0, 1), got {self.val_fraction!r}",
-        )
-        need(
-            self.max_demos is None or (isinstance(self.max_demos, int) and self.max_demos >= 1),
-            f"max_demos must be None or an int >= 1, got {self.max_demos!r}",
         )
         space = getattr(self, "observation_space", None)
         if space is not None:
@@ -469,49 +260,13 @@ class SeqGAIL(SafeLoadingAlgorithm):
         unknown = sorted(set(self.policy_kwargs) - known)
         need(not unknown, f"unknown policy_kwargs {unknown}; valid: {sorted(known)}")
 
-    #: Hyperparameters :meth:`configure` may change on a built (or loaded) model.
-    CONFIGURABLE: ClassVar[frozenset[str]] = frozenset(
-        {
-            "pg_learning_rate",
-            "d_learning_rate",
-            "batch_size",
-            "n_rollouts",
-            "rollout_workers",
-            "lambda_",
-            "baseline",
-            "clip_value",
-            "rollout_update_rate",
-            "g_steps",
-            "d_steps",
-            "d_epochs",
-            "d_pretrain_epochs",
-            "invalid_penalty",
-            "refinement",
-            "q_scale",
-            "max_turn_deg",
-            "goal_tolerance",
-            "path_coef",
-            "path_scale",
-            "monte_carlo",
-            "state_baseline",
-            "shield_generation",
-            "shield_rollouts",
-            "shield_margin",
-            "shield_lookahead",
-            "pg_epochs",
-            "pg_clip",
-            "ent_coef",
-            "mle_coef",
-            "val_selection",
-            "normalize_rewards",
-            "max_grad_norm",
-        }
-    )
+    #: Settings :meth:`configure` may change on a built (or loaded) model.
+    CONFIGURABLE: ClassVar[frozenset[str]] = SeqGAILConfig.configurable()
 
     def configure(self: SelfSeqGAIL, **settings: Any) -> SelfSeqGAIL:
-        """Change adversarial-phase hyperparameters of this model (e.g. a loaded
-        pre-training continued as an ablation), validated as in the constructor; the
-        reward settings take effect in the rollout engine built next by :meth:`prepare`.
+        """Change adversarial-phase settings of this model (e.g. a loaded pre-training
+        continued as an ablation), validated as in the constructor; the reward settings take
+        effect in the rollout engine built next by :meth:`prepare`.
 
         :raises ValueError: an unknown or unchangeable name, or a bad value (the model is
             then left unchanged).
@@ -521,15 +276,12 @@ class SeqGAIL(SafeLoadingAlgorithm):
             raise ValueError(
                 f"cannot configure {unknown}; configurable: {sorted(self.CONFIGURABLE)}"
             )
-        before = {k: getattr(self, k, None) for k in settings}
-        reward = self.reward_config
-        for key, value in settings.items():
-            setattr(self, key, value)
+        before, reward = self.config, self.reward_config
+        self.config = self.config.replace(**settings)
         try:
             self._validate()
         except ValueError:
-            for key, value in before.items():
-                setattr(self, key, value)
+            self.config = before
             raise
         if self._engine is not None and (
             self.reward_config != reward or "rollout_workers" in settings
@@ -537,6 +289,33 @@ class SeqGAIL(SafeLoadingAlgorithm):
             self._engine = None  # rebuilt with the new reward by the next prepare()
             self._val_engine = None
         return self
+
+    def __getattr__(self, name: str) -> Any:
+        """A setting of :attr:`config` by its name (``model.n_rollouts``), read-only."""
+        config = self.__dict__.get("config")
+        if isinstance(config, SeqGAILConfig) and name in _SETTINGS:
+            return config.get(name)
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if name in _SETTINGS:
+            raise AttributeError(
+                f"{name} is a setting of the model's config: model.configure({name}=...)"
+            )
+        super().__setattr__(name, value)
+
+    def _adopt_config(self) -> None:
+        """After SB3's ``load`` filled ``__dict__``: the saved config (a dict of parts), with
+        settings saved as attributes of their own (zips from before the configs) or given to
+        ``load`` as keywords on top."""
+        state = self.__dict__
+        config = state.get("config")
+        if isinstance(config, dict):
+            config = SeqGAILConfig.from_dict(config)
+        elif not isinstance(config, SeqGAILConfig):
+            config = SeqGAILConfig()
+        flat = {k: state.pop(k) for k in list(state) if k in _SETTINGS}
+        state["config"] = config.replace(**flat)
 
     @property
     def reward_config(self) -> RewardConfig:
@@ -619,6 +398,7 @@ class SeqGAIL(SafeLoadingAlgorithm):
 
     # -------------------------------------------------------------------------- setup
     def _setup_model(self) -> None:
+        self._adopt_config()
         self._setup_lr_schedule()
         self.set_random_seed(self.seed)
         n = int(self.action_space.n)
