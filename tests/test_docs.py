@@ -9,6 +9,9 @@ from pathlib import Path
 
 import crowdnav_env.env
 from crowdnav_env.config import options_markdown
+from seqgail_algo.common import config as learner_config
+from seqgail_algo.seqgail import config as seqgail_config
+from seqgail_algo.seqgail.config import SeqGAILConfig
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -18,6 +21,20 @@ def test_readme_option_table_is_the_config_table():
     assert options_markdown() in readme, (
         "README's option table is stale: regenerate it with `python -m crowdnav_env.config`"
     )
+
+
+def test_seqgail_settings_table_is_the_config_table():
+    page = (ROOT / "docs" / "seqgail.md").read_text()
+    assert SeqGAILConfig.markdown() in page, (
+        "docs/seqgail.md's settings table is stale: regenerate it with "
+        "`python -m seqgail_algo.seqgail.config`"
+    )
+
+
+def test_learner_config_doctests_pass():
+    for module in (learner_config, seqgail_config):
+        result = doctest.testmod(module, verbose=False)
+        assert result.attempted > 0 and result.failed == 0, module.__name__
 
 
 def test_env_docstring_doctest_passes():

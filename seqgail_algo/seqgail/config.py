@@ -212,3 +212,7 @@ class SeqGAILConfig(LearnerConfig):
     shield: Shield = Shield()
     optimisation: Optimisation = Optimisation()
     networks: Networks = Networks()
+
+
+if __name__ == "__main__":
+    print(SeqGAILConfig.markdown())
