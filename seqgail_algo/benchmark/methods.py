@@ -25,6 +25,7 @@ from crowdnav_env.env import unwrapped_crowdnav
 from crowdnav_env.episodes import Policy
 from seqgail_algo.benchmark.budget import Budget
 from seqgail_algo.benchmark.sets import ensure_registered, make_env
+from seqgail_algo.seqgail.config import SeqGAILConfig
 
 #: Generator / PPO rollout settings that worked on CrowdNav (benchmarks/ppo_shaping.py).
 PPO_SETTINGS: dict[str, Any] = {"n_steps": 256, "batch_size": 256, "gamma": 0.99}
@@ -109,42 +110,42 @@ def seqgail_arguments(crowdnav: bool, settings: dict[str, Any]) -> dict[str, Any
     return dict(settings) if crowdnav else {"lambda_": 1.0, **settings}
 
 
-def _seqgail(ctx: TrainContext, **settings: Any) -> Any:
-    """SeqGAIL with the budget's settings and ``settings`` (hyperparameters), continued from
-    ``ctx.init`` (its BC-LSTM pre-training) when given."""
+def _seqgail(ctx: TrainContext, pretraining: bool = False, **settings: Any) -> Any:
+    """SeqGAIL with the budget's SeqGAIL settings (only those of its pre-training when
+    ``pretraining``) and ``settings`` (an ablation's), continued from ``ctx.init`` (its
+    BC-LSTM pre-training, then configured with the adversarial phase's) when given."""
     from seqgail_algo.seqgail.seqgail import SeqGAIL
 
-    b = ctx.budget
     env = ctx.make_env()
-    settings = seqgail_arguments(ctx.crowdnav, settings)
+    given = ctx.budget.learner_settings("seqgail")
     if ctx.init is not None:
         model = SeqGAIL.load(ctx.init, env=env, demonstrations=ctx.demos, device="cpu")
-        model.configure(n_rollouts=b.seqgail_n_rollouts, **settings)
+        given = {k: v for k, v in given.items() if k in SeqGAIL.CONFIGURABLE}
+        model.configure(**seqgail_arguments(ctx.crowdnav, {**given, **settings}))
         return _with_logger(model, ctx)
+    if pretraining:
+        given = {k: v for k, v in given.items() if k in PRETRAINING_SETTINGS}
     model = SeqGAIL(
         "MlpLstmPolicy",
         env,
         demonstrations=ctx.demos,
-        pretrain_epochs=b.seqgail_pretrain_epochs,
-        batch_size=b.seqgail_batch_size,
-        n_rollouts=b.seqgail_n_rollouts,
         seed=ctx.seed,
         device="cpu",
-        **settings,
+        **seqgail_arguments(ctx.crowdnav, {**given, **settings}),
     )
     return _with_logger(model, ctx)
 
 
 def _fit_bc_lstm(ctx: TrainContext) -> Any:
-    return _seqgail(ctx).learn(0, progress_bar=ctx.progress_bar)
+    return _seqgail(ctx, pretraining=True).learn(0, progress_bar=ctx.progress_bar)
 
 
 def _fit_seqgail(**settings: Any) -> Callable[[TrainContext], Any]:
     def fit(ctx: TrainContext) -> Any:
-        # The budget's hyperparameters (the adversarial phase's only: BC-LSTM's pre-training
-        # does not depend on them); an ablation row's own setting wins.
-        model = _seqgail(ctx, **{**ctx.budget.seqgail_settings(), **settings})
-        return model.learn(ctx.budget.seqgail_timesteps, progress_bar=ctx.progress_bar)
+        # An ablation row's own setting wins over the budget's.
+        return _seqgail(ctx, **settings).learn(
+            ctx.budget.seqgail_timesteps, progress_bar=ctx.progress_bar
+        )
 
     return fit
 
@@ -320,15 +321,13 @@ class Trainer:
 _DEMO = "demo_episodes"
 #: Every learner depends on what it observes.
 _VIEW = ("candidate_slots", "gap_lookahead")
-_SEQ_KEYS = ("seqgail_pretrain_epochs", "seqgail_batch_size", _DEMO, *_VIEW)
-_SEQGAIL_KEYS = (
-    *_SEQ_KEYS,
-    "seqgail_timesteps",
-    "seqgail_n_rollouts",
-    "seqgail_pg_learning_rate",
-    "seqgail_d_learning_rate",
-    "seqgail_lambda",
-)
+#: The SeqGAIL settings BC-LSTM (SeqGAIL's pre-training) is built with, and depends on: those
+#: ``configure()`` cannot change, and ``batch_size`` (the discriminator's pre-training).
+PRETRAINING_SETTINGS = frozenset(SeqGAILConfig.names()) - SeqGAILConfig.configurable() | {
+    "batch_size"
+}
+_SEQ_KEYS = (*(f"seqgail.{k}" for k in sorted(PRETRAINING_SETTINGS)), _DEMO, *_VIEW)
+_SEQGAIL_KEYS = (*_SEQ_KEYS, "seqgail_timesteps", "seqgail.*")
 _PPO_KEYS = ("ppo_timesteps", "n_envs", *_VIEW)
 
 TRAINERS: dict[str, Trainer] = {

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from crowdnav_env.evaluation import summarize_comparison
-from seqgail_algo.benchmark.budget import Budget
+from seqgail_algo.benchmark.budget import Budget, flat_items
 from seqgail_algo.benchmark.highway import HIGHWAY_COLUMNS, summarize_highway
 from seqgail_algo.benchmark.methods import METHODS, TRAINERS
 from seqgail_algo.benchmark.runner import Job, read_metrics
@@ -196,7 +196,7 @@ def budget_table(results: Sequence[JobResult], budget: Budget) -> str:
         else:
             learns = "nothing (planner / fixed rule)"
         keys = m.budget_keys()
-        spent = ", ".join(f"{k}={getattr(budget, k)}" for k in keys) or "-"
+        spent = ", ".join(f"{k}={v}" for k, v in flat_items(budget.subset(keys))) or "-"
         models = [r.summary.get("model") or {} for r in rs]
         trainer = TRAINERS[m.trainer] if m.trainer is not None else None
         steps = mc = train = "-"

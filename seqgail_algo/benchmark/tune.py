@@ -1,7 +1,7 @@
 """Hyperparameter sweeps on Ray Tune: ``crowdnav tune seqgail --demos ID ...``.
 
-The BC-LSTM pre-training is trained once (the budget's ``seqgail_pretrain_epochs``, the
-training seed); every trial continues it with its sampled SeqGAIL budget keys for the budget's
+The BC-LSTM pre-training is trained once (the budget's SeqGAIL pre-training settings, the
+training seed); every trial continues it with its sampled SeqGAIL settings for the budget's
 ``seqgail_timesteps``, in ``iterations`` equal parts (each of whole adversarial rounds, the
 last round kept: no ``val_selection`` inside a trial). After each part the trial plays the first
 ``episodes`` scenarios of the **validation** split (never the test seeds) and reports their
@@ -9,7 +9,8 @@ mean distance metric to the RRT* expert's paths there (m, lower is better); ASHA
 trials that trail at each rung. The best trial's keys are written to ``best.json`` as a budget
 that ``crowdnav train --budget-file`` and ``crowdnav benchmark --budget-file`` take.
 
-A search space is a JSON object mapping budget keys to one distribution each:
+A search space is a JSON object mapping SeqGAIL settings (budget keys ``seqgail.NAME``, the
+names of :class:`~seqgail_algo.seqgail.config.SeqGAILConfig`) to one distribution each:
 ``{"loguniform": [lo, hi]}``, ``{"uniform": [lo, hi]}``, ``{"randint": [lo, hi]}`` (hi
 excluded) or ``{"choice": [v, ...]}``.
 """
@@ -31,16 +32,16 @@ from crowdnav_env.cluster import (
     ray_session,
 )
 from crowdnav_env.splits import SPLITS
-from seqgail_algo.benchmark.budget import Budget
+from seqgail_algo.benchmark.budget import LEARNER_CONFIGS, Budget
 
 #: What a sweep can tune, per method.
 TUNABLE: dict[str, tuple[str, ...]] = {
     "seqgail": (
-        "seqgail_pg_learning_rate",
-        "seqgail_d_learning_rate",
-        "seqgail_lambda",
-        "seqgail_n_rollouts",
-        "seqgail_batch_size",
+        "seqgail.pg_learning_rate",
+        "seqgail.d_learning_rate",
+        "seqgail.lambda_",
+        "seqgail.n_rollouts",
+        "seqgail.batch_size",
     ),
 }
 DISTRIBUTIONS = ("loguniform", "uniform", "randint", "choice")
@@ -93,7 +94,9 @@ def _param_space(space: Mapping[str, Mapping[str, list]]) -> dict[str, Any]:
 
 def _as_budget_value(key: str, value: Any) -> Any:
     """A sampled value as the budget holds it (ints stay ints, floats plain floats)."""
-    if isinstance(getattr(Budget(), key), int) and not isinstance(getattr(Budget(), key), bool):
+    learner, _, name = key.partition(".")
+    default = LEARNER_CONFIGS[learner]().get(name) if name else getattr(Budget(), key)
+    if isinstance(default, int) and not isinstance(default, bool):
         return int(value)
     return float(value) if isinstance(value, float) or hasattr(value, "item") else value
 
@@ -129,11 +132,9 @@ def _trial(config: dict[str, Any], setup: SweepSetup) -> None:
     # The validation scenarios score each part's last round: SeqGAIL's own choice of a round
     # on held-out demonstrations (val_selection) would hand back the part's starting point
     # whenever no round beat it there, and the configurations would all score alike.
+    given = budget.learner_settings("seqgail")
     model.configure(
-        n_rollouts=budget.seqgail_n_rollouts,
-        batch_size=budget.seqgail_batch_size,
-        val_selection=False,
-        **budget.seqgail_settings(),
+        **{k: v for k, v in given.items() if k in SeqGAIL.CONFIGURABLE}, val_selection=False
     )
     part = max(1, budget.seqgail_timesteps // setup.iterations)
     for i in range(1, setup.iterations + 1):

@@ -57,6 +57,7 @@ def _benchmark(args: argparse.Namespace) -> int:
 
 def _print_catalogue() -> None:
     from seqgail_algo.benchmark import METHODS, PRESETS, TEST_SETS
+    from seqgail_algo.benchmark.budget import flat_items
 
     print("test sets:")
     for name, s in TEST_SETS.items():
@@ -70,7 +71,8 @@ def _print_catalogue() -> None:
             f"preset {name}: {p['episodes']} episodes per set, training seeds "
             f"{list(p['seeds'])}, SeqGAIL ablation rows {_scope(p['ablations'])}"
         )
-        print("  budget: " + ", ".join(f"{k}={v}" for k, v in p["budget"].to_dict().items()))
+        items = flat_items(p["budget"].to_dict())
+        print("  budget: " + ", ".join(f"{k}={v}" for k, v in items))
 
 
 def add_benchmark_parser(sub: argparse._SubParsersAction) -> None:
@@ -129,7 +131,8 @@ def add_benchmark_parser(sub: argparse._SubParsersAction) -> None:
         action="append",
         default=[],
         metavar="KEY=VALUE",
-        help="override a training budget of the preset, e.g. --budget gail_timesteps=50000 "
+        help="override a training budget of the preset, e.g. --budget gail_timesteps=50000, "
+        "or a learner's setting by its own name, e.g. --budget seqgail.n_rollouts=4 "
         "(repeatable; keys: see --list)",
     )
     add_budget_file_argument(b)

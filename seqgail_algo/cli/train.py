@@ -84,7 +84,8 @@ def add_train_parser(sub: argparse._SubParsersAction) -> None:
         action="append",
         default=[],
         metavar="KEY=VALUE",
-        help="override a budget value, e.g. --budget seqgail_n_rollouts=4 (repeatable)",
+        help="override a budget value, e.g. --budget gail_timesteps=50000, or a learner's "
+        "setting by its own name, e.g. --budget seqgail.n_rollouts=4 (repeatable)",
     )
     add_budget_file_argument(t)
     t.add_argument("--no-progress", action="store_true", help="no progress bars")

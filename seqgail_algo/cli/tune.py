@@ -54,7 +54,7 @@ def add_tune_parser(sub: argparse._SubParsersAction) -> None:
         "tune",
         help="sweep a method's hyperparameters on Ray Tune (ASHA, validation scenarios)",
         description="Sample NUM_SAMPLES configurations of the budget keys in --search-space "
-        '(a JSON object, e.g. {"seqgail_lambda": {"uniform": [0.2, 0.8]}}; distributions '
+        '(a JSON object, e.g. {"seqgail.lambda_": {"uniform": [0.2, 0.8]}}; distributions '
         "loguniform, uniform, randint, choice), train each (Ray Tune trials, one CPU each) "
         "from one shared BC-LSTM pre-training, score them after each of --iterations parts "
         "on the first --episodes scenarios of the validation split (never the test seeds; "

@@ -35,13 +35,13 @@ TINY = [
     "2",
     "--no-progress",
     "--budget",
-    "seqgail_pretrain_epochs=1",
+    "seqgail.pretrain_epochs=1",
     "--budget",
     "seqgail_timesteps=40",
     "--budget",
-    "seqgail_batch_size=4",
+    "seqgail.batch_size=4",
     "--budget",
-    "seqgail_n_rollouts=2",
+    "seqgail.n_rollouts=2",
 ]
 
 
@@ -162,11 +162,9 @@ def test_jobs_need_the_expert_and_their_base_model():
 
 
 def test_ablation_rows_continue_from_bc_lstm_with_their_setting(tmp_path):
-    budget = Budget().replace(
-        seqgail_pretrain_epochs=1,
+    budget = Budget(
         seqgail_timesteps=20,
-        seqgail_batch_size=2,
-        seqgail_n_rollouts=1,
+        settings={"seqgail": {"pretrain_epochs": 1, "batch_size": 2, "n_rollouts": 1}},
     )
     ctx = TrainContext("CrowdNav-v0", {}, "crowdnav/room/rrtstar-v0", 0, budget)
     base = tmp_path / "bc-lstm" / "model.zip"
@@ -326,7 +324,7 @@ def test_candidate_slots_reach_every_learner_in_training_and_on_the_test_set(tmp
         "--budget",
         "candidate_slots=1",
     ]
-    small = ["bc_epochs=1", "seqgail_pretrain_epochs=1", "ppo_timesteps=64", "n_envs=2"]
+    small = ["bc_epochs=1", "seqgail.pretrain_epochs=1", "ppo_timesteps=64", "n_envs=2"]
     small += ["fcn_epochs=1", "fcn_max_episodes=4", "fcn_images=4"]
     for item in small:
         argv += ["--budget", item]

@@ -15,11 +15,11 @@ from seqgail_algo.benchmark.tune import budget_items_from_file, read_search_spac
 from seqgail_algo.cli.main import main
 
 SPACE = {
-    "seqgail_pg_learning_rate": {"loguniform": [1e-5, 1e-3]},
-    "seqgail_lambda": {"uniform": [0.2, 0.8]},
-    "seqgail_n_rollouts": {"choice": [2, 3]},
+    "seqgail.pg_learning_rate": {"loguniform": [1e-5, 1e-3]},
+    "seqgail.lambda_": {"uniform": [0.2, 0.8]},
+    "seqgail.n_rollouts": {"choice": [2, 3]},
 }
-TINY_BUDGET = ["seqgail_pretrain_epochs=1", "seqgail_timesteps=40", "seqgail_batch_size=4"]
+TINY_BUDGET = ["seqgail.pretrain_epochs=1", "seqgail_timesteps=40", "seqgail.batch_size=4"]
 
 
 def _write(tmp_path: Path, space: object) -> Path:
@@ -33,11 +33,12 @@ def _write(tmp_path: Path, space: object) -> Path:
     [
         ({}, "non-empty JSON object"),
         ({"bc_epochs": {"choice": [1, 2]}}, "seqgail cannot tune 'bc_epochs'"),
-        ({"seqgail_lambda": {"normal": [0, 1]}}, "give one distribution"),
-        ({"seqgail_lambda": {"uniform": [0.8, 0.2]}}, "low < high"),
-        ({"seqgail_lambda": {"uniform": [0.2, 1.5]}}, r"seqgail_lambda must be in \[0, 1\]"),
-        ({"seqgail_pg_learning_rate": {"loguniform": [0, 1e-3]}}, "needs low > 0"),
-        ({"seqgail_n_rollouts": {"choice": [0, 2]}}, "seqgail_n_rollouts must be an int >= 1"),
+        ({"seqgail.lambda_": {"normal": [0, 1]}}, "give one distribution"),
+        ({"seqgail.lambda_": {"uniform": [0.8, 0.2]}}, "low < high"),
+        ({"seqgail.lambda_": {"uniform": [0.2, 1.5]}}, r"lambda_ must be in \[0, 1\]"),
+        ({"seqgail.pg_learning_rate": {"loguniform": [0, 1e-3]}}, "needs low > 0"),
+        ({"seqgail.n_rollouts": {"choice": [0, 2]}}, "n_rollouts must be an int >= 1"),
+        ({"seqgail_lambda": {"uniform": [0.2, 0.8]}}, "seqgail cannot tune 'seqgail_lambda'"),
     ],
 )
 def test_bad_search_spaces_are_refused(space, message, tmp_path):
@@ -55,13 +56,26 @@ def test_unknown_method_and_unreadable_files(tmp_path):
         budget_items_from_file(tmp_path / "b.json")
 
 
-def test_hyperparameter_budget_keys_are_checked_and_kept_out_when_unset():
-    assert Budget().subset(("seqgail_timesteps", "seqgail_lambda")) == {"seqgail_timesteps": 20_000}
-    b = Budget(seqgail_lambda=0.3, seqgail_pg_learning_rate=2e-4)
-    assert b.subset(("seqgail_lambda",)) == {"seqgail_lambda": 0.3}
-    assert b.seqgail_settings() == {"pg_learning_rate": 2e-4, "lambda_": 0.3}
-    with pytest.raises(ValueError, match="finite number > 0"):
-        Budget(seqgail_d_learning_rate=-1.0)
+def test_learner_settings_are_checked_by_their_config_and_kept_out_when_unset():
+    assert Budget().subset(("seqgail_timesteps", "seqgail.lambda_")) == {
+        "seqgail_timesteps": 20_000,
+        "settings": {"seqgail": {}},
+    }
+    b = Budget().replace(**{"seqgail.lambda_": 0.3, "seqgail.pg_learning_rate": 2e-4})
+    assert b.subset(("seqgail.lambda_",)) == {"settings": {"seqgail": {"lambda_": 0.3}}}
+    assert b.subset(("seqgail.*",))["settings"]["seqgail"] == {
+        "lambda_": 0.3,
+        "pg_learning_rate": 2e-4,
+    }
+    assert b.learner_settings("seqgail") == {"lambda_": 0.3, "pg_learning_rate": 2e-4}
+    with pytest.raises(ValueError, match="d_learning_rate must be > 0"):
+        Budget(settings={"seqgail": {"d_learning_rate": -1.0}})
+    with pytest.raises(ValueError, match=r"unknown setting 'lambda'; valid: \["):
+        Budget().replace(**{"seqgail.lambda": 0.3})
+    with pytest.raises(ValueError, match="'bc' has no config"):
+        Budget().replace(**{"bc.n_epochs": 3})
+    with pytest.raises(ValueError, match=r"\(seqgail_lambda is now seqgail\.lambda_\)"):
+        Budget().replace(seqgail_lambda=0.3)
 
 
 @pytest.mark.ray
@@ -78,9 +92,9 @@ def test_tiny_sweep_writes_a_budget_that_train_takes(ray_cluster, tmp_path):
         assert main(argv) == 0
     best = json.loads((out / "best.json").read_text())
     assert set(best["budget"]) == set(SPACE)
-    assert 1e-5 <= best["budget"]["seqgail_pg_learning_rate"] <= 1e-3
-    assert 0.2 <= best["budget"]["seqgail_lambda"] <= 0.8
-    assert best["budget"]["seqgail_n_rollouts"] in (2, 3)
+    assert 1e-5 <= best["budget"]["seqgail.pg_learning_rate"] <= 1e-3
+    assert 0.2 <= best["budget"]["seqgail.lambda_"] <= 0.8
+    assert best["budget"]["seqgail.n_rollouts"] in (2, 3)
     assert len(best["trials"]) == 3 and all(t["error"] is None for t in best["trials"])
     assert all(1 <= t["iterations"] <= 2 for t in best["trials"])
     assert "validation scenario seeds 1000000..1000001" in best["metric"]
@@ -111,10 +125,10 @@ def test_unreachable_cluster_fails_before_any_training(tmp_path, capsys):
 
 def test_benchmark_and_train_read_the_budget_file(tmp_path, capsys):
     bad = tmp_path / "best.json"
-    bad.write_text(json.dumps({"budget": {"seqgail_lambda": 2.0}}))
+    bad.write_text(json.dumps({"budget": {"seqgail.lambda_": 2.0}}))
     for argv in (
         ["benchmark", "--methods", "straight", "--sets", "room", "--no-progress"],
         ["train", "seqgail", "--demos", "crowdnav/room/rrtstar-v0", "--no-progress"],
     ):
         assert main([*argv, "--budget-file", str(bad), "--out", str(tmp_path / "o")]) == 2
-        assert "seqgail_lambda must be in [0, 1] or None, got 2.0" in capsys.readouterr().err
+        assert "lambda_ must be in [0, 1], got 2.0" in capsys.readouterr().err

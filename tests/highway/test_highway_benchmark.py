@@ -21,14 +21,12 @@ from seqgail_algo.benchmark.sets import DEFAULT_SETS, TEST_SETS
 TINY = Budget(
     demo_episodes=3,
     bc_epochs=2,
-    seqgail_pretrain_epochs=2,
     seqgail_timesteps=20,
-    seqgail_n_rollouts=1,
-    seqgail_batch_size=2,
     gail_timesteps=64,
     gail_warm_start_epochs=1,
     ppo_timesteps=64,
     n_envs=2,
+    settings={"seqgail": {"pretrain_epochs": 2, "n_rollouts": 1, "batch_size": 2}},
 )
 
 
@@ -101,11 +99,11 @@ def test_tiny_highway_benchmark_trains_every_learner(tmp_path, monkeypatch):
 
 
 def test_an_explicit_seqgail_lambda_is_not_replaced_off_crowdnav():
-    """Off CrowdNav lambda_ defaults to 1; a budget's seqgail_lambda is kept (SeqGAIL's
+    """Off CrowdNav lambda_ defaults to 1; a budget's seqgail.lambda_ is kept (SeqGAIL's
     engine then names the problem) instead of being silently replaced."""
     from seqgail_algo.benchmark.methods import seqgail_arguments
 
-    budget = Budget(seqgail_lambda=0.5)
+    budget = Budget(settings={"seqgail": {"lambda_": 0.5}})
     assert seqgail_arguments(False, {}) == {"lambda_": 1.0}
-    assert seqgail_arguments(False, budget.seqgail_settings()) == {"lambda_": 0.5}
+    assert seqgail_arguments(False, budget.learner_settings("seqgail")) == {"lambda_": 0.5}
     assert seqgail_arguments(True, {}) == {}
