@@ -104,6 +104,17 @@ def policy_logits(policy: BasePolicy, observations: th.Tensor, masks: th.Tensor)
     return actor.action_net(latent).masked_fill(~masks, MASKED_LOGIT)
 
 
+def actor_scores(policy: Any, observation: np.ndarray | dict[str, np.ndarray]) -> np.ndarray:
+    """(N, n) the unmasked actor logits of an SB3 actor-critic policy for numpy observations:
+    the scores BC, GAIL's generator, PPO and MaskablePPO rank their moves by (their
+    :meth:`~seqgail_algo.common.scoring.ActionScorer.scored_step`)."""
+    obs_t, _ = policy.obs_to_tensor(observation)
+    n = int(policy.action_space.n)
+    everything = th.ones((len(obs_t), n), dtype=th.bool, device=policy.device)
+    with th.inference_mode():
+        return policy_logits(policy, obs_t, everything).cpu().numpy()
+
+
 class BC(SafeLoadingAlgorithm):
     """Behavioural cloning with action masks (SB3 ``BaseAlgorithm``).
 
@@ -459,6 +470,20 @@ class BC(SafeLoadingAlgorithm):
                 actions = th.distributions.Categorical(logits=logits).sample()
         out = actions.cpu().numpy()
         return (out if vectorized else out.squeeze(0)), state
+
+    #: The scores' argmax is not ``predict``'s action (that one is masked): the
+    #: :class:`~seqgail_algo.common.scoring.ActionScorer` protocol's flag.
+    argmax_acts = False
+
+    def scored_step(
+        self,
+        observation: np.ndarray | dict[str, np.ndarray],
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
+        """(N, n) the policy's unmasked action logits (its ranking of the moves, see
+        :class:`~seqgail_algo.common.scoring.ActionScorer`) and ``state`` (no recurrence)."""
+        return actor_scores(self.policy, observation), state
 
     # ------------------------------------------------------------------ saving
     def _excluded_save_params(self) -> list[str]:

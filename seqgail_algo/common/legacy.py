@@ -2,6 +2,8 @@
 
 SB3 zips pickle a model's classes by module path; when a class moved, the old path is aliased
 to the new module for the duration of the load only (nothing stays registered afterwards).
+The module that holds the classes now names its old path itself
+(:func:`register_moved_module`), so this shared module names no learner.
 """
 
 from __future__ import annotations
@@ -11,10 +13,15 @@ import importlib
 import sys
 from collections.abc import Iterator
 
-#: Old module path -> the module that holds its classes now.
-MOVED_MODULES = {
-    "seqgail_algo.networks": "seqgail_algo.seqgail.policies",
-}
+#: Old module path -> the module that holds its classes now (filled by
+#: :func:`register_moved_module`, e.g. SeqGAIL's policies for ``seqgail_algo.networks``).
+MOVED_MODULES: dict[str, str] = {}
+
+
+def register_moved_module(old: str, new: str) -> None:
+    """Let :func:`moved_modules` give module ``new`` (a module path) to an ``import`` of
+    ``old``, the path its classes had in an earlier layout."""
+    MOVED_MODULES[old] = new
 
 
 @contextlib.contextmanager

@@ -113,11 +113,8 @@ def _builtin_safe_classes() -> dict[str, type]:
     from stable_baselines3.common.torch_layers import FlattenExtractor
 
     from seqgail_algo.common.extractors import CostmapExtractor
-    from seqgail_algo.seqgail.policies import SeqGAILMlpPolicy, SeqGAILPolicy
 
     classes: list[type] = [
-        SeqGAILPolicy,
-        SeqGAILMlpPolicy,
         MaskableActorCriticPolicy,
         MaskableMultiInputActorCriticPolicy,
         ActorCriticPolicy,
@@ -152,8 +149,9 @@ def register_safe_class(cls: type) -> type:
 
 
 def safe_classes() -> dict[str, type]:
-    """The classes a safe load rebuilds from their ``module.qualname``: this package's and
-    SB3's policies, torch activations and optimisers, and :func:`register_safe_class`'s."""
+    """The classes a safe load rebuilds from their ``module.qualname``: SB3's policies, this
+    package's extractors, torch activations and optimisers, and :func:`register_safe_class`'s
+    (the learners register their own policies, e.g. SeqGAIL's, where they define them)."""
     return {**_builtin_safe_classes(), **_REGISTERED}
 
 

@@ -438,6 +438,17 @@ class FCN:
         single = np.asarray(observation["costmap"]).ndim == 3
         return (actions[0] if single else actions), None
 
+    #: The :class:`~seqgail_algo.common.scoring.ActionScorer` protocol's flag: ``predict``
+    #: also masks, keeps a safety margin and falls back to "stay".
+    argmax_acts = False
+
+    def scored_step(
+        self, observation: dict[str, np.ndarray], state: Any = None, episode_start: Any = None
+    ) -> tuple[np.ndarray, Any]:
+        """(B, n) :meth:`action_scores` (the ranking of the moves, see
+        :class:`~seqgail_algo.common.scoring.ActionScorer`) and ``state`` (memoryless)."""
+        return self.action_scores(observation), state
+
     def clearances(self, observation: Any) -> np.ndarray:
         """(B, n) clearance (m) of each action to the people: the smallest distance from its
         mid and end point to the person cells of the costmap moved along their velocity by

@@ -53,7 +53,7 @@ from torch import nn
 from torch.nn import functional as F
 
 from crowdnav_env.detection import mask_slice, masks_in_observations
-from seqgail_algo.bc.bc import BC
+from seqgail_algo.bc.bc import BC, actor_scores
 from seqgail_algo.common.demonstrations import load_episodes, transitions
 from seqgail_algo.common.distributions import unvalidated_distributions
 from seqgail_algo.common.extractors import CostmapExtractor
@@ -613,6 +613,20 @@ class GAIL(SafeLoadingAlgorithm):
         return self.generator.predict(
             observation, state, episode_start, deterministic, action_masks=action_masks
         )
+
+    #: The :class:`~seqgail_algo.common.scoring.ActionScorer` protocol's flag: ``predict``'s
+    #: action is not the unmasked logits' argmax wherever a mask applies.
+    argmax_acts = False
+
+    def scored_step(
+        self,
+        observation: np.ndarray | dict[str, np.ndarray],
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
+        """(N, n) the generator's unmasked actor logits (the ranking of the moves, see
+        :class:`~seqgail_algo.common.scoring.ActionScorer`) and ``state`` (no recurrence)."""
+        return actor_scores(self.generator.policy, observation), state
 
     # ------------------------------------------------------------------ saving
     def _excluded_save_params(self) -> list[str]:

@@ -8,7 +8,9 @@ Saved models name ``policy_class`` by module path (in their plain data, see
 :mod:`seqgail_algo.common.saving`, and in SB3's pickle): :class:`SeqGAILPolicy` and
 :class:`SeqGAILMlpPolicy` must stay in this module (zips of the flat layout, which named it
 ``seqgail_algo.networks``, are mapped here by :mod:`seqgail_algo.common.legacy` when loaded
-with ``trusted=True``).
+with ``trusted=True``). Both classes register themselves for safe loads
+(:func:`~seqgail_algo.common.saving.register_safe_class`) and the old path with
+:func:`~seqgail_algo.common.legacy.register_moved_module`: shared code names no learner.
 """
 
 from __future__ import annotations
@@ -22,9 +24,11 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 from torch import nn
 
+from seqgail_algo.common.legacy import register_moved_module
 from seqgail_algo.common.masking import apply_mask, apply_mask_numpy
 from seqgail_algo.common.observations import pack, packed_layout
 from seqgail_algo.common.recurrent import LSTMState, RecurrentCore
+from seqgail_algo.common.saving import register_safe_class
 
 
 def sample_actions(
@@ -38,6 +42,7 @@ def sample_actions(
     return (logits - th.log(-th.log(u))).argmax(-1)
 
 
+@register_safe_class
 class SeqGAILPolicy(BasePolicy):
     """The generator G: an LSTM over observations with a softmax over candidate points.
 
@@ -212,6 +217,10 @@ class SeqGAILPolicy(BasePolicy):
         (a safety layer's ranking of the moves)."""
         return self._step(observation, state, episode_start, action_masks)[0]
 
+    #: :meth:`predict`'s deterministic action is the argmax of :meth:`scored_step`'s logits
+    #: (the :class:`~seqgail_algo.common.scoring.ActionScorer` protocol's flag).
+    argmax_acts = True
+
     def scored_step(
         self,
         observation: np.ndarray | dict[str, np.ndarray],
@@ -271,9 +280,14 @@ class SeqGAILPolicy(BasePolicy):
         return apply_mask_numpy(logits, masks), state_out, vectorized
 
 
+@register_safe_class
 class SeqGAILMlpPolicy(SeqGAILPolicy):
     """A memoryless generator: :class:`SeqGAILPolicy` with ``n_lstm_layers=0`` (an MLP)."""
 
     def __init__(self, *args: Any, n_lstm_layers: int = 0, **kwargs: Any) -> None:
         kwargs["n_lstm_layers"] = n_lstm_layers
         super().__init__(*args, **kwargs)
+
+
+# zips of the flat layout pickled these classes as seqgail_algo.networks.*
+register_moved_module("seqgail_algo.networks", __name__)

@@ -1223,6 +1223,25 @@ class SeqGAIL(SafeLoadingAlgorithm):
             action_masks,
         )
 
+    #: The :class:`~seqgail_algo.common.scoring.ActionScorer` protocol's flag: the
+    #: deterministic action is the argmax of :meth:`scored_step`'s logits.
+    argmax_acts = True
+
+    def scored_step(
+        self,
+        observation: np.ndarray | dict[str, np.ndarray],
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray]]:
+        """(n_envs, n) the masked logits ``predict`` chooses from and the next LSTM state, from
+        one LSTM step (:meth:`SeqGAILPolicy.scored_step`; the
+        :class:`~seqgail_algo.common.scoring.ActionScorer` protocol)."""
+        return self.policy.scored_step(
+            observation,
+            state,  # type: ignore[arg-type]
+            episode_start,
+        )
+
 
 def _shield_restricted(policy: SeqGAILPolicy, paths: GeneratedPaths) -> float:
     """Share of generated steps at which the safety layer ruled out the policy's own argmax

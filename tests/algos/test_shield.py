@@ -5,12 +5,12 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
-from sb3_contrib import MaskablePPO
-from stable_baselines3 import PPO
 
 from crowdnav_env.safety import ShieldedPolicy
 from seqgail_algo import BC, FCN, SeqGAIL
-from seqgail_algo.common.shield import action_scores, shielded
+from seqgail_algo.common.scoring import scorer_of
+from seqgail_algo.common.shield import action_scores, scored_step, shielded
+from seqgail_algo.ppo import PPO, MaskablePPO
 
 CIRCLE = "crowdnav/circle_crossing/rrtstar-v0"
 
@@ -53,6 +53,8 @@ def test_scores_rank_the_models_own_choice_first(env, models, name):
     """The ranking the layer uses agrees with the model: its deterministic action is the
     best-scored allowed move."""
     model = models[name]
+    assert scorer_of(model) is model  # the protocol, whatever the class
+    assert (scored_step(model) is not None) == (name == "seqgail")  # argmax_acts
     obs = _observations(env)
     masks = obs[:, env.unwrapped.mask_slice] > 0.5
     scores = action_scores(model)(obs, None, None)
@@ -154,3 +156,12 @@ def test_model_without_scores_ranks_by_closeness(env):
     obs, _ = env.reset(seed=0)
     action, _ = shielded(Fixed(), env).predict(obs)
     assert env.unwrapped.action_masks()[action]
+
+
+def test_protocol_docstring_doctest_passes():
+    import doctest
+
+    import seqgail_algo.common.scoring
+
+    result = doctest.testmod(seqgail_algo.common.scoring, verbose=False)
+    assert result.attempted > 0 and result.failed == 0
