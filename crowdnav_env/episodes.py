@@ -1,7 +1,15 @@
-"""Run one episode with a policy and keep what reports need (paths, crowd, frames)."""
+"""Run one episode with a policy and keep what reports need (paths, crowd, frames).
+
+:func:`play_policy` is the one episode loop of every evaluation: any policy with SB3's
+``predict`` (its recurrent state and episode starts carried), on CrowdNav
+(:func:`run_episode`, and so :func:`crowdnav_env.evaluation.play`, the benchmark,
+``crowdnav evaluate`` / ``render`` / ``quickstart``) and on highway-env
+(:func:`crowdnav_env.highway.metrics.drive`). What each report keeps is read in its hooks.
+"""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Protocol, cast
 
@@ -20,6 +28,55 @@ class Policy(Protocol):
         episode_start: Any = None,
         deterministic: bool = True,
     ) -> tuple[Any, Any]: ...
+
+
+@dataclass(frozen=True)
+class Played:
+    """What :func:`play_policy` saw of one episode.
+
+    :param reset_info: the ``info`` of the episode's ``reset``.
+    :param last_info: the ``info`` of its last ``step``.
+    :param steps: actions taken.
+    :param episode_return: the sum of the env's rewards.
+    """
+
+    reset_info: dict[str, Any]
+    last_info: dict[str, Any]
+    steps: int
+    episode_return: float
+
+
+def play_policy(
+    env: gym.Env,
+    policy: Policy,
+    seed: int | None = None,
+    options: dict[str, Any] | None = None,
+    on_reset: Callable[[gym.Env], None] | None = None,
+    on_step: Callable[[gym.Env, Any], None] | None = None,
+) -> Played:
+    """Play one episode of ``env`` with ``policy`` (deterministic ``predict``, its recurrent
+    state carried from step to step, ``episode_start`` True at the first step only).
+
+    :param seed: the ``env.reset`` seed.
+    :param options: the ``env.reset`` options (e.g. CrowdNav's ``{"scenario_seed": s}``).
+    :param on_reset: ``on_reset(env)`` right after the reset (an expert's ``reset``, the first
+        frame, the ego vehicle to follow).
+    :param on_step: ``on_step(env, action)`` right after each ``env.step(action)``.
+    """
+    obs, reset_info = env.reset(seed=seed, options=options)
+    if on_reset is not None:
+        on_reset(env)
+    state, start, total, steps = None, np.ones(1, dtype=bool), 0.0, 0
+    while True:
+        action, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
+        start = np.zeros(1, dtype=bool)
+        obs, reward, terminated, truncated, step_info = env.step(action)
+        total += float(reward)
+        steps += 1
+        if on_step is not None:
+            on_step(env, action)
+        if terminated or truncated:
+            return Played(reset_info, step_info, steps, total)
 
 
 @dataclass
@@ -42,35 +99,31 @@ def run_episode(
     seed: int | None = None,
     record_frames: bool = False,
 ) -> EpisodeRecord:
-    """Roll ``policy`` out in ``env`` (a ``gym.make`` of a CrowdNav id) until the episode ends.
+    """Roll ``policy`` out in ``env`` (a ``gym.make`` of a CrowdNav id) until the episode ends
+    (:func:`play_policy`).
 
     :param scenario_seed: the scenario to play (``reset(options={"scenario_seed": ...})``).
     :param seed: the env's reset seed (used when ``scenario_seed`` is None).
     :param record_frames: call ``env.render()`` each step (needs ``render_mode="rgb_array"``).
     """
     options = {"scenario_seed": scenario_seed} if scenario_seed is not None else None
-    obs, info = env.reset(seed=seed, options=options)
     # rgb_array mode (which record_frames needs): each render() is one (H, W, 3) uint8 frame
-    frames = [cast(np.ndarray, env.render())] if record_frames else []
-    state, start, total = None, np.ones(1, dtype=bool), 0.0
-    while True:
-        action, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
-        start = np.zeros(1, dtype=bool)
-        obs, reward, terminated, truncated, step_info = env.step(action)
-        total += float(reward)
-        if record_frames:
-            frames.append(cast(np.ndarray, env.render()))
-        if terminated or truncated:
-            break
+    frames: list[np.ndarray] = []
+
+    def render(env: gym.Env, *_: Any) -> None:
+        frames.append(cast(np.ndarray, env.render()))
+
+    hook = render if record_frames else None
+    played = play_policy(env, policy, seed=seed, options=options, on_reset=hook, on_step=hook)
     u = unwrapped_crowdnav(env)
     steps = u.step_count
     return EpisodeRecord(
         scenario=u.scenario,
-        scenario_seed=info["scenario_seed"],
+        scenario_seed=played.reset_info["scenario_seed"],
         robot_path=u.robot_path,
         human_positions=np.array(u.world.tape.positions[: steps + 1]),
-        metrics=step_info["episode_metrics"],
-        total_reward=total,
+        metrics=played.last_info["episode_metrics"],
+        total_reward=played.episode_return,
         frames=frames,
     )
 

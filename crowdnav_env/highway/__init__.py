@@ -21,6 +21,6 @@ except ImportError as exc:  # pragma: no cover - exercised only without the extr
     ) from exc
 
 from crowdnav_env.highway.expert import IDMExpert, LookaheadExpert
-from crowdnav_env.highway.metrics import EpisodeStats, play_episode, summarize
+from crowdnav_env.highway.metrics import EpisodeStats, drive, play_episode, summarize
 
-__all__ = ["EpisodeStats", "IDMExpert", "LookaheadExpert", "play_episode", "summarize"]
+__all__ = ["EpisodeStats", "IDMExpert", "LookaheadExpert", "drive", "play_episode", "summarize"]

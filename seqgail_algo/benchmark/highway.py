@@ -32,37 +32,49 @@ HIGHWAY_COLUMNS: tuple[tuple[str, str, float, int], ...] = (
 
 def play_highway(env: gym.Env, policy: Policy, seeds: Sequence[int]) -> list[dict[str, Any]]:
     """One row per test seed: ``policy`` (SB3-style ``predict``, recurrent state carried)
-    drives ``env`` reset with the seed (:func:`~crowdnav_env.highway.metrics.play_episode`);
-    the expert's action is asked at every state."""
+    drives ``env`` reset with the seed (:func:`~crowdnav_env.highway.metrics.drive`, the one
+    episode loop); the expert's action is asked at every state."""
     return [_drive(env, policy, int(seed)) for seed in seeds]
+
+
+class _Agreeing:
+    """``policy`` with, at every state it acts in, the expert's action asked first (counted
+    when they agree) and its ``predict`` timed."""
+
+    def __init__(self, env: gym.Env, policy: Policy) -> None:
+        from crowdnav_env.highway.expert import IDMParams
+
+        self.env, self.policy, self.params = env, policy, IDMParams()
+        self.agree, self.wall = 0, 0.0
+
+    def predict(
+        self,
+        observation: Any,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[int, Any]:
+        from crowdnav_env.highway.expert import idm_decision
+
+        expert_action = idm_decision(self.env, self.params)
+        t0 = time.perf_counter()
+        action, state = self.policy.predict(
+            observation, state=state, episode_start=episode_start, deterministic=True
+        )
+        self.wall += time.perf_counter() - t0
+        a = int(np.asarray(action).reshape(-1)[0])
+        self.agree += int(a == expert_action)
+        return a, state
 
 
 def _drive(env: gym.Env, policy: Policy, seed: int) -> dict[str, Any]:
     from crowdnav_env.agents.demonstrators import Demonstrator
-    from crowdnav_env.highway.expert import IDMParams, idm_decision
-    from crowdnav_env.highway.metrics import play_episode
+    from crowdnav_env.highway.metrics import drive
 
-    params = IDMParams()
-    state: Any = None
-    start = np.ones(1, dtype=bool)
-    agree, wall = 0, 0.0
-
-    def on_reset(env: gym.Env) -> None:
-        if isinstance(policy, Demonstrator):  # the expert
-            policy.reset(env)
-
-    def act(env: gym.Env, obs: Any) -> int:
-        nonlocal state, start, agree, wall
-        expert_action = idm_decision(env, params)
-        t0 = time.perf_counter()
-        action, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
-        wall += time.perf_counter() - t0
-        start = np.zeros(1, dtype=bool)
-        a = int(np.asarray(action).reshape(-1)[0])
-        agree += int(a == expert_action)
-        return a
-
-    stats = play_episode(env, act, seed, on_reset=on_reset)
+    agreeing = _Agreeing(env, policy)
+    # the expert replans from the simulator: it needs the episode's start
+    on_reset = policy.reset if isinstance(policy, Demonstrator) else None
+    stats = drive(env, agreeing, seed, on_reset=on_reset)
     return {
         "seed": stats.seed,
         "crashed": stats.crashed,
@@ -70,8 +82,8 @@ def _drive(env: gym.Env, policy: Policy, seed: int) -> dict[str, Any]:
         "lane_changes": stats.lane_changes,
         "return": stats.episode_return,
         "steps": stats.steps,
-        "agreement": agree / stats.steps,
-        "wall_time_s": wall,
+        "agreement": agreeing.agree / stats.steps,
+        "wall_time_s": agreeing.wall,
     }
 
 
