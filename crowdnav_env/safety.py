@@ -209,8 +209,9 @@ class ShieldedPolicy:
     :param env: the (wrapped) CrowdNav env it acts in (for the lattice and layout).
     :param shield: the shield (default: ``SafetyShield.for_env(env)``).
     :param scores: the policy's move preferences, ``scores(obs, state, episode_start)`` ->
-        (B, n) (see :func:`seqgail_algo.common.shield.action_scores`); None: rank moves by
-        closeness to the policy's own.
+        (B, n) (a learner's ``scored_step``, the ``ActionScorer`` protocol of
+        :mod:`seqgail_algo.common.scoring`, see :func:`seqgail_algo.common.shield.action_scores`);
+        None: rank moves by closeness to the policy's own.
     :param scored_step: for a policy whose deterministic action is the argmax of its
         scores, the scores and the next state from one pass
         (:data:`ScoredStep`); deterministic ``predict`` calls without ``action_masks`` then
