@@ -25,7 +25,6 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback
 from stable_baselines3.common.utils import configure_logger
 from stable_baselines3.common.vec_env import DummyVecEnv
-from torch.nn import functional as F
 from tqdm.auto import tqdm
 
 from crowdnav_env.config import CrowdNavConfig
@@ -48,6 +47,7 @@ from seqgail_algo.common.observations import (
     packed_layout,
 )
 from seqgail_algo.common.saving import SafeLoadingAlgorithm, attach_spec, spec_names
+from seqgail_algo.seqgail import updates
 from seqgail_algo.seqgail.config import SeqGAILConfig
 from seqgail_algo.seqgail.discriminator import SequenceDiscriminator
 from seqgail_algo.seqgail.policies import SeqGAILMlpPolicy, SeqGAILPolicy
@@ -717,22 +717,9 @@ class SeqGAIL(SafeLoadingAlgorithm):
                 return False
         return True
 
-    def _set_lr(self, optimizer: th.optim.Optimizer, lr: float) -> None:
-        for group in optimizer.param_groups:
-            group["lr"] = lr
-
     def _demo_batch(self, demos: Sequence[Demonstration]) -> SequenceBatch:
         n = int(self.action_space.n)
         return pad_episodes(demos, n, self.policy.mask_slice, self.device)
-
-    def _nll(self, batch: SequenceBatch) -> tuple[th.Tensor, th.Tensor]:
-        """Mean masked NLL and accuracy of demonstrated actions."""
-        logits = self.policy.sequence_logits(batch.observations, batch.masks)
-        logp = F.log_softmax(logits, -1).gather(-1, batch.actions[..., None])[..., 0]
-        valid = batch.valid.float()
-        nll = -(logp * valid).sum() / valid.sum()
-        acc = ((logits.argmax(-1) == batch.actions).float() * valid).sum() / valid.sum()
-        return nll, acc
 
     def pretrain_generator(
         self,
@@ -749,44 +736,21 @@ class SeqGAIL(SafeLoadingAlgorithm):
             train, val = data.train, data.val
         self._ensure_logger()
         start = time.perf_counter()
-        n = int(self.action_space.n)
-        obs_mask = self.policy.mask_slice
-        val_batch = pad_episodes(val, n, obs_mask, self.device) if val else None
-        self._set_lr(self.policy.optimizer, self.lr_schedule(1.0))
-        best, best_state, since, stats = math.inf, None, 0, {}
-        bar = tqdm(range(self.pretrain_epochs), desc="SeqGAIL MLE", disable=not progress_bar)
-        for epoch in bar:
-            self.policy.set_training_mode(True)
-            order = self._rng.permutation(len(train))
-            losses = []
-            size = self.pretrain_batch_size
-            for i in range(0, len(order), size):
-                batch = pad_episodes([train[j] for j in order[i : i + size]], n, obs_mask)
-                nll, _ = self._nll(batch)
-                self.policy.optimizer.zero_grad()
-                nll.backward()
-                th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
-                self.policy.optimizer.step()
-                losses.append(nll.item())
-            stats = {"train_nll": float(np.mean(losses)), "epochs": epoch + 1}
-            if val_batch is not None:
-                self.policy.set_training_mode(False)
-                with th.no_grad():
-                    v_nll, v_acc = self._nll(val_batch)
-                stats.update(val_nll=float(v_nll), val_accuracy=float(v_acc))
-                bar.set_postfix(val_nll=f"{float(v_nll):.3f}")
-                if float(v_nll) < best - 1e-4:
-                    best, since = float(v_nll), 0
-                    best_state = copy.deepcopy(self.policy.state_dict())
-                else:
-                    since += 1
-                    if since >= self.pretrain_patience:
-                        break
-            for k, v in stats.items():
-                self.logger.record(f"pretrain/{k}", v)
-        if best_state is not None:
-            self.policy.load_state_dict(best_state)
-            stats["val_nll"] = best
+        stats = updates.mle_pretraining(
+            self.policy,
+            train,
+            val,
+            n_actions=int(self.action_space.n),
+            lr=self.lr_schedule(1.0),
+            epochs=self.pretrain_epochs,
+            batch_size=self.pretrain_batch_size,
+            patience=self.pretrain_patience,
+            max_grad_norm=self.max_grad_norm,
+            rng=self._rng,
+            device=self.device,
+            record=self.logger.record,
+            progress_bar=progress_bar,
+        )
         self.rollout_policy.load_state_dict(self.policy.state_dict())
         self._pretrained = True
         self.logger.record("time/pretrain_s", time.perf_counter() - start)
@@ -841,8 +805,21 @@ class SeqGAIL(SafeLoadingAlgorithm):
         if self.normalize_rewards:
             r = advantage[paths.valid]
             advantage = (advantage - r.mean()) / (r.std() + 1e-8)
-        loss, approx_kl = self._policy_update(paths, advantage, valid, train)
-        self._update_rollout_policy()
+        loss, approx_kl = updates.policy_gradient(
+            self.policy,
+            paths,
+            advantage,
+            lr=self.pg_learning_rate,
+            epochs=int(self.pg_epochs),
+            clip=float(self.pg_clip),
+            ent_coef=self.ent_coef,
+            mle_coef=self.mle_coef,
+            max_grad_norm=self.max_grad_norm,
+            mle_batch=lambda: self._demo_batch(
+                [train[i] for i in self._rng.integers(0, len(train), self.batch_size)]
+            ),
+        )
+        updates.follow(self.rollout_policy, self.policy, self.rollout_update_rate)
         lengths = paths.lengths.float()
         path_len = [
             float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()) for p in paths.positions
@@ -880,56 +857,6 @@ class SeqGAIL(SafeLoadingAlgorithm):
             self.logger.record(key, value)
         return paths, stats
 
-    def _policy_update(
-        self,
-        paths: GeneratedPaths,
-        advantage: th.Tensor,
-        valid: th.Tensor,
-        train: Sequence[Demonstration],
-    ) -> tuple[float, float]:
-        """``pg_epochs`` passes over the batch on the clipped surrogate
-        ``min(rho A, clip(rho, 1 - pg_clip, 1 + pg_clip) A)`` (rho = pi / pi_generating; the
-        first pass is REINFORCE's gradient). Returns the last loss and the approximate KL
-        from the generating policy."""
-        self._set_lr(self.policy.optimizer, self.pg_learning_rate)
-        self.policy.set_training_mode(True)
-        epochs, clip = int(self.pg_epochs), float(self.pg_clip)
-        old_logp: th.Tensor | None = None
-        loss = th.zeros(())
-        for _ in range(epochs):
-            logits = self.policy.sequence_logits(paths.observations, paths.masks)
-            logp_all = F.log_softmax(logits, -1)
-            logp = logp_all.gather(-1, paths.actions[..., None])[..., 0]
-            if old_logp is None:
-                old_logp = logp.detach()
-            ratio = th.exp(logp - old_logp)
-            surrogate = th.min(ratio * advantage, ratio.clamp(1 - clip, 1 + clip) * advantage)
-            loss = -(surrogate * valid).sum() / valid.sum()
-            if self.mle_coef:
-                demos = [train[i] for i in self._rng.integers(0, len(train), self.batch_size)]
-                loss = loss + self.mle_coef * self._nll(self._demo_batch(demos))[0]
-            if self.ent_coef:
-                entropy = -(logp_all.exp() * logp_all).sum(-1)
-                loss = loss - self.ent_coef * (entropy * valid).sum() / valid.sum()
-            self.policy.optimizer.zero_grad()
-            loss.backward()
-            th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
-            self.policy.optimizer.step()
-        assert old_logp is not None
-        with th.no_grad():
-            logits = self.policy.sequence_logits(paths.observations, paths.masks)
-            logp = F.log_softmax(logits, -1).gather(-1, paths.actions[..., None])[..., 0]
-            approx_kl = float(((old_logp - logp) * valid).sum() / valid.sum())
-        return float(loss.item()), approx_kl
-
-    def _update_rollout_policy(self) -> None:
-        rate = self.rollout_update_rate
-        with th.no_grad():
-            for roll, new in zip(
-                self.rollout_policy.parameters(), self.policy.parameters(), strict=True
-            ):
-                roll.mul_(rate).add_(new, alpha=1 - rate)
-
     def _train_discriminator(self, data: TrainingData, epochs: int, tag: str) -> dict[str, float]:
         """Train D for ``epochs`` on the demonstrations (label 1) against one fresh
         generated path per demonstration (label 0); clamp its weights after every update.
@@ -949,37 +876,18 @@ class SeqGAIL(SafeLoadingAlgorithm):
             shield=self._shields()[0],
             trace=False,  # no completions from D's paths
         )
-        pos = pad_episodes(train, n, obs_mask)
-        pos_len = pos.lengths
-        losses, acc_e, acc_g = [], [], []
-        for _ in range(epochs):
-            order = self._rng.permutation(len(train))
-            for i in range(0, len(order), self.batch_size):
-                j = th.as_tensor(order[i : i + self.batch_size])
-                le, lg = pos_len[j], neg.lengths[j]
-                top_e, top_g = int(le.max()), int(lg.max())
-                logit_e = self.discriminator(
-                    pos.observations[j, :top_e], pos.actions[j, :top_e], le
-                )
-                logit_g = self.discriminator(
-                    neg.observations[j, :top_g], neg.actions[j, :top_g], lg
-                )
-                loss = F.binary_cross_entropy_with_logits(
-                    logit_e, th.ones_like(logit_e)
-                ) + F.binary_cross_entropy_with_logits(logit_g, th.zeros_like(logit_g))
-                self.d_optimizer.zero_grad()
-                loss.backward()
-                self.d_optimizer.step()
-                self.discriminator.clamp_(self.clip_value)
-                losses.append(loss.item())
-                acc_e.append(float((logit_e > 0).float().mean()))
-                acc_g.append(float((logit_g < 0).float().mean()))
-        stats = {
-            f"{tag}/loss": float(np.mean(losses)),
-            f"{tag}/accuracy_expert": float(np.mean(acc_e)),
-            f"{tag}/accuracy_generated": float(np.mean(acc_g)),
-            f"time/{tag}_s": time.perf_counter() - t0,
-        }
+        d = updates.discriminator_epochs(
+            self.discriminator,
+            self.d_optimizer,
+            pad_episodes(train, n, obs_mask),
+            neg,
+            epochs=epochs,
+            batch_size=self.batch_size,
+            clip_value=self.clip_value,
+            rng=self._rng,
+        )
+        stats = {f"{tag}/{k}": v for k, v in d.items()}
+        stats[f"time/{tag}_s"] = time.perf_counter() - t0
         for key, value in stats.items():
             self.logger.record(key, value)
         return stats
