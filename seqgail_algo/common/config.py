@@ -33,6 +33,7 @@ from typing import Any, ClassVar, TypeVar
 import numpy as np
 
 SelfConfig = TypeVar("SelfConfig", bound="LearnerConfig")
+SelfConfigured = TypeVar("SelfConfigured", bound="Configured")
 
 
 def _is_int(v: Any) -> bool:
@@ -245,3 +246,55 @@ class LearnerConfig:
                 doc = " ".join(f.metadata["doc"].split()).replace("``", "`").replace("|", "\\|")
                 rows.append(f"| {part} | `{f.name}` | `{f.default!r}` | {doc} |")
         return "\n".join(rows)
+
+
+class Configured:
+    """Mixin of a learner whose settings are one :class:`LearnerConfig` in ``self.config``
+    (put it before the SB3 base class). A setting reads as an attribute (``model.n_epochs``);
+    assigning one raises (:meth:`configure` replaces the configurable ones, validated); after
+    SB3's ``load`` filled the instance, :meth:`_adopt_config` rebuilds the config from the
+    saved one, settings saved as attributes of their own (zips from before the configs) and
+    ``load``'s keywords."""
+
+    #: The learner's config class (set by each learner).
+    config_class: ClassVar[type[LearnerConfig]]
+    config: Any  # the learner's config_class instance
+    _setting_names: ClassVar[frozenset[str]] = frozenset()
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if "config_class" in cls.__dict__:
+            cls._setting_names = frozenset(cls.config_class.names())
+
+    def __getattr__(self, name: str) -> Any:
+        config = self.__dict__.get("config")
+        if name in self._setting_names and isinstance(config, LearnerConfig):
+            return config.get(name)
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if name in self._setting_names:
+            raise AttributeError(
+                f"{name} is a setting of the model's config: model.configure({name}=...)"
+            )
+        super().__setattr__(name, value)
+
+    def configure(self: SelfConfigured, **settings: Any) -> SelfConfigured:
+        """Change configurable settings of this model, validated (``ValueError`` naming the
+        unknown or unchangeable ones, or a bad value; the model is then left unchanged)."""
+        allowed = self.config_class.configurable()
+        refused = sorted(set(settings) - allowed)
+        if refused:
+            raise ValueError(f"cannot configure {refused}; configurable: {sorted(allowed)}")
+        self.config = self.config.replace(**settings)
+        return self
+
+    def _adopt_config(self) -> None:
+        state = self.__dict__
+        config = state.get("config")
+        if isinstance(config, Mapping):
+            config = self.config_class.from_dict(config)
+        elif not isinstance(config, self.config_class):
+            config = self.config_class()
+        flat = {k: state.pop(k) for k in list(state) if k in self._setting_names}
+        state["config"] = config.replace(**flat)

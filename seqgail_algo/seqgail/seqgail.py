@@ -33,6 +33,7 @@ from crowdnav_env.detection import crowdnav_of
 from crowdnav_env.env import CrowdNavEnv, mask_slice_of
 from crowdnav_env.metrics import directed_distance, distance_metric
 from crowdnav_env.safety import SafetyShield
+from seqgail_algo.common.config import Configured
 from seqgail_algo.common.demonstrations import (
     Demonstration,
     SequenceBatch,
@@ -55,8 +56,6 @@ from seqgail_algo.seqgail.rewards import RewardConfig
 from seqgail_algo.seqgail.rollouts import CopyRollouts, GeneratedPaths, RolloutEngine, TapeRollouts
 
 SelfSeqGAIL = TypeVar("SelfSeqGAIL", bound="SeqGAIL")
-#: The names of SeqGAIL's settings (read as attributes of a model).
-_SETTINGS = frozenset(SeqGAILConfig.names())
 
 
 class TrainingData(NamedTuple):
@@ -113,7 +112,7 @@ def _check_world(demonstrations: Any, config: CrowdNavConfig) -> None:
         )
 
 
-class SeqGAIL(SafeLoadingAlgorithm):
+class SeqGAIL(Configured, SafeLoadingAlgorithm):
     """Sequence Generative Adversarial Imitation Learning for path-point generation.
 
     An LSTM generator G picks the next path point among the env's candidate points; it is
@@ -153,6 +152,8 @@ class SeqGAIL(SafeLoadingAlgorithm):
         "MultiInputLstmPolicy": SeqGAILPolicy,
         "MultiInputPolicy": SeqGAILMlpPolicy,
     }
+    config_class = SeqGAILConfig
+    config: SeqGAILConfig
     policy: SeqGAILPolicy
     policy_class: type[SeqGAILPolicy]
     observation_space: spaces.Box | spaces.Dict  # flat, or CrowdNav's dict (_validate)
@@ -271,13 +272,8 @@ class SeqGAIL(SafeLoadingAlgorithm):
         :raises ValueError: an unknown or unchangeable name, or a bad value (the model is
             then left unchanged).
         """
-        unknown = sorted(set(settings) - self.CONFIGURABLE)
-        if unknown:
-            raise ValueError(
-                f"cannot configure {unknown}; configurable: {sorted(self.CONFIGURABLE)}"
-            )
         before, reward = self.config, self.reward_config
-        self.config = self.config.replace(**settings)
+        super().configure(**settings)
         try:
             self._validate()
         except ValueError:
@@ -289,33 +285,6 @@ class SeqGAIL(SafeLoadingAlgorithm):
             self._engine = None  # rebuilt with the new reward by the next prepare()
             self._val_engine = None
         return self
-
-    def __getattr__(self, name: str) -> Any:
-        """A setting of :attr:`config` by its name (``model.n_rollouts``), read-only."""
-        config = self.__dict__.get("config")
-        if isinstance(config, SeqGAILConfig) and name in _SETTINGS:
-            return config.get(name)
-        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
-
-    def __setattr__(self, name: str, value: Any) -> None:
-        if name in _SETTINGS:
-            raise AttributeError(
-                f"{name} is a setting of the model's config: model.configure({name}=...)"
-            )
-        super().__setattr__(name, value)
-
-    def _adopt_config(self) -> None:
-        """After SB3's ``load`` filled ``__dict__``: the saved config (a dict of parts), with
-        settings saved as attributes of their own (zips from before the configs) or given to
-        ``load`` as keywords on top."""
-        state = self.__dict__
-        config = state.get("config")
-        if isinstance(config, dict):
-            config = SeqGAILConfig.from_dict(config)
-        elif not isinstance(config, SeqGAILConfig):
-            config = SeqGAILConfig()
-        flat = {k: state.pop(k) for k in list(state) if k in _SETTINGS}
-        state["config"] = config.replace(**flat)
 
     @property
     def reward_config(self) -> RewardConfig:
