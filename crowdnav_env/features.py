@@ -1,4 +1,4 @@
-"""Cost features of the RRT* expert (METHOD.md), shared by the expert, metrics and SeqGAIL.
+"""Cost features of the RRT* expert (METHOD.md), shared by the expert, evaluation and SeqGAIL.
 
 For a point p (and a time t, at which people are placed):
 
@@ -14,9 +14,10 @@ For a point p (and a time t, at which people are placed):
   the robot's edge to the nearest static segment (obstacle edge or arena side), floored at 0:
   1 at contact, 0.09 at 2 m.
 
-The point cost is c(p) = w . f(p) (w >= 0, sum 1) and a path's feature counts
-F(P) = sum_i (f(p_i) + f(p_{i+1})) / 2 * ||p_{i+1} - p_i|| (trapezoidal, each segment
-sub-sampled every ``resolution`` m), so that its cost is C(P) = w . F(P).
+The point cost is c(p) = w . f(p) (w >= 0, sum 1: :mod:`crowdnav_env.cost_weights`) and a
+path's feature counts F(P) = sum_i (f(p_i) + f(p_{i+1})) / 2 * ||p_{i+1} - p_i||
+(trapezoidal, each segment sub-sampled every ``resolution`` m), so that its cost is
+C(P) = w . F(P).
 
 People are placed either by constant-velocity prediction from a :class:`CrowdSnapshot`
 (what a robot observes now: the planner's view) or at their actual positions from a crowd
@@ -33,14 +34,13 @@ import numba
 import numpy as np
 
 from crowdnav_env import libm
+from crowdnav_env.cost_weights import DEFAULT_WEIGHTS, check_weights
+from crowdnav_env.env import unwrapped_crowdnav
 from crowdnav_env.scenarios import Scenario
 from crowdnav_env.sim.tape import CrowdTape
 from crowdnav_env.static_map import StaticMap
 
 FEATURE_NAMES = ("goal", "people", "obstacles")
-#: The "pre-trained" weights: the authors' RRT*-IRL weights (goal 0.26, obstacle 0.29,
-#: person front 0.28 / back 0.07 / right 0.10) folded into this module's three features.
-DEFAULT_WEIGHTS = np.array([0.26, 0.45, 0.29])
 
 
 @dataclass(frozen=True)
@@ -75,18 +75,6 @@ class FeatureParams:
                 self.gamma,
             ]
         )
-
-
-def check_weights(weights: np.ndarray) -> np.ndarray:
-    """Validate cost weights: three non-negative numbers summing to 1."""
-    w = np.asarray(weights, dtype=np.float64)
-    if w.shape != (3,) or not np.all(np.isfinite(w)) or np.any(w < 0):
-        raise ValueError(
-            f"weights must be 3 non-negative numbers (goal, people, obstacles), got {weights!r}"
-        )
-    if not math.isclose(float(w.sum()), 1.0, abs_tol=1e-6):
-        raise ValueError(f"weights must sum to 1, got {w.tolist()} (sum {w.sum():.6g})")
-    return w
 
 
 @dataclass(frozen=True, eq=False)
@@ -141,8 +129,6 @@ class CrowdSnapshot:
     @classmethod
     def from_env(cls, env: gym.Env) -> CrowdSnapshot:
         """The snapshot of a (wrapped) CrowdNav env's robot now."""
-        from crowdnav_env.env import unwrapped_crowdnav  # not at the top: env imports us
-
         u = unwrapped_crowdnav(env)
         return cls.observe(
             u.scenario, u.world.tape, u.step_count, u.robot_position, u.config.sensor_range

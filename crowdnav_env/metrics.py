@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from crowdnav_env import libm
-from crowdnav_env.features import DEFAULT_WEIGHTS, check_weights
+from crowdnav_env.cost_weights import DEFAULT_WEIGHTS, check_weights
 from crowdnav_env.metrics_kernels import shape_of
 
 #: Keys of the env's ``info["episode_metrics"]`` that :func:`summarize` reads.
