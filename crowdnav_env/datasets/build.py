@@ -19,6 +19,7 @@ from typing import Any
 
 import gymnasium as gym
 
+from crowdnav_env._version import __version__
 from crowdnav_env.datasets.layout import (
     CHECKSUM_KEY,
     FORMAT_VERSION,
@@ -82,8 +83,6 @@ def _crowdnav_metadata(
 ) -> dict[str, Any]:
     """The dataset's ``crowdnav`` metadata (not yet JSON-safe). ``domain`` is ``"crowdnav"``
     (with the world's ``env_config``) or ``"gymnasium"`` (another env: its ``env_spec``)."""
-    from crowdnav_env import __version__
-
     world: dict[str, Any]
     if req.crowdnav:
         unwrapped: Any = env.unwrapped
@@ -146,8 +145,6 @@ def _build_dataset(
 ) -> Path:
     """Write the Minari dataset of ``records`` under ``<work>/build``; its folder there."""
     import minari
-
-    from crowdnav_env import __version__
 
     buffers = _episode_buffers(records)
     commit = git_commit()

@@ -13,8 +13,8 @@ from pathlib import Path
 from typing import Any
 
 from crowdnav_env.datasets.build import _build_dataset, _install, compress_hdf5, record_checksum
+from crowdnav_env.datasets.chunks import _play_chunks
 from crowdnav_env.datasets.load import _open_dataset
-from crowdnav_env.datasets.recording import _play_chunks
 from crowdnav_env.datasets.request import _config, _destination, _make_env, _resolve_request
 from crowdnav_env.datasets.work import (
     _chunks,

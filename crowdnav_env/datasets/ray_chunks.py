@@ -13,9 +13,14 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-from crowdnav_env.cluster import RayBackendError, cluster_cpus, one_torch_thread, ray_session
 from crowdnav_env.datasets.recording import _play_chunk
 from crowdnav_env.datasets.work import _save_chunk
+from crowdnav_env.parallel.ray_backend import (
+    RayBackendError,
+    cluster_cpus,
+    one_torch_thread,
+    ray_session,
+)
 
 #: Retries of a chunk whose worker process died (a node lost, a process killed).
 TASK_RETRIES = 3

@@ -1,25 +1,24 @@
-"""Playing and recording episodes: one episode, a chunk of seeds, chunks in worker processes.
+"""Playing and recording episodes: one episode, a chunk of seeds.
 
 A chunk of seeds is played by :func:`_play_chunk` (in this process, a worker of a process
 pool, or a Ray task: :mod:`~crowdnav_env.datasets.ray_chunks`) and saved, atomically, as an
-npz file of plain arrays (:func:`~crowdnav_env.datasets.work._save_chunk`); :func:`_play_chunks`
-runs the missing chunks of a generation with a progress bar.
+npz file of plain arrays (:func:`~crowdnav_env.datasets.work._save_chunk`);
+:mod:`~crowdnav_env.datasets.chunks` runs the missing chunks of a generation.
 """
 
 from __future__ import annotations
 
 import json
 import math
-import multiprocessing as mp
 import os
-import pickle
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
+from crowdnav_env.agents.demonstrators import _import_factory
 from crowdnav_env.datasets.work import _save_chunk
 from crowdnav_env.detection import crowdnav_of
 from crowdnav_env.env import unwrapped_crowdnav
@@ -42,9 +41,7 @@ _WORKER_CACHE: dict[str, tuple[gym.Env, Any]] = {}
 def _worker_setup(env_id: str, env_kwargs: dict, factory: Any, policy_kwargs: dict):
     key = json.dumps([env_id, env_kwargs, _factory_name(factory), policy_kwargs], sort_keys=True)
     if key not in _WORKER_CACHE:
-        import crowdnav_env  # noqa: F401  (registers the ids in a fresh process)
-        from crowdnav_env.agents.demonstrators import _import_factory
-
+        # The ids are registered: importing this module imported crowdnav_env first.
         make = _import_factory(factory) if isinstance(factory, str) else factory
         _WORKER_CACHE.clear()
         _WORKER_CACHE[key] = (gym.make(env_id, **env_kwargs), make(**policy_kwargs))
@@ -217,100 +214,3 @@ def _run_chunk(task: dict[str, Any]) -> dict[str, Any]:
     chunk, summary = _play_chunk(task)
     _save_chunk(task["path"], chunk)
     return summary
-
-
-# --------------------------------------------------------------- running the chunks
-def _play_chunks(
-    tasks: list[dict],
-    done: list[tuple[int, int]],
-    total: int,
-    workers: int | None,
-    factory: Any,
-    desc: str,
-    progress: bool,
-    on_chunk: Callable | None,
-    backend: str = "local",
-    address: str | None = None,
-) -> float:
-    """Report the ``done`` chunks, play the ``tasks`` in up to ``workers`` processes (or Ray
-    tasks, ``backend="ray"``; ``workers`` None: one per CPU of the cluster), with a progress
-    bar over the ``total`` episodes; the seconds it took."""
-    import tqdm
-
-    started = time.perf_counter()
-    bar = tqdm.tqdm(
-        total=total,
-        initial=sum(b - a for a, b in done),
-        desc=desc,
-        unit="ep",
-        disable=not progress,
-        dynamic_ncols=True,
-    )
-    try:
-        for start, stop in done:
-            if on_chunk is not None:
-                on_chunk({"start": start, "stop": stop, "episodes": stop - start, "reused": True})
-        if backend == "ray":
-            if tasks:
-                from crowdnav_env.datasets.ray_chunks import run_chunks_on_ray
-
-                run_chunks_on_ray(tasks, workers, address, bar, on_chunk)
-            return time.perf_counter() - started
-        assert workers is not None  # only the Ray backend takes "all the cluster's CPUs"
-        n_proc = min(workers, len(tasks))
-        if n_proc > 1:
-            try:
-                pickle.dumps(factory)
-            except Exception as e:
-                raise ValueError(
-                    f"demonstrator factory {factory!r} cannot be sent to worker processes "
-                    f"({e}): register a module-level class or function, or use workers=1"
-                ) from e
-        if n_proc <= 1:
-            for r in map(_run_chunk, tasks):
-                bar.update(r["episodes"])
-                if on_chunk is not None:
-                    on_chunk(r)
-        else:
-            _run_parallel(tasks, n_proc, bar, on_chunk)
-    finally:
-        bar.close()
-    return time.perf_counter() - started
-
-
-def _run_parallel(tasks: list[dict], n_proc: int, bar: Any, on_chunk: Callable | None) -> None:
-    """Run the chunk tasks in ``n_proc`` processes; on any error (or Ctrl-C) stop them all.
-
-    A ``ProcessPoolExecutor``: a worker that dies raises ``BrokenProcessPool`` here instead
-    of hanging. Finished chunks are on disk already (each worker writes its own).
-    """
-    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-
-    executor = ProcessPoolExecutor(n_proc, mp_context=_mp_context())
-    try:
-        pending = {executor.submit(_run_chunk, t) for t in tasks}
-        while pending:
-            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-            for future in finished:
-                r = future.result()
-                bar.update(r["episodes"])
-                if on_chunk is not None:
-                    on_chunk(r)
-    except BaseException:
-        processes = list((getattr(executor, "_processes", None) or {}).values())
-        executor.shutdown(wait=False, cancel_futures=True)
-        for p in processes:  # the workers of this executor only
-            p.terminate()
-        for p in processes:
-            p.join(timeout=5)
-        raise
-    executor.shutdown(wait=True)
-
-
-def _mp_context() -> mp.context.BaseContext:
-    if "forkserver" in mp.get_all_start_methods():
-        ctx = mp.get_context("forkserver")
-        # Workers fork from a server that has the env (and numba's cache) imported once.
-        ctx.set_forkserver_preload(["crowdnav_env.datasets.recording"])
-        return ctx
-    return mp.get_context("spawn")

@@ -21,6 +21,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from crowdnav_env._version import __version__
 from crowdnav_env.agents.demonstrators import (
     DEMONSTRATORS,
     default_demonstrator,
@@ -37,6 +38,9 @@ from crowdnav_env.datasets.layout import (
 )
 from crowdnav_env.datasets.recording import _factory_name
 from crowdnav_env.datasets.work import _default_chunk_size
+from crowdnav_env.parallel.backends import check_backend
+from crowdnav_env.registration import ENV_IDS
+from crowdnav_env.scenarios import SCENARIOS
 from crowdnav_env.splits import SPLITS
 
 
@@ -92,8 +96,6 @@ def _jsonable(x: Any) -> Any:
 
 
 def _env_id_for(scenario: str) -> str:
-    from crowdnav_env import ENV_IDS
-
     for env_id, kwargs in ENV_IDS.items():
         if kwargs.get("scenario") == scenario:
             return env_id
@@ -143,8 +145,6 @@ def _resolve_env(
     """(scenario, people, env id) of a request: a CrowdNav family (``scenario``, default
     ``"room"``, ``n_humans``, default 5), a CrowdNav id (its registered family and people), or
     another registered Gymnasium id (scenario and people None). ``ValueError`` otherwise."""
-    from crowdnav_env import ENV_IDS, SCENARIOS
-
     if env_id is not None and env_id not in ENV_IDS:
         if scenario is not None or n_humans is not None:
             raise ValueError(
@@ -195,17 +195,12 @@ def _resolve_request(
     env_id: str | None = None,
 ) -> _Request:
     """Validate the arguments of a generation (``ValueError``) and fill in the defaults."""
-    from crowdnav_env.cluster import check_backend
-
     env_options = dict(env_options or {})
-    if env_id is not None and policy is None:
-        from crowdnav_env import ENV_IDS
-
-        if env_id not in ENV_IDS:
-            raise ValueError(
-                f"choose the demonstrator for {env_id!r} (policy=...; registered: "
-                f"{sorted(DEMONSTRATORS)})"
-            )
+    if env_id is not None and policy is None and env_id not in ENV_IDS:
+        raise ValueError(
+            f"choose the demonstrator for {env_id!r} (policy=...; registered: "
+            f"{sorted(DEMONSTRATORS)})"
+        )
     check_backend(backend, address)
     episodes, workers, seed_start = _check_numbers(episodes, workers, seed_start, backend)
     # The demonstrator first: importing its factory may register the env id (highway-env's).
@@ -322,8 +317,6 @@ def _config(
     req: _Request, env_id: str, env_kwargs: dict[str, Any], demo: Any
 ) -> tuple[dict[str, Any], str]:
     """The configuration the recorded episodes depend on (JSON-safe), and its hash."""
-    from crowdnav_env import __version__
-
     config = _jsonable(
         {
             "format_version": FORMAT_VERSION,

@@ -19,7 +19,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from crowdnav_env.cluster import RayBackendError, one_torch_thread, ray_session
+from crowdnav_env.parallel.ray_backend import RayBackendError, one_torch_thread, ray_session
 from seqgail_algo.benchmark.budget import Budget
 from seqgail_algo.benchmark.data import CACHE_VARIABLE, demo_cache, ensure_demos
 from seqgail_algo.benchmark.methods import METHODS

@@ -57,7 +57,7 @@ class BenchmarkConfig:
     address: str | None = None
 
     def __post_init__(self) -> None:
-        from crowdnav_env.cluster import check_backend
+        from crowdnav_env.parallel.backends import check_backend
 
         check_backend(self.backend, self.address)
         if not self.methods:

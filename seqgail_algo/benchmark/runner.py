@@ -394,7 +394,7 @@ def run_jobs(
         generated as Ray tasks that the sets' learners wait on (the local backend's caller
         generates them first).
     """
-    from crowdnav_env.cluster import check_backend
+    from crowdnav_env.parallel.backends import check_backend
 
     check_backend(backend, address)
     if not isinstance(workers, int) or workers < 1:

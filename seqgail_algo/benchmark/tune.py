@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from crowdnav_env.cluster import (
+from crowdnav_env.parallel.ray_backend import (
     check_reachable,
     cluster_cpus,
     import_ray,

@@ -24,7 +24,6 @@ from test_datasets import (  # isolated_paths: the same autouse fixture
     isolated_paths,  # noqa: F401
 )
 
-from crowdnav_env import cluster
 from crowdnav_env.agents.demonstrators import DEMONSTRATORS, GoalSeekingDemonstrator
 from crowdnav_env.datasets import (
     GenerationInterrupted,
@@ -32,6 +31,7 @@ from crowdnav_env.datasets import (
     generate_demonstrations,
     load_demonstrations,
 )
+from crowdnav_env.parallel import ray_backend
 from seqgail_algo.cli.main import main
 
 pytestmark = [pytest.mark.ray, pytest.mark.xdist_group("ray")]
@@ -175,7 +175,7 @@ def _crowdnav(*argv: str, timeout: float = 300) -> subprocess.CompletedProcess:
 def test_cli_starts_a_local_cluster(tmp_path, local_reference):
     """The command as a user runs it: its own local Ray instance, started and stopped."""
     pytest.importorskip("ray", reason="the ray extra is not installed")
-    from crowdnav_env.cluster import loopback_problem
+    from crowdnav_env.parallel.ray_backend import loopback_problem
 
     problem = loopback_problem()
     if problem:
@@ -279,7 +279,7 @@ def test_the_clis_local_ray_is_loopback_only_without_a_dashboard(tmp_path):
     argv = [sys.executable, "-m", "seqgail_algo.cli.main", "demos", "generate"]
     argv += ["--scenario", "circle_crossing", "--episodes", "1", "--policy", "goal-seeking"]
     argv += ["--backend", "ray", "--workers", "1", "--out", str(tmp_path), "--no-progress"]
-    env = {k: v for k, v in os.environ.items() if k != cluster.LOCAL_ONLY_ENV}
+    env = {k: v for k, v in os.environ.items() if k != ray_backend.LOCAL_ONLY_ENV}
     env["MINARI_DATASETS_PATH"] = str(tmp_path)
     run = subprocess.run(
         _outside_interface(argv), capture_output=True, text=True, env=env, cwd=REPO, timeout=300

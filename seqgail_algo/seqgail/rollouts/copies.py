@@ -11,7 +11,6 @@ generator of its own seed, so paths and rewards do not depend on the number of w
 from __future__ import annotations
 
 import copy
-import multiprocessing as mp
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any, NamedTuple
@@ -24,6 +23,7 @@ from crowdnav_env.detection import is_crowdnav
 from crowdnav_env.env import unwrapped_crowdnav
 from crowdnav_env.features import path_feature_counts_on_tape
 from crowdnav_env.metrics import directed_distance
+from crowdnav_env.parallel.processes import mp_context
 from crowdnav_env.safety import SafetyShield
 from seqgail_algo.common.demonstrations import Demonstration
 from seqgail_algo.seqgail.discriminator import SequenceDiscriminator
@@ -303,7 +303,7 @@ class CopyRollouts(RolloutEngine):
             for i in sorted(demos):
                 self.demo_counts(i)
         chunks = [tasks[k::n_proc] for k in range(n_proc)]
-        with ProcessPoolExecutor(n_proc, mp_context=_mp_context()) as pool:
+        with ProcessPoolExecutor(n_proc, mp_context=mp_context(_run_chunk.__module__)) as pool:
             parts = list(pool.map(_run_chunk, [(self, method, c, *job) for c in chunks]))
         return [parts[i % n_proc][i // n_proc] for i in range(len(tasks))]
 
@@ -418,12 +418,3 @@ def _run_chunk(args: tuple) -> list:
     th.set_num_threads(1)
     engine, method, tasks, *job = args
     return getattr(engine, method)(tasks, *job)
-
-
-def _mp_context() -> mp.context.BaseContext:
-    """Forkserver (its server imports this module once), else spawn."""
-    if "forkserver" in mp.get_all_start_methods():
-        ctx = mp.get_context("forkserver")
-        ctx.set_forkserver_preload(["seqgail_algo.seqgail.rollouts.copies"])
-        return ctx
-    return mp.get_context("spawn")

@@ -19,9 +19,6 @@ import sys
 from collections.abc import Callable, Iterator
 from typing import Any
 
-#: The backends of the commands that take ``--backend``.
-BACKENDS = ("local", "ray")
-
 #: Seconds to wait for a TCP connection to an explicit ``host:port`` address before giving up
 #: (``ray.init`` itself retries an unreachable head for minutes).
 CONNECT_TIMEOUT_S = 5.0
@@ -31,16 +28,6 @@ INSTALL_HINT = "pip install 'crowdnav-seqgail[ray]'"
 
 class RayBackendError(ValueError):
     """The Ray backend cannot be used: ray is missing, or the cluster is unreachable."""
-
-
-def check_backend(backend: str, address: str | None = None) -> None:
-    """``ValueError`` for an unknown backend, or an ``address`` without the Ray backend."""
-    if backend not in BACKENDS:
-        raise ValueError(f"unknown backend {backend!r}; valid: {list(BACKENDS)}")
-    if address is not None and backend != "ray":
-        raise ValueError(f"an address ({address!r}) needs backend='ray' (--backend ray)")
-    if address is not None and (not isinstance(address, str) or not address.strip()):
-        raise ValueError(f"address must be 'auto', HOST:PORT or ray://HOST:PORT, got {address!r}")
 
 
 def import_ray() -> Any:
@@ -86,7 +73,7 @@ def _quiet_init_kwargs() -> dict[str, Any]:
 def _local_runtime_env() -> dict[str, Any]:
     """Workers of a local cluster import this very checkout of the package, as the driver does
     (not another install of it)."""
-    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    here = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     path = [here, *(p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p)]
     return {"env_vars": {"PYTHONPATH": os.pathsep.join(dict.fromkeys(path))}}
 
