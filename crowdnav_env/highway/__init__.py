@@ -4,6 +4,12 @@ Needs the optional extra (``pip install "crowdnav-seqgail[highway]"``); importin
 :mod:`crowdnav_env.highway` imports ``highway_env``, which registers its ids (e.g.
 ``highway-fast-v0``) with Gymnasium.
 
+This subpackage is the whole of the second domain: its demonstrators and its episode figures.
+It stays apart from :mod:`crowdnav_env.agents` (CrowdNav's policies and the demonstrator
+registry) because every module of it needs highway-env; the registry names its demonstrators
+lazily (``"highway-idm"``, ``"highway-lookahead"``: ``"crowdnav_env.highway.expert:..."``), so
+CrowdNav never imports highway-env unless one is asked for.
+
 - :mod:`crowdnav_env.highway.expert`: experts built on highway-env's own behaviour models
   (IDM for speed, MOBIL for lane changes, mapped to ``DiscreteMetaAction``) and a short
   look-ahead search over env copies, both as dataset demonstrators.

@@ -5,7 +5,9 @@ against the RRT* expert, with resumable parallel jobs, a report and figures.
   training budgets and the quick / full presets;
 - :mod:`~seqgail_algo.benchmark.methods`: trainers and methods (dict registries), saved
   models with their json;
-- :mod:`~seqgail_algo.benchmark.runner`: jobs, caching and the worker pool;
+- :mod:`~seqgail_algo.benchmark.jobs`: one job (train or load, play, write its results);
+  :mod:`~seqgail_algo.benchmark.runner`: running them, resumably, in worker processes or as
+  Ray tasks (:mod:`~seqgail_algo.benchmark.ray_jobs`);
 - :mod:`~seqgail_algo.benchmark.report` and :mod:`~seqgail_algo.benchmark.figures`: outputs;
 - :mod:`~seqgail_algo.benchmark.commands`: ``crowdnav train`` / ``crowdnav evaluate``.
 

@@ -12,6 +12,14 @@ import torch
 from crowdnav_env.episodes import Policy
 from crowdnav_env.evaluation import compare, play
 from seqgail_algo.benchmark.budget import PRESETS, SLOT_OPTIONS, parse_budget
+from seqgail_algo.benchmark.jobs import (
+    Job,
+    clean_row,
+    expert_runs_for,
+    job_status,
+    load_reference,
+    run_job,
+)
 from seqgail_algo.benchmark.methods import (
     ModelInfo,
     TrainContext,
@@ -21,14 +29,6 @@ from seqgail_algo.benchmark.methods import (
     train_model,
 )
 from seqgail_algo.benchmark.report import rows_table, write_rows_csv
-from seqgail_algo.benchmark.runner import (
-    Job,
-    clean_row,
-    expert_runs_for,
-    job_status,
-    load_reference,
-    run_job,
-)
 from seqgail_algo.benchmark.sets import get_set
 
 

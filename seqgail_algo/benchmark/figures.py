@@ -15,9 +15,9 @@ from matplotlib.figure import Figure
 
 from crowdnav_env.env import unwrapped_crowdnav
 from crowdnav_env.rendering import plot_episode
+from seqgail_algo.benchmark.jobs import Job, load_paths
 from seqgail_algo.benchmark.methods import METHODS
 from seqgail_algo.benchmark.report import JobResult, aggregate
-from seqgail_algo.benchmark.runner import Job, load_paths
 from seqgail_algo.benchmark.sets import TEST_SETS
 
 #: Methods drawn in the path grids, in order of preference.

@@ -5,7 +5,7 @@ results of the jobs it needs (the set's expert runs, BC-LSTM for SeqGAIL, the FC
 FCN-RRT*) and of its set's demonstration generation as arguments: Ray starts it once those are
 done, so the dependencies are task dependencies. A job whose needed job failed does not run
 (it reports "a job it needs failed", as locally). Each task runs the local backend's
-:func:`~seqgail_algo.benchmark.runner.run_job`, which writes its files atomically: resume,
+:func:`~seqgail_algo.benchmark.jobs.run_job`, which writes its files atomically: resume,
 budget checks and the report are the local backend's. A job whose worker process dies is
 retried (:data:`JOB_RETRIES`). The output folder and the demonstration cache (the driver's,
 passed to every task) must be on a file system every node sees: the driver reads what the
@@ -22,8 +22,8 @@ from typing import Any
 from crowdnav_env.parallel.ray_backend import RayBackendError, one_torch_thread, ray_session
 from seqgail_algo.benchmark.budget import Budget
 from seqgail_algo.benchmark.data import CACHE_VARIABLE, demo_cache, ensure_demos
+from seqgail_algo.benchmark.jobs import Job, dependency_failed, run_job_safely
 from seqgail_algo.benchmark.methods import METHODS
-from seqgail_algo.benchmark.runner import Job, _dep_failed, _run_job_safely
 from seqgail_algo.benchmark.sets import TEST_SETS
 
 #: Retries of a job whose worker process died.
@@ -42,8 +42,8 @@ def _job_task(
     one_torch_thread()
     os.environ.update(env)
     if any(isinstance(n, dict) and "error" in n for n in needed):
-        return _dep_failed(job)
-    return _run_job_safely(job, out, budget, seeds)
+        return dependency_failed(job)
+    return run_job_safely(job, out, budget, seeds)
 
 
 def _demos_task(set_name: str, budget: Budget, env: dict[str, str]) -> Any:

@@ -17,8 +17,8 @@ import numpy as np
 from crowdnav_env.evaluation import summarize_comparison
 from seqgail_algo.benchmark.budget import Budget
 from seqgail_algo.benchmark.highway import HIGHWAY_COLUMNS, summarize_highway
+from seqgail_algo.benchmark.jobs import Job, read_metrics
 from seqgail_algo.benchmark.methods import METHODS, TRAINERS
-from seqgail_algo.benchmark.runner import Job, read_metrics
 from seqgail_algo.benchmark.sets import TEST_SETS
 
 #: Table columns: (key of the per-seed summary, header, scale, decimals).

@@ -7,12 +7,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from crowdnav_env.parallel.backends import check_backend
 from seqgail_algo.benchmark.budget import PRESETS, Budget
 from seqgail_algo.benchmark.data import demo_episodes, ensure_demos
 from seqgail_algo.benchmark.figures import write_figures
+from seqgail_algo.benchmark.jobs import Job, plan_jobs
 from seqgail_algo.benchmark.methods import METHODS, Method, get_methods, is_ablation
 from seqgail_algo.benchmark.report import load_results, write_report
-from seqgail_algo.benchmark.runner import Job, RunResult, plan_jobs, run_jobs
+from seqgail_algo.benchmark.runner import RunResult, run_jobs
 from seqgail_algo.benchmark.sets import DEFAULT_SETS, TEST_SETS, get_set
 
 
@@ -57,8 +59,6 @@ class BenchmarkConfig:
     address: str | None = None
 
     def __post_init__(self) -> None:
-        from crowdnav_env.parallel.backends import check_backend
-
         check_backend(self.backend, self.address)
         if not self.methods:
             raise ValueError(f"choose at least one method; valid: {list(METHODS)}")

@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 from seqgail_algo.benchmark import PRESETS, Budget, parse_budget
+from seqgail_algo.benchmark.jobs import Job, plan_jobs
 from seqgail_algo.benchmark.methods import (
     METHODS,
     SEQGAIL_ABLATIONS,
@@ -20,7 +21,6 @@ from seqgail_algo.benchmark.methods import (
     training_world,
 )
 from seqgail_algo.benchmark.run import BenchmarkConfig
-from seqgail_algo.benchmark.runner import Job, plan_jobs
 from seqgail_algo.benchmark.sets import DEFAULT_SETS, TEST_SETS
 from seqgail_algo.cli.main import main
 
@@ -227,8 +227,8 @@ def test_training_world_is_the_datasets_and_must_match_the_set():
 
 
 def test_length_table_compares_the_shortest_and_longest_quarters():
+    from seqgail_algo.benchmark.jobs import Job
     from seqgail_algo.benchmark.report import JobResult, length_table
-    from seqgail_algo.benchmark.runner import Job
 
     def rows(metric):
         return [

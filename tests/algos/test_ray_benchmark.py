@@ -132,8 +132,9 @@ def test_interrupted_ray_driver_resumes(ray_cluster, local_run, tmp_path):
     """The driver stops after the first job (an error in its ``on_done``); the running tasks
     are cancelled, and a rerun runs only the unfinished jobs, to the local backend's results."""
     from seqgail_algo.benchmark import PRESETS, parse_budget
+    from seqgail_algo.benchmark.jobs import plan_jobs
     from seqgail_algo.benchmark.methods import get_methods
-    from seqgail_algo.benchmark.runner import plan_jobs, run_jobs
+    from seqgail_algo.benchmark.runner import run_jobs
     from seqgail_algo.benchmark.sets import TEST_SETS
 
     items = [TINY[i + 1] for i, flag in enumerate(TINY) if flag == "--budget"]

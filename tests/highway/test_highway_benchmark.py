@@ -14,8 +14,8 @@ pytest.importorskip("highway_env")
 from seqgail_algo.benchmark import BenchmarkConfig, Budget, run_benchmark
 from seqgail_algo.benchmark.data import CACHE_VARIABLE, demo_episodes
 from seqgail_algo.benchmark.highway import play_highway, summarize_highway
+from seqgail_algo.benchmark.jobs import Job, plan_jobs, read_metrics
 from seqgail_algo.benchmark.methods import GENERIC_METHODS, load_model
-from seqgail_algo.benchmark.runner import Job, plan_jobs, read_metrics
 from seqgail_algo.benchmark.sets import DEFAULT_SETS, TEST_SETS
 
 TINY = Budget(
