@@ -41,6 +41,8 @@ from torch import nn
 from torch.nn import functional as F
 
 from crowdnav_env.detection import mask_slice, masks_in_observations
+from seqgail_algo.bc.config import BCConfig
+from seqgail_algo.common.config import Configured
 from seqgail_algo.common.demonstrations import (
     load_episodes,
     split_episodes,
@@ -115,7 +117,7 @@ def actor_scores(policy: Any, observation: np.ndarray | dict[str, np.ndarray]) -
         return policy_logits(policy, obs_t, everything).cpu().numpy()
 
 
-class BC(SafeLoadingAlgorithm):
+class BC(Configured, SafeLoadingAlgorithm):
     """Behavioural cloning with action masks (SB3 ``BaseAlgorithm``).
 
     :param policy: policy class or alias ("MlpPolicy": ``MaskableActorCriticPolicy``;
@@ -128,26 +130,25 @@ class BC(SafeLoadingAlgorithm):
     :param demonstrations: a Minari id, a dataset path, a ``MinariDataset`` or a sequence of
         episodes (see :mod:`seqgail_algo.common.demonstrations`); optional only when loading a
         saved model.
-    :param learning_rate: Adam step size.
-    :param batch_size: demonstration pairs per gradient step.
-    :param n_epochs: maximum passes over the training pairs per ``learn()``.
-    :param patience: epochs without a validation-NLL improvement before stopping (the best
-        weights are restored); ignored without a validation split.
-    :param val_fraction: fraction of *episodes* held out for validation, in [0, 1).
-    :param ent_weight: weight of the entropy bonus subtracted from the NLL (nats).
-    :param l2_weight: weight of the sum of squared policy parameters added to the loss.
+    :param config: every BC setting (:class:`~seqgail_algo.bc.config.BCConfig`: batch size,
+        epochs, patience, validation share, entropy and L2 weights); None: the defaults.
+    :param learning_rate: Adam step size (SB3's argument).
     :param policy_kwargs: passed to the policy class (e.g. ``net_arch``).
     :param tensorboard_log: tensorboard log folder (None: none).
     :param verbose: 0 silent, 1 per-epoch logs to stdout.
     :param device: torch device ("auto", "cpu", "cuda").
     :param seed: seeds torch, numpy, the episode split and the minibatch order.
     :param _init_setup_model: build the policy now (False when loading).
+    :param settings: settings replacing ``config``'s, by name (``n_epochs=20``); an unknown
+        name or a bad value raises ``ValueError`` with every error and the valid names.
 
     ``save`` / ``load`` as in SB3; ``load`` runs no code from the file (it rebuilds the pickled
     entries of the zip from plain data, see :mod:`seqgail_algo.common.saving`), and
     ``load(path, trusted=True)`` opts in to unpickling, for older or foreign zips you trust.
     """
 
+    config_class = BCConfig
+    config: BCConfig
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
         "MlpPolicy": MaskableActorCriticPolicy,
         "MultiInputPolicy": MaskableMultiInputActorCriticPolicy,
@@ -161,19 +162,15 @@ class BC(SafeLoadingAlgorithm):
         policy: str | type[BasePolicy] | BasePolicy,
         env: GymEnv | str | None,
         demonstrations: Any = None,
+        config: BCConfig | None = None,
         learning_rate: float = 1e-3,
-        batch_size: int = 256,
-        n_epochs: int = 50,
-        patience: int = 5,
-        val_fraction: float = 0.1,
-        ent_weight: float = 1e-3,
-        l2_weight: float = 0.0,
         policy_kwargs: dict[str, Any] | None = None,
         tensorboard_log: str | None = None,
         verbose: int = 0,
         device: th.device | str = "auto",
         seed: int | None = None,
         _init_setup_model: bool = True,
+        **settings: Any,
     ) -> None:
         given = policy if isinstance(policy, BasePolicy) else None
         super().__init__(
@@ -190,12 +187,9 @@ class BC(SafeLoadingAlgorithm):
         )
         self._given_policy = given
         self.demonstrations = demonstrations
-        self.batch_size = batch_size
-        self.n_epochs = n_epochs
-        self.patience = patience
-        self.val_fraction = val_fraction
-        self.ent_weight = ent_weight
-        self.l2_weight = l2_weight
+        if config is not None and not isinstance(config, BCConfig):
+            raise ValueError(f"config must be a BCConfig, got {type(config).__name__}")
+        self.config = (config or BCConfig()).replace(**settings)
         self.obs_mask: slice | None = None
         self.best_val_nll = float("inf")
         self._train: BCBatch | None = None
@@ -210,17 +204,9 @@ class BC(SafeLoadingAlgorithm):
         lr = self.learning_rate
         if not callable(lr) and not (isinstance(lr, float | int) and lr > 0):
             raise ValueError(f"learning_rate must be a number > 0, got {self.learning_rate!r}")
-        for name in ("batch_size", "n_epochs", "patience"):
-            value = getattr(self, name)
-            if not isinstance(value, int) or value < 1:
-                raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
-        if not 0.0 <= self.val_fraction < 1.0:
-            raise ValueError(f"val_fraction must be in [0, 1), got {self.val_fraction}")
-        for name in ("ent_weight", "l2_weight"):
-            if getattr(self, name) < 0:
-                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
 
     def _setup_model(self) -> None:
+        self._adopt_config()
         self._check_hyperparameters()
         self._setup_lr_schedule()
         self.set_random_seed(self.seed)

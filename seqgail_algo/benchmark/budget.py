@@ -7,17 +7,18 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from seqgail_algo.bc.config import BCConfig
+from seqgail_algo.common.config import LearnerConfig
 from seqgail_algo.seqgail.config import SeqGAILConfig
 
 #: The learners whose settings a budget names by their own fields: their configs.
-LEARNER_CONFIGS = {"seqgail": SeqGAILConfig}
+LEARNER_CONFIGS: dict[str, type[LearnerConfig]] = {"bc": BCConfig, "seqgail": SeqGAILConfig}
 
 
 @dataclass(frozen=True)
 class Budget:
     """How much each learner trains. Unknown keys raise (:meth:`replace`).
 
-    :param bc_epochs: maximum BC epochs over the demonstration pairs (early-stopped).
     :param bc_pairs: if set, BC stops after this many demonstration pairs (None: epochs).
     :param seqgail_timesteps: SeqGAIL adversarial training, generated env steps (the
         Monte-Carlo completions are counted apart and reported).
@@ -43,12 +44,13 @@ class Budget:
         (None: 2, the env's default; left out of saved budgets when None).
     :param settings: each learner's own settings by their own names, a partial config
         (``{"seqgail": {"n_rollouts": 4}}``: :class:`~seqgail_algo.seqgail.config.SeqGAILConfig`'s
-        fields, which BC-LSTM, SeqGAIL's pre-training, shares; a learner's defaults for what
-        it leaves out). Set one as ``replace(**{"seqgail.n_rollouts": 4})`` or on the command
-        line as ``--budget seqgail.n_rollouts=4``; ``crowdnav tune seqgail`` searches them.
+        fields, which BC-LSTM, SeqGAIL's pre-training, shares; ``"bc"``:
+        :class:`~seqgail_algo.bc.config.BCConfig`'s, which DAgger's BC fits share; a learner's
+        defaults for what it leaves out). Set one as ``replace(**{"seqgail.n_rollouts": 4})``
+        or on the command line as ``--budget seqgail.n_rollouts=4``; ``crowdnav tune seqgail``
+        searches SeqGAIL's.
     """
 
-    bc_epochs: int = 50
     bc_pairs: int | None = None
     seqgail_timesteps: int = 20_000
     gail_timesteps: int = 100_000
@@ -159,6 +161,7 @@ _OPTIONAL = {"bc_pairs", "fcn_max_episodes", "fcn_images", "demo_episodes", "gap
 _FLOATS = {"fcn_bias", "shield_margin"}
 #: Budget keys of earlier versions that are SeqGAIL's own settings now (for the error only).
 _MOVED = {
+    "bc_epochs": "bc.n_epochs",
     "seqgail_pretrain_epochs": "seqgail.pretrain_epochs",
     "seqgail_n_rollouts": "seqgail.n_rollouts",
     "seqgail_batch_size": "seqgail.batch_size",
@@ -197,7 +200,6 @@ PRESETS: dict[str, dict[str, Any]] = {
     # <= 10 min on 2 cores including training (see the report for the measured time).
     "quick": {
         "budget": Budget(
-            bc_epochs=20,
             seqgail_timesteps=4_000,
             gail_timesteps=20_000,
             gail_warm_start_epochs=10,
@@ -206,7 +208,10 @@ PRESETS: dict[str, dict[str, Any]] = {
             fcn_max_episodes=60,
             dagger_rounds=1,
             dagger_episodes=10,
-            settings={"seqgail": {"pretrain_epochs": 15, "n_rollouts": 8, "batch_size": 16}},
+            settings={
+                "bc": {"n_epochs": 20},
+                "seqgail": {"pretrain_epochs": 15, "n_rollouts": 8, "batch_size": 16},
+            },
         ),
         "episodes": 20,
         "seeds": (0,),

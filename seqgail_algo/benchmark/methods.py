@@ -99,7 +99,8 @@ def _fit_bc(ctx: TrainContext) -> Any:
     from seqgail_algo.bc.bc import BC
 
     b = ctx.budget
-    model = BC("MlpPolicy", ctx.make_env(), ctx.demos, n_epochs=b.bc_epochs, seed=ctx.seed)
+    settings = b.learner_settings("bc")
+    model = BC("MlpPolicy", ctx.make_env(), ctx.demos, seed=ctx.seed, **settings)
     return _with_logger(model, ctx).learn(b.bc_pairs, progress_bar=ctx.progress_bar)
 
 
@@ -202,7 +203,7 @@ def _fit_dagger(ctx: TrainContext) -> Any:
         ctx.demos,
         rounds=b.dagger_rounds,
         episodes_per_round=b.dagger_episodes,
-        bc_kwargs={"n_epochs": b.bc_epochs},
+        bc_kwargs=b.learner_settings("bc"),
         seed=ctx.seed,
     )
     return dagger.learn(progress_bar=ctx.progress_bar)
@@ -336,16 +337,16 @@ TRAINERS: dict[str, Trainer] = {
         Trainer(
             "bc",
             "demonstrations (masked NLL, MLP)",
-            ("bc_epochs", "bc_pairs", _DEMO, *_VIEW),
+            ("bc.*", "bc_pairs", _DEMO, *_VIEW),
             _fit_bc,
             _loader("bc"),
             "bc_pairs",
-            "demonstration pairs to train on (default: bc_epochs epochs)",
+            "demonstration pairs to train on (default: BC's n_epochs epochs)",
         ),
         Trainer(
             "dagger",
             "demonstrations + the expert labelling the learner's states (interactive)",
-            ("bc_epochs", "dagger_rounds", "dagger_episodes", _DEMO, *_VIEW),
+            ("bc.*", "dagger_rounds", "dagger_episodes", _DEMO, *_VIEW),
             _fit_dagger,
             _loader("dagger"),
             "dagger_episodes",

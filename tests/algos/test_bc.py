@@ -108,17 +108,33 @@ def test_save_load_round_trip(trained, demos, tmp_path):
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
-        ({"batch_size": 0}, "batch_size must be an integer >= 1, got 0"),
+        ({"batch_size": 0}, "batch_size must be an int >= 1, got 0"),
         ({"n_epochs": -1}, "n_epochs must be"),
         ({"learning_rate": 0.0}, "learning_rate must be"),
         ({"val_fraction": 1.0}, r"val_fraction must be in \[0, 1\)"),
-        ({"ent_weight": -0.1}, "ent_weight must be >= 0"),
+        ({"ent_weight": -0.1}, "ent_weight must be a finite number >= 0"),
+        ({"n_epoch": 3}, r"unknown setting 'n_epoch'; valid: \['batch_size', "),
         ({"patience": 0}, "patience must be"),
     ],
 )
 def test_bad_hyperparameters_raise(demos, kwargs, message):
     with pytest.raises(ValueError, match=message):
         BC("MlpPolicy", gym.make("CrowdNav-v0"), demos, **kwargs)
+
+
+def test_every_bad_setting_is_reported_at_once_and_configure_validates(demos):
+    with pytest.raises(ValueError, match=r"batch_size must be.*; patience must be"):
+        BC("MlpPolicy", gym.make("CrowdNav-v0"), demos, batch_size=0, patience=0)
+    model = BC("MlpPolicy", gym.make("CrowdNav-v0"), demos, n_epochs=3)
+    assert model.n_epochs == 3 and model.config.training.n_epochs == 3
+    assert model.configure(n_epochs=4, ent_weight=0.0).n_epochs == 4
+    with pytest.raises(ValueError, match="cannot configure"):
+        model.configure(val_fraction=0.5)
+    with pytest.raises(ValueError, match="n_epochs must be"):
+        model.configure(n_epochs=0)
+    assert model.n_epochs == 4  # left unchanged
+    with pytest.raises(AttributeError, match=r"model.configure\(n_epochs=...\)"):
+        model.n_epochs = 5
 
 
 def test_mismatched_demonstrations_raise(demos):

@@ -128,7 +128,8 @@ def test_another_budget_in_the_same_folder_is_refused(tiny_run, capsys):
         (["--budget", "gail_steps=5"], "unknown budget key(s) ['gail_steps']"),
         (["--budget", "gail_timesteps"], "--budget takes KEY=VALUE"),
         (["--budget", "gail_timesteps=lots"], "is not a number"),
-        (["--budget", "bc_epochs=0"], "bc_epochs must be an int >= 1"),
+        (["--budget", "bc.n_epochs=0"], "n_epochs must be an int >= 1"),
+        (["--budget", "bc_epochs=3"], r"\(bc_epochs is now bc\.n_epochs\)"),
         (["--episodes", "0"], "episodes must be an int in 1.."),
         (["--workers", "0"], "workers must be an int >= 1"),
         (["--seeds", "-1"], "seeds must be ints >= 0"),
@@ -269,7 +270,7 @@ def test_the_benchmark_generates_and_reuses_its_demonstration_cache(tmp_path, mo
         "--budget",
         "demo_episodes=3",
         "--budget",
-        "bc_epochs=1",
+        "bc.n_epochs=1",
     ]
     assert main([*argv, "--out", str(tmp_path / "a")]) == 0
     tset = TEST_SETS["corridor"]
@@ -292,7 +293,9 @@ def test_the_benchmark_generates_and_reuses_its_demonstration_cache(tmp_path, mo
 def test_every_trainer_saves_with_a_log_dir(tmp_path):
     """``train_model`` with a csv log folder, as the runner calls it, for the trainers whose
     models have no SB3 logger (the FCN) and for those that have one."""
-    budget = PRESETS["quick"]["budget"].replace(fcn_epochs=1, fcn_max_episodes=4, bc_epochs=1)
+    budget = PRESETS["quick"]["budget"].replace(
+        fcn_epochs=1, fcn_max_episodes=4, **{"bc.n_epochs": 1}
+    )
     for kind in ("fcn", "bc"):
         ctx = TrainContext(
             "CrowdNav-v0", {}, "crowdnav/room/rrtstar-v0", 0, budget, log_dir=tmp_path / kind
@@ -324,7 +327,7 @@ def test_candidate_slots_reach_every_learner_in_training_and_on_the_test_set(tmp
         "--budget",
         "candidate_slots=1",
     ]
-    small = ["bc_epochs=1", "seqgail.pretrain_epochs=1", "ppo_timesteps=64", "n_envs=2"]
+    small = ["bc.n_epochs=1", "seqgail.pretrain_epochs=1", "ppo_timesteps=64", "n_envs=2"]
     small += ["fcn_epochs=1", "fcn_max_episodes=4", "fcn_images=4"]
     for item in small:
         argv += ["--budget", item]

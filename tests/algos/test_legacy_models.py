@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from seqgail_algo import SeqGAIL
+from seqgail_algo import BC, SeqGAIL
 
 DATA = Path(__file__).resolve().parents[1] / "data"
 
@@ -34,6 +34,16 @@ def test_seqgail_zip_with_flat_settings_loads_and_keeps_them():
     acts the same and keeps its non-default settings."""
     expected = np.load(DATA / "seqgail_flat_settings_expected.npz")
     model = SeqGAIL.load(DATA / "seqgail_flat_settings.zip")
+    actions, _ = model.predict(expected["obs"], deterministic=True)
+    np.testing.assert_array_equal(actions, expected["actions"])
+    settings = json.loads(str(expected["settings"]))
+    assert {k: getattr(model, k) for k in settings} == settings
+
+
+def test_bc_zip_with_flat_settings_loads_and_keeps_them():
+    """tests/data/bc_flat_settings.zip was saved at commit 920d3cc, before BC's config."""
+    expected = np.load(DATA / "bc_flat_settings_expected.npz")
+    model = BC.load(DATA / "bc_flat_settings.zip")
     actions, _ = model.predict(expected["obs"], deterministic=True)
     np.testing.assert_array_equal(actions, expected["actions"])
     settings = json.loads(str(expected["settings"]))

@@ -164,7 +164,7 @@ def test_ray_generates_the_demonstrations_the_learners_wait_on(ray_cluster, tmp_
     from seqgail_algo.benchmark.sets import TEST_SETS
 
     argv = ["--methods", "bc", "--sets", "corridor", "--episodes", "1", "--no-progress"]
-    argv += ["--no-figures", "--budget", "demo_episodes=3", "--budget", "bc_epochs=1"]
+    argv += ["--no-figures", "--budget", "demo_episodes=3", "--budget", "bc.n_epochs=1"]
     monkeypatch.setenv(CACHE_VARIABLE, str(tmp_path / "ray-cache"))
     code, printed = _run(*argv, "--backend", "ray", "--out", str(tmp_path / "ray"))
     assert code == 0, printed

@@ -32,7 +32,7 @@ def _write(tmp_path: Path, space: object) -> Path:
     "space, message",
     [
         ({}, "non-empty JSON object"),
-        ({"bc_epochs": {"choice": [1, 2]}}, "seqgail cannot tune 'bc_epochs'"),
+        ({"bc.n_epochs": {"choice": [1, 2]}}, "seqgail cannot tune 'bc.n_epochs'"),
         ({"seqgail.lambda_": {"normal": [0, 1]}}, "give one distribution"),
         ({"seqgail.lambda_": {"uniform": [0.8, 0.2]}}, "low < high"),
         ({"seqgail.lambda_": {"uniform": [0.2, 1.5]}}, r"lambda_ must be in \[0, 1\]"),
@@ -72,8 +72,9 @@ def test_learner_settings_are_checked_by_their_config_and_kept_out_when_unset():
         Budget(settings={"seqgail": {"d_learning_rate": -1.0}})
     with pytest.raises(ValueError, match=r"unknown setting 'lambda'; valid: \["):
         Budget().replace(**{"seqgail.lambda": 0.3})
-    with pytest.raises(ValueError, match="'bc' has no config"):
-        Budget().replace(**{"bc.n_epochs": 3})
+    with pytest.raises(ValueError, match="'gail' has no config; learners with one: \\['bc', "):
+        Budget().replace(**{"gail.n_epochs": 3})
+    assert Budget().replace(**{"bc.n_epochs": 3}).learner_settings("bc") == {"n_epochs": 3}
     with pytest.raises(ValueError, match=r"\(seqgail_lambda is now seqgail\.lambda_\)"):
         Budget().replace(seqgail_lambda=0.3)
 

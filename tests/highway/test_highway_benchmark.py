@@ -20,13 +20,15 @@ from seqgail_algo.benchmark.sets import DEFAULT_SETS, TEST_SETS
 
 TINY = Budget(
     demo_episodes=3,
-    bc_epochs=2,
     seqgail_timesteps=20,
     gail_timesteps=64,
     gail_warm_start_epochs=1,
     ppo_timesteps=64,
     n_envs=2,
-    settings={"seqgail": {"pretrain_epochs": 2, "n_rollouts": 1, "batch_size": 2}},
+    settings={
+        "bc": {"n_epochs": 2},
+        "seqgail": {"pretrain_epochs": 2, "n_rollouts": 1, "batch_size": 2},
+    },
 )
 
 
