@@ -57,7 +57,12 @@ from seqgail_algo.common.observations import (
     unpack,
     vector_part,
 )
-from seqgail_algo.common.saving import SafeLoadingAlgorithm, attach_spec, spec_names
+from seqgail_algo.common.saving import (
+    SafeLoadingAlgorithm,
+    attach_spec,
+    register_safe_class,
+    spec_names,
+)
 
 SelfBC = TypeVar("SelfBC", bound="BC")
 
@@ -87,6 +92,9 @@ class _ActorPath(Protocol):
     pi_features_extractor: BaseFeaturesExtractor
     mlp_extractor: MlpExtractor
     action_net: nn.Module
+
+
+register_safe_class(BCConfig)  # saved models hold it as plain data
 
 
 def policy_logits(policy: BasePolicy, observations: th.Tensor, masks: th.Tensor) -> th.Tensor:

@@ -14,7 +14,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from seqgail_algo.common.config import ConfigPart, Int, LearnerConfig, Real, setting
-from seqgail_algo.common.saving import register_safe_class
 
 
 @dataclass(frozen=True)
@@ -49,7 +48,6 @@ class Loss(ConfigPart):
     )
 
 
-@register_safe_class  # saved models hold it as plain data
 @dataclass(frozen=True)
 class BCConfig(LearnerConfig):
     """Every BC setting, in two parts (see each part's fields)."""

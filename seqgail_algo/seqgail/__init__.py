@@ -2,12 +2,29 @@
 
 Modules: :mod:`.seqgail` (the algorithm), :mod:`.policies` (the generator),
 :mod:`.discriminator`, :mod:`.rewards` (scoring a completed path) and :mod:`.rollouts` (the
-engines that generate paths and their Monte-Carlo rewards).
+engines that generate paths and their Monte-Carlo rewards); :mod:`.config` (its settings)
+imports without torch. The exports are lazy.
 """
 
-from seqgail_algo.seqgail.discriminator import SequenceDiscriminator
-from seqgail_algo.seqgail.policies import SeqGAILMlpPolicy, SeqGAILPolicy
-from seqgail_algo.seqgail.seqgail import RoundStats, SeqGAIL, TrainingData
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from seqgail_algo.common.lazy import lazy_exports
+
+_EXPORTS = {
+    "SequenceDiscriminator": "seqgail_algo.seqgail.discriminator",
+    "SeqGAILMlpPolicy": "seqgail_algo.seqgail.policies",
+    "SeqGAILPolicy": "seqgail_algo.seqgail.policies",
+    "RoundStats": "seqgail_algo.seqgail.seqgail",
+    "SeqGAIL": "seqgail_algo.seqgail.seqgail",
+    "TrainingData": "seqgail_algo.seqgail.seqgail",
+}
+
+if TYPE_CHECKING:
+    from seqgail_algo.seqgail.discriminator import SequenceDiscriminator
+    from seqgail_algo.seqgail.policies import SeqGAILMlpPolicy, SeqGAILPolicy
+    from seqgail_algo.seqgail.seqgail import RoundStats, SeqGAIL, TrainingData
 
 __all__ = [
     "RoundStats",
@@ -17,3 +34,5 @@ __all__ = [
     "SequenceDiscriminator",
     "TrainingData",
 ]
+
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, globals())

@@ -14,7 +14,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from seqgail_algo.common.config import ConfigPart, Flag, Int, LearnerConfig, Real, setting
-from seqgail_algo.common.saving import register_safe_class
 
 
 @dataclass(frozen=True)
@@ -199,7 +198,6 @@ class Networks(ConfigPart):
     d_layers: int = setting(2, Int(1), "discriminator LSTM layers", configurable=False)
 
 
-@register_safe_class  # saved models hold it as plain data
 @dataclass(frozen=True)
 class SeqGAILConfig(LearnerConfig):
     """Every SeqGAIL setting, in six parts (see each part's fields)."""

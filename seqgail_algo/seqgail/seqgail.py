@@ -47,7 +47,12 @@ from seqgail_algo.common.observations import (
     is_dict_space,
     packed_layout,
 )
-from seqgail_algo.common.saving import SafeLoadingAlgorithm, attach_spec, spec_names
+from seqgail_algo.common.saving import (
+    SafeLoadingAlgorithm,
+    attach_spec,
+    register_safe_class,
+    spec_names,
+)
 from seqgail_algo.seqgail import updates
 from seqgail_algo.seqgail.config import SeqGAILConfig
 from seqgail_algo.seqgail.discriminator import SequenceDiscriminator
@@ -56,6 +61,7 @@ from seqgail_algo.seqgail.rewards import RewardConfig
 from seqgail_algo.seqgail.rollouts import CopyRollouts, GeneratedPaths, RolloutEngine, TapeRollouts
 
 SelfSeqGAIL = TypeVar("SelfSeqGAIL", bound="SeqGAIL")
+register_safe_class(SeqGAILConfig)  # saved models hold it as plain data
 
 
 class TrainingData(NamedTuple):

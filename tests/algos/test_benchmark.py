@@ -129,7 +129,7 @@ def test_another_budget_in_the_same_folder_is_refused(tiny_run, capsys):
         (["--budget", "gail_timesteps"], "--budget takes KEY=VALUE"),
         (["--budget", "gail_timesteps=lots"], "is not a number"),
         (["--budget", "bc.n_epochs=0"], "n_epochs must be an int >= 1"),
-        (["--budget", "bc_epochs=3"], r"\(bc_epochs is now bc\.n_epochs\)"),
+        (["--budget", "bc_epochs=3"], "(bc_epochs is now bc.n_epochs)"),
         (["--episodes", "0"], "episodes must be an int in 1.."),
         (["--workers", "0"], "workers must be an int >= 1"),
         (["--seeds", "-1"], "seeds must be ints >= 0"),

@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 
 from seqgail_algo.benchmark import Budget
+from seqgail_algo.benchmark.budget import flat_items
 from seqgail_algo.benchmark.tune import budget_items_from_file, read_search_space
 from seqgail_algo.cli.main import main
 
@@ -108,7 +109,7 @@ def test_tiny_sweep_writes_a_budget_that_train_takes(ray_cluster, tmp_path):
         argv += ["--budget", item]
     with contextlib.redirect_stdout(io.StringIO()):
         assert main(argv) == 0
-    saved = json.loads((model_dir / "model.json").read_text())["budget"]
+    saved = dict(flat_items(json.loads((model_dir / "model.json").read_text())["budget"]))
     for key, value in best["budget"].items():
         assert saved[key] == pytest.approx(value)
 
