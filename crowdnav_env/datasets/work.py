@@ -3,8 +3,9 @@
 Finished chunks of seeds are kept there next to the configuration's hash, so that rerunning an
 interrupted generation with the same arguments resumes it. A chunk is an ``.npz`` file of plain
 arrays read with ``allow_pickle=False`` (:func:`_save_chunk`, :func:`_load_chunk`): a file planted
-in the work folder can hold wrong data, never code. The ``.pkl`` chunks of earlier versions are
-never read: they are deleted and their seeds played again.
+in the work folder can hold wrong data, never code, and (its entries stored uncompressed) never
+expands beyond its own size. The ``.pkl`` chunks of earlier versions are never read: they are
+deleted and their seeds played again.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import json
 import math
 import os
 import shutil
+import zipfile
 from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
@@ -91,7 +93,16 @@ def _save_chunk(path: str | os.PathLike, chunk: dict[str, Any]) -> None:
 
 
 def _load_chunk(path: Path) -> dict[str, Any]:
-    """A chunk written by :func:`_save_chunk` (``np.load(allow_pickle=False)``: no code runs)."""
+    """A chunk written by :func:`_save_chunk` (``np.load(allow_pickle=False)``: no code runs).
+    Its entries must be stored uncompressed, as :func:`_save_chunk` writes them, so reading it
+    never takes more memory than its file's size (a compressed "zip bomb" is refused unread)."""
+    with zipfile.ZipFile(path) as archive:
+        for info in archive.infolist():
+            if info.compress_type != zipfile.ZIP_STORED or info.file_size > info.compress_size:
+                raise ValueError(
+                    f"its entry {info.filename!r} is compressed (chunks are written "
+                    "uncompressed, so that one expands to no more than its file)"
+                )
     with np.load(path, allow_pickle=False) as z:
         arrays = {k: z[k] for k in z.files}
     chunk = _rebuilt(json.loads(str(arrays.pop(_LAYOUT))), arrays)

@@ -6,6 +6,7 @@ import fcntl
 import json
 import os
 import shutil
+import zipfile
 from pathlib import Path
 
 import gymnasium as gym
@@ -431,3 +432,27 @@ def test_a_planted_chunk_never_runs_code(tmp_path, capsys):
     assert main([*argv, "--no-progress"]) == 0  # the rerun plays the two seeds again
     assert not marker.exists()
     assert load_demonstrations(out / "test/circle/planted-v0").total_episodes == 3
+
+
+def test_a_compressed_chunk_is_refused_unread(tmp_path):
+    """A chunk expands to no more than its file: a planted deflated npz (1 GB of zeros in about
+    1 MB) is refused before anything is decompressed, and deleted."""
+    import tracemalloc
+
+    from crowdnav_env.datasets.work import _read_chunks
+
+    path = tmp_path / "chunk_0000000_0000001.npz"
+    zeros = bytes(2**24)
+    with (
+        zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as archive,
+        archive.open("a0.npy", "w", force_zip64=True) as f,
+    ):
+        for _ in range(64):
+            f.write(zeros)
+    assert path.stat().st_size < 2**21
+    tracemalloc.start()
+    with pytest.raises(ValueError, match="is compressed"):
+        _read_chunks(tmp_path, [(0, 1)], "any")
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert peak < 2**24 and not path.exists()
