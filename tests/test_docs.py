@@ -12,6 +12,8 @@ from crowdnav_env.config import options_markdown
 from seqgail_algo.bc import config as bc_config
 from seqgail_algo.bc.config import BCConfig
 from seqgail_algo.common import config as learner_config
+from seqgail_algo.dagger import config as dagger_config
+from seqgail_algo.dagger.config import DAggerConfig
 from seqgail_algo.seqgail import config as seqgail_config
 from seqgail_algo.seqgail.config import SeqGAILConfig
 
@@ -41,8 +43,16 @@ def test_bc_settings_table_is_the_config_table():
     )
 
 
+def test_dagger_settings_table_is_the_config_table():
+    page = (ROOT / "docs" / "learners.md").read_text()
+    assert DAggerConfig.markdown() in page, (
+        "docs/learners.md's DAgger table is stale: regenerate it with "
+        "`python -m seqgail_algo.dagger.config`"
+    )
+
+
 def test_learner_config_doctests_pass():
-    for module in (learner_config, seqgail_config, bc_config):
+    for module in (learner_config, seqgail_config, bc_config, dagger_config):
         result = doctest.testmod(module, verbose=False)
         assert result.attempted > 0 and result.failed == 0, module.__name__
 

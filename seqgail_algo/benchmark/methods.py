@@ -201,10 +201,9 @@ def _fit_dagger(ctx: TrainContext) -> Any:
     dagger = DAgger(
         ctx.make_env(),
         ctx.demos,
-        rounds=b.dagger_rounds,
-        episodes_per_round=b.dagger_episodes,
         bc_kwargs=b.learner_settings("bc"),
         seed=ctx.seed,
+        **b.learner_settings("dagger"),
     )
     return dagger.learn(progress_bar=ctx.progress_bar)
 
@@ -346,10 +345,10 @@ TRAINERS: dict[str, Trainer] = {
         Trainer(
             "dagger",
             "demonstrations + the expert labelling the learner's states (interactive)",
-            ("bc.*", "dagger_rounds", "dagger_episodes", _DEMO, *_VIEW),
+            ("bc.*", "dagger.*", _DEMO, *_VIEW),
             _fit_dagger,
             _loader("dagger"),
-            "dagger_episodes",
+            "dagger.episodes_per_round",
             "learner episodes the expert labels per round",
             online=True,
         ),

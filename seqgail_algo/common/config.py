@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Iterator, Mapping
+from collections.abc import Hashable, Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar, TypeVar
 
@@ -99,7 +99,30 @@ class Flag:
         return None if isinstance(v, bool | np.bool_) else "True or False"
 
 
-Check = Int | Real | Flag
+@dataclass(frozen=True)
+class Choice:
+    """One of ``options``."""
+
+    options: tuple[Any, ...]
+
+    def error(self, v: Any) -> str | None:
+        ok = isinstance(v, Hashable) and v in self.options
+        return None if ok else f"one of {list(self.options)}"
+
+
+@dataclass(frozen=True)
+class Ints:
+    """A non-empty sequence of ints >= ``low`` (a list or tuple)."""
+
+    low: int
+
+    def error(self, v: Any) -> str | None:
+        ok = isinstance(v, list | tuple) and len(v) > 0
+        ok = ok and all(_is_int(x) and x >= self.low for x in v)
+        return None if ok else f"a non-empty list of ints >= {self.low}"
+
+
+Check = Int | Real | Flag | Choice | Ints
 
 
 def setting(default: Any, check: Check, doc: str, configurable: bool = True) -> Any:
@@ -134,9 +157,19 @@ class LearnerConfig:
     learner: ClassVar[str] = ""
 
     def __post_init__(self) -> None:
-        errors = [e for part in self._parts() for e in part.errors()]
+        errors = list(self.errors())
         if errors:
             raise ValueError(f"invalid {self._name()}: " + "; ".join(errors))
+
+    def errors(self) -> Iterator[str]:
+        """Every broken rule: each setting's, then :meth:`joint_errors`."""
+        for part in self._parts():
+            yield from part.errors()
+        yield from self.joint_errors()
+
+    def joint_errors(self) -> Iterator[str]:
+        """Rules on several settings together (override; none by default)."""
+        return iter(())
 
     @classmethod
     def _name(cls) -> str:
@@ -193,14 +226,16 @@ class LearnerConfig:
         for k, v in settings.items():
             if k in owners:
                 parts.setdefault(owners[k], {})[k] = v
-        changed = {}
-        for part, values in parts.items():
-            new = dataclasses.replace(getattr(self, part), **values)
-            errors += new.errors()
-            changed[part] = new
+        new = object.__new__(type(self))  # built unchecked, then checked once, whole
+        for f in dataclasses.fields(self):
+            part = getattr(self, f.name)
+            if f.name in parts:
+                part = dataclasses.replace(part, **parts[f.name])
+            object.__setattr__(new, f.name, part)
+        errors += new.errors()
         if errors:
             raise ValueError(f"invalid {self._name()}: " + "; ".join(errors))
-        return dataclasses.replace(self, **changed)
+        return new
 
     def get(self, name: str) -> Any:
         """The value of the setting ``name`` (``KeyError`` for another name)."""

@@ -32,12 +32,13 @@ from tqdm.auto import tqdm
 
 from crowdnav_env.splits import SPLITS
 from seqgail_algo.bc.bc import BC
+from seqgail_algo.common.config import Configured
 from seqgail_algo.common.demonstrations import Demonstration, load_episodes
+from seqgail_algo.dagger.config import SEEDS_PER_TRAINING_SEED, DAggerConfig
 
 #: Scenario seeds of DAgger's rounds start here (training split, away from the shipped
 #: datasets' seeds 0..199); each training seed gets its own block.
 FIRST_ROUND_SEED = 100_000
-SEEDS_PER_TRAINING_SEED = 10_000
 
 
 def _rrtstar_expert(env: gym.Env) -> Any:
@@ -46,46 +47,41 @@ def _rrtstar_expert(env: gym.Env) -> Any:
     return RRTStarExpert(env)
 
 
-class DAgger:
+class DAgger(Configured):
     """DAgger with a BC learner (``seqgail_algo.BC`` and its policies).
 
     :param env: the CrowdNav env (the demonstrations' world) the learner and the expert act in.
     :param demonstrations: the initial demonstrations (a Minari id, path, dataset or episodes).
-    :param rounds: rounds of (play the learner, label its states, retrain), >= 0.
-    :param episodes_per_round: learner episodes per round, >= 1, on training-split scenario
-        seeds not used by the shipped datasets.
+    :param config: the rounds (:class:`~seqgail_algo.dagger.config.DAggerConfig`: ``rounds``,
+        ``episodes_per_round``); None: the defaults.
     :param expert: ``expert(env)`` -> the labeller (``reset(env)`` and ``predict(obs)``);
         default the RRT* expert with its pre-trained weights.
     :param bc_kwargs: keyword arguments of every ``BC`` fit (e.g. ``n_epochs``,
         ``policy_kwargs``): any learner architecture BC has.
     :param seed: seeds BC and picks the rounds' scenario seeds.
+    :param settings: settings replacing ``config``'s, by name (``rounds=2``).
     """
+
+    config_class = DAggerConfig
+    config: DAggerConfig
 
     def __init__(
         self,
         env: gym.Env,
         demonstrations: Any,
-        rounds: int = 4,
-        episodes_per_round: int = 150,
+        config: DAggerConfig | None = None,
         expert: Callable[[gym.Env], Any] | None = None,
         bc_kwargs: dict[str, Any] | None = None,
         seed: int = 0,
+        **settings: Any,
     ) -> None:
-        if not isinstance(rounds, int) or rounds < 0:
-            raise ValueError(f"rounds must be an int >= 0, got {rounds!r}")
-        if not isinstance(episodes_per_round, int) or episodes_per_round < 1:
-            raise ValueError(f"episodes_per_round must be an int >= 1, got {episodes_per_round!r}")
+        if config is not None and not isinstance(config, DAggerConfig):
+            raise ValueError(f"config must be a DAggerConfig, got {type(config).__name__}")
+        self.config = (config or DAggerConfig()).replace(**settings)
         if not isinstance(seed, int) or not 0 <= seed < 90:
             raise ValueError(f"seed must be an int in 0..89, got {seed!r}")
-        if rounds * episodes_per_round > SEEDS_PER_TRAINING_SEED:
-            raise ValueError(
-                f"rounds * episodes_per_round must be <= {SEEDS_PER_TRAINING_SEED} (scenario "
-                f"seeds per training seed), got {rounds * episodes_per_round}"
-            )
         self.env = env
         self.demonstrations = demonstrations
-        self.rounds = rounds
-        self.episodes_per_round = episodes_per_round
         self.expert = expert or _rrtstar_expert
         self.bc_kwargs = dict(bc_kwargs or {})
         self.seed = seed
