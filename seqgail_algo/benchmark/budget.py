@@ -10,14 +10,19 @@ from typing import Any
 from seqgail_algo.bc.config import BCConfig
 from seqgail_algo.common.config import LearnerConfig
 from seqgail_algo.dagger.config import DAggerConfig
+from seqgail_algo.gail.config import GAILConfig
 from seqgail_algo.seqgail.config import SeqGAILConfig
 
 #: The learners whose settings a budget names by their own fields: their configs.
 LEARNER_CONFIGS: dict[str, type[LearnerConfig]] = {
     "bc": BCConfig,
     "dagger": DAggerConfig,
+    "gail": GAILConfig,
     "seqgail": SeqGAILConfig,
 }
+#: The learner settings of a budget that differ from the learners' own defaults (a budget's
+#: ``settings`` update these): GAIL warm-starts its generator with 50 BC epochs.
+DEFAULT_SETTINGS: dict[str, dict[str, Any]] = {"gail": {"bc_warm_start_epochs": 50}}
 
 
 @dataclass(frozen=True)
@@ -28,7 +33,6 @@ class Budget:
     :param seqgail_timesteps: SeqGAIL adversarial training, generated env steps (the
         Monte-Carlo completions are counted apart and reported).
     :param gail_timesteps: GAIL generator env steps.
-    :param gail_warm_start_epochs: BC warm-start epochs of GAIL's generator (0: none).
     :param ppo_timesteps: PPO / MaskablePPO env steps (on the env reward).
     :param n_envs: parallel envs (in one process) of GAIL's generator and PPO.
     :param fcn_epochs: maximum FCN epochs (early-stopped).
@@ -48,16 +52,16 @@ class Budget:
     :param settings: each learner's own settings by their own names, a partial config
         (``{"seqgail": {"n_rollouts": 4}}``: :class:`~seqgail_algo.seqgail.config.SeqGAILConfig`'s
         fields, which BC-LSTM, SeqGAIL's pre-training, shares; ``"bc"``:
-        :class:`~seqgail_algo.bc.config.BCConfig`'s, which DAgger's BC fits share; a learner's
-        defaults for what it leaves out). Set one as ``replace(**{"seqgail.n_rollouts": 4})``
-        or on the command line as ``--budget seqgail.n_rollouts=4``; ``crowdnav tune seqgail``
-        searches SeqGAIL's.
+        :class:`~seqgail_algo.bc.config.BCConfig`'s, which DAgger's BC fits share;
+        ``"dagger"``, ``"gail"``: theirs). What a budget leaves out is
+        :data:`DEFAULT_SETTINGS`'s, else the learner's own default. Set one as
+        ``replace(**{"seqgail.n_rollouts": 4})`` or on the command line as
+        ``--budget seqgail.n_rollouts=4``; ``crowdnav tune seqgail`` searches SeqGAIL's.
     """
 
     bc_pairs: int | None = None
     seqgail_timesteps: int = 20_000
     gail_timesteps: int = 100_000
-    gail_warm_start_epochs: int = 50
     ppo_timesteps: int = 150_000
     n_envs: int = 4
     fcn_epochs: int = 6
@@ -73,6 +77,12 @@ class Budget:
 
     def __post_init__(self) -> None:
         _check_settings(self.settings)
+        given = self.settings
+        merged = {
+            learner: {**DEFAULT_SETTINGS.get(learner, {}), **given.get(learner, {})}
+            for learner in sorted({*DEFAULT_SETTINGS, *given})
+        }
+        object.__setattr__(self, "settings", merged)
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)
             if f.name == "settings":
@@ -157,11 +167,12 @@ class Budget:
 #: The env options ``candidate_slots`` turns on, and the look-ahead it gives by default.
 SLOT_OPTIONS = ("cost_to_go", "predicted_gaps")
 DEFAULT_GAP_LOOKAHEAD = 2
-_MAY_BE_ZERO = {"seqgail_timesteps", "gail_warm_start_epochs"}
+_MAY_BE_ZERO = {"seqgail_timesteps"}
 _OPTIONAL = {"bc_pairs", "fcn_max_episodes", "fcn_images", "demo_episodes", "gap_lookahead"}
 _FLOATS = {"fcn_bias", "shield_margin"}
 #: Budget keys of earlier versions that are SeqGAIL's own settings now (for the error only).
 _MOVED = {
+    "gail_warm_start_epochs": "gail.bc_warm_start_epochs",
     "dagger_rounds": "dagger.rounds",
     "dagger_episodes": "dagger.episodes_per_round",
     "bc_epochs": "bc.n_epochs",
@@ -205,13 +216,13 @@ PRESETS: dict[str, dict[str, Any]] = {
         "budget": Budget(
             seqgail_timesteps=4_000,
             gail_timesteps=20_000,
-            gail_warm_start_epochs=10,
             ppo_timesteps=20_000,
             fcn_epochs=2,
             fcn_max_episodes=60,
             settings={
                 "bc": {"n_epochs": 20},
                 "dagger": {"rounds": 1, "episodes_per_round": 10},
+                "gail": {"bc_warm_start_epochs": 10},
                 "seqgail": {"pretrain_epochs": 15, "n_rollouts": 8, "batch_size": 16},
             },
         ),

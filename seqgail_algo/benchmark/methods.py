@@ -186,10 +186,10 @@ def _fit_gail(ctx: TrainContext) -> Any:
         ctx.make_vec_env(),
         ctx.demos,
         generator="maskable-ppo" if ctx.crowdnav else "ppo",  # masks are CrowdNav's
-        bc_warm_start_epochs=b.gail_warm_start_epochs,
         generator_kwargs=dict(PPO_SETTINGS),
         seed=ctx.seed,
         device="cpu",
+        **b.learner_settings("gail"),
     )
     return _with_logger(model, ctx).learn(b.gail_timesteps, progress_bar=ctx.progress_bar)
 
@@ -387,7 +387,7 @@ TRAINERS: dict[str, Trainer] = {
         Trainer(
             "gail",
             "demonstrations (discriminator reward, MaskablePPO generator)",
-            ("gail_timesteps", "gail_warm_start_epochs", "n_envs", _DEMO, *_VIEW),
+            ("gail_timesteps", "gail.*", "n_envs", _DEMO, *_VIEW),
             _fit_gail,
             _loader("gail"),
             "gail_timesteps",

@@ -54,6 +54,7 @@ from torch.nn import functional as F
 
 from crowdnav_env.detection import mask_slice, masks_in_observations
 from seqgail_algo.bc.bc import BC, actor_scores
+from seqgail_algo.common.config import Configured
 from seqgail_algo.common.demonstrations import load_episodes, transitions
 from seqgail_algo.common.distributions import unvalidated_distributions
 from seqgail_algo.common.extractors import CostmapExtractor
@@ -70,7 +71,13 @@ from seqgail_algo.common.recurrent import (
     encode_image_slots,
     image_slice,
 )
-from seqgail_algo.common.saving import SafeLoadingAlgorithm, attach_spec, spec_names
+from seqgail_algo.common.saving import (
+    SafeLoadingAlgorithm,
+    attach_spec,
+    register_safe_class,
+    spec_names,
+)
+from seqgail_algo.gail.config import REWARD_NAMES, GAILConfig
 
 SelfGAIL = TypeVar("SelfGAIL", bound="GAIL")
 
@@ -83,6 +90,8 @@ REWARDS: dict[str, Callable[[th.Tensor], th.Tensor]] = {
     "gail": F.softplus,
     "log_d": lambda logit: -F.softplus(-logit),
 }
+assert tuple(REWARDS) == REWARD_NAMES  # the config's choices
+register_safe_class(GAILConfig)  # saved models hold it as plain data
 
 
 class DiscriminatorStats(NamedTuple):
@@ -230,7 +239,7 @@ class DiscriminatorCallback(BaseCallback):
         self.logger.record("disc/n_updates", self.gail.disc_n_updates)
 
 
-class GAIL(SafeLoadingAlgorithm):
+class GAIL(Configured, SafeLoadingAlgorithm):
     """Generative adversarial imitation learning with an SB3 on-policy generator.
 
     :param policy: the generator's policy class or alias ("MlpPolicy").
@@ -241,16 +250,9 @@ class GAIL(SafeLoadingAlgorithm):
         saved model.
     :param generator: "maskable-ppo" (sb3-contrib ``MaskablePPO``, uses ``action_masks()``)
         or "ppo" (SB3 ``PPO``, may step masked actions).
-    :param demo_batch_size: expert pairs (and as many generated pairs) per D minibatch.
-    :param n_disc_updates_per_round: D minibatch updates after each rollout.
-    :param disc_learning_rate: Adam step size of D.
-    :param disc_hidden: D's hidden layer widths.
-    :param gradient_penalty: weight of the mean squared input-gradient norm of D's logit at
-        random interpolates of expert and generated inputs (0 disables it).
-    :param reward: "airl" (log D - log(1 - D), default), "gail" (-log(1 - D)) or "log_d"
-        (log D); see the module docstring.
-    :param bc_warm_start_epochs: epochs of :class:`~seqgail_algo.bc.BC` on the generator's
-        policy before the first ``learn`` (0: none).
+    :param config: every GAIL setting (:class:`~seqgail_algo.gail.config.GAILConfig`: the
+        discriminator's batch, updates, step size, widths and gradient penalty, the reward, the
+        BC warm start's epochs); None: the defaults.
     :param bc_kwargs: other :class:`~seqgail_algo.bc.BC` arguments for the warm start.
     :param generator_kwargs: passed to the generator (n_steps, batch_size, n_epochs,
         learning_rate, ent_coef, gamma, ...).
@@ -260,12 +262,15 @@ class GAIL(SafeLoadingAlgorithm):
     :param device: torch device ("auto", "cpu", "cuda").
     :param seed: seeds torch, numpy, the env and the discriminator's sampling.
     :param _init_setup_model: build the models now (False when loading).
+    :param settings: settings replacing ``config``'s, by name (``reward="gail"``).
 
     ``save`` / ``load`` as in SB3; ``load`` runs no code from the file (it rebuilds the pickled
     entries of the zip from plain data, see :mod:`seqgail_algo.common.saving`), and
     ``load(path, trusted=True)`` opts in to unpickling, for older or foreign zips you trust.
     """
 
+    config_class = GAILConfig
+    config: GAILConfig
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
         "MlpPolicy": MaskableActorCriticPolicy,
     }
@@ -283,13 +288,7 @@ class GAIL(SafeLoadingAlgorithm):
         env: GymEnv | str | None,
         demonstrations: Any = None,
         generator: str = "maskable-ppo",
-        demo_batch_size: int = 256,
-        n_disc_updates_per_round: int = 4,
-        disc_learning_rate: float = 3e-4,
-        disc_hidden: Sequence[int] = (256, 256),
-        gradient_penalty: float = 1.0,
-        reward: str = "airl",
-        bc_warm_start_epochs: int = 0,
+        config: GAILConfig | None = None,
         bc_kwargs: dict[str, Any] | None = None,
         generator_kwargs: dict[str, Any] | None = None,
         policy_kwargs: dict[str, Any] | None = None,
@@ -298,7 +297,11 @@ class GAIL(SafeLoadingAlgorithm):
         device: th.device | str = "auto",
         seed: int | None = None,
         _init_setup_model: bool = True,
+        **settings: Any,
     ) -> None:
+        if config is not None and not isinstance(config, GAILConfig):
+            raise ValueError(f"config must be a GAILConfig, got {type(config).__name__}")
+        config = (config or GAILConfig()).replace(**settings)
         if generator not in GENERATORS:
             raise ValueError(f"generator must be one of {sorted(GENERATORS)}, got {generator!r}")
         alias = policy if isinstance(policy, str) else None
@@ -312,7 +315,7 @@ class GAIL(SafeLoadingAlgorithm):
         super().__init__(
             policy,
             env,
-            learning_rate=disc_learning_rate,
+            learning_rate=config.discriminator.disc_learning_rate,
             policy_kwargs=policy_kwargs,
             tensorboard_log=tensorboard_log,
             verbose=verbose,
@@ -332,13 +335,7 @@ class GAIL(SafeLoadingAlgorithm):
             )
         self.demonstrations = demonstrations
         self.generator_name = generator
-        self.demo_batch_size = demo_batch_size
-        self.n_disc_updates_per_round = n_disc_updates_per_round
-        self.disc_learning_rate = disc_learning_rate
-        self.disc_hidden = tuple(disc_hidden)
-        self.gradient_penalty = gradient_penalty
-        self.reward = reward
-        self.bc_warm_start_epochs = bc_warm_start_epochs
+        self.config = config
         self.bc_kwargs = dict(bc_kwargs or {})
         self.generator_kwargs = dict(generator_kwargs or {})
         self.obs_mask: slice | None = None
@@ -353,22 +350,6 @@ class GAIL(SafeLoadingAlgorithm):
 
     # ------------------------------------------------------------------ set-up
     def _check_hyperparameters(self) -> None:
-        for name in ("demo_batch_size", "n_disc_updates_per_round"):
-            value = getattr(self, name)
-            if not isinstance(value, int) or value < 1:
-                raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
-        if not self.disc_learning_rate > 0:
-            raise ValueError(f"disc_learning_rate must be > 0, got {self.disc_learning_rate}")
-        if not self.disc_hidden or any(int(h) < 1 for h in self.disc_hidden):
-            raise ValueError(f"disc_hidden must be widths >= 1, got {self.disc_hidden}")
-        if self.gradient_penalty < 0:
-            raise ValueError(f"gradient_penalty must be >= 0, got {self.gradient_penalty}")
-        if self.reward not in REWARDS:
-            raise ValueError(f"reward must be one of {sorted(REWARDS)}, got {self.reward!r}")
-        if not isinstance(self.bc_warm_start_epochs, int) or self.bc_warm_start_epochs < 0:
-            raise ValueError(
-                f"bc_warm_start_epochs must be an integer >= 0, got {self.bc_warm_start_epochs!r}"
-            )
         reserved = {"policy", "env", "policy_kwargs", "seed", "device", "verbose"}
         clash = sorted(
             (reserved | {"tensorboard_log", "_init_setup_model"}) & set(self.generator_kwargs)
@@ -380,6 +361,7 @@ class GAIL(SafeLoadingAlgorithm):
             raise ValueError(f"bc_kwargs must not set {bad_bc} (GAIL sets them)")
 
     def _setup_model(self) -> None:
+        self._adopt_config()
         self._check_hyperparameters()
         self._setup_lr_schedule()
         self.set_random_seed(self.seed)

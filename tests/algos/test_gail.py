@@ -197,10 +197,10 @@ def test_module_doctest():
     [
         ({"generator": "sac"}, r"generator must be one of \['maskable-ppo', 'ppo'\]"),
         ({"reward": "wgan"}, "reward must be one of"),
-        ({"demo_batch_size": 0}, "demo_batch_size must be an integer >= 1, got 0"),
+        ({"demo_batch_size": 0}, "demo_batch_size must be an int >= 1, got 0"),
         ({"n_disc_updates_per_round": 0}, "n_disc_updates_per_round must be"),
         ({"disc_learning_rate": -1.0}, "disc_learning_rate must be > 0"),
-        ({"gradient_penalty": -1.0}, "gradient_penalty must be >= 0"),
+        ({"gradient_penalty": -1.0}, "gradient_penalty must be a finite number >= 0"),
         ({"bc_warm_start_epochs": -1}, "bc_warm_start_epochs must be"),
         ({"disc_hidden": ()}, "disc_hidden must be"),
         ({"generator_kwargs": {"seed": 1}}, r"generator_kwargs must not set \['seed'\]"),

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from seqgail_algo import BC, SeqGAIL
+from seqgail_algo import BC, GAIL, SeqGAIL
 
 DATA = Path(__file__).resolve().parents[1] / "data"
 
@@ -48,3 +48,14 @@ def test_bc_zip_with_flat_settings_loads_and_keeps_them():
     np.testing.assert_array_equal(actions, expected["actions"])
     settings = json.loads(str(expected["settings"]))
     assert {k: getattr(model, k) for k in settings} == settings
+
+
+def test_gail_zip_with_flat_settings_loads_and_keeps_them():
+    """tests/data/gail_flat_settings.zip was saved at commit 920d3cc, before GAIL's config."""
+    expected = np.load(DATA / "gail_flat_settings_expected.npz")
+    model = GAIL.load(DATA / "gail_flat_settings.zip")
+    actions, _ = model.predict(expected["obs"], deterministic=True)
+    np.testing.assert_array_equal(actions, expected["actions"])
+    settings = json.loads(str(expected["settings"]))
+    got = {k: getattr(model, k) for k in settings}
+    assert {**got, "disc_hidden": list(got["disc_hidden"])} == settings

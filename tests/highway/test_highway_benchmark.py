@@ -22,11 +22,11 @@ TINY = Budget(
     demo_episodes=3,
     seqgail_timesteps=20,
     gail_timesteps=64,
-    gail_warm_start_epochs=1,
     ppo_timesteps=64,
     n_envs=2,
     settings={
         "bc": {"n_epochs": 2},
+        "gail": {"bc_warm_start_epochs": 1},
         "seqgail": {"pretrain_epochs": 2, "n_rollouts": 1, "batch_size": 2},
     },
 )
