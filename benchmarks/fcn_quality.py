@@ -81,7 +81,7 @@ def evaluate(dataset_id: str, episodes: int, epochs: int, save: str | None) -> N
     if save:
         model.save(save)
     safe = copy.copy(model)  # shares the network; only the action choice differs
-    safe.safety_margin = 0.05
+    safe.configure(safety_margin=0.05)
     seeds = list(crowdnav_env.SPLITS["test"][:episodes])
     expert = RRTStarExpert(env)
 

@@ -14,6 +14,8 @@ from seqgail_algo.bc.config import BCConfig
 from seqgail_algo.common import config as learner_config
 from seqgail_algo.dagger import config as dagger_config
 from seqgail_algo.dagger.config import DAggerConfig
+from seqgail_algo.fcn import config as fcn_config
+from seqgail_algo.fcn.config import FCNConfig
 from seqgail_algo.gail import config as gail_config
 from seqgail_algo.gail.config import GAILConfig
 from seqgail_algo.seqgail import config as seqgail_config
@@ -61,8 +63,17 @@ def test_gail_settings_table_is_the_config_table():
     )
 
 
+def test_fcn_settings_table_is_the_config_table():
+    page = (ROOT / "docs" / "learners.md").read_text()
+    assert FCNConfig.markdown() in page, (
+        "docs/learners.md's FCN table is stale: regenerate it with "
+        "`python -m seqgail_algo.fcn.config`"
+    )
+
+
 def test_learner_config_doctests_pass():
-    for module in (learner_config, seqgail_config, bc_config, dagger_config, gail_config):
+    configs = (learner_config, seqgail_config, bc_config, dagger_config, gail_config, fcn_config)
+    for module in configs:
         result = doctest.testmod(module, verbose=False)
         assert result.attempted > 0 and result.failed == 0, module.__name__
 

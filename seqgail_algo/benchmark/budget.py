@@ -10,6 +10,7 @@ from typing import Any
 from seqgail_algo.bc.config import BCConfig
 from seqgail_algo.common.config import LearnerConfig
 from seqgail_algo.dagger.config import DAggerConfig
+from seqgail_algo.fcn.config import FCNConfig
 from seqgail_algo.gail.config import GAILConfig
 from seqgail_algo.seqgail.config import SeqGAILConfig
 
@@ -17,12 +18,17 @@ from seqgail_algo.seqgail.config import SeqGAILConfig
 LEARNER_CONFIGS: dict[str, type[LearnerConfig]] = {
     "bc": BCConfig,
     "dagger": DAggerConfig,
+    "fcn": FCNConfig,
     "gail": GAILConfig,
     "seqgail": SeqGAILConfig,
 }
 #: The learner settings of a budget that differ from the learners' own defaults (a budget's
-#: ``settings`` update these): GAIL warm-starts its generator with 50 BC epochs.
-DEFAULT_SETTINGS: dict[str, dict[str, Any]] = {"gail": {"bc_warm_start_epochs": 50}}
+#: ``settings`` update these): GAIL warm-starts its generator with 50 BC epochs; the FCN
+#: trains at most 6 epochs.
+DEFAULT_SETTINGS: dict[str, dict[str, Any]] = {
+    "fcn": {"n_epochs": 6},
+    "gail": {"bc_warm_start_epochs": 50},
+}
 
 
 @dataclass(frozen=True)
@@ -35,8 +41,6 @@ class Budget:
     :param gail_timesteps: GAIL generator env steps.
     :param ppo_timesteps: PPO / MaskablePPO env steps (on the env reward).
     :param n_envs: parallel envs (in one process) of GAIL's generator and PPO.
-    :param fcn_epochs: maximum FCN epochs (early-stopped).
-    :param fcn_max_episodes: FCN trains on the first demonstrations only (None: all).
     :param fcn_images: if set, the FCN stops after this many training images.
     :param fcn_bias: fraction of FCN-RRT*'s samples drawn from the FCN map, in [0, 1].
     :param shield_margin: the safety layer's margin (``METHOD+shield`` rows), m, >= 0.
@@ -53,7 +57,7 @@ class Budget:
         (``{"seqgail": {"n_rollouts": 4}}``: :class:`~seqgail_algo.seqgail.config.SeqGAILConfig`'s
         fields, which BC-LSTM, SeqGAIL's pre-training, shares; ``"bc"``:
         :class:`~seqgail_algo.bc.config.BCConfig`'s, which DAgger's BC fits share;
-        ``"dagger"``, ``"gail"``: theirs). What a budget leaves out is
+        ``"dagger"``, ``"gail"``, ``"fcn"``: theirs). What a budget leaves out is
         :data:`DEFAULT_SETTINGS`'s, else the learner's own default. Set one as
         ``replace(**{"seqgail.n_rollouts": 4})`` or on the command line as
         ``--budget seqgail.n_rollouts=4``; ``crowdnav tune seqgail`` searches SeqGAIL's.
@@ -64,8 +68,6 @@ class Budget:
     gail_timesteps: int = 100_000
     ppo_timesteps: int = 150_000
     n_envs: int = 4
-    fcn_epochs: int = 6
-    fcn_max_episodes: int | None = None
     fcn_images: int | None = None
     fcn_bias: float = 0.5
     shield_margin: float = 0.1
@@ -168,10 +170,12 @@ class Budget:
 SLOT_OPTIONS = ("cost_to_go", "predicted_gaps")
 DEFAULT_GAP_LOOKAHEAD = 2
 _MAY_BE_ZERO = {"seqgail_timesteps"}
-_OPTIONAL = {"bc_pairs", "fcn_max_episodes", "fcn_images", "demo_episodes", "gap_lookahead"}
+_OPTIONAL = {"bc_pairs", "fcn_images", "demo_episodes", "gap_lookahead"}
 _FLOATS = {"fcn_bias", "shield_margin"}
 #: Budget keys of earlier versions that are SeqGAIL's own settings now (for the error only).
 _MOVED = {
+    "fcn_epochs": "fcn.n_epochs",
+    "fcn_max_episodes": "fcn.max_episodes",
     "gail_warm_start_epochs": "gail.bc_warm_start_epochs",
     "dagger_rounds": "dagger.rounds",
     "dagger_episodes": "dagger.episodes_per_round",
@@ -217,11 +221,10 @@ PRESETS: dict[str, dict[str, Any]] = {
             seqgail_timesteps=4_000,
             gail_timesteps=20_000,
             ppo_timesteps=20_000,
-            fcn_epochs=2,
-            fcn_max_episodes=60,
             settings={
                 "bc": {"n_epochs": 20},
                 "dagger": {"rounds": 1, "episodes_per_round": 10},
+                "fcn": {"n_epochs": 2, "max_episodes": 60},
                 "gail": {"bc_warm_start_epochs": 10},
                 "seqgail": {"pretrain_epochs": 15, "n_rollouts": 8, "batch_size": 16},
             },
@@ -242,10 +245,9 @@ PRESETS: dict[str, dict[str, Any]] = {
             demo_episodes=1_000,
             settings={
                 "dagger": {"rounds": 2, "episodes_per_round": 25},
+                "fcn": {"n_epochs": 4, "max_episodes": 300},
                 "seqgail": {"n_rollouts": 4},
             },
-            fcn_epochs=4,
-            fcn_max_episodes=300,
         ),
         "episodes": 100,
         "seeds": (0, 1, 2),

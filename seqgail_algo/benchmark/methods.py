@@ -235,10 +235,9 @@ def _fit_fcn(ctx: TrainContext) -> Any:
     model = FCN(
         ctx.make_env(observation="dict"),
         demonstrations=ctx.demos,
-        n_epochs=b.fcn_epochs,
-        max_episodes=b.fcn_max_episodes,
         seed=ctx.seed,
         device="cpu",
+        **b.learner_settings("fcn"),
     )
     return model.learn(b.fcn_images, progress_bar=ctx.progress_bar)
 
@@ -419,11 +418,11 @@ TRAINERS: dict[str, Trainer] = {
         Trainer(
             "fcn",
             "demonstrations (costmap -> path map, supervised)",
-            ("fcn_epochs", "fcn_max_episodes", "fcn_images", _DEMO, *_VIEW),
+            ("fcn.*", "fcn_images", _DEMO, *_VIEW),
             _fit_fcn,
             _loader("fcn"),
             "fcn_images",
-            "training images (default: fcn_epochs epochs)",
+            "training images (default: the FCN's n_epochs epochs)",
             observation="dict",
             suffix=".pt",
         ),

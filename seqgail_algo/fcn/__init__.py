@@ -50,10 +50,28 @@ on the shared 2-core box).
 True
 """
 
-from seqgail_algo.fcn.data import FCNData
-from seqgail_algo.fcn.fcn import FCN
-from seqgail_algo.fcn.geometry import cell_indices, rasterize_path, to_local_frame
-from seqgail_algo.fcn.planner import FCNRRTStarExpert, fcn_biased_plan
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from seqgail_algo.common.lazy import lazy_exports
+
+#: Public name -> its module (lazy: :mod:`.config` imports without torch).
+_EXPORTS = {
+    "FCN": "seqgail_algo.fcn.fcn",
+    "FCNData": "seqgail_algo.fcn.data",
+    "FCNRRTStarExpert": "seqgail_algo.fcn.planner",
+    "cell_indices": "seqgail_algo.fcn.geometry",
+    "fcn_biased_plan": "seqgail_algo.fcn.planner",
+    "rasterize_path": "seqgail_algo.fcn.geometry",
+    "to_local_frame": "seqgail_algo.fcn.geometry",
+}
+
+if TYPE_CHECKING:
+    from seqgail_algo.fcn.data import FCNData
+    from seqgail_algo.fcn.fcn import FCN
+    from seqgail_algo.fcn.geometry import cell_indices, rasterize_path, to_local_frame
+    from seqgail_algo.fcn.planner import FCNRRTStarExpert, fcn_biased_plan
 
 __all__ = [
     "FCN",
@@ -64,3 +82,5 @@ __all__ = [
     "rasterize_path",
     "to_local_frame",
 ]
+
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, globals())

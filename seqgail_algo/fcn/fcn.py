@@ -9,8 +9,7 @@ import math
 import os
 import pickle
 import time
-from collections.abc import Callable
-from typing import Any, NamedTuple, TypeVar
+from typing import Any, TypeVar
 
 import numpy as np
 import torch as th
@@ -18,8 +17,10 @@ from torch.nn import functional as F
 
 from crowdnav_env.config import CrowdNavConfig
 from crowdnav_env.detection import masks_in_observations
+from seqgail_algo.common.config import Configured
 from seqgail_algo.common.saving import one_line, read_limited
 from seqgail_algo.common.world import check_world, world_of
+from seqgail_algo.fcn.config import FCNConfig
 from seqgail_algo.fcn.data import (
     FCNData,
     dataset_env_kwargs,
@@ -36,52 +37,11 @@ SelfFCN = TypeVar("SelfFCN", bound="FCN")
 SAVE_FORMAT = 1
 
 
-class Hyperparameter(NamedTuple):
-    """One entry of :data:`HYPERPARAMETERS`: its default, how a given value is stored, and
-    the rule it must satisfy (checked on the value as given, before ``cast``)."""
-
-    default: Any
-    cast: Callable[[Any], Any]
-    check: Callable[[Any], bool] | None = None
-    rule: str = ""  # the ValueError reads "<name> <rule>, got <value>"
+#: What an FCN file's ``"hyperparameters"`` hold besides :class:`FCNConfig`'s settings.
+_RUN_ARGUMENTS = ("seed", "verbose")
 
 
-def _optional(cast: Callable[[Any], Any]) -> Callable[[Any], Any]:
-    return lambda v: None if v is None else cast(v)
-
-
-def _as_given(v: Any) -> Any:
-    return v
-
-
-#: The FCN's hyperparameters (documented in :class:`FCN`), in signature order: the one list
-#: the constructor validates, :meth:`FCN.save` writes and :meth:`FCN.load` accepts.
-HYPERPARAMETERS: dict[str, Hyperparameter] = {
-    "learning_rate": Hyperparameter(1e-3, float, lambda v: v > 0, "must be > 0"),
-    "batch_size": Hyperparameter(64, int, lambda v: v >= 1, "must be >= 1"),
-    "n_epochs": Hyperparameter(10, int, lambda v: v >= 1, "must be >= 1"),
-    "val_fraction": Hyperparameter(0.1, float, lambda v: 0 <= v < 1, "must be in [0, 1)"),
-    "patience": Hyperparameter(3, int, lambda v: v >= 1, "must be >= 1"),
-    "width": Hyperparameter(16, int, lambda v: v >= 1, "must be >= 1"),
-    "label_radius": Hyperparameter(0, int, lambda v: v >= 0, "must be >= 0 cells"),
-    "pos_weight": Hyperparameter(
-        None, _optional(float), lambda v: v is None or v > 0, "must be > 0"
-    ),
-    "lookahead": Hyperparameter(1.5, float, lambda v: v > 0, "must be > 0 m"),
-    "progress_weight": Hyperparameter(1e-3, float, lambda v: v >= 0, "must be >= 0"),
-    "safety_margin": Hyperparameter(
-        None, _optional(float), lambda v: v is None or v >= 0, "must be >= 0 m or None"
-    ),
-    "flip_augment": Hyperparameter(True, bool),
-    "max_episodes": Hyperparameter(
-        None, _as_given, lambda v: v is None or v >= 1, "must be >= 1 or None"
-    ),
-    "seed": Hyperparameter(None, _as_given),
-    "verbose": Hyperparameter(0, int, lambda v: v >= 0, "must be >= 0"),
-}
-
-
-class FCN:
+class FCN(Configured):
     """The FCN baseline with a Stable-Baselines3-style interface (offline, supervised).
 
     :param env: the CrowdNav env (``observation="dict"``; a ``VecEnv`` or Gymnasium sync
@@ -92,49 +52,20 @@ class FCN:
         :class:`~seqgail_algo.common.demonstrations.Demonstration` (replayed in ``env``'s options).
         Needed by :meth:`learn`.
     :param device: torch device ("auto": CUDA when available).
-    :param hyperparameters: any of :data:`HYPERPARAMETERS` (defaults there):
-
-        - ``learning_rate``: Adam step size.
-        - ``batch_size``: images per gradient step.
-        - ``n_epochs``: maximum passes over the training images.
-        - ``val_fraction``: fraction of the episodes held out for early stopping (0: none).
-        - ``patience``: epochs without a lower validation loss before stopping.
-        - ``width``: network channels at full resolution (twice that at half resolution).
-        - ``label_radius``: thickness of the path labels in cells (0 = a one-cell line).
-        - ``pos_weight``: BCE weight of path cells; None = sqrt(negative / positive) of the
-          training labels.
-        - ``lookahead``: length of the ray along which each action is scored, m.
-        - ``progress_weight``: weight of the goal-distance decrease (m) added to the
-          scores, a tie-breaker.
-        - ``safety_margin``: None (default): pure greedy following. A number (m): also skip
-          the moves whose end or mid point comes closer than robot radius + margin to a
-          person cell of the costmap moved along its velocity (the collision check an
-          FCN-RRT* planner has); when every move is skipped, take the one with the most
-          clearance.
-        - ``flip_augment``: also train on the mirror images (y -> -y), the frame's symmetry.
-        - ``max_episodes``: use only the first demonstrations (None: all).
-        - ``seed``: seed of the initial weights, the split and the batch order.
-        - ``verbose``: 1 prints the losses of each epoch.
+    :param config: every FCN setting (:class:`~seqgail_algo.fcn.config.FCNConfig`: training,
+        labels, network width, how the path map is followed); None: the defaults.
+    :param seed: seed of the initial weights, the split and the batch order.
+    :param verbose: 1 prints the losses of each epoch.
+    :param settings: settings replacing ``config``'s, by name (``n_epochs=2``); an unknown
+        name or a bad value raises ``ValueError`` with every error and the valid names.
 
     :meth:`save` writes one torch file of tensors and plain data; :meth:`load` reads it with
     ``torch.load(weights_only=True)``, so it runs no code from the file
     (``load(path, trusted=True)`` opts in to full unpickling, for files you trust).
     """
 
-    # The hyperparameters, set by ``_configure`` from :data:`HYPERPARAMETERS` (after ``cast``).
-    learning_rate: float
-    batch_size: int
-    n_epochs: int
-    val_fraction: float
-    patience: int
-    width: int
-    label_radius: int
-    pos_weight: float | None
-    lookahead: float
-    progress_weight: float
-    safety_margin: float | None
-    flip_augment: bool
-    max_episodes: int | None
+    config_class = FCNConfig
+    config: FCNConfig
     seed: int | None
     verbose: int
 
@@ -143,13 +74,15 @@ class FCN:
         env: Any = None,
         demonstrations: Any = None,
         *,
+        config: FCNConfig | None = None,
         device: th.device | str = "auto",
-        **hyperparameters: Any,
+        seed: int | None = None,
+        verbose: int = 0,
+        **settings: Any,
     ) -> None:
-        unknown = sorted(set(hyperparameters) - set(HYPERPARAMETERS))
-        if unknown:
-            raise TypeError(f"FCN() got unexpected keyword arguments {unknown}")
-        self._configure(device, hyperparameters)
+        if config is not None and not isinstance(config, FCNConfig):
+            raise ValueError(f"config must be an FCNConfig, got {type(config).__name__}")
+        self._configure(device, (config or FCNConfig()).replace(**settings), seed, verbose)
         self.env = env
         self.demonstrations = demonstrations
         #: The CrowdNav config (its WORLD_FIELDS are the world) the model learns in.
@@ -170,21 +103,15 @@ class FCN:
         self._setup_model()
 
     # ---------------------------------------------------------------------- set-up
-    def _configure(self, device: th.device | str, hyperparameters: dict[str, Any]) -> None:
-        """Validate and store the hyperparameters (:data:`HYPERPARAMETERS`; the missing ones
-        take their defaults)."""
-        values = {n: hyperparameters.get(n, h.default) for n, h in HYPERPARAMETERS.items()}
-        failed = [  # every rule evaluated first, then the first failure reported
-            f"{n} {h.rule}, got {values[n]}"
-            for n, h in HYPERPARAMETERS.items()
-            if h.check is not None and not h.check(values[n])
-        ]
-        if failed:
-            raise ValueError(failed[0])
+    def _configure(
+        self, device: th.device | str, config: FCNConfig, seed: int | None, verbose: int
+    ) -> None:
+        """Store the settings and the run's arguments (``verbose`` an int >= 0)."""
+        if not isinstance(verbose, int) or isinstance(verbose, bool) or verbose < 0:
+            raise ValueError(f"verbose must be an int >= 0, got {verbose!r}")
         from stable_baselines3.common.utils import get_device
 
-        for name, h in HYPERPARAMETERS.items():
-            setattr(self, name, h.cast(values[name]))
+        self.config, self.seed, self.verbose = config, seed, verbose
         self.device = get_device(device)
         self.history: list[dict[str, float]] = []
         self.train_time = 0.0
@@ -196,7 +123,9 @@ class FCN:
         return 0 if self._data is None else len(self._data.labels)
 
     def _hyperparameters(self) -> dict[str, Any]:
-        return {name: getattr(self, name) for name in HYPERPARAMETERS}
+        """What a file's ``"hyperparameters"`` hold: the settings, flat, and the run's
+        arguments (the layout files have had since the first version)."""
+        return {**self.config.flat(), "seed": self.seed, "verbose": self.verbose}
 
     def _set_geometry(self, geometry: Geometry) -> None:
         size, resolution = geometry.costmap_size, geometry.costmap_resolution
@@ -545,7 +474,7 @@ class FCN:
         if env is not None and not allow_other_world:
             check_world(saved.get("world"), env)
         params = {**saved["hyperparameters"], **kwargs}
-        valid = {"demonstrations", *HYPERPARAMETERS}
+        valid = {"demonstrations", *_RUN_ARGUMENTS, *FCNConfig.names()}
         unknown = set(params) - valid
         if unknown:
             raise ValueError(f"unknown FCN parameters {sorted(unknown)}; valid: {sorted(valid)}")
@@ -562,7 +491,10 @@ class FCN:
         model.world = world_of(env) or (
             None if world is None else CrowdNavConfig.from_kwargs(world)
         )
-        model._configure(device, params)
+        run = {k: params.pop(k) for k in _RUN_ARGUMENTS if k in params}
+        model._configure(
+            device, FCNConfig().replace(**params), run.get("seed"), run.get("verbose", 0)
+        )
         model._set_geometry(geometry)
         model._setup_model()
         model.net.load_state_dict(saved["state_dict"])

@@ -159,7 +159,7 @@ def test_jobs_need_the_expert_and_their_base_model():
     assert Job("expert", "room") in jobs and len(jobs) == 5
     assert Job("seqgail", "room", 1).needs() == [Job("expert", "room"), Job("bc-lstm", "room", 1)]
     assert Job("fcn-rrtstar", "room", 0).needs()[1] == Job("fcn", "room", 0)
-    assert set(METHODS["fcn-rrtstar"].budget_keys()) >= {"fcn_epochs", "fcn_bias"}
+    assert set(METHODS["fcn-rrtstar"].budget_keys()) >= {"fcn.*", "fcn_bias"}
 
 
 def test_ablation_rows_continue_from_bc_lstm_with_their_setting(tmp_path):
@@ -206,8 +206,12 @@ def test_full_preset_runs_the_ablation_rows_on_fewer_sets_and_seeds():
 
 
 def test_budget_validation():
-    b = parse_budget(["gail_timesteps=1_000", "fcn_max_episodes=none", "fcn_bias=0.2"], Budget())
-    assert (b.gail_timesteps, b.fcn_max_episodes, b.fcn_bias) == (1000, None, 0.2)
+    b = parse_budget(["gail_timesteps=1_000", "fcn.max_episodes=none", "fcn_bias=0.2"], Budget())
+    assert (b.gail_timesteps, b.learner_settings("fcn")["max_episodes"], b.fcn_bias) == (
+        1000,
+        None,
+        0.2,
+    )
     with pytest.raises(ValueError, match="valid: "):
         Budget().replace(ppo_steps=3)
     with pytest.raises(ValueError, match="fcn_bias must be in"):
@@ -294,7 +298,7 @@ def test_every_trainer_saves_with_a_log_dir(tmp_path):
     """``train_model`` with a csv log folder, as the runner calls it, for the trainers whose
     models have no SB3 logger (the FCN) and for those that have one."""
     budget = PRESETS["quick"]["budget"].replace(
-        fcn_epochs=1, fcn_max_episodes=4, **{"bc.n_epochs": 1}
+        **{"fcn.n_epochs": 1, "fcn.max_episodes": 4, "bc.n_epochs": 1}
     )
     for kind in ("fcn", "bc"):
         ctx = TrainContext(
@@ -328,7 +332,7 @@ def test_candidate_slots_reach_every_learner_in_training_and_on_the_test_set(tmp
         "candidate_slots=1",
     ]
     small = ["bc.n_epochs=1", "seqgail.pretrain_epochs=1", "ppo_timesteps=64", "n_envs=2"]
-    small += ["fcn_epochs=1", "fcn_max_episodes=4", "fcn_images=4"]
+    small += ["fcn.n_epochs=1", "fcn.max_episodes=4", "fcn_images=4"]
     for item in small:
         argv += ["--budget", item]
     assert main(argv) == 0, capsys.readouterr().out

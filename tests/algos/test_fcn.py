@@ -172,7 +172,7 @@ def test_safety_margin_skips_moves_towards_people(tiny_model):
     lattice = tiny_model.lattice
     assert clearance[0] < clearance[8]  # straight ahead vs straight back
     safe = copy.copy(tiny_model)  # same network, another action choice
-    safe.safety_margin = 0.05
+    safe.configure(safety_margin=0.05)
     action = int(safe.predict(crowded)[0])
     assert clearance[action] >= 0.05 or clearance.max() < 0.05
     assert lattice[action, 0] <= 0.15  # not the full step straight at the person
@@ -203,18 +203,18 @@ def test_save_load_round_trip(tiny_model, tmp_path):
     ("kwargs", "message"),
     [
         ({"learning_rate": 0.0}, "learning_rate must be > 0"),
-        ({"batch_size": 0}, "batch_size must be >= 1"),
-        ({"n_epochs": 0}, "n_epochs must be >= 1"),
+        ({"batch_size": 0}, "batch_size must be an int >= 1"),
+        ({"n_epochs": 0}, "n_epochs must be an int >= 1"),
         ({"val_fraction": 1.0}, r"val_fraction must be in \[0, 1\)"),
-        ({"patience": 0}, "patience must be >= 1"),
-        ({"width": 0}, "width must be >= 1"),
-        ({"label_radius": -1}, "label_radius must be >= 0"),
+        ({"patience": 0}, "patience must be an int >= 1"),
+        ({"width": 0}, "width must be an int >= 1"),
+        ({"label_radius": -1}, "label_radius must be an int >= 0"),
         ({"pos_weight": -2.0}, "pos_weight must be > 0"),
         ({"lookahead": 0.0}, "lookahead must be > 0"),
         ({"lookahead": 5.0}, "shorter than half the costmap"),
-        ({"progress_weight": -1.0}, "progress_weight must be >= 0"),
-        ({"safety_margin": -0.1}, "safety_margin must be >= 0"),
-        ({"max_episodes": 0}, "max_episodes must be >= 1"),
+        ({"progress_weight": -1.0}, "progress_weight must be a finite number >= 0"),
+        ({"safety_margin": -0.1}, "safety_margin must be a finite number >= 0 or None"),
+        ({"max_episodes": 0}, "max_episodes must be an int >= 1 or None"),
     ],
 )
 def test_bad_hyperparameters_raise(kwargs, message):
@@ -253,7 +253,7 @@ def test_trained_fcn_reaches_goals_more_often_than_random(room_model):
     n = env.action_space.n
     rng = np.random.default_rng(0)
     safe = copy.copy(room_model)
-    safe.safety_margin = 0.05
+    safe.configure(safety_margin=0.05)
     untrained = FCN(env, safety_margin=0.05, seed=0)
     rand = _successes(
         env, lambda o: int(rng.choice(np.flatnonzero(o["vector"][-n:] > 0.5))), TEST_SEEDS
