@@ -8,15 +8,12 @@ rollout engine) that :meth:`SeqGAIL.pretrain_generator`,
 
 from __future__ import annotations
 
-import copy
 import io
-import math
 import os
 import time
 from collections.abc import Callable, Sequence
-from typing import Any, ClassVar, NamedTuple, TypeVar
+from typing import Any, ClassVar, TypeVar
 
-import gymnasium as gym
 import numpy as np
 import torch as th
 from gymnasium import spaces
@@ -24,98 +21,37 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback
 from stable_baselines3.common.utils import configure_logger
-from stable_baselines3.common.vec_env import DummyVecEnv
 from tqdm.auto import tqdm
 
 from crowdnav_env.config import CrowdNavConfig
-from crowdnav_env.datasets import load_demonstrations
-from crowdnav_env.detection import crowdnav_of
-from crowdnav_env.env import CrowdNavEnv, mask_slice_of
-from crowdnav_env.metrics import directed_distance, distance_metric
 from crowdnav_env.safety import SafetyShield
 from seqgail_algo.common.config import Configured
-from seqgail_algo.common.demonstrations import (
-    Demonstration,
-    SequenceBatch,
-    load_episodes,
-    pad_episodes,
-    split_episodes,
-)
+from seqgail_algo.common.demonstrations import Demonstration
 from seqgail_algo.common.legacy import moved_modules
-from seqgail_algo.common.observations import (
-    as_observed,
-    is_dict_space,
-    packed_layout,
-)
 from seqgail_algo.common.saving import (
     SafeLoadingAlgorithm,
     attach_spec,
     register_safe_class,
     spec_names,
 )
-from seqgail_algo.seqgail import updates
+from seqgail_algo.seqgail import build, updates
 from seqgail_algo.seqgail.config import SeqGAILConfig
-from seqgail_algo.seqgail.discriminator import SequenceDiscriminator
+from seqgail_algo.seqgail.data import (
+    TrainingData,
+    crowdnav_world,
+    held_out_scores,
+    rollout_engines,
+    set_input_normalization,
+    split_demonstrations,
+)
 from seqgail_algo.seqgail.policies import SeqGAILMlpPolicy, SeqGAILPolicy
 from seqgail_algo.seqgail.rewards import RewardConfig
-from seqgail_algo.seqgail.rollouts import CopyRollouts, GeneratedPaths, RolloutEngine, TapeRollouts
+from seqgail_algo.seqgail.rollouts import GeneratedPaths, RolloutEngine
+from seqgail_algo.seqgail.rounds import BestRound, RoundStats, round_times
+from seqgail_algo.seqgail.steps import GeneratorStep, discriminator_phase, generator_step
 
 SelfSeqGAIL = TypeVar("SelfSeqGAIL", bound="SeqGAIL")
 register_safe_class(SeqGAILConfig)  # saved models hold it as plain data
-
-
-class TrainingData(NamedTuple):
-    """What SeqGAIL trains on, from :meth:`SeqGAIL.prepare`."""
-
-    train: list[Demonstration]  # MLE pre-training set; the engine's scenarios
-    val: list[Demonstration]  # held out for early stopping and the choice of a round
-    engine: RolloutEngine  # generates paths in the train scenarios and scores their steps
-    #: generates paths in the held-out scenarios (None: no held-out demonstrations with
-    #: robot paths, so ``val_selection`` has nothing to measure)
-    val_engine: RolloutEngine | None = None
-
-
-class RoundStats(NamedTuple):
-    """One adversarial round (:meth:`SeqGAIL.train_round`)."""
-
-    round: int  # its number (1 for the first round of this model)
-    generated_steps: int  # env steps of the generated paths (added to num_timesteps)
-    mc_steps: int  # Monte-Carlo completion steps (added to mc_timesteps)
-    generator: list[dict[str, float]]  # per g-step: the values it logged (train/, rollout/,
-    # time/generate_s, time/mc_s, time/g_update_s)
-    discriminator: list[dict[str, float]]  # per d-step: its logged values (discriminator/...)
-    stopped: bool  # a callback asked to stop (the remaining g-steps were skipped)
-
-
-def _crowdnav_of(env: Any) -> tuple[CrowdNavConfig, int] | None:
-    """(config, horizon) when ``env`` (a VecEnv) is CrowdNav, else None."""
-    base = crowdnav_of(env)
-    return None if base is None else (base.config, int(base.horizon))
-
-
-def _check_world(demonstrations: Any, config: CrowdNavConfig) -> None:
-    """Raise ``ValueError`` when a CrowdNav dataset (a ``MinariDataset``; other forms carry no
-    world options) was made with other world options."""
-    from crowdnav_env.datasets import dataset_info
-
-    if not hasattr(demonstrations, "storage"):
-        return
-    theirs = dataset_info(demonstrations).get("env_config")
-    if not isinstance(theirs, dict):
-        raise ValueError(
-            "the demonstrations record no CrowdNav world (their metadata.json has no "
-            "crowdnav.env_config), so nothing says they were recorded in the env's world; "
-            "regenerate them with `crowdnav demos generate`"
-        )
-    diff = config.world_differences(theirs)
-    if diff:
-        lines = ", ".join(f"{k}: dataset {a!r} vs env {b!r}" for k, (a, b) in diff.items())
-        raise ValueError(
-            "the demonstrations were recorded in a different world than the env ("
-            + lines
-            + "); SeqGAIL resets the env to each demonstration's scenario seed, so they must "
-            "agree: make the env with the dataset's env_kwargs"
-        )
 
 
 class SeqGAIL(Configured, SafeLoadingAlgorithm):
@@ -197,7 +133,7 @@ class SeqGAIL(Configured, SafeLoadingAlgorithm):
             raise ValueError(f"config must be a SeqGAILConfig, got {type(config).__name__}")
         self.config = (config or SeqGAILConfig()).replace(**settings)
         self.selected_round: int | None = None
-        self._crowdnav = _crowdnav_of(self.env)
+        self._crowdnav = crowdnav_world(self.env)
         self._pretrained = False
         self._d_pretrained = False
         self._rounds = 0
@@ -207,15 +143,7 @@ class SeqGAIL(Configured, SafeLoadingAlgorithm):
         self._engine: RolloutEngine | None = None
         self._val_engine: RolloutEngine | None = None
         self._validate()
-        if (
-            isinstance(policy, str)
-            and policy.startswith("Mlp")
-            and is_dict_space(self.observation_space)
-        ):
-            raise ValueError(
-                f"dict observations take 'MultiInputLstmPolicy' or 'MultiInputPolicy' (a CNN "
-                f"reads the costmap), not {policy!r}"
-            )
+        build.check_policy_name(policy, getattr(self, "observation_space", None))
         if _init_setup_model:
             if demonstrations is None:
                 raise ValueError(
@@ -226,46 +154,15 @@ class SeqGAIL(Configured, SafeLoadingAlgorithm):
 
     # --------------------------------------------------------------------- validation
     def _validate(self) -> None:
-        """What the config cannot check alone: the settings against the env and the policy's
-        keywords (the config validated itself)."""
-
-        def need(ok: bool, message: str) -> None:
-            if not ok:
-                raise ValueError(message)
-
-        lr = self.learning_rate
-        need(callable(lr) or (_finite(lr) and lr > 0), f"learning_rate must be > 0, got {lr!r}")
-        need(
-            not self.path_coef or self.env is None or self._crowdnav is not None,
-            "path_coef > 0 needs a CrowdNav env (the path term compares robot paths)",
+        """What the config cannot check alone (:func:`.build.check_settings`)."""
+        build.check_settings(
+            self.config,
+            learning_rate=self.learning_rate,
+            policy_kwargs=self.policy_kwargs,
+            env=self.env,
+            world=self._crowdnav,
+            observation_space=getattr(self, "observation_space", None),
         )
-        space = getattr(self, "observation_space", None)
-        if space is not None:
-            try:
-                packed_layout(space)
-            except ValueError as e:
-                raise ValueError(f"SeqGAIL: {e}") from None
-            if is_dict_space(space) and self.env is not None and self._crowdnav is None:
-                raise ValueError(
-                    "SeqGAIL takes dict observations on CrowdNav only (it renders the "
-                    "demonstrations' costmaps in their scenarios)"
-                )
-            if is_dict_space(space) and self._crowdnav is not None:
-                need(
-                    not self._crowdnav[0].robot_visible,
-                    "SeqGAIL's dict observations need robot_visible=False (the crowd tape)",
-                )
-        known = {
-            "lstm_hidden_size",
-            "n_lstm_layers",
-            "head",
-            "obs_skip",
-            "optimizer_class",
-            "optimizer_kwargs",
-            "image_features",
-        }
-        unknown = sorted(set(self.policy_kwargs) - known)
-        need(not unknown, f"unknown policy_kwargs {unknown}; valid: {sorted(known)}")
 
     #: Settings :meth:`configure` may change on a built (or loaded) model.
     CONFIGURABLE: ClassVar[frozenset[str]] = SeqGAILConfig.configurable()
@@ -295,26 +192,12 @@ class SeqGAIL(Configured, SafeLoadingAlgorithm):
     @property
     def reward_config(self) -> RewardConfig:
         """How completed paths are scored (from the hyperparameters)."""
-        return RewardConfig(
-            lambda_=float(self.lambda_),
-            baseline=float(self.baseline),
-            invalid_penalty=float(self.invalid_penalty),
-            refinement=bool(self.refinement),
-            q_scale=float(self.q_scale),
-            max_turn=math.radians(self.max_turn_deg),
-            goal_tolerance=float(self.goal_tolerance),
-            path_coef=float(self.path_coef),
-            path_scale=float(self.path_scale),
-        )
+        return build.reward_config(self.config)
 
     @property
     def safety_shield(self) -> SafetyShield | None:
         """The safety layer of shielded generation and completions (None off CrowdNav)."""
-        if self._crowdnav is None:
-            return None
-        return SafetyShield(
-            self._crowdnav[0], float(self.shield_margin), int(self.shield_lookahead)
-        )
+        return build.safety_shield(self.config, self._crowdnav)
 
     def _shields(self) -> tuple[SafetyShield | None, SafetyShield | None]:
         """The layer of generation and of the completions (None where switched off)."""
@@ -362,7 +245,7 @@ class SeqGAIL(Configured, SafeLoadingAlgorithm):
                 allow_other_world=allow_other_world,
                 **kwargs,
             )
-        now = _crowdnav_of(model.env) if env is not None else None
+        now = crowdnav_world(model.env) if env is not None else None
         if now is not None:
             model._crowdnav = now
         return model
@@ -376,27 +259,18 @@ class SeqGAIL(Configured, SafeLoadingAlgorithm):
         self._adopt_config()
         self._setup_lr_schedule()
         self.set_random_seed(self.seed)
-        n = int(self.action_space.n)
-        dim, image = packed_layout(self.observation_space)
-        mask = mask_slice_of(self._crowdnav[0]) if self._crowdnav is not None else None
-        obs_mask = (mask.start, mask.stop) if mask is not None else None
-        self.policy = self.policy_class(
+        nets = build.build_networks(
+            self.policy_class,
             self.observation_space,
             self.action_space,
             self.lr_schedule,
-            obs_mask=obs_mask,
-            **self.policy_kwargs,
-        ).to(self.device)
-        self.rollout_policy = copy.deepcopy(self.policy)
-        self.discriminator = SequenceDiscriminator(
-            dim,
-            n,
-            self.d_hidden_size,
-            self.d_layers,
-            image=image,
-            image_features=self.policy.image_features,
-        ).to(self.device)
-        self.d_optimizer = th.optim.Adam(self.discriminator.parameters(), lr=self.d_learning_rate)
+            self.policy_kwargs,
+            self.config,
+            world=self._crowdnav,
+            device=self.device,
+        )
+        self.policy, self.rollout_policy = nets.policy, nets.rollout_policy
+        self.discriminator, self.d_optimizer = nets.discriminator, nets.d_optimizer
         self._sampler = th.Generator().manual_seed(0 if self.seed is None else int(self.seed))
         self._rng = np.random.default_rng(self.seed)
 
@@ -442,50 +316,35 @@ class SeqGAIL(Configured, SafeLoadingAlgorithm):
         if self._engine is not None:
             assert self._train_demos is not None and self._val_demos is not None
             return TrainingData(self._train_demos, self._val_demos, self._engine, self._val_engine)
-        if self.demonstrations is None:
-            raise ValueError(
-                "this model has no demonstrations to learn from: pass demonstrations= to "
-                "SeqGAIL(...) or to SeqGAIL.load(path, env=..., demonstrations=...)"
-            )
-        if self.env is None:
-            raise ValueError("learn() needs an env: SeqGAIL.load(path, env=...)")
-        demos = self.demonstrations
-        if isinstance(demos, str | os.PathLike):  # open the dataset once
-            demos = load_demonstrations(demos)
-        if self._crowdnav is not None:
-            _check_world(demos, self._crowdnav[0])
-        episodes = load_episodes(demos, max_episodes=self.max_demos)
-        episodes = as_observed(
-            episodes, self.observation_space, self.action_space, self.env, "SeqGAIL"
+        train, val = split_demonstrations(
+            self.demonstrations,
+            observation_space=self.observation_space,
+            action_space=self.action_space,
+            env=self.env,
+            world=self._crowdnav,
+            max_demos=self.max_demos,
+            val_fraction=self.val_fraction,
         )
-        train, val = split_episodes(episodes, self.val_fraction, seed=0)
         if not self._pretrained:
-            obs = np.concatenate([e.observations[:-1] for e in train])
-            mean, std = obs.mean(0), obs.std(0)
-            mask = self.policy.mask_slice
-            if mask is not None:  # leave the 0/1 mask slots as they are
-                mean[mask], std[mask] = 0.0, 1.0
-            for core in (self.policy.core, self.rollout_policy.core):
-                core.set_normalization(mean, std)
-            self.discriminator.core.set_normalization(
-                np.concatenate([mean, np.zeros(self.action_space.n)]),
-                np.concatenate([std, np.ones(self.action_space.n)]),
+            set_input_normalization(
+                train,
+                (self.policy, self.rollout_policy),
+                self.discriminator,
+                mask=self.policy.mask_slice,
+                n_actions=int(self.action_space.n),
             )
-        engine = self._rollout_engine(train)
-        val_engine = None
-        if self._crowdnav is not None and val and all(d.positions is not None for d in val):
-            val_engine = self._rollout_engine(val)
+        engine, val_engine = rollout_engines(
+            train,
+            val,
+            self.reward_config,
+            world=self._crowdnav,
+            env=self.env,
+            seed=self.seed or 0,
+            workers=getattr(self, "rollout_workers", 1),  # models saved before it existed: 1
+        )
         self._train_demos, self._val_demos = train, val
         self._engine, self._val_engine = engine, val_engine
         return TrainingData(train, val, engine, val_engine)
-
-    def _rollout_engine(self, demos: list[Demonstration]) -> RolloutEngine:
-        """The engine that generates and completes paths in ``demos``' scenarios."""
-        reward = self.reward_config
-        if self._crowdnav is not None and not self._crowdnav[0].robot_visible:
-            return TapeRollouts(*self._crowdnav, demos, reward)
-        workers = getattr(self, "rollout_workers", 1)  # models saved before it existed: 1
-        return CopyRollouts(self._single_env(), demos, reward, seed=self.seed or 0, workers=workers)
 
     def val_scores(self, data: TrainingData | None = None) -> dict[str, float]:
         """The generator's deterministic paths in the held-out demonstrations' scenarios
@@ -496,49 +355,12 @@ class SeqGAIL(Configured, SafeLoadingAlgorithm):
         """
         if data is None:
             data = self.prepare()
-        if data.val_engine is None:
-            raise ValueError(
-                "val_scores needs held-out demonstrations with robot paths (a CrowdNav "
-                "dataset and val_fraction > 0)"
-            )
-        self.policy.set_training_mode(False)
-        paths = data.val_engine.generate(
-            self.policy,
-            self.discriminator,
-            np.arange(len(data.val)),
-            deterministic=True,
-            shield=self._shields()[0],
-            trace=False,
-        )
-        demos = [data.val[int(i)] for i in paths.demo_index]
-        dist = [
-            distance_metric(p, d.positions)
-            for p, d in zip(paths.positions, demos, strict=True)
-            if d.positions is not None
-        ]
-        return {
-            "distance_metric": float(np.mean(dist)),
-            "success_rate": float(np.mean(paths.success)),
-        }
+        return held_out_scores(self.policy, self.discriminator, data, self._shields()[0])
 
     def _ensure_logger(self) -> None:
         """SB3's default logger when a step runs before ``learn()`` configured one."""
         if not hasattr(self, "_logger"):
             self._logger = configure_logger(self.verbose, self.tensorboard_log, "SeqGAIL")
-
-    def _single_env(self) -> gym.Env:
-        """A single env to copy for exact rollouts."""
-        if self._crowdnav is not None:
-            config, horizon = self._crowdnav
-            env = CrowdNavEnv(config=config)
-            env.set_horizon(horizon)
-            return gym.wrappers.TimeLimit(env, horizon)
-        if isinstance(self.env, DummyVecEnv):
-            return self.env.envs[0]
-        raise ValueError(
-            "on non-CrowdNav envs SeqGAIL copies the env for its rollouts: pass a gym.Env or a "
-            f"DummyVecEnv, not a {type(self.env).__name__}"
-        )
 
     # ----------------------------------------------------------------------- learning
     def learn(
@@ -589,35 +411,20 @@ class SeqGAIL(Configured, SafeLoadingAlgorithm):
             and data.val_engine is not None
             and self.num_timesteps < total_timesteps
         )
-        best: tuple[float, int, dict[str, th.Tensor]] | None = None
-        if select:
-            best = (self.val_scores(data)["distance_metric"], self._rounds, self._generator_copy())
+        best = BestRound(self.val_scores(data), self._rounds, self.policy) if select else None
         while self.num_timesteps < total_timesteps:
             stats = self.train_round(data, callback, progress=bar.update)
             if best is not None:
-                scores = self.val_scores(data)
-                if scores["distance_metric"] < best[0]:
-                    best = (scores["distance_metric"], stats.round, self._generator_copy())
-                self.logger.record("val/distance_metric", scores["distance_metric"])
-                self.logger.record("val/success_rate", scores["success_rate"])
-                self.logger.record("val/best_distance_metric", best[0])
-                self.logger.record("val/best_round", best[1])
+                self._record(best.offer(self.val_scores(data), stats.round, self.policy))
             if log_interval and stats.round % log_interval == 0:
                 self.logger.dump(self.num_timesteps)
             if stats.stopped:
                 break
         bar.close()
         if best is not None:
-            self.selected_round = best[1]
-            if best[1] != self._rounds:
-                self.policy.load_state_dict(best[2])
-                self.rollout_policy.load_state_dict(best[2])
+            self.selected_round = best.restore((self.policy, self.rollout_policy), self._rounds)
         callback.on_training_end()
         return self
-
-    def _generator_copy(self) -> dict[str, th.Tensor]:
-        """A detached copy of the generator's parameters and buffers."""
-        return {k: v.detach().clone() for k, v in self.policy.state_dict().items()}
 
     def train_round(
         self,
@@ -656,9 +463,9 @@ class SeqGAIL(Configured, SafeLoadingAlgorithm):
         generated, stopped = 0, False
         for _ in range(self.g_steps):
             before = self.num_timesteps
-            paths, stats = self._generator_step(data)
-            g_stats.append(stats)
-            stopped = not self._count_steps(paths, callback)
+            step = self._generator_step(data)
+            g_stats.append(step.stats)
+            stopped = not self._count_steps(step.paths, callback)
             generated += self.num_timesteps - before
             if progress is not None:
                 progress(self.num_timesteps - before)
@@ -671,12 +478,9 @@ class SeqGAIL(Configured, SafeLoadingAlgorithm):
             for _ in range(self.d_steps)
         ]
         elapsed = time.perf_counter() - start
-        self.logger.record("time/round_s", elapsed)
-        if generated:
-            self.logger.record("time/round_s_per_1k_steps", 1000 * elapsed / generated)
-        self.logger.record("time/rounds", self._rounds)
-        self.logger.record("time/total_timesteps", self.num_timesteps)
-        self.logger.record("time/mc_timesteps", self.mc_timesteps)
+        self._record(
+            round_times(elapsed, generated, self._rounds, self.num_timesteps, self.mc_timesteps)
+        )
         return RoundStats(
             self._rounds, generated, self.mc_timesteps - mc_before, g_stats, d_stats, stopped
         )
@@ -691,10 +495,6 @@ class SeqGAIL(Configured, SafeLoadingAlgorithm):
             if not callback.on_step():
                 return False
         return True
-
-    def _demo_batch(self, demos: Sequence[Demonstration]) -> SequenceBatch:
-        n = int(self.action_space.n)
-        return pad_episodes(demos, n, self.policy.mask_slice, self.device)
 
     def pretrain_generator(
         self,
@@ -747,125 +547,47 @@ class SeqGAIL(Configured, SafeLoadingAlgorithm):
         self.logger.dump(self.num_timesteps)
         return stats
 
-    def _generator_step(self, data: TrainingData) -> tuple[GeneratedPaths, dict[str, float]]:
-        """One g-step: generate, score every step (MC), policy-gradient update. Returns the
-        paths and the values it logged."""
-        train, engine = data.train, data.engine
-        t0 = time.perf_counter()
-        idx = self._rng.integers(0, len(train), self.batch_size)
-        self.policy.set_training_mode(False)
-        gen_shield, roll_shield = self._shields()
-        paths = engine.generate(
-            self.policy, self.discriminator, idx, generator=self._sampler, shield=gen_shield
-        )
-        t1 = time.perf_counter()
-        if self.monte_carlo:
-            scored = engine.step_rewards(
-                paths,
-                self.rollout_policy,
-                self.discriminator,
-                self.n_rollouts,
-                generator=self._sampler,
-                shield=roll_shield,
-                state_values=bool(self.state_baseline),
-            )
-        else:
-            scored = engine.sequence_rewards(paths)
-        t2 = time.perf_counter()
-        self.mc_timesteps += scored.mc_steps
-        valid = paths.valid.float()
-        advantage = scored.rewards
-        if scored.values is not None:
-            advantage = scored.rewards - scored.values
-        if self.normalize_rewards:
-            r = advantage[paths.valid]
-            advantage = (advantage - r.mean()) / (r.std() + 1e-8)
-        loss, approx_kl = updates.policy_gradient(
+    def _generator_step(self, data: TrainingData) -> GeneratorStep:
+        """One g-step (:func:`.steps.generator_step`: generate, score every step (MC),
+        policy-gradient update); counts its completion steps and records its values."""
+        step = generator_step(
             self.policy,
-            paths,
-            advantage,
-            lr=self.pg_learning_rate,
-            epochs=int(self.pg_epochs),
-            clip=float(self.pg_clip),
-            ent_coef=self.ent_coef,
-            mle_coef=self.mle_coef,
-            max_grad_norm=self.max_grad_norm,
-            mle_batch=lambda: self._demo_batch(
-                [train[i] for i in self._rng.integers(0, len(train), self.batch_size)]
-            ),
+            self.rollout_policy,
+            self.discriminator,
+            data,
+            self.config,
+            shields=self._shields(),
+            rng=self._rng,
+            sampler=self._sampler,
+            n_actions=int(self.action_space.n),
+            device=self.device,
         )
-        updates.follow(self.rollout_policy, self.policy, self.rollout_update_rate)
-        lengths = paths.lengths.float()
-        path_len = [
-            float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()) for p in paths.positions
-        ]
-        adv = advantage[paths.valid]
-        demo_dist = [
-            directed_distance(p, demo)
-            for p, i in zip(paths.positions, paths.demo_index, strict=True)
-            if len(p) and (demo := train[int(i)].positions) is not None
-        ]
-        stats = {
-            "train/pg_loss": loss,
-            "train/approx_kl": approx_kl,
-            "train/mean_reward": float((scored.rewards * valid).sum() / valid.sum()),
-            "train/advantage_std": float(adv.std()) if len(adv) > 1 else 0.0,
-            "train/mean_q": scored.mean_q,
-            "train/penalty_rate": scored.invalid_rate,
-            "train/all_failed_rate": scored.all_failed_rate,
-            "rollout/shield_restricted": _shield_restricted(self.policy, paths),
-            "rollout/success_rate": float(paths.success.mean()),
-            "rollout/collision_rate": float(paths.collision.mean()),
-            "rollout/completion_success_rate": scored.success_rate,
-            "rollout/mean_d": float(paths.d_prob.mean()),
-            "rollout/ep_len_mean": float(lengths.mean()),
-            "rollout/path_length_m": float(np.mean(path_len)) if path_len else float("nan"),
-            # D(P, P_demo), m: the path term's distance (logged with or without the term)
-            "rollout/demo_path_distance_m": (
-                float(np.mean(demo_dist)) if demo_dist else float("nan")
-            ),
-            "time/generate_s": t1 - t0,
-            "time/mc_s": t2 - t1,
-            "time/g_update_s": time.perf_counter() - t2,
-        }
-        for key, value in stats.items():
-            self.logger.record(key, value)
-        return paths, stats
+        self.mc_timesteps += step.mc_steps
+        self._record(step.stats)
+        return step
 
     def _train_discriminator(self, data: TrainingData, epochs: int, tag: str) -> dict[str, float]:
-        """Train D for ``epochs`` on the demonstrations (label 1) against one fresh
-        generated path per demonstration (label 0); clamp its weights after every update.
-        Returns the values it logged under ``tag``."""
-        if epochs == 0:
-            return {}
-        train, engine = data.train, data.engine
-        t0 = time.perf_counter()
-        n = int(self.action_space.n)
-        obs_mask = self.policy.mask_slice
-        self.policy.set_training_mode(False)
-        neg = engine.generate(
+        """One discriminator phase of ``epochs`` (:func:`.steps.discriminator_phase`);
+        records and returns the values it logged under ``tag``."""
+        stats = discriminator_phase(
             self.policy,
             self.discriminator,
-            np.arange(len(train)),
-            generator=self._sampler,
-            shield=self._shields()[0],
-            trace=False,  # no completions from D's paths
-        )
-        d = updates.discriminator_epochs(
-            self.discriminator,
             self.d_optimizer,
-            pad_episodes(train, n, obs_mask),
-            neg,
+            data,
+            self.config,
             epochs=epochs,
-            batch_size=self.batch_size,
-            clip_value=self.clip_value,
+            tag=tag,
+            shield=self._shields()[0],
             rng=self._rng,
+            sampler=self._sampler,
+            n_actions=int(self.action_space.n),
         )
-        stats = {f"{tag}/{k}": v for k, v in d.items()}
-        stats[f"time/{tag}_s"] = time.perf_counter() - t0
+        self._record(stats)
+        return stats
+
+    def _record(self, stats: dict[str, float]) -> None:
         for key, value in stats.items():
             self.logger.record(key, value)
-        return stats
 
     # --------------------------------------------------------------------- prediction
     def predict(
@@ -904,22 +626,3 @@ class SeqGAIL(Configured, SafeLoadingAlgorithm):
             state,  # type: ignore[arg-type]
             episode_start,
         )
-
-
-def _shield_restricted(policy: SeqGAILPolicy, paths: GeneratedPaths) -> float:
-    """Share of generated steps at which the safety layer ruled out the policy's own argmax
-    (0 without shielded generation)."""
-    if paths.masks is None:
-        return 0.0
-    with th.no_grad():
-        best = policy.sequence_logits(paths.observations).argmax(-1)
-    kept = paths.masks.gather(-1, best[..., None])[..., 0]
-    return float((~kept & paths.valid).sum() / paths.valid.sum())
-
-
-def _finite(v: Any) -> bool:
-    return (
-        isinstance(v, int | float | np.floating | np.integer)
-        and not isinstance(v, bool)
-        and (math.isfinite(float(v)))
-    )
