@@ -231,70 +231,37 @@ class TapeRollouts(RolloutEngine):
         sample; ``noise``: common random numbers instead of ``generator``'s). Arrays are
         updated in place."""
         rows = len(pos)
-        d_logit = np.zeros(rows)
-        success = np.zeros(rows, dtype=bool)
-        collision = np.zeros(rows, dtype=bool)
-        goal_dist = np.zeros(rows)
+        d_logit, goal_dist = np.zeros(rows), np.zeros(rows)
+        success, collision = np.zeros(rows, dtype=bool), np.zeros(rows, dtype=bool)
         steps_run = 0
-        names = ("pos", "counts", "invalid", "heading")
-        rec: dict[str, list] = {k: [] for k in ("obs", "act", "mask", *names)}
-        if record:
-            for k, v in zip(names, (pos, counts, invalid, heading), strict=True):
-                rec[k].append(v.copy())
-        # Dense state of the rows still moving (compacted as rows finish).
-        ids = np.arange(rows)
+        rec = _new_record(pos, counts, invalid, heading) if record else None
+        ids = np.arange(rows)  # dense state of the rows still moving (compacted as they finish)
         P, M, S, cur = pos.copy(), disp.copy(), step.copy(), obs
         C, inv, hd, W = counts.copy(), invalid.copy(), heading.copy(), wid.copy()
-        gh, gc = g_state
-        dh, dc = d_state
+        (gh, gc), (dh, dc) = g_state, d_state
+        out_rows = (pos, disp, step, counts, invalid, heading)  # updated in place
         while len(ids):
             o = th.as_tensor(cur)
             safe = None if shield is None else shield.safe_masks(cur[:, : self._vector_dim])
             masks = None if safe is None else th.as_tensor(safe)
             logits, (gh, gc) = policy.step_logits(o, (gh, gc), masks)
-            if first_actions is not None and steps_run == 0:
-                a = th.as_tensor(np.asarray(first_actions, dtype=np.int64))
-            elif noise is not None and not deterministic:
-                a = noise.actions(logits, ids, S)
-            else:
-                a = sample_actions(logits, deterministic, generator)
+            first = first_actions if steps_run == 0 else None
+            a = _choose(logits, ids, S, first, deterministic, generator, noise)
             dh, dc = discriminator.step(o, a, (dh, dc))
             a_np = a.numpy()
-            if record:
+            if rec is not None:
                 rec["obs"].append((ids, cur.copy()))
                 rec["act"].append((ids, a_np.copy()))
                 rec["mask"].append((ids, safe))
-            n = len(ids)
-            new_pos, seg = np.empty((n, 2)), np.empty((n, N_COUNTS))
-            coll, succ, gdist = np.empty(n, dtype=bool), np.empty(n, dtype=bool), np.empty(n)
-            for w, lo, hi in self._groups(W):
-                world = self._worlds[w]
-                tr = world.transition(P[lo:hi], a_np[lo:hi], S[lo:hi])
-                new_pos[lo:hi] = tr.positions
-                coll[lo:hi] = tr.collision > 0
-                succ[lo:hi] = tr.success
-                gdist[lo:hi] = tr.goal_distance
-                seg[lo:hi, :3] = segment_feature_counts_on_tape(
-                    world.scenario, world.tape, P[lo:hi], tr.positions, S[lo:hi]
-                )
-                seg[lo:hi, 3] = self._track(w, tr.positions)
-            steps_run += n
+            new_pos, seg, coll, succ, gdist = self._transitions(W, P, a_np, S)
+            steps_run += len(ids)
             M = new_pos - P
-            h_new = headings(M)
-            inv |= turn_angles(hd, h_new) > self.reward.max_turn
-            hd = np.where(np.isnan(h_new), hd, h_new)
+            hd = _turn(hd, M, inv, self.reward.max_turn)
             C += seg
             P, S = new_pos, S + 1
             done = coll | succ | (self.horizon <= S)
-            if record or done.any():
-                rows_done = ids if record else ids[done]
-                sel = slice(None) if record else done
-                pos[rows_done], disp[rows_done], step[rows_done] = P[sel], M[sel], S[sel]
-                counts[rows_done], invalid[rows_done], heading[rows_done] = (
-                    C[sel],
-                    inv[sel],
-                    hd[sel],
-                )
+            if record or done.any():  # write the finished (recorded: all) rows back
+                _write_back(out_rows, (P, M, S, C, inv, hd), ids, None if record else done)
             if done.any():
                 fin = ids[done]
                 d_logit[fin] = discriminator.logit((dh[:, done], dc[:, done])).numpy()
@@ -303,11 +270,10 @@ class TapeRollouts(RolloutEngine):
                 ids, P, M, S, C, inv, hd, W = (x[keep] for x in (ids, P, M, S, C, inv, hd, W))
                 keep_t = th.as_tensor(keep)
                 gh, gc, dh, dc = (x[:, keep_t] for x in (gh, gc, dh, dc))
-            if record:
-                for k, v in zip(names, (pos, counts, invalid, heading), strict=True):
-                    rec[k].append(v.copy())
+            if rec is not None:
+                _snapshot(rec, pos, counts, invalid, heading)
             cur = np.empty((len(ids), obs.shape[1]), dtype=np.float32)
-            for w, lo, hi in self._groups(W):
+            for w, lo, hi in self._groups(W):  # the moving rows' next observations
                 cur[lo:hi] = self._observe(w, P[lo:hi], M[lo:hi], S[lo:hi])
         invalid |= collision | (~success & (goal_dist > self.reward.goal_tolerance))
         return {
@@ -316,8 +282,30 @@ class TapeRollouts(RolloutEngine):
             "collision": collision,
             "goal_distance": goal_dist,
             "steps": steps_run,
-            "record": rec if record else None,
+            "record": rec,
         }
+
+    def _transitions(
+        self, W: np.ndarray, P: np.ndarray, a: np.ndarray, S: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """One move of every row (in world ``W[r]``, at ``P[r]`` after ``S[r]`` steps, taking
+        action ``a[r]``): its new position, its segment's feature counts and path-term
+        distance (N_COUNTS columns), collision, success and goal distance."""
+        n = len(P)
+        new_pos, seg = np.empty((n, 2)), np.empty((n, N_COUNTS))
+        coll, succ, gdist = np.empty(n, dtype=bool), np.empty(n, dtype=bool), np.empty(n)
+        for w, lo, hi in self._groups(W):
+            world = self._worlds[w]
+            tr = world.transition(P[lo:hi], a[lo:hi], S[lo:hi])
+            new_pos[lo:hi] = tr.positions
+            coll[lo:hi] = tr.collision > 0
+            succ[lo:hi] = tr.success
+            gdist[lo:hi] = tr.goal_distance
+            seg[lo:hi, :3] = segment_feature_counts_on_tape(
+                world.scenario, world.tape, P[lo:hi], tr.positions, S[lo:hi]
+            )
+            seg[lo:hi, 3] = self._track(w, tr.positions)
+        return new_pos, seg, coll, succ, gdist
 
     def _track(self, w: int, points: np.ndarray) -> np.ndarray:
         """(n,) distances of ``points`` to demonstration ``w``'s path (zeros without a path
@@ -540,3 +528,60 @@ class TapeRollouts(RolloutEngine):
         return Completions(
             r.reshape(-1, n_rollouts).mean(1), out["steps"], q, out_invalid, out["success"]
         )
+
+
+def _choose(
+    logits: th.Tensor,
+    rows: np.ndarray,
+    steps: np.ndarray,
+    first_actions: np.ndarray | None,
+    deterministic: bool,
+    generator: th.Generator | None,
+    noise: CommonNoise | None,
+) -> th.Tensor:
+    """The actions of ``rows`` (after ``steps`` steps): ``first_actions`` when given, else
+    from the common random numbers ``noise`` when given (and not ``deterministic``), else
+    sampled with ``generator``."""
+    if first_actions is not None:
+        return th.as_tensor(np.asarray(first_actions, dtype=np.int64))
+    if noise is not None and not deterministic:
+        return noise.actions(logits, rows, steps)
+    return sample_actions(logits, deterministic, generator)
+
+
+def _turn(
+    heading: np.ndarray, moves: np.ndarray, invalid: np.ndarray, max_turn: float
+) -> np.ndarray:
+    """The headings after ``moves`` (kept where a row did not move); marks ``invalid`` (in
+    place) the rows that turned by more than ``max_turn`` (rad)."""
+    h_new = headings(moves)
+    invalid |= turn_angles(heading, h_new) > max_turn
+    return np.where(np.isnan(h_new), heading, h_new)
+
+
+def _write_back(
+    out: Sequence[np.ndarray], state: Sequence[np.ndarray], ids: np.ndarray, done: np.ndarray | None
+) -> None:
+    """Write the dense ``state`` of the rows ``ids`` (only those ``done``; None: all) into
+    the rows' arrays ``out``."""
+    rows, sel = (ids, slice(None)) if done is None else (ids[done], done)
+    for o, x in zip(out, state, strict=True):
+        o[rows] = x[sel]
+
+
+#: What :meth:`TapeRollouts._simulate` records of every row after each step (and before the
+#: first), besides each step's observations, actions and masks.
+_RECORDED = ("pos", "counts", "invalid", "heading")
+
+
+def _new_record(*arrays: np.ndarray) -> dict[str, list]:
+    """An empty record of a simulation, with the ``_RECORDED`` ``arrays`` at its start."""
+    rec: dict[str, list] = {k: [] for k in ("obs", "act", "mask", *_RECORDED)}
+    _snapshot(rec, *arrays)
+    return rec
+
+
+def _snapshot(rec: dict[str, list], *arrays: np.ndarray) -> None:
+    """Append copies of the ``_RECORDED`` ``arrays`` to ``rec``."""
+    for k, v in zip(_RECORDED, arrays, strict=True):
+        rec[k].append(v.copy())
