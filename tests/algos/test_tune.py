@@ -73,8 +73,8 @@ def test_learner_settings_are_checked_by_their_config_and_kept_out_when_unset():
         Budget(settings={"seqgail": {"d_learning_rate": -1.0}})
     with pytest.raises(ValueError, match=r"unknown setting 'lambda'; valid: \["):
         Budget().replace(**{"seqgail.lambda": 0.3})
-    with pytest.raises(ValueError, match="'fcn' has no config; learners with one: \\['bc', "):
-        Budget().replace(**{"fcn.n_epochs": 3})
+    with pytest.raises(ValueError, match="'ppo' has no config; learners with one: \\['bc', "):
+        Budget().replace(**{"ppo.n_epochs": 3})
     assert Budget().replace(**{"bc.n_epochs": 3}).learner_settings("bc") == {"n_epochs": 3}
     with pytest.raises(ValueError, match=r"\(seqgail_lambda is now seqgail\.lambda_\)"):
         Budget().replace(seqgail_lambda=0.3)
