@@ -28,34 +28,20 @@ def test_seqgail_zip_from_the_flat_layout_loads_and_predicts_the_same():
     assert "seqgail_algo.networks" not in sys.modules  # the alias lived only during the load
 
 
-def test_seqgail_zip_with_flat_settings_loads_and_keeps_them():
-    """tests/data/seqgail_flat_settings.zip was saved at commit 45ce76f, when every
-    hyperparameter was an attribute of its own (before the learner configs): it loads safely,
-    acts the same and keeps its non-default settings."""
-    expected = np.load(DATA / "seqgail_flat_settings_expected.npz")
-    model = SeqGAIL.load(DATA / "seqgail_flat_settings.zip")
+@pytest.mark.parametrize(
+    ("cls", "name"),
+    [(SeqGAIL, "seqgail_flat_settings"), (BC, "bc_flat_settings"), (GAIL, "gail_flat_settings")],
+    ids=["seqgail", "bc", "gail"],
+)
+def test_zip_with_flat_settings_loads_and_keeps_them(cls, name):
+    """tests/data/<name>.zip was saved when every setting was an attribute of its own, before
+    the learner configs (SeqGAIL's at commit 45ce76f, BC's and GAIL's at 920d3cc): it loads
+    safely, acts the same and keeps its non-default settings."""
+    expected = np.load(DATA / f"{name}_expected.npz")
+    model = cls.load(DATA / f"{name}.zip")
     actions, _ = model.predict(expected["obs"], deterministic=True)
     np.testing.assert_array_equal(actions, expected["actions"])
     settings = json.loads(str(expected["settings"]))
-    assert {k: getattr(model, k) for k in settings} == settings
-
-
-def test_bc_zip_with_flat_settings_loads_and_keeps_them():
-    """tests/data/bc_flat_settings.zip was saved at commit 920d3cc, before BC's config."""
-    expected = np.load(DATA / "bc_flat_settings_expected.npz")
-    model = BC.load(DATA / "bc_flat_settings.zip")
-    actions, _ = model.predict(expected["obs"], deterministic=True)
-    np.testing.assert_array_equal(actions, expected["actions"])
-    settings = json.loads(str(expected["settings"]))
-    assert {k: getattr(model, k) for k in settings} == settings
-
-
-def test_gail_zip_with_flat_settings_loads_and_keeps_them():
-    """tests/data/gail_flat_settings.zip was saved at commit 920d3cc, before GAIL's config."""
-    expected = np.load(DATA / "gail_flat_settings_expected.npz")
-    model = GAIL.load(DATA / "gail_flat_settings.zip")
-    actions, _ = model.predict(expected["obs"], deterministic=True)
-    np.testing.assert_array_equal(actions, expected["actions"])
-    settings = json.loads(str(expected["settings"]))
-    got = {k: getattr(model, k) for k in settings}
-    assert {**got, "disc_hidden": list(got["disc_hidden"])} == settings
+    got = {k: list(v) if isinstance(v, tuple) else v for k, v in model.config.flat().items()}
+    assert {k: got[k] for k in settings} == settings
+    assert {k: getattr(model, k) for k in settings} == {k: model.config.get(k) for k in settings}
