@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import types
 from collections.abc import Hashable, Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar, TypeVar
@@ -34,6 +35,8 @@ import numpy as np
 
 SelfConfig = TypeVar("SelfConfig", bound="LearnerConfig")
 SelfConfigured = TypeVar("SelfConfigured", bound="Configured")
+#: Each config class's ``{setting: part}`` (:meth:`LearnerConfig.owners`), made once.
+_OWNERS: dict[type, Mapping[str, str]] = {}
 
 
 def _is_int(v: Any) -> bool:
@@ -185,11 +188,15 @@ class LearnerConfig:
         return {f.name: type(f.default) for f in dataclasses.fields(cls)}  # type: ignore[misc]
 
     @classmethod
-    def owners(cls) -> dict[str, str]:
-        """``{setting: the part it belongs to}`` for every setting."""
-        return {
-            f.name: part for part, typ in cls.part_types().items() for f in dataclasses.fields(typ)
-        }
+    def owners(cls) -> Mapping[str, str]:
+        """``{setting: the part it belongs to}`` for every setting (computed once per class:
+        a model reads its settings through it)."""
+        found = _OWNERS.get(cls)
+        if found is None:
+            parts = cls.part_types().items()
+            owned = {f.name: part for part, typ in parts for f in dataclasses.fields(typ)}
+            found = _OWNERS[cls] = types.MappingProxyType(owned)
+        return found
 
     @classmethod
     def names(cls) -> list[str]:
