@@ -16,7 +16,8 @@ $(STAMP): pyproject.toml
 	# (and pygame-ce with it, whose files that removal would break; it is installed again).
 	if $(PY) -m pip show -q pygame >/dev/null 2>&1; then $(PY) -m pip uninstall -q -y pygame pygame-ce; fi
 	$(PY) -m pip install -q --disable-pip-version-check -e ".[dev,ray,highway]"
-	$(PY) -c "import crowdnav_env, gymnasium as gym; gym.make('CrowdNav-v0').reset(seed=0)"
+	# Compile numba's kernels once into its on-disk cache (test workers then load them).
+	$(PY) scripts/compile_kernels.py
 	touch $(STAMP)
 
 setup: $(STAMP)
