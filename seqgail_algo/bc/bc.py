@@ -118,7 +118,8 @@ def actor_scores(policy: Any, observation: np.ndarray | dict[str, np.ndarray]) -
     """(N, n) the unmasked actor logits of an SB3 actor-critic policy for numpy observations:
     the scores BC, GAIL's generator, PPO and MaskablePPO rank their moves by (their
     :meth:`~seqgail_algo.common.scoring.ActionScorer.scored_step`)."""
-    obs_t, _ = policy.obs_to_tensor(observation)
+    raw, _ = policy.obs_to_tensor(observation)
+    obs_t = pack(raw, policy.observation_space)  # dict observations as policy_logits takes them
     n = int(policy.action_space.n)
     everything = th.ones((len(obs_t), n), dtype=th.bool, device=policy.device)
     with th.inference_mode():

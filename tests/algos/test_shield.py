@@ -74,6 +74,21 @@ def test_scores_rank_the_models_own_choice_first(env, models, name):
         np.testing.assert_array_equal(actions, np.where(masks, scores, -np.inf).argmax(1))
 
 
+def test_bc_on_dict_observations_ranks_its_own_choice_first():
+    """The actor scores of a multi-input policy read the dict observation whole (one row per
+    observation, not one per key), and its deterministic action is the best allowed one."""
+    env = gym.make("CrowdNav-CircleCrossing-v0", observation="dict")
+    model = BC("MultiInputPolicy", env, seed=0)
+    obs, _ = env.reset(seed=0)
+    scores = action_scores(model)(obs, None, None)
+    assert scores.shape == (1, env.action_space.n)
+    action, _ = model.predict(obs, deterministic=True)
+    masks = env.unwrapped.action_masks()
+    assert int(action) == int(np.where(masks, scores[0], -np.inf).argmax())
+    action, _ = shielded(model, env).predict(obs)
+    assert masks[action]
+
+
 def test_fcn_scores_have_one_value_per_move():
     env = gym.make("CrowdNav-CircleCrossing-v0", observation="dict")
     fcn = FCN(env, demonstrations=CIRCLE, n_epochs=1, max_episodes=3, seed=0, device="cpu")
