@@ -239,7 +239,7 @@ class CrowdNavEnv(gym.Env):
         else:
             self.observation_space = vector
         self._scenario: Scenario | None = None
-        self._world: CrowdWorld | None = None
+        self._world: CrowdWorld[CrowdTape] | None = None
         self._horizon: int | None = None
         self._view: PygameView | None = None
 
@@ -253,7 +253,7 @@ class CrowdNavEnv(gym.Env):
         return self._scenario
 
     @property
-    def world(self) -> CrowdWorld:
+    def world(self) -> CrowdWorld[CrowdTape]:
         """The episode's :class:`~crowdnav_env.sim.world.CrowdWorld` (scenario + crowd tape),
         built by ``reset()``; raises ``ResetNeeded`` before the first reset."""
         return self._check_ready()
@@ -290,7 +290,7 @@ class CrowdNavEnv(gym.Env):
             )
         self._horizon = int(steps)
 
-    def _check_ready(self) -> CrowdWorld:
+    def _check_ready(self) -> CrowdWorld[CrowdTape]:
         if self._world is None:
             raise gym.error.ResetNeeded("call reset() before using the env")
         return self._world
@@ -311,6 +311,12 @@ class CrowdNavEnv(gym.Env):
     @property
     def step_count(self) -> int:
         return self._t
+
+    @property
+    def last_displacement(self) -> np.ndarray:
+        """(2,) the robot's last move, m (zero after ``reset``): the observation's velocity
+        slots come from it, so a batched world's ``observe`` of the robot needs it."""
+        return self._disp.copy()
 
     @property
     def robot_path(self) -> np.ndarray:

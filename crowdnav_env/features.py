@@ -37,7 +37,7 @@ from crowdnav_env import libm
 from crowdnav_env.cost_weights import DEFAULT_WEIGHTS, check_weights
 from crowdnav_env.env import unwrapped_crowdnav
 from crowdnav_env.scenarios import Scenario
-from crowdnav_env.sim.tape import CrowdTape
+from crowdnav_env.sim.tape import TapeFrames
 from crowdnav_env.static_map import StaticMap
 
 FEATURE_NAMES = ("goal", "people", "obstacles")
@@ -101,7 +101,7 @@ class CrowdSnapshot:
     def observe(
         cls,
         scenario: Scenario,
-        tape: CrowdTape,
+        tape: TapeFrames,
         step: int,
         robot_position: np.ndarray,
         sensor_range: float = math.inf,
@@ -305,7 +305,7 @@ def path_feature_counts(
 
 def path_feature_counts_on_tape(
     scenario: Scenario,
-    tape: CrowdTape,
+    tape: TapeFrames,
     path: np.ndarray,
     start_step: int = 0,
     resolution: float = 0.1,
@@ -379,7 +379,7 @@ def _segment_counts(
 
 def segment_feature_counts_on_tape(
     scenario: Scenario,
-    tape: CrowdTape,
+    tape: TapeFrames,
     starts: np.ndarray,
     ends: np.ndarray,
     steps: np.ndarray,

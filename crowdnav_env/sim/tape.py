@@ -11,9 +11,33 @@ step (people react to the robot), and frames beyond the last recorded one do not
 
 from __future__ import annotations
 
+from typing import Protocol
+
 import numpy as np
 
 from crowdnav_env.sim.crowd import CrowdSimulator
+
+
+class TapeFrames(Protocol):
+    """What reading a tape needs (:class:`CrowdTape`, or the constant-velocity forecast of
+    :class:`~crowdnav_env.sim.predicted.PredictedTape`): frames ``0..length - 1`` as
+    (T, H, 2) / (T, H) arrays, made up to a frame by :meth:`ensure`."""
+
+    @property
+    def length(self) -> int: ...
+
+    @property
+    def positions(self) -> np.ndarray: ...
+
+    @property
+    def velocities(self) -> np.ndarray: ...
+
+    @property
+    def headings(self) -> np.ndarray: ...
+
+    def ensure(self, last_frame: int) -> None: ...
+
+    def frames(self, steps: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
 
 
 class CrowdTape:

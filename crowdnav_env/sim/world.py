@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Callable
-from typing import NamedTuple
+from typing import Generic, NamedTuple, TypeVar
 
 import numpy as np
 
@@ -23,7 +23,11 @@ from crowdnav_env.config import CrowdNavConfig
 from crowdnav_env.geodesic import GoalDistanceField
 from crowdnav_env.scenarios import Scenario
 from crowdnav_env.sim import world_kernels
-from crowdnav_env.sim.tape import CrowdTape
+from crowdnav_env.sim.tape import TapeFrames
+
+#: The tape type of a :class:`CrowdWorld`: the episode's :class:`CrowdTape` (the env's
+#: world) or a forecast (:class:`~crowdnav_env.sim.predicted.PredictedTape`).
+TapeT = TypeVar("TapeT", bound=TapeFrames)
 
 #: Collision codes of :attr:`Transition.collision`.
 NO_COLLISION, HUMAN_COLLISION, OBSTACLE_COLLISION = 0, 1, 2
@@ -110,17 +114,29 @@ def reward_terms(terms: np.ndarray) -> dict[str, np.ndarray]:
     return dict(zip(REWARD_TERMS, terms.T, strict=True))
 
 
-class CrowdWorld:
+class CrowdWorld(Generic[TapeT]):
     """Batched observations, masks, transitions and rewards for one scenario and tape.
 
     :param scenario: the episode's world.
     :param tape: the crowd's frames (simulated lazily, or recorded when the robot is visible).
     :param config: the env options (lattice, sensor, observation, reward).
     :param horizon: episode length in steps (for the time-left slot).
+    :param human_radii: (H,) radii of the tape's people (default the scenario's; a predicted
+        world, :func:`crowdnav_env.sim.predicted.predicted_world`, holds only the people the
+        robot sees).
+
+    Any tape with :class:`~crowdnav_env.sim.tape.TapeFrames`' read interface serves: the
+    episode's :class:`CrowdTape` or :class:`~crowdnav_env.sim.predicted.PredictedTape`'s
+    constant-velocity forecast.
     """
 
     def __init__(
-        self, scenario: Scenario, tape: CrowdTape, config: CrowdNavConfig, horizon: int
+        self,
+        scenario: Scenario,
+        tape: TapeT,
+        config: CrowdNavConfig,
+        horizon: int,
+        human_radii: np.ndarray | None = None,
     ) -> None:
         self.scenario = scenario
         self.tape = tape
@@ -135,7 +151,13 @@ class CrowdWorld:
         self._goal = np.asarray(scenario.robot_goal)
         self._reward_params = reward_params(c)
         self._robot_r = float(scenario.robot_radius)
-        self._human_r = np.asarray(scenario.human_radii)
+        radii = scenario.human_radii if human_radii is None else human_radii
+        self._human_r = np.ascontiguousarray(radii, dtype=np.float64)
+        if self._human_r.shape != (tape.positions.shape[1],):
+            raise ValueError(
+                f"human_radii must be ({tape.positions.shape[1]},): one per person of the "
+                f"tape, got shape {self._human_r.shape}"
+            )
         #: Length of the flat observation.
         self.obs_dim = flat_dim(c)
 

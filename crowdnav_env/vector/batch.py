@@ -160,7 +160,7 @@ class WorldBatch:
         self.space[env], self.data[env] = space.space, space.data
         self.filled[env] = 1
 
-    def world(self, env: int) -> CrowdWorld:
+    def world(self, env: int) -> CrowdWorld[CrowdTape]:
         """Env ``env``'s :class:`CrowdWorld` (built on first use: the vector env's own steps
         do not need it). Its tape is its own (a recorded crowd's, or simulated afresh from
         the scenario: the same frames as the packed ones)."""

@@ -1,0 +1,74 @@
+"""The planner's settings: one frozen, validated :class:`PlannerConfig` of three parts.
+
+>>> PlannerConfig.from_kwargs(n_candidates=32).sampling.n_candidates
+32
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from seqgail_algo.common.config import ConfigPart, Flag, Int, LearnerConfig, Real, setting
+
+
+@dataclass(frozen=True)
+class Sampling(ConfigPart):
+    """How candidate paths are drawn from the generator on the predicted crowd."""
+
+    n_candidates: int = setting(16, Int(1), "candidate paths sampled at each replan (K)")
+    plan_horizon: int = setting(
+        40, Int(1), "steps of each candidate path (fewer when the episode ends sooner)"
+    )
+    temperature: float = setting(
+        1.0, Real(0, low_open=True), "divides the generator's logits before sampling"
+    )
+    greedy_candidate: bool = setting(
+        True, Flag(), "the first candidate takes the generator's argmax at every step"
+    )
+
+
+@dataclass(frozen=True)
+class Replanning(ConfigPart):
+    """When the executed plan is replaced."""
+
+    replan_every: int = setting(4, Int(1), "steps of a plan executed before replanning")
+    shield_margin: float = setting(
+        0.1,
+        Real(0),
+        "surface gap (m) every sampled and executed move keeps to the predicted people",
+    )
+    shield_lookahead: int = setting(
+        2, Int(1), "steps of constant-velocity prediction behind the margin"
+    )
+
+
+@dataclass(frozen=True)
+class Scoring(ConfigPart):
+    """How a candidate is scored (lower is better): the expert's cost w . F(P) of the path,
+    plus an estimate of the rest of the way for a path that has not arrived, plus a penalty
+    for a predicted collision."""
+
+    collision_penalty: float = setting(
+        100.0, Real(0), "added to the cost of a path that collides with the predicted crowd"
+    )
+    to_go_weight: float = setting(
+        1.0,
+        Real(0),
+        "weight of the estimated cost from an unfinished path's end to the goal (its "
+        "free-path distance to the goal at the goal and obstacle terms of its end point)",
+    )
+
+
+@dataclass(frozen=True)
+class PlannerConfig(LearnerConfig):
+    """Every planner setting, in three parts (see each part's fields)."""
+
+    learner = "planner config"
+
+    sampling: Sampling = Sampling()
+    replanning: Replanning = Replanning()
+    scoring: Scoring = Scoring()
+
+
+if __name__ == "__main__":
+    print(PlannerConfig.markdown())

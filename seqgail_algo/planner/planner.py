@@ -1,0 +1,196 @@
+"""A trained generator as a receding-horizon path planner on the predicted crowd.
+
+Every ``replan_every`` steps (and at once when the safety layer vetoes the plan's next move)
+:class:`PathPlanner` forecasts the people it sees at constant velocity
+(:func:`~crowdnav_env.sim.predicted.predicted_world`), samples ``n_candidates`` whole paths
+from the generator's own recurrent state on that forecast, the layer inside
+(:func:`~seqgail_algo.planner.sampling.sample_candidates`), scores them with the expert's cost
+(:func:`score_candidates`) and executes the best one's first moves. It never reads the
+crowd's future, and it works with any learner of the
+:class:`~seqgail_algo.common.scoring.ActionScorer` protocol (SeqGAIL, BC-LSTM, BC, GAIL).
+
+>>> planner = PathPlanner(model, env, n_candidates=16)  # doctest: +SKIP
+>>> action, state = planner.predict(obs, state, episode_start)  # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from crowdnav_env.cost_weights import DEFAULT_WEIGHTS, check_weights
+from crowdnav_env.env import unwrapped_crowdnav
+from crowdnav_env.features import CrowdSnapshot, FeatureParams, point_features
+from crowdnav_env.geodesic import GoalDistanceField
+from crowdnav_env.safety import SafetyShield
+from crowdnav_env.sim.predicted import predicted_world
+from seqgail_algo.common.scoring import ActionScorer, scorer_of
+from seqgail_algo.planner.config import PlannerConfig
+from seqgail_algo.planner.sampling import Candidates, sample_candidates
+
+
+@dataclass(frozen=True)
+class PlanState:
+    """What :meth:`PathPlanner.predict` passes from one step to the next (SB3's ``state``):
+    the generator's recurrent state before the next observation, the plan's moves and how
+    many of them were executed."""
+
+    model_state: Any = None
+    plan: tuple[int, ...] = ()
+    executed: int = 0
+
+
+@dataclass
+class PlannerStats:
+    """What a :class:`PathPlanner` did over its life: decisions, plans (and how many of them
+    the safety layer forced early) and the planning time, s."""
+
+    decisions: int = 0
+    plans: int = 0
+    vetoed: int = 0
+    planning_time: float = 0.0
+    times: list[float] = field(default_factory=list)
+
+
+def score_candidates(
+    candidates: Candidates,
+    snapshot: CrowdSnapshot,
+    to_go: np.ndarray,
+    config: PlannerConfig,
+    weights: np.ndarray = DEFAULT_WEIGHTS,
+    params: FeatureParams | None = None,
+) -> np.ndarray:
+    """(K,) each candidate's cost (lower is better): w . F(P), plus for a path that has not
+    arrived ``to_go_weight`` x the cost of walking its free-path distance ``to_go`` (K,) to the
+    goal at its end point's goal and obstacle terms (the goal term integrated: w1 d^2 /
+    (2 goal_scale)), plus ``collision_penalty`` for a predicted collision."""
+    p = params or FeatureParams()
+    w = check_weights(weights)
+    cost = candidates.counts @ w
+    ends = candidates.ends
+    f_end = point_features(snapshot, ends, 0.0, p)
+    d = np.where(candidates.success, 0.0, to_go)
+    rest = w[0] * d * d / (2 * p.goal_scale) + w[2] * f_end[:, 2] * d
+    s = config.scoring
+    return cost + s.to_go_weight * rest + s.collision_penalty * candidates.collided
+
+
+class PathPlanner:
+    """A generator (any :class:`~seqgail_algo.common.scoring.ActionScorer`) planning whole
+    paths on the predicted crowd, with SB3's ``predict``; see the module doc.
+
+    :param model: the trained generator (SeqGAIL, BC-LSTM, BC, GAIL).
+    :param env: the (wrapped) CrowdNav env it acts in: one env, not a vector env (the
+        planner reads the map and the people the robot sees from it, as the expert does).
+    :param config: the settings (:class:`~seqgail_algo.planner.config.PlannerConfig`);
+        ``**settings`` override its fields by name.
+    :param weights: the cost weights candidates are scored by (default: the expert's).
+    :param seed: base seed of the sampling (with the scenario seed and the step: a plan is a
+        function of the state it starts from).
+    """
+
+    def __init__(
+        self,
+        model: Any,
+        env: gym.Env,
+        config: PlannerConfig | None = None,
+        weights: np.ndarray = DEFAULT_WEIGHTS,
+        seed: int = 0,
+        params: FeatureParams | None = None,
+        **settings: Any,
+    ) -> None:
+        scorer = scorer_of(model)
+        if scorer is None:
+            raise TypeError(
+                f"PathPlanner needs a learner with scored_step (the ActionScorer protocol: "
+                f"SeqGAIL, BC, GAIL), got {type(model).__name__}"
+            )
+        self.model: ActionScorer = scorer
+        self.env = env
+        base = config or PlannerConfig()
+        self.config = base.replace(**settings) if settings else base
+        self.weights = check_weights(weights)
+        self.seed = int(seed)
+        self.params = params or FeatureParams()
+        r = self.config.replanning
+        self.shield = SafetyShield.for_env(env, r.shield_margin, r.shield_lookahead)
+        self.stats = PlannerStats()
+
+    def predict(
+        self,
+        observation: Any,
+        state: PlanState | None = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, PlanState]:
+        """The next move and the next :class:`PlanState` (pass it back at the next step).
+
+        A plan is deterministic for a given env state and ``seed`` whatever
+        ``deterministic`` says: its sampling is what makes it a planner."""
+        vec = np.asarray(self.shield.vector_of(observation))
+        if vec.ndim != 1:
+            raise ValueError(
+                f"PathPlanner acts in one env: observation must be one flat observation (or "
+                f"a dict of one), got shape {vec.shape}"
+            )
+        if state is None or (episode_start is not None and np.any(episode_start)):
+            state = PlanState()
+        safe = self.shield.safe_masks(vec)[0]
+        plan, executed = state.plan, state.executed
+        due = executed >= min(self.config.replanning.replan_every, len(plan))
+        vetoed = not due and not safe[plan[executed]]
+        if due or vetoed:
+            plan, executed = self._plan(state.model_state), 0
+            self.stats.vetoed += vetoed
+        _, model_state = self.model.scored_step(
+            _batch(observation), state.model_state, np.zeros(1, dtype=bool)
+        )
+        self.stats.decisions += 1
+        action = plan[executed]
+        return np.asarray(action), PlanState(model_state, plan, executed + 1)
+
+    def _plan(self, model_state: Any) -> tuple[int, ...]:
+        """The best candidate's moves from the robot's state now."""
+        t0 = time.perf_counter()
+        u = unwrapped_crowdnav(self.env)
+        s = self.config.sampling
+        snapshot = CrowdSnapshot.from_env(self.env)
+        world = predicted_world(snapshot, u.scenario, u.config, u.horizon, u.step_count)
+        seq = np.random.SeedSequence([self.seed, int(u.scenario.seed), int(u.step_count)])
+        cands = sample_candidates(
+            world,
+            self.model,
+            model_state,
+            (u.robot_position, u.last_displacement, u.step_count),
+            s.n_candidates,
+            s.plan_horizon,
+            np.random.default_rng(seq),
+            self.shield,
+            s.temperature,
+            s.greedy_candidate,
+            self.params,
+        )
+        field_: GoalDistanceField = u.world.goal_distance  # static: the episode's own
+        costs = score_candidates(
+            cands, snapshot, field_(cands.ends), self.config, self.weights, self.params
+        )
+        best = int(np.argmin(costs))
+        moves = cands.actions[best, : max(int(cands.n_steps[best]), 1)]
+        if moves[0] < 0:  # no move at all (the episode's last step): stay
+            moves = np.array([len(world.lattice) - 1])
+        elapsed = time.perf_counter() - t0
+        self.stats.plans += 1
+        self.stats.planning_time += elapsed
+        self.stats.times.append(elapsed)
+        return tuple(int(a) for a in moves)
+
+
+def _batch(observation: Any) -> Any:
+    """One observation as a batch of one (a dict's entries each)."""
+    if isinstance(observation, dict):
+        return {k: np.asarray(v)[None] for k, v in observation.items()}
+    return np.asarray(observation)[None]

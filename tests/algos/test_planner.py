@@ -1,0 +1,107 @@
+"""The planner: a trained generator sampling whole paths on the predicted crowd."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from crowdnav_env.episodes import run_episode
+from crowdnav_env.features import CrowdSnapshot
+from crowdnav_env.safety import SafetyShield
+from crowdnav_env.sim.predicted import predicted_world
+from seqgail_algo import BC, SeqGAIL
+from seqgail_algo.planner import PathPlanner, PlannerConfig, sample_candidates
+
+ROOM = "crowdnav/room/rrtstar-v0"
+
+
+@pytest.fixture(scope="module")
+def env():
+    return gym.make("CrowdNav-v0")
+
+
+@pytest.fixture(scope="module")
+def generator(env):
+    return SeqGAIL(
+        "MlpLstmPolicy", env, ROOM, max_demos=20, pretrain_epochs=1, seed=0, device="cpu"
+    ).learn(0)
+
+
+def _candidates(env, model, k=8, horizon=12, seed=0):
+    u = env.unwrapped
+    world = predicted_world(CrowdSnapshot.from_env(env), u.scenario, u.config, u.horizon, 0)
+    shield = SafetyShield.for_env(env)
+    start = (u.robot_position, u.last_displacement, u.step_count)
+    rng = np.random.default_rng(seed)
+    return world, shield, sample_candidates(world, model, None, start, k, horizon, rng, shield)
+
+
+def test_candidates_are_paths_the_world_walks_and_the_first_is_greedy(env, generator):
+    """Each row's positions are its moves walked through the world's transitions, only the
+    layer's moves are taken, and row 0 is the generator's argmax path."""
+    env.reset(seed=2)
+    world, shield, c = _candidates(env, generator)
+    assert c.actions.shape == (8, 12) and c.positions.shape == (8, 13, 2)
+    state = None
+    for row in range(8):
+        pos = c.positions[row, :1].copy()
+        disp = np.zeros((1, 2))
+        if row == 0:
+            state = None
+        for h in range(int(c.n_steps[row])):
+            step = np.array([h])
+            vec, _ = world.observe(pos, disp, step)
+            a = c.actions[row, h]
+            assert shield.safe_masks(vec)[0, a]
+            if row == 0:
+                scores, state = generator.scored_step(vec, state, np.zeros(1, dtype=bool))
+                safe = shield.safe_masks(vec)[0]
+                assert a == np.argmax(np.where(safe, scores[0], -np.inf))
+            tr = world.transition(pos, np.array([a]), step)
+            disp, pos = tr.positions - pos, tr.positions
+            np.testing.assert_array_equal(pos[0], c.positions[row, h + 1])
+        assert (c.actions[row, c.n_steps[row] :] == -1).all()
+    assert not np.array_equal(c.actions[0], c.actions[1])  # sampled, not all greedy
+
+
+def test_the_planner_acts_safely_and_replans_on_schedule(env, generator):
+    """Whole episodes: every move allowed and clear by the layer's rule, a plan every
+    ``replan_every`` decisions or sooner, and the same path twice for the same seed."""
+    planner = PathPlanner(generator, env, n_candidates=8, plan_horizon=16, replan_every=4)
+    paths = []
+    for _ in range(2):
+        obs, _ = env.reset(options={"scenario_seed": 1_000_000})
+        state, start = None, np.ones(1, dtype=bool)
+        while True:
+            safe = planner.shield.safe_masks(obs)[0]
+            action, state = planner.predict(obs, state, start)
+            assert safe[int(action)]
+            start = np.zeros(1, dtype=bool)
+            obs, _, term, trunc, _ = env.step(action)
+            if term or trunc:
+                break
+        paths.append(env.unwrapped.robot_path)
+    np.testing.assert_array_equal(paths[0], paths[1])
+    s = planner.stats
+    assert s.decisions == 2 * (len(paths[0]) - 1)
+    assert s.decisions / 4 <= s.plans <= s.decisions
+
+
+def test_it_plans_with_a_memoryless_learner_too(env):
+    """BC has no recurrent state; the planner samples from its scores all the same."""
+    bc = BC("MlpPolicy", env, ROOM, n_epochs=1, seed=0).learn()
+    rec = run_episode(env, PathPlanner(bc, env, n_candidates=4, plan_horizon=8), 1_000_001)
+    assert len(rec.robot_path) > 1
+
+
+def test_bad_input_is_refused(env, generator):
+    with pytest.raises(ValueError, match="n_candidates must be an int >= 1"):
+        PathPlanner(generator, env, n_candidates=0)
+    with pytest.raises(ValueError, match="unknown setting 'candidates'"):
+        PlannerConfig.from_kwargs(candidates=3)
+    with pytest.raises(TypeError, match="ActionScorer"):
+        PathPlanner(object(), env)
+    obs, _ = env.reset(seed=0)
+    with pytest.raises(ValueError, match="acts in one env"):
+        PathPlanner(generator, env).predict(np.stack([obs, obs]))
