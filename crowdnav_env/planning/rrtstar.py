@@ -413,3 +413,55 @@ def _clearance_grid(snapshot: CrowdSnapshot) -> tuple[np.ndarray, np.ndarray]:
     pts = np.stack(np.meshgrid(xs, ys), -1).reshape(-1, 2)
     grid = point_clearance(pts, snapshot.seg_a, snapshot.seg_b).reshape(len(ys), len(xs))
     return grid, np.array([x0, y0])
+
+
+def shortcut(
+    snapshot: CrowdSnapshot,
+    path: np.ndarray,
+    config: RRTStarConfig | None = None,
+    weights: np.ndarray = DEFAULT_WEIGHTS,
+    params: FeatureParams | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """A path (T, 2) refined off its points by shortcuts: from each kept point, the farthest
+    later point whose straight edge passes the planner's edge check (obstacles, and the
+    people predicted from ``snapshot`` within ``collision_horizon``) and costs no more than
+    the stretch of path it replaces is kept next. Returns (points (T', 2), arrival times
+    (T',) at the robot's preferred speed), the first and last points unchanged; a path of
+    one point comes back as it is.
+
+    The seed of a continuous plan: a path found on the env's lattice (a sampled candidate)
+    is as jagged as the lattice, the expert's is not.
+    """
+    pts = np.ascontiguousarray(path, dtype=np.float64).reshape(-1, 2)
+    cfg = config or RRTStarConfig()
+    world = edge_world(
+        snapshot, cfg, check_weights(weights), (params or FeatureParams()).as_array()
+    )
+    keep, times = _shortcut(pts, world)
+    return pts[keep].copy(), times
+
+
+@_jit
+def _shortcut(path, world):
+    """(kept indices, their arrival times) of :func:`shortcut`."""
+    n = path.shape[0]
+    keep = np.zeros(n, dtype=np.int64)
+    times = np.zeros(n)
+    sub = np.zeros(n)
+    m, i, ti = 1, 0, 0.0
+    while i < n - 1:
+        t = ti  # the cost of the path's own stretch from i to each later point
+        for j in range(i + 1, n):
+            _, c, t = _edge(path[j - 1, 0], path[j - 1, 1], t, path[j, 0], path[j, 1], world, False)
+            sub[j] = (sub[j - 1] if j > i + 1 else 0.0) + c
+        best = i + 1
+        for j in range(n - 1, i + 1, -1):
+            ok, c, _ = _edge(path[i, 0], path[i, 1], ti, path[j, 0], path[j, 1], world, True)
+            if ok and c <= sub[j]:
+                best = j
+                break
+        _, _, ti = _edge(path[i, 0], path[i, 1], ti, path[best, 0], path[best, 1], world, False)
+        keep[m], times[m] = best, ti
+        m += 1
+        i = best
+    return keep[:m], times[:m]

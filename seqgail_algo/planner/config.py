@@ -43,6 +43,20 @@ class Replanning(ConfigPart):
 
 
 @dataclass(frozen=True)
+class Refinement(ConfigPart):
+    """What is executed of the chosen candidate."""
+
+    refine: bool = setting(
+        False,
+        Flag(),
+        "refine the chosen lattice path off the lattice by shortcuts (each straight edge "
+        "checked against obstacles and the predicted people, and no costlier than the "
+        "stretch it replaces) and follow it as the expert follows its plan: the safe move "
+        "nearest the point one step ahead on it; False: execute the candidate's own moves",
+    )
+
+
+@dataclass(frozen=True)
 class Scoring(ConfigPart):
     """How a candidate is scored (lower is better): the expert's cost w . F(P) of the path,
     plus an estimate of the rest of the way for a path that has not arrived, plus a penalty
@@ -61,13 +75,14 @@ class Scoring(ConfigPart):
 
 @dataclass(frozen=True)
 class PlannerConfig(LearnerConfig):
-    """Every planner setting, in three parts (see each part's fields)."""
+    """Every planner setting, in four parts (see each part's fields)."""
 
     learner = "planner config"
 
     sampling: Sampling = Sampling()
     replanning: Replanning = Replanning()
     scoring: Scoring = Scoring()
+    refinement: Refinement = Refinement()
 
 
 if __name__ == "__main__":

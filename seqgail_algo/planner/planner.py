@@ -26,6 +26,8 @@ from crowdnav_env.cost_weights import DEFAULT_WEIGHTS, check_weights
 from crowdnav_env.env import unwrapped_crowdnav
 from crowdnav_env.features import CrowdSnapshot, FeatureParams, point_features
 from crowdnav_env.geodesic import GoalDistanceField
+from crowdnav_env.planning.expert import point_along
+from crowdnav_env.planning.rrtstar import shortcut
 from crowdnav_env.safety import SafetyShield
 from crowdnav_env.sim.predicted import predicted_world
 from seqgail_algo.common.scoring import ActionScorer, scorer_of
@@ -36,12 +38,14 @@ from seqgail_algo.planner.sampling import Candidates, sample_candidates
 @dataclass(frozen=True)
 class PlanState:
     """What :meth:`PathPlanner.predict` passes from one step to the next (SB3's ``state``):
-    the generator's recurrent state before the next observation, the plan's moves and how
-    many of them were executed."""
+    the generator's recurrent state before the next observation, the plan (the chosen
+    candidate's moves; with refinement also the refined path, (T, 2), followed instead) and
+    how many of its steps were executed."""
 
     model_state: Any = None
     plan: tuple[int, ...] = ()
     executed: int = 0
+    path: np.ndarray | None = None
 
 
 @dataclass
@@ -140,21 +144,37 @@ class PathPlanner:
         if state is None or (episode_start is not None and np.any(episode_start)):
             state = PlanState()
         safe = self.shield.safe_masks(vec)[0]
-        plan, executed = state.plan, state.executed
+        plan, executed, path = state.plan, state.executed, state.path
         due = executed >= min(self.config.replanning.replan_every, len(plan))
-        vetoed = not due and not safe[plan[executed]]
+        vetoed = not due and not safe[self._move(plan[executed], path, vec, safe)[1]]
         if due or vetoed:
-            plan, executed = self._plan(state.model_state), 0
+            plan, path = self._plan(state.model_state)
+            executed = 0
             self.stats.vetoed += vetoed
         _, model_state = self.model.scored_step(
             _batch(observation), state.model_state, np.zeros(1, dtype=bool)
         )
         self.stats.decisions += 1
-        action = plan[executed]
-        return np.asarray(action), PlanState(model_state, plan, executed + 1)
+        action = self._move(plan[executed], path, vec, safe)[0]
+        return np.asarray(action), PlanState(model_state, plan, executed + 1, path)
 
-    def _plan(self, model_state: Any) -> tuple[int, ...]:
-        """The best candidate's moves from the robot's state now."""
+    def _move(
+        self, planned: int, path: np.ndarray | None, vec: np.ndarray, safe: np.ndarray
+    ) -> tuple[int, int]:
+        """(the move to make, the move the plan asks for before the layer): the candidate's
+        own move, or with a refined ``path`` the allowed move nearest the point one step
+        ahead on it (the expert's rule), made the nearest safe one."""
+        if path is None:
+            return planned, planned
+        u = unwrapped_crowdnav(self.env)
+        target = point_along(path, u.robot_position, u.config.robot_speed * u.config.dt)
+        d = np.linalg.norm(u.candidate_points() - target, axis=1)
+        allowed = self.shield.allowed(vec)[0]
+        wanted = int(np.argmin(np.where(allowed, d, np.inf))) if allowed.any() else planned
+        return int(np.argmin(np.where(safe, d, np.inf))) if safe.any() else planned, wanted
+
+    def _plan(self, model_state: Any) -> tuple[tuple[int, ...], np.ndarray | None]:
+        """The best candidate's moves from the robot's state now (and its refined path)."""
         t0 = time.perf_counter()
         u = unwrapped_crowdnav(self.env)
         s = self.config.sampling
@@ -182,11 +202,15 @@ class PathPlanner:
         moves = cands.actions[best, : max(int(cands.n_steps[best]), 1)]
         if moves[0] < 0:  # no move at all (the episode's last step): stay
             moves = np.array([len(world.lattice) - 1])
+        path = None
+        if self.config.refinement.refine:
+            stretch = cands.positions[best, : int(cands.n_steps[best]) + 1]
+            path = shortcut(snapshot, stretch, weights=self.weights, params=self.params)[0]
         elapsed = time.perf_counter() - t0
         self.stats.plans += 1
         self.stats.planning_time += elapsed
         self.stats.times.append(elapsed)
-        return tuple(int(a) for a in moves)
+        return tuple(int(a) for a in moves), path
 
 
 def _batch(observation: Any) -> Any:

@@ -105,3 +105,20 @@ def test_bad_input_is_refused(env, generator):
     obs, _ = env.reset(seed=0)
     with pytest.raises(ValueError, match="acts in one env"):
         PathPlanner(generator, env).predict(np.stack([obs, obs]))
+
+
+def test_refined_plans_are_followed_safely(env, generator):
+    """With refinement the planner follows the shortcut path by the expert's rule; every
+    executed move is still one the layer allows."""
+    planner = PathPlanner(generator, env, n_candidates=8, plan_horizon=16, refine=True)
+    obs, _ = env.reset(options={"scenario_seed": 1_000_002})
+    state, start = None, np.ones(1, dtype=bool)
+    for _ in range(30):
+        safe = planner.shield.safe_masks(obs)[0]
+        action, state = planner.predict(obs, state, start)
+        assert safe[int(action)] and state.path is not None
+        start = np.zeros(1, dtype=bool)
+        obs, _, term, trunc, _ = env.step(action)
+        if term or trunc:
+            break
+    assert planner.stats.plans >= 1
