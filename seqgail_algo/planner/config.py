@@ -17,7 +17,7 @@ class Sampling(ConfigPart):
 
     n_candidates: int = setting(16, Int(1), "candidate paths sampled at each replan (K)")
     plan_horizon: int = setting(
-        40, Int(1), "steps of each candidate path (fewer when the episode ends sooner)"
+        20, Int(1), "steps of each candidate path (fewer when the episode ends sooner)"
     )
     temperature: float = setting(
         1.0, Real(0, low_open=True), "divides the generator's logits before sampling"
