@@ -19,8 +19,8 @@ import time
 import gymnasium as gym
 import numpy as np
 
-from crowdnav_env.highway import IDMExpert, LookaheadExpert, play_episode, summarize
-from crowdnav_env.highway.expert import meta_actions
+from crowdnav_highway import IDMExpert, LookaheadExpert, play_episode, summarize
+from crowdnav_highway.expert import meta_actions
 
 
 def main() -> None:

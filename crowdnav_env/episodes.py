@@ -4,7 +4,7 @@
 ``predict`` (its recurrent state and episode starts carried), on CrowdNav
 (:func:`run_episode`, and so :func:`crowdnav_env.evaluation.play`, the benchmark,
 ``crowdnav evaluate`` / ``render`` / ``quickstart``) and on highway-env
-(:func:`crowdnav_env.highway.metrics.drive`). What each report keeps is read in its hooks.
+(:func:`crowdnav_highway.metrics.drive`). What each report keeps is read in its hooks.
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
-"""The packages' import graph: no circles, the env package independent of the learners, and
-env-only commands that load no learner.
+"""The packages' import graph: no circles, the env package (and highway-env's domain)
+independent of the learners, and env-only commands that load no learner.
 
 The graph is read from the source with ``ast``: every ``import`` / ``from ... import`` of a
 project module counts, at the top of a file, under ``if TYPE_CHECKING:`` or inside a function
@@ -17,13 +17,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ("crowdnav_env", "seqgail_algo")
+PACKAGES = ("crowdnav_env", "crowdnav_highway", "seqgail_algo")
 
 #: Edges (importer, imported) left out of the graph: none. A lazy import of a project module
 #: that closes a circle is a design problem to fix, not to list here.
 ALLOWED_EDGES: frozenset[tuple[str, str]] = frozenset()
 
-#: What the env package never imports (the learners and their dependencies).
+#: What the env packages (``crowdnav_env``, ``crowdnav_highway``) never import (the learners
+#: and their dependencies).
 ENV_FORBIDDEN = ("seqgail_algo", "torch", "stable_baselines3", "sb3_contrib")
 
 
@@ -171,10 +172,10 @@ def test_the_checker_sees_a_circle_hidden_in_a_function(tmp_path):
     assert "crowdnav_env.b -> crowdnav_env.a (line 2, in a function)" in describe_cycles(tmp_path)
 
 
-def test_the_env_package_imports_no_learner():
+def test_the_env_packages_import_no_learner():
     bad = []
     for module, path in project_modules().items():
-        if not module.startswith("crowdnav_env"):
+        if module.split(".")[0] not in ("crowdnav_env", "crowdnav_highway"):
             continue
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.Import):
@@ -189,6 +190,17 @@ def test_the_env_package_imports_no_learner():
                 if n.split(".")[0] in ENV_FORBIDDEN
             ]
     assert bad == []
+
+
+def test_the_crowd_env_needs_nothing_of_highway_env():
+    """Only the alias ``crowdnav_env.highway`` (the domain's old path) imports
+    ``crowdnav_highway``; the registry names its demonstrators as lazy strings."""
+    importers = {
+        e.importer
+        for e in import_edges()
+        if e.importer.startswith("crowdnav_env") and e.imported.startswith("crowdnav_highway")
+    }
+    assert importers == {"crowdnav_env.highway"}
 
 
 def _loaded_after(args: list[str], cwd: Path) -> dict[str, bool]:

@@ -1,7 +1,7 @@
 """Agents that act in the env without learning: reference policies and the demonstrator registry.
 
 The registry also names highway-env's demonstrators, which live with the rest of that domain in
-:mod:`crowdnav_env.highway` (the ``highway`` extra) and are imported only when asked for.
+the package :mod:`crowdnav_highway` (the ``highway`` extra) and are imported only when asked for.
 """
 
 from crowdnav_env.agents.demonstrators import (

@@ -167,5 +167,5 @@ register_demonstrator("goal-seeking", GoalSeekingDemonstrator)
 # The RRT* expert (imported on first use, also in worker processes).
 register_demonstrator("rrtstar", "crowdnav_env.planning.expert:RRTStarExpert")
 # highway-env's drivers (need the `highway` extra; importing them registers its env ids).
-register_demonstrator("highway-idm", "crowdnav_env.highway.expert:IDMExpert")
-register_demonstrator("highway-lookahead", "crowdnav_env.highway.expert:LookaheadExpert")
+register_demonstrator("highway-idm", "crowdnav_highway.expert:IDMExpert")
+register_demonstrator("highway-lookahead", "crowdnav_highway.expert:LookaheadExpert")

@@ -1,32 +1,27 @@
-"""A second domain: highway-env's driving tasks with discrete meta-actions.
+"""The old path of :mod:`crowdnav_highway` (highway-env's domain, the ``highway`` extra).
 
-Needs the optional extra (``pip install "crowdnav-seqgail[highway]"``); importing
-:mod:`crowdnav_env.highway` imports ``highway_env``, which registers its ids (e.g.
-``highway-fast-v0``) with Gymnasium.
-
-This subpackage is the whole of the second domain: its demonstrators and its episode figures.
-It stays apart from :mod:`crowdnav_env.agents` (CrowdNav's policies and the demonstrator
-registry) because every module of it needs highway-env; the registry names its demonstrators
-lazily (``"highway-idm"``, ``"highway-lookahead"``: ``"crowdnav_env.highway.expert:..."``), so
-CrowdNav never imports highway-env unless one is asked for.
-
-- :mod:`crowdnav_env.highway.expert`: experts built on highway-env's own behaviour models
-  (IDM for speed, MOBIL for lane changes, mapped to ``DiscreteMetaAction``) and a short
-  look-ahead search over env copies, both as dataset demonstrators.
-- :mod:`crowdnav_env.highway.metrics`: per-episode crash, speed, lane-change and return
-  figures.
+``crowdnav_env.highway``, ``crowdnav_env.highway.expert`` and ``crowdnav_env.highway.metrics``
+are the modules of :mod:`crowdnav_highway` under their earlier names (the same module objects),
+so code written against them and the demonstrator factories that earlier datasets record
+(``"crowdnav_env.highway.expert:IDMExpert"`` in their metadata) still resolve.
 """
 
 from __future__ import annotations
 
-try:
-    import highway_env  # noqa: F401  (registers highway-env's ids)
-except ImportError as exc:  # pragma: no cover - exercised only without the extra
-    raise ImportError(
-        'crowdnav_env.highway needs highway-env: pip install "crowdnav-seqgail[highway]"'
-    ) from exc
+import sys
 
-from crowdnav_env.highway.expert import IDMExpert, LookaheadExpert
-from crowdnav_env.highway.metrics import EpisodeStats, drive, play_episode, summarize
+from crowdnav_highway import (
+    EpisodeStats,
+    IDMExpert,
+    LookaheadExpert,
+    drive,
+    expert,
+    metrics,
+    play_episode,
+    summarize,
+)
+
+sys.modules[f"{__name__}.expert"] = expert
+sys.modules[f"{__name__}.metrics"] = metrics
 
 __all__ = ["EpisodeStats", "IDMExpert", "LookaheadExpert", "drive", "play_episode", "summarize"]

@@ -3,7 +3,7 @@ and is measured as drivers are (crash rate, mean speed, lane changes, return), w
 agreement with the IDM expert on the states it visits itself.
 
 Agreement is the share of a method's steps where its action equals the one the expert
-(:class:`~crowdnav_env.highway.expert.IDMExpert`, the demonstrator) would take in the same
+(:class:`~crowdnav_highway.expert.IDMExpert`, the demonstrator) would take in the same
 state: DAgger's label, asked of every step, not only of the demonstrated states.
 """
 
@@ -32,7 +32,7 @@ HIGHWAY_COLUMNS: tuple[tuple[str, str, float, int], ...] = (
 
 def play_highway(env: gym.Env, policy: Policy, seeds: Sequence[int]) -> list[dict[str, Any]]:
     """One row per test seed: ``policy`` (SB3-style ``predict``, recurrent state carried)
-    drives ``env`` reset with the seed (:func:`~crowdnav_env.highway.metrics.drive`, the one
+    drives ``env`` reset with the seed (:func:`~crowdnav_highway.metrics.drive`, the one
     episode loop); the expert's action is asked at every state."""
     return [_drive(env, policy, int(seed)) for seed in seeds]
 
@@ -42,7 +42,7 @@ class _Agreeing:
     when they agree) and its ``predict`` timed."""
 
     def __init__(self, env: gym.Env, policy: Policy) -> None:
-        from crowdnav_env.highway.expert import IDMParams
+        from crowdnav_highway.expert import IDMParams
 
         self.env, self.policy, self.params = env, policy, IDMParams()
         self.agree, self.wall = 0, 0.0
@@ -54,7 +54,7 @@ class _Agreeing:
         episode_start: Any = None,
         deterministic: bool = True,
     ) -> tuple[int, Any]:
-        from crowdnav_env.highway.expert import idm_decision
+        from crowdnav_highway.expert import idm_decision
 
         expert_action = idm_decision(self.env, self.params)
         t0 = time.perf_counter()
@@ -69,7 +69,7 @@ class _Agreeing:
 
 def _drive(env: gym.Env, policy: Policy, seed: int) -> dict[str, Any]:
     from crowdnav_env.agents.demonstrators import Demonstrator
-    from crowdnav_env.highway.metrics import drive
+    from crowdnav_highway.metrics import drive
 
     agreeing = _Agreeing(env, policy)
     # the expert replans from the simulator: it needs the episode's start

@@ -22,7 +22,7 @@ def ensure_registered(env_id: str) -> None:
     Gymnasium names the missing id."""
     if env_id not in gym.registry:
         with contextlib.suppress(ImportError):
-            import crowdnav_env.highway  # noqa: F401  (registers highway-env's ids)
+            import crowdnav_highway  # noqa: F401  (registers highway-env's ids)
 
 
 def make_env(env_id: str, **kwargs: Any) -> gym.Env:

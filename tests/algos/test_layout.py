@@ -139,6 +139,7 @@ def test_the_import_check_sees_every_form():
         PACKAGE / "benchmark",
         PACKAGE / "cli",
         Path(crowdnav_env.__file__).parent,
+        Path(crowdnav_env.__file__).parents[1] / "crowdnav_highway",
     ],
     ids=lambda p: p.name,
 )

@@ -10,13 +10,13 @@ import pytest
 pytest.importorskip("highway_env")
 
 from crowdnav_env.agents.demonstrators import Demonstrator
-from crowdnav_env.highway import (
+from crowdnav_highway import (
     IDMExpert,
     LookaheadExpert,
     play_episode,
     summarize,
 )
-from crowdnav_env.highway.expert import IDMParams
+from crowdnav_highway.expert import IDMParams
 
 SEEDS = (1_000_000, 1_000_001, 1_000_002)  # validation seeds
 
@@ -32,6 +32,22 @@ def test_experts_are_demonstrators():
     for expert in (IDMExpert(), LookaheadExpert()):
         assert isinstance(expert, Demonstrator)
         assert expert.metadata["expert"] == expert.name
+
+
+def test_the_old_path_is_an_alias():
+    """``crowdnav_env.highway`` (the domain's path before it became a package of its own) gives
+    the same modules, so the factories earlier datasets record still resolve."""
+    import importlib
+
+    import crowdnav_highway
+    from crowdnav_env.agents.demonstrators import _import_factory, get_demonstrator_factory
+
+    old = importlib.import_module("crowdnav_env.highway")
+    assert old.IDMExpert is IDMExpert and old.play_episode is play_episode
+    assert importlib.import_module("crowdnav_env.highway.expert") is crowdnav_highway.expert
+    assert importlib.import_module("crowdnav_env.highway.metrics") is crowdnav_highway.metrics
+    assert _import_factory("crowdnav_env.highway.expert:LookaheadExpert") is LookaheadExpert
+    assert get_demonstrator_factory("highway-idm") is IDMExpert
 
 
 def test_idm_expert_drives_better_than_keeping_its_lane(highway):

@@ -45,7 +45,7 @@ def test_the_highway_set_is_optional_and_runs_the_generic_methods_only():
 
 
 def test_agreement_is_one_for_the_expert_and_counts_steps():
-    from crowdnav_env.highway import IDMExpert
+    from crowdnav_highway import IDMExpert
 
     env = gym.make("highway-fast-v0")
     seeds = [1_000_000, 1_000_001]  # validation seeds

@@ -20,7 +20,7 @@ from crowdnav_env.datasets import (
     generate_demonstrations,
     load_demonstrations,
 )
-from crowdnav_env.highway import IDMExpert
+from crowdnav_highway import IDMExpert
 from seqgail_algo.common.demonstrations import load_episodes
 
 ENV = "highway-fast-v0"
@@ -44,6 +44,7 @@ def test_generic_dataset_records_the_env_and_its_episodes(dataset):
     assert info["domain"] == "gymnasium" and info["env_id"] == ENV
     assert info["env_spec"]["id"] == ENV and info["scenario"] is None
     assert info["seeds"] == {"start": 7, "stop": 10}
+    assert info["demonstrator"]["factory"] == "crowdnav_highway.expert:IDMExpert"
     assert "env_config" not in info and "plan_storage" not in info
     assert data.total_episodes == 3
     expert = IDMExpert()

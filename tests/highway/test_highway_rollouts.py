@@ -11,7 +11,7 @@ import torch as th
 
 pytest.importorskip("highway_env")
 
-from crowdnav_env.highway import IDMExpert
+from crowdnav_highway import IDMExpert
 from seqgail_algo import SeqGAIL
 
 #: 6 steps an episode, so that completing every prefix stays cheap.

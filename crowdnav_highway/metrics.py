@@ -17,7 +17,7 @@ import gymnasium as gym
 import numpy as np
 
 from crowdnav_env.episodes import Policy, play_policy
-from crowdnav_env.highway.expert import ego_vehicle
+from crowdnav_highway.expert import ego_vehicle
 
 
 @dataclass(frozen=True)
