@@ -30,6 +30,7 @@ def quickstart(args: argparse.Namespace) -> None:
         out=str(out / "episode.gif"),
         figure=str(out / "episode.png"),
         robot_visible=False,
+        shield=False,
     )
     render_episode(ns)
 
