@@ -16,6 +16,8 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("crowdnav_env", "crowdnav_highway", "seqgail_algo")
 
@@ -203,14 +205,30 @@ def test_the_crowd_env_needs_nothing_of_highway_env():
     assert importers == {"crowdnav_env.highway"}
 
 
-def _loaded_after(args: list[str], cwd: Path) -> dict[str, bool]:
-    """Run ``crowdnav ARGS`` in a fresh interpreter; which learner modules it loaded."""
+#: What a command that needs no learner must not load: the learners' packages and their
+#: dependencies.
+LEARNER_MODULES = (
+    "torch",
+    "stable_baselines3",
+    "sb3_contrib",
+    *(f"seqgail_algo.{name}" for name in ("seqgail", "bc", "gail", "fcn", "dagger", "ppo")),
+)
+
+
+def _loaded_after(args: list[str], cwd: Path = ROOT) -> list[str]:
+    """Run ``crowdnav ARGS`` in a fresh interpreter (``--help`` exits 0); the
+    :data:`LEARNER_MODULES` it loaded (a package counts when any module of it is loaded)."""
     code = (
         "import sys\n"
         "from seqgail_algo.cli import main\n"
-        f"code = main({args!r})\n"
-        "assert code == 0, code\n"
-        "print({m: m in sys.modules for m in ('torch', 'stable_baselines3', 'sb3_contrib')})\n"
+        "try:\n"
+        f"    code = main({args!r})\n"
+        "except SystemExit as e:\n"
+        "    code = e.code\n"
+        "assert code in (0, None), code\n"
+        f"watched = {LEARNER_MODULES!r}\n"
+        "print(sorted(w for w in watched if any(m == w or m.startswith(w + '.') "
+        "for m in sys.modules)))\n"
     )
     out = subprocess.run(
         [sys.executable, "-c", code],
@@ -223,10 +241,57 @@ def _loaded_after(args: list[str], cwd: Path) -> dict[str, bool]:
     return ast.literal_eval(out.stdout.strip().splitlines()[-1])
 
 
+#: Every command's ``--help`` (``crowdnav train``'s lists the trainers, whose table imports the
+#: learners' configs, not torch: checked apart).
+HELPS = [
+    [],
+    ["render"],
+    ["quickstart"],
+    ["demos"],
+    ["demos", "generate"],
+    ["demos", "list"],
+    ["benchmark"],
+    ["evaluate"],
+    ["tune"],
+]
+
+
+@pytest.mark.parametrize("command", HELPS, ids=lambda c: " ".join(["crowdnav", *c, "--help"]))
+def test_help_loads_no_learner(command):
+    assert _loaded_after([*command, "--help"]) == []
+
+
+def test_train_help_loads_no_torch():
+    loaded = _loaded_after(["train", "--help"])
+    assert not {"torch", "stable_baselines3", "sb3_contrib"} & set(loaded), loaded
+
+
 def test_env_only_commands_load_no_learner(tmp_path):
-    nothing = {"torch": False, "stable_baselines3": False, "sb3_contrib": False}
-    assert _loaded_after(["demos", "list"], ROOT) == nothing
+    """``crowdnav demos list|generate``, ``render`` of a named policy and ``quickstart``, on
+    small arguments."""
+    assert _loaded_after(["demos", "list"]) == []
+    demos = ["demos", "generate", "--scenario", "circle_crossing", "--episodes", "1"]
+    demos += ["--policy", "goal-seeking", "--n-humans", "2", "--no-progress"]
+    assert _loaded_after([*demos, "--out", str(tmp_path / "demos")]) == []
+    assert (tmp_path / "demos" / "crowdnav" / "circle_crossing").is_dir()
     gif = tmp_path / "episode.gif"
     render = ["render", "goal-seeking", "--seed", "3", "--n-humans", "2", "--out", str(gif)]
-    assert _loaded_after(render, ROOT) == nothing
+    assert _loaded_after(render) == []
     assert gif.is_file()
+    quick = ["quickstart", "--out", str(tmp_path / "quick"), "--n-humans", "2"]
+    quick += ["--episodes", "1", "--expert-episodes", "1", "--steps", "20"]
+    assert _loaded_after(quick) == []
+    assert (tmp_path / "quick" / "summary.json").is_file()
+
+
+def test_the_cli_runs_as_a_module():
+    """``python -m seqgail_algo.cli`` is the ``crowdnav`` command."""
+    out = subprocess.run(
+        [sys.executable, "-m", "seqgail_algo.cli", "demos", "list"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=True,
+    )
+    assert out.stdout.startswith("looked in: ")

@@ -9,7 +9,9 @@ crowdnav tune seqgail --demos crowdnav/room/rrtstar-v0 --search-space space.json
 
 
 Each command lives in its own module; the env commands (render, quickstart, demos) import
-no torch, and the learning commands import it only when they run.
+no learner package (nor torch), and the learning commands import them only when they run
+(``crowdnav train``'s options, when it is chosen: they list the trainers). Building the
+parser, and so ``crowdnav --help``, imports no learner (tests/test_imports.py).
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import argparse
 import sys
 
 from seqgail_algo.cli.benchmark import add_benchmark_parser
+from seqgail_algo.cli.deferred import DeferredParser
 from seqgail_algo.cli.demos import add_demos_parser
 from seqgail_algo.cli.options import ray_backend
 from seqgail_algo.cli.quickstart import add_quickstart_parser
@@ -33,7 +36,8 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="show the full traceback of an error (default: one 'crowdnav: error:' line)",
     )
-    sub = parser.add_subparsers(dest="command", required=True)
+    # A command's options may wait until it is chosen (DeferredParser's ``arguments``).
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=DeferredParser)
     add_render_parser(sub)
     add_quickstart_parser(sub)
     add_demos_parser(sub)

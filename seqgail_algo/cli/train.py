@@ -39,18 +39,26 @@ def _train(args: argparse.Namespace) -> None:
 
 
 def add_train_parser(sub: argparse._SubParsersAction) -> None:
-    """The ``crowdnav train`` command."""
-    from seqgail_algo.benchmark.methods import TRAINERS
-
-    t = sub.add_parser(
+    """The ``crowdnav train`` command (its options added when it is chosen: the trainers'
+    table they list imports the learners' configs)."""
+    sub.add_parser(
         "train",
         help="train one model (seqgail, gail, bc, dagger, bc-lstm, ppo, maskable-ppo, fcn)",
-        description="Train one model as the benchmark does and save it to OUT/model.zip "
+        arguments=_train_arguments,
+    )
+
+
+def _train_arguments(t: argparse.ArgumentParser) -> None:
+    """``crowdnav train``'s description and options (a :class:`DeferredParser`'s ``arguments``)."""
+    from seqgail_algo.benchmark.methods import TRAINERS
+
+    t.description = (
+        "Train one model as the benchmark does and save it to OUT/model.zip "
         "(model.pt for the FCN) with OUT/model.json (its kind, env id and options, "
         "demonstrations, seed, budget, training time); SB3 learners also log "
         "OUT/progress.csv. --timesteps means: "
         + "; ".join(f"{k}: {t.steps_help}" for k, t in TRAINERS.items())
-        + ". Other budgets come from --preset and --budget.",
+        + ". Other budgets come from --preset and --budget."
     )
     t.add_argument("kind", choices=list(TRAINERS), help="what to train")
     t.add_argument(
