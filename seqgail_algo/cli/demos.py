@@ -108,10 +108,14 @@ def _demos_list(args: argparse.Namespace) -> None:
 
 def add_demos_parser(sub: argparse._SubParsersAction) -> None:
     """The ``crowdnav demos`` command: ``generate`` and ``list``."""
-    from crowdnav_env.agents.demonstrators import DEMONSTRATORS, default_demonstrator
-
     d = sub.add_parser("demos", help="generate or list demonstration datasets (Minari)")
     dsub = d.add_subparsers(dest="demos_command", required=True)
+    _add_generate_parser(dsub)
+    _add_list_parser(dsub)
+
+
+def _add_generate_parser(dsub: argparse._SubParsersAction) -> None:
+    """``crowdnav demos generate``."""
     g = dsub.add_parser(
         "generate",
         help="run an expert over training seeds and write a Minari dataset",
@@ -121,6 +125,21 @@ def add_demos_parser(sub: argparse._SubParsersAction) -> None:
         "when rerun with the same arguments (on either backend); the dataset only appears "
         "under its id once complete.",
     )
+    _add_play_arguments(g)
+    _add_output_arguments(g)
+    _add_demonstrator_arguments(g)
+    g.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace an existing dataset with this id and discard unfinished work of a "
+        "different configuration",
+    )
+    g.add_argument("--no-progress", action="store_true", help="no progress bar")
+    g.set_defaults(func=_demos_generate)
+
+
+def _add_play_arguments(g: argparse.ArgumentParser) -> None:
+    """What to play and where: --scenario, --env, --episodes, --workers and the backend's."""
     g.add_argument(
         "--scenario",
         default=None,
@@ -146,6 +165,10 @@ def add_demos_parser(sub: argparse._SubParsersAction) -> None:
         "--backend ray, one per CPU of the cluster)",
     )
     add_backend_arguments(g)
+
+
+def _add_output_arguments(g: argparse.ArgumentParser) -> None:
+    """Where the dataset goes: --out and --id."""
     g.add_argument(
         "--out",
         default=None,
@@ -159,6 +182,13 @@ def add_demos_parser(sub: argparse._SubParsersAction) -> None:
         "<env name>/<policy>-vN with --env; the first version no other searched folder "
         "holds: -v0 unless demos/ ships it)",
     )
+
+
+def _add_demonstrator_arguments(g: argparse.ArgumentParser) -> None:
+    """The demonstrator and the world it plays: --policy, --policy-kwargs, --n-humans,
+    --env-options and --seed-start."""
+    from crowdnav_env.agents.demonstrators import DEMONSTRATORS, default_demonstrator
+
     default = default_demonstrator()
     g.add_argument(
         "--policy",
@@ -188,14 +218,10 @@ def add_demos_parser(sub: argparse._SubParsersAction) -> None:
         help=f"first scenario seed; all seeds must lie in the training split "
         f"{train.start}..{train.stop - 1} (default: {train.start})",
     )
-    g.add_argument(
-        "--overwrite",
-        action="store_true",
-        help="replace an existing dataset with this id and discard unfinished work of a "
-        "different configuration",
-    )
-    g.add_argument("--no-progress", action="store_true", help="no progress bar")
-    g.set_defaults(func=_demos_generate)
+
+
+def _add_list_parser(dsub: argparse._SubParsersAction) -> None:
+    """``crowdnav demos list``."""
     ls = dsub.add_parser(
         "list",
         help="list datasets under demos/ and Minari's path",
