@@ -3,8 +3,9 @@ against the RRT* expert, with resumable parallel jobs, a report and figures.
 
 - :mod:`~seqgail_algo.benchmark.sets`: the test sets; :mod:`~seqgail_algo.benchmark.budget`:
   training budgets and the quick / full presets;
-- :mod:`~seqgail_algo.benchmark.methods`: trainers and methods (dict registries), saved
-  models with their json;
+- :mod:`~seqgail_algo.benchmark.methods`: the methods, :mod:`~seqgail_algo.benchmark.trainers`:
+  how each model is trained (both dict registries), :mod:`~seqgail_algo.benchmark.models`:
+  saved models with their json;
 - :mod:`~seqgail_algo.benchmark.jobs`: one job (train or load, play, write its results);
   :mod:`~seqgail_algo.benchmark.runner`: running them, resumably, in worker processes or as
   Ray tasks (:mod:`~seqgail_algo.benchmark.ray_jobs`);
@@ -27,7 +28,7 @@ _EXPORTS = {
     "Budget": "seqgail_algo.benchmark.budget",
     "parse_budget": "seqgail_algo.benchmark.budget",
     "METHODS": "seqgail_algo.benchmark.methods",
-    "TRAINERS": "seqgail_algo.benchmark.methods",
+    "TRAINERS": "seqgail_algo.benchmark.trainers",
     "BenchmarkConfig": "seqgail_algo.benchmark.run",
     "BenchmarkOutcome": "seqgail_algo.benchmark.run",
     "run_benchmark": "seqgail_algo.benchmark.run",
@@ -48,9 +49,10 @@ __all__ = [
 
 if TYPE_CHECKING:
     from seqgail_algo.benchmark.budget import PRESETS, Budget, parse_budget
-    from seqgail_algo.benchmark.methods import METHODS, TRAINERS
+    from seqgail_algo.benchmark.methods import METHODS
     from seqgail_algo.benchmark.run import BenchmarkConfig, BenchmarkOutcome, run_benchmark
     from seqgail_algo.benchmark.sets import TEST_SETS
+    from seqgail_algo.benchmark.trainers import TRAINERS
 
 
 __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, globals())
