@@ -5,8 +5,9 @@ Modules: :mod:`.seqgail` (the algorithm), :mod:`.policies` (the generator),
 engines that generate paths and their Monte-Carlo rewards); the algorithm's pieces, as
 functions of what they read and change: :mod:`.build` (checks, networks, reward, safety
 layer), :mod:`.data` (demonstrations, normalisation, engines, held-out scores),
-:mod:`.updates` (the network updates), :mod:`.steps` (a g-step and a discriminator phase) and
-:mod:`.rounds` (a round's bookkeeping); :mod:`.config` (its settings) imports without torch.
+:mod:`.updates` (the network updates), :mod:`.steps` (a g-step and a discriminator phase),
+:mod:`.rounds` (a round's bookkeeping) and :mod:`.saved` (save and load, the class's base);
+:mod:`.config` (its settings) imports without torch.
 The exports are lazy.
 """
 

@@ -2,8 +2,8 @@
 the env's CrowdNav world, split into a training and a held-out set), the networks' input
 normalisation, the rollout engines of both sets, and the held-out scores that
 ``val_selection`` ranks rounds by. :meth:`~seqgail_algo.seqgail.SeqGAIL.prepare` and
-:meth:`~seqgail_algo.seqgail.SeqGAIL.val_scores` call them and keep the result in a
-:class:`TrainingData`.
+:meth:`~seqgail_algo.seqgail.SeqGAIL.val_scores` call them (:func:`training_data`) and keep the
+result in a :class:`TrainingData`.
 """
 
 from __future__ import annotations
@@ -182,6 +182,43 @@ def rollout_engines(
     if world is not None and val and all(d.positions is not None for d in val):
         val_engine = rollout_engine(val, reward, **kwargs)
     return engine, val_engine
+
+
+def training_data(
+    demonstrations: Any,
+    reward: RewardConfig,
+    *,
+    observation_space: spaces.Space,
+    action_space: spaces.Discrete,
+    env: Any,
+    world: World | None,
+    max_demos: int | None,
+    val_fraction: float,
+    seed: int,
+    workers: int,
+    normalize: tuple[Iterable[SeqGAILPolicy], SequenceDiscriminator, slice | None] | None,
+) -> TrainingData:
+    """:func:`split_demonstrations`, then (when ``normalize`` gives the policies, the
+    discriminator and the mask slice) :func:`set_input_normalization` to the training set,
+    then :func:`rollout_engines` scoring with ``reward`` (what :meth:`SeqGAIL.prepare` does
+    once)."""
+    train, val = split_demonstrations(
+        demonstrations,
+        observation_space=observation_space,
+        action_space=action_space,
+        env=env,
+        world=world,
+        max_demos=max_demos,
+        val_fraction=val_fraction,
+    )
+    if normalize is not None:
+        policies, discriminator, mask = normalize
+        n_actions = int(action_space.n)
+        set_input_normalization(train, policies, discriminator, mask=mask, n_actions=n_actions)
+    engine, val_engine = rollout_engines(
+        train, val, reward, world=world, env=env, seed=seed, workers=workers
+    )
+    return TrainingData(train, val, engine, val_engine)
 
 
 def held_out_scores(

@@ -1,18 +1,23 @@
 """The bookkeeping of SeqGAIL's adversarial rounds: what a round returns
-(:class:`RoundStats`), the values it logs about itself (:func:`round_times`) and the choice
-of the best round's generator by ``val_selection`` (:class:`BestRound`).
+(:class:`RoundStats`), its g-steps counted as env steps with the SB3 callback
+(:func:`generator_phase`, :func:`count_steps`), the values it logs about itself
+(:func:`round_times`) and the choice of the best round's generator by ``val_selection``
+(:class:`BestRound`).
 :meth:`~seqgail_algo.seqgail.SeqGAIL.train_round` and
 :meth:`~seqgail_algo.seqgail.SeqGAIL.learn` use them.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from typing import NamedTuple
 
 import torch as th
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.callbacks import BaseCallback
 
 from seqgail_algo.seqgail.policies import SeqGAILPolicy
+from seqgail_algo.seqgail.steps import GeneratorStep
 
 
 class RoundStats(NamedTuple):
@@ -25,6 +30,57 @@ class RoundStats(NamedTuple):
     # time/generate_s, time/mc_s, time/g_update_s)
     discriminator: list[dict[str, float]]  # per d-step: its logged values (discriminator/...)
     stopped: bool  # a callback asked to stop (the remaining g-steps were skipped)
+
+
+class GeneratorPhase(NamedTuple):
+    """A round's g-steps (:func:`generator_phase`)."""
+
+    stats: list[dict[str, float]]  # per g-step: the values it logged
+    generated: int  # env steps of the generated paths
+    stopped: bool  # the callback asked to stop
+
+
+def count_steps(model: BaseAlgorithm, steps: int, callback: BaseCallback | None) -> bool:
+    """Advance ``model.num_timesteps`` by ``steps`` generated env steps, one at a time with
+    ``callback.on_step()`` after each (SB3 callbacks read the model's counter); False when
+    the callback asked to stop (the remaining steps are not counted)."""
+    if callback is None:
+        model.num_timesteps += steps
+        return True
+    for _ in range(steps):
+        model.num_timesteps += 1
+        if not callback.on_step():
+            return False
+    return True
+
+
+def generator_phase(
+    model: BaseAlgorithm,
+    g_step: Callable[[], GeneratorStep],
+    g_steps: int,
+    callback: BaseCallback | None,
+    progress: Callable[[int], object] | None,
+) -> GeneratorPhase:
+    """Up to ``g_steps`` calls of ``g_step``, each one's paths counted by :func:`count_steps`
+    and reported to ``progress``, between ``callback``'s ``on_rollout_start`` and
+    ``on_rollout_end``; stops early when the callback asks to."""
+    if callback is not None:
+        callback.on_rollout_start()
+    stats: list[dict[str, float]] = []
+    generated, stopped = 0, False
+    for _ in range(g_steps):
+        before = model.num_timesteps
+        step = g_step()
+        stats.append(step.stats)
+        stopped = not count_steps(model, int(step.paths.lengths.sum()), callback)
+        generated += model.num_timesteps - before
+        if progress is not None:
+            progress(model.num_timesteps - before)
+        if stopped:
+            break
+    if callback is not None:
+        callback.on_rollout_end()
+    return GeneratorPhase(stats, generated, stopped)
 
 
 def round_times(

@@ -3,15 +3,15 @@
 ``learn()`` is made of public steps that can also be driven one by one (benchmarks, custom
 schedules): :meth:`SeqGAIL.prepare` returns the :class:`TrainingData` (demonstrations and
 rollout engine) that :meth:`SeqGAIL.pretrain_generator`,
-:meth:`SeqGAIL.pretrain_discriminator` and :meth:`SeqGAIL.train_round` take.
+:meth:`SeqGAIL.pretrain_discriminator` and :meth:`SeqGAIL.train_round` take. ``save`` and
+``load`` come from the base class :class:`~seqgail_algo.seqgail.saved.SeqGAILSaving`.
 """
 
 from __future__ import annotations
 
-import io
-import os
 import time
 from collections.abc import Callable, Sequence
+from functools import partial
 from typing import Any, ClassVar, TypeVar
 
 import numpy as np
@@ -23,38 +23,25 @@ from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback
 from stable_baselines3.common.utils import configure_logger
 from tqdm.auto import tqdm
 
-from crowdnav_env.config import CrowdNavConfig
 from crowdnav_env.safety import SafetyShield
 from seqgail_algo.common.config import Configured
 from seqgail_algo.common.demonstrations import Demonstration
-from seqgail_algo.common.legacy import moved_modules
-from seqgail_algo.common.saving import (
-    SafeLoadingAlgorithm,
-    attach_spec,
-    register_safe_class,
-    spec_names,
-)
+from seqgail_algo.common.saving import register_safe_class
 from seqgail_algo.seqgail import build, updates
 from seqgail_algo.seqgail.config import SeqGAILConfig
-from seqgail_algo.seqgail.data import (
-    TrainingData,
-    crowdnav_world,
-    held_out_scores,
-    rollout_engines,
-    set_input_normalization,
-    split_demonstrations,
-)
+from seqgail_algo.seqgail.data import TrainingData, crowdnav_world, held_out_scores, training_data
 from seqgail_algo.seqgail.policies import SeqGAILMlpPolicy, SeqGAILPolicy
 from seqgail_algo.seqgail.rewards import RewardConfig
-from seqgail_algo.seqgail.rollouts import GeneratedPaths, RolloutEngine
-from seqgail_algo.seqgail.rounds import BestRound, RoundStats, round_times
+from seqgail_algo.seqgail.rollouts import RolloutEngine
+from seqgail_algo.seqgail.rounds import BestRound, RoundStats, generator_phase, round_times
+from seqgail_algo.seqgail.saved import SeqGAILSaving
 from seqgail_algo.seqgail.steps import GeneratorStep, discriminator_phase, generator_step
 
 SelfSeqGAIL = TypeVar("SelfSeqGAIL", bound="SeqGAIL")
 register_safe_class(SeqGAILConfig)  # saved models hold it as plain data
 
 
-class SeqGAIL(Configured, SafeLoadingAlgorithm):
+class SeqGAIL(Configured, SeqGAILSaving):
     """Sequence Generative Adversarial Imitation Learning for path-point generation.
 
     An LSTM generator G picks the next path point among the env's candidate points; it is
@@ -100,6 +87,11 @@ class SeqGAIL(Configured, SafeLoadingAlgorithm):
     policy_class: type[SeqGAILPolicy]
     observation_space: spaces.Box | spaces.Dict  # flat, or CrowdNav's dict (_validate)
     action_space: spaces.Discrete  # supported_action_spaces (or the saved model's)
+    # prepare()'s data (None before it and after a change of reward settings)
+    _train_demos: list[Demonstration] | None
+    _val_demos: list[Demonstration] | None
+    _engine: RolloutEngine | None
+    _val_engine: RolloutEngine | None
 
     def __init__(
         self,
@@ -134,14 +126,11 @@ class SeqGAIL(Configured, SafeLoadingAlgorithm):
         self.config = (config or SeqGAILConfig()).replace(**settings)
         self.selected_round: int | None = None
         self._crowdnav = crowdnav_world(self.env)
-        self._pretrained = False
-        self._d_pretrained = False
+        self._pretrained = self._d_pretrained = False
         self._rounds = 0
         self.mc_timesteps = 0
-        self._train_demos: list[Demonstration] | None = None
-        self._val_demos: list[Demonstration] | None = None
-        self._engine: RolloutEngine | None = None
-        self._val_engine: RolloutEngine | None = None
+        self._train_demos = self._val_demos = None
+        self._engine = self._val_engine = None
         self._validate()
         build.check_policy_name(policy, getattr(self, "observation_space", None))
         if _init_setup_model:
@@ -207,53 +196,6 @@ class SeqGAIL(Configured, SafeLoadingAlgorithm):
             shield if self.shield_rollouts else None,
         )
 
-    @classmethod
-    def load(
-        cls: type[SelfSeqGAIL],
-        path: str | os.PathLike | io.BufferedIOBase,
-        env: GymEnv | None = None,
-        device: th.device | str = "auto",
-        custom_objects: dict[str, Any] | None = None,
-        print_system_info: bool = False,
-        force_reset: bool = True,
-        trusted: bool = False,
-        allow_other_world: bool = False,
-        **kwargs: Any,
-    ) -> SelfSeqGAIL:
-        """SB3's ``load``, without running code from the file: the zip's pickled entries
-        (spaces, policy class, CrowdNav config, schedule) are rebuilt from the plain data
-        :meth:`save` also writes (:mod:`seqgail_algo.common.saving`), never unpickled.
-
-        :param allow_other_world: accept an ``env`` whose CrowdNav world (the config's
-            :data:`~crowdnav_env.config.WORLD_FIELDS`: scenario, crowd, robot, lattice)
-            differs from the one the model was trained in (default: ``ValueError``).
-        :param trusted: unpickle the zip's pickled entries, as SB3 does: needed for zips saved
-            by earlier versions of this package (their classes' old module paths are
-            mapped) or by other code. Unpickling can run any code: only for files you trust.
-        :raises ValueError: (unless ``trusted``) the zip holds a pickled entry that its plain
-            data does not describe; another world (see ``allow_other_world``).
-        """
-        with moved_modules():  # the old module paths, for trusted zips of the flat layout
-            model = super().load(
-                path,
-                env,
-                device,
-                custom_objects,
-                print_system_info,
-                force_reset,
-                trusted=trusted,
-                allow_other_world=allow_other_world,
-                **kwargs,
-            )
-        now = crowdnav_world(model.env) if env is not None else None
-        if now is not None:
-            model._crowdnav = now
-        return model
-
-    def _world_trained_in(self) -> CrowdNavConfig | None:
-        # _crowdnav also holds the world in zips saved before the shared record (WORLD).
-        return None if self._crowdnav is None else self._crowdnav[0]
-
     # -------------------------------------------------------------------------- setup
     def _setup_model(self) -> None:
         self._adopt_config()
@@ -274,37 +216,6 @@ class SeqGAIL(Configured, SafeLoadingAlgorithm):
         self._sampler = th.Generator().manual_seed(0 if self.seed is None else int(self.seed))
         self._rng = np.random.default_rng(self.seed)
 
-    def _excluded_save_params(self) -> list[str]:
-        excluded = [
-            *super()._excluded_save_params(),
-            "rollout_policy",
-            "discriminator",
-            "d_optimizer",
-            "_train_demos",
-            "_val_demos",
-            "_engine",
-            "_val_engine",
-            "_sampler",
-            "_rng",
-        ]
-        if not isinstance(self.demonstrations, str | os.PathLike | type(None)):
-            excluded.append("demonstrations")
-        attach_spec(self, excluded)  # the plain data load() rebuilds pickled entries from
-        return excluded
-
-    def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
-        return (
-            [
-                "policy",
-                "policy.optimizer",
-                "rollout_policy",
-                "discriminator",
-                "d_optimizer",
-                *spec_names(self),
-            ],
-            [],
-        )
-
     def prepare(self) -> TrainingData:
         """Load the demonstrations, split off the validation set and build the rollout
         engine; before pre-training, also fix the networks' input normalisation. Done once:
@@ -316,35 +227,24 @@ class SeqGAIL(Configured, SafeLoadingAlgorithm):
         if self._engine is not None:
             assert self._train_demos is not None and self._val_demos is not None
             return TrainingData(self._train_demos, self._val_demos, self._engine, self._val_engine)
-        train, val = split_demonstrations(
+        data = training_data(
             self.demonstrations,
+            self.reward_config,
             observation_space=self.observation_space,
             action_space=self.action_space,
             env=self.env,
             world=self._crowdnav,
             max_demos=self.max_demos,
             val_fraction=self.val_fraction,
-        )
-        if not self._pretrained:
-            set_input_normalization(
-                train,
-                (self.policy, self.rollout_policy),
-                self.discriminator,
-                mask=self.policy.mask_slice,
-                n_actions=int(self.action_space.n),
-            )
-        engine, val_engine = rollout_engines(
-            train,
-            val,
-            self.reward_config,
-            world=self._crowdnav,
-            env=self.env,
             seed=self.seed or 0,
             workers=getattr(self, "rollout_workers", 1),  # models saved before it existed: 1
+            normalize=None
+            if self._pretrained
+            else ((self.policy, self.rollout_policy), self.discriminator, self.policy.mask_slice),
         )
-        self._train_demos, self._val_demos = train, val
-        self._engine, self._val_engine = engine, val_engine
-        return TrainingData(train, val, engine, val_engine)
+        self._train_demos, self._val_demos = data.train, data.val
+        self._engine, self._val_engine = data.engine, data.val_engine
+        return data
 
     def val_scores(self, data: TrainingData | None = None) -> dict[str, float]:
         """The generator's deterministic paths in the held-out demonstrations' scenarios
@@ -457,44 +357,23 @@ class SeqGAIL(Configured, SafeLoadingAlgorithm):
         start = time.perf_counter()
         self._rounds += 1
         mc_before = self.mc_timesteps
-        if callback is not None:
-            callback.on_rollout_start()
-        g_stats: list[dict[str, float]] = []
-        generated, stopped = 0, False
-        for _ in range(self.g_steps):
-            before = self.num_timesteps
-            step = self._generator_step(data)
-            g_stats.append(step.stats)
-            stopped = not self._count_steps(step.paths, callback)
-            generated += self.num_timesteps - before
-            if progress is not None:
-                progress(self.num_timesteps - before)
-            if stopped:
-                break
-        if callback is not None:
-            callback.on_rollout_end()
+        phase = generator_phase(
+            self, partial(self._generator_step, data), self.g_steps, callback, progress
+        )
         d_stats = [
             self._train_discriminator(data, self.d_epochs, "discriminator")
             for _ in range(self.d_steps)
         ]
         elapsed = time.perf_counter() - start
         self._record(
-            round_times(elapsed, generated, self._rounds, self.num_timesteps, self.mc_timesteps)
+            round_times(
+                elapsed, phase.generated, self._rounds, self.num_timesteps, self.mc_timesteps
+            )
         )
+        mc_steps = self.mc_timesteps - mc_before
         return RoundStats(
-            self._rounds, generated, self.mc_timesteps - mc_before, g_stats, d_stats, stopped
+            self._rounds, phase.generated, mc_steps, phase.stats, d_stats, phase.stopped
         )
-
-    def _count_steps(self, paths: GeneratedPaths, callback: BaseCallback | None) -> bool:
-        """Advance num_timesteps by the generated steps, calling the callback per step."""
-        if callback is None:
-            self.num_timesteps += int(paths.lengths.sum())
-            return True
-        for _ in range(int(paths.lengths.sum())):
-            self.num_timesteps += 1
-            if not callback.on_step():
-                return False
-        return True
 
     def pretrain_generator(
         self,
@@ -550,17 +429,9 @@ class SeqGAIL(Configured, SafeLoadingAlgorithm):
     def _generator_step(self, data: TrainingData) -> GeneratorStep:
         """One g-step (:func:`.steps.generator_step`: generate, score every step (MC),
         policy-gradient update); counts its completion steps and records its values."""
+        nets = (self.policy, self.rollout_policy, self.discriminator)
         step = generator_step(
-            self.policy,
-            self.rollout_policy,
-            self.discriminator,
-            data,
-            self.config,
-            shields=self._shields(),
-            rng=self._rng,
-            sampler=self._sampler,
-            n_actions=int(self.action_space.n),
-            device=self.device,
+            *nets, data, self.config, shields=self._shields(), device=self.device, **self._streams()
         )
         self.mc_timesteps += step.mc_steps
         self._record(step.stats)
@@ -569,21 +440,17 @@ class SeqGAIL(Configured, SafeLoadingAlgorithm):
     def _train_discriminator(self, data: TrainingData, epochs: int, tag: str) -> dict[str, float]:
         """One discriminator phase of ``epochs`` (:func:`.steps.discriminator_phase`);
         records and returns the values it logged under ``tag``."""
+        nets = (self.policy, self.discriminator, self.d_optimizer)
+        shield = self._shields()[0]
         stats = discriminator_phase(
-            self.policy,
-            self.discriminator,
-            self.d_optimizer,
-            data,
-            self.config,
-            epochs=epochs,
-            tag=tag,
-            shield=self._shields()[0],
-            rng=self._rng,
-            sampler=self._sampler,
-            n_actions=int(self.action_space.n),
+            *nets, data, self.config, epochs=epochs, tag=tag, shield=shield, **self._streams()
         )
         self._record(stats)
         return stats
+
+    def _streams(self) -> dict[str, Any]:
+        """The random streams and the action count every phase of training takes."""
+        return {"rng": self._rng, "sampler": self._sampler, "n_actions": int(self.action_space.n)}
 
     def _record(self, stats: dict[str, float]) -> None:
         for key, value in stats.items():
