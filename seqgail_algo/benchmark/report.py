@@ -297,35 +297,15 @@ def write_rows_csv(path: Path, named_rows: dict[str, list[dict[str, Any]]]) -> N
     _write_csv(path, [({"policy": name}, rows) for name, rows in named_rows.items()])
 
 
-def write_report(
-    out: Path,
-    results: Sequence[JobResult],
-    set_names: Sequence[str],
+def _intro(
+    header: dict[str, Any],
     test_seeds: Sequence[int],
     train_seeds: Sequence[int],
-    budget: Budget,
-    header: dict[str, Any],
-    figures: Sequence[Path] = (),
-) -> str:
-    """Write ``report.md`` and ``metrics.csv`` under ``out``; return the comparison tables."""
-    out = Path(out)
-    agg = aggregate(results)
-    tables = []
-    for name in set_names:
-        tables.append(f"### {TEST_SETS[name].title}\n\n{set_table(agg, name)}")
-    comparison = "\n\n".join(tables)
-    shields = shield_table(results, set_names)
-    job_train = sum(r.summary.get("train_s", 0.0) for r in results)
-    job_eval = sum(r.summary.get("eval_s", 0.0) for r in results)
-    info = machine_info()
-    crowd = [n for n in set_names if TEST_SETS[n].crowdnav]
-    roads = [n for n in set_names if not TEST_SETS[n].crowdnav]
-    long_paths = [
-        f"### {TEST_SETS[name].title}\n\n{length_table(results, name)}\n"
-        for name in crowd
-        if length_table(results, name)
-    ]
-    lines = [
+    crowd: bool,
+    roads: bool,
+) -> list[str]:
+    """The report's title, command line and what its numbers are."""
+    return [
         "# CrowdNav benchmark",
         "",
         f"`{header.get('command', '')}` — {time.strftime('%Y-%m-%d %H:%M')}",
@@ -350,40 +330,47 @@ def write_report(
         )
         + (f" {header['ablation_scope']}" if header.get("ablation_scope") else ""),
         "",
-        "## Test sets",
+    ]
+
+
+def _shield_section(shields: str, budget: Budget) -> list[str]:
+    """The safety layer's section ([] when no row acts behind it)."""
+    if not shields:
+        return []
+    return [
+        "## The safety layer",
         "",
-        sets_table(set_names, list(test_seeds), budget.demo_episodes),
+        f"`METHOD+shield` rows act with METHOD's model behind the safety layer "
+        f"(`crowdnav_env.safety`, margin {budget.shield_margin:g} m, look-ahead "
+        f"{budget.shield_lookahead} steps). Share of steps it changed:",
         "",
-        "## Results",
+        shields,
         "",
-        comparison,
+    ]
+
+
+def _long_paths_section(results: Sequence[JobResult], crowd: Sequence[str]) -> list[str]:
+    """The distance metric on short against long expert paths, per CrowdNav set ([]: none)."""
+    long_paths = [
+        f"### {TEST_SETS[name].title}\n\n{length_table(results, name)}\n"
+        for name in crowd
+        if length_table(results, name)
+    ]
+    if not long_paths:
+        return []
+    return [
+        "## Long paths",
         "",
-        *(
-            [
-                "## The safety layer",
-                "",
-                f"`METHOD+shield` rows act with METHOD's model behind the safety layer "
-                f"(`crowdnav_env.safety`, margin {budget.shield_margin:g} m, look-ahead "
-                f"{budget.shield_lookahead} steps). Share of steps it changed:",
-                "",
-                shields,
-                "",
-            ]
-            if shields
-            else []
-        ),
-        *(
-            [
-                "## Long paths",
-                "",
-                "The distance metric (m) on the quarter of each set's scenarios with the "
-                "shortest expert paths against the quarter with the longest ones.",
-                "",
-                *long_paths,
-            ]
-            if long_paths
-            else []
-        ),
+        "The distance metric (m) on the quarter of each set's scenarios with the "
+        "shortest expert paths against the quarter with the longest ones.",
+        "",
+        *long_paths,
+    ]
+
+
+def _budget_section(results: Sequence[JobResult], budget: Budget, roads: bool) -> list[str]:
+    """What each learner trained on and for how long."""
+    return [
         "## Budgets",
         "",
         "Demonstration learners train on the set's expert's dataset (its training seeds, in "
@@ -401,6 +388,16 @@ def write_report(
         "",
         budget_table(results, budget),
         "",
+    ]
+
+
+def _machine_section(
+    results: Sequence[JobResult], header: dict[str, Any], info: dict[str, Any]
+) -> list[str]:
+    """The machine (``info``: :func:`machine_info`), this run's wall time and the jobs'."""
+    job_train = sum(r.summary.get("train_s", 0.0) for r in results)
+    job_eval = sum(r.summary.get("eval_s", 0.0) for r in results)
+    return [
         "## Machine and wall time",
         "",
         "| item | value |",
@@ -412,6 +409,44 @@ def write_report(
         f"{header.get('n_ran', 0)} jobs run, {header.get('n_skipped', 0)} skipped (finished) |",
         f"| all jobs' time (one worker) | train {job_train:.0f} s + eval {job_eval:.0f} s |",
         "",
+    ]
+
+
+def write_report(
+    out: Path,
+    results: Sequence[JobResult],
+    set_names: Sequence[str],
+    test_seeds: Sequence[int],
+    train_seeds: Sequence[int],
+    budget: Budget,
+    header: dict[str, Any],
+    figures: Sequence[Path] = (),
+) -> str:
+    """Write ``report.md`` and ``metrics.csv`` under ``out``; return the comparison tables."""
+    out = Path(out)
+    agg = aggregate(results)
+    tables = []
+    for name in set_names:
+        tables.append(f"### {TEST_SETS[name].title}\n\n{set_table(agg, name)}")
+    comparison = "\n\n".join(tables)
+    shields = shield_table(results, set_names)
+    info = machine_info()
+    crowd = [n for n in set_names if TEST_SETS[n].crowdnav]
+    roads = [n for n in set_names if not TEST_SETS[n].crowdnav]
+    lines = [
+        *_intro(header, test_seeds, train_seeds, bool(crowd), bool(roads)),
+        "## Test sets",
+        "",
+        sets_table(set_names, list(test_seeds), budget.demo_episodes),
+        "",
+        "## Results",
+        "",
+        comparison,
+        "",
+        *_shield_section(shields, budget),
+        *_long_paths_section(results, crowd),
+        *_budget_section(results, budget, bool(roads)),
+        *_machine_section(results, header, info),
     ]
     if figures:
         lines += ["## Figures", ""]
