@@ -338,21 +338,8 @@ class BC(Configured, SafeLoadingAlgorithm):
         if log_interval < 1:
             raise ValueError(f"log_interval must be >= 1, got {log_interval}")
         n = len(self._train.actions)
-        epochs = self.n_epochs
-        if total_timesteps is not None:
-            if total_timesteps < 1:
-                raise ValueError(f"total_timesteps must be >= 1 or None, got {total_timesteps}")
-            epochs = -(-int(total_timesteps) // n)
-        budget = epochs * n if total_timesteps is None else int(total_timesteps)
-        if reset_num_timesteps:
-            self.num_timesteps = 0
-        self._num_timesteps_at_start = self.num_timesteps
-        self._total_timesteps = self.num_timesteps + budget
-        self.start_time = time.time_ns()
-        if not self._custom_logger:
-            self._logger = configure_logger(
-                self.verbose, self.tensorboard_log, tb_log_name, reset_num_timesteps
-            )
+        epochs, budget = self._epochs_and_budget(total_timesteps, n)
+        self._start_learning(budget, tb_log_name, reset_num_timesteps)
         cb: BaseCallback = self._init_callback(callback, progress_bar=False)
         cb.on_training_start(locals(), globals())
         rng = np.random.default_rng(self.seed)
@@ -362,43 +349,12 @@ class BC(Configured, SafeLoadingAlgorithm):
 
             bar = tqdm(total=epochs, desc="BC epochs")
         best_state, self.best_val_nll, stale = None, float("inf"), 0
-        processed, go_on = 0, True
+        processed = 0
         for epoch in range(1, epochs + 1):
-            self.policy.set_training_mode(True)
-            order = th.as_tensor(rng.permutation(n), device=self.device)
-            sums = np.zeros(3)
-            for start in range(0, n, self.batch_size):
-                idx = order[start : start + self.batch_size][: budget - processed]
-                batch = BCBatch(*(t[idx] for t in self._train))
-                loss, nll, ent, acc = self._loss(batch)
-                self.optimizer.zero_grad()
-                loss.backward()
-                self.optimizer.step()
-                self._n_updates += 1
-                sums += np.array([nll.item(), acc.item(), ent.item()]) * len(idx)
-                processed += len(idx)
-                self.num_timesteps += len(idx)
-                cb.update_locals(locals())
-                if not cb.on_step() or processed >= budget:
-                    go_on = False
-                    break
-            seen = max(1, min(n, processed - (epoch - 1) * n))
-            train_nll, train_acc, train_ent = sums / seen
-            self.logger.record("train/epoch", epoch)
-            self.logger.record("train/nll", train_nll)
-            self.logger.record("train/accuracy", train_acc)
-            self.logger.record("train/entropy", train_ent)
-            self.logger.record("train/n_updates", self._n_updates)
+            sums, processed, go_on = self._fit_epoch(epoch, rng, budget, processed, cb)
+            self._record_epoch(epoch, sums / max(1, min(n, processed - (epoch - 1) * n)))
             if self._val is not None:
-                val = self.evaluate(self._val)
-                self.logger.record("val/nll", val.nll)
-                self.logger.record("val/accuracy", val.accuracy)
-                if val.nll < self.best_val_nll - 1e-6:
-                    self.best_val_nll, stale = val.nll, 0
-                    best_state = copy.deepcopy(self.policy.state_dict())
-                else:
-                    stale += 1
-                self.logger.record("val/best_nll", self.best_val_nll)
+                best_state, stale = self._validate_epoch(best_state, stale)
                 if stale >= self.patience:
                     go_on = False
             elapsed = max((time.time_ns() - self.start_time) / 1e9, 1e-9)
@@ -417,6 +373,88 @@ class BC(Configured, SafeLoadingAlgorithm):
         self.policy.set_training_mode(False)
         cb.on_training_end()
         return self
+
+    def _epochs_and_budget(self, total_timesteps: int | None, n: int) -> tuple[int, int]:
+        """The epochs over the ``n`` training pairs and the pairs to process: ``n_epochs``
+        epochs when ``total_timesteps`` is None, else enough epochs for that many pairs."""
+        epochs = self.n_epochs
+        if total_timesteps is not None:
+            if total_timesteps < 1:
+                raise ValueError(f"total_timesteps must be >= 1 or None, got {total_timesteps}")
+            epochs = -(-int(total_timesteps) // n)
+        return epochs, (epochs * n if total_timesteps is None else int(total_timesteps))
+
+    def _start_learning(self, budget: int, tb_log_name: str, reset_num_timesteps: bool) -> None:
+        """SB3's counters and timer for a ``learn`` of ``budget`` pairs, and its logger."""
+        if reset_num_timesteps:
+            self.num_timesteps = 0
+        self._num_timesteps_at_start = self.num_timesteps
+        self._total_timesteps = self.num_timesteps + budget
+        self.start_time = time.time_ns()
+        if not self._custom_logger:
+            self._logger = configure_logger(
+                self.verbose, self.tensorboard_log, tb_log_name, reset_num_timesteps
+            )
+
+    def _fit_epoch(
+        self,
+        epoch: int,
+        rng: np.random.Generator,
+        budget: int,
+        processed: int,
+        cb: BaseCallback,
+    ) -> tuple[np.ndarray, int, bool]:
+        """One epoch of gradient steps over the training pairs in ``rng``'s order, until
+        ``budget`` pairs are processed in all (``processed`` before it) or ``cb`` stops.
+        Returns the pair-weighted sums of (nll, accuracy, entropy), the pairs processed in all
+        and whether to go on."""
+        assert self._train is not None
+        n = len(self._train.actions)
+        self.policy.set_training_mode(True)
+        order = th.as_tensor(rng.permutation(n), device=self.device)
+        sums = np.zeros(3)
+        for start in range(0, n, self.batch_size):
+            idx = order[start : start + self.batch_size][: budget - processed]
+            batch = BCBatch(*(t[idx] for t in self._train))
+            loss, nll, ent, acc = self._loss(batch)
+            self.optimizer.zero_grad()
+            loss.backward()
+            self.optimizer.step()
+            self._n_updates += 1
+            sums += np.array([nll.item(), acc.item(), ent.item()]) * len(idx)
+            processed += len(idx)
+            self.num_timesteps += len(idx)
+            cb.update_locals(locals())
+            if not cb.on_step() or processed >= budget:
+                return sums, processed, False
+        return sums, processed, True
+
+    def _record_epoch(self, epoch: int, means: np.ndarray) -> None:
+        """Log an epoch's mean training (nll, accuracy, entropy) and the updates so far."""
+        train_nll, train_acc, train_ent = means
+        self.logger.record("train/epoch", epoch)
+        self.logger.record("train/nll", train_nll)
+        self.logger.record("train/accuracy", train_acc)
+        self.logger.record("train/entropy", train_ent)
+        self.logger.record("train/n_updates", self._n_updates)
+
+    def _validate_epoch(
+        self, best_state: dict[str, Any] | None, stale: int
+    ) -> tuple[dict[str, Any] | None, int]:
+        """Score the held-out pairs and log it; a better NLL than ``best_val_nll`` becomes the
+        best (its weights copied). Returns the best weights so far (None: none yet) and the
+        epochs since the last improvement."""
+        assert self._val is not None
+        val = self.evaluate(self._val)
+        self.logger.record("val/nll", val.nll)
+        self.logger.record("val/accuracy", val.accuracy)
+        if val.nll < self.best_val_nll - 1e-6:
+            self.best_val_nll, stale = val.nll, 0
+            best_state = copy.deepcopy(self.policy.state_dict())
+        else:
+            stale += 1
+        self.logger.record("val/best_nll", self.best_val_nll)
+        return best_state, stale
 
     # ------------------------------------------------------------------ inference
     def action_masks_of(self, observation: np.ndarray | dict[str, np.ndarray]) -> np.ndarray | None:
