@@ -93,6 +93,43 @@ def _free_point(
     return None
 
 
+def _layout(
+    rng: np.random.Generator,
+    n_furniture: tuple[int, int],
+    furniture_size: tuple[float, float],
+    half: float,
+    rr: float,
+    min_separation: float,
+) -> tuple[tuple[np.ndarray, ...], StaticMap, np.ndarray, np.ndarray]:
+    """Furniture, its static map, the robot's start and goal of a room of half side ``half``:
+    drawn again (up to 100 times) until a disc of radius ``rr`` has a path from start to goal.
+
+    :raises ScenarioGenerationError: no feasible layout in 100 draws.
+    """
+    lo, hi = n_furniture
+    bounds = np.array([-half, -half, half, half])
+    for _ in range(100):
+        furniture = []
+        for _ in range(int(rng.integers(lo, hi + 1))):
+            w, h = rng.uniform(*furniture_size, 2)
+            c = rng.uniform(-half + 1.0, half - 1.0, 2)
+            furniture.append(box_polygon(c[0], c[1], w, h, rng.uniform(0, np.pi)))
+        furniture_t = tuple(furniture)
+        smap = StaticMap(furniture_t, bounds)
+        start = _free_point(rng, smap, rr + 0.3)
+        if start is None:
+            continue
+        goal = _free_point(rng, smap, rr + 0.3, start, min_separation)
+        if goal is None:
+            continue
+        # 4-connected cells a disc of radius rr + res / 2 can occupy: any two neighbours are
+        # joined by a segment with clearance >= rr, so a connected pair proves a real path.
+        free, xs, ys = smap.free_grid(rr + PATH_GRID / 2, resolution=PATH_GRID)
+        if path_exists(free, xs, ys, start, goal):
+            return furniture_t, smap, start, goal
+    raise ScenarioGenerationError("could not draw a room layout with a feasible robot path")
+
+
 @register_scenario("room", check=_check)
 def room(
     rng: np.random.Generator,
@@ -125,27 +162,9 @@ def room(
     bounds = np.array([-half, -half, half, half])
     rr = params.robot_radius
     radii, speeds = human_attributes(rng, params)
-    for _ in range(100):
-        furniture = []
-        for _ in range(int(rng.integers(lo, hi + 1))):
-            w, h = rng.uniform(*furniture_size, 2)
-            c = rng.uniform(-half + 1.0, half - 1.0, 2)
-            furniture.append(box_polygon(c[0], c[1], w, h, rng.uniform(0, np.pi)))
-        furniture_t = tuple(furniture)
-        smap = StaticMap(furniture_t, bounds)
-        start = _free_point(rng, smap, rr + 0.3)
-        if start is None:
-            continue
-        goal = _free_point(rng, smap, rr + 0.3, start, min_separation)
-        if goal is None:
-            continue
-        # 4-connected cells a disc of radius rr + res / 2 can occupy: any two neighbours are
-        # joined by a segment with clearance >= rr, so a connected pair proves a real path.
-        free, xs, ys = smap.free_grid(rr + PATH_GRID / 2, resolution=PATH_GRID)
-        if path_exists(free, xs, ys, start, goal):
-            break
-    else:
-        raise ScenarioGenerationError("could not draw a room layout with a feasible robot path")
+    furniture_t, smap, start, goal = _layout(
+        rng, (lo, hi), furniture_size, half, rr, min_separation
+    )
 
     n_standing = round(group_fraction * params.n_humans)
     standing = _standing_groups(rng, n_standing, smap, start, goal, rr)

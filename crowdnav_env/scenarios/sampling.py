@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -131,26 +132,65 @@ def place_people(
     """
     n = len(radii)
     starts, goals = np.zeros((n, 2)), np.zeros((n, 2))
+    args = _proposal_arguments(proposals, n)
+    rest = _placement_arguments(
+        starts,
+        goals,
+        radii,
+        robot_start,
+        robot_goal,
+        robot_radius,
+        occupied,
+        occupied_radii,
+        separate_goals,
+        static_map,
+        start_clearance,
+    )
+    _place_in_rounds(rng, n, proposals.kind, args, rest, what)
+    return starts, goals
+
+
+def _proposal_arguments(proposals: Proposals, n: int) -> tuple[Any, ...]:
+    """The kernel's arguments describing ``proposals`` for ``n`` people (kind, parameters,
+    sides, BATCH)."""
+    sides = np.zeros(n) if proposals.sides is None else np.asarray(proposals.sides, float)
+    return (
+        proposals.kind,
+        np.asarray(proposals.params, dtype=np.float64),
+        sides,
+        BATCH,
+    )
+
+
+def _placement_arguments(
+    starts: np.ndarray,
+    goals: np.ndarray,
+    radii: np.ndarray,
+    robot_start: np.ndarray,
+    robot_goal: np.ndarray,
+    robot_radius: float,
+    occupied: np.ndarray | None,
+    occupied_radii: np.ndarray | None,
+    separate_goals: bool,
+    static_map: StaticMap | None,
+    start_clearance: np.ndarray | None,
+) -> tuple[Any, ...]:
+    """The kernel's arguments after the draws and the proposals: the output arrays
+    ``starts`` and ``goals`` (filled in place), the people, the robot, the occupied discs,
+    the goal rule and the static map's clearance test (see :func:`place_people`)."""
+    n = len(radii)
     occ = np.zeros((0, 2)) if occupied is None else np.asarray(occupied, dtype=np.float64)
     occ_r = np.zeros(0) if occupied_radii is None else np.asarray(occupied_radii, dtype=np.float64)
-    radii = np.asarray(radii, dtype=np.float64)
     if static_map is None:
         smap_args = _NO_MAP
         min_clear = np.full(n, -np.inf)
     else:
         smap_args = (*static_map.blocked_args, static_map.seg_a, static_map.seg_b)
         min_clear = np.asarray(start_clearance, dtype=np.float64)
-    sides = np.zeros(n) if proposals.sides is None else np.asarray(proposals.sides, float)
-    args = (
-        proposals.kind,
-        np.asarray(proposals.params, dtype=np.float64),
-        sides,
-        BATCH,
-    )
-    rest = (
+    return (
         starts,
         goals,
-        radii,
+        np.asarray(radii, dtype=np.float64),
         np.asarray(robot_start, dtype=np.float64),
         np.asarray(robot_goal, dtype=np.float64),
         float(robot_radius),
@@ -161,9 +201,25 @@ def place_people(
         min_clear,
         *smap_args,
     )
+
+
+def _place_in_rounds(
+    rng: np.random.Generator,
+    n: int,
+    kind: int,
+    args: tuple[Any, ...],
+    rest: tuple[Any, ...],
+    what: str,
+) -> None:
+    """Run the placement kernel on rounds of draws until all ``n`` people are placed (the
+    draws of the next WINDOW people at once, stepped back when a round fails; see
+    :func:`place_people`).
+
+    :raises ScenarioGenerationError: a person found no pair in MAX_TRIES proposals.
+    """
     bitgen = rng.bit_generator
     window = WINDOW if hasattr(bitgen, "advance") else 1
-    per_round = kernels.DRAWS_PER_PROPOSAL[proposals.kind] * BATCH
+    per_round = kernels.DRAWS_PER_PROPOSAL[kind] * BATCH
     failed = np.zeros(n, dtype=np.int64)
     placed = 0
     while placed < n:
@@ -180,7 +236,6 @@ def place_people(
                     f"(placed {nxt}); use fewer people or a larger space"
                 )
         placed = nxt
-    return starts, goals
 
 
 def _step_back(bitgen: np.random.BitGenerator, draws: int) -> None:
