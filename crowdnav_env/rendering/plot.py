@@ -50,18 +50,37 @@ def plot_episode(
     """
     if ax is None:
         ax = Figure(figsize=_default_figsize(scenario)).add_subplot()
-    xmin, ymin, xmax, ymax = (float(v) for v in scenario.bounds)
+    _draw_world(ax, scenario)
+    handles: list[Any] = []
+    if human_positions is not None:
+        handles += _plot_people(ax, scenario, np.asarray(human_positions, dtype=float))
+    handles += _draw_paths(ax, scenario, robot_path, demo_path, path_label, demo_label)
+    handles += _draw_start_and_goal(ax, scenario)
+    _frame(ax, scenario, title, handles)
+    return ax
 
+
+def _draw_world(ax: Axes, scenario: Scenario) -> None:
+    """The obstacles and the scenario's bounds."""
+    xmin, ymin, xmax, ymax = (float(v) for v in scenario.bounds)
     for poly in scenario.obstacles:
         ax.add_patch(Polygon(poly, closed=True, fc=OBSTACLE_COLOR, ec="0.35", lw=0.8, zorder=1))
     ax.add_patch(
         Rectangle((xmin, ymin), xmax - xmin, ymax - ymin, fill=False, ec="0.15", lw=1.5, zorder=1)
     )
 
-    handles: list[Any] = []
-    if human_positions is not None:
-        handles += _plot_people(ax, scenario, np.asarray(human_positions, dtype=float))
 
+def _draw_paths(
+    ax: Axes,
+    scenario: Scenario,
+    robot_path: np.ndarray,
+    demo_path: np.ndarray | None,
+    path_label: str,
+    demo_label: str,
+) -> list[Any]:
+    """The demonstration (dashed, when given) and the robot's path with the robot's disc at
+    its end; returns their legend handles."""
+    handles: list[Any] = []
     if demo_path is not None:
         demo = np.asarray(demo_path, dtype=float).reshape(-1, 2)
         (line,) = ax.plot(
@@ -80,11 +99,15 @@ def plot_episode(
                 path[-1], scenario.robot_radius, fc=ROBOT_COLOR, ec="darkred", alpha=0.5, zorder=5
             )
         )
+    return handles
 
+
+def _draw_start_and_goal(ax: Axes, scenario: Scenario) -> list[Any]:
+    """The robot's start (a square) and goal (a star); returns their legend handles."""
     start_x, start_y = scenario.robot_start
     goal_x, goal_y = scenario.robot_goal
-    handles.append(ax.scatter(start_x, start_y, marker="s", s=60, c="k", zorder=6, label="start"))
-    handles.append(
+    return [
+        ax.scatter(start_x, start_y, marker="s", s=60, c="k", zorder=6, label="start"),
         ax.scatter(
             goal_x,
             goal_y,
@@ -95,9 +118,14 @@ def plot_episode(
             lw=0.8,
             zorder=6,
             label="goal",
-        )
-    )
+        ),
+    ]
 
+
+def _frame(ax: Axes, scenario: Scenario, title: str | None, handles: list[Any]) -> None:
+    """Limits (the bounds with a margin), equal aspect, axis labels, title and the legend of
+    ``handles`` outside the axes."""
+    xmin, ymin, xmax, ymax = (float(v) for v in scenario.bounds)
     pad = 0.03 * max(xmax - xmin, ymax - ymin)
     ax.set_xlim(xmin - pad, xmax + pad)
     ax.set_ylim(ymin - pad, ymax + pad)
@@ -114,7 +142,6 @@ def plot_episode(
         frameon=False,
         borderaxespad=0.0,
     )
-    return ax
 
 
 def _plot_people(ax: Axes, scenario: Scenario, positions: np.ndarray) -> list[Any]:
