@@ -130,6 +130,46 @@ def _layout(
     raise ScenarioGenerationError("could not draw a room layout with a feasible robot path")
 
 
+def _people(
+    rng: np.random.Generator,
+    params: HumanParams,
+    radii: np.ndarray,
+    speeds: np.ndarray,
+    group_fraction: float,
+    smap: StaticMap,
+    start: np.ndarray,
+    goal: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The people's starts, waypoints and speeds: the first ``group_fraction`` standing still
+    in groups (speed 0), the others walking chains of waypoints from free starts."""
+    rr = params.robot_radius
+    bounds = smap.bounds
+    n_standing = round(group_fraction * params.n_humans)
+    standing = _standing_groups(rng, n_standing, smap, start, goal, rr)
+    walkers = radii[n_standing:]
+
+    # uniform points of the room: place_people keeps those with walkers + 0.1 of clearance
+    w_starts, _ = place_people(
+        rng,
+        walkers,
+        Proposals.box(bounds),
+        start,
+        goal,
+        rr,
+        "room",
+        occupied=standing,
+        occupied_radii=radii[:n_standing],
+        static_map=smap,
+        start_clearance=walkers + 0.1,
+    )
+    waypoints = np.empty((params.n_humans, N_WAYPOINTS, 2))
+    waypoints[:n_standing] = standing[:, None, :]
+    waypoints[n_standing:] = _waypoint_chains(rng, w_starts, walkers, smap)
+    speeds = speeds.copy()
+    speeds[:n_standing] = 0.0
+    return np.concatenate([standing, w_starts]).reshape(-1, 2), waypoints, speeds
+
+
 @register_scenario("room", check=_check)
 def room(
     rng: np.random.Generator,
@@ -166,29 +206,9 @@ def room(
         rng, (lo, hi), furniture_size, half, rr, min_separation
     )
 
-    n_standing = round(group_fraction * params.n_humans)
-    standing = _standing_groups(rng, n_standing, smap, start, goal, rr)
-    walkers = radii[n_standing:]
-
-    # uniform points of the room: place_people keeps those with walkers + 0.1 of clearance
-    w_starts, _ = place_people(
-        rng,
-        walkers,
-        Proposals.box(bounds),
-        start,
-        goal,
-        rr,
-        "room",
-        occupied=standing,
-        occupied_radii=radii[:n_standing],
-        static_map=smap,
-        start_clearance=walkers + 0.1,
+    human_starts, waypoints, speeds = _people(
+        rng, params, radii, speeds, group_fraction, smap, start, goal
     )
-    waypoints = np.empty((params.n_humans, N_WAYPOINTS, 2))
-    waypoints[:n_standing] = standing[:, None, :]
-    waypoints[n_standing:] = _waypoint_chains(rng, w_starts, walkers, smap)
-    speeds = speeds.copy()
-    speeds[:n_standing] = 0.0
     return Scenario(
         family="room",
         seed=seed,
@@ -198,7 +218,7 @@ def room(
         robot_goal=goal,
         robot_radius=rr,
         robot_speed=params.robot_speed,
-        human_starts=np.concatenate([standing, w_starts]).reshape(-1, 2),
+        human_starts=human_starts,
         human_waypoints=waypoints,
         human_radii=radii,
         human_speeds=speeds,
