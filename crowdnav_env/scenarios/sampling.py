@@ -150,7 +150,7 @@ def place_people(
     return starts, goals
 
 
-def _proposal_arguments(proposals: Proposals, n: int) -> tuple[Any, ...]:
+def _proposal_arguments(proposals: Proposals, n: int) -> tuple[int, np.ndarray, np.ndarray, int]:
     """The kernel's arguments describing ``proposals`` for ``n`` people (kind, parameters,
     sides, BATCH)."""
     sides = np.zeros(n) if proposals.sides is None else np.asarray(proposals.sides, float)
@@ -207,7 +207,7 @@ def _place_in_rounds(
     rng: np.random.Generator,
     n: int,
     kind: int,
-    args: tuple[Any, ...],
+    args: tuple[int, np.ndarray, np.ndarray, int],
     rest: tuple[Any, ...],
     what: str,
 ) -> None:
