@@ -93,6 +93,83 @@ def _free_point(
     return None
 
 
+def _layout(
+    rng: np.random.Generator,
+    n_furniture: tuple[int, int],
+    furniture_size: tuple[float, float],
+    half: float,
+    rr: float,
+    min_separation: float,
+) -> tuple[tuple[np.ndarray, ...], StaticMap, np.ndarray, np.ndarray]:
+    """Furniture, its static map, the robot's start and goal of a room of half side ``half``:
+    drawn again (up to 100 times) until a disc of radius ``rr`` has a path from start to goal.
+
+    :raises ScenarioGenerationError: no feasible layout in 100 draws.
+    """
+    lo, hi = n_furniture
+    bounds = np.array([-half, -half, half, half])
+    for _ in range(100):
+        furniture = []
+        for _ in range(int(rng.integers(lo, hi + 1))):
+            w, h = rng.uniform(*furniture_size, 2)
+            c = rng.uniform(-half + 1.0, half - 1.0, 2)
+            furniture.append(box_polygon(c[0], c[1], w, h, rng.uniform(0, np.pi)))
+        furniture_t = tuple(furniture)
+        smap = StaticMap(furniture_t, bounds)
+        start = _free_point(rng, smap, rr + 0.3)
+        if start is None:
+            continue
+        goal = _free_point(rng, smap, rr + 0.3, start, min_separation)
+        if goal is None:
+            continue
+        # 4-connected cells a disc of radius rr + res / 2 can occupy: any two neighbours are
+        # joined by a segment with clearance >= rr, so a connected pair proves a real path.
+        free, xs, ys = smap.free_grid(rr + PATH_GRID / 2, resolution=PATH_GRID)
+        if path_exists(free, xs, ys, start, goal):
+            return furniture_t, smap, start, goal
+    raise ScenarioGenerationError("could not draw a room layout with a feasible robot path")
+
+
+def _people(
+    rng: np.random.Generator,
+    params: HumanParams,
+    radii: np.ndarray,
+    speeds: np.ndarray,
+    group_fraction: float,
+    smap: StaticMap,
+    start: np.ndarray,
+    goal: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The people's starts, waypoints and speeds: the first ``group_fraction`` standing still
+    in groups (speed 0), the others walking chains of waypoints from free starts."""
+    rr = params.robot_radius
+    bounds = smap.bounds
+    n_standing = round(group_fraction * params.n_humans)
+    standing = _standing_groups(rng, n_standing, smap, start, goal, rr)
+    walkers = radii[n_standing:]
+
+    # uniform points of the room: place_people keeps those with walkers + 0.1 of clearance
+    w_starts, _ = place_people(
+        rng,
+        walkers,
+        Proposals.box(bounds),
+        start,
+        goal,
+        rr,
+        "room",
+        occupied=standing,
+        occupied_radii=radii[:n_standing],
+        static_map=smap,
+        start_clearance=walkers + 0.1,
+    )
+    waypoints = np.empty((params.n_humans, N_WAYPOINTS, 2))
+    waypoints[:n_standing] = standing[:, None, :]
+    waypoints[n_standing:] = _waypoint_chains(rng, w_starts, walkers, smap)
+    speeds = speeds.copy()
+    speeds[:n_standing] = 0.0
+    return np.concatenate([standing, w_starts]).reshape(-1, 2), waypoints, speeds
+
+
 @register_scenario("room", check=_check)
 def room(
     rng: np.random.Generator,
@@ -125,51 +202,13 @@ def room(
     bounds = np.array([-half, -half, half, half])
     rr = params.robot_radius
     radii, speeds = human_attributes(rng, params)
-    for _ in range(100):
-        furniture = []
-        for _ in range(int(rng.integers(lo, hi + 1))):
-            w, h = rng.uniform(*furniture_size, 2)
-            c = rng.uniform(-half + 1.0, half - 1.0, 2)
-            furniture.append(box_polygon(c[0], c[1], w, h, rng.uniform(0, np.pi)))
-        furniture_t = tuple(furniture)
-        smap = StaticMap(furniture_t, bounds)
-        start = _free_point(rng, smap, rr + 0.3)
-        if start is None:
-            continue
-        goal = _free_point(rng, smap, rr + 0.3, start, min_separation)
-        if goal is None:
-            continue
-        # 4-connected cells a disc of radius rr + res / 2 can occupy: any two neighbours are
-        # joined by a segment with clearance >= rr, so a connected pair proves a real path.
-        free, xs, ys = smap.free_grid(rr + PATH_GRID / 2, resolution=PATH_GRID)
-        if path_exists(free, xs, ys, start, goal):
-            break
-    else:
-        raise ScenarioGenerationError("could not draw a room layout with a feasible robot path")
-
-    n_standing = round(group_fraction * params.n_humans)
-    standing = _standing_groups(rng, n_standing, smap, start, goal, rr)
-    walkers = radii[n_standing:]
-
-    # uniform points of the room: place_people keeps those with walkers + 0.1 of clearance
-    w_starts, _ = place_people(
-        rng,
-        walkers,
-        Proposals.box(bounds),
-        start,
-        goal,
-        rr,
-        "room",
-        occupied=standing,
-        occupied_radii=radii[:n_standing],
-        static_map=smap,
-        start_clearance=walkers + 0.1,
+    furniture_t, smap, start, goal = _layout(
+        rng, (lo, hi), furniture_size, half, rr, min_separation
     )
-    waypoints = np.empty((params.n_humans, N_WAYPOINTS, 2))
-    waypoints[:n_standing] = standing[:, None, :]
-    waypoints[n_standing:] = _waypoint_chains(rng, w_starts, walkers, smap)
-    speeds = speeds.copy()
-    speeds[:n_standing] = 0.0
+
+    human_starts, waypoints, speeds = _people(
+        rng, params, radii, speeds, group_fraction, smap, start, goal
+    )
     return Scenario(
         family="room",
         seed=seed,
@@ -179,7 +218,7 @@ def room(
         robot_goal=goal,
         robot_radius=rr,
         robot_speed=params.robot_speed,
-        human_starts=np.concatenate([standing, w_starts]).reshape(-1, 2),
+        human_starts=human_starts,
         human_waypoints=waypoints,
         human_radii=radii,
         human_speeds=speeds,
