@@ -1,7 +1,8 @@
 """Learning from demonstrations for CrowdNav: SeqGAIL, BC, GAIL and FCN (Stable-Baselines3 style).
 
 ``from seqgail_algo import SeqGAIL`` (also ``BC``, ``GAIL``, ``FCN``, ``SeqGAILPolicy`` and
-``shielded``, the safety layer around any of them). The
+``shielded``, the safety layer around any of them, and ``PathPlanner``, any of them planning
+whole paths on the predicted crowd). The
 exports are lazy, so ``import seqgail_algo`` (and the ``crowdnav`` command line,
 :mod:`seqgail_algo.cli`) does not import torch until a learner is asked for.
 """
@@ -23,9 +24,10 @@ _EXPORTS = {
     "FCN": "seqgail_algo.fcn.fcn",
     "DAgger": "seqgail_algo.dagger.dagger",
     "shielded": "seqgail_algo.common.shield",
+    "PathPlanner": "seqgail_algo.planner.planner",
 }
 
-__all__ = ["BC", "FCN", "GAIL", "DAgger", "SeqGAIL", "SeqGAILPolicy", "shielded"]
+__all__ = ["BC", "FCN", "GAIL", "DAgger", "PathPlanner", "SeqGAIL", "SeqGAILPolicy", "shielded"]
 
 if TYPE_CHECKING:
     from seqgail_algo.bc.bc import BC
@@ -33,6 +35,7 @@ if TYPE_CHECKING:
     from seqgail_algo.dagger.dagger import DAgger
     from seqgail_algo.fcn.fcn import FCN
     from seqgail_algo.gail.gail import GAIL
+    from seqgail_algo.planner.planner import PathPlanner
     from seqgail_algo.seqgail.policies import SeqGAILPolicy
     from seqgail_algo.seqgail.seqgail import SeqGAIL
 

@@ -12,6 +12,7 @@ from seqgail_algo.common.config import LearnerConfig
 from seqgail_algo.dagger.config import DAggerConfig
 from seqgail_algo.fcn.config import FCNConfig
 from seqgail_algo.gail.config import GAILConfig
+from seqgail_algo.planner.config import PlannerConfig
 from seqgail_algo.seqgail.config import SeqGAILConfig
 
 #: The learners whose settings a budget names by their own fields: their configs.
@@ -20,6 +21,7 @@ LEARNER_CONFIGS: dict[str, type[LearnerConfig]] = {
     "dagger": DAggerConfig,
     "fcn": FCNConfig,
     "gail": GAILConfig,
+    "planner": PlannerConfig,
     "seqgail": SeqGAILConfig,
 }
 #: The learner settings of a budget that differ from the learners' own defaults (a budget's
@@ -279,7 +281,7 @@ def parse_budget(items: list[str], base: Budget) -> Budget:
         text = text.strip()
         try:
             if "." in key:
-                value: Any = _setting_value(text)
+                value: Any = setting_value(text)
             elif key == "candidate_slots":
                 value = {"1": True, "true": True, "0": False, "false": False}[text.lower()]
             elif text.lower() == "none":
@@ -296,7 +298,7 @@ def parse_budget(items: list[str], base: Budget) -> Budget:
     return base.replace(**changes)
 
 
-def _setting_value(text: str) -> Any:
+def setting_value(text: str) -> Any:
     """A learner setting's value from the command line: an int, a float, a bool or None (its
     config checks that it fits)."""
     words = {"true": True, "false": False, "none": None}

@@ -97,11 +97,15 @@ def model_policy(
     fcn_bias: float = 0.5,
     shield: tuple[float, int] | None = None,
     trusted: bool = False,
+    plan: dict[str, Any] | None = None,
 ) -> tuple[Policy, ModelInfo]:
     """A saved model as a policy acting in ``env`` (FCN-RRT* on an FCN if asked).
 
     :param shield: (margin m, look-ahead steps) of the safety layer to act behind, or None.
     :param trusted: also load a file that needs unpickling (which can run code from it).
+    :param plan: plan whole paths with the model (:class:`~seqgail_algo.planner.PathPlanner`)
+        with these planner settings ({}: its defaults; ``shield`` sets its layer's margin and
+        look-ahead), or None.
     """
     info = read_info(model_path)
     trainer = get_trainer(info.kind)
@@ -114,6 +118,15 @@ def model_policy(
         from seqgail_algo.fcn import FCNRRTStarExpert
 
         return FCNRRTStarExpert(model, env, fcn_bias=fcn_bias), info
+    if plan is not None:
+        from seqgail_algo.planner import PathPlanner
+
+        if fcn_rrtstar or info.kind == "fcn":
+            raise ValueError(f"--plan needs a generator of paths (SeqGAIL, BC), not {info.kind}")
+        layer = (
+            {} if shield is None else {"shield_margin": shield[0], "shield_lookahead": shield[1]}
+        )
+        return PathPlanner(model, env, **{**layer, **plan}), info
     policy = trainer.policy(model, env)
     if shield is not None:
         from seqgail_algo.common.shield import shielded
@@ -145,11 +158,13 @@ def evaluate(
     progress_bar: bool = True,
     shield: tuple[float, int] | None = None,
     trusted: bool = False,
+    plan: dict[str, Any] | None = None,
 ) -> tuple[str, Path]:
     """Play a saved model on the set's first ``episodes`` test seeds against the expert
     (whose runs are cached under ``out``); write ``metrics.json`` and ``metrics.csv``.
 
     :param trusted: also load a model file that needs unpickling (which can run code from it).
+    :param plan: act as the planner with these settings (see :func:`model_policy`), or None.
     :return: the printed table and the output folder.
     """
     path = resolve_model_path(model_path)
@@ -159,7 +174,7 @@ def evaluate(
     out.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(1)
     env = model_env(path, tset.env_id)
-    policy, info = model_policy(path, env, fcn_rrtstar, shield=shield, trusted=trusted)
+    policy, info = model_policy(path, env, fcn_rrtstar, shield=shield, trusted=trusted, plan=plan)
     expert_job = Job("expert", set_name)  # after the model loaded: its errors come first
     budget = PRESETS["quick"]["budget"]  # the expert has no budget
     if job_status(expert_job, out, budget, seeds) != "done":
@@ -170,7 +185,8 @@ def evaluate(
     ]
     expert_rows = json.loads((expert_job.dir(out) / "metrics.json").read_text())["rows"]
     expert_rows = [r for r in expert_rows if r["seed"] in set(seeds)]
-    name = f"{info.kind}" + (" (FCN-RRT*)" if fcn_rrtstar else "") + ("+shield" if shield else "")
+    name = f"{info.kind}" + (" (FCN-RRT*)" if fcn_rrtstar else "")
+    name += "+plan" if plan is not None else "+shield" if shield else ""
     (out / "metrics.json").write_text(
         json.dumps(
             {"model": str(path), "info": info.__dict__, "set": set_name, "rows": rows},

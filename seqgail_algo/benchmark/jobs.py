@@ -47,6 +47,7 @@ from seqgail_algo.benchmark.methods import (
     train_model,
 )
 from seqgail_algo.benchmark.sets import TEST_SETS, TestSet, make_env
+from seqgail_algo.planner.planner import PathPlanner
 
 METRICS_FILE = "metrics.json"
 PATHS_FILE = "paths.npz"
@@ -327,6 +328,8 @@ def run_job(job: Job, out: Path, budget: Budget, seeds: Sequence[int]) -> dict[s
     }
     if isinstance(policy, ShieldedPolicy):
         summary["shield"] = {"steps": policy.stats.steps, "changed": policy.stats.changed}
+    if isinstance(policy, PathPlanner):
+        summary["planner"] = policy.stats.summary()
     _write_json(
         d / METRICS_FILE, {"spec": job_spec(job, budget, seeds), "summary": summary, "rows": rows}
     )

@@ -44,6 +44,8 @@ from seqgail_algo.benchmark.trainers import (
 __all__ = [
     "GENERIC_METHODS",
     "METHODS",
+    "PLANNED",
+    "PLAN_KEYS",
     "PPO_SETTINGS",
     "PRETRAINING_SETTINGS",
     "SEQGAIL_ABLATIONS",
@@ -79,7 +81,7 @@ def _expert(model: Any, env: gym.Env, budget: Budget) -> Policy:
     from crowdnav_env.detection import crowdnav_of
 
     if crowdnav_of(env) is None:  # the highway set's demonstrator
-        from crowdnav_env.highway import IDMExpert
+        from crowdnav_highway import IDMExpert
 
         return IDMExpert(env)
     from crowdnav_env.planning import RRTStarExpert
@@ -124,6 +126,30 @@ SHIELDED = (
     "fcn",
 )
 SHIELD_KEYS = ("shield_margin", "shield_lookahead")
+
+
+def _planned(base: str) -> Callable[[Any, gym.Env, Budget], Policy]:
+    """``base``'s model as the receding-horizon planner (:class:`~seqgail_algo.planner.
+    PathPlanner`) with the budget's planner settings; its safety layer takes the budget's
+    margin and look-ahead unless ``planner.shield_margin`` / ``planner.shield_lookahead``
+    are given."""
+
+    def make(model: Any, env: gym.Env, budget: Budget) -> Policy:
+        from seqgail_algo.planner import PathPlanner
+
+        shield = {
+            "shield_margin": budget.shield_margin,
+            "shield_lookahead": budget.shield_lookahead,
+        }
+        return PathPlanner(model, env, **{**shield, **budget.learner_settings("planner")})
+
+    return make
+
+
+#: The recurrent generators that get a ``METHOD+plan`` row (sampling whole paths from their
+#: own state on the predicted crowd).
+PLANNED = ("bc-lstm", "seqgail")
+PLAN_KEYS = (*SHIELD_KEYS, "planner.*")
 
 
 def _fcn_rrtstar(model: Any, env: gym.Env, budget: Budget) -> Policy:
@@ -227,8 +253,9 @@ _BASE_METHODS = (
 )
 
 
-def _with_shield_rows(methods: tuple[Method, ...]) -> dict[str, Method]:
-    """The methods in order, each of :data:`SHIELDED` followed by its ``+shield`` row."""
+def _with_shield_and_plan_rows(methods: tuple[Method, ...]) -> dict[str, Method]:
+    """The methods in order, each of :data:`SHIELDED` followed by its ``+shield`` row and
+    each of :data:`PLANNED` then by its ``+plan`` row."""
     out: dict[str, Method] = {}
     for m in methods:
         out[m.name] = m
@@ -242,10 +269,20 @@ def _with_shield_rows(methods: tuple[Method, ...]) -> dict[str, Method]:
                 extra_keys=SHIELD_KEYS,
                 cost=1,
             )
+        if m.name in PLANNED:
+            name = f"{m.name}+plan"
+            out[name] = Method(
+                name,
+                f"{m.title}, as a receding-horizon planner on the predicted crowd",
+                needs=m.name,
+                make_policy=_planned(m.name),
+                extra_keys=PLAN_KEYS,
+                cost=3,
+            )
     return out
 
 
-METHODS: dict[str, Method] = _with_shield_rows(_BASE_METHODS)
+METHODS: dict[str, Method] = _with_shield_and_plan_rows(_BASE_METHODS)
 
 
 def is_ablation(name: str) -> bool:

@@ -333,6 +333,51 @@ def _intro(
     ]
 
 
+def planner_table(results: Sequence[JobResult], set_names: Sequence[str]) -> str:
+    """Per ``+plan`` method and set: its planning time per decision and per plan (ms) and
+    the share of decisions that planned (mean over training seeds); empty without one."""
+    per: dict[tuple[str, str], list[dict[str, float]]] = {}
+    for r in results:
+        stats = r.summary.get("planner")
+        if stats and stats["decisions"]:
+            per.setdefault((r.job.method, r.job.set), []).append(stats)
+    names = [m for m in METHODS if any((m, s) in per for s in set_names)]
+    if not names:
+        return ""
+    lines = [
+        "| method | set | ms / decision | median ms / plan | plans / decision | vetoed / plan |",
+        "|---|---|---:|---:|---:|---:|",
+    ]
+    for m in names:
+        for s in set_names:
+            if (m, s) not in per:
+                continue
+            st = per[(m, s)]
+            dec = float(np.mean([x["ms_per_decision"] for x in st]))
+            med = float(np.mean([x["median_plan_ms"] for x in st]))
+            share = float(np.mean([x["plans"] / x["decisions"] for x in st]))
+            veto = float(np.mean([x["vetoed"] / max(x["plans"], 1) for x in st]))
+            lines.append(f"| {m} | {s} | {dec:.1f} | {med:.1f} | {share:.2f} | {veto:.2f} |")
+    return "\n".join(lines)
+
+
+def _planner_section(planners: str) -> list[str]:
+    """The planner's section ([] when no row plans)."""
+    if not planners:
+        return []
+    return [
+        "## The planner",
+        "",
+        "`METHOD+plan` rows sample candidate paths from METHOD's model on the people "
+        "predicted at constant velocity from what the robot sees, execute the cheapest "
+        "one's first moves behind the safety layer and replan (`seqgail_algo.planner`). "
+        "Its planning time (wall, one core, the machine's load included):",
+        "",
+        planners,
+        "",
+    ]
+
+
 def _shield_section(shields: str, budget: Budget) -> list[str]:
     """The safety layer's section ([] when no row acts behind it)."""
     if not shields:
@@ -444,6 +489,7 @@ def write_report(
         comparison,
         "",
         *_shield_section(shields, budget),
+        *_planner_section(planner_table(results, set_names)),
         *_long_paths_section(results, crowd),
         *_budget_section(results, budget, bool(roads)),
         *_machine_section(results, header, info),

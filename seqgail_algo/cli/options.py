@@ -6,6 +6,7 @@ import argparse
 import contextlib
 import sys
 from collections.abc import Iterator
+from typing import Any
 
 
 def add_shield_arguments(p: argparse.ArgumentParser) -> None:
@@ -113,3 +114,45 @@ def add_trusted_argument(p: argparse.ArgumentParser) -> None:
         "describe (saved by an earlier version or by other code): unpickling them runs code "
         "stored in the file, so only for files you trust",
     )
+
+
+def add_plan_arguments(p: argparse.ArgumentParser) -> None:
+    """--plan and --planner NAME=VALUE (the receding-horizon planner's settings)."""
+    p.add_argument(
+        "--plan",
+        action="store_true",
+        help="plan whole paths with the model: sample candidate paths from it on the people "
+        "predicted at constant velocity, execute the cheapest one's first moves, replan "
+        "(seqgail_algo.planner; --shield-margin / --shield-lookahead set its layer)",
+    )
+    p.add_argument(
+        "--planner",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="a planner setting (repeatable), e.g. --planner n_candidates=32; see docs/planner.md",
+    )
+
+
+def plan_setting(args: argparse.Namespace) -> dict[str, Any] | None:
+    """The planner settings of --planner when --plan was given (checked against the
+    planner's config: every error at once), else None (``ValueError`` for --planner
+    without --plan)."""
+    from seqgail_algo.benchmark.budget import setting_value
+    from seqgail_algo.planner.config import PlannerConfig
+
+    settings: dict[str, Any] = {}
+    for item in args.planner:
+        name, sep, text = item.partition("=")
+        if not sep or not name.strip():
+            raise ValueError(f"--planner takes NAME=VALUE, got {item!r}")
+        try:
+            settings[name.strip()] = setting_value(text.strip())
+        except ValueError:
+            raise ValueError(f"--planner {name.strip()}: {text!r} is not a number") from None
+    if not args.plan:
+        if settings:
+            raise ValueError("--planner needs --plan")
+        return None
+    PlannerConfig.from_kwargs(**settings)  # every error now, before the model loads
+    return settings

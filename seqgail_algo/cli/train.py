@@ -8,9 +8,11 @@ from pathlib import Path
 
 from seqgail_algo.cli.options import (
     add_budget_file_argument,
+    add_plan_arguments,
     add_shield_arguments,
     add_trusted_argument,
     budget_items,
+    plan_setting,
     shield_setting,
 )
 
@@ -102,6 +104,7 @@ def _train_arguments(t: argparse.ArgumentParser) -> None:
 
 def _evaluate(args: argparse.Namespace) -> None:
     """``crowdnav evaluate``: a saved model on a test set against the expert."""
+    plan = plan_setting(args)  # its errors before torch loads
     from seqgail_algo.benchmark.commands import evaluate
 
     table, out = evaluate(
@@ -113,6 +116,7 @@ def _evaluate(args: argparse.Namespace) -> None:
         progress_bar=not args.no_progress,
         shield=shield_setting(args),
         trusted=args.trusted,
+        plan=plan,
     )
     print(table)
     print(f"wrote {out}/metrics.json and metrics.csv")
@@ -139,6 +143,7 @@ def add_evaluate_parser(sub: argparse._SubParsersAction) -> None:
         help="for an FCN model: plan with FCN-RRT* instead of greedy following",
     )
     add_shield_arguments(e)
+    add_plan_arguments(e)
     add_trusted_argument(e)
     e.add_argument("--no-progress", action="store_true", help="no progress bar")
     e.set_defaults(func=_evaluate)

@@ -59,6 +59,16 @@ class PlannerStats:
     planning_time: float = 0.0
     times: list[float] = field(default_factory=list)
 
+    def summary(self) -> dict[str, float | int]:
+        """The counts, and the plans' median and the decisions' mean planning time, ms."""
+        return {
+            "decisions": self.decisions,
+            "plans": self.plans,
+            "vetoed": self.vetoed,
+            "median_plan_ms": 1e3 * float(np.median(self.times)) if self.times else 0.0,
+            "ms_per_decision": 1e3 * self.planning_time / max(self.decisions, 1),
+        }
+
 
 def score_candidates(
     candidates: Candidates,

@@ -25,10 +25,10 @@ from seqgail_algo.benchmark.sets import DEFAULT_SETS, TEST_SETS
 from seqgail_algo.cli.main import main
 
 #: Cheap methods: a reference, a fixed rule, SeqGAIL (whose BC-LSTM pre-training is trained
-#: on the way, not being selected) with a tiny budget.
+#: on the way, not being selected) with a tiny budget, and SeqGAIL as a small planner.
 TINY = [
     "--methods",
-    "straight,seqgail",
+    "straight,seqgail,seqgail+plan",
     "--sets",
     "room",
     "--episodes",
@@ -42,6 +42,10 @@ TINY = [
     "seqgail.batch_size=4",
     "--budget",
     "seqgail.n_rollouts=2",
+    "--budget",
+    "planner.n_candidates=4",
+    "--budget",
+    "planner.plan_horizon=8",
 ]
 
 
@@ -72,14 +76,15 @@ def test_tiny_run_writes_report_csv_models_and_figures(tiny_run):
     out, printed = tiny_run
     report = (out / "report.md").read_text()
     assert "Set-2 cluttered room" in report
-    for method in ("expert", "straight", "seqgail"):
+    for method in ("expert", "straight", "seqgail", "seqgail+plan"):
         assert f"| {method} |" in report
         assert f"| {method} |" in printed
     assert "seqgail_timesteps=40" in report  # the budgets table
     assert "cpu_count" in report
+    assert "## The planner" in report and "| seqgail+plan | room |" in report
     rows = _rows(out)
-    assert sorted({r["method"] for r in rows}) == ["expert", "seqgail", "straight"]
-    assert len(rows) == 3 * 2
+    assert sorted({r["method"] for r in rows}) == ["expert", "seqgail", "seqgail+plan", "straight"]
+    assert len(rows) == 4 * 2
     assert {r["test_seed"] for r in rows} == {"2000000", "2000001"}
     expert = [r for r in rows if r["method"] == "expert"]
     assert all(float(r["distance_metric"]) == 0.0 for r in expert)
@@ -100,7 +105,7 @@ def test_rerun_skips_finished_jobs(tiny_run, capsys):
     models = sorted((out / "jobs").rglob("model.zip"))
     before = {p: p.stat().st_mtime_ns for p in metrics + models}
     assert main(["benchmark", *TINY, "--workers", "1", "--out", str(out)]) == 0
-    assert "0 jobs run, 3 already finished" in capsys.readouterr().out
+    assert "0 jobs run, 4 already finished" in capsys.readouterr().out
     assert {p: p.stat().st_mtime_ns for p in metrics + models} == before
 
 
@@ -108,7 +113,7 @@ def test_same_seeds_give_the_same_metrics(tiny_run, tmp_path, capsys):
     out, _ = tiny_run
     again = tmp_path / "b"
     assert main(["benchmark", *TINY, "--workers", "1", "--out", str(again)]) == 0
-    assert "3 jobs run" in capsys.readouterr().out
+    assert "4 jobs run" in capsys.readouterr().out
     assert _without_wall(_rows(again)) == _without_wall(_rows(out))
 
 

@@ -60,6 +60,21 @@ def test_evaluate_behind_the_safety_layer(bc_model, tmp_path, capsys):
     assert "lookahead must be" in capsys.readouterr().err
 
 
+def test_evaluate_as_a_planner(bc_model, tmp_path, capsys):
+    """--plan plays the model as the receding-horizon planner, its settings by --planner
+    (checked before the model loads)."""
+    out = tmp_path / "planned"
+    argv = ["evaluate", str(bc_model), "--set", "room", "--episodes", "2", "--no-progress"]
+    assert main([*argv, "--plan", "--planner", "n_candidates=4", "--out", str(out)]) == 0
+    assert "| bc+plan | 2 |" in capsys.readouterr().out
+    rows = json.loads((out / "metrics.json").read_text())["rows"]
+    assert [r["seed"] for r in rows] == [2_000_000, 2_000_001]
+    assert main([*argv, "--plan", "--planner", "n_candidate=4"]) == 2
+    assert "unknown setting 'n_candidate'" in capsys.readouterr().err
+    assert main([*argv, "--planner", "n_candidates=4"]) == 2
+    assert "--planner needs --plan" in capsys.readouterr().err
+
+
 def test_render_a_saved_model_beside_the_expert(bc_model, tmp_path, capsys):
     gif = tmp_path / "bc.gif"
     assert main(["render", str(bc_model), "--with-expert", "--out", str(gif)]) == 0
