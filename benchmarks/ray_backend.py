@@ -34,7 +34,7 @@ from typing import Any
 
 import crowdnav_env  # noqa: F401  (registers the ids)
 from crowdnav_env.datasets import generate_demonstrations
-from crowdnav_env.parallel.ray_backend import loopback_problem, ray_session
+from crowdnav_parallel.ray_backend import loopback_problem, ray_session
 
 #: The benchmark's test sets' training worlds: (scenario, people).
 FAMILIES = {

@@ -10,7 +10,7 @@ import os
 os.environ["SDL_VIDEODRIVER"] = "dummy"
 os.environ["SDL_AUDIODRIVER"] = "dummy"
 os.environ["MPLBACKEND"] = "Agg"
-# A local Ray is loopback-only (crowdnav_env.parallel.ray_backend.LOCAL_ONLY_ENV; read when ray
+# A local Ray is loopback-only (crowdnav_parallel.ray_backend.LOCAL_ONLY_ENV; read when ray
 # is imported, which a test module may do before the Ray fixture starts it).
 os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
 
@@ -67,7 +67,7 @@ def ray_cluster():
     """A real local Ray cluster of 2 CPUs for the session (the tests marked ``ray``, one
     xdist group); skipped only when ray is not installed."""
     pytest.importorskip("ray", reason="the ray extra is not installed")
-    from crowdnav_env.parallel.ray_backend import loopback_problem, ray_session
+    from crowdnav_parallel.ray_backend import loopback_problem, ray_session
 
     problem = loopback_problem()
     if problem:

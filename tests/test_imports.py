@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ("crowdnav_env", "seqgail_algo")
+PACKAGES = ("crowdnav_env", "crowdnav_parallel", "seqgail_algo")
 
 #: Edges (importer, imported) left out of the graph: none. A lazy import of a project module
 #: that closes a circle is a design problem to fix, not to list here.
@@ -25,6 +25,10 @@ ALLOWED_EDGES: frozenset[tuple[str, str]] = frozenset()
 
 #: What the env package never imports (the learners and their dependencies).
 ENV_FORBIDDEN = ("seqgail_algo", "torch", "stable_baselines3", "sb3_contrib")
+
+#: What the parallel backends never import: the env, the learners, and (at import time) ray
+#: and torch.
+PARALLEL_FORBIDDEN = ("crowdnav_env", "seqgail_algo", "torch", "ray")
 
 
 @dataclass(frozen=True)
@@ -171,10 +175,12 @@ def test_the_checker_sees_a_circle_hidden_in_a_function(tmp_path):
     assert "crowdnav_env.b -> crowdnav_env.a (line 2, in a function)" in describe_cycles(tmp_path)
 
 
-def test_the_env_package_imports_no_learner():
+def _forbidden_imports(package: str, forbidden: tuple[str, ...]) -> list[str]:
+    """Where the modules of ``package`` import a top-level package of ``forbidden``
+    (wherever the statement is)."""
     bad = []
     for module, path in project_modules().items():
-        if not module.startswith("crowdnav_env"):
+        if module.split(".")[0] != package:
             continue
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.Import):
@@ -184,11 +190,36 @@ def test_the_env_package_imports_no_learner():
             else:
                 continue
             bad += [
-                f"{module}:{node.lineno} imports {n}"
-                for n in names
-                if n.split(".")[0] in ENV_FORBIDDEN
+                f"{module}:{node.lineno} imports {n}" for n in names if n.split(".")[0] in forbidden
             ]
-    assert bad == []
+    return bad
+
+
+def test_the_env_package_imports_no_learner():
+    assert _forbidden_imports("crowdnav_env", ENV_FORBIDDEN) == []
+
+
+def test_the_parallel_backends_import_neither_the_env_nor_the_learners():
+    """crowdnav_parallel imports no crowdnav_env / seqgail_algo module anywhere, ray only
+    inside functions (when a Ray backend runs), and loads neither ray nor torch on import."""
+    found = _forbidden_imports("crowdnav_parallel", PARALLEL_FORBIDDEN)
+    assert [hit for hit in found if not hit.endswith(" imports ray")] == []
+    for module, path in project_modules().items():
+        if module.split(".")[0] == "crowdnav_parallel":
+            top = ast.parse(path.read_text()).body
+            names = [a.name for n in top if isinstance(n, ast.Import) for a in n.names]
+            names += [n.module or "" for n in top if isinstance(n, ast.ImportFrom)]
+            assert not [n for n in names if n.split(".")[0] == "ray"], module
+    code = (
+        "import sys\n"
+        "import crowdnav_parallel\n"
+        "from crowdnav_parallel import make_backend\n"
+        "make_backend('ray', 2)\n"
+        "loaded = [m for m in sys.modules if m.split('.')[0] in "
+        f"{PARALLEL_FORBIDDEN!r}]\n"
+        "assert not loaded, loaded\n"
+    )
+    subprocess.run([sys.executable, "-c", code], cwd=ROOT, check=True, timeout=120)
 
 
 def _loaded_after(args: list[str], cwd: Path) -> dict[str, bool]:

@@ -55,8 +55,8 @@ Modules: :mod:`~crowdnav_env.datasets.layout` (ids, roots, paths),
 :mod:`~crowdnav_env.datasets.request` (validated arguments, configuration hash),
 :mod:`~crowdnav_env.datasets.work` (the resumable work folder),
 :mod:`~crowdnav_env.datasets.recording` (playing episodes and chunks of seeds),
-:mod:`~crowdnav_env.datasets.chunks` (running the chunks: worker processes or Ray tasks,
-:mod:`~crowdnav_env.datasets.ray_chunks`),
+:mod:`~crowdnav_env.datasets.chunks` (running the chunks on a backend of
+:mod:`crowdnav_parallel`: worker processes or Ray tasks),
 :mod:`~crowdnav_env.datasets.build` (the Minari dataset, compression, moving it into place),
 :mod:`~crowdnav_env.datasets.generate` (:func:`generate_demonstrations`) and
 :mod:`~crowdnav_env.datasets.load` (loading, listing, reading episodes).

@@ -1,7 +1,7 @@
 """Playing and recording episodes: one episode, a chunk of seeds.
 
 A chunk of seeds is played by :func:`_play_chunk` (in this process, a worker of a process
-pool, or a Ray task: :mod:`~crowdnav_env.datasets.ray_chunks`) and saved, atomically, as an
+pool, or a Ray task: :mod:`crowdnav_parallel`) and saved, atomically, as an
 npz file of plain arrays (:func:`~crowdnav_env.datasets.work._save_chunk`);
 :mod:`~crowdnav_env.datasets.chunks` runs the missing chunks of a generation.
 """

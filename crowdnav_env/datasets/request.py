@@ -38,10 +38,10 @@ from crowdnav_env.datasets.layout import (
 )
 from crowdnav_env.datasets.recording import _factory_name
 from crowdnav_env.datasets.work import _default_chunk_size
-from crowdnav_env.parallel.backends import check_backend
 from crowdnav_env.registration import ENV_IDS
 from crowdnav_env.scenarios import SCENARIOS
 from crowdnav_env.splits import SPLITS
+from crowdnav_parallel.backends import check_backend
 
 
 @dataclasses.dataclass(frozen=True)

@@ -1,18 +1,27 @@
-"""Parallel backends, shared by dataset generation (:mod:`crowdnav_env.datasets`) and the
-learners' benchmark, sweeps and rollouts (:mod:`seqgail_algo`).
+"""Moved: the parallel backends are the top-level package :mod:`crowdnav_parallel`.
 
-- :mod:`~crowdnav_env.parallel.backends`: the backend names (``local``, ``ray``) and their
-  check;
-- :mod:`~crowdnav_env.parallel.processes`: the local backend's worker processes;
-- :mod:`~crowdnav_env.parallel.ray_backend`: the Ray backend's connection (ray imported only
-  when a Ray backend is asked for).
-
-Nothing here knows about environments or learners; ray and torch are never imported by this
-package itself.
+This shim re-exports it for code written against the old path (``crowdnav_env.parallel``,
+``crowdnav_env.parallel.ray_backend``, ...), with a ``DeprecationWarning``; import
+``crowdnav_parallel`` instead.
 """
 
-from crowdnav_env.parallel.backends import BACKENDS, check_backend
-from crowdnav_env.parallel.processes import mp_context
-from crowdnav_env.parallel.ray_backend import RayBackendError, ray_session
+import sys
+import warnings
 
-__all__ = ["BACKENDS", "RayBackendError", "check_backend", "mp_context", "ray_session"]
+import crowdnav_parallel
+from crowdnav_parallel import *  # noqa: F403
+from crowdnav_parallel import backends, processes, ray_backend
+
+warnings.warn(
+    "crowdnav_env.parallel moved to crowdnav_parallel; import it from there",
+    DeprecationWarning,
+    stacklevel=2,
+)
+for _name, _module in (
+    ("backends", backends),
+    ("processes", processes),
+    ("ray_backend", ray_backend),
+):
+    sys.modules[f"{__name__}.{_name}"] = _module
+
+__all__ = crowdnav_parallel.__all__

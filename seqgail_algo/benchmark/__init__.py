@@ -7,7 +7,7 @@ against the RRT* expert, with resumable parallel jobs, a report and figures.
   models with their json;
 - :mod:`~seqgail_algo.benchmark.jobs`: one job (train or load, play, write its results);
   :mod:`~seqgail_algo.benchmark.runner`: running them, resumably, in worker processes or as
-  Ray tasks (:mod:`~seqgail_algo.benchmark.ray_jobs`);
+  Ray tasks (a backend of :mod:`crowdnav_parallel`);
 - :mod:`~seqgail_algo.benchmark.report` and :mod:`~seqgail_algo.benchmark.figures`: outputs;
 - :mod:`~seqgail_algo.benchmark.commands`: ``crowdnav train`` / ``crowdnav evaluate``.
 

@@ -8,9 +8,8 @@ Layout under the output folder::
 
 A job is finished when its ``metrics.json`` covers the requested test seeds with the same
 budget; rerunning skips it. A model whose json matches the budget is reused (e.g. after more
-``--episodes``). :func:`run_job` runs one job in this process; the schedulers
-(:mod:`~seqgail_algo.benchmark.runner`: worker processes, and
-:mod:`~seqgail_algo.benchmark.ray_jobs`: Ray tasks) run many.
+``--episodes``). :func:`run_job` runs one job in this process; the scheduler
+(:mod:`~seqgail_algo.benchmark.runner`: worker processes or Ray tasks) runs many.
 """
 
 from __future__ import annotations

@@ -7,9 +7,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from crowdnav_env.parallel.backends import check_backend
+from crowdnav_parallel.backends import check_backend
 from seqgail_algo.benchmark.budget import PRESETS, Budget
-from seqgail_algo.benchmark.data import demo_episodes, ensure_demos
+from seqgail_algo.benchmark.data import demo_episodes
 from seqgail_algo.benchmark.figures import write_figures
 from seqgail_algo.benchmark.jobs import Job, plan_jobs
 from seqgail_algo.benchmark.methods import METHODS, Method, get_methods, is_ablation
@@ -139,13 +139,9 @@ def run_benchmark(config: BenchmarkConfig) -> BenchmarkOutcome:
     test_seeds = sets[0].seeds(config.episodes)
     methods = get_methods(list(config.methods))
     jobs = plan_jobs(methods, sets, config.seeds, config.ablation_sets, config.ablation_seeds)
-    demo_sets: list[str] = []
+    demo_sets: list[str] = []  # the cached datasets the learners need, before any job starts
     if any(m.model_trainer is not None and m.model_trainer.needs_demos for m in methods):
-        if config.backend == "ray":  # Ray tasks the learners wait on
-            demo_sets = [s.name for s in sets if demo_episodes(s, config.budget) is not None]
-        else:
-            for s in sets:  # the cached datasets the learners need, before any job starts
-                ensure_demos(s, config.budget, config.workers, config.progress)
+        demo_sets = [s.name for s in sets if demo_episodes(s, config.budget) is not None]
     run = run_jobs(
         jobs,
         out,

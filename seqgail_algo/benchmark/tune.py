@@ -24,14 +24,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from crowdnav_env.parallel.ray_backend import (
+from crowdnav_env.splits import SPLITS
+from crowdnav_parallel.ray_backend import (
     check_reachable,
     cluster_cpus,
     import_ray,
     one_torch_thread,
     ray_session,
 )
-from crowdnav_env.splits import SPLITS
 from seqgail_algo.benchmark.budget import LEARNER_CONFIGS, Budget
 
 #: What a sweep can tune, per method.

@@ -30,7 +30,7 @@ def shield_setting(args: argparse.Namespace) -> tuple[float, int] | None:
 
 
 def add_backend_arguments(p: argparse.ArgumentParser) -> None:
-    """--backend and --address (the Ray backend: ``crowdnav_env.parallel.ray_backend``)."""
+    """--backend and --address (the Ray backend: ``crowdnav_parallel.ray_backend``)."""
     p.add_argument(
         "--backend",
         choices=["local", "ray"],
@@ -62,7 +62,7 @@ def ray_backend(args: argparse.Namespace) -> Iterator[None]:
     """The command's Ray session when it runs on Ray (``--backend ray``, or ``tune``): a local
     instance of ``--workers`` CPUs on 127.0.0.1 only, with a dashboard only with
     ``--ray-dashboard``, or the ``--address`` cluster; one stderr line says which. The
-    command's own Ray calls join it (``crowdnav_env.parallel.ray_backend.ray_session``)."""
+    command's own Ray calls join it (``crowdnav_parallel.ray_backend.ray_session``)."""
     dashboard = getattr(args, "ray_dashboard", False)
     if getattr(args, "backend", None) != "ray" and args.command != "tune":
         if dashboard:
@@ -74,7 +74,7 @@ def ray_backend(args: argparse.Namespace) -> Iterator[None]:
             "--ray-dashboard starts a local instance's dashboard; a cluster's is its head's "
             "('ray start --head --include-dashboard true')"
         )
-    from crowdnav_env.parallel.ray_backend import ray_session
+    from crowdnav_parallel.ray_backend import ray_session
 
     with ray_session(
         args.address,

@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 
 import crowdnav_env
+import crowdnav_parallel
 import seqgail_algo
 
 PACKAGE = Path(seqgail_algo.__file__).parent
@@ -139,6 +140,7 @@ def test_the_import_check_sees_every_form():
         PACKAGE / "benchmark",
         PACKAGE / "cli",
         Path(crowdnav_env.__file__).parent,
+        Path(crowdnav_parallel.__file__).parent,
     ],
     ids=lambda p: p.name,
 )

@@ -107,7 +107,7 @@ def test_killed_job_worker_is_retried_and_the_report_is_the_same(ray_cluster, lo
     def kill_first_job() -> None:
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline and not killed:
-            for pid in _task_pids(b"ray::_job_task"):
+            for pid in _task_pids(b"ray::run_job_safely"):
                 os.kill(pid, signal.SIGKILL)
                 killed.append(pid)
                 break

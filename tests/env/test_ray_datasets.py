@@ -31,7 +31,7 @@ from crowdnav_env.datasets import (
     generate_demonstrations,
     load_demonstrations,
 )
-from crowdnav_env.parallel import ray_backend
+from crowdnav_parallel import ray_backend
 from seqgail_algo.cli.main import main
 
 pytestmark = [pytest.mark.ray, pytest.mark.xdist_group("ray")]
@@ -175,7 +175,7 @@ def _crowdnav(*argv: str, timeout: float = 300) -> subprocess.CompletedProcess:
 def test_cli_starts_a_local_cluster(tmp_path, local_reference):
     """The command as a user runs it: its own local Ray instance, started and stopped."""
     pytest.importorskip("ray", reason="the ray extra is not installed")
-    from crowdnav_env.parallel.ray_backend import loopback_problem
+    from crowdnav_parallel.ray_backend import loopback_problem
 
     problem = loopback_problem()
     if problem:

@@ -23,8 +23,8 @@ from crowdnav_env.detection import is_crowdnav
 from crowdnav_env.env import unwrapped_crowdnav
 from crowdnav_env.features import path_feature_counts_on_tape
 from crowdnav_env.metrics import directed_distance
-from crowdnav_env.parallel.processes import mp_context
 from crowdnav_env.safety import SafetyShield
+from crowdnav_parallel.processes import mp_context
 from seqgail_algo.common.demonstrations import Demonstration
 from seqgail_algo.seqgail.discriminator import SequenceDiscriminator
 from seqgail_algo.seqgail.policies import SeqGAILPolicy, sample_actions

@@ -1,4 +1,5 @@
-"""The Ray backend's connection: ``--backend ray [--address ADDR]`` for any command.
+"""The Ray backend: its connection (``--backend ray [--address ADDR]`` for any command) and
+:class:`RayBackend`, the :class:`~crowdnav_parallel.backends.Backend` of Ray tasks.
 
 Nothing here imports ray until a Ray backend is asked for, so the package imports without the
 ``ray`` extra. :func:`ray_session` connects to a running cluster (``address``: ``"auto"``, a
@@ -7,17 +8,22 @@ local one bound to 127.0.0.1 only, with no dashboard unless asked; a missing ray
 unreachable address is a :class:`RayBackendError` (a ``ValueError``: the command line prints
 it as one ``crowdnav: error:`` line) naming the fix.
 
-Tasks run on the cluster's workers, which import this package: install it on every node.
+Tasks run on the cluster's workers, which import the project's packages: install them on every
+node.
 """
 
 from __future__ import annotations
 
 import contextlib
+import itertools
 import os
 import socket
 import sys
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from typing import Any
+
+from crowdnav_parallel.backends import run_in_slots
+from crowdnav_parallel.processes import one_torch_thread
 
 #: Seconds to wait for a TCP connection to an explicit ``host:port`` address before giving up
 #: (``ray.init`` itself retries an unreachable head for minutes).
@@ -71,9 +77,9 @@ def _quiet_init_kwargs() -> dict[str, Any]:
 
 
 def _local_runtime_env() -> dict[str, Any]:
-    """Workers of a local cluster import this very checkout of the package, as the driver does
-    (not another install of it)."""
-    here = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    """Workers of a local cluster import this very checkout of the packages, as the driver does
+    (not another install of them)."""
+    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     path = [here, *(p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p)]
     return {"env_vars": {"PYTHONPATH": os.pathsep.join(dict.fromkeys(path))}}
 
@@ -162,13 +168,6 @@ def cluster_cpus(ray: Any) -> int:
     return max(1, int(ray.cluster_resources().get("CPU", 1)))
 
 
-def one_torch_thread() -> None:
-    """One intra-op thread in a task process (when torch is loaded there)."""
-    torch = sys.modules.get("torch")
-    if torch is not None:
-        torch.set_num_threads(1)
-
-
 def loopback_problem() -> str | None:
     """Why starting Ray here would break the project machines' loopback-only rule, or None.
 
@@ -189,3 +188,97 @@ def loopback_problem() -> str | None:
         f"refusing to start Ray as root with network interfaces {others} while a loopback-only "
         "namespace is available: run the command through scripts/loopback (make test does)"
     )
+
+
+_NO_TASK = object()
+
+
+def _ray_task(fn: Callable[..., Any], env: Mapping[str, str], task: Any, *args: Any) -> Any:
+    """A Ray task: ``fn(task, *args)`` with the driver's ``env`` and one torch thread."""
+    one_torch_thread()
+    os.environ.update(env)
+    return fn(task, *args)
+
+
+class RayBackend:
+    """The Ray backend (:class:`~crowdnav_parallel.backends.Backend`): each task a Ray task of
+    one CPU, at most ``workers`` at once, in a :func:`ray_session` for the duration of
+    :meth:`run` (none is started when there is no task).
+
+    :param workers: tasks at once, and the CPUs of the local instance started when
+        ``address`` is None (None: all of the cluster's).
+    :param address: the cluster (``"auto"``, ``host:port``); None starts a local one.
+    :param retries: retries of a task whose worker process died (a node lost, a process
+        killed); a task's own error is not retried.
+    :param env: environment variables of this process that the tasks must see.
+    """
+
+    name = "ray"
+    local_files = False
+
+    def __init__(
+        self,
+        workers: int | None = None,
+        address: str | None = None,
+        retries: int = 0,
+        env: Mapping[str, str] | None = None,
+    ) -> None:
+        if workers is not None and (
+            isinstance(workers, bool) or not isinstance(workers, int) or workers < 1
+        ):
+            raise ValueError(f"workers must be None or an int >= 1, got {workers!r}")
+        self.workers = workers
+        self.address = address
+        self.retries = retries
+        self.env = dict(env or {})
+
+    def run(
+        self,
+        fn: Callable[..., Any],
+        tasks: Iterable[Any],
+        on_result: Callable[[Any, Any], None],
+        *,
+        args: tuple[Any, ...] = (),
+        on_start: Callable[[Any], None] | None = None,
+        on_lost: Callable[[Any, Exception], Any] | None = None,
+    ) -> None:
+        """See :meth:`Backend.run <crowdnav_parallel.backends.Backend.run>`; a task's own
+        error is raised as it is (a ``ValueError`` stays one), a worker or node lost after
+        the retries goes to ``on_lost``. On any error the running tasks are cancelled."""
+        source = iter(tasks)
+        first = next(source, _NO_TASK)
+        if first is _NO_TASK:
+            return
+        remaining = itertools.chain([first], source)
+        num_cpus = self.workers if self.address is None else None
+        with ray_session(self.address, num_cpus=num_cpus) as ray:
+            remote = ray.remote(num_cpus=1, max_retries=self.retries, retry_exceptions=False)(
+                _ray_task
+            ).options(name=fn.__name__)
+
+            def result(ref: Any, task: Any) -> Any:
+                try:
+                    return ray.get(ref)
+                except ray.exceptions.RayTaskError:
+                    raise
+                except ray.exceptions.RayError as e:
+                    if on_lost is None:
+                        raise
+                    return on_lost(task, e)
+
+            running: dict[Any, Any] = {}
+            try:
+                run_in_slots(
+                    remaining,
+                    cluster_cpus(ray) if self.workers is None else self.workers,
+                    lambda task: remote.remote(fn, self.env, task, *args),
+                    lambda refs: ray.wait(refs, num_returns=1)[0],
+                    result,
+                    on_result,
+                    on_start,
+                    running,
+                )
+            except BaseException:
+                for ref in running:
+                    ray.cancel(ref, force=True)
+                raise
