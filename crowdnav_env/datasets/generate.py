@@ -3,6 +3,13 @@
 Validate the request, lock and prepare the work folder (resuming chunks of the same
 configuration), play the missing chunks, read them back, build and compress the Minari dataset
 in the work folder, record its checksum, verify it, and move it into place.
+
+The seeds are cut into chunks; finished chunks are kept under ``<root>/.crowdnav-work/`` so
+that rerunning an interrupted generation resumes it (with either backend). In another env than
+CrowdNav (``env_id``, e.g. ``"highway-fast-v0"``) the same seed ranges split its episodes
+(:func:`~crowdnav_env.datasets.recording.record_generic_episode` says what such a dataset
+records). The result does not depend on ``workers`` or ``backend`` (except the measured
+``planning_time``).
 """
 
 from __future__ import annotations
@@ -15,7 +22,13 @@ from typing import Any
 from crowdnav_env.datasets.build import _build_dataset, _install, compress_hdf5, record_checksum
 from crowdnav_env.datasets.chunks import _play_chunks
 from crowdnav_env.datasets.load import _open_dataset
-from crowdnav_env.datasets.request import _config, _destination, _make_env, _resolve_request
+from crowdnav_env.datasets.request import (
+    _config,
+    _destination,
+    _make_env,
+    _Request,
+    _resolve_request,
+)
 from crowdnav_env.datasets.work import (
     _chunks,
     _plan_chunks,
@@ -50,33 +63,23 @@ def generate_demonstrations(
     """Play an expert over training seeds and write a Minari dataset; its folder.
 
     Episode ``i`` plays scenario seed ``seed_start + i`` (all in ``SPLITS["train"]``, else
-    ``ValueError``), reset with ``env.reset(options={"scenario_seed": s})``; in another env
-    than CrowdNav (``env_id``, e.g. ``"highway-fast-v0"``), with ``env.reset(seed=s)``, the
-    same seed ranges splitting its episodes (:func:`~crowdnav_env.datasets.recording.
-    record_generic_episode` says what such a dataset records). Seeds are cut
-    into chunks played by ``workers`` processes (or Ray tasks); finished chunks are kept under
-    ``<root>/.crowdnav-work/`` so that rerunning an interrupted generation resumes it (with
-    either backend). The result does not depend on ``workers`` or ``backend`` (except the
-    measured ``planning_time``).
+    ``ValueError``), reset with ``options={"scenario_seed": s}`` (another env: ``seed=s``),
+    in chunks that ``workers`` processes (or Ray tasks) play and that a rerun resumes (module
+    docstring). The result depends on neither ``workers`` nor ``backend``.
 
     :param scenario: scenario family (``crowdnav_env.SCENARIOS``; default ``"room"``).
     :param episodes: number of episodes (one per seed).
     :param workers: processes (1: in this process); with ``backend="ray"``, Ray tasks at once
         (None: one per CPU of the cluster).
-    :param out: datasets root folder (like ``MINARI_DATASETS_PATH``); the dataset goes to
-        ``<out>/<dataset_id>/``. Default: Minari's datasets path. Use ``demos`` to ship it.
-    :param dataset_id: Minari id ``namespace/name-vN``; default
-        ``crowdnav/<scenario>/<policy>-vN`` (``<env id without -vN>/<policy>-vN`` for
-        another env, e.g. ``highway-fast/highway-idm-v0``) with the least N that no other
-        datasets root
-        searched by id holds (``-v0`` unless, e.g., ``demos/`` ships that id). An id that
-        another searched root (``demos/``, Minari's path) holds is refused: loading by id
-        would find only one of them.
-    :param policy: demonstrator name (``crowdnav_env.agents.demonstrators.DEMONSTRATORS``); default
-        ``"rrtstar"`` when registered, else required.
+    :param out: datasets root folder (default: Minari's datasets path; ``demos`` ships it).
+    :param dataset_id: ``namespace/name-vN`` (default ``crowdnav/<scenario>/<policy>-vN``, or
+        ``<env id without -vN>/<policy>-vN``, with the least N no searched root holds); an
+        id that another searched root (``demos/``, Minari's path) holds is refused.
+    :param policy: demonstrator name (``crowdnav_env.agents.demonstrators.DEMONSTRATORS``);
+        default ``"rrtstar"`` when registered, else required.
     :param n_humans: people per scenario (default 5).
-    :param env_options: other ``gym.make`` options (``CrowdNavConfig`` fields; another env's
-        own keyword arguments, e.g. highway-env's ``config``).
+    :param env_options: other ``gym.make`` options (``CrowdNavConfig`` fields, or another
+        env's keyword arguments, e.g. highway-env's ``config``).
     :param seed_start: first scenario seed.
     :param progress: show a tqdm progress bar over episodes.
     :param policy_kwargs: keyword arguments of the demonstrator's factory.
@@ -84,22 +87,17 @@ def generate_demonstrations(
         of a different configuration (else both raise).
     :param chunk_size: episodes per chunk (default: about 20 chunks, at most 25 episodes).
     :param command: the command line to record in the metadata (the CLI passes it).
-    :param on_chunk: called in this process after each chunk (finished or reused) with
-        ``{"start", "stop", "episodes", "reused", ...}``; an exception raised by it stops the
-        generation, keeping the finished chunks.
-    :param backend: ``"local"`` (processes of this machine) or ``"ray"``: each chunk a Ray
-        task of one CPU (``pip install 'crowdnav-seqgail[ray]'``), saved by this process.
-    :param address: the Ray cluster to use (``"auto"``, ``host:port``; only with
-        ``backend="ray"``); None starts a local one of ``workers`` CPUs.
-    :param env_id: the registered env to play: None (CrowdNav, ``scenario``'s id), a CrowdNav
-        id (its family and people), or another Gymnasium id with a Discrete action space;
-        then ``scenario`` and ``n_humans`` must be None and ``policy`` is required (e.g.
-        ``"highway-idm"``, whose import registers highway-env's ids).
-    :raises DatasetExistsError: the id exists and ``overwrite`` is False, or it exists in
-        another searched root.
+    :param on_chunk: called here after each chunk (finished or reused) with ``{"start",
+        "stop", "episodes", "reused", ...}``; its exception stops the generation, keeping the
+        finished chunks.
+    :param backend: ``"local"`` or ``"ray"`` (each chunk a Ray task of one CPU, saved here).
+    :param address: the Ray cluster (``"auto"``, ``host:port``; ``backend="ray"`` only); None
+        starts a local one of ``workers`` CPUs.
+    :param env_id: None (CrowdNav, ``scenario``'s id), a CrowdNav id, or another Gymnasium id
+        with a Discrete action space (then no ``scenario`` / ``n_humans``; ``policy`` needed).
+    :raises DatasetExistsError: the id exists (not ``overwrite``) or is in another root.
     :raises DatasetLockedError: another live process is generating this id.
-    :raises RayBackendError: ``backend="ray"`` without ray installed, or no cluster at
-        ``address`` (a ``ValueError``).
+    :raises RayBackendError: no ray installed, or no cluster at ``address`` (a ValueError).
     """
     req = _resolve_request(
         scenario,
@@ -119,10 +117,14 @@ def generate_demonstrations(
         address,
         env_id,
     )
+    return _generate(req, progress, on_chunk)
+
+
+def _generate(req: _Request, progress: bool, on_chunk: Callable | None) -> Path:
+    """The generation ``req`` asks for: the dataset's folder."""
     root = _destination(req.out, req.dataset_id, req.overwrite)
     env_id, env_kwargs, env, demo = _make_env(req)
     config, config_hash = _config(req, env_id, env_kwargs, demo)
-
     work = _work_dir(root, req.dataset_id)
     with _work_lock(work):
         _prepare_work(work, req.dataset_id, config, config_hash, req.overwrite)

@@ -172,23 +172,7 @@ def run_sweep(
     :param workers: trials at once, one CPU each (None: one per CPU); the CPUs of the local
         Ray instance started when ``address`` is None.
     """
-    import gymnasium as gym
-
-    from crowdnav_env.evaluation import play
-    from crowdnav_env.planning import RRTStarExpert
-    from seqgail_algo.benchmark.methods import TRAINERS, TrainContext, learner_world, train_model
-
-    for name, value in (
-        ("num_samples", num_samples),
-        ("iterations", iterations),
-        ("episodes", episodes),
-    ):
-        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-            raise ValueError(f"{name} must be an int >= 1, got {value!r}")
-    if budget.seqgail_timesteps < iterations:
-        raise ValueError(
-            f"seqgail_timesteps ({budget.seqgail_timesteps}) must be >= iterations ({iterations})"
-        )
+    _check_sweep(num_samples, iterations, episodes, budget)
     import_ray()  # fail before the pre-training: a missing ray, an unreachable cluster
     if address is not None:
         check_reachable(address)
@@ -196,59 +180,12 @@ def run_sweep(
     out.mkdir(parents=True, exist_ok=True)
     one_torch_thread()
     t0 = time.perf_counter()
-    env_id, env_kwargs = learner_world(demos, None, budget)
-    pretrained = out / "pretrained" / "model.zip"
-    ctx = TrainContext(env_id, env_kwargs, demos, seed, budget, log_dir=pretrained.parent)
-    train_model(TRAINERS["bc-lstm"], ctx, pretrained)
-    val = SPLITS["validation"]
-    val_seeds = tuple(range(val.start, val.start + episodes))
-    env = gym.make(env_id, **env_kwargs)
-    expert_runs = play(env, RRTStarExpert(env), list(val_seeds))
-    setup = SweepSetup(
-        demos, env_id, env_kwargs, budget, seed, str(pretrained), iterations, val_seeds, expert_runs
-    )
+    setup = _prepare_sweep(demos, out, budget, iterations, episodes, seed)
     prepared_s = time.perf_counter() - t0
-    with ray_session(address, num_cpus=workers if address is None else None) as ray:
-        from ray import tune
-        from ray.tune.schedulers import ASHAScheduler
-
-        limit = workers or cluster_cpus(ray)
-        trainable = tune.with_resources(tune.with_parameters(_trial, setup=setup), {"cpu": 1})
-        tuner = tune.Tuner(
-            trainable,
-            param_space=_param_space(space),
-            tune_config=tune.TuneConfig(
-                metric=METRIC,
-                mode="min",
-                num_samples=num_samples,
-                max_concurrent_trials=limit,
-                scheduler=ASHAScheduler(max_t=iterations, grace_period=1, reduction_factor=2),
-            ),
-            run_config=tune.RunConfig(name="sweep", storage_path=str(out / "ray"), verbose=0),
-        )
-        t1 = time.perf_counter()
-        grid = tuner.fit()
-        sweep_s = time.perf_counter() - t1
-    trials: list[dict[str, Any]] = []
-    for r in (grid[i] for i in range(len(grid))):
-        history = r.metrics_dataframe
-        scores = [] if history is None or METRIC not in history else list(history[METRIC])
-        trials.append(
-            {
-                "config": {k: _as_budget_value(k, v) for k, v in (r.config or {}).items()},
-                "scores": [float(x) for x in scores],
-                "iterations": len(scores),
-                "error": None if r.error is None else str(r.error).splitlines()[0],
-            }
-        )
-    # The best trial trained for the whole budget (ASHA stopped the others early), by its
-    # last score: the configuration as `crowdnav train` would train it.
-    complete = [t for t in trials if t["iterations"] == iterations] or [
-        t for t in trials if t["scores"]
-    ]
-    if not complete:
-        raise RuntimeError(f"no trial of the sweep reported a score: {trials}")
-    best = min(complete, key=lambda t: t["scores"][-1])
+    grid, sweep_s = _fit(setup, space, num_samples, out, workers, address)
+    trials = _trial_rows(grid)
+    best = _best_trial(trials, iterations)
+    val_seeds = setup.val_seeds
     result = {
         "method": method,
         "demos": demos,
@@ -264,6 +201,107 @@ def run_sweep(
     }
     (out / "best.json").write_text(json.dumps(result, indent=1))
     return result
+
+
+def _check_sweep(num_samples: int, iterations: int, episodes: int, budget: Budget) -> None:
+    """``ValueError`` for a sweep's bad counts."""
+    for name, value in (
+        ("num_samples", num_samples),
+        ("iterations", iterations),
+        ("episodes", episodes),
+    ):
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise ValueError(f"{name} must be an int >= 1, got {value!r}")
+    if budget.seqgail_timesteps < iterations:
+        raise ValueError(
+            f"seqgail_timesteps ({budget.seqgail_timesteps}) must be >= iterations ({iterations})"
+        )
+
+
+def _prepare_sweep(
+    demos: str, out: Path, budget: Budget, iterations: int, episodes: int, seed: int
+) -> SweepSetup:
+    """What every trial shares: the BC-LSTM pre-training (trained here, under
+    ``out/pretrained``) and the expert's runs on the first ``episodes`` validation seeds."""
+    import gymnasium as gym
+
+    from crowdnav_env.evaluation import play
+    from crowdnav_env.planning import RRTStarExpert
+    from seqgail_algo.benchmark.methods import TRAINERS, TrainContext, learner_world, train_model
+
+    env_id, env_kwargs = learner_world(demos, None, budget)
+    pretrained = out / "pretrained" / "model.zip"
+    ctx = TrainContext(env_id, env_kwargs, demos, seed, budget, log_dir=pretrained.parent)
+    train_model(TRAINERS["bc-lstm"], ctx, pretrained)
+    val = SPLITS["validation"]
+    val_seeds = tuple(range(val.start, val.start + episodes))
+    env = gym.make(env_id, **env_kwargs)
+    expert_runs = play(env, RRTStarExpert(env), list(val_seeds))
+    return SweepSetup(
+        demos, env_id, env_kwargs, budget, seed, str(pretrained), iterations, val_seeds, expert_runs
+    )
+
+
+def _fit(
+    setup: SweepSetup,
+    space: Mapping[str, Mapping[str, list]],
+    num_samples: int,
+    out: Path,
+    workers: int | None,
+    address: str | None,
+) -> tuple[Any, float]:
+    """The Ray Tune sweep's result grid (ASHA over ``setup.iterations`` parts, at most
+    ``workers`` trials at once, its state under ``out/ray``) and its seconds."""
+    with ray_session(address, num_cpus=workers if address is None else None) as ray:
+        from ray import tune
+        from ray.tune.schedulers import ASHAScheduler
+
+        limit = workers or cluster_cpus(ray)
+        trainable = tune.with_resources(tune.with_parameters(_trial, setup=setup), {"cpu": 1})
+        iterations = setup.iterations
+        tuner = tune.Tuner(
+            trainable,
+            param_space=_param_space(space),
+            tune_config=tune.TuneConfig(
+                metric=METRIC,
+                mode="min",
+                num_samples=num_samples,
+                max_concurrent_trials=limit,
+                scheduler=ASHAScheduler(max_t=iterations, grace_period=1, reduction_factor=2),
+            ),
+            run_config=tune.RunConfig(name="sweep", storage_path=str(out / "ray"), verbose=0),
+        )
+        t1 = time.perf_counter()
+        grid = tuner.fit()
+        return grid, time.perf_counter() - t1
+
+
+def _trial_rows(grid: Any) -> list[dict[str, Any]]:
+    """Each trial's sampled budget keys, scores after each part, and error."""
+    trials: list[dict[str, Any]] = []
+    for r in (grid[i] for i in range(len(grid))):
+        history = r.metrics_dataframe
+        scores = [] if history is None or METRIC not in history else list(history[METRIC])
+        trials.append(
+            {
+                "config": {k: _as_budget_value(k, v) for k, v in (r.config or {}).items()},
+                "scores": [float(x) for x in scores],
+                "iterations": len(scores),
+                "error": None if r.error is None else str(r.error).splitlines()[0],
+            }
+        )
+    return trials
+
+
+def _best_trial(trials: list[dict[str, Any]], iterations: int) -> dict[str, Any]:
+    """The best trial that trained for the whole budget (ASHA stopped the others early), by
+    its last score: the configuration as `crowdnav train` would train it."""
+    complete = [t for t in trials if t["iterations"] == iterations] or [
+        t for t in trials if t["scores"]
+    ]
+    if not complete:
+        raise RuntimeError(f"no trial of the sweep reported a score: {trials}")
+    return min(complete, key=lambda t: t["scores"][-1])
 
 
 def budget_items_from_file(path: str | Path) -> list[str]:
