@@ -5,6 +5,7 @@ from crowdnav_env.planning.expert import RRTStarExpert, point_along
 from crowdnav_env.planning.irl import (
     IRLResult,
     PathDemonstration,
+    expert_demonstrations,
     fit_weights,
     pedestrian_demonstrations,
 )
@@ -16,6 +17,7 @@ __all__ = [
     "Plan",
     "RRTStarConfig",
     "RRTStarExpert",
+    "expert_demonstrations",
     "fit_weights",
     "pedestrian_demonstrations",
     "plan",
