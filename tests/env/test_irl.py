@@ -59,6 +59,7 @@ def test_expert_demonstrations_are_its_plans_in_their_snapshots(make_env):
         before, snapshot = expert.n_plans, CrowdSnapshot.from_env(env)
         action = expert.act(env, obs)
         if expert.n_plans > before:
+            assert expert.plan is not None
             d = demos[plans]
             np.testing.assert_array_equal(d.path, expert.plan.path)
             np.testing.assert_array_equal(d.times, expert.plan.times)
