@@ -18,6 +18,7 @@ from seqgail_algo.fcn import config as fcn_config
 from seqgail_algo.fcn.config import FCNConfig
 from seqgail_algo.gail import config as gail_config
 from seqgail_algo.gail.config import GAILConfig
+from seqgail_algo.planner.config import PlannerConfig
 from seqgail_algo.seqgail import config as seqgail_config
 from seqgail_algo.seqgail.config import SeqGAILConfig
 
@@ -68,6 +69,14 @@ def test_fcn_settings_table_is_the_config_table():
     assert FCNConfig.markdown() in page, (
         "docs/learners.md's FCN table is stale: regenerate it with "
         "`python -m seqgail_algo.fcn.config`"
+    )
+
+
+def test_planner_settings_table_is_the_config_table():
+    page = (ROOT / "docs" / "planner.md").read_text()
+    assert PlannerConfig.markdown() in page, (
+        "docs/planner.md's settings table is stale: regenerate it with "
+        "`python -m seqgail_algo.planner.config`"
     )
 
 
