@@ -29,7 +29,7 @@ _EXPORTS = {
     "parse_budget": "seqgail_algo.benchmark.budget",
     "METHODS": "seqgail_algo.benchmark.methods",
     "TRAINERS": "seqgail_algo.benchmark.trainers",
-    "BenchmarkConfig": "seqgail_algo.benchmark.run",
+    "BenchmarkConfig": "seqgail_algo.benchmark.config",
     "BenchmarkOutcome": "seqgail_algo.benchmark.run",
     "run_benchmark": "seqgail_algo.benchmark.run",
     "TEST_SETS": "seqgail_algo.benchmark.sets",
@@ -49,8 +49,9 @@ __all__ = [
 
 if TYPE_CHECKING:
     from seqgail_algo.benchmark.budget import PRESETS, Budget, parse_budget
+    from seqgail_algo.benchmark.config import BenchmarkConfig
     from seqgail_algo.benchmark.methods import METHODS
-    from seqgail_algo.benchmark.run import BenchmarkConfig, BenchmarkOutcome, run_benchmark
+    from seqgail_algo.benchmark.run import BenchmarkOutcome, run_benchmark
     from seqgail_algo.benchmark.sets import TEST_SETS
     from seqgail_algo.benchmark.trainers import TRAINERS
 

@@ -11,7 +11,7 @@ import torch
 
 from crowdnav_env.episodes import Policy
 from crowdnav_env.evaluation import compare, play
-from seqgail_algo.benchmark.budget import PRESETS, SLOT_OPTIONS, parse_budget
+from seqgail_algo.benchmark.budget import PRESETS, SLOT_OPTIONS
 from seqgail_algo.benchmark.jobs import (
     Job,
     clean_row,
@@ -24,10 +24,10 @@ from seqgail_algo.benchmark.methods import (
     ModelInfo,
     TrainContext,
     get_trainer,
-    learner_world,
     read_info,
     train_model,
 )
+from seqgail_algo.benchmark.models import resolve_model_path, train_setup
 from seqgail_algo.benchmark.report import rows_table, write_rows_csv
 from seqgail_algo.benchmark.sets import get_set
 
@@ -48,46 +48,22 @@ def train(
     :param timesteps: the kind's main budget (see ``Trainer.steps_help``); None: the preset's.
     :param budget_items: ``KEY=VALUE`` budget overrides.
     """
-    trainer = get_trainer(kind)
-    if preset not in PRESETS:
-        raise ValueError(f"unknown preset {preset!r}; valid: {sorted(PRESETS)}")
-    budget = parse_budget(list(budget_items), PRESETS[preset]["budget"])
-    if timesteps is not None:
-        if trainer.timesteps_key is None:
-            if timesteps != 0:
-                raise ValueError(f"{kind}: --timesteps {trainer.steps_help}, got {timesteps}")
-        else:
-            budget = budget.replace(**{trainer.timesteps_key: timesteps})
-    if trainer.needs_demos and demos is None:
-        raise ValueError(f"{kind} learns from demonstrations: give --demos ID")
-    world_id, kwargs = learner_world(demos, env_id, budget)
+    setup = train_setup(kind, demos, env_id, timesteps, preset, budget_items)
+    trainer = setup.trainer
     out = Path(out)
     torch.set_num_threads(1)
     ctx = TrainContext(
-        world_id,
-        kwargs,
+        setup.world_id,
+        setup.env_kwargs,
         demos if trainer.needs_demos else None,
         seed,
-        budget,
+        setup.budget,
         log_dir=out,
         progress_bar=progress_bar,
     )
     path = out / f"model{trainer.suffix}"
     _, info = train_model(trainer, ctx, path)
     return path, info
-
-
-def resolve_model_path(path: str | Path) -> Path:
-    """A model file, or the ``model.zip`` / ``model.pt`` inside a folder."""
-    p = Path(path)
-    if p.is_dir():
-        found = [p / n for n in ("model.zip", "model.pt") if (p / n).is_file()]
-        if not found:
-            raise ValueError(f"{p} holds no model.zip or model.pt")
-        return found[0]
-    if not p.is_file():
-        raise ValueError(f"no model file {p}")
-    return p
 
 
 def model_policy(

@@ -18,7 +18,7 @@ from typing import Any
 import gymnasium as gym
 
 import crowdnav_env
-from seqgail_algo.benchmark.budget import Budget
+from seqgail_algo.benchmark.budget import PRESETS, Budget, parse_budget
 from seqgail_algo.benchmark.sets import ensure_registered
 from seqgail_algo.benchmark.trainers import (
     TrainContext,
@@ -46,6 +46,60 @@ class ModelInfo:
 
 def info_path(model_path: Path) -> Path:
     return Path(model_path).with_suffix(".json")
+
+
+def resolve_model_path(path: str | Path) -> Path:
+    """A model file, or the ``model.zip`` / ``model.pt`` inside a folder."""
+    p = Path(path)
+    if p.is_dir():
+        found = [p / n for n in ("model.zip", "model.pt") if (p / n).is_file()]
+        if not found:
+            raise ValueError(f"{p} holds no model.zip or model.pt")
+        return found[0]
+    if not p.is_file():
+        raise ValueError(f"no model file {p}")
+    return p
+
+
+@dataclass(frozen=True)
+class TrainSetup:
+    """What ``crowdnav train`` trains (:func:`train_setup`): the trainer, its budget and the
+    env id and options to train in."""
+
+    trainer: Trainer
+    budget: Budget
+    world_id: str
+    env_kwargs: dict[str, Any]
+
+
+def train_setup(
+    kind: str,
+    demos: str | None = None,
+    env_id: str | None = None,
+    timesteps: int | None = None,
+    preset: str = "quick",
+    budget_items: tuple[str, ...] = (),
+) -> TrainSetup:
+    """The checked arguments of one training run (``ValueError`` for a bad one; imports no
+    learner, so the command line checks them before torch loads).
+
+    :param timesteps: the kind's main budget (see ``Trainer.steps_help``); None: the preset's.
+    :param budget_items: ``KEY=VALUE`` budget overrides.
+    """
+    trainer = get_trainer(kind)
+    if preset not in PRESETS:
+        raise ValueError(f"unknown preset {preset!r}; valid: {sorted(PRESETS)}")
+    budget = parse_budget(list(budget_items), PRESETS[preset]["budget"])
+    if timesteps is not None:
+        if trainer.timesteps_key is None:
+            if timesteps != 0:
+                raise ValueError(f"{kind}: --timesteps {trainer.steps_help}, got {timesteps}")
+        else:
+            budget = budget.replace(**{trainer.timesteps_key: timesteps})
+    if trainer.needs_demos and demos is None:
+        raise ValueError(f"{kind} learns from demonstrations: give --demos ID")
+    world_id, kwargs = learner_world(demos, env_id, budget)
+    return TrainSetup(trainer, budget, world_id, kwargs)
 
 
 def learner_world(

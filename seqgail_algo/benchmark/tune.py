@@ -172,7 +172,7 @@ def run_sweep(
     :param workers: trials at once, one CPU each (None: one per CPU); the CPUs of the local
         Ray instance started when ``address`` is None.
     """
-    _check_sweep(num_samples, iterations, episodes, budget)
+    check_sweep(num_samples, iterations, episodes, budget)
     import_ray()  # fail before the pre-training: a missing ray, an unreachable cluster
     if address is not None:
         check_reachable(address)
@@ -203,7 +203,7 @@ def run_sweep(
     return result
 
 
-def _check_sweep(num_samples: int, iterations: int, episodes: int, budget: Budget) -> None:
+def check_sweep(num_samples: int, iterations: int, episodes: int, budget: Budget) -> None:
     """``ValueError`` for a sweep's bad counts."""
     for name, value in (
         ("num_samples", num_samples),

@@ -4,8 +4,12 @@ from __future__ import annotations
 
 import argparse
 import sys
+from typing import TYPE_CHECKING
 
 from seqgail_algo.cli.options import add_backend_arguments, add_budget_file_argument, budget_items
+
+if TYPE_CHECKING:
+    from seqgail_algo.benchmark.config import BenchmarkConfig
 
 
 def _names(values: list[str] | None) -> list[str] | None:
@@ -15,18 +19,17 @@ def _names(values: list[str] | None) -> list[str] | None:
     return [n for v in values for n in v.split(",") if n]
 
 
-def _benchmark(args: argparse.Namespace) -> int:
-    """``crowdnav benchmark``: run the jobs, write the report, print the tables."""
+def _config(args: argparse.Namespace) -> BenchmarkConfig:
+    """The run's checked settings (``ValueError`` for a bad one; imports no runner nor torch,
+    so that ``crowdnav benchmark`` checks its arguments before they load)."""
     import shlex
 
-    from seqgail_algo.benchmark import PRESETS, BenchmarkConfig, parse_budget, run_benchmark
+    from seqgail_algo.benchmark.budget import PRESETS, parse_budget
+    from seqgail_algo.benchmark.config import BenchmarkConfig
 
-    if args.list:
-        _print_catalogue()
-        return 0
     if args.preset not in PRESETS:
         raise ValueError(f"unknown preset {args.preset!r}; valid: {sorted(PRESETS)}")
-    config = BenchmarkConfig.from_preset(
+    return BenchmarkConfig.from_preset(
         args.preset,
         methods=_names(args.methods),
         sets=_names(args.sets),
@@ -42,6 +45,21 @@ def _benchmark(args: argparse.Namespace) -> int:
         backend=args.backend,
         address=args.address,
     )
+
+
+def _check_benchmark(args: argparse.Namespace) -> None:
+    if not args.list:
+        _config(args)
+
+
+def _benchmark(args: argparse.Namespace) -> int:
+    """``crowdnav benchmark``: run the jobs, write the report, print the tables."""
+    if args.list:
+        _print_catalogue()
+        return 0
+    config = _config(args)
+    from seqgail_algo.benchmark.run import run_benchmark
+
     outcome = run_benchmark(config)
     run = outcome.run
     print(f"\n{outcome.comparison}\n")
@@ -153,7 +171,7 @@ def add_benchmark_parser(sub: argparse._SubParsersAction) -> None:
     b.add_argument("--no-figures", action="store_true", help="skip the figures")
     b.add_argument("--no-progress", action="store_true", help="no progress bar")
     b.add_argument("--list", action="store_true", help="list sets, methods, presets and exit")
-    b.set_defaults(func=_benchmark)
+    b.set_defaults(func=_benchmark, check=_check_benchmark)
 
 
 def _scope(ablations: bool | dict[str, tuple]) -> str:

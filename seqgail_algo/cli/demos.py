@@ -65,8 +65,19 @@ def _demos_generate(args: argparse.Namespace) -> None:
     dataset = load_demonstrations(path)
     print(
         f"wrote {dataset.id}: {dataset.total_episodes} episodes, {dataset.total_steps} steps, "
-        f"in {seconds:.1f} s ({dataset.total_episodes / seconds:.1f} episodes/s) to {path}"
+        f"in {seconds:.1f} s ({rate_text(dataset.total_episodes, seconds, 'episode')}) to {path}"
     )
+
+
+def rate_text(count: int, seconds: float, unit: str) -> str:
+    """``count`` per second, or seconds per ``unit`` when that is under one a second (never
+    "0.0 episodes/s")."""
+    if count <= 0 or seconds <= 0:
+        return f"no {unit}s" if count <= 0 else f"{count} {unit}s"
+    rate = count / seconds
+    if rate >= 1:
+        return f"{rate:.1f} {unit}s/s"
+    return f"{seconds / count:.1f} s per {unit}"
 
 
 def _json_object(flag: str, text: str | None) -> dict:

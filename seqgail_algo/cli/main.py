@@ -11,7 +11,9 @@ crowdnav tune seqgail --demos crowdnav/room/rrtstar-v0 --search-space space.json
 Each command lives in its own module; the env commands (render, quickstart, demos) import
 no learner package (nor torch), and the learning commands import them only when they run
 (``crowdnav train``'s options, when it is chosen: they list the trainers). Building the
-parser, and so ``crowdnav --help``, imports no learner (tests/test_imports.py).
+parser, and so ``crowdnav --help``, imports no learner (tests/test_imports.py). A command
+may set a ``check`` default: it runs first, before Ray starts and before the command imports
+torch, so that a bad argument is rejected at once.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from seqgail_algo import __version__
 from seqgail_algo.cli.benchmark import add_benchmark_parser
 from seqgail_algo.cli.deferred import DeferredParser
 from seqgail_algo.cli.demos import add_demos_parser
@@ -31,6 +34,7 @@ from seqgail_algo.cli.tune import add_tune_parser
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="crowdnav", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     parser.add_argument(
         "--debug",
         action="store_true",
@@ -48,10 +52,35 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: The commands that step envs (and so run the numba kernels): (command, demos subcommand).
+_STEPPING = {"render", "quickstart", "benchmark", "train", "evaluate", "tune", "generate"}
+
+
+def _announce_compilation(args: argparse.Namespace) -> None:
+    """One stderr line when a command that steps envs starts with numba's cache cold (its
+    first step compiles the kernels: about 40 s on 2 cores)."""
+    if not {args.command, getattr(args, "demos_command", None)} & _STEPPING:
+        return
+    if args.command == "benchmark" and args.list:
+        return
+    from crowdnav_env.kernel_cache import kernels_cold
+
+    if kernels_cold():
+        print(
+            "crowdnav: compiling kernels, first run only (about 40 s on 2 cores; "
+            "scripts/compile_kernels.py does it ahead)",
+            file=sys.stderr,
+            flush=True,
+        )
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     args.argv = list(sys.argv[1:] if argv is None else argv)
     try:
+        if getattr(args, "check", None) is not None:  # its arguments, before heavy imports
+            args.check(args)
+        _announce_compilation(args)
         with ray_backend(args):  # --backend ray: one Ray session for the command
             code = args.func(args)
     except (ValueError, TypeError, OSError) as e:  # bad input: what is wrong, no traceback

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from seqgail_algo.cli.options import (
     add_budget_file_argument,
@@ -16,10 +17,23 @@ from seqgail_algo.cli.options import (
     shield_setting,
 )
 
+if TYPE_CHECKING:
+    from seqgail_algo.benchmark.trainers import Trainer
+
+
+def _check_train(args: argparse.Namespace) -> None:
+    """``crowdnav train``'s arguments, checked before torch loads (``ValueError``)."""
+    from seqgail_algo.benchmark.models import train_setup
+
+    train_setup(
+        args.kind, args.demos, args.env, args.timesteps, args.preset, tuple(budget_items(args))
+    )
+
 
 def _train(args: argparse.Namespace) -> None:
     """``crowdnav train``: one model, saved with its json."""
     from seqgail_algo.benchmark.commands import train
+    from seqgail_algo.benchmark.trainers import get_trainer
 
     path, info = train(
         args.kind,
@@ -32,12 +46,40 @@ def _train(args: argparse.Namespace) -> None:
         budget_items=tuple(budget_items(args)),
         progress_bar=not args.no_progress,
     )
-    steps = f", {info.env_steps:,} env steps" if info.env_steps else ""
+    steps = f", {info.env_steps:,} {_steps_unit(get_trainer(info.kind))}" if info.env_steps else ""
     print(
         f"trained {info.kind} (seed {info.seed}) in {info.env_id} {info.env_kwargs} in "
         f"{info.train_wall_s:.1f} s{steps}; budget {info.budget}"
     )
     print(f"wrote {path} and {path.with_suffix('.json')}")
+
+
+def _steps_unit(trainer: Trainer) -> str:
+    """What a trained model's ``num_timesteps`` counted (its json's ``env_steps``)."""
+    if trainer.online:
+        return "env steps"
+    return _OFFLINE_UNITS.get(trainer.timesteps_key or "", "training samples")
+
+
+#: What an offline learner's ``num_timesteps`` counts, by its ``--timesteps`` budget key.
+_OFFLINE_UNITS = {"bc_pairs": "demonstration pairs", "fcn_images": "training images"}
+
+
+def _timesteps_help(trainers: dict[str, Trainer]) -> str:
+    """What ``--timesteps`` means, one clause per meaning (kinds sharing one named together;
+    a kind's variants ``KIND-*`` as a pattern)."""
+    kinds: dict[str, list[str]] = {}
+    for kind, trainer in trainers.items():
+        kinds.setdefault(trainer.steps_help, []).append(kind)
+    clauses = []
+    for meaning, names in kinds.items():
+        first, rest = names[0], names[1:]
+        if len(rest) > 1 and all(n.startswith(f"{first}-") for n in rest):
+            who = f"{first} and its {len(rest)} variants ({first}-*)"
+        else:
+            who = ", ".join(names)
+        clauses.append(f"{who}: {meaning}")
+    return "; ".join(clauses)
 
 
 def add_train_parser(sub: argparse._SubParsersAction) -> None:
@@ -59,10 +101,12 @@ def _train_arguments(t: argparse.ArgumentParser) -> None:
         "(model.pt for the FCN) with OUT/model.json (its kind, env id and options, "
         "demonstrations, seed, budget, training time); SB3 learners also log "
         "OUT/progress.csv. --timesteps means: "
-        + "; ".join(f"{k}: {t.steps_help}" for k, t in TRAINERS.items())
+        + _timesteps_help(TRAINERS)
         + ". Other budgets come from --preset and --budget."
     )
-    t.add_argument("kind", choices=list(TRAINERS), help="what to train")
+    t.add_argument(
+        "kind", choices=list(TRAINERS), metavar="KIND", help=f"what to train: {', '.join(TRAINERS)}"
+    )
     t.add_argument(
         "--demos",
         default=None,
@@ -99,12 +143,23 @@ def _train_arguments(t: argparse.ArgumentParser) -> None:
     )
     add_budget_file_argument(t)
     t.add_argument("--no-progress", action="store_true", help="no progress bars")
-    t.set_defaults(func=_train)
+    t.set_defaults(func=_train, check=_check_train)
+
+
+def _check_evaluate(args: argparse.Namespace) -> None:
+    """``crowdnav evaluate``'s arguments, checked before torch loads (``ValueError``): the
+    set, the episodes, the model file and its json, the planner settings."""
+    from seqgail_algo.benchmark.models import read_info, resolve_model_path
+    from seqgail_algo.benchmark.sets import get_set
+
+    get_set(args.set).seeds(args.episodes)
+    read_info(resolve_model_path(args.model))
+    plan_setting(args)
 
 
 def _evaluate(args: argparse.Namespace) -> None:
     """``crowdnav evaluate``: a saved model on a test set against the expert."""
-    plan = plan_setting(args)  # its errors before torch loads
+    plan = plan_setting(args)
     from seqgail_algo.benchmark.commands import evaluate
 
     table, out = evaluate(
@@ -123,18 +178,36 @@ def _evaluate(args: argparse.Namespace) -> None:
 
 
 def add_evaluate_parser(sub: argparse._SubParsersAction) -> None:
-    """The ``crowdnav evaluate`` command."""
-    e = sub.add_parser(
+    """The ``crowdnav evaluate`` command (its options added when it is chosen: the test sets
+    they list come from the benchmark's registry)."""
+    sub.add_parser(
         "evaluate",
         help="evaluate a saved model on a test set against the RRT* expert",
+        arguments=_evaluate_arguments,
         description="Load a saved model (by the json next to it), play it on the first "
         "EPISODES test scenarios of a test set, and compare each episode with the RRT* "
         "expert's on the same scenario (distance metric, feature-count errors, navigation "
         "metrics). Prints the table; writes metrics.json and metrics.csv (and caches the "
         "expert's runs) in OUT.",
     )
+
+
+def _evaluate_arguments(e: argparse.ArgumentParser) -> None:
+    """``crowdnav evaluate``'s options (a :class:`DeferredParser`'s ``arguments``)."""
+    from seqgail_algo.benchmark.sets import TEST_SETS
+
     e.add_argument("model", metavar="MODEL", help="model.zip / model.pt, or its folder")
-    e.add_argument("--set", required=True, help="test set: open, room, dense or corridor")
+    other = "".join(
+        f"; {name}: {s.env_id}, needs the {s.domain} extra"
+        for name, s in TEST_SETS.items()
+        if not s.crowdnav
+    )
+    e.add_argument(
+        "--set",
+        required=True,
+        metavar="NAME",
+        help=f"test set: {', '.join(TEST_SETS)} (crowdnav benchmark --list describes them{other})",
+    )
     e.add_argument("--episodes", type=int, default=20, help="test scenarios (default: 20)")
     e.add_argument("--out", default=None, help="output folder (default: MODEL's folder/eval_<set>)")
     e.add_argument(
@@ -146,4 +219,4 @@ def add_evaluate_parser(sub: argparse._SubParsersAction) -> None:
     add_plan_arguments(e)
     add_trusted_argument(e)
     e.add_argument("--no-progress", action="store_true", help="no progress bar")
-    e.set_defaults(func=_evaluate)
+    e.set_defaults(func=_evaluate, check=_check_evaluate)

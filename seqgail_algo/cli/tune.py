@@ -6,6 +6,7 @@ import argparse
 import json
 import shlex
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from seqgail_algo.cli.options import (
     add_budget_file_argument,
@@ -13,15 +14,32 @@ from seqgail_algo.cli.options import (
     budget_items,
 )
 
+if TYPE_CHECKING:
+    from seqgail_algo.benchmark.budget import Budget
 
-def _tune(args: argparse.Namespace) -> None:
+
+def _sweep_arguments(args: argparse.Namespace) -> tuple[dict[str, dict[str, list]], Budget]:
+    """The checked search space and base budget (``ValueError`` for a bad argument; neither
+    Ray nor torch loads: ``crowdnav tune`` checks them before Ray starts)."""
     from seqgail_algo.benchmark.budget import PRESETS, parse_budget
-    from seqgail_algo.benchmark.tune import read_search_space, run_sweep
+    from seqgail_algo.benchmark.tune import check_sweep, read_search_space
 
     if args.preset not in PRESETS:
         raise ValueError(f"unknown preset {args.preset!r}; valid: {sorted(PRESETS)}")
     space = read_search_space(args.search_space, args.method)
     budget = parse_budget(budget_items(args), PRESETS[args.preset]["budget"])
+    check_sweep(args.num_samples, args.iterations, args.episodes, budget)
+    return space, budget
+
+
+def _check_tune(args: argparse.Namespace) -> None:
+    _sweep_arguments(args)
+
+
+def _tune(args: argparse.Namespace) -> None:
+    from seqgail_algo.benchmark.tune import run_sweep
+
+    space, budget = _sweep_arguments(args)
     result = run_sweep(
         args.method,
         args.demos,
@@ -93,4 +111,4 @@ def add_tune_parser(sub: argparse._SubParsersAction) -> None:
         help="the Ray cluster: 'auto' or HOST:PORT of its head (default: start a local one)",
     )
     add_ray_dashboard_argument(t)
-    t.set_defaults(func=_tune)
+    t.set_defaults(func=_tune, check=_check_tune)
