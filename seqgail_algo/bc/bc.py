@@ -330,7 +330,8 @@ class BC(Configured, SafeLoadingAlgorithm):
         :param log_interval: epochs between logger dumps.
         :param tb_log_name: tensorboard run name.
         :param reset_num_timesteps: restart ``num_timesteps`` at 0.
-        :param progress_bar: show a tqdm bar over epochs.
+        :param progress_bar: show a tqdm bar over epochs, with the epoch's training NLL and
+            the best validation NLL so far.
         :return: self, with the best-validation weights.
         """
         if self._train is None:
@@ -352,7 +353,8 @@ class BC(Configured, SafeLoadingAlgorithm):
         processed = 0
         for epoch in range(1, epochs + 1):
             sums, processed, go_on = self._fit_epoch(epoch, rng, budget, processed, cb)
-            self._record_epoch(epoch, sums / max(1, min(n, processed - (epoch - 1) * n)))
+            means = sums / max(1, min(n, processed - (epoch - 1) * n))
+            self._record_epoch(epoch, means)
             if self._val is not None:
                 best_state, stale = self._validate_epoch(best_state, stale)
                 if stale >= self.patience:
@@ -363,6 +365,10 @@ class BC(Configured, SafeLoadingAlgorithm):
             if epoch % log_interval == 0 or not go_on or epoch == epochs:
                 self.logger.dump(step=self.num_timesteps)
             if bar is not None:
+                loss = {"nll": f"{means[0]:.3f}"}
+                if self._val is not None:
+                    loss["val_nll"] = f"{self.best_val_nll:.3f}"  # the best so far
+                bar.set_postfix(loss, refresh=False)
                 bar.update(1)
             if not go_on:
                 break

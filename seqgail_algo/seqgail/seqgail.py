@@ -383,8 +383,9 @@ class SeqGAIL(Configured, SeqGAILSaving):
     ) -> dict[str, float]:
         """Maximum-likelihood pre-training of G with early stopping on the validation NLL
         (keeps the best epoch). Returns the final ``train_nll``, ``val_nll``, ``val_accuracy``
-        and ``epochs``. ``learn()`` calls it once, with :meth:`prepare`'s ``train`` and
-        ``val`` (the defaults)."""
+        and ``epochs``. Each epoch's values are logged (``pretrain/``) and dumped as one row,
+        at step = the epoch (1, 2, ...), so that tensorboard draws them per epoch. ``learn()``
+        calls it once, with :meth:`prepare`'s ``train`` and ``val`` (the defaults)."""
         if train is None or val is None:
             data = self.prepare()
             train, val = data.train, data.val
@@ -403,6 +404,7 @@ class SeqGAIL(Configured, SeqGAILSaving):
             rng=self._rng,
             device=self.device,
             record=self.logger.record,
+            dump=self.logger.dump,
             progress_bar=progress_bar,
         )
         self.rollout_policy.load_state_dict(self.policy.state_dict())

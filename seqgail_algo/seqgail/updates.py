@@ -53,11 +53,14 @@ def mle_pretraining(
     rng: np.random.Generator,
     device: th.device,
     record: Record,
+    dump: Callable[[int], object] | None = None,
     progress_bar: bool = False,
 ) -> dict[str, float]:
     """Maximum-likelihood epochs of ``policy`` on ``train`` with early stopping on the
     validation NLL (the best epoch's weights kept). Returns the final ``train_nll``,
-    ``val_nll``, ``val_accuracy`` and ``epochs``; records each epoch's under ``pretrain/``."""
+    ``val_nll``, ``val_accuracy`` and ``epochs``; records each epoch's under ``pretrain/``,
+    then calls ``dump(epoch)`` (1, 2, ...: one logged row per epoch) when given; the
+    progress bar shows the epoch's NLLs."""
     obs_mask = policy.mask_slice
     val_batch = pad_episodes(val, n_actions, obs_mask, device) if val else None
     set_lr(policy.optimizer, lr)
@@ -82,7 +85,6 @@ def mle_pretraining(
             with th.no_grad():
                 v_nll, v_acc = sequence_nll(policy, val_batch)
             stats.update(val_nll=float(v_nll), val_accuracy=float(v_acc))
-            bar.set_postfix(val_nll=f"{float(v_nll):.3f}")
             if float(v_nll) < best - 1e-4:
                 best, since = float(v_nll), 0
                 best_state = copy.deepcopy(policy.state_dict())
@@ -90,8 +92,11 @@ def mle_pretraining(
                 since += 1
                 if since >= patience:
                     break
+        bar.set_postfix({k: f"{stats[k]:.3f}" for k in ("train_nll", "val_nll") if k in stats})
         for k, v in stats.items():
             record(f"pretrain/{k}", v)
+        if dump is not None:
+            dump(epoch + 1)
     if best_state is not None:
         policy.load_state_dict(best_state)
         stats["val_nll"] = best

@@ -612,3 +612,21 @@ def test_a_dataset_without_its_world_is_refused(room_env, tmp_path):
     dataset = load_demonstrations(str(tmp_path), verify="none")
     with pytest.raises(ValueError, match="record no CrowdNav world"):
         SeqGAIL("MlpLstmPolicy", room_env, dataset, **TINY).prepare()
+
+
+def test_pretraining_logs_every_epoch(room_env, tmp_path):
+    """MLE pre-training dumps one logged row per epoch (step = the epoch), not only the last
+    epoch's values, so that tensorboard / progress.csv draw its curve."""
+    from stable_baselines3.common.logger import configure
+
+    settings = {**TINY, "pretrain_epochs": 3, "pretrain_patience": 10}
+    model = SeqGAIL("MlpLstmPolicy", room_env, ROOM, **settings)
+    model.set_logger(configure(str(tmp_path), ["csv"]))
+    stats = model.pretrain_generator()
+    model.logger.close()
+    rows = (tmp_path / "progress.csv").read_text().splitlines()
+    header = rows[0].split(",")
+    epochs = [r.split(",")[header.index("pretrain/epochs")] for r in rows[1:]]
+    assert [e for e in epochs if e] == ["1", "2", "3"] and stats["epochs"] == 3
+    nll = [r.split(",")[header.index("pretrain/train_nll")] for r in rows[1:]]
+    assert len([v for v in nll if v]) == 3
