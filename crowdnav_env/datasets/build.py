@@ -30,6 +30,10 @@ from crowdnav_env.datasets.layout import (
 )
 from crowdnav_env.datasets.recording import COLLISION_CODES, _factory_name
 from crowdnav_env.datasets.request import _jsonable, _Request
+from crowdnav_env.datasets.scores import reference_scores
+
+#: The datasets' Minari ``author``.
+AUTHOR = "crowdnav-seqgail (crowdnav_env.datasets.generate_demonstrations)"
 
 
 def _episode_buffers(records: list[dict]) -> list[Any]:
@@ -147,6 +151,7 @@ def _build_dataset(
     import minari
 
     buffers = _episode_buffers(records)
+    scores = reference_scores(env, records)  # the random policy's episodes, then the expert's
     commit = git_commit()
     build = work / "build"
     with _minari_path(build), warnings.catch_warnings():
@@ -170,6 +175,8 @@ def _build_dataset(
                 "crowdnav_env.datasets.generate_demonstrations."
             ),
             requirements=[f"crowdnav-seqgail=={__version__}"],
+            author=AUTHOR,
+            **scores,
             data_format="hdf5",
             jpeg_encoding=False,
         )

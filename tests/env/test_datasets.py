@@ -456,3 +456,23 @@ def test_a_compressed_chunk_is_refused_unread(tmp_path):
     peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
     assert peak < 2**24 and not path.exists()
+
+
+def test_a_generated_dataset_has_an_author_and_reference_scores(tmp_path):
+    """``minari.get_normalized_score`` works on a generated dataset: 0 at the random policy's
+    mean return, 1 at the demonstrator's (its episodes' mean return)."""
+    import minari
+
+    from crowdnav_env.datasets.build import AUTHOR
+    from crowdnav_env.datasets.scores import RANDOM_EPISODES
+
+    gen = {**GEN, "episodes": 2, "n_humans": 2}
+    path = generate_demonstrations(**gen, out=tmp_path, dataset_id="tiny/scores-v0")
+    dataset = load_demonstrations(path)
+    meta = dataset.storage.metadata
+    assert meta["author"] == {AUTHOR} and meta["num_episodes_average_score"] == 2
+    returns = [float(np.sum(e.rewards)) for e in dataset.iterate_episodes()]
+    assert meta["ref_max_score"] == pytest.approx(np.mean(returns))
+    assert meta["ref_min_score"] != meta["ref_max_score"] and RANDOM_EPISODES >= 2
+    scores = minari.get_normalized_score(dataset, np.array([meta["ref_min_score"], *returns]))
+    assert scores[0] == pytest.approx(0.0) and np.mean(scores[1:]) == pytest.approx(1.0)
