@@ -26,7 +26,7 @@ pytestmark = [pytest.mark.ray, pytest.mark.xdist_group("ray")]
 
 #: TINY with BC-LSTM as a job of its own: SeqGAIL's task waits on its result.
 RAY_TINY = [*TINY[2:], "--methods", "straight,bc-lstm,seqgail", "--no-figures"]
-assert TINY[:2] == ["--methods", "straight,seqgail"]
+assert TINY[:2] == ["--methods", "straight,seqgail,seqgail+plan"]
 
 #: Report lines that hold wall-clock times, the command and the backend.
 _VARYING = re.compile(r"^(`crowdnav|\| workers \||\| this run \||\| all jobs' time)")
