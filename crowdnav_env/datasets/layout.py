@@ -11,8 +11,12 @@ import os
 from collections.abc import Iterator
 from pathlib import Path
 
-#: Shipped datasets: ``<repository>/demos/<namespace>/<name>-vN/data/``.
-DEMOS_DIR = Path(__file__).resolve().parents[2] / "demos"
+#: Shipped datasets, package data of ``crowdnav_env`` (so a wheel carries them):
+#: ``crowdnav_env/demos/<namespace>/<name>-vN/data/`` (``demos/`` at the repository's root
+#: links to it).
+DEMOS_DIR = Path(__file__).resolve().parents[1] / "demos"
+#: The source checkout holding this package (``site-packages`` when installed from a wheel).
+REPO_DIR = Path(__file__).resolve().parents[2]
 #: Hidden folder (under the datasets root) holding unfinished generations.
 WORK_DIRNAME = ".crowdnav-work"
 #: Version of this package's dataset layout (stored in the metadata).
@@ -53,7 +57,7 @@ def minari_root() -> Path:
 
 
 def search_roots() -> list[Path]:
-    """Where ids are looked up, in order: the repository's ``demos/``, then Minari's path."""
+    """Where ids are looked up, in order: the shipped ``demos/``, then Minari's path."""
     return [DEMOS_DIR, minari_root()]
 
 
@@ -105,7 +109,7 @@ def hdf5_sha256(data_path: Path) -> str:
 def git_commit() -> str | None:
     """The repository's checked-out commit (read from ``.git``, no git process), or None."""
     try:
-        git = DEMOS_DIR.parent / ".git"
+        git = REPO_DIR / ".git"
         if git.is_file():  # a worktree: "gitdir: <path>"
             git = Path(git.read_text().split(":", 1)[1].strip())
         head = (git / "HEAD").read_text().strip()

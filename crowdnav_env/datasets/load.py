@@ -242,8 +242,9 @@ def load_demonstrations(
     """The demonstration dataset (a ``minari.MinariDataset``) of an id or a folder.
 
     A string of the id grammar (``namespace/name-vN``, e.g. ``"crowdnav/room/rrtstar-v0"``)
-    is an id, looked up under the repository's ``demos/`` first, then under Minari's datasets
-    path (``MINARI_DATASETS_PATH``), never under the current folder. A path is a
+    is an id, looked up under the shipped ``demos/`` first (``crowdnav_env/demos``, package
+    data), then under Minari's datasets path (``MINARI_DATASETS_PATH``), never under the
+    current folder. A path is a
     ``pathlib.Path`` (any ``os.PathLike``), or a string that is absolute, starts with ``./``,
     ``../`` or ``~``, or is not of the id grammar (``"out/mydata"``); it is opened directly:
     the dataset folder, its ``data/`` folder, or a file in it. So a folder of the current

@@ -249,7 +249,7 @@ def test_bad_arguments():
 
 # ---------------------------------------------------------------------------- loading
 def test_ids_are_found_in_demos_first(isolated_paths):
-    assert Path(crowdnav_env.__file__).resolve().parent.parent / "demos" == REPO_DEMOS
+    assert Path(crowdnav_env.__file__).resolve().parent / "demos" == REPO_DEMOS
     gen = {**GEN, "episodes": 1, "dataset_id": "crowdnav/circle_crossing/goal-seeking-v0"}
     generate_demonstrations(**gen, out=isolated_paths / "demos")  # "shipped"
     # Generation refuses a second dataset of that id; one made before it did (a copy here):
