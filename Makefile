@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml
 	# pygame and pygame-ce install the same files: drop a pygame an older set-up installed
 	# (and pygame-ce with it, whose files that removal would break; it is installed again).
 	if $(PY) -m pip show -q pygame >/dev/null 2>&1; then $(PY) -m pip uninstall -q -y pygame pygame-ce; fi
-	$(PY) -m pip install -q --disable-pip-version-check -e ".[dev,ray,highway]"
+	$(PY) -m pip install -q --disable-pip-version-check -e ".[dev,algos,ray,highway]"
 	# Compile numba's kernels once into its on-disk cache (test workers then load them).
 	$(PY) scripts/compile_kernels.py
 	touch $(STAMP)

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+# First: without the learners' extra, an error naming its install command.
+import seqgail_algo.common.need_algos  # noqa: F401
+
+# isort: split
 import json
 from pathlib import Path
 from typing import Any

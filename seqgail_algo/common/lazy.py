@@ -1,4 +1,7 @@
-"""Lazy package exports: a name is imported from its module on first access (PEP 562)."""
+"""Lazy package exports: a name is imported from its module on first access (PEP 562).
+
+A module that needs the learners' extra (torch, SB3, sb3-contrib) when it is missing raises
+:class:`~seqgail_algo.common.algos.AlgosNotInstalled` with its install command."""
 
 from __future__ import annotations
 
@@ -17,7 +20,13 @@ def lazy_exports(
 
     def getattr_(name: str) -> Any:
         if name in exports:
-            return getattr(importlib.import_module(exports[name]), name)
+            try:
+                module = importlib.import_module(exports[name])
+            except ModuleNotFoundError as e:  # the learners' extra missing: say which
+                from seqgail_algo.common.algos import as_algos_error  # imports gymnasium
+
+                raise as_algos_error(e) from e
+            return getattr(module, name)
         raise AttributeError(f"module {package!r} has no attribute {name!r}")
 
     def dir_() -> list[str]:
