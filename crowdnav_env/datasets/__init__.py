@@ -4,8 +4,9 @@ Generation (:func:`generate_demonstrations`, ``crowdnav demos generate``) plays 
 :mod:`demonstrator <crowdnav_env.agents.demonstrators>` over scenario seeds of the *training*
 split, in parallel processes, and writes a Minari dataset with
 ``minari.create_dataset_from_buffers``. Loading (:func:`load_demonstrations`) finds an id under
-the shipped ``demos/`` folder first (``crowdnav_env/demos``, package data), then under Minari's datasets path
-(``MINARI_DATASETS_PATH``, default ``~/.minari/datasets``), or opens a dataset folder by path.
+the shipped ``demos/`` folder first (``crowdnav_env/demos``, package data), then under
+Minari's datasets path (``MINARI_DATASETS_PATH``, default ``~/.minari/datasets``), or opens a
+dataset folder by path.
 
 Layout of one episode of T steps (Minari's convention: one more observation and info than
 actions, ``infos[t]`` goes with ``observations[t]``):
