@@ -12,7 +12,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from crowdnav_env.env import CrowdNavEnv
+from crowdnav_env.env import CrowdNavEnv, sync_horizon
 
 
 def first_env(env: Any) -> gym.Env | None:
@@ -34,11 +34,20 @@ def first_env(env: Any) -> gym.Env | None:
 
 
 def crowdnav_of(env: Any) -> CrowdNavEnv | None:
-    """The unwrapped :class:`~crowdnav_env.env.CrowdNavEnv` behind ``env``, or None."""
+    """The unwrapped :class:`~crowdnav_env.env.CrowdNavEnv` behind ``env``, or None; its
+    horizon is its ``TimeLimit``'s (read from the wrappers, or for a ``SubprocVecEnv`` from
+    the first sub-env's spec), as after its first reset."""
     base = first_env(env)
-    if base is not None and isinstance(base.unwrapped, CrowdNavEnv):
-        return base.unwrapped
-    return None
+    if base is None or not isinstance(base.unwrapped, CrowdNavEnv):
+        return None
+    crowdnav = base.unwrapped
+    sync_horizon(base, crowdnav)
+    if base is crowdnav and hasattr(env, "env_method") and not hasattr(env, "envs"):
+        spec = env.get_attr("spec", indices=[0])[0]  # a SubprocVecEnv's: the sub-env's copy
+        steps = None if spec is None else spec.max_episode_steps
+        if steps is not None and steps != crowdnav._horizon:
+            crowdnav.set_horizon(int(steps))
+    return crowdnav
 
 
 def is_crowdnav(env: Any) -> bool:

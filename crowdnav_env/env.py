@@ -28,6 +28,7 @@ from crowdnav_env.sim.world import (
 )
 from crowdnav_env.sim.world_kernels import OBS_MAX_DISTANCE, OBS_MAX_SPEED
 from crowdnav_env.splits import SPLITS
+from crowdnav_env.time_limit import calling_time_limit, time_limit_steps
 
 if TYPE_CHECKING:
     from crowdnav_env.rendering import PygameView
@@ -266,8 +267,8 @@ class CrowdNavEnv(gym.Env):
     @property
     def horizon(self) -> int:
         """Episode length in steps: the ``TimeLimit``'s ``max_episode_steps`` under
-        ``gym.make`` (told by :class:`~crowdnav_env.wrappers.SyncHorizon`), else
-        ``time_limit / dt`` (default 25 s = 100 steps)."""
+        ``gym.make`` (read when it resets the env, or by :func:`unwrapped_crowdnav` before),
+        else ``time_limit / dt`` (default 25 s = 100 steps)."""
         if self._horizon is not None:
             return self._horizon
         c = self.config
@@ -328,6 +329,9 @@ class CrowdNavEnv(gym.Env):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[Any, dict[str, Any]]:
         super().reset(seed=seed)
+        steps = calling_time_limit(self)  # gym.make's TimeLimit, resetting us
+        if steps is not None and steps != self._horizon:
+            self.set_horizon(steps)
         opts = check_reset_options(options, RESET_OPTIONS)
         c = self.config
         given = opts.get("scenario_seed")
@@ -485,4 +489,13 @@ def unwrapped_crowdnav(env: gym.Env) -> CrowdNavEnv:
             f"expected a CrowdNav env (a CrowdNavEnv, wrapped or not), got {env!r} whose "
             f"unwrapped env is a {type(base).__qualname__}"
         )
+    sync_horizon(env, base)
     return base
+
+
+def sync_horizon(env: gym.Env, base: CrowdNavEnv) -> None:
+    """Give ``base`` (``env.unwrapped``) the length of the ``TimeLimit`` around it in ``env``'s
+    chain, if any, as its reset will (so that it holds before the first reset)."""
+    steps = time_limit_steps(env)
+    if steps is not None and steps != base._horizon:
+        base.set_horizon(steps)

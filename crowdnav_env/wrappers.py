@@ -1,27 +1,23 @@
-"""Wrappers that ``gym.make`` applies to every CrowdNav id."""
+"""Wrappers of CrowdNav envs. ``gym.make`` applies none of its own: the env reads its
+``TimeLimit``'s length itself (:mod:`crowdnav_env.time_limit`)."""
 
 from __future__ import annotations
 
 import gymnasium as gym
-from gymnasium.wrappers import TimeLimit
 
 from crowdnav_env.env import unwrapped_crowdnav
+from crowdnav_env.time_limit import time_limit_steps
 
-
-def time_limit_steps(env: gym.Env) -> int | None:
-    """``max_episode_steps`` of the innermost-first ``TimeLimit`` in a wrapper chain, if any."""
-    while isinstance(env, gym.Wrapper):
-        if isinstance(env, TimeLimit):
-            return int(env._max_episode_steps)
-        env = env.env
-    return None
+__all__ = ["SyncHorizon", "time_limit_steps"]
 
 
 class SyncHorizon(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """Tell a :class:`~crowdnav_env.env.CrowdNavEnv` the episode length of the ``TimeLimit``
     below it, so that its time-left observation and end-of-episode metrics follow
-    ``gym.make(id, max_episode_steps=N)``. Registered as an additional wrapper of every id
-    (the env itself cannot see the wrappers around it).
+    ``gym.make(id, max_episode_steps=N)``, from the wrapper's construction on.
+
+    No longer needed (nor registered): the env reads the length of the ``TimeLimit`` that
+    resets it (:mod:`crowdnav_env.time_limit`). Kept for code that applies it.
     """
 
     def __init__(self, env: gym.Env) -> None:

@@ -459,8 +459,7 @@ def make_vec(env_id: str = "CrowdNav-v0", num_envs: int = 1, **options: Any) -> 
     """A :class:`CrowdNavVectorEnv` of a registered CrowdNav id: its options, overridden by
     ``options``, and its ``max_episode_steps`` (or ``options["max_episode_steps"]``).
 
-    (``gym.make_vec(id, vectorization_mode="vector_entry_point")`` cannot build it: Gymnasium
-    refuses that mode for ids with additional wrappers, and the ids need ``SyncHorizon``.)
+    ``gym.make_vec(id, num_envs)`` builds the same (the ids' ``vector_entry_point``).
     """
     spec = gym.spec(env_id)
     if spec.entry_point != "crowdnav_env.env:CrowdNavEnv":

@@ -293,3 +293,35 @@ def test_batched_crowds_survive_padded_arrays_growing():
         assert batch.filled[e] == 41
         np.testing.assert_array_equal(batch.tape_pos[e, :, :h], tape.positions[:41])
         np.testing.assert_array_equal(batch.tape_vel[e, :, :h], tape.velocities[:41])
+
+
+@pytest.mark.parametrize("env_id", sorted(crowdnav_env.ENV_IDS))
+def test_gymnasium_make_vec_builds_the_native_vector_env(env_id):
+    """gym.make_vec(id, N, vectorization_mode="vector_entry_point") (and the default mode) is
+    the native vector env, equal to N envs of gym.make, through an autoreset."""
+    n, steps = 4, 14
+    vec = gym.make_vec(
+        env_id, num_envs=n, vectorization_mode="vector_entry_point", max_episode_steps=10
+    )
+    assert isinstance(vec, CrowdNavVectorEnv) and vec.horizon == 10
+    assert vec.spec is not None and vec.spec.id == env_id
+    default = gym.make_vec(env_id, num_envs=2)
+    assert isinstance(default, CrowdNavVectorEnv)
+    default.close()
+    ref = _sync_of(env_id, n, max_episode_steps=10)
+    obs, info = vec.reset(seed=3)
+    obs_ref, info_ref = ref.reset(seed=3)
+    rng = np.random.default_rng(1)
+    ends = 0
+    for t in range(steps):
+        assert np.array_equal(obs, obs_ref), t
+        _assert_infos_equal(info, info_ref, f"step {t}")
+        actions = _random_valid_actions(vec.action_masks(), rng)
+        obs, reward, term, trunc, info = vec.step(actions)
+        obs_ref, reward_ref, term_ref, trunc_ref, info_ref = ref.step(actions)
+        assert np.array_equal(reward, reward_ref), t
+        assert np.array_equal(term, term_ref) and np.array_equal(trunc, trunc_ref), t
+        ends += int((term | trunc).sum())
+    assert ends >= n  # through the 10-step limit and the autoreset
+    vec.close()
+    ref.close()
