@@ -143,6 +143,40 @@ class CrowdNavVectorEnv(VectorEnv):
         """(num_envs,) each env's current scenario seed."""
         return self._scenario_seeds.copy()
 
+    #: Per-env state a single env has as an attribute, read by :meth:`env_attr`.
+    ENV_ATTRS = (
+        "robot_position",
+        "step_count",
+        "scenario",
+        "robot_path",
+        "last_displacement",
+        "world",
+    )
+
+    def env_attr(self, env: int, name: str) -> Any:
+        """Env ``env``'s value of a single env's per-env attribute (:data:`ENV_ATTRS`), a
+        copy as the single env's properties return; ``ResetNeeded`` before its reset."""
+        if not self._ready[env]:
+            raise gym.error.ResetNeeded("call reset() before using the env")
+        if name == "robot_position":
+            return self._pos[env].copy()
+        if name == "step_count":
+            return int(self._t[env])
+        if name == "scenario":
+            return self.worlds.scenarios[env]
+        if name == "robot_path":
+            return self._path[env, : self._t[env] + 1].copy()
+        if name == "last_displacement":
+            return self._disp[env].copy()
+        if name == "world":
+            return self.worlds.world(env)
+        raise AttributeError(f"not a per-env attribute: {name!r}; they are {self.ENV_ATTRS}")
+
+    def candidate_points(self, env: int) -> np.ndarray:
+        """(n, 2) env ``env``'s action end points, as the single env's ``candidate_points()``."""
+        world = self.env_attr(env, "world")
+        return world.candidate_points(self._pos[env][None])[0]
+
     def _check_ready(self) -> None:
         if not self._all_ready:
             raise gym.error.ResetNeeded("call reset() before using the vector env")

@@ -8,6 +8,8 @@ dicts with the single env's keys, ``seed()`` / ``set_options()`` as ``DummyVecEn
 
 from __future__ import annotations
 
+import functools
+import warnings
 from collections.abc import Sequence
 from typing import Any
 
@@ -48,6 +50,8 @@ class CrowdNavVecEnv(VecEnv):
         self.crowdnav_template = vector_env.crowdnav_template
         self._actions = np.zeros(vector_env.num_envs, dtype=np.int64)
         self._rows = np.arange(vector_env.num_envs)
+        #: What set_attr set, per env (a DummyVecEnv sets it on the env's outermost wrapper).
+        self._set_attrs: list[dict[str, Any]] = [{} for _ in range(vector_env.num_envs)]
         super().__init__(
             vector_env.num_envs,
             vector_env.single_observation_space,
@@ -106,22 +110,31 @@ class CrowdNavVecEnv(VecEnv):
         return self.vector_env.action_masks()
 
     def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
-        """Attributes of the envs; ``action_masks`` and the single env's own attributes
-        (``config``, ``observation_space``, ...) are the same for every env."""
+        """Attributes of the envs, as a ``DummyVecEnv`` of single envs returns them: a value
+        :meth:`set_attr` set on an env; per-env state (``robot_position``, ``scenario``,
+        ``step_count``, ...: :data:`CrowdNavVectorEnv.ENV_ATTRS`) from the env's row; the
+        single env's own attributes (``config``, ``observation_space``, ...), the same for
+        every env, from one of them."""
         rows = self._get_indices(indices)
+        return [self._attr(e, attr_name) for e in rows]
+
+    def _attr(self, env: int, attr_name: str) -> Any:
+        if attr_name in self._set_attrs[env]:
+            return self._set_attrs[env][attr_name]
         if attr_name == "render_mode":
-            return [None for _ in rows]
-        if attr_name == "action_masks":
-            masks = self.vector_env.action_masks
-            return [lambda e=e: masks()[e] for e in rows]
-        value = getattr(self.crowdnav_template, attr_name)
-        return [value for _ in rows]
+            return None
+        if attr_name in CrowdNavVectorEnv.ENV_ATTRS:
+            return self.vector_env.env_attr(env, attr_name)
+        if attr_name in _ENV_METHODS:
+            return functools.partial(self._call, env, attr_name)
+        return getattr(self.crowdnav_template, attr_name)
 
     def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
-        raise AttributeError(
-            f"cannot set {attr_name!r} on the envs of a CrowdNavVecEnv (they share one "
-            "batched state); make a new one with the options wanted"
-        )
+        """Set an attribute of the envs as a ``DummyVecEnv`` does (on each env's outermost
+        wrapper): :meth:`get_attr` and :meth:`env_method` return it, the env's own steps do
+        not see it."""
+        for e in self._get_indices(indices):
+            self._set_attrs[e][attr_name] = value
 
     def env_method(
         self,
@@ -130,20 +143,58 @@ class CrowdNavVecEnv(VecEnv):
         indices: VecEnvIndices = None,
         **method_kwargs: Any,
     ) -> list[Any]:
-        """``action_masks`` per env (MaskablePPO's call); other methods are not per-env."""
+        """Call a method of the envs, as on a ``DummyVecEnv``: per env ``action_masks``
+        (MaskablePPO's call), ``candidate_points`` and ``render``; a callable :meth:`set_attr`
+        set; any other method of the single env from one of them (the same for every env).
+        The envs share one batched state, so the methods that change one (``reset``, ``step``,
+        ``set_horizon``, ``close``) raise ``AttributeError``."""
         rows = self._get_indices(indices)
-        if method_name == "action_masks":
+        if method_name == "action_masks" and not any(
+            method_name in self._set_attrs[e] for e in rows
+        ):
             masks = self.vector_env.action_masks()
             return [masks[e] for e in rows]
-        raise AttributeError(
-            f"CrowdNavVecEnv envs have no per-env method {method_name!r} (only action_masks)"
-        )
+        out = []
+        for e in rows:
+            if method_name in self._set_attrs[e]:
+                out.append(self._set_attrs[e][method_name](*method_args, **method_kwargs))
+            else:
+                out.append(self._call(e, method_name, *method_args, **method_kwargs))
+        return out
+
+    def _call(self, env: int, method_name: str, *args: Any, **kwargs: Any) -> Any:
+        if method_name == "action_masks":
+            return self.vector_env.action_masks()[env]
+        if method_name == "candidate_points":
+            return self.vector_env.candidate_points(env, *args, **kwargs)
+        if method_name == "render":
+            return self.crowdnav_template.render(*args, **kwargs)  # render_mode None: None
+        if method_name in _STATE_METHODS:
+            raise AttributeError(
+                f"cannot call {method_name!r} on one env of a CrowdNavVecEnv (they share one "
+                "batched state): reset() / step() the VecEnv, or make a new one with the "
+                "options wanted"
+            )
+        method = getattr(self.crowdnav_template, method_name)
+        if not callable(method):
+            raise TypeError(f"{method_name!r} of the envs is not a method")
+        return method(*args, **kwargs)
 
     def env_is_wrapped(self, wrapper_class: type, indices: VecEnvIndices = None) -> list[bool]:
         return [False for _ in self._get_indices(indices)]
 
     def get_images(self) -> Sequence[np.ndarray | None]:
+        warnings.warn(  # as DummyVecEnv's: the envs have no render mode
+            "The render mode is None, but this method assumes it is `rgb_array` to obtain images.",
+            stacklevel=2,
+        )
         return [None for _ in range(self.num_envs)]
+
+
+#: Single-env methods answered per env (their values depend on the env's state).
+_ENV_METHODS = ("action_masks", "candidate_points", "render")
+#: Single-env methods that change an env's state: refused (the state is batched).
+_STATE_METHODS = ("reset", "step", "set_horizon", "close")
 
 
 def _reset_info(infos: dict[str, Any], env: int) -> dict[str, Any]:

@@ -3,6 +3,8 @@ MaskablePPO, GAIL and evaluate_policy run on it."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -72,10 +74,53 @@ def test_masking_detection_and_attributes():
     assert crowdnav_of(VecMonitor(vec)) is vec.crowdnav_template
     assert mask_slice(vec) == slice(50, 83)
     assert vec.get_attr("config")[0].scenario == "room"
-    with pytest.raises(AttributeError, match="per-env method"):
-        vec.env_method("render")
+    with pytest.raises(AttributeError, match="batched state"):
+        vec.env_method("step", 0)
     with pytest.raises(ValueError, match=r"shape \(3,\)"):
         vec.step(np.zeros(2, dtype=np.int64))
+
+
+def test_attributes_and_methods_match_dummy_vec_env():
+    """get_attr (per-env state too), set_attr, env_method and render answer as on a
+    DummyVecEnv of the same envs, through an autoreset."""
+    n = 3
+    ref = DummyVecEnv([lambda: gym.make("CrowdNav-v0", max_episode_steps=8) for _ in range(n)])
+    vec = CrowdNavVecEnv("CrowdNav-v0", n_envs=n, max_episode_steps=8)
+    ref.seed(5)
+    vec.seed(5)
+    ref.reset()
+    vec.reset()
+    rng = np.random.default_rng(2)
+    for t in range(10):
+        for name in ("robot_position", "step_count", "robot_path", "last_displacement"):
+            _assert_same(vec.get_attr(name), ref.get_attr(name), f"step {t} {name}")
+        for a, b in zip(vec.get_attr("scenario"), ref.get_attr("scenario"), strict=True):
+            _assert_same(dataclasses.asdict(a), dataclasses.asdict(b), f"step {t} scenario")
+        for method in ("candidate_points", "action_masks"):
+            _assert_same(
+                vec.env_method(method, indices=[0, 2]),
+                ref.env_method(method, indices=[0, 2]),
+                f"step {t} {method}",
+            )
+        masks = get_action_masks(vec)
+        actions = np.array([rng.choice(np.flatnonzero(m)) for m in masks])
+        vec.step(actions)
+        ref.step(actions)
+    assert vec.get_attr("config") == ref.get_attr("config")
+    assert vec.get_attr("horizon") == ref.get_attr("horizon") == [8] * n
+    for venv in (vec, ref):
+        venv.set_attr("label", "x", indices=[1])
+        assert venv.get_attr("label", indices=[1]) == ["x"]
+        with pytest.raises(AttributeError):
+            venv.get_attr("label", indices=[0])
+        venv.set_attr("plus", lambda k: k + 1)
+        assert venv.env_method("plus", 1) == [2] * n
+        with pytest.warns(UserWarning):
+            assert venv.render() is None
+        with pytest.warns(UserWarning):
+            assert venv.env_method("render") == [None] * n
+        with pytest.warns(UserWarning):
+            assert venv.get_images() == [None] * n
 
 
 def test_ppo_and_maskable_ppo_learn_and_evaluate_on_it():
