@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
+import numpy as np
 
 from crowdnav_env.env import unwrapped_crowdnav
 from crowdnav_env.episodes import Policy
@@ -43,9 +44,12 @@ from seqgail_algo.benchmark.trainers import (
 
 __all__ = [
     "GENERIC_METHODS",
+    "IRL_EPISODES",
+    "IRL_ITERATIONS",
     "METHODS",
     "PLANNED",
     "PLAN_KEYS",
+    "PLAN_SELECTIONS",
     "PPO_SETTINGS",
     "PRETRAINING_SETTINGS",
     "SEQGAIL_ABLATIONS",
@@ -57,6 +61,7 @@ __all__ = [
     "ModelInfo",
     "TrainContext",
     "Trainer",
+    "fitted_weights",
     "get_methods",
     "get_trainer",
     "info_path",
@@ -150,6 +155,57 @@ def _planned(base: str) -> Callable[[Any, gym.Env, Budget], Policy]:
 #: own state on the predicted crowd).
 PLANNED = ("bc-lstm", "seqgail")
 PLAN_KEYS = (*SHIELD_KEYS, "planner.*")
+
+#: The planner's other ways of choosing among its candidates: each of :data:`PLANNED` gets a
+#: ``METHOD+plan-NAME`` row of each. They train a critic or fit weights when the policy is
+#: made, so they count as ablation rows (:func:`is_ablation`: not in a preset's default
+#: methods unless it runs ablations).
+PLAN_SELECTIONS = {
+    "critic": "ranked by its sequence discriminator trained to convergence as a critic",
+    "irl": "ranked by the expert-style cost with IRL-fitted weights",
+    "both": "ranked by the IRL-fitted cost plus the critic's -log D",
+}
+#: What the ``irl`` and ``both`` rows fit the weights on: the expert's plans in the first
+#: IRL_EPISODES training-split scenarios of the set, IRL_ITERATIONS rounds from uniform weights.
+IRL_EPISODES, IRL_ITERATIONS = 8, 10
+
+
+def fitted_weights(env: gym.Env, episodes: int = IRL_EPISODES) -> Any:
+    """The cost weights fitted by feature-count matching (:func:`~crowdnav_env.planning.irl.
+    fit_weights`) on the RRT* expert's plans in ``env``'s first ``episodes`` training-split
+    scenarios."""
+    from crowdnav_env.planning import expert_demonstrations, fit_weights
+    from crowdnav_env.splits import SPLITS
+
+    demos = expert_demonstrations(env, SPLITS["train"][:episodes])
+    return fit_weights(demos, np.full(3, 1 / 3), IRL_ITERATIONS).weights
+
+
+def _planned_by(base: str, selection: str) -> Callable[[Any, gym.Env, Budget], Policy]:
+    """``base``'s ``+plan`` policy choosing by ``selection`` (of :data:`PLAN_SELECTIONS`):
+    the critic trained on the model's own demonstrations behind the planner's layer, the
+    weights fitted on the set's expert (:func:`fitted_weights`)."""
+
+    def make(model: Any, env: gym.Env, budget: Budget) -> Policy:
+        from crowdnav_env.safety import SafetyShield
+        from seqgail_algo.planner import PathPlanner, train_critic
+
+        settings = {
+            "shield_margin": budget.shield_margin,
+            "shield_lookahead": budget.shield_lookahead,
+            **budget.learner_settings("planner"),
+        }
+        extra: dict[str, Any] = {}
+        if selection != "irl":
+            margin, lookahead = settings["shield_margin"], settings["shield_lookahead"]
+            shield = SafetyShield.for_env(env, margin, lookahead)
+            extra["critic"] = train_critic(model, env, shield=shield)
+            settings["selection"] = selection
+        if selection != "critic":
+            extra["weights"] = fitted_weights(env)
+        return PathPlanner(model, env, **extra, **settings)
+
+    return make
 
 
 def _fcn_rrtstar(model: Any, env: gym.Env, budget: Budget) -> Policy:
@@ -279,6 +335,16 @@ def _with_shield_and_plan_rows(methods: tuple[Method, ...]) -> dict[str, Method]
                 extra_keys=PLAN_KEYS,
                 cost=3,
             )
+            for selection, how in PLAN_SELECTIONS.items():
+                name = f"{m.name}+plan-{selection}"
+                out[name] = Method(
+                    name,
+                    f"{m.title}, as the planner {how}",
+                    needs=m.name,
+                    make_policy=_planned_by(m.name, selection),
+                    extra_keys=PLAN_KEYS,
+                    cost=4,
+                )
     return out
 
 
@@ -286,7 +352,11 @@ METHODS: dict[str, Method] = _with_shield_and_plan_rows(_BASE_METHODS)
 
 
 def is_ablation(name: str) -> bool:
-    """Whether method ``name`` is a SeqGAIL ablation row (or its ``+shield`` row)."""
+    """Whether method ``name`` is a SeqGAIL ablation row (or its ``+shield`` row) or one of
+    the planner's other selections (``METHOD+plan-NAME``, :data:`PLAN_SELECTIONS`)."""
+    base, _, selection = name.partition("+plan-")
+    if selection:
+        return base in PLANNED and selection in PLAN_SELECTIONS
     return name.removesuffix("+shield") in SEQGAIL_ABLATIONS
 
 

@@ -181,6 +181,7 @@ def _ablation_scope(config: BenchmarkConfig, methods: list[Method]) -> str | Non
     if len(sets) == len(config.sets) and len(seeds) == len(config.seeds):
         return None
     return (
-        f"The SeqGAIL ablation rows (`seqgail-no-*`) ran on set(s) {', '.join(sets)} with "
-        f"training seed(s) {seeds} only, to keep the preset inside one working session."
+        f"The ablation rows (`seqgail-no-*`, the planner's `METHOD+plan-*`) ran on set(s) "
+        f"{', '.join(sets)} with training seed(s) {seeds} only, to keep the preset inside one "
+        "working session."
     )

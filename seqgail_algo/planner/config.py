@@ -8,7 +8,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from seqgail_algo.common.config import ConfigPart, Flag, Int, LearnerConfig, Real, setting
+from seqgail_algo.common.config import (
+    Choice,
+    ConfigPart,
+    Flag,
+    Int,
+    LearnerConfig,
+    Real,
+    setting,
+)
+
+#: What can rank the planner's candidates (``scoring.selection``).
+SELECTIONS = ("cost", "critic", "both")
 
 
 @dataclass(frozen=True)
@@ -58,9 +69,21 @@ class Refinement(ConfigPart):
 
 @dataclass(frozen=True)
 class Scoring(ConfigPart):
-    """How a candidate is scored (lower is better): the expert's cost w . F(P) of the path,
-    plus an estimate of the rest of the way for a path that has not arrived, plus a penalty
-    for a predicted collision."""
+    """How a candidate is scored (lower is better): by ``selection``, the expert's cost
+    w . F(P) of the path plus an estimate of the rest of the way for a path that has not
+    arrived, or a sequence critic's -log D of what was executed followed by the path, or
+    both; plus a penalty for a predicted collision."""
+
+    selection: str = setting(
+        "cost",
+        Choice(SELECTIONS),
+        "what ranks the candidates: 'cost' (the expert-style cost), 'critic' (-log D of a "
+        "trained sequence critic, PathPlanner(critic=...)), 'both' (cost + critic_weight x "
+        "-log D)",
+    )
+    critic_weight: float = setting(
+        1.0, Real(0), "with selection='both': the weight of the critic's -log D in the score"
+    )
 
     collision_penalty: float = setting(
         100.0, Real(0), "added to the cost of a path that collides with the predicted crowd"

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
 import numpy as np
@@ -34,6 +34,9 @@ from seqgail_algo.common.scoring import ActionScorer, scorer_of
 from seqgail_algo.planner.config import PlannerConfig
 from seqgail_algo.planner.sampling import Candidates, sample_candidates
 
+if TYPE_CHECKING:
+    from seqgail_algo.planner.critic import SequenceCritic
+
 
 @dataclass(frozen=True)
 class PlanState:
@@ -46,6 +49,8 @@ class PlanState:
     plan: tuple[int, ...] = ()
     executed: int = 0
     path: np.ndarray | None = None
+    #: the critic's recurrent state after the executed steps (None without a critic)
+    critic_state: Any = None
 
 
 @dataclass
@@ -78,7 +83,7 @@ def score_candidates(
     weights: np.ndarray = DEFAULT_WEIGHTS,
     params: FeatureParams | None = None,
 ) -> np.ndarray:
-    """(K,) each candidate's cost (lower is better): w . F(P), plus for a path that has not
+    """(K,) each candidate's expert-style cost: w . F(P), plus for a path that has not
     arrived ``to_go_weight`` x the cost of walking its free-path distance ``to_go`` (K,) to the
     goal at its end point's goal and obstacle terms (the goal term integrated: w1 d^2 /
     (2 goal_scale)), plus ``collision_penalty`` for a predicted collision."""
@@ -93,6 +98,37 @@ def score_candidates(
     return cost + s.to_go_weight * rest + s.collision_penalty * candidates.collided
 
 
+def selection_scores(
+    config: PlannerConfig,
+    collided: np.ndarray,
+    cost: np.ndarray | None = None,
+    critic_logits: np.ndarray | None = None,
+) -> np.ndarray:
+    """(K,) what :class:`PathPlanner` takes the argmin of, by ``scoring.selection``:
+    ``'cost'`` the :func:`score_candidates` ``cost`` (K,) as it is; ``'critic'`` -log D =
+    softplus(-logit) of the critic's ``critic_logits`` (K,) plus ``collision_penalty`` for a
+    predicted ``collided`` (K,); ``'both'`` ``cost`` + ``critic_weight`` x -log D (the
+    penalty is already in the cost).
+
+    :raises ValueError: the mode's inputs are missing.
+    """
+    s = config.scoring
+    need = {"cost": ("cost",), "critic": ("critic_logits",), "both": ("cost", "critic_logits")}
+    given = {"cost": cost, "critic_logits": critic_logits}
+    missing = [k for k in need[s.selection] if given[k] is None]
+    if missing:
+        raise ValueError(f"selection={s.selection!r} needs {missing}")
+    if s.selection == "cost":
+        assert cost is not None
+        return cost
+    assert critic_logits is not None
+    neg_log_d = np.logaddexp(0.0, -np.asarray(critic_logits, dtype=np.float64))
+    if s.selection == "critic":
+        return neg_log_d + s.collision_penalty * np.asarray(collided)
+    assert cost is not None
+    return cost + s.critic_weight * neg_log_d
+
+
 class PathPlanner:
     """A generator (any :class:`~seqgail_algo.common.scoring.ActionScorer`) planning whole
     paths on the predicted crowd, with SB3's ``predict``; see the module doc.
@@ -103,6 +139,8 @@ class PathPlanner:
     :param config: the settings (:class:`~seqgail_algo.planner.config.PlannerConfig`);
         ``**settings`` override its fields by name.
     :param weights: the cost weights candidates are scored by (default: the expert's).
+    :param critic: the sequence critic (:func:`~seqgail_algo.planner.critic.train_critic`)
+        that ``scoring.selection`` ``'critic'`` / ``'both'`` rank by; only with those.
     :param seed: base seed of the sampling (with the scenario seed and the step: a plan is a
         function of the state it starts from).
     """
@@ -115,6 +153,7 @@ class PathPlanner:
         weights: np.ndarray = DEFAULT_WEIGHTS,
         seed: int = 0,
         params: FeatureParams | None = None,
+        critic: SequenceCritic | None = None,
         **settings: Any,
     ) -> None:
         scorer = scorer_of(model)
@@ -127,6 +166,18 @@ class PathPlanner:
         self.env = env
         base = config or PlannerConfig()
         self.config = base.replace(**settings) if settings else base
+        selection = self.config.scoring.selection
+        if (selection == "cost") != (critic is None):
+            raise ValueError(
+                f"selection={selection!r} "
+                + (
+                    "ignores the critic: pass selection='critic' or 'both', or no critic"
+                    if critic is not None
+                    else "ranks by a critic: pass critic=train_critic(model, env) (seqgail_algo."
+                    "planner.train_critic)"
+                )
+            )
+        self.critic = critic
         self.weights = check_weights(weights)
         self.seed = int(seed)
         self.params = params or FeatureParams()
@@ -155,10 +206,13 @@ class PathPlanner:
             state = PlanState()
         safe = self.shield.safe_masks(vec)[0]
         plan, executed, path = state.plan, state.executed, state.path
+        critic_state = state.critic_state
+        if self.critic is not None and critic_state is None:
+            critic_state = self.critic.initial_state()
         due = executed >= min(self.config.replanning.replan_every, len(plan))
         vetoed = not due and not safe[self._move(plan[executed], path, vec, safe)[1]]
         if due or vetoed:
-            plan, path = self._plan(state.model_state)
+            plan, path = self._plan(state.model_state, critic_state)
             executed = 0
             self.stats.vetoed += vetoed
         _, model_state = self.model.scored_step(
@@ -166,7 +220,10 @@ class PathPlanner:
         )
         self.stats.decisions += 1
         action = self._move(plan[executed], path, vec, safe)[0]
-        return np.asarray(action), PlanState(model_state, plan, executed + 1, path)
+        if self.critic is not None:
+            critic_state = self.critic.step(_batch(observation), np.array([action]), critic_state)
+        next_state = PlanState(model_state, plan, executed + 1, path, critic_state)
+        return np.asarray(action), next_state
 
     def _move(
         self, planned: int, path: np.ndarray | None, vec: np.ndarray, safe: np.ndarray
@@ -183,7 +240,9 @@ class PathPlanner:
         wanted = int(np.argmin(np.where(allowed, d, np.inf))) if allowed.any() else planned
         return int(np.argmin(np.where(safe, d, np.inf))) if safe.any() else planned, wanted
 
-    def _plan(self, model_state: Any) -> tuple[tuple[int, ...], np.ndarray | None]:
+    def _plan(
+        self, model_state: Any, critic_state: Any = None
+    ) -> tuple[tuple[int, ...], np.ndarray | None]:
         """The best candidate's moves from the robot's state now (and its refined path)."""
         t0 = time.perf_counter()
         u = unwrapped_crowdnav(self.env)
@@ -203,12 +262,9 @@ class PathPlanner:
             s.temperature,
             s.greedy_candidate,
             self.params,
+            record_observations=self.critic is not None,
         )
-        field_: GoalDistanceField = u.world.goal_distance  # static: the episode's own
-        costs = score_candidates(
-            cands, snapshot, field_(cands.ends), self.config, self.weights, self.params
-        )
-        best = int(np.argmin(costs))
+        best = int(np.argmin(self._scores(cands, snapshot, critic_state)))
         moves = cands.actions[best, : max(int(cands.n_steps[best]), 1)]
         if moves[0] < 0:  # no move at all (the episode's last step): stay
             moves = np.array([len(world.lattice) - 1])
@@ -221,6 +277,19 @@ class PathPlanner:
         self.stats.planning_time += elapsed
         self.stats.times.append(elapsed)
         return tuple(int(a) for a in moves), path
+
+    def _scores(self, cands: Candidates, snapshot: CrowdSnapshot, critic_state: Any) -> np.ndarray:
+        """(K,) the candidates' :func:`selection_scores` (lower is better)."""
+        cost = None
+        if self.config.scoring.selection != "critic":
+            field_: GoalDistanceField = unwrapped_crowdnav(self.env).world.goal_distance
+            cost = score_candidates(
+                cands, snapshot, field_(cands.ends), self.config, self.weights, self.params
+            )
+        logits = None
+        if self.critic is not None:
+            logits = self.critic.candidate_logits(cands, critic_state)
+        return selection_scores(self.config, cands.collided, cost, logits)
 
 
 def _batch(observation: Any) -> Any:

@@ -18,6 +18,7 @@ import numpy as np
 from crowdnav_env.features import FeatureParams, segment_feature_counts_on_tape
 from crowdnav_env.safety import SafetyShield
 from crowdnav_env.sim.world import CrowdWorld
+from seqgail_algo.common.observations import pack
 from seqgail_algo.common.scoring import ActionScorer
 
 
@@ -31,6 +32,9 @@ class Candidates:
     counts: np.ndarray  # (K, 3) feature counts F(P) on the predicted crowd
     success: np.ndarray  # (K,) reached the goal
     collided: np.ndarray  # (K,) hit a predicted person or an obstacle
+    #: (K, L, D) float32 what the generator observed before each move (dicts packed; zeros
+    #: after a row stopped), when sampled with ``record_observations``; else None
+    observations: np.ndarray | None = None
 
     @property
     def ends(self) -> np.ndarray:
@@ -58,6 +62,7 @@ def sample_candidates(
     temperature: float = 1.0,
     greedy_first: bool = True,
     params: FeatureParams | None = None,
+    record_observations: bool = False,
 ) -> Candidates:
     """Sample ``n_candidates`` paths of up to ``horizon`` steps in ``world``.
 
@@ -67,6 +72,8 @@ def sample_candidates(
     :param rng: draws the moves (Gumbel-max sampling of the tempered logits).
     :param shield: restrict each move to the layer's (``safe_masks``); None: the action mask.
     :param greedy_first: row 0 takes the argmax at every step.
+    :param record_observations: keep the observations along every row (what a sequence
+        critic scores, :class:`~seqgail_algo.planner.critic.SequenceCritic`).
     """
     k = int(n_candidates)
     position, displacement, step = start
@@ -83,9 +90,12 @@ def sample_candidates(
     success, collided = np.zeros(k, dtype=bool), np.zeros(k, dtype=bool)
     no_start = np.zeros(k, dtype=bool)
     dict_obs = world.config.observation == "dict"
+    seen: list[np.ndarray] = []
     for h in range(horizon):
         vec, masks = world.observe(pos, disp, steps)
         obs = {"vector": vec, "costmap": world.costmap(pos, steps)} if dict_obs else vec
+        if record_observations:
+            seen.append(np.where(done[:, None], 0.0, pack(obs)).astype(np.float32))
         allowed = masks if shield is None else shield.safe_masks(vec)
         scores, state = model.scored_step(obs, state, no_start)
         a = _sample(np.asarray(scores, dtype=np.float64), allowed, rng, temperature, greedy_first)
@@ -108,7 +118,13 @@ def sample_candidates(
         if done.all():
             path[:, h + 2 :] = pos[:, None]
             break
-    return Candidates(actions, path, n_steps, counts, success, collided)
+    observations = None
+    if record_observations:
+        dim = seen[0].shape[1] if seen else 0
+        observations = np.zeros((k, horizon, dim), dtype=np.float32)
+        if seen:
+            observations[:, : len(seen)] = np.stack(seen, 1)
+    return Candidates(actions, path, n_steps, counts, success, collided, observations)
 
 
 def _sample(
