@@ -122,3 +122,12 @@ def test_config_errors_are_clear(env, generator, critic):
         train_critic(generator, env, ROOM, n_negatives=0, epochs=0)
     with pytest.raises(ValueError, match="robot_visible=False"):
         train_critic(generator, gym.make("CrowdNav-v0", robot_visible=True), ROOM)
+
+
+def test_the_selection_rows_are_listed_but_not_in_a_quick_default():
+    from seqgail_algo.benchmark.methods import METHODS, get_methods, is_ablation
+
+    rows = [f"{b}+plan-{s}" for b in ("bc-lstm", "seqgail") for s in ("critic", "irl", "both")]
+    assert all(METHODS[r].needs == r.split("+")[0] and is_ablation(r) for r in rows)
+    assert not is_ablation("seqgail+plan") and not is_ablation("bc+plan-critic")
+    assert not set(rows) & {m.name for m in get_methods(None, ablations=False)}
