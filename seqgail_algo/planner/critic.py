@@ -193,26 +193,9 @@ def train_critic(
         no held-out demonstrations.
     """
     _check(val_fraction, n_negatives, epochs, patience, learning_rate, batch_size)
-    base = crowdnav_of(env)
-    if base is None or base.config.robot_visible:
-        raise ValueError(
-            "train_critic generates on the crowd tape: give a CrowdNav env with robot_visible=False"
-        )
     demos = model.demonstrations if demonstrations is None else demonstrations
-    world = (base.config, int(base.horizon))
-    train, val = split_demonstrations(
-        demos,
-        observation_space=model.observation_space,
-        action_space=model.action_space,
-        env=env,
-        world=world,
-        max_demos=max_demos,
-        val_fraction=val_fraction,
-    )
-    if not val:
-        raise ValueError(
-            f"no held-out demonstrations: val_fraction={val_fraction} of {len(train)} leaves none"
-        )
+    train, val = _held_out_split(model, env, demos, max_demos, val_fraction)
+    world = _tape_world(env)
     gen = th.Generator().manual_seed(int(seed))
     sides = [
         _sides(
@@ -235,6 +218,36 @@ def train_critic(
     stats.update(n_train=len(train), n_val=len(val), n_negatives=n_negatives)
     d.eval()
     return SequenceCritic(d, stats)
+
+
+def _tape_world(env: gym.Env) -> tuple[Any, int]:
+    """(config, horizon) of a CrowdNav ``env`` with an invisible robot, else ``ValueError``."""
+    base = crowdnav_of(env)
+    if base is None or base.config.robot_visible:
+        raise ValueError(
+            "train_critic generates on the crowd tape: give a CrowdNav env with robot_visible=False"
+        )
+    return base.config, int(base.horizon)
+
+
+def _held_out_split(
+    model: Any, env: gym.Env, demos: Any, max_demos: int | None, val_fraction: float
+) -> tuple[list[Demonstration], list[Demonstration]]:
+    """The (train, held-out) demonstrations as the model observes them (SeqGAIL's split)."""
+    train, val = split_demonstrations(
+        demos,
+        observation_space=model.observation_space,
+        action_space=model.action_space,
+        env=env,
+        world=_tape_world(env),
+        max_demos=max_demos,
+        val_fraction=val_fraction,
+    )
+    if not val:
+        raise ValueError(
+            f"no held-out demonstrations: val_fraction={val_fraction} of {len(train)} leaves none"
+        )
+    return train, val
 
 
 def _fit(
