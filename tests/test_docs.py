@@ -1,4 +1,4 @@
-"""The docs match the code: README option table, the env docstring's doctest, the example."""
+"""The docs match the code: option and settings tables, docstring doctests, the examples."""
 
 from __future__ import annotations
 
@@ -25,10 +25,11 @@ from seqgail_algo.seqgail.config import SeqGAILConfig
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def test_readme_option_table_is_the_config_table():
-    readme = (ROOT / "README.md").read_text()
-    assert options_markdown() in readme, (
-        "README's option table is stale: regenerate it with `python -m crowdnav_env.config`"
+def test_environment_page_option_table_is_the_config_table():
+    page = (ROOT / "docs" / "environment.md").read_text()
+    assert options_markdown() in page, (
+        "docs/environment.md's option table is stale: regenerate it with "
+        "`python -m crowdnav_env.config`"
     )
 
 

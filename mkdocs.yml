@@ -1,0 +1,84 @@
+# The documentation site: `make docs` builds it with warnings as errors (`make test` too).
+site_name: CrowdNav-v0 + SeqGAIL
+site_description: Learning robot path planning in crowds from demonstrations.
+docs_dir: docs
+site_dir: site
+strict: true
+theme:
+  name: mkdocs
+# Every link and anchor is checked; a broken one fails the build.
+validation:
+  omitted_files: warn
+  absolute_links: warn
+  unrecognized_links: warn
+  anchors: warn
+markdown_extensions:
+  - toc:
+      permalink: true
+  - tables
+  - fenced_code
+  - admonition
+plugins:
+  - search
+  - mkdocstrings:
+      handlers:
+        python:
+          paths: [.]
+          options:
+            docstring_style: sphinx
+            # The `:param:` lines of NamedTuples and dataclasses document fields, which griffe
+            # looks for in a signature and warns about; links and anchors stay strict.
+            docstring_options:
+              warnings: false
+            show_source: false
+            show_root_heading: true
+            show_root_full_path: true
+            members_order: source
+            filters: ["!^_"]
+            show_submodules: false
+            heading_level: 2
+nav:
+  - Home: index.md
+  - User guide:
+      - The environment: environment.md
+      - The RRT* expert: expert.md
+      - Demonstration datasets: datasets.md
+      - SeqGAIL: seqgail.md
+      - The other learners: learners.md
+      - Richer observations: observations.md
+      - The planner: planner.md
+      - The safety layer: safety.md
+      - Saving and loading: saving.md
+      - The benchmark: benchmark.md
+      - Metrics: metrics.md
+      - Performance: performance.md
+      - The batched vector env: vector_env.md
+      - Reproducibility: reproducibility.md
+      - On a cluster: cluster.md
+      - highway-env: highway.md
+      - Development: development.md
+  - The method: method.md
+  - Results:
+      - results/index.md
+      - 2026-12-20 full run: results/2026-12-20-full.md
+      - 2026-12-20 room, seed 0: results/2026-12-20-room-seed0.md
+      - 2026-12-20 highway-env: results/2026-12-20-highway.md
+      - 2026-12-16 full run: results/2026-12-16-full.md
+      - 2026-12-16 on 300 test scenarios: results/2026-12-16-test300.md
+      - What the adversarial reward credits: results/adversarial-reward.md
+      - Learning curve: results/learning-curve.md
+      - A sweep with Ray Tune: results/2026-12-16-sweep.md
+      - Run reports:
+          - 2026-12-20 full run: benchmark/report.md
+          - 2026-12-16 full run: benchmark/2026-12-16/report.md
+          - 2026-12-16 on 300 test scenarios: benchmark/test300/report.md
+          - Candidate slots: benchmark/slots/report.md
+          - Behind the layer, 200 demonstrations: benchmark/shield/report.md
+          - highway-env: benchmark/highway/report.md
+  - API reference:
+      - The environment: api/env.md
+      - The expert and planning: api/planning.md
+      - Datasets: api/datasets.md
+      - The learners: api/learners.md
+      - The planner: api/planner.md
+      - highway-env: api/highway.md
