@@ -4,7 +4,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: setup run test lint typecheck format bench bench-ray clean
+.PHONY: setup run test lint typecheck docs format bench bench-ray clean
 
 # Idempotent: a second run only re-installs when pyproject.toml changed.
 # torch is pinned to the CPU build on disk first, so nothing pulls a CUDA build.
@@ -29,7 +29,7 @@ run: setup
 
 # The whole suite, the Ray tests included (one xdist group: one local Ray cluster), inside a
 # loopback-only network namespace when unshare -n works (root), else as it is (scripts/loopback).
-test: setup lint typecheck
+test: setup lint typecheck docs
 	scripts/loopback $(PY) -m pytest -q -n 2 --dist loadgroup
 
 lint: setup
@@ -38,6 +38,10 @@ lint: setup
 
 typecheck: setup
 	$(VENV)/bin/mypy
+
+# The documentation site (mkdocs.yml, docs/), warnings as errors: broken links and anchors fail.
+docs: setup
+	$(VENV)/bin/mkdocs build --strict -q -d site
 
 format: setup
 	$(VENV)/bin/ruff format .
@@ -52,4 +56,4 @@ bench-ray: setup
 	scripts/loopback $(PY) benchmarks/ray_backend.py
 
 clean:
-	rm -rf $(VENV) results .pytest_cache .ruff_cache .mypy_cache
+	rm -rf $(VENV) results site .pytest_cache .ruff_cache .mypy_cache
