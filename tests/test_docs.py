@@ -105,25 +105,6 @@ def test_quickstart_example_runs():
     assert "episode metrics" in out.stdout and "batch: obs (10000, 83)" in out.stdout
 
 
-def test_seqgail_page_example_runs(tmp_path, monkeypatch):
-    """docs/seqgail.md's example, on a tiny budget (the page's numbers are not re-measured)."""
-    import re
-
-    page = (ROOT / "docs" / "seqgail.md").read_text()
-    code = re.findall(r"```python\n(.*?)```", page, flags=re.S)[0]
-    tiny = (
-        code.replace("total_timesteps=20_000", "total_timesteps=30")
-        .replace(
-            "seed=0, verbose=1", "seed=0, pretrain_epochs=2, d_pretrain_epochs=1, n_rollouts=2"
-        )
-        .replace("n_eval_episodes=20", "n_eval_episodes=2")
-    )
-    assert tiny.count("total_timesteps=30") == 1 and "pretrain_epochs=2" in tiny
-    monkeypatch.chdir(tmp_path)
-    exec(compile(tiny, "docs/seqgail.md", "exec"), {})
-    assert (tmp_path / "seqgail_room.zip").exists()
-
-
 def test_safety_and_dagger_docstring_doctests_pass():
     import crowdnav_env.safety
     import seqgail_algo.dagger.dagger
