@@ -125,3 +125,19 @@ def test_env_and_datasets_need_no_learner_dependency(tmp_path):
     out = _run_without_algos(code, tmp_path)
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == ["200"]
+
+
+def test_a_missing_render_extra_is_one_line(tmp_path):
+    """``crowdnav render`` without pygame says which extra to install, with no traceback."""
+    code = (
+        "import sys\n"
+        "sys.modules['pygame'] = None\n"
+        "from seqgail_algo.cli.main import main\n"
+        "assert main(['render', 'goal-seeking', '--out', 'x.gif']) == 2\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path, timeout=300
+    )
+    assert out.returncode == 0, out.stderr
+    assert out.stderr.startswith("crowdnav: error:") and "[render]" in out.stderr, out.stderr
+    assert "Traceback" not in out.stderr

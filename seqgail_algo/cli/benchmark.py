@@ -58,6 +58,9 @@ def _benchmark(args: argparse.Namespace) -> int:
         _print_catalogue()
         return 0
     config = _config(args)
+    from seqgail_algo.common.algos import require_algos
+
+    require_algos()  # the one-line error naming the extra, before the jobs' torch import
     from seqgail_algo.benchmark.run import run_benchmark
 
     outcome = run_benchmark(config)

@@ -21,6 +21,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from gymnasium.error import DependencyNotInstalled
+
 from seqgail_algo import __version__
 from seqgail_algo.cli.benchmark import add_benchmark_parser
 from seqgail_algo.cli.deferred import DeferredParser
@@ -83,7 +85,8 @@ def main(argv: list[str] | None = None) -> int:
         _announce_compilation(args)
         with ray_backend(args):  # --backend ray: one Ray session for the command
             code = args.func(args)
-    except (ValueError, TypeError, OSError) as e:  # bad input: what is wrong, no traceback
+    # bad input, or a missing extra (pygame for render, ...): what is wrong, no traceback
+    except (ValueError, TypeError, OSError, DependencyNotInstalled) as e:
         if args.debug:
             raise
         print(f"crowdnav: error: {e}", file=sys.stderr)

@@ -37,6 +37,9 @@ def _check_tune(args: argparse.Namespace) -> None:
 
 
 def _tune(args: argparse.Namespace) -> None:
+    from seqgail_algo.common.algos import require_algos
+
+    require_algos()  # the one-line error naming the extra, before the sweep's torch import
     from seqgail_algo.benchmark.tune import run_sweep
 
     space, budget = _sweep_arguments(args)
