@@ -30,7 +30,7 @@ from __future__ import annotations
 import argparse
 import platform
 import time
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 import gymnasium as gym
@@ -42,6 +42,8 @@ from crowdnav_env.env import unwrapped_crowdnav
 from crowdnav_env.metrics import within_one_heading
 from crowdnav_env.planning import RRTStarExpert
 from seqgail_algo import SeqGAIL
+from seqgail_algo.seqgail.data import TrainingData
+from seqgail_algo.seqgail.rewards import RewardConfig
 from seqgail_algo.seqgail.rollouts import GeneratedPaths, TapeRollouts
 
 
@@ -171,7 +173,8 @@ def step_oracle(
         )
 
 
-def main() -> None:
+def parse_args() -> argparse.Namespace:
+    """The command line (see the module docstring)."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--paths", type=int, default=24, help="generated paths")
     p.add_argument("--n", type=int, default=16, help="completions per prefix (N)")
@@ -198,9 +201,12 @@ def main() -> None:
     )
     p.add_argument("--d-lr", type=float, default=1e-4, help="discriminator learning rate")
     p.add_argument("--d-epochs", type=int, default=3, help="discriminator pre-training epochs")
-    args = p.parse_args()
-    th.set_num_threads(1)
-    env = gym.make(args.env)
+    return p.parse_args()
+
+
+def pretrained(args: argparse.Namespace, env: gym.Env) -> tuple[SeqGAIL, TrainingData]:
+    """SeqGAIL after MLE and discriminator pre-training on ``args.demos``, and its data;
+    prints the time and D's accuracies."""
     t0 = time.perf_counter()
     model = SeqGAIL(
         "MlpLstmPolicy",
@@ -219,11 +225,35 @@ def main() -> None:
         f"{d_stats['d_pretrain/accuracy_generated']:.2f}",
         flush=True,
     )
-    shield = model.safety_shield
-    gen_layer = shield if args.shield_generation else None
-    gen = th.Generator().manual_seed(args.seed)
+    return model, data
+
+
+@dataclass(frozen=True)
+class Labelled:
+    """Generated paths and, at their valid steps (in row-major order), the expert's choice."""
+
+    paths: GeneratedPaths
+    valid: np.ndarray  # (B, L) the paths' valid steps
+    acts: np.ndarray  # the generated actions
+    expert: np.ndarray  # the expert's
+    path_of: np.ndarray  # the path of each step
+    hit: np.ndarray  # the generated action is the expert's
+    near: np.ndarray  # within one heading of it
+
+
+def labelled_paths(
+    args: argparse.Namespace,
+    model: SeqGAIL,
+    data: TrainingData,
+    gen: th.Generator,
+    layer: Any,
+    env: gym.Env,
+) -> Labelled:
+    """``args.paths`` paths generated (behind ``layer`` when not None) in distinct training
+    scenarios and labelled by the expert (a fresh ``args.env``; ``env`` gives the action
+    lattice); prints the labelling time and the hit rates."""
     idx = np.random.default_rng(args.seed).choice(len(data.train), args.paths, replace=False)
-    paths = generate(model, data, idx, gen, gen_layer)
+    paths = generate(model, data, idx, gen, layer)
     seeds = [int(data.train[int(i)].seed) for i in paths.demo_index]  # type: ignore[arg-type]
     t1 = time.perf_counter()
     labels = expert_choices(gym.make(args.env), paths, seeds)
@@ -232,31 +262,45 @@ def main() -> None:
     acts = paths.actions.numpy()[valid]
     expert = np.concatenate(labels)
     path_of = np.nonzero(valid)[0]
-    base = unwrapped_crowdnav(env)
-    cfg = base.config
+    cfg = unwrapped_crowdnav(env).config
     hit = acts == expert
     near = within_one_heading(acts, expert, cfg.n_headings, cfg.n_actions)
     print(f"generated actions: {hit.mean():.2f} exact, {near.mean():.2f} within one heading")
+    return Labelled(paths, valid, acts, expert, path_of, hit, near)
+
+
+def print_prefix_scores(model: SeqGAIL, lab: Labelled) -> None:
+    """The score table's header, and its rows of D's logit of every prefix and of its
+    increments (a dense step score)."""
     print(
         f"{'score':<14}{'r exact':>9}{'within':>8}{'r near':>8}{'within':>8}"
         f"{'penalty':>9}{'all-failed':>11}{'std':>7}{'mc s':>7}"
     )
+    paths, valid = lab.paths, lab.valid
     with th.no_grad():  # D's logit of every prefix: its increments are a dense step score
         d = model.discriminator
         h, _ = d.core.states_along(d.inputs(paths.observations, paths.actions))
         logits = d.head(h[:, -1]).squeeze(-1).T.numpy()  # (B, L): after action t
     prev = np.concatenate([np.zeros((len(logits), 1)), logits[:, :-1]], axis=1)
     for name, score in (("D prefix", logits[valid]), ("dD prefix", (logits - prev)[valid])):
-        c_hit, w_hit = correlations(score, hit, path_of)
-        c_near, w_near = correlations(score, near, path_of)
+        c_hit, w_hit = correlations(score, lab.hit, lab.path_of)
+        c_near, w_near = correlations(score, lab.near, lab.path_of)
         print(f"{name:<14}{c_hit:>9.2f}{w_hit:>8.2f}{c_near:>8.2f}{w_near:>8.2f}")
+
+
+def print_step_rewards(
+    model: SeqGAIL, data: TrainingData, lab: Labelled, n: int, gen: th.Generator, shield: Any
+) -> None:
+    """The score table's rows of R_t and of the advantage R_t - V_t (``n`` completions),
+    without and with ``shield`` inside the completions."""
+    valid = lab.valid
     for shielded in (False, True):
         t2 = time.perf_counter()
         scored = data.engine.step_rewards(
-            paths,
+            lab.paths,
             model.rollout_policy,
             model.discriminator,
-            args.n,
+            n,
             generator=gen,
             shield=shield if shielded else None,
             state_values=True,
@@ -267,21 +311,19 @@ def main() -> None:
         a = r - scored.values.numpy()[valid]
         tag = ", shielded" if shielded else ""
         for name, score in ((f"R{tag}", r), (f"A{tag}", a)):
-            c_hit, w_hit = correlations(score, hit, path_of)
-            c_near, w_near = correlations(score, near, path_of)
+            c_hit, w_hit = correlations(score, lab.hit, lab.path_of)
+            c_near, w_near = correlations(score, lab.near, lab.path_of)
             print(
                 f"{name:<14}{c_hit:>9.2f}{w_hit:>8.2f}{c_near:>8.2f}{w_near:>8.2f}"
                 f"{scored.invalid_rate:>9.2f}{scored.all_failed_rate:>11.2f}"
                 f"{score.std():>7.2f}{mc_s:>7.1f}",
                 flush=True,
             )
-    # The oracle question: at the states where the generator's action is not the expert's,
-    # is Q(s, expert's action) above Q(s, generated action)? N completions each, under the
-    # same random numbers; for the whole reward and for each of its parts alone.
-    rows, ts = np.nonzero(valid)
-    differ = ~hit
-    full = model.reward_config
-    parts = {
+
+
+def reward_parts(full: RewardConfig, path_coef: float) -> dict[str, RewardConfig]:
+    """The rewards of the oracle question: the whole reward (``full``) and its parts."""
+    return {
         "reward": full,
         "D only": replace(full, lambda_=1.0, refinement=False),
         "Q only": replace(full, lambda_=0.0, refinement=False),
@@ -291,17 +333,33 @@ def main() -> None:
         "refinement only": replace(full, lambda_=0.0, q_scale=1e12),
         # the path term T (closeness to the scenario's demonstrated path), alone and added
         "path only": replace(full, lambda_=0.0, q_scale=1e12, refinement=False, path_coef=1.0),
-        f"reward + path {args.path_coef:g}": replace(full, path_coef=args.path_coef),
+        f"reward + path {path_coef:g}": replace(full, path_coef=path_coef),
     }
-    if args.step_discriminator:
-        differing = (rows[differ], ts[differ]), (expert[differ], acts[differ])
-        step_oracle(
-            model, data, paths, *differing, gen, gen_layer, args.step_discriminator, args.seed
-        )
+
+
+def rollout_horizon(env: gym.Env, env_id: str) -> int:
+    """The env's ``max_episode_steps`` (the rollouts' horizon)."""
     spec = env.spec
     if spec is None or spec.max_episode_steps is None:
-        raise ValueError(f"{args.env} has no max_episode_steps (the rollouts' horizon)")
-    config, horizon = base.config, spec.max_episode_steps
+        raise ValueError(f"{env_id} has no max_episode_steps (the rollouts' horizon)")
+    return spec.max_episode_steps
+
+
+def print_oracle(
+    args: argparse.Namespace,
+    model: SeqGAIL,
+    data: TrainingData,
+    lab: Labelled,
+    parts: dict[str, RewardConfig],
+    shield: Any,
+    engine_of: tuple[Any, int],
+) -> None:
+    """Q(s, expert's action) - Q(s, generated action) at the states where they differ, for
+    each reward of ``parts``, without and with ``shield`` in the completions; ``engine_of``
+    is the (env config, horizon) of the rollouts."""
+    config, horizon = engine_of
+    rows, ts = np.nonzero(lab.valid)
+    differ = ~lab.hit
     print(f"Q(expert) - Q(generated) at the {int(differ.sum())} states where they differ:")
     for shielded in (False, True):
         layer = shield if shielded else None
@@ -309,7 +367,7 @@ def main() -> None:
             engine = TapeRollouts(config, horizon, data.train, reward)
             q = [
                 engine.action_values(
-                    paths,
+                    lab.paths,
                     rows[differ],
                     ts[differ],
                     a,
@@ -320,7 +378,7 @@ def main() -> None:
                     generator=th.Generator().manual_seed(args.seed + 1),
                     shield=layer,
                 )
-                for a in (expert[differ], acts[differ])
+                for a in (lab.expert[differ], lab.acts[differ])
             ]
             gap = q[0] - q[1]
             lo, hi = reward.bounds
@@ -331,6 +389,32 @@ def main() -> None:
                 f"|gap| {np.abs(gap).mean():.3f} (reward range {hi - lo:.2f})",
                 flush=True,
             )
+
+
+def main() -> None:
+    args = parse_args()
+    th.set_num_threads(1)
+    env = gym.make(args.env)
+    model, data = pretrained(args, env)
+    shield = model.safety_shield
+    gen_layer = shield if args.shield_generation else None
+    gen = th.Generator().manual_seed(args.seed)
+    lab = labelled_paths(args, model, data, gen, gen_layer, env)
+    print_prefix_scores(model, lab)
+    print_step_rewards(model, data, lab, args.n, gen, shield)
+    # The oracle question: at the states where the generator's action is not the expert's,
+    # is Q(s, expert's action) above Q(s, generated action)? N completions each, under the
+    # same random numbers; for the whole reward and for each of its parts alone.
+    parts = reward_parts(model.reward_config, args.path_coef)
+    if args.step_discriminator:
+        rows, ts = np.nonzero(lab.valid)
+        differ = ~lab.hit
+        differing = (rows[differ], ts[differ]), (lab.expert[differ], lab.acts[differ])
+        step_oracle(
+            model, data, lab.paths, *differing, gen, gen_layer, args.step_discriminator, args.seed
+        )
+    config = unwrapped_crowdnav(env).config
+    print_oracle(args, model, data, lab, parts, shield, (config, rollout_horizon(env, args.env)))
     print(f"machine: {platform.machine()}, {platform.python_version()}, torch {th.__version__}")
 
 

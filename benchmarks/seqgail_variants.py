@@ -106,7 +106,8 @@ def drift(model: SeqGAIL, base: SeqGAIL) -> dict[str, float]:
     }
 
 
-def main() -> None:
+def parse_args() -> argparse.Namespace:
+    """The command line (see the module docstring)."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument(
         "--set", default="room", choices=sorted(DEFAULT_SETS), help="benchmark set (CrowdNav)"
@@ -133,66 +134,102 @@ def main() -> None:
         "--predicted-gaps", action="store_true", help="the people-gap slots (predicted_gaps=True)"
     )
     p.add_argument("--gap-lookahead", type=int, default=2, help="their look-ahead, steps")
-    args = p.parse_args()
-    th.set_num_threads(1)
-    tset = TEST_SETS[args.set]
-    demos = args.demos or tset.demos
-    flat = gym.make(tset.env_id)
+    return p.parse_args()
+
+
+def envs(args: argparse.Namespace, env_id: str) -> tuple[gym.Env, gym.Env, str]:
+    """The plain env (the expert's), the models' env with the observation ``args`` asks for,
+    and the policy for it."""
+    flat = gym.make(env_id)
     view: dict[str, Any] = {"cost_to_go": args.cost_to_go, "predicted_gaps": args.predicted_gaps}
     if args.predicted_gaps:
         view["gap_lookahead"] = args.gap_lookahead
-    env, policy = gym.make(tset.env_id, **view), "MlpLstmPolicy"
+    env, policy = gym.make(env_id, **view), "MlpLstmPolicy"
     if args.observation == "dict":
         view |= dict(costmap_size=args.costmap_size, costmap_resolution=args.costmap_resolution)
-        env, policy = gym.make(tset.env_id, observation="dict", **view), "MultiInputLstmPolicy"
+        env, policy = gym.make(env_id, observation="dict", **view), "MultiInputLstmPolicy"
+    return flat, env, policy
+
+
+def emit(row: dict[str, Any], out: Path | None) -> None:
+    """Prints ``row`` as a JSON line, and appends it to ``out`` when given."""
+    print(json.dumps(row), flush=True)
+    if out:
+        with out.open("a") as f:
+            f.write(json.dumps(row) + "\n")
+
+
+def row_head(args: argparse.Namespace, demos: str, variant: str, seed: int) -> dict[str, Any]:
+    """The identifying fields of a result row."""
+    row = {"set": args.set, "demos": demos, "obs": args.observation}
+    row |= {
+        "cost_to_go": args.cost_to_go,
+        "gaps": args.predicted_gaps,
+        "gap_lookahead": args.gap_lookahead if args.predicted_gaps else None,
+        "variant": variant,
+        "seed": seed,
+    }
+    return row
+
+
+def run_variant(
+    name: str, path: Path, base: SeqGAIL, env: gym.Env, demos: str, timesteps: int
+) -> tuple[SeqGAIL, dict[str, Any]]:
+    """Variant ``name`` continued from the pre-trained model saved at ``path`` (``base``) for
+    ``timesteps`` adversarial steps; its training statistics and drift from ``base``."""
+    model = SeqGAIL.load(path, env=env, demonstrations=demos, device="cpu")
+    model.configure(**VARIANTS[name])
+    t0 = time.perf_counter()
+    if "d_pretrain_epochs" in VARIANTS[name]:  # more D pre-training first
+        model.pretrain_discriminator()
+    model.learn(timesteps)
+    train_s = time.perf_counter() - t0
+    extra: dict[str, Any] = {
+        "train_s": round(train_s, 1),
+        "mc_steps": model.mc_timesteps,
+    }
+    extra |= {"selected_round": model.selected_round, "rounds": model._rounds}
+    extra |= drift(model, base)
+    return model, extra
+
+
+def run_seed(
+    args: argparse.Namespace,
+    seed: int,
+    setup: tuple[gym.Env, str, str],
+    validation: tuple[list[int], list],
+    tmp: str,
+) -> None:
+    """The pre-training of training seed ``seed`` and every variant from it, each evaluated
+    on the ``validation`` (seeds, expert runs) and emitted; ``setup`` is (env, policy,
+    demonstrations), ``tmp`` a directory for the pre-trained model."""
+    env, policy, demos = setup
+    seeds, expert = validation
+    t0 = time.perf_counter()
+    base = SeqGAIL(policy, env, demos, seed=seed).learn(0)
+    path = Path(tmp) / f"pretrained{seed}.zip"
+    base.save(path)
+    row = row_head(args, demos, "bc-lstm", seed)
+    result = evaluate(base, env, seeds, expert) | {"train_s": time.perf_counter() - t0}
+    emit(row | result, args.out)
+    for name in args.variants:
+        model, extra = run_variant(name, path, base, env, demos, args.timesteps)
+        row = row_head(args, demos, name, seed)
+        emit(row | evaluate(model, env, seeds, expert) | extra, args.out)
+
+
+def main() -> None:
+    args = parse_args()
+    th.set_num_threads(1)
+    tset = TEST_SETS[args.set]
+    demos = args.demos or tset.demos
+    flat, env, policy = envs(args, tset.env_id)
     t0 = time.perf_counter()
     seeds, expert = validation_runs(flat, args.episodes)
     print(f"expert on {len(seeds)} validation scenarios: {time.perf_counter() - t0:.0f} s")
-
-    def emit(row: dict[str, Any]) -> None:
-        print(json.dumps(row), flush=True)
-        if args.out:
-            with args.out.open("a") as f:
-                f.write(json.dumps(row) + "\n")
-
     with tempfile.TemporaryDirectory() as tmp:
         for seed in args.seeds:
-            t0 = time.perf_counter()
-            base = SeqGAIL(policy, env, demos, seed=seed).learn(0)
-            path = Path(tmp) / f"pretrained{seed}.zip"
-            base.save(path)
-            row = {"set": args.set, "demos": demos, "obs": args.observation}
-            row |= {
-                "cost_to_go": args.cost_to_go,
-                "gaps": args.predicted_gaps,
-                "gap_lookahead": args.gap_lookahead if args.predicted_gaps else None,
-                "variant": "bc-lstm",
-                "seed": seed,
-            }
-            emit(row | evaluate(base, env, seeds, expert) | {"train_s": time.perf_counter() - t0})
-            for name in args.variants:
-                model = SeqGAIL.load(path, env=env, demonstrations=demos, device="cpu")
-                model.configure(**VARIANTS[name])
-                t0 = time.perf_counter()
-                if "d_pretrain_epochs" in VARIANTS[name]:  # more D pre-training first
-                    model.pretrain_discriminator()
-                model.learn(args.timesteps)
-                train_s = time.perf_counter() - t0
-                row = {"set": args.set, "demos": demos, "obs": args.observation}
-                row |= {
-                    "cost_to_go": args.cost_to_go,
-                    "gaps": args.predicted_gaps,
-                    "gap_lookahead": args.gap_lookahead if args.predicted_gaps else None,
-                    "variant": name,
-                    "seed": seed,
-                }
-                extra: dict[str, Any] = {
-                    "train_s": round(train_s, 1),
-                    "mc_steps": model.mc_timesteps,
-                }
-                extra |= {"selected_round": model.selected_round, "rounds": model._rounds}
-                extra |= drift(model, base)
-                emit(row | evaluate(model, env, seeds, expert) | extra)
+            run_seed(args, seed, (env, policy, demos), (seeds, expert), tmp)
     print(f"done; numpy {np.__version__}, torch {th.__version__}")
 
 
