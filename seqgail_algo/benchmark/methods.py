@@ -309,43 +309,46 @@ _BASE_METHODS = (
 )
 
 
+def _acting_with(
+    base: Method,
+    suffix: str,
+    how: str,
+    make_policy: Callable[[Any, gym.Env, Budget], Policy],
+    keys: tuple[str, ...],
+    cost: int,
+) -> Method:
+    """The row ``BASE+suffix``: ``base``'s model acting through ``make_policy``."""
+    name = f"{base.name}+{suffix}"
+    return Method(
+        name,
+        f"{base.title}, {how}",
+        needs=base.name,
+        make_policy=make_policy,
+        extra_keys=keys,
+        cost=cost,
+    )
+
+
 def _with_shield_and_plan_rows(methods: tuple[Method, ...]) -> dict[str, Method]:
     """The methods in order, each of :data:`SHIELDED` followed by its ``+shield`` row and
-    each of :data:`PLANNED` then by its ``+plan`` row."""
-    out: dict[str, Method] = {}
+    each of :data:`PLANNED` then by its ``+plan`` rows."""
+    rows: list[Method] = []
     for m in methods:
-        out[m.name] = m
+        rows.append(m)
         if m.name in SHIELDED:
-            name = f"{m.name}+shield"
-            out[name] = Method(
-                name,
-                f"{m.title}, behind the safety layer",
-                needs=m.name,
-                make_policy=_shielded(m.name),
-                extra_keys=SHIELD_KEYS,
-                cost=1,
-            )
+            layer = _shielded(m.name)
+            rows.append(_acting_with(m, "shield", "behind the safety layer", layer, SHIELD_KEYS, 1))
         if m.name in PLANNED:
-            name = f"{m.name}+plan"
-            out[name] = Method(
-                name,
-                f"{m.title}, as a receding-horizon planner on the predicted crowd",
-                needs=m.name,
-                make_policy=_planned(m.name),
-                extra_keys=PLAN_KEYS,
-                cost=3,
-            )
-            for selection, how in PLAN_SELECTIONS.items():
-                name = f"{m.name}+plan-{selection}"
-                out[name] = Method(
-                    name,
-                    f"{m.title}, as the planner {how}",
-                    needs=m.name,
-                    make_policy=_planned_by(m.name, selection),
-                    extra_keys=PLAN_KEYS,
-                    cost=4,
+            how = "as a receding-horizon planner on the predicted crowd"
+            rows.append(_acting_with(m, "plan", how, _planned(m.name), PLAN_KEYS, 3))
+            for selection, by in PLAN_SELECTIONS.items():
+                planner = _planned_by(m.name, selection)
+                rows.append(
+                    _acting_with(
+                        m, f"plan-{selection}", f"as the planner {by}", planner, PLAN_KEYS, 4
+                    )
                 )
-    return out
+    return {r.name: r for r in rows}
 
 
 METHODS: dict[str, Method] = _with_shield_and_plan_rows(_BASE_METHODS)
