@@ -302,7 +302,7 @@ def _comparable(v: Any) -> Any:
 
 
 def options_markdown() -> str:
-    """The README's option table (name, default, meaning), made from this class's docs."""
+    """The option table of docs/environment.md (name, default, meaning), from the class docs."""
     doc = inspect.getdoc(CrowdNavConfig) or ""
     params = dict(re.findall(r":param (\w+): (.*?)(?=\n:param|\Z)", doc, re.S))
     rows = ["| option | default | meaning |", "|---|---|---|"]

@@ -6,7 +6,7 @@ headings of 10 of 29 room scenarios 1 ulp apart between an AVX-512 and an AVX2 m
 Everything that defines an episode (scenarios, the crowd's start, the action lattice, the
 rays, the expert's cost) calls these instead, which compute each element with the C
 library's ``atan2`` / ``cos`` / ``sin``, as the compiled kernels do, so the CPU's vector
-extensions do not change a seeded episode. See the README's reproducibility section for
+extensions do not change a seeded episode. See docs/reproducibility.md for
 what holds across machines.
 """
 

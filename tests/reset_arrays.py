@@ -35,7 +35,7 @@ CASES: tuple[tuple[str, str, dict[str, Any]], ...] = (
     ("corridor-stop", "CrowdNav-Corridor-v0", {"on_goal": "stop", "randomize_attributes": True}),
 )  # fmt: skip
 
-#: The contract across machines (README, "Reproducibility"): float64 world state (metres,
+#: The contract across machines (docs/reproducibility.md): float64 world state (metres,
 #: m/s, rad) within this absolute tolerance over a whole episode; measured between glibc's
 #: FMA and SSE2 maths, 6.7e-16 over these 10 frames and 6.1e-11 over 100.
 STATE_ATOL = 1e-9

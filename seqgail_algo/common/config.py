@@ -129,7 +129,7 @@ Check = Int | Real | Flag | Choice | Ints
 
 
 def setting(default: Any, check: Check, doc: str, configurable: bool = True) -> Any:
-    """A config field: its default, its rule, its one-line meaning (for the README table),
+    """A config field: its default, its rule, its one-line meaning (for the docs' settings table),
     and whether ``configure()`` may change it on a built model."""
     return dataclasses.field(
         default=default, metadata={"check": check, "doc": doc, "configurable": configurable}
@@ -281,7 +281,7 @@ class LearnerConfig:
 
     @classmethod
     def markdown(cls) -> str:
-        """The README's table of this learner's settings: part, name, default, meaning."""
+        """The docs' table of this learner's settings: part, name, default, meaning."""
         rows = ["| part | setting | default | meaning |", "|---|---|---|---|"]
         for part, typ in cls.part_types().items():
             for f in dataclasses.fields(typ):

@@ -61,7 +61,7 @@ class SeqGAIL(Configured, SeqGAILSaving):
         episodes (see :mod:`seqgail_algo.common.demonstrations`). Optional only when loading a
         saved model.
     :param config: every SeqGAIL setting (:class:`~seqgail_algo.seqgail.config.SeqGAILConfig`,
-        the README's table); None: the defaults.
+        the table of docs/seqgail.md); None: the defaults.
     :param learning_rate: Adam step size of maximum-likelihood pre-training (SB3's argument;
         a float or a schedule).
     :param policy_kwargs: ``lstm_hidden_size`` (64), ``n_lstm_layers`` (2), optimiser.

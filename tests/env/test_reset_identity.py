@@ -1,4 +1,4 @@
-"""The reproducibility contract of resets (README, "Reproducibility").
+"""The reproducibility contract of resets (docs/reproducibility.md).
 
 - Across machines: scenarios, the crowd tape and the reset observation match the arrays
   stored in ``tests/data/reset_arrays.npz`` within the contract's tolerances (integers, masks
