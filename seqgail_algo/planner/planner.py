@@ -210,16 +210,17 @@ class PathPlanner:
         if self.critic is not None and critic_state is None:
             critic_state = self.critic.initial_state()
         due = executed >= min(self.config.replanning.replan_every, len(plan))
-        vetoed = not due and not safe[self._move(plan[executed], path, vec, safe)[1]]
+        move = None if due else self._move(plan[executed], path, vec, safe)
+        vetoed = move is not None and not safe[move[1]]
         if due or vetoed:
             plan, path = self._plan(state.model_state, critic_state)
-            executed = 0
+            executed, move = 0, None
             self.stats.vetoed += vetoed
         _, model_state = self.model.scored_step(
             _batch(observation), state.model_state, np.zeros(1, dtype=bool)
         )
         self.stats.decisions += 1
-        action = self._move(plan[executed], path, vec, safe)[0]
+        action = (move or self._move(plan[executed], path, vec, safe))[0]
         if self.critic is not None:
             critic_state = self.critic.step(_batch(observation), np.array([action]), critic_state)
         next_state = PlanState(model_state, plan, executed + 1, path, critic_state)

@@ -12,7 +12,6 @@ from crowdnav_env.episodes import run_episode
 from crowdnav_env.features import CrowdSnapshot
 from crowdnav_env.safety import SafetyShield
 from crowdnav_env.sim.predicted import predicted_world
-from seqgail_algo import SeqGAIL
 from seqgail_algo.planner import (
     PathPlanner,
     PlannerConfig,
@@ -27,13 +26,6 @@ ROOM = "crowdnav/room/rrtstar-v0"
 @pytest.fixture(scope="module")
 def env():
     return gym.make("CrowdNav-v0")
-
-
-@pytest.fixture(scope="module")
-def generator(env):
-    return SeqGAIL(
-        "MlpLstmPolicy", env, ROOM, max_demos=20, pretrain_epochs=1, seed=0, device="cpu"
-    ).learn(0)
 
 
 @pytest.fixture(scope="module")
