@@ -3,6 +3,9 @@ site_name: CrowdNav-v0 + SeqGAIL
 site_description: Learning robot path planning in crowds from demonstrations.
 docs_dir: docs
 site_dir: site
+# A run's notes.md is the source of its generated results page (crowdnav results-page).
+exclude_docs: |
+  benchmark/*/notes.md
 strict: true
 theme:
   name: mkdocs
@@ -60,7 +63,7 @@ nav:
   - The method: method.md
   - Results:
       - results/index.md
-      - 2026-12-23 the planner: results/2026-12-23-planner.md
+      - 2026-12-23-planner: results/2026-12-23-planner.md
       - 2026-12-20 full run: results/2026-12-20-full.md
       - 2026-12-20 room, seed 0: results/2026-12-20-room-seed0.md
       - 2026-12-20 highway-env: results/2026-12-20-highway.md
@@ -70,7 +73,7 @@ nav:
       - Learning curve: results/learning-curve.md
       - A sweep with Ray Tune: results/2026-12-16-sweep.md
       - Run reports:
-          - 2026-12-23 the planner: benchmark/2026-12-23-planner/report.md
+          - 2026-12-23-planner: benchmark/2026-12-23-planner/report.md
           - 2026-12-20 full run: benchmark/report.md
           - 2026-12-16 full run: benchmark/2026-12-16/report.md
           - 2026-12-16 on 300 test scenarios: benchmark/test300/report.md

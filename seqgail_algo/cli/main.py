@@ -6,6 +6,7 @@ crowdnav benchmark --preset quick
 crowdnav train seqgail --demos crowdnav/room/rrtstar-v0 --timesteps 5000 --out models/seqgail
 crowdnav evaluate models/seqgail/model.zip --set room --episodes 20
 crowdnav tune seqgail --demos crowdnav/room/rrtstar-v0 --search-space space.json --out sweep
+crowdnav results-page results/quick --name 2026-12-23-quick
 
 
 Each command lives in its own module; the env commands (render, quickstart, demos) import
@@ -30,6 +31,7 @@ from seqgail_algo.cli.demos import add_demos_parser
 from seqgail_algo.cli.options import ray_backend
 from seqgail_algo.cli.quickstart import add_quickstart_parser
 from seqgail_algo.cli.render import add_render_parser
+from seqgail_algo.cli.results_page import add_results_page_parser
 from seqgail_algo.cli.train import add_evaluate_parser, add_train_parser
 from seqgail_algo.cli.tune import add_tune_parser
 
@@ -51,6 +53,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_train_parser(sub)
     add_evaluate_parser(sub)
     add_tune_parser(sub)
+    add_results_page_parser(sub)
     return parser
 
 
