@@ -1,7 +1,7 @@
 """The RRT* expert: a time-aware planner over the cost features, its replanning policy, and
 weight fitting by inverse RL."""
 
-from crowdnav_env.planning.expert import RRTStarExpert, point_along
+from crowdnav_env.planning.expert import OTHER_SEED, REFERENCE_SEED, RRTStarExpert, point_along
 from crowdnav_env.planning.irl import (
     IRLResult,
     PathDemonstration,
@@ -12,6 +12,8 @@ from crowdnav_env.planning.irl import (
 from crowdnav_env.planning.rrtstar import Plan, RRTStarConfig, plan
 
 __all__ = [
+    "OTHER_SEED",
+    "REFERENCE_SEED",
     "IRLResult",
     "PathDemonstration",
     "Plan",

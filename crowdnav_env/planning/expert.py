@@ -22,6 +22,14 @@ from crowdnav_env.env import unwrapped_crowdnav
 from crowdnav_env.features import DEFAULT_WEIGHTS, CrowdSnapshot, FeatureParams, check_weights
 from crowdnav_env.planning.rrtstar import Plan, RRTStarConfig, plan
 
+#: The planner seed of the reference expert (the one whose demonstrations and test-set paths
+#: the learners are compared with) and the one every other RRT*-based method plays with. A
+#: method with an RRT* inside that drew from the reference's random stream would share its
+#: samples, and so its paths, by construction: ``expert-other-seed`` (the noise floor) and
+#: FCN-RRT* use :data:`OTHER_SEED`.
+REFERENCE_SEED = 0
+OTHER_SEED = 1
+
 
 def point_along(path: np.ndarray, origin: np.ndarray, ahead: float) -> np.ndarray:
     """The point ``ahead`` metres further along ``path`` (T, 2) than the projection of

@@ -95,9 +95,11 @@ def model_policy(
             raise ValueError(f"--fcn-rrtstar needs an FCN model, {model_path} is {info.kind}")
         if shield is not None:
             raise ValueError("--shield is for learned policies; FCN-RRT* plans its own moves")
+        from crowdnav_env.planning import OTHER_SEED
         from seqgail_algo.fcn import FCNRRTStarExpert
 
-        return FCNRRTStarExpert(model, env, fcn_bias=fcn_bias), info
+        # Not the reference expert's seed (evaluate compares with it): see OTHER_SEED.
+        return FCNRRTStarExpert(model, env, fcn_bias=fcn_bias, seed=OTHER_SEED), info
     if plan is not None:
         from seqgail_algo.planner import PathPlanner
 

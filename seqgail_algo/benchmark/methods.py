@@ -101,9 +101,9 @@ def _straight(model: Any, env: gym.Env, budget: Budget) -> Policy:
 
 
 def _expert_other_seed(model: Any, env: gym.Env, budget: Budget) -> Policy:
-    from crowdnav_env.planning import RRTStarExpert
+    from crowdnav_env.planning import OTHER_SEED, RRTStarExpert
 
-    return RRTStarExpert(env, seed=1)
+    return RRTStarExpert(env, seed=OTHER_SEED)
 
 
 def _shielded(base: str) -> Callable[[Any, gym.Env, Budget], Policy]:
@@ -209,9 +209,11 @@ def _planned_by(base: str, selection: str) -> Callable[[Any, gym.Env, Budget], P
 
 
 def _fcn_rrtstar(model: Any, env: gym.Env, budget: Budget) -> Policy:
+    from crowdnav_env.planning import OTHER_SEED
     from seqgail_algo.fcn import FCNRRTStarExpert
 
-    return FCNRRTStarExpert(model, env, fcn_bias=budget.fcn_bias)
+    # Not the reference expert's seed: the samples not drawn from the map would be its own.
+    return FCNRRTStarExpert(model, env, fcn_bias=budget.fcn_bias, seed=OTHER_SEED)
 
 
 @dataclass(frozen=True)

@@ -65,6 +65,20 @@ class Refinement(ConfigPart):
         "stretch it replaces) and follow it as the expert follows its plan: the safe move "
         "nearest the point one step ahead on it; False: execute the candidate's own moves",
     )
+    rrt_samples: int = setting(
+        0,
+        Int(0),
+        "0: off; else the path followed is a short RRT* on the predicted crowd (the expert's "
+        "planner and cost) of this many samples, a share rrt_bias of them drawn around the "
+        "sampled candidates' points, followed as refine's path is (shortcut after it with "
+        "refine); the chosen candidate's moves when it finds no way to the goal",
+    )
+    rrt_bias: float = setting(
+        0.5, Real(0, 1), "with rrt_samples: the share of RRT* samples drawn near the candidates"
+    )
+    rrt_jitter: float = setting(
+        0.2, Real(0), "with rrt_samples: std (m) of the noise added to a candidate's point"
+    )
 
 
 @dataclass(frozen=True)

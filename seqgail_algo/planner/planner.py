@@ -16,6 +16,7 @@ crowd's future, and it works with any learner of the
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -27,11 +28,12 @@ from crowdnav_env.env import unwrapped_crowdnav
 from crowdnav_env.features import CrowdSnapshot, FeatureParams, point_features
 from crowdnav_env.geodesic import GoalDistanceField
 from crowdnav_env.planning.expert import point_along
-from crowdnav_env.planning.rrtstar import shortcut
+from crowdnav_env.planning.rrtstar import Plan, RRTStarConfig, shortcut
+from crowdnav_env.planning.rrtstar import plan as rrt_plan
 from crowdnav_env.safety import SafetyShield
 from crowdnav_env.sim.predicted import predicted_world
 from seqgail_algo.common.scoring import ActionScorer, scorer_of
-from seqgail_algo.planner.config import PlannerConfig
+from seqgail_algo.planner.config import PlannerConfig, Refinement
 from seqgail_algo.planner.sampling import Candidates, sample_candidates
 
 if TYPE_CHECKING:
@@ -269,15 +271,28 @@ class PathPlanner:
         moves = cands.actions[best, : max(int(cands.n_steps[best]), 1)]
         if moves[0] < 0:  # no move at all (the episode's last step): stay
             moves = np.array([len(world.lattice) - 1])
-        path = None
-        if self.config.refinement.refine:
-            stretch = cands.positions[best, : int(cands.n_steps[best]) + 1]
-            path = shortcut(snapshot, stretch, weights=self.weights, params=self.params)[0]
+        path = self._refined(cands, best, snapshot, seq)
         elapsed = time.perf_counter() - t0
         self.stats.plans += 1
         self.stats.planning_time += elapsed
         self.stats.times.append(elapsed)
         return tuple(int(a) for a in moves), path
+
+    def _refined(
+        self, cands: Candidates, best: int, snapshot: CrowdSnapshot, seq: np.random.SeedSequence
+    ) -> np.ndarray | None:
+        """The path to follow instead of the chosen candidate's moves (None: its moves): the
+        candidate-seeded RRT*'s (``rrt_samples``) and/or the shortcut one (``refine``)."""
+        r = self.config.refinement
+        stretch = cands.positions[best, : int(cands.n_steps[best]) + 1]
+        path = None
+        if r.rrt_samples:
+            found = seeded_rrtstar(cands, snapshot, r, self.weights, seq, self.params)
+            path = found.path if found.reached_goal else None
+        if r.refine:
+            base = stretch if path is None else path
+            path = shortcut(snapshot, base, weights=self.weights, params=self.params)[0]
+        return path
 
     def _scores(self, cands: Candidates, snapshot: CrowdSnapshot, critic_state: Any) -> np.ndarray:
         """(K,) the candidates' :func:`selection_scores` (lower is better)."""
@@ -291,6 +306,48 @@ class PathPlanner:
         if self.critic is not None:
             logits = self.critic.candidate_logits(cands, critic_state)
         return selection_scores(self.config, cands.collided, cost, logits)
+
+
+def candidate_resampler(
+    cands: Candidates, refinement: Refinement, bounds: np.ndarray
+) -> Callable[[np.random.Generator, np.ndarray], None]:
+    """The ``resample`` hook of :func:`crowdnav_env.planning.rrtstar.plan` that replaces a
+    share ``rrt_bias`` of the samples by points of the candidates that did not collide (all
+    of them when every one did), each moved by Gaussian noise of std ``rrt_jitter`` and kept
+    in ``bounds`` (x0, y0, x1, y1)."""
+    keep = ~np.asarray(cands.collided, dtype=bool)
+    rows = np.flatnonzero(keep) if keep.any() else np.arange(len(keep))
+    points = np.concatenate([cands.positions[k, 1 : int(cands.n_steps[k]) + 1] for k in rows])
+    x0, y0, x1, y1 = (float(v) for v in bounds)
+
+    def near_candidates(rng: np.random.Generator, samples: np.ndarray) -> None:
+        chosen = rng.random(len(samples)) < refinement.rrt_bias
+        if chosen.any() and len(points):
+            at = points[rng.integers(len(points), size=int(chosen.sum()))]
+            noisy = at + refinement.rrt_jitter * rng.standard_normal(at.shape)
+            samples[chosen] = np.clip(noisy, [x0, y0], [x1, y1])
+
+    return near_candidates
+
+
+def seeded_rrtstar(
+    cands: Candidates,
+    snapshot: CrowdSnapshot,
+    refinement: Refinement,
+    weights: np.ndarray,
+    seq: np.random.SeedSequence,
+    params: FeatureParams | None = None,
+) -> Plan:
+    """A short RRT* (:func:`crowdnav_env.planning.rrtstar.plan`, the expert's planner and cost)
+    of ``rrt_samples`` samples, some drawn near the candidates (:func:`candidate_resampler`),
+    from a child of ``seq``'s stream; deterministic for ``seq``."""
+    hook = candidate_resampler(cands, refinement, snapshot.bounds)
+    config = RRTStarConfig(n_samples=refinement.rrt_samples)
+    # A child of the plan's seed: never the stream an RRT* expert seeded alike would draw from
+    # (the benchmark's reference expert uses SeedSequence([seed, scenario, step]) itself).
+    seed = int(np.random.SeedSequence(seq.entropy, spawn_key=(1,)).generate_state(1)[0])
+    start = cands.positions[0, 0]  # every candidate starts at the robot
+    return rrt_plan(snapshot, start, config, weights, seed, params, hook)
 
 
 def _batch(observation: Any) -> Any:

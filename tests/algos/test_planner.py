@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from crowdnav_env.episodes import run_episode
-from crowdnav_env.features import CrowdSnapshot
+from crowdnav_env.features import DEFAULT_WEIGHTS, CrowdSnapshot
 from crowdnav_env.safety import SafetyShield
 from crowdnav_env.sim.predicted import predicted_world
 from seqgail_algo import BC
@@ -115,3 +115,54 @@ def test_refined_plans_are_followed_safely(env, generator):
         if term or trunc:
             break
     assert planner.stats.plans >= 1
+
+
+def test_the_candidate_seeded_rrtstar_samples_near_the_candidates_from_its_own_stream(
+    env, generator
+):
+    """``rrt_samples``: the RRT*'s biased samples are the candidates' points (with no
+    jitter), and its random stream is not the one an RRT* expert seeded alike draws from (no
+    samples shared with the reference expert)."""
+    from crowdnav_env.planning.rrtstar import RRTStarConfig, plan
+    from seqgail_algo.planner.config import Refinement
+    from seqgail_algo.planner.planner import candidate_resampler, seeded_rrtstar
+
+    env.reset(options={"scenario_seed": 1_000_002})
+    snapshot = CrowdSnapshot.from_env(env)
+    _, _, cands = _candidates(env, generator)
+    hook = candidate_resampler(cands, Refinement(rrt_bias=1.0, rrt_jitter=0.0), snapshot.bounds)
+    samples = np.full((50, 2), np.nan)
+    hook(np.random.default_rng(0), samples)
+    live = ~cands.collided if (~cands.collided).any() else np.ones(len(cands.collided), bool)
+    points = np.concatenate(
+        [cands.positions[k, 1 : cands.n_steps[k] + 1] for k in np.flatnonzero(live)]
+    )
+    assert all(np.isclose(points, s).all(axis=1).any() for s in samples)
+
+    seq = np.random.SeedSequence([0, 1_000_002, 0])  # as the expert seeds its plan here
+    expert = plan(
+        snapshot,
+        env.unwrapped.robot_position,
+        RRTStarConfig(n_samples=200),
+        seed=int(seq.generate_state(1)[0]),
+    )
+    ours = seeded_rrtstar(
+        cands, snapshot, Refinement(rrt_samples=200, rrt_bias=0.0), DEFAULT_WEIGHTS, seq
+    )
+    assert ours.n_nodes != expert.n_nodes or not np.array_equal(ours.path, expert.path)
+
+
+def test_rrt_refined_plans_are_followed_safely(env, generator):
+    planner = PathPlanner(generator, env, n_candidates=8, plan_horizon=16, rrt_samples=150)
+    obs, _ = env.reset(options={"scenario_seed": 1_000_002})
+    state, start, paths = None, np.ones(1, dtype=bool), 0
+    for _ in range(20):
+        safe = planner.shield.safe_masks(obs)[0]
+        action, state = planner.predict(obs, state, start)
+        assert safe[int(action)]
+        paths += state.path is not None
+        start = np.zeros(1, dtype=bool)
+        obs, _, term, trunc, _ = env.step(action)
+        if term or trunc:
+            break
+    assert paths >= 1
