@@ -133,11 +133,16 @@ SHIELDED = (
 SHIELD_KEYS = ("shield_margin", "shield_lookahead")
 
 
-def _planned(base: str) -> Callable[[Any, gym.Env, Budget], Policy]:
+#: The ``METHOD+plan-rrt`` rows' refinement: a short RRT* of this many samples, a quarter of
+#: them near the candidates (chosen on 40 validation room scenarios: docs/planner.md).
+PLAN_RRT_SETTINGS = {"rrt_samples": 600, "rrt_bias": 0.25}
+
+
+def _planned(base: str, **row: Any) -> Callable[[Any, gym.Env, Budget], Policy]:
     """``base``'s model as the receding-horizon planner (:class:`~seqgail_algo.planner.
-    PathPlanner`) with the budget's planner settings; its safety layer takes the budget's
-    margin and look-ahead unless ``planner.shield_margin`` / ``planner.shield_lookahead``
-    are given."""
+    PathPlanner`) with the row's settings ``row`` and the budget's planner settings over
+    them; its safety layer takes the budget's margin and look-ahead unless
+    ``planner.shield_margin`` / ``planner.shield_lookahead`` are given."""
 
     def make(model: Any, env: gym.Env, budget: Budget) -> Policy:
         from seqgail_algo.planner import PathPlanner
@@ -146,7 +151,8 @@ def _planned(base: str) -> Callable[[Any, gym.Env, Budget], Policy]:
             "shield_margin": budget.shield_margin,
             "shield_lookahead": budget.shield_lookahead,
         }
-        return PathPlanner(model, env, **{**shield, **budget.learner_settings("planner")})
+        settings = {**shield, **row, **budget.learner_settings("planner")}
+        return PathPlanner(model, env, **settings)
 
     return make
 
@@ -343,6 +349,12 @@ def _with_shield_and_plan_rows(methods: tuple[Method, ...]) -> dict[str, Method]
         if m.name in PLANNED:
             how = "as a receding-horizon planner on the predicted crowd"
             rows.append(_acting_with(m, "plan", how, _planned(m.name), PLAN_KEYS, 3))
+            how_rrt = (
+                f"{how}, its candidates seeding a short RRT* ({PLAN_RRT_SETTINGS['rrt_samples']} "
+                f"samples, {PLAN_RRT_SETTINGS['rrt_bias']:.0%} near the candidates)"
+            )
+            planner = _planned(m.name, **PLAN_RRT_SETTINGS)
+            rows.append(_acting_with(m, "plan-rrt", how_rrt, planner, PLAN_KEYS, 4))
             for selection, by in PLAN_SELECTIONS.items():
                 planner = _planned_by(m.name, selection)
                 rows.append(

@@ -80,7 +80,8 @@ def _ablation_scope(config: BenchmarkConfig, methods: list[Method]) -> str | Non
     if len(sets) == len(config.sets) and len(seeds) == len(config.seeds):
         return None
     return (
-        f"The ablation rows (`seqgail-no-*`, the planner's `METHOD+plan-*`) ran on set(s) "
+        "The ablation rows (`seqgail-no-*`, the planner's `METHOD+plan-critic`, `-irl`, "
+        f"`-both`) ran on set(s) "
         f"{', '.join(sets)} with training seed(s) {seeds} only, to keep the preset inside one "
         "working session."
     )

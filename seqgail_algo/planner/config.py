@@ -74,7 +74,7 @@ class Refinement(ConfigPart):
         "refine); the chosen candidate's moves when it finds no way to the goal",
     )
     rrt_bias: float = setting(
-        0.5, Real(0, 1), "with rrt_samples: the share of RRT* samples drawn near the candidates"
+        0.25, Real(0, 1), "with rrt_samples: the share of RRT* samples drawn near the candidates"
     )
     rrt_jitter: float = setting(
         0.2, Real(0), "with rrt_samples: std (m) of the noise added to a candidate's point"

@@ -166,3 +166,19 @@ def test_rrt_refined_plans_are_followed_safely(env, generator):
         if term or trunc:
             break
     assert paths >= 1
+
+
+def test_the_plan_rrt_rows_refine_by_the_chosen_rrtstar_unless_the_budget_says(env, generator):
+    from seqgail_algo.benchmark.budget import Budget, parse_budget
+    from seqgail_algo.benchmark.methods import PLAN_RRT_SETTINGS, get_methods
+
+    defaults = {m.name for m in get_methods(None, ablations=False)}
+    assert {"bc-lstm+plan-rrt", "seqgail+plan-rrt"} <= defaults
+    row = next(m for m in get_methods(["seqgail+plan-rrt"]))
+    refinement = row.policy(generator, env, Budget()).config.refinement
+    assert refinement.rrt_samples == PLAN_RRT_SETTINGS["rrt_samples"] > 0
+    assert refinement.rrt_bias == PLAN_RRT_SETTINGS["rrt_bias"]
+    budget = parse_budget(["planner.rrt_samples=300"], Budget())
+    assert row.policy(generator, env, budget).config.refinement.rrt_samples == 300
+    plain = next(m for m in get_methods(["seqgail+plan"]))
+    assert plain.policy(generator, env, Budget()).config.refinement.rrt_samples == 0
