@@ -21,11 +21,13 @@ import crowdnav_env
 from seqgail_algo.benchmark.budget import PRESETS, Budget, parse_budget
 from seqgail_algo.benchmark.sets import ensure_registered
 from seqgail_algo.benchmark.trainers import (
+    TRAINERS,
     TrainContext,
     Trainer,
     get_trainer,
     is_crowdnav_id,
 )
+from seqgail_algo.models import looks_like_name, shipped_model
 
 
 @dataclass
@@ -49,7 +51,11 @@ def info_path(model_path: Path) -> Path:
 
 
 def resolve_model_path(path: str | Path) -> Path:
-    """A model file, or the ``model.zip`` / ``model.pt`` inside a folder."""
+    """A model file, the ``model.zip`` / ``model.pt`` inside a folder, or a shipped model's
+    file from its name (``crowdnav/room/seqgail``: :mod:`seqgail_algo.models`) when no file
+    or folder has that name."""
+    if looks_like_name(path) and not Path(path).exists():
+        return shipped_model(str(path)).path
     p = Path(path)
     if p.is_dir():
         found = [p / n for n in ("model.zip", "model.pt") if (p / n).is_file()]
@@ -59,6 +65,19 @@ def resolve_model_path(path: str | Path) -> Path:
     if not p.is_file():
         raise ValueError(f"no model file {p}")
     return p
+
+
+def evaluation_set(model: str | Path, set_name: str | None) -> str:
+    """The test set to evaluate ``model`` on: ``set_name`` when given, else a shipped model's
+    own set (``ValueError`` for a model file without one)."""
+    if set_name is not None:
+        return set_name
+    if looks_like_name(model) and not Path(model).exists():
+        return shipped_model(str(model)).set
+    raise ValueError(
+        f"give the test set (--set) to evaluate {model} on (a shipped model's name, "
+        "crowdnav models list, defaults to its own set)"
+    )
 
 
 @dataclass(frozen=True)
@@ -79,14 +98,19 @@ def train_setup(
     timesteps: int | None = None,
     preset: str = "quick",
     budget_items: tuple[str, ...] = (),
+    slim: bool = False,
 ) -> TrainSetup:
     """The checked arguments of one training run (``ValueError`` for a bad one; imports no
     learner, so the command line checks them before torch loads).
 
     :param timesteps: the kind's main budget (see ``Trainer.steps_help``); None: the preset's.
     :param budget_items: ``KEY=VALUE`` budget overrides.
+    :param slim: a slim save (``ValueError`` for a kind without one).
     """
     trainer = get_trainer(kind)
+    if slim and not trainer.slims:
+        slims = [k for k, t in TRAINERS.items() if t.slims]
+        raise ValueError(f"--slim is for SeqGAIL's models ({', '.join(slims)}), not {kind}")
     if preset not in PRESETS:
         raise ValueError(f"unknown preset {preset!r}; valid: {sorted(PRESETS)}")
     budget = parse_budget(list(budget_items), PRESETS[preset]["budget"])
@@ -144,8 +168,11 @@ def training_world(demos: str | None, env_id: str | None) -> tuple[str, dict[str
     return env_id, {}
 
 
-def train_model(trainer: Trainer, ctx: TrainContext, path: Path) -> tuple[Any, ModelInfo]:
-    """Train with ``trainer`` and save the model to ``path`` (+ its json, both atomically)."""
+def train_model(
+    trainer: Trainer, ctx: TrainContext, path: Path, slim: bool = False
+) -> tuple[Any, ModelInfo]:
+    """Train with ``trainer`` and save the model to ``path`` (+ its json, both atomically;
+    ``slim``: the weights ``predict`` needs only, see :attr:`Trainer.slims`)."""
     if trainer.needs_demos and ctx.demos is None:
         raise ValueError(f"{trainer.kind} learns from demonstrations: give their id (--demos)")
     t0 = time.perf_counter()
@@ -163,7 +190,7 @@ def train_model(trainer: Trainer, ctx: TrainContext, path: Path) -> tuple[Any, M
         mc_steps=int(getattr(model, "mc_timesteps", 0) or 0),
         extra={"init": str(ctx.init) if ctx.init else None},
     )
-    save_model(model, info, path)
+    save_model(model, info, path, slim)
     if ctx.log_dir is not None:  # close progress.csv now, not whenever the model is collected
         _close_logger(model)
     return model, info
@@ -177,11 +204,15 @@ def _close_logger(model: Any) -> None:
         model.logger.close()
 
 
-def save_model(model: Any, info: ModelInfo, path: Path) -> None:
+def save_model(model: Any, info: ModelInfo, path: Path, slim: bool = False) -> None:
+    """``model`` to ``path`` and ``info`` beside it, both atomically (``slim``: a slim save)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".tmp-{path.name}")
-    model.save(tmp)
+    if slim:
+        model.save(tmp, slim=True)
+    else:
+        model.save(tmp)
     os.replace(tmp, path)
     tmp_info = path.with_name(f".tmp-{path.stem}.json")
     tmp_info.write_text(json.dumps(info.__dict__, indent=2))

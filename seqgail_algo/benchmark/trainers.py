@@ -286,6 +286,8 @@ class Trainer:
     :param needs_demos: False for learners of the env reward.
     :param suffix: the model file's suffix.
     :param online: it steps the env while training (False: offline, demonstrations only).
+    :param slims: its models have a slim save (``save(path, slim=True)``: SeqGAIL's, the
+        generator's weights only; ``crowdnav train --slim``).
     """
 
     kind: str
@@ -299,6 +301,7 @@ class Trainer:
     needs_demos: bool = True
     suffix: str = ".zip"
     online: bool = False
+    slims: bool = False
 
     def policy(self, model: Any, env: gym.Env) -> Policy:
         """The model as a policy for ``run_episode`` (masks passed where needed)."""
@@ -350,6 +353,7 @@ TRAINERS: dict[str, Trainer] = {
             _loader("seqgail"),
             None,
             "must be 0 (pre-training only)",
+            slims=True,
         ),
         Trainer(
             "seqgail",
@@ -360,6 +364,7 @@ TRAINERS: dict[str, Trainer] = {
             "seqgail_timesteps",
             "generated env steps of adversarial training",
             online=True,
+            slims=True,
         ),
         *(
             Trainer(
@@ -371,6 +376,7 @@ TRAINERS: dict[str, Trainer] = {
                 "seqgail_timesteps",
                 "generated env steps of adversarial training",
                 online=True,
+                slims=True,
             )
             for kind, (title, settings) in SEQGAIL_ABLATIONS.items()
         ),

@@ -5,6 +5,7 @@ crowdnav quickstart --out results/quickstart
 crowdnav benchmark --preset quick
 crowdnav train seqgail --demos crowdnav/room/rrtstar-v0 --timesteps 5000 --out models/seqgail
 crowdnav evaluate models/seqgail/model.zip --set room --episodes 20
+crowdnav evaluate crowdnav/room/seqgail --plan   (a shipped model: crowdnav models list)
 crowdnav tune seqgail --demos crowdnav/room/rrtstar-v0 --search-space space.json --out sweep
 
 
@@ -27,6 +28,7 @@ from seqgail_algo import __version__
 from seqgail_algo.cli.benchmark import add_benchmark_parser
 from seqgail_algo.cli.deferred import DeferredParser
 from seqgail_algo.cli.demos import add_demos_parser
+from seqgail_algo.cli.models import add_models_parser
 from seqgail_algo.cli.options import ray_backend
 from seqgail_algo.cli.quickstart import add_quickstart_parser
 from seqgail_algo.cli.render import add_render_parser
@@ -50,6 +52,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_benchmark_parser(sub)
     add_train_parser(sub)
     add_evaluate_parser(sub)
+    add_models_parser(sub)
     add_tune_parser(sub)
     return parser
 

@@ -71,11 +71,13 @@ def _render_setup(args: argparse.Namespace) -> tuple[str, dict, Any, str]:
         )
     from seqgail_algo.benchmark.commands import model_policy, resolve_model_path
     from seqgail_algo.benchmark.methods import get_trainer, read_info
+    from seqgail_algo.models import looks_like_name
 
-    if not Path(args.policy).exists():
+    if not Path(args.policy).exists() and not looks_like_name(args.policy):
         raise ValueError(
             f"policy must be one of {list(POLICIES)} or a saved model (a file with its .json "
-            f"beside it, or a folder holding model.zip / model.pt), got {args.policy!r}"
+            f"beside it, a folder holding model.zip / model.pt, or a shipped model's name: "
+            f"crowdnav models list), got {args.policy!r}"
         )
     path = resolve_model_path(args.policy)
     info = read_info(path)
@@ -170,7 +172,8 @@ def add_render_parser(sub: argparse._SubParsersAction) -> None:
         "goal-seeking: straight to the goal dodging people predicted at "
         "constant velocity; straight: straight to the goal through the mask; "
         "random: uniform among allowed actions; or a MODEL file (model.zip / model.pt with "
-        "its .json beside it) or the folder holding it",
+        "its .json beside it), the folder holding it, or a shipped model's name "
+        "(crowdnav/room/seqgail: crowdnav models list)",
     )
     r.add_argument(
         "--scenario",

@@ -26,7 +26,13 @@ def _check_train(args: argparse.Namespace) -> None:
     from seqgail_algo.benchmark.models import train_setup
 
     train_setup(
-        args.kind, args.demos, args.env, args.timesteps, args.preset, tuple(budget_items(args))
+        args.kind,
+        args.demos,
+        args.env,
+        args.timesteps,
+        args.preset,
+        tuple(budget_items(args)),
+        args.slim,
     )
 
 
@@ -45,6 +51,7 @@ def _train(args: argparse.Namespace) -> None:
         preset=args.preset,
         budget_items=tuple(budget_items(args)),
         progress_bar=not args.no_progress,
+        slim=args.slim,
     )
     steps = f", {info.env_steps:,} {_steps_unit(get_trainer(info.kind))}" if info.env_steps else ""
     print(
@@ -142,6 +149,12 @@ def _train_arguments(t: argparse.ArgumentParser) -> None:
         "setting by its own name, e.g. --budget seqgail.n_rollouts=4 (repeatable)",
     )
     add_budget_file_argument(t)
+    t.add_argument(
+        "--slim",
+        action="store_true",
+        help="save only what acting needs (SeqGAIL's kinds: the generator's weights, about "
+        "0.3 MB instead of 2.2 MB; training it further restarts the discriminator)",
+    )
     t.add_argument("--no-progress", action="store_true", help="no progress bars")
     t.set_defaults(func=_train, check=_check_train)
 
@@ -149,10 +162,10 @@ def _train_arguments(t: argparse.ArgumentParser) -> None:
 def _check_evaluate(args: argparse.Namespace) -> None:
     """``crowdnav evaluate``'s arguments, checked before torch loads (``ValueError``): the
     set, the episodes, the model file and its json, the planner settings."""
-    from seqgail_algo.benchmark.models import read_info, resolve_model_path
+    from seqgail_algo.benchmark.models import evaluation_set, read_info, resolve_model_path
     from seqgail_algo.benchmark.sets import get_set
 
-    get_set(args.set).seeds(args.episodes)
+    get_set(evaluation_set(args.model, args.set)).seeds(args.episodes)
     read_info(resolve_model_path(args.model))
     plan_setting(args)
 
@@ -196,7 +209,12 @@ def _evaluate_arguments(e: argparse.ArgumentParser) -> None:
     """``crowdnav evaluate``'s options (a :class:`DeferredParser`'s ``arguments``)."""
     from seqgail_algo.benchmark.sets import TEST_SETS
 
-    e.add_argument("model", metavar="MODEL", help="model.zip / model.pt, or its folder")
+    e.add_argument(
+        "model",
+        metavar="MODEL",
+        help="model.zip / model.pt, its folder, or a shipped model's name such as "
+        "crowdnav/room/seqgail (crowdnav models list)",
+    )
     other = "".join(
         f"; {name}: {s.env_id}, needs the {s.domain} extra"
         for name, s in TEST_SETS.items()
@@ -204,12 +222,18 @@ def _evaluate_arguments(e: argparse.ArgumentParser) -> None:
     )
     e.add_argument(
         "--set",
-        required=True,
+        default=None,
         metavar="NAME",
-        help=f"test set: {', '.join(TEST_SETS)} (crowdnav benchmark --list describes them{other})",
+        help=f"test set: {', '.join(TEST_SETS)} (crowdnav benchmark --list describes them{other}); "
+        "required for a model file, a shipped model's own set by default",
     )
     e.add_argument("--episodes", type=int, default=20, help="test scenarios (default: 20)")
-    e.add_argument("--out", default=None, help="output folder (default: MODEL's folder/eval_<set>)")
+    e.add_argument(
+        "--out",
+        default=None,
+        help="output folder (default: MODEL's folder/eval_<set>; for a shipped model, "
+        "eval/<its name with dashes>/<set> here)",
+    )
     e.add_argument(
         "--fcn-rrtstar",
         action="store_true",

@@ -62,6 +62,7 @@ from stable_baselines3.common.utils import ConstantSchedule, FloatSchedule, Line
 from crowdnav_env.config import CrowdNavConfig
 from seqgail_algo.common.config import LearnerConfig
 from seqgail_algo.common.world import check_world, world_of
+from seqgail_algo.models import shipped_file
 
 #: The attribute (and, with ``.pth``, the zip entry) that holds the spec.
 SPEC = "_saved_spec"
@@ -619,13 +620,18 @@ class SafeLoadingAlgorithm(BaseAlgorithm):
         :param trusted: unpickle the zip's pickled entries, as SB3 does: needed for zips saved
             by earlier versions of this package or by other code. Unpickling can run any
             code: only for files you trust.
+        :param path: the file, or a shipped model's name (``"crowdnav/room/seqgail"``,
+            :mod:`seqgail_algo.models`) when no file has that name.
         :param allow_other_world: accept an ``env`` whose CrowdNav world (the config's
             :data:`~crowdnav_env.config.WORLD_FIELDS`: scenario, crowd, robot, lattice)
             differs from the one the model was trained in (default: ``ValueError``).
         :raises ValueError: (unless ``trusted``) the zip holds a pickled entry that its plain
             data does not describe; the file is larger than the limits (:func:`check_sizes`),
-            damaged or of another kind of model; ``env`` is another world.
+            damaged or of another kind of model; ``env`` is another world; ``path`` has the
+            form of a shipped model's name but is neither a file nor shipped, or is a shipped
+            model of another class.
         """
+        path = shipped_file(path, cls)  # a shipped model's name: its file
         file, objects, spec = safe_load_arguments(cls, path, custom_objects, trusted)
         what = os.fspath(path) if isinstance(path, str | os.PathLike) else "the file"
         with unpickling_refused(cls, what):

@@ -1,14 +1,17 @@
 """How a SeqGAIL is saved and loaded (:class:`SeqGAILSaving`, its base class): SB3's zip,
 written and read by :class:`~seqgail_algo.common.saving.SafeLoadingAlgorithm` without
-running code from the file, with the networks as torch state (:data:`TORCH_STATE`) and what
-is rebuilt left out of the pickled data (:data:`EXCLUDED`); loading maps the old module
-paths of trusted zips and takes the CrowdNav world of the env it is given.
+running code from the file, with the networks as torch state (:data:`TORCH_STATE`; a slim
+save keeps the generator's weights only, :data:`SLIM_STATE`) and what is rebuilt left out of
+the pickled data (:data:`EXCLUDED`); loading maps the old module paths of trusted zips and
+takes the CrowdNav world of the env it is given.
 """
 
 from __future__ import annotations
 
 import io
 import os
+import pathlib
+from collections.abc import Iterable
 from typing import Any, TypeVar
 
 import torch as th
@@ -23,6 +26,12 @@ SelfSaving = TypeVar("SelfSaving", bound="SeqGAILSaving")
 
 #: The modules and optimisers saved as torch state (``_get_torch_save_params``), in order.
 TORCH_STATE = ("policy", "policy.optimizer", "rollout_policy", "discriminator", "d_optimizer")
+#: What a slim save (``save(path, slim=True)``) keeps of it: the generator, all ``predict``,
+#: ``scored_step`` and the planner use. Loading one copies it into the rollout network and
+#: builds the discriminator and the optimisers afresh (training more pre-trains D again).
+SLIM_STATE = ("policy",)
+#: The attribute (saved in the zip's data) telling a load which of the two a file holds.
+SLIM = "_saved_slim"
 
 #: What is never pickled into the zip: torch state (above), and what is rebuilt.
 EXCLUDED = (
@@ -94,7 +103,27 @@ class SeqGAILSaving(SafeLoadingAlgorithm):
         now = crowdnav_world(model.env) if env is not None else None
         if now is not None:
             model._crowdnav = now
+        if vars(model).pop(SLIM, False):  # the generator only: the rest starts afresh
+            model.rollout_policy.load_state_dict(model.policy.state_dict())
+            model._d_pretrained = False
         return model
+
+    def save(
+        self,
+        path: str | pathlib.Path | io.BufferedIOBase,
+        exclude: Iterable[str] | None = None,
+        include: Iterable[str] | None = None,
+        slim: bool = False,
+    ) -> None:
+        """SB3's ``save``; ``slim=True`` writes the generator's weights only
+        (:data:`SLIM_STATE`: about 0.3 MB instead of 2.2 MB with the default sizes), which
+        ``load`` reads as any other file and ``predict`` and the planner need; the
+        discriminator, the rollout copy and the Adam moments are left out."""
+        self.__dict__[SLIM] = bool(slim)
+        try:
+            super().save(path, exclude, include)
+        finally:
+            del self.__dict__[SLIM]
 
     def _world_trained_in(self) -> CrowdNavConfig | None:
         # _crowdnav also holds the world in zips saved before the shared record (WORLD).
@@ -106,4 +135,5 @@ class SeqGAILSaving(SafeLoadingAlgorithm):
         return excluded
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
-        return [*TORCH_STATE, *spec_names(self)], []
+        state = SLIM_STATE if vars(self).get(SLIM) else TORCH_STATE
+        return [*state, *spec_names(self)], []
