@@ -24,6 +24,7 @@ import shlex
 import shutil
 import sys
 import time
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -73,6 +74,14 @@ def write_manifest(entries: dict[str, dict[str, Any]]) -> None:
     os.replace(tmp, MANIFEST)
 
 
+def rounds_of(path: Path) -> dict[str, Any]:
+    """The adversarial rounds a saved SeqGAIL ran and the one its validation selection kept
+    (0: the pre-training, BC-LSTM; None for BC-LSTM itself), read from the zip's data."""
+    with zipfile.ZipFile(path) as z:
+        data = json.loads(z.read("data"))
+    return {"rounds": data.get("_rounds"), "selected_round": data.get("selected_round")}
+
+
 def train_one(set_name: str, learner: str, work: Path) -> tuple[Path, dict[str, Any]]:
     """Train one model into ``work``, copy it into the package; its file and training record."""
     tset = get_set(set_name)
@@ -103,6 +112,7 @@ def train_one(set_name: str, learner: str, work: Path) -> tuple[Path, dict[str, 
         "env_id": info.env_id,
         "env_kwargs": info.env_kwargs,
         "budget": info.budget,
+        **rounds_of(target),
         "train_command": train_command(learner, tset.demos),
         "train_wall_s": round(info.train_wall_s, 1),
         "process_wall_s": round(wall, 1),
@@ -119,7 +129,7 @@ def evaluate_one(
     yet): its command, figures (and episodes on the checked 20), and its rows."""
     seeds = get_set(set_name).seeds(episodes)
     started = time.perf_counter()
-    plan = {} if acting == "plan" else None
+    plan: dict[str, Any] | None = {} if acting == "plan" else None
     e = evaluation(path, set_name, seeds, work / set_name, progress_bar=False, plan=plan)
     out: dict[str, Any] = {
         "command": evaluate_command(name, episodes, acting),

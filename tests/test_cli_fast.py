@@ -35,6 +35,9 @@ BAD = [
     (["evaluate", "{tmp}/none.zip", "--set", "room"], "no model file"),
     (["evaluate", "{tmp}", "--set", "mall"], "unknown test set 'mall'"),
     (["evaluate", "{tmp}", "--set", "room", "--episodes", "0"], "episodes must be an int"),
+    (["evaluate", "crowdnav/room/nope"], "no shipped model 'crowdnav/room/nope'"),
+    (["evaluate", "{tmp}/none.zip"], "give the test set (--set)"),
+    (["train", "bc", "--demos", ROOM, "--slim", "--out", "{tmp}"], "--slim is for SeqGAIL"),
     (["benchmark", "--sets", "mall", "--out", "{tmp}"], "unknown test set 'mall'"),
     (["benchmark", "--episodes", "0", "--out", "{tmp}"], "episodes must be an int"),
     (["benchmark", "--methods", "nope", "--out", "{tmp}"], "unknown method"),
@@ -62,6 +65,22 @@ def test_bad_arguments_are_rejected_before_torch_loads(tmp_path):
         "    assert not loaded, (argv, loaded)\n"
     )
     subprocess.run([sys.executable, "-c", code], cwd=ROOT, check=True, timeout=300)
+
+
+def test_models_list_prints_the_shipped_models_without_torch():
+    code = (
+        "import sys\n"
+        "from seqgail_algo.cli import main\n"
+        "assert main(['models', 'list']) == 0\n"
+        "assert 'torch' not in sys.modules\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], cwd=ROOT, check=True, timeout=300, capture_output=True
+    ).stdout.decode()
+    for name in ("crowdnav/room/seqgail", "crowdnav/corridor/bc-lstm"):
+        assert f"{name}  (SeqGAIL, 0.3" in out, out
+    assert "crowdnav train seqgail --demos crowdnav/room/rrtstar-v0 --seed 0" in out
+    assert "crowdnav evaluate crowdnav/room/seqgail --episodes 100 --plan" in out
 
 
 def test_help_texts_come_from_the_registries(capsys):

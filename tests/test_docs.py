@@ -18,6 +18,7 @@ from seqgail_algo.fcn import config as fcn_config
 from seqgail_algo.fcn.config import FCNConfig
 from seqgail_algo.gail import config as gail_config
 from seqgail_algo.gail.config import GAILConfig
+from seqgail_algo.models import markdown as shipped_models_markdown
 from seqgail_algo.planner.config import PlannerConfig
 from seqgail_algo.seqgail import config as seqgail_config
 from seqgail_algo.seqgail.config import SeqGAILConfig
@@ -78,6 +79,14 @@ def test_planner_settings_table_is_the_config_table():
     assert PlannerConfig.markdown() in page, (
         "docs/planner.md's settings table is stale: regenerate it with "
         "`python -m seqgail_algo.planner.config`"
+    )
+
+
+def test_shipped_models_table_is_the_manifest_table():
+    page = (ROOT / "docs" / "saving.md").read_text()
+    assert shipped_models_markdown() in page, (
+        "docs/saving.md's shipped models table is stale: regenerate it with "
+        "`python -m seqgail_algo.models`"
     )
 
 

@@ -1,5 +1,6 @@
-"""Installing like a library: the wheel carries the shipped datasets, the env needs no
-learner dependency, and without the ``algos`` extra the learners name its install command.
+"""Installing like a library: the wheel carries the shipped datasets and trained models, the
+env needs no learner dependency, and without the ``algos`` extra the learners name its install
+command.
 
 The wheel is built offline from a copy of the sources (``pip wheel --no-deps
 --no-build-isolation``, the installed setuptools), so the checkout gets no ``build/`` folder.
@@ -23,13 +24,24 @@ PACKAGES = ("crowdnav_env", "crowdnav_highway", "crowdnav_parallel", "seqgail_al
 
 
 def _shipped_files() -> list[str]:
-    """The shipped datasets' files, as wheel paths (``crowdnav_env/demos/...``)."""
-    demos = ROOT / "crowdnav_env" / "demos"
+    """The shipped datasets' and trained models' files, as wheel paths
+    (``crowdnav_env/demos/...``, ``seqgail_algo/models/...``)."""
+    folders = (ROOT / "crowdnav_env" / "demos", ROOT / "seqgail_algo" / "models")
     return sorted(
         p.relative_to(ROOT).as_posix()
-        for p in demos.rglob("*")
-        if p.is_file() and not p.name.startswith(".")
+        for folder in folders
+        for p in folder.rglob("*")
+        if p.is_file() and not p.name.startswith(".") and p.suffix != ".pyc"
     )
+
+
+def test_shipped_models_are_package_data():
+    files = _shipped_files()
+    assert "seqgail_algo/models/manifest.json" in files
+    for set_name in ("open", "room", "dense", "corridor"):
+        for learner in ("seqgail", "bc-lstm"):
+            for suffix in (".zip", ".json"):
+                assert f"seqgail_algo/models/crowdnav/{set_name}/{learner}{suffix}" in files
 
 
 def test_shipped_datasets_are_package_data():

@@ -21,7 +21,8 @@ Whatever ``trusted``, a file is read only within :data:`MAX_ENTRY_BYTES` per zip
 :data:`MAX_TOTAL_BYTES` in all (:func:`check_sizes`, which also looks inside the torch entries),
 a damaged file is a one-line ``ValueError``, and the model remembers the CrowdNav world it was
 trained in (:data:`WORLD`): ``load`` refuses an env of another world unless
-``allow_other_world=True``.
+``allow_other_world=True``. A ``path`` that is no file but a shipped model's name
+(``"crowdnav/room/seqgail"``) loads that model (:mod:`seqgail_algo.models`).
 
 >>> from gymnasium import spaces
 >>> entry = encode(spaces.Discrete(3))
@@ -69,9 +70,9 @@ SPEC = "_saved_spec"
 #: The attribute holding the CrowdNav config a model was trained in (None: another env).
 WORLD = "_trained_world"
 #: Largest uncompressed zip entry a load reads (also each record inside a torch entry). The
-#: largest entry of this package's models is 0.4 MB (SeqGAIL's discriminator; with the default
-#: sizes a whole saved model is at most 2 MB, Adam's moments included): a wide margin for larger
-#: networks, far below a zip bomb's gigabytes.
+#: largest entry of this package's models is 0.65 MB (the Adam moments of SeqGAIL's
+#: discriminator; with the default sizes a whole saved model is at most 2.2 MB, 0.32 MB slim):
+#: a wide margin for larger networks, far below a zip bomb's gigabytes.
 MAX_ENTRY_BYTES = 128 * 2**20
 #: Largest total a load decompresses from one file (every entry, torch records included), and
 #: the largest file it reads.

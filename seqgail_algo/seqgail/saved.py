@@ -21,6 +21,7 @@ from crowdnav_env.config import CrowdNavConfig
 from seqgail_algo.common.legacy import moved_modules
 from seqgail_algo.common.saving import SafeLoadingAlgorithm, attach_spec, spec_names
 from seqgail_algo.seqgail.data import World, crowdnav_world
+from seqgail_algo.seqgail.policies import SeqGAILPolicy
 
 SelfSaving = TypeVar("SelfSaving", bound="SeqGAILSaving")
 
@@ -61,6 +62,8 @@ class SeqGAILSaving(SafeLoadingAlgorithm):
 
     demonstrations: Any  # what the model learns from (saved when an id or a path)
     _crowdnav: World | None  # the CrowdNav world it was made (or loaded) in
+    rollout_policy: SeqGAILPolicy  # the generator's copy that runs the completions
+    _d_pretrained: bool  # the discriminator was pre-trained
 
     @classmethod
     def load(

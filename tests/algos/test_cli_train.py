@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import zipfile
 
 import pytest
 
@@ -73,6 +74,29 @@ def test_evaluate_as_a_planner(bc_model, tmp_path, capsys):
     assert "unknown setting 'n_candidate'" in capsys.readouterr().err
     assert main([*argv, "--planner", "n_candidates=4"]) == 2
     assert "--planner needs --plan" in capsys.readouterr().err
+
+
+def test_train_slim_saves_the_generator_only(tmp_path, capsys):
+    out = tmp_path / "bc-lstm"
+    argv = ["train", "bc-lstm", "--demos", ROOM, "--slim", "--out", str(out), "--no-progress"]
+    tiny = ["--budget", "seqgail.pretrain_epochs=1", "--budget", "seqgail.max_demos=10"]
+    assert main([*argv, *tiny]) == 0
+    with zipfile.ZipFile(out / "model.zip") as z:
+        names = set(z.namelist())
+    assert "policy.pth" in names and "discriminator.pth" not in names
+    assert (out / "model.zip").stat().st_size < 500_000
+
+
+def test_evaluate_and_render_a_shipped_model_by_name(tmp_path, capsys, monkeypatch):
+    """A shipped model's name: its own set by default, written under eval/ here."""
+    monkeypatch.chdir(tmp_path)
+    assert main(["evaluate", "crowdnav/room/bc-lstm", "--episodes", "2", "--no-progress"]) == 0
+    assert "| bc-lstm | 2 |" in capsys.readouterr().out
+    rows = json.loads((tmp_path / "eval/crowdnav-room-bc-lstm/room/metrics.json").read_text())
+    assert [r["seed"] for r in rows["rows"]] == [2_000_000, 2_000_001]
+    gif = tmp_path / "shipped.gif"
+    assert main(["render", "crowdnav/open/seqgail", "--out", str(gif)]) == 0
+    assert "seqgail model on circle_crossing" in capsys.readouterr().out and gif.is_file()
 
 
 def test_render_a_saved_model_beside_the_expert(bc_model, tmp_path, capsys):

@@ -162,6 +162,37 @@ def test_seqgail_round_trip_keeps_the_crowdnav_world_and_buffers(models, tmp_pat
         SeqGAIL.load(tmp_path / "m.zip", env=gym.make("CrowdNav-v0", n_humans=3))
 
 
+def test_a_slim_save_keeps_the_generator_only(models, tmp_path, no_unpickling):
+    """``save(path, slim=True)``: the generator's weights, loaded by the same safe load; the
+    rollout copy is the generator, the discriminator starts afresh and is pre-trained again
+    when training goes on."""
+    model = models["SeqGAIL"]
+    model.save(tmp_path / "full.zip")
+    model.save(tmp_path / "slim.zip", slim=True)
+    with zipfile.ZipFile(tmp_path / "full.zip") as z:
+        full = set(z.namelist())
+    with zipfile.ZipFile(tmp_path / "slim.zip") as z:
+        slim = set(z.namelist())
+    gone = {f"{n}.pth" for n in ("policy.optimizer", "rollout_policy", "discriminator")}
+    assert slim == full - gone - {"d_optimizer.pth"} and "policy.pth" in slim
+    assert (tmp_path / "slim.zip").stat().st_size < (tmp_path / "full.zip").stat().st_size / 3
+    assert "_saved_slim" not in vars(model)  # saving leaves the model as it was
+    env = gym.make("CrowdNav-v0")
+    loaded = SeqGAIL.load(tmp_path / "slim.zip", env=env, demonstrations=ROOM)
+    obs = _observations()
+    np.testing.assert_array_equal(
+        loaded.predict(obs, deterministic=True)[0], model.predict(obs, deterministic=True)[0]
+    )
+    for a, b in zip(loaded.rollout_policy.parameters(), model.policy.parameters(), strict=True):
+        assert th.equal(a, b)
+    assert loaded._pretrained and not loaded._d_pretrained and "_saved_slim" not in vars(loaded)
+    loaded.learn(8)  # goes on: D pre-trained again, then adversarial rounds
+    assert loaded._d_pretrained and loaded.num_timesteps >= 8
+    loaded.save(tmp_path / "again.zip")  # a full save again, discriminator included
+    with zipfile.ZipFile(tmp_path / "again.zip") as z:
+        assert set(z.namelist()) == full
+
+
 def test_load_without_the_zip_suffix_and_from_a_file_object(models, tmp_path, no_unpickling):
     models["BC"].save(tmp_path / "bc.zip")
     BC.load(tmp_path / "bc")
