@@ -1,8 +1,8 @@
 """The shipped models (seqgail_algo/models): each loads by name, is a slim file, and plays
 the figures its manifest records on the first 20 test scenarios: every model its episodes'
-navigation figures (success, collision, steps, path length), and the room's models, acting
-and planning, every figure against the RRT* expert's paths (the expert's runs cost 0.3-1 s a
-scenario, so one set only: the module stays under a minute).
+navigation figures (success, collision, steps, path length), and a few (:data:`WITH_EXPERT`)
+every figure against the RRT* expert's paths (the expert's runs cost 0.3-1 s a scenario, so
+two sets only: the module stays under a minute).
 
 The contract of the figures: evaluation is deterministic given the seeds (the models act
 deterministically, the planner's draws and the expert's RRT* are seeded per scenario), so on
@@ -46,13 +46,15 @@ DIFFERING = 1
 #: (about a second each); the rest (distance metric, feature-count error, against the RRT*
 #: expert's path, 0.3-1 s of planning per scenario) only where :data:`WITH_EXPERT` says.
 NAVIGATION = ("seed", "success", "collision", "timeout", "steps", "path_length")
-#: (name, acting) replayed in full, expert included: the room's models acting by themselves
-#: and planning (the planner costs 0.3-0.5 s a path; the whole test stays under a minute).
+#: (name, acting) replayed in full, expert included: the room's models acting by themselves,
+#: and planning the room's BC-LSTM and the open crossing's SeqGAIL (the room's SeqGAIL kept its
+#: pre-training, BC-LSTM's weights; the planner costs 0.3-0.5 s a path, and the module stays
+#: under a minute).
 WITH_EXPERT = [
     ("crowdnav/room/bc-lstm", "policy"),
     ("crowdnav/room/seqgail", "policy"),
     ("crowdnav/room/bc-lstm", "plan"),
-    ("crowdnav/room/seqgail", "plan"),
+    ("crowdnav/open/seqgail", "plan"),
 ]
 
 
