@@ -21,7 +21,8 @@ Whatever ``trusted``, a file is read only within :data:`MAX_ENTRY_BYTES` per zip
 :data:`MAX_TOTAL_BYTES` in all (:func:`check_sizes`, which also looks inside the torch entries),
 a damaged file is a one-line ``ValueError``, and the model remembers the CrowdNav world it was
 trained in (:data:`WORLD`): ``load`` refuses an env of another world unless
-``allow_other_world=True``.
+``allow_other_world=True``. A ``path`` that is no file but a shipped model's name
+(``"crowdnav/room/seqgail"``) loads that model (:mod:`seqgail_algo.models`).
 
 >>> from gymnasium import spaces
 >>> entry = encode(spaces.Discrete(3))
@@ -62,15 +63,16 @@ from stable_baselines3.common.utils import ConstantSchedule, FloatSchedule, Line
 from crowdnav_env.config import CrowdNavConfig
 from seqgail_algo.common.config import LearnerConfig
 from seqgail_algo.common.world import check_world, world_of
+from seqgail_algo.models import shipped_file
 
 #: The attribute (and, with ``.pth``, the zip entry) that holds the spec.
 SPEC = "_saved_spec"
 #: The attribute holding the CrowdNav config a model was trained in (None: another env).
 WORLD = "_trained_world"
 #: Largest uncompressed zip entry a load reads (also each record inside a torch entry). The
-#: largest entry of this package's models is 0.4 MB (SeqGAIL's discriminator; with the default
-#: sizes a whole saved model is at most 2 MB, Adam's moments included): a wide margin for larger
-#: networks, far below a zip bomb's gigabytes.
+#: largest entry of this package's models is 0.65 MB (the Adam moments of SeqGAIL's
+#: discriminator; with the default sizes a whole saved model is at most 2.2 MB, 0.32 MB slim):
+#: a wide margin for larger networks, far below a zip bomb's gigabytes.
 MAX_ENTRY_BYTES = 128 * 2**20
 #: Largest total a load decompresses from one file (every entry, torch records included), and
 #: the largest file it reads.
@@ -619,13 +621,18 @@ class SafeLoadingAlgorithm(BaseAlgorithm):
         :param trusted: unpickle the zip's pickled entries, as SB3 does: needed for zips saved
             by earlier versions of this package or by other code. Unpickling can run any
             code: only for files you trust.
+        :param path: the file, or a shipped model's name (``"crowdnav/room/seqgail"``,
+            :mod:`seqgail_algo.models`) when no file has that name.
         :param allow_other_world: accept an ``env`` whose CrowdNav world (the config's
             :data:`~crowdnav_env.config.WORLD_FIELDS`: scenario, crowd, robot, lattice)
             differs from the one the model was trained in (default: ``ValueError``).
         :raises ValueError: (unless ``trusted``) the zip holds a pickled entry that its plain
             data does not describe; the file is larger than the limits (:func:`check_sizes`),
-            damaged or of another kind of model; ``env`` is another world.
+            damaged or of another kind of model; ``env`` is another world; ``path`` has the
+            form of a shipped model's name but is neither a file nor shipped, or is a shipped
+            model of another class.
         """
+        path = shipped_file(path, cls)  # a shipped model's name: its file
         file, objects, spec = safe_load_arguments(cls, path, custom_objects, trusted)
         what = os.fspath(path) if isinstance(path, str | os.PathLike) else "the file"
         with unpickling_refused(cls, what):
