@@ -96,7 +96,7 @@ def read_keras_h5(path: str | Path) -> KerasFile:
             raise KerasImportError(f"{path}: 'model_config' is not JSON ({e})") from e
         if not isinstance(config, dict) or "class_name" not in config:
             raise KerasImportError(f"{path}: 'model_config' has no class_name")
-        group = f["model_weights"] if "model_weights" in f else f
+        group = f.get("model_weights", f)
         if not isinstance(group, h5py.Group):
             raise KerasImportError(f"{path}: 'model_weights' is not a group")
         return KerasFile(
@@ -217,6 +217,9 @@ class _UpSampling2d(nn.Module):
 
 
 class _BatchNorm(nn.Module):
+    scale: th.Tensor
+    shift: th.Tensor
+
     def __init__(self, cfg: dict[str, Any], weights: list[np.ndarray]):
         super().__init__()
         if cfg.get("axis", -1) not in (1, -3):
@@ -244,11 +247,14 @@ class _Lambda(nn.Module):
         return self.fn(*xs)
 
 
-def _concat_axis(cfg: dict[str, Any]) -> int:
-    axis = int(cfg.get("axis", -1))
-    if axis not in (1, -3):
-        raise KerasImportError(f"layer {cfg['name']!r}: Concatenate off the channel axis")
-    return 1
+class _Concat(nn.Module):
+    def __init__(self, cfg: dict[str, Any]):
+        super().__init__()
+        if int(cfg.get("axis", -1)) not in (1, -3):
+            raise KerasImportError(f"layer {cfg['name']!r}: Concatenate off the channel axis")
+
+    def forward(self, *xs: th.Tensor) -> th.Tensor:
+        return th.cat(xs, dim=1)
 
 
 @dataclass
@@ -275,7 +281,7 @@ _BUILDERS: dict[str, Callable[[dict[str, Any], _Ctx], nn.Module]] = {
     "BatchNormalization": lambda c, k: _BatchNorm(c, k.weights),
     "Activation": lambda c, k: _Lambda(_activation(c.get("activation", "linear"), c["name"])),
     "Dropout": lambda c, k: nn.Identity(),
-    "Concatenate": lambda c, k: _Lambda(lambda *xs, a=_concat_axis(c): th.cat(xs, dim=a)),
+    "Concatenate": lambda c, k: _Concat(c),
     "Add": lambda c, k: _Lambda(_add),
 }
 
@@ -331,7 +337,8 @@ def _inbound(layer: dict[str, Any]) -> tuple[str, ...]:
 
 def _graph(config: dict[str, Any]) -> tuple[list[dict[str, Any]], list[str], list[str]]:
     """(layers with resolved ``sources``, input names, output names) of a model config."""
-    kind, body = config["class_name"], config.get("config")
+    kind: str = config["class_name"]
+    body: Any = config.get("config")
     if kind == "Sequential":
         layers = body if isinstance(body, list) else (body or {}).get("layers", [])
         if not layers:
