@@ -43,6 +43,7 @@ nav:
       - The environment: environment.md
       - The RRT* expert: expert.md
       - Demonstration datasets: datasets.md
+      - The FCN authors' networks: upo.md
       - SeqGAIL: seqgail.md
       - The other learners: learners.md
       - Richer observations: observations.md

@@ -70,7 +70,7 @@ def path_check(net: th.nn.Module, scans: ScanSet, batch: int) -> tuple[float, fl
 
 
 def row(label: str, m: Metrics, ref: Metrics | None = None) -> str:
-    cells = f"{label:<34} {m.loss:.7e} {m.mae:.7e} {m.mse:.7e}"
+    cells = f"{label:<36} {m.loss:.7e} {m.mae:.7e} {m.mse:.7e}"
     if ref is not None:
         rel = [abs(a / b - 1) for a, b in ((m.loss, ref.loss), (m.mae, ref.mae), (m.mse, ref.mse))]
         cells += "   rel. diff " + " ".join(f"{r:.1e}" for r in rel)
@@ -78,7 +78,7 @@ def row(label: str, m: Metrics, ref: Metrics | None = None) -> str:
 
 
 def human_sets(batch: int, ablations: bool) -> None:
-    print(f"{'':<34} {'loss':<13} {'MAE':<13} {'MSE':<13}")
+    print(f"{'':<36} {'loss':<13} {'MAE':<13} {'MSE':<13}")
     for name in HUMAN_SETS:
         ref = authors_metrics(name)
         net = load_upo_fcn(name)
