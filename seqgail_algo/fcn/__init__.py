@@ -34,6 +34,8 @@ Modules: :mod:`~seqgail_algo.fcn.geometry` (frame, cells, rasterisation, the sav
 :class:`~seqgail_algo.fcn.geometry.Geometry`), :mod:`~seqgail_algo.fcn.data` (replayed
 demonstrations), :mod:`~seqgail_algo.fcn.network` (the U-Net), :mod:`~seqgail_algo.fcn.fcn`
 (the model and its hyperparameters) and :mod:`~seqgail_algo.fcn.planner` (FCN-RRT*).
+The FCN authors' own trained networks, rebuilt in torch from their Keras files, are in
+:mod:`~seqgail_algo.fcn.upo` (with :mod:`~seqgail_algo.fcn.keras_import`).
 
 Torch runs with its global thread settings; on a loaded machine ``torch.set_num_threads(1)``
 makes single-observation :meth:`FCN.predict` far faster (4 ms instead of > 100 ms measured

@@ -18,10 +18,11 @@ Backend conventions, from the file's ``backend`` attribute:
 - **'same' padding.** For odd kernels both pad ``k // 2`` on each side. For even kernels (and
   strides) TensorFlow pads ``total // 2`` before and the rest after; Theano pads ``k // 2`` on
   both sides and crops the output to ``ceil(n / stride)``.
-- **'same' pooling.** TensorFlow pads after (ignoring padded cells). Theano pads
-  ``pool - 1`` (even pool) or ``pool - 2`` (odd pool > 2) zeros on *both* sides, pools and
-  keeps the first ``ceil(n / stride)`` outputs: a 2 x 2 'same' pool of an even-sized map then
-  reads windows ``[-1, 0], [1, 2], ...`` rather than ``[0, 1], [2, 3], ...``.
+- **'same' pooling.** TensorFlow pads after. Theano pads ``pool - 1`` (even pool) or
+  ``pool - 2`` (odd pool > 2) cells on *both* sides, pools and keeps the first
+  ``ceil(n / stride)`` outputs: a 2 x 2 'same' pool of an even-sized map then reads windows
+  ``[-1, 0], [1, 2], ...`` rather than ``[0, 1], [2, 3], ...``. A maximum skips padded
+  cells in both; Theano's average counts them as zeros, TensorFlow's leaves them out.
 
 >>> from seqgail_algo.fcn.upo import UPO_DIR
 >>> net = load_keras_h5(UPO_DIR / "models" / "human_set1" / "my_model.h5")
@@ -193,10 +194,8 @@ class _Pool2d(nn.Module):
                 return F.max_pool2d(x, self.pool, self.stride)
             return F.avg_pool2d(x, self.pool, self.stride)
         (t, b, h), (left, right, w) = self._pads(x.shape[2], 0), self._pads(x.shape[3], 1)
-        if self.mode == "max":
-            # Theano pads zeros, TensorFlow ignores padded cells (-inf for a maximum).
-            fill = 0.0 if self.theano else -math.inf
-            y = F.max_pool2d(F.pad(x, (left, right, t, b), value=fill), self.pool, self.stride)
+        if self.mode == "max":  # both backends skip padded cells: -inf for a maximum
+            y = F.max_pool2d(F.pad(x, (left, right, t, b), value=-math.inf), self.pool, self.stride)
         elif self.theano:  # 'average_inc_pad': padded zeros count
             y = F.avg_pool2d(F.pad(x, (left, right, t, b)), self.pool, self.stride)
         else:  # TensorFlow averages over the real cells only
