@@ -1,6 +1,6 @@
 """Seeded scenario generators. Each family is registered in :data:`SCENARIOS`."""
 
-from crowdnav_env.scenarios import corridor, crossing, mixed, room  # noqa: F401  (registers)
+from crowdnav_env.scenarios import corridor, crossing, mixed, room, upo  # noqa: F401  (registers)
 from crowdnav_env.scenarios.base import (
     ON_GOAL_CHOICES,
     SCENARIOS,

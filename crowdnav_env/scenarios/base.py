@@ -53,8 +53,10 @@ class Scenario:
 
     Obstacles are convex polygons (counter-clockwise corner arrays). People walk through
     their ``human_waypoints`` in order (``on_goal="new_goal"`` cycles through them;
-    ``"stop"`` halts at the first); a person with speed 0 stands still. All arrays are
-    read-only.
+    ``"stop"`` halts at the first); a person with speed 0 stands still. A person's heading
+    at frame 0 (what the features' asymmetric f2 reads) points to its first waypoint, and a
+    standing person keeps it: the ``upo`` family faces its standing people the way their
+    images show with a first waypoint 1 cm ahead. All arrays are read-only.
     """
 
     family: str
