@@ -166,6 +166,8 @@ class GoalSeekingDemonstrator:
 register_demonstrator("goal-seeking", GoalSeekingDemonstrator)
 # The RRT* expert (imported on first use, also in worker processes).
 register_demonstrator("rrtstar", "crowdnav_env.planning.expert:RRTStarExpert")
+# The UPO labels, followed on the action lattice (``upo`` scenarios only).
+register_demonstrator("upo-label", "crowdnav_env.planning.label_follower:UpoLabelFollower")
 # highway-env's drivers (need the `highway` extra; importing them registers its env ids).
 register_demonstrator("highway-idm", "crowdnav_highway.expert:IDMExpert")
 register_demonstrator("highway-lookahead", "crowdnav_highway.expert:LookaheadExpert")

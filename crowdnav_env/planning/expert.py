@@ -43,6 +43,17 @@ def point_along(path: np.ndarray, origin: np.ndarray, ahead: float) -> np.ndarra
     return path[j] + f * ab[j]
 
 
+def path_action(u: Any, path: np.ndarray, pos: np.ndarray) -> int:
+    """The allowed action of the unwrapped env ``u`` whose point is closest to the point of
+    ``path`` one step (robot_speed * dt) ahead of ``pos``'s projection on it (the last
+    action, stay, when every action is masked)."""
+    target = point_along(path, pos, u.config.robot_speed * u.config.dt)
+    cand = u.candidate_points()
+    mask = u.action_masks()
+    d = np.where(mask, np.linalg.norm(cand - target, axis=1), np.inf)
+    return int(np.argmin(d)) if mask.any() else len(cand) - 1
+
+
 class RRTStarExpert:
     """Replanning RRT* expert with SB3-style ``predict`` and the dataset ``Demonstrator``
     interface (``reset(env)``, ``act(env, obs)``, ``last_path``, ``last_planning_time``).
@@ -183,12 +194,7 @@ class RRTStarExpert:
 
     def _choose(self, u: Any, snapshot: CrowdSnapshot, pos: np.ndarray) -> tuple[int, float]:
         assert self.plan is not None
-        ahead = u.config.robot_speed * u.config.dt
-        target = point_along(self.plan.path, pos, ahead)
-        cand = u.candidate_points()
-        mask = u.action_masks()
-        d = np.where(mask, np.linalg.norm(cand - target, axis=1), np.inf)
-        a = int(np.argmin(d)) if mask.any() else len(cand) - 1
+        a = path_action(u, self.plan.path, pos)
         return a, float(self._predicted_gaps(u, snapshot, pos)[a])
 
     def _safest(self, u: Any, snapshot: CrowdSnapshot, pos: np.ndarray) -> int:
