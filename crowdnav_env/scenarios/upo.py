@@ -313,17 +313,22 @@ def obstacle_rectangles(mask: np.ndarray) -> np.ndarray:
     return np.concatenate([low, high], axis=1).reshape(-1, 4)
 
 
+def goal_pixel(cls: np.ndarray) -> np.ndarray:
+    """The (row, col) of the goal disc's centre in a class image (:func:`classify`);
+    ``ValueError`` when it shows none."""
+    goals = [b for b in components(cls == GOAL) if len(b[0]) >= MIN_BLOB]
+    if not goals:
+        raise ValueError("the image shows no goal disc (grey level 63)")
+    rows, cols = max(goals, key=lambda b: len(b[0]))
+    return fit_disc(np.where(cls == GOAL, 1, -1), rows, cols, GOAL_RADIUS_PX)
+
+
 def parse_image(image: np.ndarray) -> UpoScene:
     """The scene of an input image (module docstring); ``ValueError`` when it has no goal."""
     if np.shape(image) != (SIZE, SIZE):
         raise ValueError(f"a UPO image is {SIZE} x {SIZE}, got shape {np.shape(image)}")
     cls = classify(image)
-    goals = [b for b in components(cls == GOAL) if len(b[0]) >= MIN_BLOB]
-    if not goals:
-        raise ValueError("the image shows no goal disc (grey level 63)")
-    rows, cols = max(goals, key=lambda b: len(b[0]))
-    weights = np.where(cls == GOAL, 1, -1)
-    goal_px = fit_disc(weights, rows, cols, GOAL_RADIUS_PX)
+    goal_px = goal_pixel(cls)
     people, headings = [], []
     person = (cls == PERSON) | (cls == TRIANGLE)
     weights = np.where(person, 1, np.where(cls == GOAL, 0, -1))

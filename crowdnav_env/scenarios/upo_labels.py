@@ -67,7 +67,7 @@ def path_mask(label: np.ndarray) -> np.ndarray:
 
 def goal_pixel(image: np.ndarray) -> tuple[int, int]:
     """The (row, col) of the goal disc's centre in an input image."""
-    r, c = upo.world_to_pixel(upo.parse_image(image).goal)
+    r, c = upo.goal_pixel(upo.classify(image))
     return int(r), int(c)
 
 
@@ -208,20 +208,23 @@ def excluded_files() -> dict[str, str]:
 
 
 # --------------------------------------------------------------------------------- scans
-def _grown_goal(cls: np.ndarray) -> np.ndarray:
-    g = np.pad(cls == upo.GOAL, 1)
-    out = np.zeros_like(g)
+def _scan_planes(cls: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(packed person, triangle and obstacle bit planes, packed goal disc grown by 1 px)."""
+    goal = np.pad(cls == upo.GOAL, 1)
+    grown = np.zeros_like(goal)
     for dr in (-1, 0, 1):
         for dc in (-1, 0, 1):
-            out |= np.roll(np.roll(g, dr, axis=0), dc, axis=1)
-    return out[1:-1, 1:-1]
+            grown |= np.roll(np.roll(goal, dr, axis=0), dc, axis=1)
+    planes = np.stack([cls == k for k in (upo.PERSON, upo.TRIANGLE, upo.OBSTACLE)])
+    return np.packbits(planes), np.tile(np.packbits(grown[1:-1, 1:-1]), 3)
 
 
 def scan_groups(set_name: str = "rrt_test_500") -> dict[str, int]:
     """``{file: scan}``: the inputs of a set grouped by laser scan (module docstring)."""
     names = upo.set_images(set_name, keep_excluded=True)
-    cls = np.stack([upo.classify(upo.read_image(image_path(set_name, n))) for n in names])
-    free = ~np.stack([_grown_goal(c) for c in cls])
+    packed = [_scan_planes(upo.classify(upo.read_image(image_path(set_name, n)))) for n in names]
+    planes = np.stack([p for p, _ in packed])
+    goals = np.stack([g for _, g in packed])
     scan = -np.ones(len(names), dtype=np.int64)
     for i in range(len(names)):
         if scan[i] >= 0:
@@ -230,8 +233,9 @@ def scan_groups(set_name: str = "rrt_test_500") -> dict[str, int]:
         todo = [i]
         while todo:
             k = todo.pop()
-            same = ~((cls != cls[k]) & free & free[k]).any(axis=(1, 2))
-            new = np.flatnonzero(same & (scan < 0))
+            rest = np.flatnonzero(scan < 0)
+            differ = (planes[rest] ^ planes[k]) & ~(goals[rest] | goals[k])
+            new = rest[~differ.any(axis=1)]
             scan[new] = scan[i]
             todo += new.tolist()
     return dict(zip(names, scan.tolist(), strict=True))
