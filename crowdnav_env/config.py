@@ -59,7 +59,7 @@ class CrowdNavConfig:
     """Every option of ``CrowdNav-v0`` (pass them to ``gym.make`` as keywords).
 
     :param scenario: scenario family: ``room``, ``circle_crossing``, ``square_crossing``,
-        ``corridor`` or ``mixed``.
+        ``corridor``, ``mixed`` or ``upo`` (the UPO scans).
     :param n_humans: number of people, 0..50.
     :param scenario_options: family-specific options (see each generator's docstring).
     :param human_radius: person disc radius, m.
