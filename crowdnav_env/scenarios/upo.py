@@ -10,9 +10,10 @@ origin, is at pixel (100, 100). :func:`parse_image` reads a scene from it:
   person's orientation triangle 153, laser obstacle point 204);
 - the goal is the disc of radius 4 px (0.2 m), the people the discs of radius 6 px (0.3 m),
   each fitted as the integer centre pixel that best explains the blob (robust to the image
-  edge and to the goal drawn over a person); the centre's world point is the pixel's centre;
-- a person's heading is the direction that makes the redrawn orientation triangle (base the
-  disc's diameter across the heading, apex 0.45 m ahead) overlap the image's triangle best;
+  edge and to the goal drawn over a person); the goal is that pixel's centre;
+- a person's heading, and its centre within that pixel, are those that make the redrawn
+  orientation triangle (base the disc's diameter across the heading, apex 0.45 m ahead)
+  overlap the image's triangle best (:func:`fit_person`);
 - the obstacles are the laser points: each obstacle pixel's centre (the best estimate of a
   point drawn in it) as a 1 cm square, runs of pixels along rows and then equal runs of
   consecutive rows merged into one rectangle through their centres. (Whole-pixel squares
@@ -52,7 +53,6 @@ RESOLUTION = 0.05  # m per pixel
 #: Class indices and their nominal grey levels.
 FREE, GOAL, PERSON, TRIANGLE, OBSTACLE = range(5)
 LEVELS = np.array([0, 63, 102, 153, 204])
-PATH_LEVEL = 255
 GOAL_RADIUS_PX = 4
 PERSON_RADIUS_PX = 6
 #: The orientation triangle's apex, ahead of the centre (0.3 m radius + 0.15 m), m.
@@ -115,10 +115,10 @@ def read_image(path: str | Path) -> np.ndarray:
     try:
         with Image.open(p) as im:
             mode = im.mode
-            a = np.asarray(im.convert("L") if mode in ("RGB", "RGBA") else im)
+            a = np.asarray(im)
     except UnidentifiedImageError as e:
         raise ValueError(f"{p} is not an image: {e}") from None
-    if a.shape != (SIZE, SIZE) or a.dtype != np.uint8:
+    if mode != "L" or a.shape != (SIZE, SIZE):
         raise ValueError(
             f"{p}: a UPO image is {SIZE} x {SIZE} greyscale (uint8), got shape {a.shape}, "
             f"mode {mode}"
@@ -260,28 +260,33 @@ def fit_person(
     """The world centre (within the pixel ``centre_px``) and heading of a person whose
     redrawn triangle overlaps its triangle pixels ``tri_rows, tri_cols`` best (IoU within
     the image; ties averaged): :data:`SUBPIXEL` positions x :data:`HEADING_SEARCH` around
-    the direction of the pixels' centroid."""
+    the direction of the pixels' centroid, searched again around the best heading while it
+    is at the end of the range (a triangle cut by the image's edge), at most 4 times."""
     corner = pixel_centres(centre_px[:1], centre_px[1:])[0] - 0.5 * RESOLUTION * np.array([1, -1])
     if len(tri_rows) == 0:
         return corner + 0.5 * RESOLUTION * np.array([1, -1]), 0.0
-    start = math.atan2(centre_px[0] - tri_rows.mean(), tri_cols.mean() - centre_px[1])
     u = np.array(SUBPIXEL) * RESOLUTION
-    offsets = np.stack(np.meshgrid(u, -u, indexing="ij"), -1).reshape(-1, 2)
-    heads = start + np.radians(HEADING_SEARCH)
-    centres = np.repeat(corner + offsets, len(heads), axis=0)
-    headings = np.tile(heads, len(offsets))
+    offsets = corner + np.stack(np.meshgrid(u, -u, indexing="ij"), -1).reshape(-1, 2)
     origin = _window_origin(centre_px)
-    masks = triangle_masks(centres, headings, origin)
-    seen = np.zeros(masks.shape[1:], dtype=bool)
+    seen = np.zeros((2 * WINDOW + 1,) * 2, dtype=bool)
     seen[tri_rows - origin[0], tri_cols - origin[1]] = True
     g = np.arange(2 * WINDOW + 1)
     inside = ((g + origin[0] >= 0) & (g + origin[0] < SIZE))[:, None] & (
         (g + origin[1] >= 0) & (g + origin[1] < SIZE)
     )[None, :]
-    masks &= inside
-    inter = (masks & seen).sum(axis=(1, 2))
-    iou = inter / np.maximum((masks | seen).sum(axis=(1, 2)), 1)
-    best = iou >= iou.max() - 1e-12
+    start = math.atan2(centre_px[0] - tri_rows.mean(), tri_cols.mean() - centre_px[1])
+    for _ in range(4):
+        heads = start + np.radians(HEADING_SEARCH)
+        centres = np.repeat(offsets, len(heads), axis=0)
+        headings = np.tile(heads, len(offsets))
+        masks = triangle_masks(centres, headings, origin) & inside
+        inter = (masks & seen).sum(axis=(1, 2))
+        iou = inter / np.maximum((masks | seen).sum(axis=(1, 2)), 1)
+        best = iou >= iou.max() - 1e-12
+        k = int(np.argmax(iou)) % len(heads)
+        if 0 < k < len(heads) - 1:
+            break
+        start = float(heads[k])
     h = float(math.atan2(np.sin(headings[best]).mean(), np.cos(headings[best]).mean()))
     return centres[best].mean(axis=0), h
 

@@ -47,7 +47,7 @@ def _image(set_name: str, name: str) -> np.ndarray:
 
 def test_redrawn_scenes_match_their_inputs():
     """Over all 650 inputs (scripts/upo_redraw_iou.py): people mean 0.998, min 0.976; goal
-    1.000, 1.000; obstacles 1.000, 0.997; triangles alone 0.986, 0.908."""
+    1.000, 1.000; obstacles 1.000, 0.997; triangles alone 0.987, 0.908."""
     ious = collections.defaultdict(list)
     for s, n in SUBSET:
         for k, v in upo.redraw_iou(_image(s, n)).items():
@@ -117,6 +117,9 @@ def test_bad_images_raise_clear_errors(tmp_path):
     Image.fromarray(np.zeros((100, 120), dtype=np.uint8)).save(tmp_path / "small.png")
     with pytest.raises(ValueError, match=r"200 x 200 greyscale.*\(100, 120\)"):
         upo.read_image(tmp_path / "small.png")
+    Image.fromarray(np.zeros((200, 200, 3), dtype=np.uint8)).save(tmp_path / "rgb.png")
+    with pytest.raises(ValueError, match=r"greyscale.*mode RGB"):
+        upo.read_image(tmp_path / "rgb.png")
     (tmp_path / "text.jpg").write_text("not an image")
     with pytest.raises(ValueError, match="is not an image"):
         upo.read_image(tmp_path / "text.jpg")
