@@ -26,6 +26,7 @@ def main() -> None:
         env.reset(seed=0)
         for _ in range(3):
             env.step(int(np.flatnonzero(env.unwrapped.action_masks())[0]))  # type: ignore[attr-defined]
+    gym.make("CrowdNav-v0", scenario="upo").reset(seed=0)  # the UPO parser's triangles
     env = gym.make("CrowdNav-v0", observation="dict")  # the costmap
     env.reset(seed=0)
     env.step(0)
