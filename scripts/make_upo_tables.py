@@ -13,7 +13,7 @@ import argparse
 import collections
 import sys
 
-from crowdnav_env.scenarios import upo_labels
+from crowdnav_env.scenarios import upo, upo_labels
 
 
 def main() -> int:
@@ -22,11 +22,11 @@ def main() -> int:
     args = p.parse_args()
     if args.check:
         reasons, scans = upo_labels.exclusion_reasons(), upo_labels.scan_groups()
-        same = reasons == upo_labels.excluded_files() and scans == upo_labels.read_scans()
+        same = reasons == upo.excluded_files() and scans == upo_labels.read_scans()
         print("the committed tables match the rule" if same else "the committed tables DIFFER")
         return 0 if same else 1
     reasons, scans = upo_labels.write_excluded(), upo_labels.write_scans()
-    print(f"{len(reasons)} excluded ({upo_labels.EXCLUDED_CSV}):")
+    print(f"{len(reasons)} excluded ({upo.EXCLUDED_CSV}):")
     for file, reason in reasons.items():
         print(f"  {file}: {reason}")
     sizes = collections.Counter(scans.values())

@@ -31,6 +31,7 @@ unknown and taken as free). The ``upo`` family serves the images of a set by see
 
 from __future__ import annotations
 
+import csv
 import functools
 import math
 from collections.abc import Iterator, Mapping
@@ -41,11 +42,13 @@ from typing import Any
 import numba
 import numpy as np
 
-import crowdnav_env
 from crowdnav_env.scenarios.base import HumanParams, Scenario, register_scenario
 
 #: The UPO data shipped with the package, and its image sets.
-UPO_DIR = Path(crowdnav_env.__file__).resolve().parent / "data" / "upo"
+UPO_DIR = Path(__file__).resolve().parents[1] / "data" / "upo"
+#: What this project derived from them: the data rule's exclusions, the RRT* inputs' scans.
+DERIVED_DIR = UPO_DIR.parent / "upo_derived"
+EXCLUDED_CSV = DERIVED_DIR / "excluded.csv"
 SETS = ("rrt_test_500", "human_set1", "human_set2", "human_set3")
 SIZE = 200
 CENTRE = 100
@@ -442,16 +445,22 @@ def upo_scenario(path: str | Path, params: HumanParams | None = None) -> Scenari
     return scene_scenario(_scene_of(str(p)), params, options=options)
 
 
+@functools.cache
+def excluded_files() -> dict[str, str]:
+    """The committed exclusions of the data rule (:mod:`crowdnav_env.scenarios.upo_labels`),
+    ``{"<set>/<file>": reason}``, read from :data:`EXCLUDED_CSV`."""
+    with open(EXCLUDED_CSV, newline="") as f:
+        return {row["file"]: row["reason"] for row in csv.DictReader(f)}
+
+
 def set_images(set_name: str, keep_excluded: bool = False) -> tuple[str, ...]:
     """The input file names of a set, sorted; without those the data rule excludes
-    (:func:`crowdnav_env.scenarios.upo_labels.excluded_files`) unless ``keep_excluded``."""
+    (:func:`excluded_files`) unless ``keep_excluded``."""
     if set_name not in SETS:
         raise ValueError(f"unknown UPO set {set_name!r}; valid: {list(SETS)}")
     names = sorted(p.name for p in (UPO_DIR / "scans" / set_name / "input").glob("*.jpg"))
     if keep_excluded:
         return tuple(names)
-    from crowdnav_env.scenarios.upo_labels import excluded_files
-
     out = excluded_files()
     return tuple(n for n in names if f"{set_name}/{n}" not in out)
 

@@ -16,12 +16,11 @@ to the path pixel nearest the goal's; :func:`label_polyline` turns it into world
   path pixels connected to that start come no nearer the goal's centre than
   :data:`CONNECT_PX`;
 
-and ``duplicate-of:<set>/<file>``: an input whose class map (:func:`~crowdnav_env.scenarios.
-upo.classify`) equals that of an earlier input, sets in :data:`~crowdnav_env.scenarios.upo.
-SETS` order and files in name order (the first copy is kept). The committed list is
-``crowdnav_env/data/upo_derived/excluded.csv`` (:func:`excluded_files` reads it;
-``scripts/make_upo_tables.py`` writes it and ``tests/env/test_upo_scenes.py`` checks that the
-rule finds exactly it).
+and ``duplicate-of:<set>/<file>``: an input whose class map (``upo.classify``) equals that
+of an earlier input, sets in ``upo.SETS`` order and files in name order (the first copy is
+kept). The committed list is ``crowdnav_env/data/upo_derived/excluded.csv``
+(``upo.excluded_files`` reads it, ``scripts/make_upo_tables.py`` writes it and
+``tests/env/test_upo_scenes.py`` checks that the rule finds exactly it).
 
 **Scans** (:func:`scan_groups`): two RRT* inputs show the same laser scan when their class
 maps agree on every pixel outside both goal discs (grown by 1 px); the groups are the
@@ -40,9 +39,8 @@ from pathlib import Path
 import numpy as np
 
 from crowdnav_env.scenarios import upo
+from crowdnav_env.scenarios.upo import DERIVED_DIR, EXCLUDED_CSV
 
-DERIVED_DIR = upo.UPO_DIR.parent / "upo_derived"
-EXCLUDED_CSV = DERIVED_DIR / "excluded.csv"
 SCANS_CSV = DERIVED_DIR / "scans.csv"
 PATH_THRESHOLD = 128
 MIN_PATH_PIXELS = 3
@@ -198,13 +196,6 @@ def write_excluded(path: Path = EXCLUDED_CSV) -> dict[str, str]:
         w.writerow(["file", "reason"])
         w.writerows(reasons.items())
     return reasons
-
-
-@functools.cache
-def excluded_files() -> dict[str, str]:
-    """The committed exclusions: ``{"<set>/<file>": reason}``."""
-    with open(EXCLUDED_CSV, newline="") as f:
-        return {row["file"]: row["reason"] for row in csv.DictReader(f)}
 
 
 # --------------------------------------------------------------------------------- scans

@@ -144,7 +144,7 @@ def test_people_stand_still_facing_their_headings():
 
 def test_the_data_rule_finds_exactly_the_committed_exclusions():
     found = upo_labels.exclusion_reasons()
-    assert found == upo_labels.excluded_files()
+    assert found == upo.excluded_files()
     assert len(found) == 14
     assert found["human_set2/sc10-2017-08-16_12-45-14.bag.jpg"] == (
         "duplicate-of:human_set1/sc10-2017-08-16_12-45-14.bag.jpg"
@@ -162,7 +162,7 @@ def test_the_scans_are_the_committed_grouping():
 
 def test_label_polylines_run_through_the_path_from_the_robot_to_the_goal():
     for s, n in SUBSET[::3]:
-        if f"{s}/{n}" in upo_labels.excluded_files():
+        if f"{s}/{n}" in upo.excluded_files():
             continue
         line = upo_labels.label_polyline(s, n)
         goal = upo.parse_image(_image(s, n)).goal
