@@ -64,6 +64,7 @@ nav:
   - The method: method.md
   - Results:
       - results/index.md
+      - 2026-12-24-planner-rrt: results/2026-12-24-planner-rrt.md
       - 2026-12-23-planner: results/2026-12-23-planner.md
       - 2026-12-20 full run: results/2026-12-20-full.md
       - 2026-12-20 room, seed 0: results/2026-12-20-room-seed0.md
@@ -74,6 +75,7 @@ nav:
       - Learning curve: results/learning-curve.md
       - A sweep with Ray Tune: results/2026-12-16-sweep.md
       - Run reports:
+          - 2026-12-24-planner-rrt: benchmark/2026-12-24-planner-rrt/report.md
           - 2026-12-23-planner: benchmark/2026-12-23-planner/report.md
           - 2026-12-20 full run: benchmark/report.md
           - 2026-12-16 full run: benchmark/2026-12-16/report.md
