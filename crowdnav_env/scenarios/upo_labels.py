@@ -35,6 +35,7 @@ import functools
 import heapq
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -190,12 +191,17 @@ def exclusion_reasons() -> dict[str, str]:
 def write_excluded(path: Path = EXCLUDED_CSV) -> dict[str, str]:
     """Write the rule's exclusions to ``path`` (columns ``file``, ``reason``)."""
     reasons = exclusion_reasons()
+    _write_table(path, ("file", "reason"), reasons)
+    return reasons
+
+
+def _write_table(path: Path, header: tuple[str, str], rows: dict[str, Any]) -> None:
+    """A two-column csv of ``rows`` (key, value) under ``header``."""
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path, "w", newline="") as f:
         w = csv.writer(f, lineterminator="\n")
-        w.writerow(["file", "reason"])
-        w.writerows(reasons.items())
-    return reasons
+        w.writerow(header)
+        w.writerows(rows.items())
 
 
 # --------------------------------------------------------------------------------- scans
@@ -235,11 +241,7 @@ def scan_groups(set_name: str = "rrt_test_500") -> dict[str, int]:
 def write_scans(path: Path = SCANS_CSV) -> dict[str, int]:
     """Write the RRT* inputs' scans to ``path`` (columns ``file``, ``scan``)."""
     groups = scan_groups()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "w", newline="") as f:
-        w = csv.writer(f, lineterminator="\n")
-        w.writerow(["file", "scan"])
-        w.writerows(groups.items())
+    _write_table(path, ("file", "scan"), groups)
     return groups
 
 
