@@ -465,14 +465,20 @@ def set_images(set_name: str, keep_excluded: bool = False) -> tuple[str, ...]:
     return tuple(n for n in names if f"{set_name}/{n}" not in out)
 
 
+def pool_images(pool: str) -> tuple[tuple[str, str], ...]:
+    """(set, file) of the kept images of a set, or of sets joined by ``+``
+    (``"human_set1+human_set2"``: the first set's images, then the second's)."""
+    return tuple((s, n) for s in pool.split("+") for n in set_images(s))
+
+
 def _check(options: Mapping[str, Any]) -> Iterator[str]:
     s, index = options["set"], options["index"]
-    if not isinstance(s, str) or s not in SETS:
-        yield f"set must be one of {list(SETS)}, got {s!r}"
+    if not isinstance(s, str) or not s or any(p not in SETS for p in s.split("+")):
+        yield f"set must be one of {list(SETS)} or several joined by '+', got {s!r}"
         return
     if index is None:
         return
-    n = len(set_images(s))
+    n = len(pool_images(s))
     if isinstance(index, bool) or not isinstance(index, int | np.integer) or not 0 <= index < n:
         yield f"index must be None or an int in [0, {n}) (the kept images of {s}), got {index!r}"
 
@@ -494,13 +500,18 @@ def upo(
     people's radius and speed are ignored; the robot's radius and speed are ``params``'.
 
     :param set: ``rrt_test_500`` (RRT* labels), ``human_set1``, ``human_set2`` or
-        ``human_set3`` (labels a person drove).
+        ``human_set3`` (labels a person drove), or several joined by ``+`` (their images in
+        that order, :func:`pool_images`: a training pool of the UPO benchmark's folds; the
+        options then name the image's own ``set`` and the ``pool``).
     :param index: the image, 0 <= index < the set's kept images; None picks it by seed.
     """
-    names = set_images(set)
-    k = int(seed) % len(names) if index is None else int(index)
-    path = UPO_DIR / "scans" / set / "input" / names[k]
-    options = {"set": set, "index": index, "file": names[k], "image": k}
+    images = pool_images(set)
+    k = int(seed) % len(images) if index is None else int(index)
+    own, name = images[k]
+    path = UPO_DIR / "scans" / own / "input" / name
+    options: dict[str, Any] = {"set": own, "index": index, "file": name, "image": k}
+    if own != set:
+        options["pool"] = set
     return scene_scenario(_scene_of(str(path)), params, seed, options)
 
 

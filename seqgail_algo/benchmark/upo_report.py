@@ -1,0 +1,154 @@
+"""The UPO benchmark's report.md and its figure (input, label, FCN path, SeqGAIL path)."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from seqgail_algo.benchmark.upo import METRICS, folds, mean_se
+
+
+def _cell(values: Sequence[float], decimals: int) -> str:
+    m, se = mean_se(values)
+    if np.isnan(m):
+        return "-"
+    return f"{m:.{decimals}f}" if np.isnan(se) else f"{m:.{decimals}f} ± {se:.{decimals}f}"
+
+
+def _row_order(results: Sequence[dict[str, Any]]) -> list[str]:
+    return list(dict.fromkeys(r["row"] for r in results))
+
+
+def metric_table(results: Sequence[dict[str, Any]]) -> list[str]:
+    """A markdown table: one line per row, mean ± SE over its (image, seed) results."""
+    head = "| row | n | " + " | ".join(h for _, h, _ in METRICS) + " |"
+    lines = [head, "|---|---:|" + "---:|" * len(METRICS)]
+    for name in _row_order(results):
+        mine = [r for r in results if r["row"] == name]
+        cells = [_cell([float(r[k]) for r in mine], d) for k, _, d in METRICS]
+        lines.append(f"| {name} | {len(mine)} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def seed_spread(results: Sequence[dict[str, Any]]) -> list[str]:
+    """For the learned rows with several seeds: each seed's mean mu."""
+    lines = []
+    for name in _row_order(results):
+        seeds = sorted({r["seed"] for r in results if r["row"] == name and r["seed"] is not None})
+        if len(seeds) < 2:
+            continue
+        means = [np.mean([r["mu"] for r in results if r["row"] == name and r["seed"] == s]) for s in seeds]
+        lines.append(f"- {name}: mean mu per seed " + ", ".join(f"{s}: {m:.3f}" for s, m in zip(seeds, means)))
+    return lines
+
+
+def paired_against(results: Sequence[dict[str, Any]], row: str, other: str, key: str) -> tuple[float, float, int]:
+    """Mean and SE of ``row - other`` on ``key`` over the images both scored (a row's seeds
+    averaged per image first)."""
+    def per_image(name: str) -> dict[tuple[str, str], float]:
+        acc: dict[tuple[str, str], list[float]] = {}
+        for r in results:
+            if r["row"] == name:
+                acc.setdefault((r["set"], r["file"]), []).append(float(r[key]))
+        return {k: float(np.mean(v)) for k, v in acc.items()}
+
+    a, b = per_image(row), per_image(other)
+    common = sorted(set(a) & set(b))
+    m, se = mean_se([a[k] - b[k] for k in common])
+    return m, se, len(common)
+
+
+def _comparisons(results: Sequence[dict[str, Any]], bench: str) -> list[str]:
+    """Paired differences of the learned rows against the authors' FCN (and the RRT*)."""
+    rows = _row_order(results)
+    fcn = next((r for r in rows if r.startswith("FCN")), None)
+    lines = []
+    for name in (r for r in rows if r.startswith(("SeqGAIL", "BC-LSTM"))):
+        for other in [o for o in (fcn, "RRT* (default weights)") if o in rows]:
+            for key in ("mu", "f1_error"):
+                parts = []
+                for fold in folds(bench):
+                    sub = [r for r in results if r["fold"] == fold.index]
+                    if any(r["row"] == name for r in sub):
+                        m, se, _ = paired_against(sub, name, other, key)
+                        parts.append(f"fold {fold.index}: {m:+.3f} ± {se:.3f}")
+                m, se, n = paired_against(results, name, other, key)
+                lines.append(f"| {name} - {other} | {key} | {m:+.3f} ± {se:.3f} (n={n}) | " + "; ".join(parts) + " |")
+    if not lines:
+        return []
+    return ["| difference | metric | overall | per fold |", "|---|---|---|---|", *lines]
+
+
+def write_report(run: Any, results: list[dict[str, Any]], paths: dict[str, Any], out: Path, seconds: float) -> None:
+    """report.md (and fig_paths.png) of a finished run."""
+    from seqgail_algo.benchmark.upo_run import machine
+
+    lines = [
+        "# UPO benchmark",
+        "",
+        f"Command: `crowdnav {' '.join(sys.argv[1:])}`" if sys.argv[1:] else "",
+        f"Machine: {machine()}. Wall time: {seconds:.0f} s.",
+        f"Training seeds: {list(run.seeds)}; test images per fold: {run.max_test or 'all'}; "
+        f"budget: seqgail_timesteps={run.budget.seqgail_timesteps}, "
+        f"seqgail settings {run.budget.learner_settings('seqgail')}.",
+        "",
+        "Metrics (mean ± SE over test images; learned rows over images x seeds): mu, the "
+        "thesis's distance metric to the label (m); f1 error, |F1(path) - F1(label)|; weighted "
+        "error, |w.F(path) - w.F(label)| at the default weights; success, the path reaches the "
+        "goal and the robot's disc touches no laser point and no person; s / path, wall time.",
+    ]
+    for bench in run.sets:
+        mine = [r for r in results if r["benchmark"] == bench]
+        if not mine:
+            continue
+        lines += ["", f"## {bench}", "", "### Overall", "", *metric_table(mine)]
+        lines += ["", *seed_spread(mine)]
+        comp = _comparisons(mine, bench)
+        if comp:
+            lines += ["", "### Paired differences (negative: the first row is closer to the label)", "", *comp]
+        for fold in folds(bench):
+            sub = [r for r in mine if r["fold"] == fold.index]
+            if sub:
+                lines += ["", f"### {fold.name} (train {len(fold.train)}, test {len(fold.test)} images)", "", *metric_table(sub)]
+    if _figure(results, paths, out / "fig_paths.png"):
+        lines += ["", "## Paths", "", "![input, label, FCN and SeqGAIL paths](fig_paths.png)"]
+    (out / "report.md").write_text("\n".join(lines) + "\n")
+
+
+def _figure(results: Sequence[dict[str, Any]], paths: dict[str, Any], file: Path, n: int = 4) -> bool:
+    """Fig. 4.1 of the thesis, redrawn: for ``n`` test scenes, the input with the label, the
+    FCN's path and SeqGAIL's. False when there is nothing to draw."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from crowdnav_env.scenarios import upo_labels
+    from seqgail_algo.fcn.upo import read_scan
+
+    keys = sorted({(k.split("|")[0], k.split("|")[2]) for k in paths})
+    if not keys:
+        return False
+    picked = [keys[i] for i in np.linspace(0, len(keys) - 1, min(n, len(keys))).round().astype(int)]
+    fig, axes = plt.subplots(1, len(picked), figsize=(3.2 * len(picked), 3.4), squeeze=False)
+    for ax, (fold, image) in zip(axes[0], picked):
+        s, f = image.split("/")
+        ax.imshow(read_scan(upo_labels.image_path(s, f)), cmap="gray", extent=(-5, 5, -5, 5), origin="upper")
+        lab = upo_labels.label_polyline(s, f)
+        ax.plot(lab[:, 0], lab[:, 1], color="lime", lw=2, label="label")
+        for k, v in paths.items():
+            kf, row, ki = k.split("|")
+            if kf == fold and ki == image and (row.startswith("FCN") or row == "SeqGAIL"):
+                p = np.asarray(v)
+                ax.plot(p[:, 0], p[:, 1], lw=1.5, color="tab:orange" if row.startswith("FCN") else "tab:cyan", label=row.split(" (")[0])
+        ax.set_title(f"{fold}\n{f[:22]}", fontsize=7)
+        ax.set_xticks([]), ax.set_yticks([])
+    axes[0][0].legend(fontsize=6, loc="lower left")
+    fig.tight_layout()
+    fig.savefig(file, dpi=110)
+    plt.close(fig)
+    return True

@@ -1,0 +1,192 @@
+"""The UPO benchmark's runner and report (``crowdnav upo-benchmark``).
+
+For each fold of each named set, the rows (:mod:`~seqgail_algo.benchmark.upo_rows`) make a
+path for every test image (or the first ``max_test`` of each fold, spread evenly) and
+:func:`~seqgail_algo.benchmark.upo.score_path` scores it. The learners are trained per fold
+and training seed. ``results.csv`` holds one line per (row, seed, image); ``report.md`` the
+per-fold and overall means +- standard errors over test images (learned rows: over images
+and seeds pooled, plus the spread of the seeds' means); ``fig_paths.png`` a handful of scenes
+as the thesis's Fig. 4.1.
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from seqgail_algo.benchmark.budget import PRESETS, Budget
+from seqgail_algo.benchmark.upo import (
+    METRICS,
+    UpoFold,
+    check_disjoint,
+    folds,
+    make_upo_env,
+    mean_se,
+    reset_to,
+    score_path,
+    Scene,
+    write_rows,
+)
+from seqgail_algo.benchmark.upo_rows import (
+    Row,
+    expert_row,
+    fcn_row,
+    irl_weights,
+    label_row,
+    policy_row,
+    straight,
+    train_fold,
+)
+
+#: The rows a run can have, in the report's order.
+ROW_KINDS = (
+    "straight",
+    "label",
+    "fcn",
+    "rrtstar",
+    "rrtstar-irl",
+    "bc-lstm",
+    "seqgail",
+    "seqgail+plan",
+    "room-seqgail",
+)
+#: The rows run when none are named.
+DEFAULT_ROWS = ROW_KINDS
+
+
+@dataclass
+class UpoRun:
+    """What to run: sets, rows, training seeds, the learners' budget, test images per fold."""
+
+    sets: Sequence[str] = ("upo-human", "upo-rrt")
+    rows: Sequence[str] = DEFAULT_ROWS
+    seeds: Sequence[int] = (0,)
+    budget: Budget = field(default_factory=lambda: PRESETS["quick"]["budget"])
+    max_test: int | None = None
+    fold_indices: Sequence[int] | None = None
+    irl_demos: int = 40
+    irl_iterations: int = 6
+
+    def check(self) -> None:
+        unknown = sorted(set(self.rows) - set(ROW_KINDS))
+        if unknown:
+            raise ValueError(f"unknown UPO rows {unknown}; valid: {list(ROW_KINDS)}")
+        if self.max_test is not None and self.max_test < 1:
+            raise ValueError(f"max_test must be >= 1 or None, got {self.max_test!r}")
+        if not self.seeds:
+            raise ValueError("need at least one training seed")
+        for s in self.sets:
+            folds(s)  # raises for an unknown set
+
+
+def test_images(fold: UpoFold, max_test: int | None) -> list[Any]:
+    """The fold's test images, or ``max_test`` of them evenly spread in file order."""
+    test = list(fold.test)
+    if max_test is None or max_test >= len(test):
+        return test
+    pick = np.linspace(0, len(test) - 1, max_test).round().astype(int)
+    return [test[i] for i in sorted(set(pick.tolist()))]
+
+
+def _fixed_rows(run: UpoRun, fold: UpoFold, log: Any) -> list[Row]:
+    """The rows that need no training seed (the FCN, the expert, the IRL fit)."""
+    rows = []
+    if "straight" in run.rows:
+        rows.append(Row("straight line", straight))
+    if "label" in run.rows:
+        rows.append(label_row())
+    if "fcn" in run.rows:
+        rows.append(fcn_row(fold.network))
+    if "rrtstar" in run.rows:
+        rows.append(expert_row("RRT* (default weights)"))
+    if "rrtstar-irl" in run.rows:
+        w, sec = irl_weights(fold, run.irl_demos, run.irl_iterations)
+        log(f"{fold.name}: IRL weights {np.round(w, 3).tolist()} in {sec:.0f} s")
+        rows.append(expert_row(f"RRT* (IRL weights {np.round(w, 2).tolist()})", weights=w))
+    if "room-seqgail" in run.rows and fold.benchmark == "upo-human":
+        from seqgail_algo.seqgail.seqgail import SeqGAIL
+
+        rows.append(policy_row("SeqGAIL room (sim-to-real)", SeqGAIL.load("crowdnav/room/seqgail", device="cpu"), learned=False))
+    return rows
+
+
+def _learned_rows(run: UpoRun, fold: UpoFold, seed: int, out: Path, log: Any) -> list[Row]:
+    if not {"bc-lstm", "seqgail", "seqgail+plan"} & set(run.rows):
+        return []
+    models = train_fold(fold, seed, run.budget, out / "models" / fold.name / f"seed{seed}")
+    log(f"{fold.name} seed {seed}: trained {models['seconds']}")
+    rows = []
+    if "bc-lstm" in run.rows:
+        rows.append(policy_row("BC-LSTM", models["bc-lstm"]))
+    if "seqgail" in run.rows:
+        rows.append(policy_row("SeqGAIL", models["seqgail"]))
+    if "seqgail+plan" in run.rows:
+        rows.append(policy_row("SeqGAIL", models["seqgail"], plan=True))
+    return rows
+
+
+def _score_rows(rows: list[Row], fold: UpoFold, images: list[Any], seed: int | None) -> list[dict[str, Any]]:
+    """Every row's path on every image, scored (one env of the test images' set)."""
+    pool = fold.test[0][0]
+    env = make_upo_env(pool)
+    out, paths = [], {}
+    for image in images:
+        for row in rows:
+            reset_to(env, pool, image)
+            scene = Scene.of(env, image)
+            t0 = time.perf_counter()
+            path = row.generate(env, scene)
+            r = score_path(path, scene, time.perf_counter() - t0)
+            r.update(benchmark=fold.benchmark, fold=fold.index, row=row.name, seed=seed)
+            out.append(r)
+            paths[(row.name, image)] = np.asarray(path).tolist()
+    env.close()
+    return out, paths  # type: ignore[return-value]
+
+
+def run_upo(run: UpoRun, out: Path, log: Any = print) -> Path:
+    """Run the benchmark into ``out`` (results.csv, paths.json, report.md, fig_paths.png)."""
+    run.check()
+    out.mkdir(parents=True, exist_ok=True)
+    results: list[dict[str, Any]] = []
+    paths: dict[str, Any] = {}
+    t_start = time.perf_counter()
+    for bench in run.sets:
+        for fold in folds(bench):
+            if run.fold_indices is not None and fold.index not in run.fold_indices:
+                continue
+            check_disjoint(fold)
+            images = test_images(fold, run.max_test)
+            t0 = time.perf_counter()
+            fixed = _fixed_rows(run, fold, log)
+            rows, p = _score_rows(fixed, fold, images, None)
+            results += rows
+            paths.update({f"{fold.name}|{k[0]}|{k[1][0]}/{k[1][1]}": v for k, v in p.items()})
+            for seed in run.seeds:
+                learned = _learned_rows(run, fold, seed, out, log)
+                if learned:
+                    rows, p = _score_rows(learned, fold, images, seed)
+                    results += rows
+                    if seed == run.seeds[0]:
+                        paths.update({f"{fold.name}|{k[0]}|{k[1][0]}/{k[1][1]}": v for k, v in p.items()})
+            log(f"{fold.name}: {len(images)} test images, {time.perf_counter() - t0:.0f} s")
+    write_rows(results, out / "results.csv")
+    (out / "paths.json").write_text(json.dumps(paths))
+    from seqgail_algo.benchmark.upo_report import write_report
+
+    write_report(run, results, paths, out, time.perf_counter() - t_start)
+    return out / "report.md"
+
+
+def machine() -> str:
+    """One line on the machine (CPU count, Python)."""
+    import os
+
+    return f"{os.cpu_count()} CPUs, Python {platform.python_version()}, torch 1 thread"
