@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -41,14 +40,23 @@ def seed_spread(results: Sequence[dict[str, Any]]) -> list[str]:
         seeds = sorted({r["seed"] for r in results if r["row"] == name and r["seed"] is not None})
         if len(seeds) < 2:
             continue
-        means = [np.mean([r["mu"] for r in results if r["row"] == name and r["seed"] == s]) for s in seeds]
-        lines.append(f"- {name}: mean mu per seed " + ", ".join(f"{s}: {m:.3f}" for s, m in zip(seeds, means)))
+        means = [
+            np.mean([r["mu"] for r in results if r["row"] == name and r["seed"] == s])
+            for s in seeds
+        ]
+        lines.append(
+            f"- {name}: mean mu per seed "
+            + ", ".join(f"{s}: {m:.3f}" for s, m in zip(seeds, means, strict=True))
+        )
     return lines
 
 
-def paired_against(results: Sequence[dict[str, Any]], row: str, other: str, key: str) -> tuple[float, float, int]:
+def paired_against(
+    results: Sequence[dict[str, Any]], row: str, other: str, key: str
+) -> tuple[float, float, int]:
     """Mean and SE of ``row - other`` on ``key`` over the images both scored (a row's seeds
     averaged per image first)."""
+
     def per_image(name: str) -> dict[tuple[str, str], float]:
         acc: dict[tuple[str, str], list[float]] = {}
         for r in results:
@@ -77,20 +85,26 @@ def _comparisons(results: Sequence[dict[str, Any]], bench: str) -> list[str]:
                         m, se, _ = paired_against(sub, name, other, key)
                         parts.append(f"fold {fold.index}: {m:+.3f} ± {se:.3f}")
                 m, se, n = paired_against(results, name, other, key)
-                lines.append(f"| {name} - {other} | {key} | {m:+.3f} ± {se:.3f} (n={n}) | " + "; ".join(parts) + " |")
+                lines.append(
+                    f"| {name} - {other} | {key} | {m:+.3f} ± {se:.3f} (n={n}) | "
+                    + "; ".join(parts)
+                    + " |"
+                )
     if not lines:
         return []
     return ["| difference | metric | overall | per fold |", "|---|---|---|---|", *lines]
 
 
-def write_report(run: Any, results: list[dict[str, Any]], paths: dict[str, Any], out: Path, seconds: float) -> None:
+def write_report(
+    run: Any, results: list[dict[str, Any]], paths: dict[str, Any], out: Path, seconds: float
+) -> None:
     """report.md (and fig_paths.png) of a finished run."""
     from seqgail_algo.benchmark.upo_run import machine
 
     lines = [
         "# UPO benchmark",
         "",
-        f"Command: `crowdnav {' '.join(sys.argv[1:])}`" if sys.argv[1:] else "",
+        f"Command: `{run.command}`" if run.command else "",
         f"Machine: {machine()}. Wall time: {seconds:.0f} s.",
         f"Training seeds: {list(run.seeds)}; test images per fold: {run.max_test or 'all'}; "
         f"budget: seqgail_timesteps={run.budget.seqgail_timesteps}, "
@@ -109,17 +123,31 @@ def write_report(run: Any, results: list[dict[str, Any]], paths: dict[str, Any],
         lines += ["", *seed_spread(mine)]
         comp = _comparisons(mine, bench)
         if comp:
-            lines += ["", "### Paired differences (negative: the first row is closer to the label)", "", *comp]
+            lines += [
+                "",
+                "### Paired differences (negative: the first row is closer to the label)",
+                "",
+                *comp,
+            ]
         for fold in folds(bench):
             sub = [r for r in mine if r["fold"] == fold.index]
             if sub:
-                lines += ["", f"### {fold.name} (train {len(fold.train)}, test {len(fold.test)} images)", "", *metric_table(sub)]
+                lines += [
+                    "",
+                    f"### {fold.name} (train {len(fold.train)}, test {len(fold.test)} images)",
+                    "",
+                    *metric_table(sub),
+                ]
+    if run.notes:
+        lines += ["", "## Log", "", *(f"- {n}" for n in run.notes)]
     if _figure(results, paths, out / "fig_paths.png"):
         lines += ["", "## Paths", "", "![input, label, FCN and SeqGAIL paths](fig_paths.png)"]
     (out / "report.md").write_text("\n".join(lines) + "\n")
 
 
-def _figure(results: Sequence[dict[str, Any]], paths: dict[str, Any], file: Path, n: int = 4) -> bool:
+def _figure(
+    results: Sequence[dict[str, Any]], paths: dict[str, Any], file: Path, n: int = 4
+) -> bool:
     """Fig. 4.1 of the thesis, redrawn: for ``n`` test scenes, the input with the label, the
     FCN's path and SeqGAIL's. False when there is nothing to draw."""
     import matplotlib
@@ -135,16 +163,27 @@ def _figure(results: Sequence[dict[str, Any]], paths: dict[str, Any], file: Path
         return False
     picked = [keys[i] for i in np.linspace(0, len(keys) - 1, min(n, len(keys))).round().astype(int)]
     fig, axes = plt.subplots(1, len(picked), figsize=(3.2 * len(picked), 3.4), squeeze=False)
-    for ax, (fold, image) in zip(axes[0], picked):
+    for ax, (fold, image) in zip(axes[0], picked, strict=False):
         s, f = image.split("/")
-        ax.imshow(read_scan(upo_labels.image_path(s, f)), cmap="gray", extent=(-5, 5, -5, 5), origin="upper")
+        ax.imshow(
+            read_scan(upo_labels.image_path(s, f)),
+            cmap="gray",
+            extent=(-5, 5, -5, 5),
+            origin="upper",
+        )
         lab = upo_labels.label_polyline(s, f)
         ax.plot(lab[:, 0], lab[:, 1], color="lime", lw=2, label="label")
         for k, v in paths.items():
             kf, row, ki = k.split("|")
             if kf == fold and ki == image and (row.startswith("FCN") or row == "SeqGAIL"):
                 p = np.asarray(v)
-                ax.plot(p[:, 0], p[:, 1], lw=1.5, color="tab:orange" if row.startswith("FCN") else "tab:cyan", label=row.split(" (")[0])
+                ax.plot(
+                    p[:, 0],
+                    p[:, 1],
+                    lw=1.5,
+                    color="tab:orange" if row.startswith("FCN") else "tab:cyan",
+                    label=row.split(" (")[0],
+                )
         ax.set_title(f"{fold}\n{f[:22]}", fontsize=7)
         ax.set_xticks([]), ax.set_yticks([])
     axes[0][0].legend(fontsize=6, loc="lower left")

@@ -18,6 +18,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from crowdnav_env.cost_weights import DEFAULT_WEIGHTS
 from crowdnav_env.env import unwrapped_crowdnav
 from crowdnav_env.episodes import play_policy
 from crowdnav_env.planning.irl import PathDemonstration, fit_weights
@@ -51,8 +52,8 @@ def straight(env: gym.Env, scene: Scene) -> np.ndarray:
 def fcn_row(network: str) -> Row:
     """The authors' FCN ``network`` with their weights: the cheapest path through its heat
     map (:func:`seqgail_algo.fcn.upo.fcn_path`), fed the encoding it was trained on."""
-    from seqgail_algo.fcn import upo as fcn_upo
     from crowdnav_env.scenarios import upo_labels
+    from seqgail_algo.fcn import upo as fcn_upo
 
     net = fcn_upo.load_upo_fcn(network)
     encoding = fcn_upo.TRAINED_ENCODING[network]
@@ -66,7 +67,9 @@ def fcn_row(network: str) -> Row:
 
 def _episode_path(env: gym.Env, policy: Any, image_seed: int, on_reset: Any = None) -> np.ndarray:
     """Play ``policy`` from the scene (reset again to its seed) and return the robot's path."""
-    play_policy(env, policy, seed=image_seed, options={"scenario_seed": image_seed}, on_reset=on_reset)
+    play_policy(
+        env, policy, seed=image_seed, options={"scenario_seed": image_seed}, on_reset=on_reset
+    )
     return np.asarray(unwrapped_crowdnav(env).robot_path, dtype=np.float64)
 
 
@@ -80,8 +83,8 @@ def expert_row(name: str, weights: np.ndarray | None = None, seed: int = 0) -> R
     from crowdnav_env.planning.expert import RRTStarExpert
 
     def generate(env: gym.Env, scene: Scene) -> np.ndarray:
-        kwargs = {} if weights is None else {"weights": weights}
-        expert = RRTStarExpert(env, seed=seed, **kwargs)
+        w = DEFAULT_WEIGHTS if weights is None else weights
+        expert = RRTStarExpert(env, weights=w, seed=seed)
         return _episode_path(env, expert, _seed_of(env), on_reset=expert.reset)
 
     return Row(name, generate)
@@ -137,6 +140,8 @@ def fold_demonstrations(fold: UpoFold) -> list[Any]:
     for s in dict.fromkeys(s for s, _ in fold.train):
         names = upo_scenes.set_images(s)
         for e in load_episodes(LABEL_DATASETS[s]):
+            if e.seed is None:
+                raise ValueError(f"{LABEL_DATASETS[s]} has an episode without a scenario seed")
             image = (s, names[int(e.seed)])
             if image in train:
                 out.append(e._replace(seed=pool_index(fold.pool, image)))
@@ -161,7 +166,12 @@ def train_fold(
     pre = {k: v for k, v in given.items() if k in PRETRAINING_SETTINGS}
     t0 = time.perf_counter()
     model = SeqGAIL(
-        "MlpLstmPolicy", env, demonstrations=fold_demonstrations(fold), seed=seed, device="cpu", **pre
+        "MlpLstmPolicy",
+        env,
+        demonstrations=fold_demonstrations(fold),
+        seed=seed,
+        device="cpu",
+        **pre,
     )
     model.learn(0, progress_bar=progress_bar)
     model.save(out / "bc-lstm.zip")
@@ -190,8 +200,12 @@ def irl_weights(
         image = fold.train[int(k)]
         reset_to(env, fold.pool, image)
         scene = Scene.of(env, image)
-        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(scene.label, axis=0), axis=1))])
-        demos.append(PathDemonstration(scene.snapshot, scene.label, arc / scene.snapshot.robot_speed))
+        arc = np.concatenate(
+            [[0.0], np.cumsum(np.linalg.norm(np.diff(scene.label, axis=0), axis=1))]
+        )
+        demos.append(
+            PathDemonstration(scene.snapshot, scene.label, arc / scene.snapshot.robot_speed)
+        )
     env.close()
     t0 = time.perf_counter()
     result = fit_weights(demos, iterations=iterations, seed=seed)

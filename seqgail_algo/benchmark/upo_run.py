@@ -14,7 +14,7 @@ from __future__ import annotations
 import json
 import platform
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -23,15 +23,13 @@ import numpy as np
 
 from seqgail_algo.benchmark.budget import PRESETS, Budget
 from seqgail_algo.benchmark.upo import (
-    METRICS,
+    Scene,
     UpoFold,
     check_disjoint,
     folds,
     make_upo_env,
-    mean_se,
     reset_to,
     score_path,
-    Scene,
     write_rows,
 )
 from seqgail_algo.benchmark.upo_rows import (
@@ -73,6 +71,9 @@ class UpoRun:
     fold_indices: Sequence[int] | None = None
     irl_demos: int = 40
     irl_iterations: int = 6
+    command: str = ""
+    #: What the run logged (IRL weights, training times, fold times), for the report.
+    notes: list[str] = field(default_factory=list)
 
     def check(self) -> None:
         unknown = sorted(set(self.rows) - set(ROW_KINDS))
@@ -109,11 +110,17 @@ def _fixed_rows(run: UpoRun, fold: UpoFold, log: Any) -> list[Row]:
     if "rrtstar-irl" in run.rows:
         w, sec = irl_weights(fold, run.irl_demos, run.irl_iterations)
         log(f"{fold.name}: IRL weights {np.round(w, 3).tolist()} in {sec:.0f} s")
-        rows.append(expert_row(f"RRT* (IRL weights {np.round(w, 2).tolist()})", weights=w))
+        rows.append(expert_row("RRT* (IRL weights)", weights=w))
     if "room-seqgail" in run.rows and fold.benchmark == "upo-human":
         from seqgail_algo.seqgail.seqgail import SeqGAIL
 
-        rows.append(policy_row("SeqGAIL room (sim-to-real)", SeqGAIL.load("crowdnav/room/seqgail", device="cpu"), learned=False))
+        rows.append(
+            policy_row(
+                "SeqGAIL room (sim-to-real)",
+                SeqGAIL.load("crowdnav/room/seqgail", device="cpu"),
+                learned=False,
+            )
+        )
     return rows
 
 
@@ -121,7 +128,11 @@ def _learned_rows(run: UpoRun, fold: UpoFold, seed: int, out: Path, log: Any) ->
     if not {"bc-lstm", "seqgail", "seqgail+plan"} & set(run.rows):
         return []
     models = train_fold(fold, seed, run.budget, out / "models" / fold.name / f"seed{seed}")
-    log(f"{fold.name} seed {seed}: trained {models['seconds']}")
+    sec = models["seconds"]
+    log(
+        f"{fold.name} seed {seed}: BC-LSTM trained in {sec['bc-lstm']:.0f} s, "
+        f"SeqGAIL in {sec['seqgail']:.0f} s"
+    )
     rows = []
     if "bc-lstm" in run.rows:
         rows.append(policy_row("BC-LSTM", models["bc-lstm"]))
@@ -132,11 +143,14 @@ def _learned_rows(run: UpoRun, fold: UpoFold, seed: int, out: Path, log: Any) ->
     return rows
 
 
-def _score_rows(rows: list[Row], fold: UpoFold, images: list[Any], seed: int | None) -> list[dict[str, Any]]:
+def _score_rows(
+    rows: list[Row], fold: UpoFold, images: list[Any], seed: int | None
+) -> tuple[list[dict[str, Any]], dict[tuple[str, Any], Any]]:
     """Every row's path on every image, scored (one env of the test images' set)."""
     pool = fold.test[0][0]
     env = make_upo_env(pool)
-    out, paths = [], {}
+    out: list[dict[str, Any]] = []
+    paths: dict[tuple[str, Any], Any] = {}
     for image in images:
         for row in rows:
             reset_to(env, pool, image)
@@ -148,39 +162,58 @@ def _score_rows(rows: list[Row], fold: UpoFold, images: list[Any], seed: int | N
             out.append(r)
             paths[(row.name, image)] = np.asarray(path).tolist()
     env.close()
-    return out, paths  # type: ignore[return-value]
+    return out, paths
 
 
-def run_upo(run: UpoRun, out: Path, log: Any = print) -> Path:
+def _run_fold(
+    run: UpoRun, fold: UpoFold, out: Path, log: Callable[[str], None]
+) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+    """One fold: the fixed rows, then the learned rows of each training seed (the paths of
+    the first seed's kept for the figure)."""
+    check_disjoint(fold)
+    images = test_images(fold, run.max_test)
+    t0 = time.perf_counter()
+    results, p = _score_rows(_fixed_rows(run, fold, log), fold, images, None)
+    paths = {_key(fold, k): v for k, v in p.items()}
+    for seed in run.seeds:
+        learned = _learned_rows(run, fold, seed, out, log)
+        if learned:
+            rows, p = _score_rows(learned, fold, images, seed)
+            results += rows
+            if seed == run.seeds[0]:
+                paths.update({_key(fold, k): v for k, v in p.items()})
+    log(f"{fold.name}: {len(images)} test images, {time.perf_counter() - t0:.0f} s")
+    return results, paths
+
+
+def _key(fold: UpoFold, key: tuple[str, Any]) -> str:
+    """paths.json's key of a (row, image) path: ``fold|row|set/file``."""
+    row, (s, f) = key
+    return f"{fold.name}|{row}|{s}/{f}"
+
+
+def run_upo(run: UpoRun, out: Path, log: Callable[..., None] = print) -> Path:
     """Run the benchmark into ``out`` (results.csv, paths.json, report.md, fig_paths.png)."""
+    from seqgail_algo.benchmark.upo_report import write_report
+
     run.check()
     out.mkdir(parents=True, exist_ok=True)
+
+    def note(line: str) -> None:
+        run.notes.append(line)
+        log(line)
+
     results: list[dict[str, Any]] = []
     paths: dict[str, Any] = {}
     t_start = time.perf_counter()
     for bench in run.sets:
         for fold in folds(bench):
-            if run.fold_indices is not None and fold.index not in run.fold_indices:
-                continue
-            check_disjoint(fold)
-            images = test_images(fold, run.max_test)
-            t0 = time.perf_counter()
-            fixed = _fixed_rows(run, fold, log)
-            rows, p = _score_rows(fixed, fold, images, None)
-            results += rows
-            paths.update({f"{fold.name}|{k[0]}|{k[1][0]}/{k[1][1]}": v for k, v in p.items()})
-            for seed in run.seeds:
-                learned = _learned_rows(run, fold, seed, out, log)
-                if learned:
-                    rows, p = _score_rows(learned, fold, images, seed)
-                    results += rows
-                    if seed == run.seeds[0]:
-                        paths.update({f"{fold.name}|{k[0]}|{k[1][0]}/{k[1][1]}": v for k, v in p.items()})
-            log(f"{fold.name}: {len(images)} test images, {time.perf_counter() - t0:.0f} s")
+            if run.fold_indices is None or fold.index in run.fold_indices:
+                rows, p = _run_fold(run, fold, out, note)
+                results += rows
+                paths.update(p)
     write_rows(results, out / "results.csv")
     (out / "paths.json").write_text(json.dumps(paths))
-    from seqgail_algo.benchmark.upo_report import write_report
-
     write_report(run, results, paths, out, time.perf_counter() - t_start)
     return out / "report.md"
 

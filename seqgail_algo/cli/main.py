@@ -8,6 +8,7 @@ crowdnav evaluate models/seqgail/model.zip --set room --episodes 20
 crowdnav evaluate crowdnav/room/seqgail --plan   (a shipped model: crowdnav models list)
 crowdnav tune seqgail --demos crowdnav/room/rrtstar-v0 --search-space space.json --out sweep
 crowdnav results-page results/quick --name 2026-12-23-quick
+crowdnav upo-benchmark --sets upo-human upo-rrt --out results/upo
 
 
 Each command lives in its own module; the env commands (render, quickstart, demos) import
@@ -36,6 +37,7 @@ from seqgail_algo.cli.render import add_render_parser
 from seqgail_algo.cli.results_page import add_results_page_parser
 from seqgail_algo.cli.train import add_evaluate_parser, add_train_parser
 from seqgail_algo.cli.tune import add_tune_parser
+from seqgail_algo.cli.upo import add_upo_parser
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -57,11 +59,21 @@ def build_parser() -> argparse.ArgumentParser:
     add_models_parser(sub)
     add_tune_parser(sub)
     add_results_page_parser(sub)
+    add_upo_parser(sub)
     return parser
 
 
 #: The commands that step envs (and so run the numba kernels): (command, demos subcommand).
-_STEPPING = {"render", "quickstart", "benchmark", "train", "evaluate", "tune", "generate"}
+_STEPPING = {
+    "render",
+    "quickstart",
+    "benchmark",
+    "train",
+    "evaluate",
+    "tune",
+    "generate",
+    "upo-benchmark",
+}
 
 
 def _announce_compilation(args: argparse.Namespace) -> None:

@@ -1,0 +1,89 @@
+"""The UPO benchmark (issue 31): folds, path metrics, a tiny end-to-end run."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from seqgail_algo.benchmark import upo
+
+
+def test_folds_are_disjoint_and_cover_the_kept_images() -> None:
+    human = upo.folds("upo-human")
+    assert [len(f.test) for f in human] == [50, 47, 48]
+    assert [len(f.train) for f in human] == [95, 98, 97]
+    rrt = upo.folds("upo-rrt")
+    assert [len(f.test) for f in rrt] == [83, 97, 118, 97, 96]
+    for group in (human, rrt):
+        tested = [i for f in group for i in f.test]
+        assert len(tested) == len(set(tested))  # every image tested once
+        for f in group:
+            upo.check_disjoint(f)  # by name, by content and (upo-rrt) by scan
+            assert set(f.train) | set(f.test) == set(tested)
+    excluded = set(upo.upo_scenes.excluded_files())
+    assert not {f"{s}/{n}" for f in human + rrt for s, n in f.test} & excluded
+
+
+def test_check_disjoint_rejects_a_shared_image() -> None:
+    f = upo.folds("upo-human")[0]
+    bad = upo.UpoFold(f.benchmark, f.index, f.train + f.test[:1], f.test, f.network)
+    with pytest.raises(ValueError, match="both sides"):
+        upo.check_disjoint(bad)
+    with pytest.raises(ValueError, match="unknown UPO benchmark"):
+        upo.folds("upo-nothing")
+
+
+@pytest.fixture(scope="module")
+def scene() -> upo.Scene:
+    image = upo.folds("upo-human")[0].test[0]
+    env = upo.make_upo_env("human_set1")
+    upo.reset_to(env, "human_set1", image)
+    out = upo.Scene.of(env, image)
+    env.close()
+    return out
+
+
+def test_metrics_of_the_label_and_of_a_straight_line(scene: upo.Scene) -> None:
+    own = upo.score_path(scene.label, scene)
+    assert own["mu"] == pytest.approx(0.0, abs=1e-12)
+    assert own["f1_error"] == own["weighted_error"] == 0.0
+    # the label shifted 3 cm: mu at most the shift (less along its diagonal segments)
+    moved = upo.score_path(scene.label + np.array([0.0, 0.03]), scene)
+    assert 0.01 < moved["mu"] <= 0.03 + 1e-9
+    line = upo.score_path(np.array([[0.0, 0.0], scene.goal]), scene)
+    assert (
+        line["mu"] > 0
+        and line["f1_error"] >= 0
+        and line["length"] == pytest.approx(float(np.linalg.norm(scene.goal)))
+    )
+    short = upo.score_path(np.array([[0.0, 0.0], 0.5 * scene.goal]), scene)
+    assert not short["success"]  # does not reach the goal
+    with pytest.raises(ValueError, match="finite"):
+        upo.score_path(np.zeros((0, 2)), scene)
+
+
+def test_the_label_followed_on_the_lattice_scores_its_fidelity() -> None:
+    from seqgail_algo.benchmark.upo_rows import label_row
+
+    image = upo.folds("upo-human")[0].test[0]
+    env = upo.make_upo_env("human_set1")
+    upo.reset_to(env, "human_set1", image)
+    scene = upo.Scene.of(env, image)
+    r = upo.score_path(label_row().generate(env, scene), scene)
+    env.close()
+    assert r["success"] and r["mu"] < 0.06  # the shipped dataset's fidelity: 0.030 mean
+
+
+def test_tiny_run_writes_a_report(tmp_path: Path) -> None:
+    from seqgail_algo.benchmark.upo_run import UpoRun, run_upo
+
+    run = UpoRun(sets=("upo-human",), rows=("straight", "fcn"), max_test=2, fold_indices=(1,))
+    report = run_upo(run, tmp_path, log=lambda *_: None)
+    text = report.read_text()
+    assert "straight line" in text and "FCN (authors, human_set1)" in text
+    assert (tmp_path / "results.csv").read_text().count("\n") == 1 + 2 * 2
+    assert (tmp_path / "fig_paths.png").stat().st_size > 0
+    with pytest.raises(ValueError, match="unknown UPO rows"):
+        UpoRun(rows=("nothing",)).check()
