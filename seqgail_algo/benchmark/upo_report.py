@@ -75,7 +75,7 @@ def _comparisons(results: Sequence[dict[str, Any]], bench: str) -> list[str]:
     rows = _row_order(results)
     fcn = next((r for r in rows if r.startswith("FCN")), None)
     lines = []
-    for name in (r for r in rows if r.startswith(("SeqGAIL", "BC-LSTM"))):
+    for name in (r for r in rows if r.startswith(("SeqGAIL", "BC-LSTM", "RRT* (IRL"))):
         for other in [o for o in (fcn, "RRT* (default weights)") if o in rows]:
             for key in ("mu", "f1_error"):
                 parts = []
@@ -93,6 +93,55 @@ def _comparisons(results: Sequence[dict[str, Any]], bench: str) -> list[str]:
     if not lines:
         return []
     return ["| difference | metric | overall | per fold |", "|---|---|---|---|", *lines]
+
+
+def read_results(out: Path) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+    """A run's results.csv (typed again) and paths.json, its FCN rows under one name."""
+    import csv
+    import json
+
+    from seqgail_algo.benchmark.upo_rows import FCN_ROW
+
+    rows: list[dict[str, Any]] = []
+    with open(out / "results.csv", newline="") as f:
+        for r in csv.DictReader(f):
+            typed: dict[str, Any] = dict(r)
+            for k in ("mu", "f1_error", "weighted_error", "length", "seconds"):
+                typed[k] = float(r[k])
+            typed["success"] = r["success"] == "True"
+            typed["fold"] = int(r["fold"])
+            typed["seed"] = int(r["seed"]) if r["seed"] not in ("", "None") else None
+            typed["row"] = FCN_ROW if r["row"].startswith(FCN_ROW[:-1]) else r["row"]
+            rows.append(typed)
+    paths = json.loads((out / "paths.json").read_text())
+    renamed = {}
+    for k, v in paths.items():
+        fold, row, image = k.split("|")
+        renamed[f"{fold}|{FCN_ROW if row.startswith(FCN_ROW[:-1]) else row}|{image}"] = v
+    return rows, renamed
+
+
+def rewrite_report(out: Path) -> Path:
+    """report.md again from a finished run's run.json, results.csv and paths.json."""
+    import json
+
+    from seqgail_algo.benchmark.budget import Budget
+    from seqgail_algo.benchmark.upo_run import UpoRun
+
+    meta = json.loads((out / "run.json").read_text())
+    budget = Budget(**{**meta["budget"], "settings": meta["budget"].get("settings", {})})
+    run = UpoRun(
+        sets=tuple(meta["sets"]),
+        rows=tuple(meta["rows"]),
+        seeds=tuple(meta["seeds"]),
+        budget=budget,
+        max_test=meta["max_test"],
+        command=meta["command"],
+        notes=list(meta["notes"]),
+    )
+    results, paths = read_results(out)
+    write_report(run, results, paths, out, float(meta["seconds"]))
+    return out / "report.md"
 
 
 def write_report(
@@ -134,7 +183,8 @@ def write_report(
             if sub:
                 lines += [
                     "",
-                    f"### {fold.name} (train {len(fold.train)}, test {len(fold.test)} images)",
+                    f"### {fold.name} (train {len(fold.train)}, test {len(fold.test)} images; "
+                    f"the authors' network {fold.network})",
                     "",
                     *metric_table(sub),
                 ]
@@ -143,6 +193,10 @@ def write_report(
     if _figure(results, paths, out / "fig_paths.png"):
         lines += ["", "## Paths", "", "![input, label, FCN and SeqGAIL paths](fig_paths.png)"]
     (out / "report.md").write_text("\n".join(lines) + "\n")
+
+
+#: The rows the figure draws, with their colours (the label is green).
+_FIGURE_ROWS = {"FCN (authors)": "tab:orange", "SeqGAIL": "tab:cyan", "SeqGAIL+plan": "magenta"}
 
 
 def _figure(
@@ -162,7 +216,7 @@ def _figure(
     if not keys:
         return False
     picked = [keys[i] for i in np.linspace(0, len(keys) - 1, min(n, len(keys))).round().astype(int)]
-    fig, axes = plt.subplots(1, len(picked), figsize=(3.2 * len(picked), 3.4), squeeze=False)
+    fig, axes = plt.subplots(1, len(picked), figsize=(3.2 * len(picked), 3.7), squeeze=False)
     for ax, (fold, image) in zip(axes[0], picked, strict=False):
         s, f = image.split("/")
         ax.imshow(
@@ -175,15 +229,9 @@ def _figure(
         ax.plot(lab[:, 0], lab[:, 1], color="lime", lw=2, label="label")
         for k, v in paths.items():
             kf, row, ki = k.split("|")
-            if kf == fold and ki == image and (row.startswith("FCN") or row == "SeqGAIL"):
+            if kf == fold and ki == image and row in _FIGURE_ROWS:
                 p = np.asarray(v)
-                ax.plot(
-                    p[:, 0],
-                    p[:, 1],
-                    lw=1.5,
-                    color="tab:orange" if row.startswith("FCN") else "tab:cyan",
-                    label=row.split(" (")[0],
-                )
+                ax.plot(p[:, 0], p[:, 1], lw=1.5, color=_FIGURE_ROWS[row], label=row)
         ax.set_title(f"{fold}\n{f[:22]}", fontsize=7)
         ax.set_xticks([]), ax.set_yticks([])
     axes[0][0].legend(fontsize=6, loc="lower left")

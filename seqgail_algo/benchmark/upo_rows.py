@@ -33,6 +33,8 @@ from seqgail_algo.benchmark.upo import (
 )
 
 Generate = Callable[[gym.Env, Scene], np.ndarray]
+#: The authors' FCN's row (its network per fold: :attr:`UpoFold.network`).
+FCN_ROW = "FCN (authors)"
 
 
 @dataclass(frozen=True)
@@ -62,7 +64,7 @@ def fcn_row(network: str) -> Row:
         scan = fcn_upo.read_scan(upo_labels.image_path(*scene.image))
         return fcn_upo.fcn_path(net, scan, encoding)
 
-    return Row(f"FCN (authors, {network})", generate)
+    return Row(FCN_ROW, generate)
 
 
 def _episode_path(env: gym.Env, policy: Any, image_seed: int, on_reset: Any = None) -> np.ndarray:

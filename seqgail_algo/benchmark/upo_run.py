@@ -214,7 +214,19 @@ def run_upo(run: UpoRun, out: Path, log: Callable[..., None] = print) -> Path:
                 paths.update(p)
     write_rows(results, out / "results.csv")
     (out / "paths.json").write_text(json.dumps(paths))
-    write_report(run, results, paths, out, time.perf_counter() - t_start)
+    seconds = time.perf_counter() - t_start
+    meta = {
+        "sets": list(run.sets),
+        "rows": list(run.rows),
+        "seeds": list(run.seeds),
+        "max_test": run.max_test,
+        "budget": run.budget.to_dict(),
+        "command": run.command,
+        "notes": run.notes,
+        "seconds": seconds,
+    }
+    (out / "run.json").write_text(json.dumps(meta, indent=1))
+    write_report(run, results, paths, out, seconds)
     return out / "report.md"
 
 

@@ -40,6 +40,11 @@ def _upo_benchmark(args: argparse.Namespace) -> int:
 
     from seqgail_algo.benchmark.upo_run import run_upo
 
+    if args.report_only:
+        from seqgail_algo.benchmark.upo_report import rewrite_report
+
+        print(f"wrote {rewrite_report(Path(args.out))}")
+        return 0
     torch.set_num_threads(args.threads)
     report = run_upo(_upo_run(args), Path(args.out))
     print(f"wrote {report}")
@@ -67,4 +72,9 @@ def add_upo_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--budget", nargs="*", default=None, help="budget changes KEY=VALUE")
     p.add_argument("--threads", type=int, default=1, help="torch threads (default: 1)")
     p.add_argument("--out", default="results/upo", help="output folder")
+    p.add_argument(
+        "--report-only",
+        action="store_true",
+        help="rewrite OUT/report.md from a finished run's files (nothing is run)",
+    )
     p.set_defaults(func=_upo_benchmark, check=_check)
