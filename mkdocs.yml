@@ -81,6 +81,8 @@ nav:
           - Candidate slots: benchmark/slots/report.md
           - Behind the layer, 200 demonstrations: benchmark/shield/report.md
           - highway-env: benchmark/highway/report.md
+          - UPO scans, upo-human: benchmark/upo/upo-human/report.md
+          - UPO scans, upo-rrt: benchmark/upo/upo-rrt/report.md
   - API reference:
       - The environment: api/env.md
       - The expert and planning: api/planning.md

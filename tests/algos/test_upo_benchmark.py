@@ -82,8 +82,27 @@ def test_tiny_run_writes_a_report(tmp_path: Path) -> None:
     run = UpoRun(sets=("upo-human",), rows=("straight", "fcn"), max_test=2, fold_indices=(1,))
     report = run_upo(run, tmp_path, log=lambda *_: None)
     text = report.read_text()
-    assert "straight line" in text and "FCN (authors, human_set1)" in text
+    assert "straight line" in text and "FCN (authors)" in text
+    assert "the authors' network human_set1" in text
     assert (tmp_path / "results.csv").read_text().count("\n") == 1 + 2 * 2
     assert (tmp_path / "fig_paths.png").stat().st_size > 0
     with pytest.raises(ValueError, match="unknown UPO rows"):
         UpoRun(rows=("nothing",)).check()
+
+
+def test_a_pool_of_sets_plays_their_images_in_order() -> None:
+    from crowdnav_env.scenarios import make_scenario
+    from crowdnav_env.scenarios import upo as scenes
+
+    sc = make_scenario("upo", 0, options={"set": "human_set2+human_set3", "index": 47})
+    assert sc.options["set"] == "human_set3" and sc.options["pool"] == "human_set2+human_set3"
+    assert sc.options["file"] == scenes.set_images("human_set3")[0]
+    one = make_scenario("upo", 0, options={"set": "human_set2", "index": 0})
+    assert "pool" not in one.options
+    with pytest.raises(ValueError, match="joined by"):
+        make_scenario("upo", 0, options={"set": "human_set2+nothing"})
+    from seqgail_algo.benchmark.upo_rows import fold_demonstrations
+
+    fold = upo.folds("upo-human")[0]
+    demos = fold_demonstrations(fold)
+    assert sorted(int(d.seed) for d in demos) == list(range(len(fold.train)))
