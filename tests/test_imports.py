@@ -285,6 +285,7 @@ HELPS = [
     ["benchmark"],
     ["evaluate"],
     ["tune"],
+    ["upo-benchmark"],
 ]
 
 

@@ -11,6 +11,14 @@ import numpy as np
 from seqgail_algo.benchmark.upo import METRICS, folds, mean_se
 
 
+def machine() -> str:
+    """One line on the machine (CPU count, Python)."""
+    import os
+    import platform
+
+    return f"{os.cpu_count()} CPUs, Python {platform.python_version()}, torch 1 thread"
+
+
 def _cell(values: Sequence[float], decimals: int) -> str:
     m, se = mean_se(values)
     if np.isnan(m):
@@ -121,35 +129,10 @@ def read_results(out: Path) -> tuple[list[dict[str, Any]], dict[str, Any]]:
     return rows, renamed
 
 
-def rewrite_report(out: Path) -> Path:
-    """report.md again from a finished run's run.json, results.csv and paths.json."""
-    import json
-
-    from seqgail_algo.benchmark.budget import Budget
-    from seqgail_algo.benchmark.upo_run import UpoRun
-
-    meta = json.loads((out / "run.json").read_text())
-    budget = Budget(**{**meta["budget"], "settings": meta["budget"].get("settings", {})})
-    run = UpoRun(
-        sets=tuple(meta["sets"]),
-        rows=tuple(meta["rows"]),
-        seeds=tuple(meta["seeds"]),
-        budget=budget,
-        max_test=meta["max_test"],
-        command=meta["command"],
-        notes=list(meta["notes"]),
-    )
-    results, paths = read_results(out)
-    write_report(run, results, paths, out, float(meta["seconds"]))
-    return out / "report.md"
-
-
 def write_report(
     run: Any, results: list[dict[str, Any]], paths: dict[str, Any], out: Path, seconds: float
 ) -> None:
     """report.md (and fig_paths.png) of a finished run."""
-    from seqgail_algo.benchmark.upo_run import machine
-
     lines = [
         "# UPO benchmark",
         "",

@@ -12,7 +12,6 @@ as the thesis's Fig. 4.1.
 from __future__ import annotations
 
 import json
-import platform
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -230,8 +229,23 @@ def run_upo(run: UpoRun, out: Path, log: Callable[..., None] = print) -> Path:
     return out / "report.md"
 
 
-def machine() -> str:
-    """One line on the machine (CPU count, Python)."""
-    import os
+def rewrite_report(out: Path) -> Path:
+    """report.md again from a finished run's run.json, results.csv and paths.json."""
+    import json
 
-    return f"{os.cpu_count()} CPUs, Python {platform.python_version()}, torch 1 thread"
+    from seqgail_algo.benchmark.upo_report import read_results, write_report
+
+    meta = json.loads((out / "run.json").read_text())
+    budget = Budget(**{**meta["budget"], "settings": meta["budget"].get("settings", {})})
+    run = UpoRun(
+        sets=tuple(meta["sets"]),
+        rows=tuple(meta["rows"]),
+        seeds=tuple(meta["seeds"]),
+        budget=budget,
+        max_test=meta["max_test"],
+        command=meta["command"],
+        notes=list(meta["notes"]),
+    )
+    results, paths = read_results(out)
+    write_report(run, results, paths, out, float(meta["seconds"]))
+    return out / "report.md"

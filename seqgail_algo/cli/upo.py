@@ -41,7 +41,7 @@ def _upo_benchmark(args: argparse.Namespace) -> int:
     from seqgail_algo.benchmark.upo_run import run_upo
 
     if args.report_only:
-        from seqgail_algo.benchmark.upo_report import rewrite_report
+        from seqgail_algo.benchmark.upo_run import rewrite_report
 
         print(f"wrote {rewrite_report(Path(args.out))}")
         return 0
