@@ -83,6 +83,7 @@ nav:
           - highway-env: benchmark/highway/report.md
           - UPO scans, upo-human: benchmark/upo/upo-human/report.md
           - UPO scans, upo-rrt: benchmark/upo/upo-rrt/report.md
+          - UPO scans, upo-rrt with IRL: benchmark/upo/upo-rrt-irl/report.md
   - API reference:
       - The environment: api/env.md
       - The expert and planning: api/planning.md
