@@ -13,6 +13,7 @@ import argparse
 import ast
 import time
 from pathlib import Path
+from typing import Any
 
 import gymnasium as gym
 import torch as th
@@ -26,7 +27,7 @@ from seqgail_algo import SeqGAIL
 KEYS = ("success_rate", "collision_rate", "mean_distance_metric", "mean_feature_count_error")
 
 
-def main() -> None:
+def _arguments() -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--demos", default="crowdnav/room/rrtstar-v0", help="demonstration dataset")
     p.add_argument("--env-id", default="CrowdNav-v0", help="env id matching the dataset")
@@ -49,7 +50,11 @@ def main() -> None:
         metavar="KEY=VALUE",
         help="other SeqGAIL hyperparameters, e.g. mle_coef=1 n_rollouts=8",
     )
-    args = p.parse_args()
+    return p.parse_args()
+
+
+def main() -> None:
+    args = _arguments()
     th.set_num_threads(args.threads)
     args.out.mkdir(parents=True, exist_ok=True)
     env = gym.make(args.env_id)
@@ -88,6 +93,11 @@ def main() -> None:
     for name, s in results.items():
         print(f"| {name} | " + " | ".join(f"{s[k]:.3f}" for k in KEYS) + " |")
 
+    _plot_paths(runs, expert, args.out / "paths.png")
+
+
+def _plot_paths(runs: Any, expert: Any, path: Path) -> None:
+    """The first six test episodes' paths against the expert's."""
     import matplotlib.pyplot as plt
 
     from crowdnav_env.rendering.plot import plot_episode
@@ -106,8 +116,8 @@ def main() -> None:
             demo_label="RRT* expert",
         )
     fig.tight_layout()
-    fig.savefig(args.out / "paths.png", dpi=100)
-    print(f"wrote {args.out / 'paths.png'}")
+    fig.savefig(path, dpi=100)
+    print(f"wrote {path}")
 
 
 if __name__ == "__main__":
