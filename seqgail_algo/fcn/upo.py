@@ -35,9 +35,9 @@ import numpy as np
 import torch as th
 from PIL import Image
 
-import crowdnav_env
 from crowdnav_env.geodesic import _heap_pop, _heap_push
 from crowdnav_env.geometry_kernels import jit
+from crowdnav_env.scenarios.upo import CENTRE, RESOLUTION, UPO_DIR
 from seqgail_algo.fcn.keras_import import KerasModel, load_keras_h5
 
 __all__ = [
@@ -65,16 +65,13 @@ __all__ = [
     "read_scan",
 ]
 
-#: The shipped UPO data (crowdnav_env/data/upo; see its PROVENANCE.md).
-UPO_DIR = Path(crowdnav_env.__file__).parent / "data" / "upo"
 #: The shipped networks (``models/<name>/my_model.h5``).
 NETWORKS = ("human_set1", "human_set2", "human_set3", "rrt_paths")
 #: The shipped scan sets (``scans/<name>/input``, ``labels``).
 SCAN_SETS = ("human_set1", "human_set2", "human_set3", "rrt_test_500")
-#: Metres per pixel.
-RESOLUTION = 0.05
-#: The robot's pixel, (row, column).
-ROBOT_PX = (100, 100)
+#: The robot's pixel, (row, column). The shipped data's folder (``UPO_DIR``) and the metres
+#: per pixel (``RESOLUTION``) are the scene parser's (:mod:`crowdnav_env.scenarios.upo`).
+ROBOT_PX = (CENTRE, CENTRE)
 
 #: Inclusive grey-level bands of the scan classes (the nominal level ± JPEG noise; the
 #: thresholds of the authors' script).

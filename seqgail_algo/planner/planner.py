@@ -284,14 +284,14 @@ class PathPlanner:
         """The path to follow instead of the chosen candidate's moves (None: its moves): the
         candidate-seeded RRT*'s (``rrt_samples``) and/or the shortcut one (``refine``)."""
         r = self.config.refinement
-        stretch = cands.positions[best, : int(cands.n_steps[best]) + 1]
         path = None
         if r.rrt_samples:
             found = seeded_rrtstar(cands, snapshot, r, self.weights, seq, self.params)
             path = found.path if found.reached_goal else None
         if r.refine:
-            base = stretch if path is None else path
-            path = shortcut(snapshot, base, weights=self.weights, params=self.params)[0]
+            if path is None:  # the chosen candidate's own positions
+                path = cands.positions[best, : int(cands.n_steps[best]) + 1]
+            path = shortcut(snapshot, path, weights=self.weights, params=self.params)[0]
         return path
 
     def _scores(self, cands: Candidates, snapshot: CrowdSnapshot, critic_state: Any) -> np.ndarray:
