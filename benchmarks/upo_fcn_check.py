@@ -21,6 +21,7 @@ import time
 import numpy as np
 import torch as th
 
+from crowdnav_env.scenarios import upo
 from seqgail_algo.fcn.keras_import import build_model, read_keras_h5
 from seqgail_algo.fcn.upo import (
     BANDS,
@@ -30,12 +31,10 @@ from seqgail_algo.fcn.upo import (
     Metrics,
     ScanSet,
     authors_metrics,
-    goal_pixel,
     heatmap_path,
     load_scan_set,
     load_upo_fcn,
     predict,
-    read_scan,
 )
 
 HUMAN_SETS = ("human_set1", "human_set2", "human_set3")
@@ -55,14 +54,14 @@ def path_check(net: th.nn.Module, scans: ScanSet, batch: int) -> tuple[float, fl
     """Mean time per image of :func:`heatmap_path` (s, compiled beforehand) and the mean
     distance (m) from the FCN path's pixels to the nearest pixel of the label's path."""
     heat = predict(net, scans.inputs, batch).numpy()
-    heatmap_path(heat[0], ROBOT_PX, goal_pixel(read_scan(scans.files[0])))  # compile
+    heatmap_path(heat[0], ROBOT_PX, upo.goal_pixel(upo.read_image(scans.files[0])))  # compile
     seconds, distances = 0.0, []
     lo, hi = BANDS["path"]
     for k, f in enumerate(scans.files):
         t0 = time.perf_counter()
-        path = heatmap_path(heat[k], ROBOT_PX, goal_pixel(read_scan(f)))
+        path = heatmap_path(heat[k], ROBOT_PX, upo.goal_pixel(upo.read_image(f)))
         seconds += time.perf_counter() - t0
-        label = read_scan(f.parent.parent / "labels" / f.name)
+        label = upo.read_image(f.parent.parent / "labels" / f.name)
         ref = np.argwhere((label >= lo) & (label <= hi))
         d = np.sqrt(((path[:, None, :] - ref[None, :, :]) ** 2).sum(-1)).min(1)
         distances.append(d.mean() * 0.05)

@@ -321,14 +321,20 @@ def obstacle_rectangles(mask: np.ndarray) -> np.ndarray:
     return np.concatenate([low, high], axis=1).reshape(-1, 4)
 
 
-def goal_pixel(cls: np.ndarray) -> np.ndarray:
-    """The (row, col) of the goal disc's centre in a class image (:func:`classify`);
-    ``ValueError`` when it shows none."""
+def goal_pixel(image: np.ndarray) -> tuple[int, int]:
+    """The (row, col) of the goal disc's centre in a grey input image (the disc of radius
+    ``GOAL_RADIUS_PX`` that best covers its grey-63 pixels); ``ValueError`` when it shows
+    none."""
+    return _goal_pixel(classify(image))
+
+
+def _goal_pixel(cls: np.ndarray) -> tuple[int, int]:
     goals = [b for b in components(cls == GOAL) if len(b[0]) >= MIN_BLOB]
     if not goals:
         raise ValueError("the image shows no goal disc (grey level 63)")
     rows, cols = max(goals, key=lambda b: len(b[0]))
-    return fit_disc(np.where(cls == GOAL, 1, -1), rows, cols, GOAL_RADIUS_PX)
+    r, c = fit_disc(np.where(cls == GOAL, 1, -1), rows, cols, GOAL_RADIUS_PX)
+    return int(r), int(c)
 
 
 def parse_image(image: np.ndarray) -> UpoScene:
@@ -336,7 +342,7 @@ def parse_image(image: np.ndarray) -> UpoScene:
     if np.shape(image) != (SIZE, SIZE):
         raise ValueError(f"a UPO image is {SIZE} x {SIZE}, got shape {np.shape(image)}")
     cls = classify(image)
-    goal_px = goal_pixel(cls)
+    goal_row, goal_col = _goal_pixel(cls)
     people, headings = [], []
     person = (cls == PERSON) | (cls == TRIANGLE)
     weights = np.where(person, 1, np.where(cls == GOAL, 0, -1))
@@ -349,7 +355,7 @@ def parse_image(image: np.ndarray) -> UpoScene:
         people.append(centre)
         headings.append(heading)
     return UpoScene(
-        goal=pixel_centres(goal_px[:1], goal_px[1:])[0],
+        goal=pixel_centres(np.array([goal_row]), np.array([goal_col]))[0],
         people=np.array(people, dtype=np.float64).reshape(-1, 2),
         headings=np.array(headings, dtype=np.float64),
         rectangles=obstacle_rectangles(cls == OBSTACLE),

@@ -64,12 +64,6 @@ def path_mask(label: np.ndarray) -> np.ndarray:
     return np.asarray(label) >= PATH_THRESHOLD
 
 
-def goal_pixel(image: np.ndarray) -> tuple[int, int]:
-    """The (row, col) of the goal disc's centre in an input image."""
-    r, c = upo.goal_pixel(upo.classify(image))
-    return int(r), int(c)
-
-
 def _start_and_component(mask: np.ndarray) -> tuple[tuple[int, int], np.ndarray] | None:
     """The path pixel nearest the robot's and the (N, 2) pixels of its component."""
     rows, cols = np.nonzero(mask)
@@ -160,7 +154,7 @@ def douglas_peucker(points: np.ndarray, tolerance: float) -> np.ndarray:
 @functools.lru_cache(maxsize=1024)
 def label_polyline(set_name: str, file: str) -> np.ndarray:
     """(N, 2) world polyline of a label (module docstring; read-only, cached)."""
-    goal = goal_pixel(upo.read_image(image_path(set_name, file)))
+    goal = upo.goal_pixel(upo.read_image(image_path(set_name, file)))
     px = pixel_path(path_mask(upo.read_image(image_path(set_name, file, "labels"))), goal)
     line = douglas_peucker(upo.pixel_centres(px[:, 0], px[:, 1]), SIMPLIFY)
     line.setflags(write=False)
@@ -177,7 +171,7 @@ def exclusion_reasons() -> dict[str, str]:
         for name in upo.set_images(s, keep_excluded=True):
             image = upo.read_image(image_path(s, name))
             mask = path_mask(upo.read_image(image_path(s, name, "labels")))
-            reasons = label_problems(mask, goal_pixel(image))
+            reasons = label_problems(mask, upo.goal_pixel(image))
             key = upo.classify(image).tobytes()
             if key in first:
                 reasons.append(f"duplicate-of:{first[key]}")

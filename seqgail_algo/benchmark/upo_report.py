@@ -83,8 +83,11 @@ def _comparisons(results: Sequence[dict[str, Any]], bench: str) -> list[str]:
     rows = _row_order(results)
     fcn = next((r for r in rows if r.startswith("FCN")), None)
     lines = []
-    for name in (r for r in rows if r.startswith(("SeqGAIL", "BC-LSTM", "RRT* (IRL"))):
-        for other in [o for o in (fcn, "RRT* (default weights)") if o in rows]:
+    irl = "RRT* (IRL weights)"
+    for name in (r for r in rows if r.startswith(("SeqGAIL", "BC", "RRT* (IRL"))):
+        # the IRL-weighted planners also against the IRL-weighted RRT* alone
+        against = (fcn, "RRT* (default weights)", *([irl] if "IRL" in name else []))
+        for other in [o for o in against if o in rows and o != name]:
             for key in ("mu", "f1_error"):
                 parts = []
                 for fold in folds(bench):
@@ -179,7 +182,12 @@ def write_report(
 
 
 #: The rows the figure draws, with their colours (the label is green).
-_FIGURE_ROWS = {"FCN (authors)": "tab:orange", "SeqGAIL": "tab:cyan", "SeqGAIL+plan": "magenta"}
+_FIGURE_ROWS = {
+    "FCN (authors)": "tab:orange",
+    "SeqGAIL": "tab:cyan",
+    "SeqGAIL+plan": "magenta",
+    "SeqGAIL+plan-rrt (IRL weights)": "tab:blue",
+}
 
 
 def _figure(
@@ -192,8 +200,7 @@ def _figure(
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from crowdnav_env.scenarios import upo_labels
-    from seqgail_algo.fcn.upo import read_scan
+    from crowdnav_env.scenarios import upo, upo_labels
 
     keys = sorted({(k.split("|")[0], k.split("|")[2]) for k in paths})
     if not keys:
@@ -203,7 +210,7 @@ def _figure(
     for ax, (fold, image) in zip(axes[0], picked, strict=False):
         s, f = image.split("/")
         ax.imshow(
-            read_scan(upo_labels.image_path(s, f)),
+            upo.read_image(upo_labels.image_path(s, f)),
             cmap="gray",
             extent=(-5, 5, -5, 5),
             origin="upper",

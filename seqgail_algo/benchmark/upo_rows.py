@@ -54,14 +54,14 @@ def straight(env: gym.Env, scene: Scene) -> np.ndarray:
 def fcn_row(network: str) -> Row:
     """The authors' FCN ``network`` with their weights: the cheapest path through its heat
     map (:func:`seqgail_algo.fcn.upo.fcn_path`), fed the encoding it was trained on."""
-    from crowdnav_env.scenarios import upo_labels
+    from crowdnav_env.scenarios import upo, upo_labels
     from seqgail_algo.fcn import upo as fcn_upo
 
     net = fcn_upo.load_upo_fcn(network)
     encoding = fcn_upo.TRAINED_ENCODING[network]
 
     def generate(env: gym.Env, scene: Scene) -> np.ndarray:
-        scan = fcn_upo.read_scan(upo_labels.image_path(*scene.image))
+        scan = upo.read_image(upo_labels.image_path(*scene.image))
         return fcn_upo.fcn_path(net, scan, encoding)
 
     return Row(FCN_ROW, generate)
@@ -115,19 +115,23 @@ def label_row() -> Row:
     return Row("label, followed on the lattice", generate)
 
 
-def policy_row(name: str, model: Any, plan: bool = False, learned: bool = True) -> Row:
-    """A trained generator acting in the env (``plan``: through
-    :class:`seqgail_algo.planner.PathPlanner`, which scores sampled candidate paths)."""
+def policy_row(
+    name: str, model: Any, planner: dict[str, Any] | None = None, learned: bool = True
+) -> Row:
+    """A trained generator acting in the env; with ``planner`` (its settings, ``{}``: the
+    defaults) through :class:`seqgail_algo.planner.PathPlanner`, which scores sampled
+    candidate paths on the snapshot (and with ``rrt_samples``, plans a candidate-seeded
+    RRT* from them)."""
 
     def generate(env: gym.Env, scene: Scene) -> np.ndarray:
         policy = model
-        if plan:
+        if planner is not None:
             from seqgail_algo.planner import PathPlanner
 
-            policy = PathPlanner(model, env)
+            policy = PathPlanner(model, env, **planner)
         return _episode_path(env, policy, _seed_of(env))
 
-    return Row(name + ("+plan" if plan else ""), generate, learned)
+    return Row(name, generate, learned)
 
 
 # ------------------------------------------------------------------------------ training
@@ -153,28 +157,37 @@ def fold_demonstrations(fold: UpoFold) -> list[Any]:
 
 
 def train_fold(
-    fold: UpoFold, seed: int, budget: Budget, out: Path, progress_bar: bool = False
+    fold: UpoFold,
+    seed: int,
+    budget: Budget,
+    out: Path,
+    progress_bar: bool = False,
+    with_bc: bool = False,
 ) -> dict[str, Any]:
     """BC-LSTM (SeqGAIL's maximum-likelihood pre-training) and SeqGAIL (its adversarial phase
     continued from that BC-LSTM, ``budget.seqgail_timesteps`` steps) on the fold's training
-    demonstrations, in an env of the training images only; saved under ``out``. Returns
-    ``{"bc-lstm": model, "seqgail": model, "seconds": {...}}``."""
+    demonstrations, in an env of the training images only; saved under ``out``. With
+    ``with_bc`` also a flat BC (an MLP, the budget's ``bc`` settings). Returns
+    ``{"bc-lstm": model, "seqgail": model, ("bc": model,) "seconds": {...}}``."""
+    from seqgail_algo.bc.bc import BC
     from seqgail_algo.benchmark.trainers import PRETRAINING_SETTINGS
     from seqgail_algo.seqgail.seqgail import SeqGAIL
 
     out.mkdir(parents=True, exist_ok=True)
     env = make_upo_env(fold.pool)
+    demos = fold_demonstrations(fold)
     given = budget.learner_settings("seqgail")
     pre = {k: v for k, v in given.items() if k in PRETRAINING_SETTINGS}
+    trained: dict[str, Any] = {"seconds": {}}
+    if with_bc:
+        t0 = time.perf_counter()
+        bc_settings = budget.learner_settings("bc")
+        flat = BC("MlpPolicy", env, demos, seed=seed, device="cpu", **bc_settings)
+        flat.learn(budget.bc_pairs, progress_bar=progress_bar)
+        flat.save(out / "bc.zip")
+        trained["bc"], trained["seconds"]["bc"] = flat, time.perf_counter() - t0
     t0 = time.perf_counter()
-    model = SeqGAIL(
-        "MlpLstmPolicy",
-        env,
-        demonstrations=fold_demonstrations(fold),
-        seed=seed,
-        device="cpu",
-        **pre,
-    )
+    model = SeqGAIL("MlpLstmPolicy", env, demonstrations=demos, seed=seed, device="cpu", **pre)
     model.learn(0, progress_bar=progress_bar)
     model.save(out / "bc-lstm.zip")
     t1 = time.perf_counter()
@@ -184,7 +197,8 @@ def train_fold(
     model.save(out / "seqgail.zip")
     t2 = time.perf_counter()
     env.close()
-    return {"bc-lstm": bc, "seqgail": model, "seconds": {"bc-lstm": t1 - t0, "seqgail": t2 - t1}}
+    trained["seconds"].update({"bc-lstm": t1 - t0, "seqgail": t2 - t1})
+    return {**trained, "bc-lstm": bc, "seqgail": model}
 
 
 def irl_weights(

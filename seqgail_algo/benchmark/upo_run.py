@@ -49,11 +49,19 @@ ROW_KINDS = (
     "fcn",
     "rrtstar",
     "rrtstar-irl",
+    "bc",
     "bc-lstm",
     "seqgail",
     "seqgail+plan",
+    "seqgail+plan-rrt",
+    "seqgail+plan-rrt-irl",
     "room-seqgail",
 )
+#: The rows that plan with RRT* weights fitted by IRL on the fold's training labels.
+IRL_ROWS = {"rrtstar-irl", "seqgail+plan-rrt-irl"}
+#: The rows that need the fold's learners trained, per training seed.
+LEARNED_ROWS = {"bc", "bc-lstm", "seqgail", "seqgail+plan", "seqgail+plan-rrt",
+                "seqgail+plan-rrt-irl"}  # fmt: skip
 #: The rows run when none are named.
 DEFAULT_ROWS = ROW_KINDS
 
@@ -95,8 +103,9 @@ def test_images(fold: UpoFold, max_test: int | None) -> list[Any]:
     return [test[i] for i in sorted(set(pick.tolist()))]
 
 
-def _fixed_rows(run: UpoRun, fold: UpoFold, log: Any) -> list[Row]:
-    """The rows that need no training seed (the FCN, the expert, the IRL fit)."""
+def _fixed_rows(run: UpoRun, fold: UpoFold, irl: np.ndarray | None) -> list[Row]:
+    """The rows that need no training seed (the FCN, the expert with the default weights
+    and with the fold's IRL weights ``irl``)."""
     rows = []
     if "straight" in run.rows:
         rows.append(Row("straight line", straight))
@@ -107,9 +116,7 @@ def _fixed_rows(run: UpoRun, fold: UpoFold, log: Any) -> list[Row]:
     if "rrtstar" in run.rows:
         rows.append(expert_row("RRT* (default weights)"))
     if "rrtstar-irl" in run.rows:
-        w, sec = irl_weights(fold, run.irl_demos, run.irl_iterations)
-        log(f"{fold.name}: IRL weights {np.round(w, 3).tolist()} in {sec:.0f} s")
-        rows.append(expert_row("RRT* (IRL weights)", weights=w))
+        rows.append(expert_row("RRT* (IRL weights)", weights=irl))
     if "room-seqgail" in run.rows and fold.benchmark == "upo-human":
         from seqgail_algo.seqgail.seqgail import SeqGAIL
 
@@ -123,22 +130,35 @@ def _fixed_rows(run: UpoRun, fold: UpoFold, log: Any) -> list[Row]:
     return rows
 
 
-def _learned_rows(run: UpoRun, fold: UpoFold, seed: int, out: Path, log: Any) -> list[Row]:
-    if not {"bc-lstm", "seqgail", "seqgail+plan"} & set(run.rows):
+def _learned_rows(
+    run: UpoRun, fold: UpoFold, seed: int, irl: np.ndarray | None, out: Path, log: Any
+) -> list[Row]:
+    """The rows of the learners trained on the fold with training seed ``seed``; the
+    ``+plan-rrt`` rows plan as the benchmark's rows of that name do (``PLAN_RRT_SETTINGS``),
+    with the default weights or the fold's IRL weights ``irl``."""
+    from seqgail_algo.benchmark.methods import PLAN_RRT_SETTINGS
+
+    if not LEARNED_ROWS & set(run.rows):
         return []
-    models = train_fold(fold, seed, run.budget, out / "models" / fold.name / f"seed{seed}")
-    sec = models["seconds"]
-    log(
-        f"{fold.name} seed {seed}: BC-LSTM trained in {sec['bc-lstm']:.0f} s, "
-        f"SeqGAIL in {sec['seqgail']:.0f} s"
-    )
+    folder = out / "models" / fold.name / f"seed{seed}"
+    models = train_fold(fold, seed, run.budget, folder, with_bc="bc" in run.rows)
+    times = ", ".join(f"{k} {v:.0f} s" for k, v in models["seconds"].items())
+    log(f"{fold.name} seed {seed}: trained {times}")
+    seqgail = models["seqgail"]
     rows = []
+    if "bc" in run.rows:
+        rows.append(policy_row("BC", models["bc"]))
     if "bc-lstm" in run.rows:
         rows.append(policy_row("BC-LSTM", models["bc-lstm"]))
     if "seqgail" in run.rows:
-        rows.append(policy_row("SeqGAIL", models["seqgail"]))
+        rows.append(policy_row("SeqGAIL", seqgail))
     if "seqgail+plan" in run.rows:
-        rows.append(policy_row("SeqGAIL", models["seqgail"], plan=True))
+        rows.append(policy_row("SeqGAIL+plan", seqgail, planner={}))
+    if "seqgail+plan-rrt" in run.rows:
+        rows.append(policy_row("SeqGAIL+plan-rrt", seqgail, planner=dict(PLAN_RRT_SETTINGS)))
+    if "seqgail+plan-rrt-irl" in run.rows:
+        settings = {**PLAN_RRT_SETTINGS, "weights": irl}
+        rows.append(policy_row("SeqGAIL+plan-rrt (IRL weights)", seqgail, planner=settings))
     return rows
 
 
@@ -172,10 +192,14 @@ def _run_fold(
     check_disjoint(fold)
     images = test_images(fold, run.max_test)
     t0 = time.perf_counter()
-    results, p = _score_rows(_fixed_rows(run, fold, log), fold, images, None)
+    irl = None
+    if IRL_ROWS & set(run.rows):
+        irl, sec = irl_weights(fold, run.irl_demos, run.irl_iterations)
+        log(f"{fold.name}: IRL weights {np.round(irl, 3).tolist()} in {sec:.0f} s")
+    results, p = _score_rows(_fixed_rows(run, fold, irl), fold, images, None)
     paths = {_key(fold, k): v for k, v in p.items()}
     for seed in run.seeds:
-        learned = _learned_rows(run, fold, seed, out, log)
+        learned = _learned_rows(run, fold, seed, irl, out, log)
         if learned:
             rows, p = _score_rows(learned, fold, images, seed)
             results += rows

@@ -13,14 +13,16 @@ input encoding they were trained on, and a path through their heat map.
   is 2.6 times lower than with ``"four"``. The authors' published RRT* outputs were made with
   ``"four"``.
 - :func:`heatmap_path`: the cheapest 8-connected pixel path through a predicted map from the
-  robot to the goal; :func:`goal_pixel` finds the goal disc in a scan and
-  :func:`pixel_to_robot` turns pixels into metres in the robot's frame.
+  robot to the goal; :func:`fcn_path` runs a network on a scan and returns that path in
+  metres. Reading a scan, finding its goal disc and turning pixels into metres are the scene
+  parser's (:mod:`crowdnav_env.scenarios.upo`: ``read_image``, ``goal_pixel``,
+  ``pixel_centres``), so a path here and a label there share one pixel convention.
 
 >>> net = load_upo_fcn("human_set1")
 >>> scans = load_scan_set("human_set1", TRAINED_ENCODING["human_set1"])
 >>> metrics = evaluate(net, scans.inputs[:5], scans.targets[:5])
 >>> heat = predict(net, scans.inputs[:1])[0]
->>> path = heatmap_path(heat, ROBOT_PX, goal_pixel(read_scan(scans.files[0])))
+>>> path = heatmap_path(heat, ROBOT_PX, upo.goal_pixel(upo.read_image(scans.files[0])))
 >>> path[0].tolist(), path.shape[1]
 ([100, 100], 2)
 """
@@ -33,10 +35,10 @@ from pathlib import Path
 
 import numpy as np
 import torch as th
-from PIL import Image
 
 from crowdnav_env.geodesic import _heap_pop, _heap_push
 from crowdnav_env.geometry_kernels import jit
+from crowdnav_env.scenarios import upo
 from crowdnav_env.scenarios.upo import CENTRE, RESOLUTION, UPO_DIR
 from seqgail_algo.fcn.keras_import import KerasModel, load_keras_h5
 
@@ -56,13 +58,10 @@ __all__ = [
     "encode_scan",
     "evaluate",
     "fcn_path",
-    "goal_pixel",
     "heatmap_path",
     "load_scan_set",
     "load_upo_fcn",
-    "pixel_to_robot",
     "predict",
-    "read_scan",
 ]
 
 #: The shipped networks (``models/<name>/my_model.h5``).
@@ -115,12 +114,6 @@ def load_upo_fcn(name_or_path: str | Path) -> KerasModel:
     return load_keras_h5(path)
 
 
-def read_scan(path: str | Path) -> np.ndarray:
-    """A scan or label JPEG as a (H, W) uint8 grey image."""
-    with Image.open(path) as image:
-        return np.asarray(image.convert("L"))
-
-
 def encode_scan(image: np.ndarray, encoding: str) -> th.Tensor:
     """A grey scan (H, W) to the network's (1, H, W) float32 input.
 
@@ -165,8 +158,8 @@ def load_scan_set(name: str, encoding: str) -> ScanSet:
     files = sorted((root / "input").glob("*.jpg"))
     if not files:
         raise FileNotFoundError(f"no input/*.jpg under {root}")
-    inputs = th.stack([encode_scan(read_scan(f), encoding) for f in files])
-    targets = th.stack([encode_label(read_scan(root / "labels" / f.name)) for f in files])
+    inputs = th.stack([encode_scan(upo.read_image(f), encoding) for f in files])
+    targets = th.stack([encode_label(upo.read_image(root / "labels" / f.name)) for f in files])
     return ScanSet(inputs, targets, files)
 
 
@@ -202,26 +195,6 @@ def evaluate(
     diff = (predict(net, inputs, batch_size) - targets[:, 0]).double()
     mse = float((diff**2).mean())
     return Metrics(loss=mse, mae=float(diff.abs().mean()), mse=mse)
-
-
-def goal_pixel(image: np.ndarray) -> tuple[int, int]:
-    """(row, column) of the goal disc's centre in a grey scan (the centroid of its band)."""
-    lo, hi = BANDS["goal"]
-    rows, cols = np.nonzero((image >= lo) & (image <= hi))
-    if rows.size == 0:
-        raise ValueError("no goal pixel in the scan")
-    return round(float(rows.mean())), round(float(cols.mean()))
-
-
-def pixel_to_robot(pixels: np.ndarray) -> np.ndarray:
-    """(N, 2) (row, column) pixels to (N, 2) (x, y) metres in the robot's frame: columns run
-    along forward x, rows along -y, the robot at :data:`ROBOT_PX`, :data:`RESOLUTION` m/px
-    (``x = (col - 100) * 0.05``, ``y = (100 - row) * 0.05``; the scans floor a point to its
-    pixel, so a pixel stands for the 5 cm square above and right of this corner)."""
-    px = np.asarray(pixels, dtype=np.float64).reshape(-1, 2)
-    x = (px[:, 1] - ROBOT_PX[1]) * RESOLUTION
-    y = (ROBOT_PX[0] - px[:, 0]) * RESOLUTION
-    return np.stack([x, y], axis=1)
 
 
 @jit
@@ -294,6 +267,8 @@ def heatmap_path(
 
 def fcn_path(net: th.nn.Module, scan: np.ndarray, encoding: str) -> np.ndarray:
     """The network's path for one grey scan: :func:`heatmap_path` through its heat map from
-    the robot to the scan's goal, as (N, 2) (x, y) metres in the robot's frame."""
+    the robot to the scan's goal disc, as (N, 2) (x, y) metres in the robot's frame, each
+    pixel at its centre (as the labels' polylines are)."""
     heat = predict(net, encode_scan(scan, encoding)[None])[0]
-    return pixel_to_robot(heatmap_path(heat, ROBOT_PX, goal_pixel(scan)))
+    px = heatmap_path(heat, ROBOT_PX, upo.goal_pixel(scan))
+    return upo.pixel_centres(px[:, 0], px[:, 1])

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import csv
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from seqgail_algo.benchmark import upo
+from seqgail_algo.benchmark.budget import PRESETS
 
 
 def test_folds_are_disjoint_and_cover_the_kept_images() -> None:
@@ -106,3 +108,36 @@ def test_a_pool_of_sets_plays_their_images_in_order() -> None:
     fold = upo.folds("upo-human")[0]
     demos = fold_demonstrations(fold)
     assert sorted(int(d.seed) for d in demos) == list(range(len(fold.train)))
+
+
+def test_learned_rows_train_per_seed_and_plan_with_the_folds_irl_weights(tmp_path: Path) -> None:
+    """A tiny run of a learned row: SeqGAIL+plan-rrt (IRL weights) gets a path per test
+    image and training seed, the fold's IRL weights are fitted once (its note) and the
+    planner row is compared with the IRL-weighted RRT* alone in the report."""
+
+    from seqgail_algo.benchmark.upo_run import UpoRun, run_upo
+
+    budget = PRESETS["quick"]["budget"].replace(
+        **{"seqgail_timesteps": 0, "seqgail.pretrain_epochs": 1}
+    )
+    run = UpoRun(
+        sets=("upo-human",),
+        rows=("rrtstar-irl", "seqgail+plan-rrt-irl"),
+        seeds=(1,),
+        budget=budget,
+        max_test=1,
+        fold_indices=(1,),
+        irl_demos=3,
+        irl_iterations=1,
+    )
+    lines: list[str] = []
+    text = run_upo(run, tmp_path, log=lines.append).read_text()
+    rows = list(csv.DictReader((tmp_path / "results.csv").open()))
+    seen = sorted((r["row"], r["seed"]) for r in rows)
+    assert seen == [
+        ("RRT* (IRL weights)", ""),
+        ("SeqGAIL+plan-rrt (IRL weights)", "1"),
+    ]
+    assert sum("IRL weights [" in line for line in lines) == 1
+    assert "| SeqGAIL+plan-rrt (IRL weights) - RRT* (IRL weights) | mu |" in text
+    assert (tmp_path / "models" / "upo-human" / "fold1" / "seed1" / "seqgail.zip").is_file()

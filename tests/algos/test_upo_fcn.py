@@ -14,17 +14,14 @@ import torch as th
 from seqgail_algo.fcn import keras_import, upo
 from seqgail_algo.fcn.keras_import import KerasImportError, load_keras_h5
 from seqgail_algo.fcn.upo import (
-    ROBOT_PX,
     TRAINED_ENCODING,
     authors_metrics,
     encode_label,
     encode_scan,
     evaluate,
-    goal_pixel,
     heatmap_path,
     load_scan_set,
     load_upo_fcn,
-    pixel_to_robot,
 )
 
 #: Relative tolerance on the authors' metrics: 5 significant digits (measured: < 1e-7; the
@@ -190,15 +187,24 @@ def test_heatmap_path_on_a_flat_map_is_the_shortest_and_takes_tensors():
         heatmap_path(np.zeros((5, 5)), (2, 2), (2, 5))
 
 
-def test_goal_pixel_and_robot_frame():
+def test_fcn_path_shares_the_label_pixel_convention():
+    """The FCN's path ends at the parser's goal (the pixel centre of its goal disc) and each
+    of its points is a pixel centre, as the labels' polylines are (scenarios.upo)."""
+    from crowdnav_env.scenarios import upo as scenes
+
     scan = np.zeros((200, 200), np.uint8)
     rows, cols = np.ogrid[:200, :200]
     scan[(rows - 40) ** 2 + (cols - 150) ** 2 <= 16] = 63
-    assert goal_pixel(scan) == (40, 150)
-    xy = pixel_to_robot(np.array([ROBOT_PX, (100, 120), (80, 100), (40, 150)]))
-    np.testing.assert_allclose(xy, [[0, 0], [1.0, 0], [0, 1.0], [2.5, 3.0]])
+    assert scenes.goal_pixel(scan) == (40, 150)
+    path = upo.fcn_path(load_upo_fcn("human_set1"), scan, "four")
+    np.testing.assert_allclose(path[0], [0.025, -0.025])  # the robot's pixel (100, 100)
+    np.testing.assert_allclose(path[-1], [2.525, 2.975])  # (40, 150)'s centre
+    np.testing.assert_allclose(path[-1], scenes.parse_image(scan).goal)
+    # every point is the centre of the pixel that holds it
+    rr, cc = scenes.world_to_pixel(path)
+    np.testing.assert_allclose(scenes.pixel_centres(rr, cc), path, atol=1e-12)
     with pytest.raises(ValueError, match="no goal"):
-        goal_pixel(np.zeros((4, 4), np.uint8))
+        scenes.goal_pixel(np.zeros((200, 200), np.uint8))
 
 
 def test_the_modules_doctests_pass():
