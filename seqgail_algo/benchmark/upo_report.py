@@ -81,10 +81,12 @@ def paired_against(
 def _comparisons(results: Sequence[dict[str, Any]], bench: str) -> list[str]:
     """Paired differences of the learned rows against the authors' FCN (and the RRT*)."""
     rows = _row_order(results)
-    fcn = next((r for r in rows if r.startswith("FCN")), None)
+    from seqgail_algo.benchmark.upo_rows import FCN_ROW
+
+    fcn = FCN_ROW if FCN_ROW in rows else None
     lines = []
     irl = "RRT* (IRL weights)"
-    for name in (r for r in rows if r.startswith(("SeqGAIL", "BC", "RRT* (IRL"))):
+    for name in (r for r in rows if r.startswith(("SeqGAIL", "BC", "RRT* (IRL", "FCN-RRT*"))):
         # the IRL-weighted planners also against the IRL-weighted RRT* alone
         against = (fcn, "RRT* (default weights)", *([irl] if "IRL" in name else []))
         for other in [o for o in against if o in rows and o != name]:

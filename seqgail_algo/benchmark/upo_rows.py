@@ -67,6 +67,25 @@ def fcn_row(network: str) -> Row:
     return Row(FCN_ROW, generate)
 
 
+def fcn_rrtstar_row(network: str, fcn_bias: float = 0.5, seed: int = 0) -> Row:
+    """FCN-RRT* with the authors' network ``network`` (:class:`seqgail_algo.fcn.upo.
+    UpoFCNRRTStar`): the RRT* expert (default weights, seed ``seed`` as the RRT* row's) with
+    a share ``fcn_bias`` of its samples from the network's heat map of the scene."""
+    from crowdnav_env.scenarios import upo, upo_labels
+    from seqgail_algo.fcn import upo as fcn_upo
+
+    net = fcn_upo.load_upo_fcn(network)
+    encoding = fcn_upo.TRAINED_ENCODING[network]
+
+    def generate(env: gym.Env, scene: Scene) -> np.ndarray:
+        scan = upo.read_image(upo_labels.image_path(*scene.image))
+        heat = fcn_upo.predict(net, fcn_upo.encode_scan(scan, encoding)[None])[0]
+        expert = fcn_upo.UpoFCNRRTStar(heat, env, fcn_bias=fcn_bias, seed=seed)
+        return _episode_path(env, expert, _seed_of(env), on_reset=expert.reset)
+
+    return Row("FCN-RRT* (authors)", generate)
+
+
 def _episode_path(env: gym.Env, policy: Any, image_seed: int, on_reset: Any = None) -> np.ndarray:
     """Play ``policy`` from the scene (reset again to its seed) and return the robot's path."""
     play_policy(

@@ -35,6 +35,7 @@ from seqgail_algo.benchmark.upo_rows import (
     Row,
     expert_row,
     fcn_row,
+    fcn_rrtstar_row,
     irl_weights,
     label_row,
     policy_row,
@@ -47,6 +48,7 @@ ROW_KINDS = (
     "straight",
     "label",
     "fcn",
+    "fcn-rrtstar",
     "rrtstar",
     "rrtstar-irl",
     "bc",
@@ -113,6 +115,8 @@ def _fixed_rows(run: UpoRun, fold: UpoFold, irl: np.ndarray | None) -> list[Row]
         rows.append(label_row())
     if "fcn" in run.rows:
         rows.append(fcn_row(fold.network))
+    if "fcn-rrtstar" in run.rows:
+        rows.append(fcn_rrtstar_row(fold.network))
     if "rrtstar" in run.rows:
         rows.append(expert_row("RRT* (default weights)"))
     if "rrtstar-irl" in run.rows:

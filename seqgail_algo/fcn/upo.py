@@ -17,6 +17,8 @@ input encoding they were trained on, and a path through their heat map.
   metres. Reading a scan, finding its goal disc and turning pixels into metres are the scene
   parser's (:mod:`crowdnav_env.scenarios.upo`: ``read_image``, ``goal_pixel``,
   ``pixel_centres``), so a path here and a label there share one pixel convention.
+- :class:`UpoFCNRRTStar`: FCN-RRT* with the authors' network, the RRT* expert drawing a share
+  of its samples from the heat map of the scene's scan.
 
 >>> net = load_upo_fcn("human_set1")
 >>> scans = load_scan_set("human_set1", TRAINED_ENCODING["human_set1"])
@@ -32,15 +34,20 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
+import gymnasium as gym
 import numpy as np
 import torch as th
 
+from crowdnav_env.features import CrowdSnapshot
 from crowdnav_env.geodesic import _heap_pop, _heap_push
 from crowdnav_env.geometry_kernels import jit
+from crowdnav_env.planning import RRTStarExpert
 from crowdnav_env.scenarios import upo
-from crowdnav_env.scenarios.upo import CENTRE, RESOLUTION, UPO_DIR
+from crowdnav_env.scenarios.upo import CENTRE, RESOLUTION, SIZE, UPO_DIR
 from seqgail_algo.fcn.keras_import import KerasModel, load_keras_h5
+from seqgail_algo.fcn.planner import fcn_resampler
 
 __all__ = [
     "BANDS",
@@ -53,6 +60,7 @@ __all__ = [
     "UPO_DIR",
     "Metrics",
     "ScanSet",
+    "UpoFCNRRTStar",
     "authors_metrics",
     "encode_label",
     "encode_scan",
@@ -272,3 +280,45 @@ def fcn_path(net: th.nn.Module, scan: np.ndarray, encoding: str) -> np.ndarray:
     heat = predict(net, encode_scan(scan, encoding)[None])[0]
     px = heatmap_path(heat, ROBOT_PX, upo.goal_pixel(scan))
     return upo.pixel_centres(px[:, 0], px[:, 1])
+
+
+class UpoFCNRRTStar(RRTStarExpert):
+    """FCN-RRT* on a UPO scene with the authors' network: the replanning RRT* expert (its
+    plan following, safety rules and cost) whose samples come with probability
+    ``fcn_bias`` from the network's heat map of the scene's scan (a pixel drawn in
+    proportion to its heat clipped to [0, 1], a uniform point in it), as
+    :class:`~seqgail_algo.fcn.planner.FCNRRTStarExpert` draws from our FCN's map. The scene is
+    a snapshot, so one map, in the scan's frame (the robot's start at the origin), serves
+    every replan of the episode.
+
+    :param heat: the (200, 200) heat map (:func:`predict` of the scan's encoding).
+    :param env: the upo env to act in, reset to the scan's scene.
+    :param fcn_bias: the share of samples drawn from the map, in [0, 1].
+    :param kwargs: :class:`~crowdnav_env.planning.RRTStarExpert` options (weights, seed, ...).
+    """
+
+    name = "upo_fcn_rrtstar"
+
+    def __init__(
+        self,
+        heat: np.ndarray | th.Tensor,
+        env: gym.Env | None = None,
+        fcn_bias: float = 0.5,
+        **kwargs: Any,
+    ) -> None:
+        h = heat.detach().cpu().numpy() if isinstance(heat, th.Tensor) else np.asarray(heat)
+        h = np.squeeze(h)
+        if h.shape != (SIZE, SIZE):
+            raise ValueError(f"expected a ({SIZE}, {SIZE}) heat map, got shape {np.shape(heat)}")
+        if not 0 <= fcn_bias <= 1:
+            raise ValueError(f"fcn_bias must be in [0, 1], got {fcn_bias}")
+        super().__init__(env, **kwargs)
+        # fcn_resampler's map: rows along x and columns along y from the corner (-5, -5) m,
+        # i.e. the scan turned so that its column c is row c and its row r is column 199 - r
+        self.map = np.clip(h[::-1].T.astype(np.float64), 0.0, 1.0)
+        self.fcn_bias = float(fcn_bias)
+        self.metadata.update(algorithm=self.name, fcn_bias=self.fcn_bias)
+
+    def _resample(self, u: Any, snapshot: CrowdSnapshot, pos: np.ndarray) -> Any:
+        origin, frame = np.zeros(2), (1.0, 0.0)
+        return fcn_resampler(self.map, origin, frame, RESOLUTION, self.fcn_bias, snapshot.bounds)

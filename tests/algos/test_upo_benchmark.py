@@ -81,12 +81,14 @@ def test_the_label_followed_on_the_lattice_scores_its_fidelity() -> None:
 def test_tiny_run_writes_a_report(tmp_path: Path) -> None:
     from seqgail_algo.benchmark.upo_run import UpoRun, run_upo
 
-    run = UpoRun(sets=("upo-human",), rows=("straight", "fcn"), max_test=2, fold_indices=(1,))
+    rows = ("straight", "fcn", "fcn-rrtstar")
+    run = UpoRun(sets=("upo-human",), rows=rows, max_test=2, fold_indices=(1,))
     report = run_upo(run, tmp_path, log=lambda *_: None)
     text = report.read_text()
     assert "straight line" in text and "FCN (authors)" in text
+    assert "| FCN-RRT* (authors) - FCN (authors) | mu |" in text
     assert "the authors' network human_set1" in text
-    assert (tmp_path / "results.csv").read_text().count("\n") == 1 + 2 * 2
+    assert (tmp_path / "results.csv").read_text().count("\n") == 1 + 3 * 2
     assert (tmp_path / "fig_paths.png").stat().st_size > 0
     with pytest.raises(ValueError, match="unknown UPO rows"):
         UpoRun(rows=("nothing",)).check()

@@ -211,3 +211,24 @@ def test_the_modules_doctests_pass():
     for module in (keras_import, upo):
         result = doctest.testmod(module, verbose=False)
         assert result.failed == 0 and result.attempted > 0, module.__name__
+
+
+def test_upo_fcn_rrtstar_draws_its_map_samples_in_the_scans_pixels():
+    """With every sample from the map, a map hot in one pixel puts every sample inside that
+    pixel (the scans' convention: the parser's world_to_pixel gives it back)."""
+    from crowdnav_env.scenarios import upo as scenes
+
+    heat = np.zeros((200, 200), np.float32)
+    heat[40, 150] = 1.0
+    planner = upo.UpoFCNRRTStar(heat, fcn_bias=1.0)
+    bounds = np.array([-5.0, -5.0, 5.0, 5.0])
+    hook = planner._resample(None, type("S", (), {"bounds": bounds})(), np.array([1.0, 1.0]))
+    samples = np.zeros((500, 2))
+    hook(np.random.default_rng(0), samples)
+    rows, cols = scenes.world_to_pixel(samples)
+    assert set(rows.tolist()) == {40} and set(cols.tolist()) == {150}
+    np.testing.assert_allclose(samples.mean(0), scenes.pixel_centres(40, 150), atol=0.003)
+    with pytest.raises(ValueError, match="heat map"):
+        upo.UpoFCNRRTStar(np.zeros((10, 10)))
+    with pytest.raises(ValueError, match="fcn_bias"):
+        upo.UpoFCNRRTStar(heat, fcn_bias=1.5)
