@@ -23,9 +23,14 @@ $(STAMP): pyproject.toml
 setup: $(STAMP)
 
 # The main job: the benchmark's quick preset on the shipped demonstrations (every method
-# trained on small budgets and evaluated on the four test sets), written to results/quick/.
+# trained on small budgets and evaluated on the four test sets), written to results/quick/;
+# then one fold of the UPO benchmark on the thesis's own data (20 of its 50 test images, the
+# authors' FCN against our RRT* and a SeqGAIL planner trained on the fold), to results/quick-upo/.
 run: setup
 	$(VENV)/bin/crowdnav benchmark --preset quick --out results/quick
+	$(VENV)/bin/crowdnav upo-benchmark --sets upo-human --folds 1 --max-test 20 \
+		--rows straight label fcn rrtstar seqgail+plan --budget seqgail_timesteps=1000 \
+		--out results/quick-upo
 
 # The whole suite, the Ray tests included (one xdist group: one local Ray cluster), inside a
 # loopback-only network namespace when unshare -n works (root), else as it is (scripts/loopback).
