@@ -86,6 +86,7 @@ nav:
           - UPO scans, upo-human: benchmark/upo/upo-human/report.md
           - UPO scans, upo-rrt: benchmark/upo/upo-rrt/report.md
           - UPO scans, upo-rrt with IRL: benchmark/upo/upo-rrt-irl/report.md
+          - UPO scans, upo-human FCN-RRT*: benchmark/upo/upo-human-fcn-rrtstar/report.md
   - API reference:
       - The environment: api/env.md
       - The expert and planning: api/planning.md
