@@ -2,7 +2,8 @@
 behind the safety layer (run both ways: one LSTM pass per step, as ``shielded`` builds it,
 and the two-call form: ``predict``, then the model's scores from the same state) and as the
 receding-horizon planner (:class:`~seqgail_algo.planner.PathPlanner`, K = 16 candidates,
-its lattice path executed or refined).
+its lattice path executed or refined, or followed through the candidate-seeded RRT* of the
+benchmark's ``+plan-rrt`` rows).
 
 All of them play the same validation scenarios in one run, interleaved scenario by scenario,
 so the ratios are measured under the same load.
@@ -33,6 +34,7 @@ from crowdnav_env.planning import RRTStarExpert
 from crowdnav_env.safety import SafetyShield, ShieldedPolicy
 from crowdnav_env.splits import SPLITS
 from seqgail_algo import SeqGAIL, shielded
+from seqgail_algo.benchmark.methods import PLAN_RRT_SETTINGS
 from seqgail_algo.benchmark.sets import DEFAULT_SETS, TEST_SETS
 from seqgail_algo.common.shield import action_scores
 from seqgail_algo.planner import PathPlanner
@@ -84,6 +86,7 @@ def main() -> None:
         ),
         "seqgail + plan (K=16)": PathPlanner(model, env, n_candidates=16),
         "seqgail + plan, refined": PathPlanner(model, env, n_candidates=16, refine=True),
+        "seqgail + plan-rrt": PathPlanner(model, env, n_candidates=16, **PLAN_RRT_SETTINGS),
     }
     policies = {name: Timed(policy) for name, policy in plain.items()}
     wall = {k: 0.0 for k in policies}

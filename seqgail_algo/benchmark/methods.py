@@ -135,7 +135,7 @@ SHIELD_KEYS = ("shield_margin", "shield_lookahead")
 
 #: The ``METHOD+plan-rrt`` rows' refinement: a short RRT* of this many samples, a quarter of
 #: them near the candidates (chosen on 40 validation room scenarios: docs/planner.md).
-PLAN_RRT_SETTINGS = {"rrt_samples": 600, "rrt_bias": 0.25}
+PLAN_RRT_SETTINGS: dict[str, Any] = {"rrt_samples": 600, "rrt_bias": 0.25}
 
 
 def _planned(base: str, **row: Any) -> Callable[[Any, gym.Env, Budget], Policy]:
