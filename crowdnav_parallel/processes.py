@@ -3,10 +3,13 @@ machine (forkserver, else spawn), and their start method."""
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import multiprocessing as mp
+import signal
 import sys
-from collections.abc import Callable, Iterable
+import threading
+from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
 from crowdnav_parallel.backends import WAIT, run_in_slots
@@ -75,6 +78,25 @@ class LocalBackend:
         _run_in_processes(fn, tasks, on_result, args, on_start, int(self.workers or 1))
 
 
+def _exit_on_signal(signum: int, _frame: Any) -> None:
+    raise SystemExit(128 + signum)
+
+
+@contextlib.contextmanager
+def _sigterm_raises() -> Iterator[None]:
+    """While the workers run, SIGTERM raises ``SystemExit`` in this process (the main thread
+    only: elsewhere nothing changes), so that the pool's cleanup stops them; Python's default
+    would end this process at once and leave its workers running their tasks."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _exit_on_signal)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL if previous is None else previous)
+
+
 def _run_in_processes(
     fn: Callable[..., Any],
     tasks: Iterable[Any],
@@ -83,7 +105,8 @@ def _run_in_processes(
     on_start: Callable[[Any], None] | None,
     n_proc: int,
 ) -> None:
-    """The tasks in ``n_proc`` processes; on any error (or Ctrl-C) stop them all."""
+    """The tasks in ``n_proc`` processes; on any error (or Ctrl-C, or SIGTERM) stop them
+    all."""
     from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 
     executor = ProcessPoolExecutor(
@@ -94,16 +117,17 @@ def _run_in_processes(
     )
     running: dict[Future, Any] = {}
     try:
-        run_in_slots(
-            tasks,
-            n_proc,
-            lambda task: executor.submit(fn, task, *args),
-            lambda futures: wait(futures, return_when=FIRST_COMPLETED)[0],
-            lambda future, _task: future.result(),
-            on_result,
-            on_start,
-            running,
-        )
+        with _sigterm_raises():
+            run_in_slots(
+                tasks,
+                n_proc,
+                lambda task: executor.submit(fn, task, *args),
+                lambda futures: wait(futures, return_when=FIRST_COMPLETED)[0],
+                lambda future, _task: future.result(),
+                on_result,
+                on_start,
+                running,
+            )
     except BaseException:
         processes = list((getattr(executor, "_processes", None) or {}).values())
         executor.shutdown(wait=False, cancel_futures=True)
