@@ -23,7 +23,6 @@ label datasets, test on the third); ``upo-rrt``, 5 folds of 5 consecutive scans 
 from __future__ import annotations
 
 import csv
-import functools
 import hashlib
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -94,17 +93,10 @@ def human_folds() -> list[UpoFold]:
     return out
 
 
-@functools.cache
-def scan_of() -> dict[str, int]:
-    """``rrt_test_500`` file -> its scan (``crowdnav_env/data/upo_derived/scans.csv``)."""
-    with open(upo_labels.SCANS_CSV, newline="") as f:
-        return {row["file"]: int(row["scan"]) for row in csv.DictReader(f)}
-
-
 def rrt_folds(n_folds: int = RRT_FOLDS) -> list[UpoFold]:
     """``upo-rrt``: the 25 scans in ``n_folds`` groups of consecutive scan numbers; fold f
     tests on group f's kept images and trains on the others'."""
-    scans = scan_of()
+    scans = upo_labels.read_scans()
     n_scans = max(scans.values()) + 1
     if not isinstance(n_folds, int) or not 2 <= n_folds <= n_scans:
         raise ValueError(f"n_folds must be an int in [2, {n_scans}], got {n_folds!r}")
@@ -142,7 +134,8 @@ def check_disjoint(fold: UpoFold) -> None:
     if same:
         raise ValueError(f"{fold.name}: test images {same[:3]} are byte-identical to train ones")
     if fold.benchmark == "upo-rrt":
-        shared = {scan_of()[f] for _, f in fold.train} & {scan_of()[f] for _, f in fold.test}
+        scans = upo_labels.read_scans()
+        shared = {scans[f] for _, f in fold.train} & {scans[f] for _, f in fold.test}
         if shared:
             raise ValueError(f"{fold.name}: scans {sorted(shared)} on both sides")
 

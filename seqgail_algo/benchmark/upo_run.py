@@ -259,8 +259,6 @@ def run_upo(run: UpoRun, out: Path, log: Callable[..., None] = print) -> Path:
 
 def rewrite_report(out: Path) -> Path:
     """report.md again from a finished run's run.json, results.csv and paths.json."""
-    import json
-
     from seqgail_algo.benchmark.upo_report import read_results, write_report
 
     meta = json.loads((out / "run.json").read_text())

@@ -205,6 +205,12 @@ def evaluate(
     return Metrics(loss=mse, mae=float(diff.abs().mean()), mse=mse)
 
 
+def _as_map(heat: np.ndarray | th.Tensor) -> np.ndarray:
+    """A heat map (a tensor or an array, with any size-1 axes) as a numpy array without them."""
+    h = heat.detach().cpu().numpy() if isinstance(heat, th.Tensor) else np.asarray(heat)
+    return np.squeeze(h)
+
+
 @jit
 def _cheapest_path(cost, start, goal):  # pragma: no cover - compiled
     """Dijkstra over 8-connected pixels, a move costing its length times the entered pixel's
@@ -259,8 +265,7 @@ def heatmap_path(
     enters, heat clipped to [0, 1]: the path follows the map's high values and, where the map
     is flat, the shortest way.
     """
-    h = heat.detach().cpu().numpy() if isinstance(heat, th.Tensor) else np.asarray(heat)
-    h = np.squeeze(h)
+    h = _as_map(heat)
     if h.ndim != 2:
         raise ValueError(f"expected a (H, W) heat map, got shape {np.shape(heat)}")
     if epsilon <= 0:
@@ -306,8 +311,7 @@ class UpoFCNRRTStar(RRTStarExpert):
         fcn_bias: float = 0.5,
         **kwargs: Any,
     ) -> None:
-        h = heat.detach().cpu().numpy() if isinstance(heat, th.Tensor) else np.asarray(heat)
-        h = np.squeeze(h)
+        h = _as_map(heat)
         if h.shape != (SIZE, SIZE):
             raise ValueError(f"expected a ({SIZE}, {SIZE}) heat map, got shape {np.shape(heat)}")
         if not 0 <= fcn_bias <= 1:
