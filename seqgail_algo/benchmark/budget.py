@@ -213,9 +213,12 @@ def _check_settings(settings: Any) -> None:
             raise ValueError(f"budget {learner} settings: {e}") from None
 
 
-#: Presets: training budgets, test episodes per set, training seeds, and where the SeqGAIL
-#: ablation rows run when no methods are named (``ablations``: False, or the sets and training
-#: seeds they get: fewer than the other rows, to keep the preset inside one session).
+#: Presets: training budgets, test episodes per set, training seeds, where the ablation rows
+#: (the SeqGAIL ablations and the planner's other selections) run when no methods are named
+#: (``ablations``: False, or the sets and training seeds they get: fewer than the other rows,
+#: to keep the preset inside one session), and the rows it leaves out when no methods are
+#: named (``leave_out``: ``fnmatch`` patterns of a row's name before its first ``+``, so a
+#: method's ``+shield`` row goes with it; named rows still run).
 PRESETS: dict[str, dict[str, Any]] = {
     # <= 10 min on 2 cores including training (see the report for the measured time).
     "quick": {
@@ -254,6 +257,12 @@ PRESETS: dict[str, dict[str, Any]] = {
         "episodes": 100,
         "seeds": (0, 1, 2),
         "ablations": {"sets": ("room",), "seeds": (0,)},
+        # Out since 2026-12-24, to fit the planner rows into 120 minutes: rows measured level
+        # like a kept one (2026-12-16, 2026-12-20 full runs): DAgger like BC (success behind
+        # the layer within 0.04 on every set), PPO without masks (MaskablePPO is the PPO row),
+        # every SeqGAIL ablation between SeqGAIL and BC-LSTM within one seed's noise. Their
+        # jobs took about 3,360 s of one worker's 13,117 s in the 2026-12-20 run.
+        "leave_out": ("dagger", "ppo", "seqgail-no-*"),
     },
 }
 

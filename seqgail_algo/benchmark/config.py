@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from fnmatch import fnmatchcase
 from pathlib import Path
 from typing import Any
 
@@ -90,7 +91,8 @@ class BenchmarkConfig:
         **kwargs: Any,
     ) -> BenchmarkConfig:
         """The preset's settings, with the given ones instead (None: the preset's; methods:
-        all, the SeqGAIL ablation rows only where the preset has them; sets: the four
+        all but the preset's ``leave_out`` rows, the ablation rows only where the preset
+        has them; sets: the four
         CrowdNav sets (``DEFAULT_SETS``; ``"highway"`` by name only); out:
         ``results/<preset>``)."""
         if preset not in PRESETS:
@@ -100,11 +102,17 @@ class BenchmarkConfig:
         if methods is None and isinstance(scope, dict):
             kwargs.setdefault("ablation_sets", tuple(scope["sets"]))
             kwargs.setdefault("ablation_seeds", tuple(scope["seeds"]))
+        chosen = get_methods(None if methods is None else list(methods), bool(scope))
+        if methods is None:
+            left_out = p.get("leave_out", ())
+            chosen = [
+                m
+                for m in chosen
+                if not any(fnmatchcase(m.name.split("+")[0], pattern) for pattern in left_out)
+            ]
         return cls(
             preset=preset,
-            methods=tuple(
-                m.name for m in get_methods(None if methods is None else list(methods), bool(scope))
-            ),
+            methods=tuple(m.name for m in chosen),
             sets=tuple(DEFAULT_SETS if sets is None else sets),
             seeds=tuple(p["seeds"] if seeds is None else seeds),
             episodes=p["episodes"] if episodes is None else episodes,

@@ -17,6 +17,7 @@ from seqgail_algo.benchmark.methods import (
     TRAINERS,
     TrainContext,
     get_methods,
+    is_ablation,
     train_model,
     training_world,
 )
@@ -189,9 +190,20 @@ def test_ablation_rows_run_in_the_full_preset_only_unless_named():
     quick = BenchmarkConfig.from_preset("quick", workers=1).methods
     full = BenchmarkConfig.from_preset("full", workers=1).methods
     assert not set(quick) & set(SEQGAIL_ABLATIONS) and "seqgail+shield" in quick
-    assert set(SEQGAIL_ABLATIONS) <= set(full) and set(quick) < set(full)
+    assert {"seqgail+plan-critic", "bc-lstm+plan-both"} <= set(full) - set(quick)
     named = BenchmarkConfig.from_preset("quick", methods=["seqgail-no-mc"], workers=1).methods
     assert named == ("seqgail-no-mc",)
+
+
+def test_full_preset_leaves_out_its_rows_with_their_shield_rows_unless_named():
+    full = set(BenchmarkConfig.from_preset("full", workers=1).methods)
+    gone = {"dagger", "dagger+shield", "ppo", "ppo+shield"}
+    gone |= {f"{k}{s}" for k in SEQGAIL_ABLATIONS for s in ("", "+shield")}
+    assert not full & gone
+    assert {"maskable-ppo", "maskable-ppo+shield", "seqgail", "seqgail+plan-rrt"} <= full
+    assert full | gone == set(METHODS)
+    named = BenchmarkConfig.from_preset("full", methods=["dagger", "ppo+shield"], workers=1)
+    assert named.methods == ("dagger", "ppo+shield")
 
 
 def test_full_preset_runs_the_ablation_rows_on_fewer_sets_and_seeds():
@@ -199,7 +211,7 @@ def test_full_preset_runs_the_ablation_rows_on_fewer_sets_and_seeds():
     methods = get_methods(list(config.methods))
     sets = [TEST_SETS[n] for n in config.sets]
     jobs = plan_jobs(methods, sets, config.seeds, config.ablation_sets, config.ablation_seeds)
-    ablation_jobs = {(j.set, j.seed) for j in jobs if j.method in SEQGAIL_ABLATIONS}
+    ablation_jobs = {(j.set, j.seed) for j in jobs if is_ablation(j.method)}
     assert ablation_jobs == {("room", 0)}
     seqgail_jobs = {(j.set, j.seed) for j in jobs if j.method == "seqgail"}
     assert seqgail_jobs == {(s, k) for s in DEFAULT_SETS for k in (0, 1, 2)}
