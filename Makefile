@@ -35,7 +35,7 @@ run: setup
 # The whole suite, the Ray tests included (one xdist group: one local Ray cluster), inside a
 # loopback-only network namespace when unshare -n works (root), else as it is (scripts/loopback).
 test: setup lint typecheck docs
-	scripts/loopback $(PY) -m pytest -q -n 2 --dist loadgroup
+	scripts/loopback $(PY) -m pytest -q -n 2 --dist loadgroup --durations=15
 
 lint: setup
 	$(VENV)/bin/ruff check .

@@ -10,7 +10,7 @@ from typing import Any
 from seqgail_algo.bc.config import BCConfig
 from seqgail_algo.common.config import LearnerConfig
 from seqgail_algo.dagger.config import DAggerConfig
-from seqgail_algo.fcn.config import FCNConfig
+from seqgail_algo.fcn.config import FCNConfig, ScanFCNConfig
 from seqgail_algo.gail.config import GAILConfig
 from seqgail_algo.planner.config import PlannerConfig
 from seqgail_algo.seqgail.config import SeqGAILConfig
@@ -22,6 +22,7 @@ LEARNER_CONFIGS: dict[str, type[LearnerConfig]] = {
     "fcn": FCNConfig,
     "gail": GAILConfig,
     "planner": PlannerConfig,
+    "scan_fcn": ScanFCNConfig,
     "seqgail": SeqGAILConfig,
 }
 #: The learner settings of a budget that differ from the learners' own defaults (a budget's

@@ -12,11 +12,17 @@ from seqgail_algo.benchmark.upo import METRICS, folds, mean_se
 
 
 def machine() -> str:
-    """One line on the machine (CPU count, Python)."""
+    """One line on the machine (CPU count, Python, torch and its threads)."""
     import os
     import platform
 
-    return f"{os.cpu_count()} CPUs, Python {platform.python_version()}, torch 1 thread"
+    import torch as th
+
+    threads = th.get_num_threads()
+    return (
+        f"{os.cpu_count()} CPUs, Python {platform.python_version()}, torch {th.__version__} "
+        f"({threads} thread{'s' if threads != 1 else ''})"
+    )
 
 
 def _cell(values: Sequence[float], decimals: int) -> str:
@@ -86,7 +92,9 @@ def _comparisons(results: Sequence[dict[str, Any]], bench: str) -> list[str]:
     fcn = FCN_ROW if FCN_ROW in rows else None
     lines = []
     irl = "RRT* (IRL weights)"
-    for name in (r for r in rows if r.startswith(("SeqGAIL", "BC", "RRT* (IRL", "FCN-RRT*"))):
+    for name in (
+        r for r in rows if r.startswith(("SeqGAIL", "BC", "RRT* (IRL", "FCN-RRT*", "FCN (ours"))
+    ):
         # the IRL-weighted planners also against the IRL-weighted RRT* alone
         against = (fcn, "RRT* (default weights)", *([irl] if "IRL" in name else []))
         for other in [o for o in against if o in rows and o != name]:
@@ -145,7 +153,12 @@ def write_report(
         f"Machine: {machine()}. Wall time: {seconds:.0f} s.",
         f"Training seeds: {list(run.seeds)}; test images per fold: {run.max_test or 'all'}; "
         f"budget: seqgail_timesteps={run.budget.seqgail_timesteps}, "
-        f"seqgail settings {run.budget.learner_settings('seqgail')}.",
+        f"seqgail settings {run.budget.learner_settings('seqgail')}"
+        + (
+            f", scan_fcn settings {run.budget.learner_settings('scan_fcn')}."
+            if run.budget.learner_settings("scan_fcn")
+            else "."
+        ),
         "",
         "Metrics (mean ± SE over test images; learned rows over images x seeds): mu, the "
         "thesis's distance metric to the label (m); f1 error, |F1(path) - F1(label)|; weighted "

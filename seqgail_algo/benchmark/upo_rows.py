@@ -35,6 +35,8 @@ from seqgail_algo.benchmark.upo import (
 Generate = Callable[[gym.Env, Scene], np.ndarray]
 #: The authors' FCN's row (its network per fold: :attr:`UpoFold.network`).
 FCN_ROW = "FCN (authors)"
+#: Our FCN's row (trained per fold and training seed: :func:`scan_fcn_row`).
+OUR_FCN_ROW = "FCN (ours, trained on the fold)"
 
 
 @dataclass(frozen=True)
@@ -84,6 +86,29 @@ def fcn_rrtstar_row(network: str, fcn_bias: float = 0.5, seed: int = 0) -> Row:
         return _episode_path(env, expert, _seed_of(env), on_reset=expert.reset)
 
     return Row("FCN-RRT* (authors)", generate)
+
+
+def scan_fcn_row(
+    fold: UpoFold, seed: int, out: Path, budget: Budget | None = None
+) -> tuple[Row, float]:
+    """Our FCN (:mod:`seqgail_algo.fcn.scan_fcn`) trained on the fold's training scans with
+    training seed ``seed`` and the budget's ``scan_fcn`` settings, saved under ``out``: the
+    cheapest path through its heat map, as the authors' FCN's row. Returns the row and the
+    training seconds."""
+    from crowdnav_env.scenarios import upo, upo_labels
+    from seqgail_algo.fcn.scan_fcn import train_scan_fcn
+
+    settings = {} if budget is None else budget.learner_settings("scan_fcn")
+    t0 = time.perf_counter()
+    net = train_scan_fcn(fold.train, seed=seed, **settings)
+    seconds = time.perf_counter() - t0
+    out.mkdir(parents=True, exist_ok=True)
+    net.save(out / "fcn-ours.pt")
+
+    def generate(env: gym.Env, scene: Scene) -> np.ndarray:
+        return net.path(upo.read_image(upo_labels.image_path(*scene.image)))
+
+    return Row(OUR_FCN_ROW, generate, learned=True), seconds
 
 
 def _episode_path(env: gym.Env, policy: Any, image_seed: int, on_reset: Any = None) -> np.ndarray:

@@ -39,6 +39,7 @@ from seqgail_algo.benchmark.upo_rows import (
     irl_weights,
     label_row,
     policy_row,
+    scan_fcn_row,
     straight,
     train_fold,
 )
@@ -49,6 +50,7 @@ ROW_KINDS = (
     "label",
     "fcn",
     "fcn-rrtstar",
+    "fcn-ours",
     "rrtstar",
     "rrtstar-irl",
     "bc",
@@ -61,9 +63,11 @@ ROW_KINDS = (
 )
 #: The rows that plan with RRT* weights fitted by IRL on the fold's training labels.
 IRL_ROWS = {"rrtstar-irl", "seqgail+plan-rrt-irl"}
-#: The rows that need the fold's learners trained, per training seed.
+#: The rows that need the fold's demonstration learners trained, per training seed.
 LEARNED_ROWS = {"bc", "bc-lstm", "seqgail", "seqgail+plan", "seqgail+plan-rrt",
                 "seqgail+plan-rrt-irl"}  # fmt: skip
+#: The row of our FCN, trained per fold and training seed on the fold's scans.
+SCAN_FCN_ROW = "fcn-ours"
 #: The rows run when none are named.
 DEFAULT_ROWS = ROW_KINDS
 
@@ -142,14 +146,18 @@ def _learned_rows(
     with the default weights or the fold's IRL weights ``irl``."""
     from seqgail_algo.benchmark.methods import PLAN_RRT_SETTINGS
 
-    if not LEARNED_ROWS & set(run.rows):
-        return []
     folder = out / "models" / fold.name / f"seed{seed}"
+    rows = []
+    if SCAN_FCN_ROW in run.rows:
+        row, seconds = scan_fcn_row(fold, seed, folder, run.budget)
+        log(f"{fold.name} seed {seed}: trained our FCN in {seconds:.0f} s")
+        rows.append(row)
+    if not LEARNED_ROWS & set(run.rows):
+        return rows
     models = train_fold(fold, seed, run.budget, folder, with_bc="bc" in run.rows)
     times = ", ".join(f"{k} {v:.0f} s" for k, v in models["seconds"].items())
     log(f"{fold.name} seed {seed}: trained {times}")
     seqgail = models["seqgail"]
-    rows = []
     if "bc" in run.rows:
         rows.append(policy_row("BC", models["bc"]))
     if "bc-lstm" in run.rows:
@@ -247,6 +255,7 @@ def run_upo(run: UpoRun, out: Path, log: Callable[..., None] = print) -> Path:
         "rows": list(run.rows),
         "seeds": list(run.seeds),
         "max_test": run.max_test,
+        "fold_indices": None if run.fold_indices is None else list(run.fold_indices),
         "budget": run.budget.to_dict(),
         "command": run.command,
         "notes": run.notes,
@@ -269,6 +278,7 @@ def rewrite_report(out: Path) -> Path:
         seeds=tuple(meta["seeds"]),
         budget=budget,
         max_test=meta["max_test"],
+        fold_indices=meta.get("fold_indices"),
         command=meta["command"],
         notes=list(meta["notes"]),
     )

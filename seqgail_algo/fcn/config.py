@@ -1,4 +1,5 @@
-"""The FCN baseline's settings: one frozen, validated :class:`FCNConfig` of four parts.
+"""The FCN baseline's settings: one frozen, validated :class:`FCNConfig` of four parts; and
+those of our FCN on the UPO scans (:mod:`seqgail_algo.fcn.scan_fcn`), :class:`ScanFCNConfig`.
 
 >>> FCNConfig.from_kwargs(n_epochs=2).training.n_epochs
 2
@@ -88,5 +89,31 @@ class FCNConfig(LearnerConfig):
     following: Following = Following()
 
 
+@dataclass(frozen=True)
+class ScanTraining(ConfigPart):
+    """The network's size and its passes over the fold's scans."""
+
+    n_epochs: int = setting(30, Int(1), "passes over the training scans")
+    batch_size: int = setting(8, Int(1), "scans per gradient step")
+    learning_rate: float = setting(2e-3, Real(0, low_open=True), "Adam's step size")
+    width: int = setting(16, Int(1), "channels at full resolution (twice that at half)")
+    val_share: float = setting(
+        0.1,
+        Real(0, 1, high_open=True),
+        "share of the scans held out to choose the epoch kept (0: the last epoch)",
+    )
+
+
+@dataclass(frozen=True)
+class ScanFCNConfig(LearnerConfig):
+    """Every setting of our FCN on the UPO scans (one part; the benchmark's budgets name
+    them ``scan_fcn.NAME``)."""
+
+    learner = "scan FCN config"
+
+    training: ScanTraining = ScanTraining()
+
+
 if __name__ == "__main__":
     print(FCNConfig.markdown())
+    print(ScanFCNConfig.markdown())

@@ -25,13 +25,17 @@ class FCNet(nn.Module):
     :param size: costmap side, cells.
     :param resolution: cell size, m.
     :param width: channels at full resolution (twice that at half resolution).
+    :param in_channels: input planes of :meth:`logits` (default: the env's five costmap
+        channels plus :data:`EXTRA_CHANNELS`, what :meth:`forward` builds).
     """
 
     grid: th.Tensor  # (2, S, S) buffer: cell-centre coordinates, m
 
-    def __init__(self, size: int, resolution: float, width: int = 16) -> None:
+    def __init__(
+        self, size: int, resolution: float, width: int = 16, in_channels: int | None = None
+    ) -> None:
         super().__init__()
-        n_in = 5 + len(EXTRA_CHANNELS)
+        n_in = 5 + len(EXTRA_CHANNELS) if in_channels is None else in_channels
         self.enc = nn.Sequential(_conv(n_in, width), _conv(width, width))
         self.mid = nn.Sequential(
             _conv(width, 2 * width), _conv(2 * width, 2 * width, 2), _conv(2 * width, 2 * width, 4)
@@ -53,9 +57,12 @@ class FCNet(nn.Module):
         return th.cat([costmaps.float(), field[:, None], coords], 1)
 
     def forward(self, costmaps: th.Tensor, goal_distances: th.Tensor) -> th.Tensor:
-        """(B, S, S) logits."""
-        x = self.inputs(costmaps, goal_distances).contiguous(memory_format=th.channels_last)
-        x = self.enc(x)
+        """(B, S, S) logits of the costmaps (:meth:`inputs`)."""
+        return self.logits(self.inputs(costmaps, goal_distances))
+
+    def logits(self, planes: th.Tensor) -> th.Tensor:
+        """(B, S, S) logits of (B, in_channels, S, S) input planes."""
+        x = self.enc(planes.contiguous(memory_format=th.channels_last))
         m = self.mid(F.max_pool2d(x, 2, ceil_mode=True))
         m = F.interpolate(self.up(m), size=x.shape[-2:], mode="nearest")
         return self.head(self.dec(x + m))[:, 0]
