@@ -82,6 +82,16 @@ def test_planner_settings_table_is_the_config_table():
     )
 
 
+def test_scan_fcn_settings_table_is_the_config_table():
+    from seqgail_algo.fcn.config import ScanFCNConfig
+
+    page = (ROOT / "docs" / "upo.md").read_text()
+    assert ScanFCNConfig.markdown() in page, (
+        "docs/upo.md's table of our FCN's settings is stale: regenerate it with "
+        "`python -m seqgail_algo.fcn.config`"
+    )
+
+
 def test_shipped_models_table_is_the_manifest_table():
     page = (ROOT / "docs" / "saving.md").read_text()
     assert shipped_models_markdown() in page, (
@@ -114,10 +124,13 @@ def test_quickstart_example_runs():
     assert "episode metrics" in out.stdout and "batch: obs (10000, 83)" in out.stdout
 
 
-def test_safety_and_dagger_docstring_doctests_pass():
+def test_safety_dagger_and_scan_fcn_docstring_doctests_pass():
     import crowdnav_env.safety
     import seqgail_algo.dagger.dagger
 
-    for module in (crowdnav_env.safety, seqgail_algo.dagger.dagger):
+    import seqgail_algo.fcn.scan_fcn
+
+    modules = (crowdnav_env.safety, seqgail_algo.dagger.dagger, seqgail_algo.fcn.scan_fcn)
+    for module in modules:
         result = doctest.testmod(module, verbose=False)
         assert result.attempted > 0 and result.failed == 0, module.__name__
