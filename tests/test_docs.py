@@ -127,7 +127,6 @@ def test_quickstart_example_runs():
 def test_safety_dagger_and_scan_fcn_docstring_doctests_pass():
     import crowdnav_env.safety
     import seqgail_algo.dagger.dagger
-
     import seqgail_algo.fcn.scan_fcn
 
     modules = (crowdnav_env.safety, seqgail_algo.dagger.dagger, seqgail_algo.fcn.scan_fcn)

@@ -41,6 +41,7 @@ from typing import Any
 
 import numba
 import numpy as np
+import numpy.typing as npt
 
 from crowdnav_env.scenarios.base import HumanParams, Scenario, register_scenario
 
@@ -92,7 +93,7 @@ class UpoScene:
 
 
 # ------------------------------------------------------------------------- pixels <-> world
-def pixel_centres(rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+def pixel_centres(rows: npt.ArrayLike, cols: npt.ArrayLike) -> np.ndarray:
     """World points (N, 2) of the centres of pixels ``(rows, cols)``."""
     r, c = np.asarray(rows, dtype=np.float64), np.asarray(cols, dtype=np.float64)
     return np.stack([(c + 0.5 - CENTRE) * RESOLUTION, (CENTRE - r - 0.5) * RESOLUTION], axis=-1)

@@ -91,10 +91,9 @@ class BenchmarkConfig:
         **kwargs: Any,
     ) -> BenchmarkConfig:
         """The preset's settings, with the given ones instead (None: the preset's; methods:
-        all but the preset's ``leave_out`` rows, the ablation rows only where the preset
-        has them; sets: the four
-        CrowdNav sets (``DEFAULT_SETS``; ``"highway"`` by name only); out:
-        ``results/<preset>``)."""
+        all but the preset's ``leave_out`` rows, the ablation rows only where the preset has
+        them; sets: the four CrowdNav sets (``DEFAULT_SETS``; ``"highway"`` by name only);
+        out: ``results/<preset>``)."""
         if preset not in PRESETS:
             raise ValueError(f"unknown preset {preset!r}; valid: {sorted(PRESETS)}")
         p = PRESETS[preset]

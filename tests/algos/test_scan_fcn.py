@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -14,7 +15,7 @@ from seqgail_algo.benchmark.budget import PRESETS
 from seqgail_algo.fcn.scan_fcn import SCAN_CLASSES, ScanFCN, scan_planes, train_scan_fcn
 
 IMAGES = [("human_set2", f) for f in upo.set_images("human_set2")[:4]]
-TINY = {"n_epochs": 2, "width": 4, "batch_size": 2, "val_share": 0.25}
+TINY: dict[str, Any] = {"n_epochs": 2, "width": 4, "batch_size": 2, "val_share": 0.25}
 
 
 def _scan(image: tuple[str, str]) -> np.ndarray:
