@@ -143,14 +143,20 @@ def read_results(out: Path) -> tuple[list[dict[str, Any]], dict[str, Any]]:
 
 
 def write_report(
-    run: Any, results: list[dict[str, Any]], paths: dict[str, Any], out: Path, seconds: float
+    run: Any,
+    results: list[dict[str, Any]],
+    paths: dict[str, Any],
+    out: Path,
+    seconds: float,
+    machine_line: str | None = None,
 ) -> None:
-    """report.md (and fig_paths.png) of a finished run."""
+    """report.md (and fig_paths.png) of a finished run; ``machine_line``: the machine the run
+    had (None: this process's, :func:`machine`)."""
     lines = [
         "# UPO benchmark",
         "",
         f"Command: `{run.command}`" if run.command else "",
-        f"Machine: {machine()}. Wall time: {seconds:.0f} s.",
+        f"Machine: {machine_line or machine()}. Wall time: {seconds:.0f} s.",
         f"Training seeds: {list(run.seeds)}; test images per fold: {run.max_test or 'all'}; "
         f"budget: seqgail_timesteps={run.budget.seqgail_timesteps}, "
         f"seqgail settings {run.budget.learner_settings('seqgail')}"
@@ -199,6 +205,7 @@ def write_report(
 #: The rows the figure draws, with their colours (the label is green).
 _FIGURE_ROWS = {
     "FCN (authors)": "tab:orange",
+    "FCN (ours, trained on the fold)": "tab:red",
     "SeqGAIL": "tab:cyan",
     "SeqGAIL+plan": "magenta",
     "SeqGAIL+plan-rrt (IRL weights)": "tab:blue",

@@ -229,7 +229,7 @@ def _key(fold: UpoFold, key: tuple[str, Any]) -> str:
 
 def run_upo(run: UpoRun, out: Path, log: Callable[..., None] = print) -> Path:
     """Run the benchmark into ``out`` (results.csv, paths.json, report.md, fig_paths.png)."""
-    from seqgail_algo.benchmark.upo_report import write_report
+    from seqgail_algo.benchmark.upo_report import machine, write_report
 
     run.check()
     out.mkdir(parents=True, exist_ok=True)
@@ -260,9 +260,10 @@ def run_upo(run: UpoRun, out: Path, log: Callable[..., None] = print) -> Path:
         "command": run.command,
         "notes": run.notes,
         "seconds": seconds,
+        "machine": machine(),
     }
     (out / "run.json").write_text(json.dumps(meta, indent=1))
-    write_report(run, results, paths, out, seconds)
+    write_report(run, results, paths, out, seconds, meta["machine"])
     return out / "report.md"
 
 
@@ -283,5 +284,7 @@ def rewrite_report(out: Path) -> Path:
         notes=list(meta["notes"]),
     )
     results, paths = read_results(out)
-    write_report(run, results, paths, out, float(meta["seconds"]))
+    # runs before 2026-12-24 did not record their machine
+    machine_line = meta.get("machine", "not recorded")
+    write_report(run, results, paths, out, float(meta["seconds"]), machine_line)
     return out / "report.md"

@@ -90,6 +90,18 @@ def test_tiny_run_writes_a_report(tmp_path: Path) -> None:
     assert "the authors' network human_set1" in text
     assert (tmp_path / "results.csv").read_text().count("\n") == 1 + 3 * 2
     assert (tmp_path / "fig_paths.png").stat().st_size > 0
+    # the report rewritten from the run's files, in a process with other torch threads, is
+    # the same report (the run's machine line and folds are in run.json)
+    import torch as th
+
+    from seqgail_algo.benchmark.upo_run import rewrite_report
+
+    threads = th.get_num_threads()
+    th.set_num_threads(threads + 1)
+    try:
+        assert rewrite_report(tmp_path).read_text() == text
+    finally:
+        th.set_num_threads(threads)
     with pytest.raises(ValueError, match="unknown UPO rows"):
         UpoRun(rows=("nothing",)).check()
 
