@@ -1,6 +1,7 @@
 """Our FCN on the UPO scans: the project's U-Net (:class:`~seqgail_algo.fcn.network.FCNet`)
 trained from scratch on a fold's scan / label pairs, to set beside the FCN authors' network
-(:mod:`seqgail_algo.fcn.upo`), which trained on 10,500 RRT* pairs or 100 human ones.
+(:mod:`seqgail_algo.fcn.upo`), which trained on 10,500 RRT* pairs or on their archive of
+human trajectories.
 
 - **Input** (:func:`scan_planes`): the scan's classes as the scene parser reads them
   (:func:`crowdnav_env.scenarios.upo.classify`) in one plane each (obstacle, person, the
@@ -64,8 +65,9 @@ class ScanFCN(nn.Module):
     """The trained network: :class:`~seqgail_algo.fcn.network.FCNet` on :func:`scan_planes`.
 
     :param config: what it was trained with (its ``width`` sizes the network).
-    :param history: per epoch, ``(training loss, held-out loss)`` (NaN without held-out
-        images), and which epoch was kept, for the report.
+    :param history: how it was trained, for reports: ``epochs`` (per epoch, the training
+        and held-out losses, NaN without held-out scans), ``kept_epoch``, ``n_train``,
+        ``n_val``.
     """
 
     def __init__(self, config: ScanFCNConfig, history: dict[str, Any] | None = None) -> None:
