@@ -218,8 +218,7 @@ def _check_settings(settings: Any) -> None:
 #: (the SeqGAIL ablations and the planner's other selections) run when no methods are named
 #: (``ablations``: False, or the sets and training seeds they get: fewer than the other rows,
 #: to keep the preset inside one session), and the rows it leaves out when no methods are
-#: named (``leave_out``: ``fnmatch`` patterns of a row's name before its first ``+``, so a
-#: method's ``+shield`` row goes with it; named rows still run).
+#: named (``leave_out``: ``fnmatch`` patterns of row names; named rows still run).
 PRESETS: dict[str, dict[str, Any]] = {
     # <= 10 min on 2 cores including training (see the report for the measured time).
     "quick": {
@@ -258,12 +257,25 @@ PRESETS: dict[str, dict[str, Any]] = {
         "episodes": 100,
         "seeds": (0, 1, 2),
         "ablations": {"sets": ("room",), "seeds": (0,)},
-        # Out since 2026-12-24, to fit the planner rows into 120 minutes: rows measured level
-        # like a kept one (2026-12-16, 2026-12-20 full runs): DAgger like BC (success behind
-        # the layer within 0.04 on every set), PPO without masks (MaskablePPO is the PPO row),
-        # every SeqGAIL ablation between SeqGAIL and BC-LSTM within one seed's noise. Their
-        # jobs took about 3,360 s of one worker's 13,117 s in the 2026-12-20 run.
-        "leave_out": ("dagger", "ppo", "seqgail-no-*"),
+        # Out since 2026-12-24, to fit the planner rows into about 120 minutes (the
+        # 2026-12-24 full run measured every job of these and of the rows left out):
+        # - measured like a kept row twice (2026-12-16, 2026-12-20): DAgger like BC (success
+        #   behind the layer within 0.04 on every set), PPO without masks (MaskablePPO is the
+        #   PPO row), every SeqGAIL ablation between SeqGAIL and BC-LSTM within one seed's
+        #   noise;
+        # - the FCN behind the safety layer (FCN and FCN-RRT* stay), BC-LSTM+plan (level with
+        #   SeqGAIL+plan on all 4 sets; BC-LSTM+plan-rrt stays as the generator's
+        #   comparison) and the planner's other selections (measured on the room, seed 0).
+        "leave_out": (
+            "dagger*",
+            "ppo*",
+            "seqgail-no-*",
+            "fcn+shield",
+            "bc-lstm+plan",
+            "*+plan-critic",
+            "*+plan-irl",
+            "*+plan-both",
+        ),
     },
 }
 

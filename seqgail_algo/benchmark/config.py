@@ -105,9 +105,7 @@ class BenchmarkConfig:
         if methods is None:
             left_out = p.get("leave_out", ())
             chosen = [
-                m
-                for m in chosen
-                if not any(fnmatchcase(m.name.split("+")[0], pattern) for pattern in left_out)
+                m for m in chosen if not any(fnmatchcase(m.name, pattern) for pattern in left_out)
             ]
         return cls(
             preset=preset,

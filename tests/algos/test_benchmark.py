@@ -186,31 +186,41 @@ def test_ablation_rows_continue_from_bc_lstm_with_their_setting(tmp_path):
     assert all(METHODS[k].budget_keys() == plain for k in SEQGAIL_ABLATIONS)
 
 
-def test_ablation_rows_run_in_the_full_preset_only_unless_named():
+def test_ablation_rows_run_only_when_named_or_in_a_preset_that_has_them():
     quick = BenchmarkConfig.from_preset("quick", workers=1).methods
-    full = BenchmarkConfig.from_preset("full", workers=1).methods
-    assert not set(quick) & set(SEQGAIL_ABLATIONS) and "seqgail+shield" in quick
-    assert {"seqgail+plan-critic", "bc-lstm+plan-both"} <= set(full) - set(quick)
+    assert not [m for m in quick if is_ablation(m)] and "seqgail+shield" in quick
     named = BenchmarkConfig.from_preset("quick", methods=["seqgail-no-mc"], workers=1).methods
     assert named == ("seqgail-no-mc",)
+    with_scope = {**PRESETS["full"], "leave_out": ()}
+    PRESETS["with-scope"] = with_scope
+    try:
+        every = BenchmarkConfig.from_preset("with-scope", workers=1).methods
+    finally:
+        del PRESETS["with-scope"]
+    assert set(every) == set(METHODS)
 
 
-def test_full_preset_leaves_out_its_rows_with_their_shield_rows_unless_named():
+def test_full_preset_leaves_out_its_rows_unless_named():
     full = set(BenchmarkConfig.from_preset("full", workers=1).methods)
-    gone = {"dagger", "dagger+shield", "ppo", "ppo+shield"}
+    gone = {"dagger", "dagger+shield", "ppo", "ppo+shield", "fcn+shield", "bc-lstm+plan"}
     gone |= {f"{k}{s}" for k in SEQGAIL_ABLATIONS for s in ("", "+shield")}
-    assert not full & gone
-    assert {"maskable-ppo", "maskable-ppo+shield", "seqgail", "seqgail+plan-rrt"} <= full
-    assert full | gone == set(METHODS)
+    gone |= {f"{b}+plan-{s}" for b in ("bc-lstm", "seqgail") for s in ("critic", "irl", "both")}
+    assert not full & gone and full | gone == set(METHODS)
+    assert {"maskable-ppo+shield", "fcn", "fcn-rrtstar", "bc-lstm+plan-rrt", "seqgail+plan"} <= full
     named = BenchmarkConfig.from_preset("full", methods=["dagger", "ppo+shield"], workers=1)
     assert named.methods == ("dagger", "ppo+shield")
 
 
 def test_full_preset_runs_the_ablation_rows_on_fewer_sets_and_seeds():
+    methods = ["seqgail", "seqgail-no-mc", "seqgail+plan-critic"]
     config = BenchmarkConfig.from_preset("full", workers=1)
-    methods = get_methods(list(config.methods))
-    sets = [TEST_SETS[n] for n in config.sets]
-    jobs = plan_jobs(methods, sets, config.seeds, config.ablation_sets, config.ablation_seeds)
+    jobs = plan_jobs(
+        get_methods(methods),
+        [TEST_SETS[n] for n in config.sets],
+        config.seeds,
+        config.ablation_sets,
+        config.ablation_seeds,
+    )
     ablation_jobs = {(j.set, j.seed) for j in jobs if is_ablation(j.method)}
     assert ablation_jobs == {("room", 0)}
     seqgail_jobs = {(j.set, j.seed) for j in jobs if j.method == "seqgail"}
