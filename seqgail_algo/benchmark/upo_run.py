@@ -250,6 +250,7 @@ def run_upo(run: UpoRun, out: Path, log: Callable[..., None] = print) -> Path:
     write_rows(results, out / "results.csv")
     (out / "paths.json").write_text(json.dumps(paths))
     seconds = time.perf_counter() - t_start
+    machine_line = machine()
     meta = {
         "sets": list(run.sets),
         "rows": list(run.rows),
@@ -260,10 +261,10 @@ def run_upo(run: UpoRun, out: Path, log: Callable[..., None] = print) -> Path:
         "command": run.command,
         "notes": run.notes,
         "seconds": seconds,
-        "machine": machine(),
+        "machine": machine_line,
     }
     (out / "run.json").write_text(json.dumps(meta, indent=1))
-    write_report(run, results, paths, out, seconds, meta["machine"])
+    write_report(run, results, paths, out, seconds, machine_line)
     return out / "report.md"
 
 
