@@ -49,12 +49,14 @@ _HALF_SIDE = upo.SIZE * upo.RESOLUTION / 2  # m
 _AXIS = (np.arange(upo.SIZE) + 0.5 - upo.CENTRE) * upo.RESOLUTION  # pixel centres, m
 
 
-def scan_planes(scan: np.ndarray) -> th.Tensor:
+def scan_planes(scan: np.ndarray, goal_px: tuple[int, int] | None = None) -> th.Tensor:
     """A grey (200, 200) scan's (7, 200, 200) float32 input planes (module docstring):
     the four class planes of :data:`SCAN_CLASSES`, the goal distance, then the pixels' x
-    (along columns) and y (against rows); ``ValueError`` for a scan without a goal disc."""
+    (along columns) and y (against rows). ``goal_px``: the scan's goal disc
+    (:func:`crowdnav_env.scenarios.upo.goal_pixel`, found when None; ``ValueError`` for a
+    scan without one)."""
     cls = upo.classify(scan)
-    goal = upo.pixel_centres(*upo.goal_pixel(scan))
+    goal = upo.pixel_centres(*(upo.goal_pixel(scan) if goal_px is None else goal_px))
     x, y = np.meshgrid(_AXIS, -_AXIS)  # x along columns, y up the rows
     dist = np.hypot(x - goal[0], y - goal[1])
     planes = [cls == k for k in SCAN_CLASSES] + [dist / _HALF_SIDE, x / _HALF_SIDE, y / _HALF_SIDE]
@@ -83,15 +85,17 @@ class ScanFCN(nn.Module):
         return self.body.logits(planes)
 
     @th.no_grad()
-    def heat(self, scan: np.ndarray) -> th.Tensor:
-        """The (200, 200) predicted path probabilities of one grey scan."""
+    def heat(self, scan: np.ndarray, goal_px: tuple[int, int] | None = None) -> th.Tensor:
+        """The (200, 200) predicted path probabilities of one grey scan (``goal_px`` as in
+        :func:`scan_planes`)."""
         self.eval()
-        return th.sigmoid(self(scan_planes(scan)[None]))[0]
+        return th.sigmoid(self(scan_planes(scan, goal_px)[None]))[0]
 
     def path(self, scan: np.ndarray) -> np.ndarray:
         """The path through the predicted map from the robot to the scan's goal, (N, 2) (x, y)
         metres of pixel centres (as :func:`seqgail_algo.fcn.upo.fcn_path`)."""
-        px = heatmap_path(self.heat(scan), ROBOT_PX, upo.goal_pixel(scan))
+        goal = upo.goal_pixel(scan)
+        px = heatmap_path(self.heat(scan, goal), ROBOT_PX, goal)
         return upo.pixel_centres(px[:, 0], px[:, 1])
 
     def save(self, path: str | os.PathLike[str]) -> None:
@@ -109,14 +113,18 @@ class ScanFCN(nn.Module):
 
 def _pairs(images: Sequence[tuple[str, str]]) -> tuple[th.Tensor, th.Tensor]:
     """The planes (N, 2, 7, H, W) and targets (N, 2, H, W) of each image (index 0) and of
-    its top-to-bottom mirror (index 1)."""
+    its top-to-bottom mirror (index 1: the class and goal-distance planes flipped, the
+    coordinate planes kept, which equals :func:`scan_planes` of the mirrored scan)."""
     from crowdnav_env.scenarios import upo_labels
 
     planes, targets = [], []
     for image in images:
         scan = upo.read_image(upo_labels.image_path(*image))
         label = upo.read_image(upo_labels.image_path(*image, kind="labels"))
-        planes.append(th.stack([scan_planes(scan), scan_planes(scan[::-1].copy())]))
+        p = scan_planes(scan)
+        mirrored = p.clone()
+        mirrored[: len(SCAN_CLASSES) + 1] = p[: len(SCAN_CLASSES) + 1].flip(1)
+        planes.append(th.stack([p, mirrored]))
         lab = encode_label(label)[0]
         targets.append(th.stack([lab, lab.flip(0)]))
     return th.stack(planes), th.stack(targets)

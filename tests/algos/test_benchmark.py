@@ -186,17 +186,13 @@ def test_ablation_rows_continue_from_bc_lstm_with_their_setting(tmp_path):
     assert all(METHODS[k].budget_keys() == plain for k in SEQGAIL_ABLATIONS)
 
 
-def test_ablation_rows_run_only_when_named_or_in_a_preset_that_has_them():
+def test_ablation_rows_run_only_when_named_or_in_a_preset_that_has_them(monkeypatch):
     quick = BenchmarkConfig.from_preset("quick", workers=1).methods
     assert not [m for m in quick if is_ablation(m)] and "seqgail+shield" in quick
     named = BenchmarkConfig.from_preset("quick", methods=["seqgail-no-mc"], workers=1).methods
     assert named == ("seqgail-no-mc",)
-    with_scope = {**PRESETS["full"], "leave_out": ()}
-    PRESETS["with-scope"] = with_scope
-    try:
-        every = BenchmarkConfig.from_preset("with-scope", workers=1).methods
-    finally:
-        del PRESETS["with-scope"]
+    monkeypatch.setitem(PRESETS, "with-scope", {**PRESETS["full"], "leave_out": ()})
+    every = BenchmarkConfig.from_preset("with-scope", workers=1).methods
     assert set(every) == set(METHODS)
 
 
