@@ -64,6 +64,7 @@ nav:
   - The method: method.md
   - Results:
       - results/index.md
+      - 2026-12-24-full-plan-rrt-1200: results/2026-12-24-full-plan-rrt-1200.md
       - 2026-12-24-full-preset: results/2026-12-24-full-preset.md
       - 2026-12-24-full-fcn-rrtstar: results/2026-12-24-full-fcn-rrtstar.md
       - 2026-12-24-full-planner: results/2026-12-24-full-planner.md
@@ -78,6 +79,7 @@ nav:
       - Learning curve: results/learning-curve.md
       - A sweep with Ray Tune: results/2026-12-16-sweep.md
       - Run reports:
+          - 2026-12-24-full-plan-rrt-1200: benchmark/2026-12-24-full-plan-rrt-1200/report.md
           - 2026-12-24-full-preset: benchmark/2026-12-24-full-preset/report.md
           - 2026-12-24-full-fcn-rrtstar: benchmark/2026-12-24-full-fcn-rrtstar/report.md
           - 2026-12-24-full-planner: benchmark/2026-12-24-full-planner/report.md

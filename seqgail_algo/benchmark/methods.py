@@ -133,9 +133,10 @@ SHIELDED = (
 SHIELD_KEYS = ("shield_margin", "shield_lookahead")
 
 
-#: The ``METHOD+plan-rrt`` rows' refinement: a short RRT* of this many samples, a quarter of
-#: them near the candidates (chosen on 40 validation room scenarios: docs/planner.md).
-PLAN_RRT_SETTINGS: dict[str, Any] = {"rrt_samples": 600, "rrt_bias": 0.25}
+#: The ``METHOD+plan-rrt`` rows' refinement: an RRT* of the expert's 1,200 samples, a quarter
+#: of them near the candidates (the bias chosen on 40 validation room scenarios, the sample
+#: count on 200 validation scenarios of open, room and dense: docs/planner.md).
+PLAN_RRT_SETTINGS: dict[str, Any] = {"rrt_samples": 1200, "rrt_bias": 0.25}
 
 
 def _planned(base: str, **row: Any) -> Callable[[Any, gym.Env, Budget], Policy]:
