@@ -351,7 +351,7 @@ def _with_shield_and_plan_rows(methods: tuple[Method, ...]) -> dict[str, Method]
             how = "as a receding-horizon planner on the predicted crowd"
             rows.append(_acting_with(m, "plan", how, _planned(m.name), PLAN_KEYS, 3))
             how_rrt = (
-                f"{how}, its candidates seeding a short RRT* ({PLAN_RRT_SETTINGS['rrt_samples']} "
+                f"{how}, its candidates seeding an RRT* ({PLAN_RRT_SETTINGS['rrt_samples']} "
                 f"samples, {PLAN_RRT_SETTINGS['rrt_bias']:.0%} near the candidates)"
             )
             planner = _planned(m.name, **PLAN_RRT_SETTINGS)

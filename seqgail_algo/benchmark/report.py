@@ -371,7 +371,7 @@ def _planner_section(planners: str) -> list[str]:
         "`METHOD+plan` rows sample candidate paths from METHOD's model on the people "
         "predicted at constant velocity from what the robot sees, execute the cheapest "
         "one's first moves behind the safety layer and replan (`seqgail_algo.planner`); "
-        "`METHOD+plan-rrt` rows follow instead a short RRT* (the expert's planner and cost) "
+        "`METHOD+plan-rrt` rows follow instead an RRT* (the expert's planner and cost) "
         "whose samples are drawn partly near the candidates. Their planning time (wall, one "
         "core, the machine's load included):",
         "",

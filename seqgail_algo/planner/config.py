@@ -68,7 +68,7 @@ class Refinement(ConfigPart):
     rrt_samples: int = setting(
         0,
         Int(0),
-        "0: off; else the path followed is a short RRT* on the predicted crowd (the expert's "
+        "0: off; else the path followed is an RRT* on the predicted crowd (the expert's "
         "planner and cost) of this many samples, a share rrt_bias of them drawn around the "
         "sampled candidates' points, followed as refine's path is (shortcut after it with "
         "refine); the chosen candidate's moves when it finds no way to the goal",

@@ -338,7 +338,7 @@ def seeded_rrtstar(
     seq: np.random.SeedSequence,
     params: FeatureParams | None = None,
 ) -> Plan:
-    """A short RRT* (:func:`crowdnav_env.planning.rrtstar.plan`, the expert's planner and cost)
+    """An RRT* (:func:`crowdnav_env.planning.rrtstar.plan`, the expert's planner and cost)
     of ``rrt_samples`` samples, some drawn near the candidates (:func:`candidate_resampler`),
     from a child of ``seq``'s stream; deterministic for ``seq``."""
     hook = candidate_resampler(cands, refinement, snapshot.bounds)
