@@ -10,7 +10,7 @@ episode ends and their path is the robot's. The learners are trained per fold
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -37,15 +37,23 @@ Generate = Callable[[gym.Env, Scene], np.ndarray]
 FCN_ROW = "FCN (authors)"
 #: Our FCN's row (trained per fold and training seed: :func:`scan_fcn_row`).
 OUR_FCN_ROW = "FCN (ours, trained on the fold)"
+#: The env options the learners train and act with: the flat observation plus, at each
+#: candidate point, the free-path distance to the goal and the predicted gap to the people
+#: (``cost_to_go`` and ``predicted_gaps``, the expert's cost terms). Chosen on nested
+#: validation (one human set trained on, another scored, never the fold's test set).
+LEARNER_ENV: Mapping[str, Any] = {"cost_to_go": True, "predicted_gaps": True}
 
 
 @dataclass(frozen=True)
 class Row:
-    """A method of the UPO benchmark: its name and its path generator."""
+    """A method of the UPO benchmark: its name, its path generator and the options of the
+    env it acts in (:func:`~seqgail_algo.benchmark.upo.make_upo_env`'s ``kwargs``; empty:
+    the env the label datasets were recorded in)."""
 
     name: str
     generate: Generate
     learned: bool = False
+    env_options: tuple[tuple[str, Any], ...] = ()
 
 
 def straight(env: gym.Env, scene: Scene) -> np.ndarray:
@@ -160,12 +168,16 @@ def label_row() -> Row:
 
 
 def policy_row(
-    name: str, model: Any, planner: dict[str, Any] | None = None, learned: bool = True
+    name: str,
+    model: Any,
+    planner: dict[str, Any] | None = None,
+    learned: bool = True,
+    env_options: Mapping[str, Any] = LEARNER_ENV,
 ) -> Row:
-    """A trained generator acting in the env; with ``planner`` (its settings, ``{}``: the
-    defaults) through :class:`seqgail_algo.planner.PathPlanner`, which scores sampled
-    candidate paths on the snapshot (and with ``rrt_samples``, plans a candidate-seeded
-    RRT* from them)."""
+    """A trained generator acting in the env of ``env_options`` (the options it was trained
+    with); with ``planner`` (its settings, ``{}``: the defaults) through
+    :class:`seqgail_algo.planner.PathPlanner`, which scores sampled candidate paths on the
+    snapshot (and with ``rrt_samples``, plans a candidate-seeded RRT* from them)."""
 
     def generate(env: gym.Env, scene: Scene) -> np.ndarray:
         policy = model
@@ -175,7 +187,7 @@ def policy_row(
             policy = PathPlanner(model, env, **planner)
         return _episode_path(env, policy, _seed_of(env))
 
-    return Row(name, generate, learned)
+    return Row(name, generate, learned, tuple(sorted(env_options.items())))
 
 
 # ------------------------------------------------------------------------------ training
@@ -207,10 +219,12 @@ def train_fold(
     out: Path,
     progress_bar: bool = False,
     with_bc: bool = False,
+    env_options: Mapping[str, Any] = LEARNER_ENV,
 ) -> dict[str, Any]:
     """BC-LSTM (SeqGAIL's maximum-likelihood pre-training) and SeqGAIL (its adversarial phase
     continued from that BC-LSTM, ``budget.seqgail_timesteps`` steps) on the fold's training
-    demonstrations, in an env of the training images only; saved under ``out``. With
+    demonstrations, in an env of the training images only with ``env_options`` (the
+    demonstrations are observed again in it); saved under ``out``. With
     ``with_bc`` also a flat BC (an MLP, the budget's ``bc`` settings). Returns
     ``{"bc-lstm": model, "seqgail": model, ("bc": model,) "seconds": {...}}``."""
     from seqgail_algo.bc.bc import BC
@@ -218,7 +232,7 @@ def train_fold(
     from seqgail_algo.seqgail.seqgail import SeqGAIL
 
     out.mkdir(parents=True, exist_ok=True)
-    env = make_upo_env(fold.pool)
+    env = make_upo_env(fold.pool, **env_options)
     demos = fold_demonstrations(fold)
     given = budget.learner_settings("seqgail")
     pre = {k: v for k, v in given.items() if k in PRETRAINING_SETTINGS}

@@ -133,6 +133,7 @@ def _fixed_rows(run: UpoRun, fold: UpoFold, irl: np.ndarray | None) -> list[Row]
                 "SeqGAIL room (sim-to-real)",
                 SeqGAIL.load("crowdnav/room/seqgail", device="cpu"),
                 learned=False,
+                env_options={},
             )
         )
     return rows
@@ -177,22 +178,29 @@ def _learned_rows(
 def _score_rows(
     rows: list[Row], fold: UpoFold, images: list[Any], seed: int | None
 ) -> tuple[list[dict[str, Any]], dict[tuple[str, Any], Any]]:
-    """Every row's path on every image, scored (one env of the test images' set)."""
+    """Every row's path on every image, scored (an env of the test images' set per set of
+    env options the rows ask for; the scene is read from the plain one)."""
     pool = fold.test[0][0]
-    env = make_upo_env(pool)
+    envs = {
+        options: make_upo_env(pool, **dict(options))
+        for options in {(), *(r.env_options for r in rows)}
+    }
     out: list[dict[str, Any]] = []
     paths: dict[tuple[str, Any], Any] = {}
     for image in images:
         for row in rows:
+            reset_to(envs[()], pool, image)
+            scene = Scene.of(envs[()], image)
+            env = envs[row.env_options]
             reset_to(env, pool, image)
-            scene = Scene.of(env, image)
             t0 = time.perf_counter()
             path = row.generate(env, scene)
             r = score_path(path, scene, time.perf_counter() - t0)
             r.update(benchmark=fold.benchmark, fold=fold.index, row=row.name, seed=seed)
             out.append(r)
             paths[(row.name, image)] = np.asarray(path).tolist()
-    env.close()
+    for env in envs.values():
+        env.close()
     return out, paths
 
 

@@ -81,14 +81,16 @@ def test_the_label_followed_on_the_lattice_scores_its_fidelity() -> None:
 def test_tiny_run_writes_a_report(tmp_path: Path) -> None:
     from seqgail_algo.benchmark.upo_run import UpoRun, run_upo
 
-    rows = ("straight", "fcn", "fcn-rrtstar")
+    # room-seqgail: the shipped room model acts in the plain env (the flat observation)
+    rows = ("straight", "fcn", "fcn-rrtstar", "room-seqgail")
     run = UpoRun(sets=("upo-human",), rows=rows, max_test=2, fold_indices=(1,))
     report = run_upo(run, tmp_path, log=lambda *_: None)
     text = report.read_text()
     assert "straight line" in text and "FCN (authors)" in text
     assert "| FCN-RRT* (authors) - FCN (authors) | mu |" in text
     assert "the authors' network human_set1" in text
-    assert (tmp_path / "results.csv").read_text().count("\n") == 1 + 3 * 2
+    assert "SeqGAIL room (sim-to-real)" in text
+    assert (tmp_path / "results.csv").read_text().count("\n") == 1 + 4 * 2
     assert (tmp_path / "fig_paths.png").stat().st_size > 0
     # the report rewritten from the run's files, in a process with other torch threads, is
     # the same report (the run's machine line and folds are in run.json)
@@ -154,4 +156,16 @@ def test_learned_rows_train_per_seed_and_plan_with_the_folds_irl_weights(tmp_pat
     ]
     assert sum("IRL weights [" in line for line in lines) == 1
     assert "| SeqGAIL+plan-rrt (IRL weights) - RRT* (IRL weights) | mu |" in text
-    assert (tmp_path / "models" / "upo-human" / "fold1" / "seed1" / "seqgail.zip").is_file()
+    saved = tmp_path / "models" / "upo-human" / "fold1" / "seed1" / "seqgail.zip"
+    assert saved.is_file()
+    # the learners train and act with the candidate slots (LEARNER_ENV), not the plain env
+    from seqgail_algo.benchmark.upo_rows import LEARNER_ENV
+    from seqgail_algo.seqgail.seqgail import SeqGAIL
+
+    pool = upo.folds("upo-human")[0].pool
+    with_slots = upo.make_upo_env(pool, **LEARNER_ENV)
+    plain = upo.make_upo_env(pool)
+    space = SeqGAIL.load(saved, device="cpu").observation_space
+    assert space == with_slots.observation_space != plain.observation_space
+    with_slots.close()
+    plain.close()
