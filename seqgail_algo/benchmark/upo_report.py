@@ -165,6 +165,13 @@ def write_report(
             if run.budget.learner_settings("scan_fcn")
             else "."
         ),
+        "The learners' env options: "
+        + (
+            ", ".join(f"{k}={v}" for k, v in sorted(run.learner_env.items()))
+            + " (the candidate slots)."
+            if run.learner_env
+            else "none (the flat observation)."
+        ),
         "",
         "Metrics (mean ± SE over test images; learned rows over images x seeds): mu, the "
         "thesis's distance metric to the label (m); f1 error, |F1(path) - F1(label)|; weighted "

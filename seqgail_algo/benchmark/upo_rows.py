@@ -21,6 +21,7 @@ import numpy as np
 from crowdnav_env.cost_weights import DEFAULT_WEIGHTS
 from crowdnav_env.env import unwrapped_crowdnav
 from crowdnav_env.episodes import play_policy
+from crowdnav_env.features import FeatureParams
 from crowdnav_env.planning.irl import PathDemonstration, fit_weights
 from seqgail_algo.benchmark.budget import Budget
 from seqgail_algo.benchmark.upo import (
@@ -131,14 +132,20 @@ def _seed_of(env: gym.Env) -> int:
     return int(unwrapped_crowdnav(env).scenario.seed)
 
 
-def expert_row(name: str, weights: np.ndarray | None = None, seed: int = 0) -> Row:
-    """The RRT* expert (default weights, or ``weights``), replanning on the snapshot as in
-    the env, run to the end of the episode."""
+def expert_row(
+    name: str,
+    weights: np.ndarray | None = None,
+    seed: int = 0,
+    params: FeatureParams | None = None,
+) -> Row:
+    """The RRT* expert (default weights, or ``weights``; the features' constants ``params``,
+    None: the defaults), replanning on the snapshot as in the env, run to the end of the
+    episode."""
     from crowdnav_env.planning.expert import RRTStarExpert
 
     def generate(env: gym.Env, scene: Scene) -> np.ndarray:
         w = DEFAULT_WEIGHTS if weights is None else weights
-        expert = RRTStarExpert(env, weights=w, seed=seed)
+        expert = RRTStarExpert(env, weights=w, seed=seed, params=params)
         return _episode_path(env, expert, _seed_of(env), on_reset=expert.reset)
 
     return Row(name, generate)
@@ -260,12 +267,17 @@ def train_fold(
 
 
 def irl_weights(
-    fold: UpoFold, n_demos: int = 40, iterations: int = 6, seed: int = 0
+    fold: UpoFold,
+    n_demos: int = 40,
+    iterations: int = 6,
+    seed: int = 0,
+    params: FeatureParams | None = None,
 ) -> tuple[np.ndarray, float]:
     """Cost weights fitted by :func:`~crowdnav_env.planning.irl.fit_weights` on ``n_demos``
     training labels of the fold (a seeded sample), each a :class:`PathDemonstration`: the
-    label polyline in its scene's snapshot, timed at the robot's speed. Returns the weights
-    and the seconds the fit took."""
+    label polyline in its scene's snapshot, timed at the robot's speed; the features'
+    constants ``params`` (None: the defaults). Returns the weights and the seconds the fit
+    took."""
     rng = np.random.default_rng(seed)
     picked = sorted(rng.choice(len(fold.train), min(n_demos, len(fold.train)), replace=False))
     env = make_upo_env(fold.pool)
@@ -282,5 +294,5 @@ def irl_weights(
         )
     env.close()
     t0 = time.perf_counter()
-    result = fit_weights(demos, iterations=iterations, seed=seed)
+    result = fit_weights(demos, iterations=iterations, seed=seed, params=params)
     return result.weights, time.perf_counter() - t0

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import json
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -32,6 +32,7 @@ from seqgail_algo.benchmark.upo import (
     write_rows,
 )
 from seqgail_algo.benchmark.upo_rows import (
+    LEARNER_ENV,
     Row,
     expert_row,
     fcn_row,
@@ -84,6 +85,9 @@ class UpoRun:
     fold_indices: Sequence[int] | None = None
     irl_demos: int = 40
     irl_iterations: int = 6
+    #: The env options the learners train and act with (``upo_rows.LEARNER_ENV``; ``{}``:
+    #: the flat observation, as every run before 2026-12-24 had).
+    learner_env: Mapping[str, Any] = field(default_factory=lambda: dict(LEARNER_ENV))
     command: str = ""
     #: What the run logged (IRL weights, training times, fold times), for the report.
     notes: list[str] = field(default_factory=list)
@@ -155,23 +159,30 @@ def _learned_rows(
         rows.append(row)
     if not LEARNED_ROWS & set(run.rows):
         return rows
-    models = train_fold(fold, seed, run.budget, folder, with_bc="bc" in run.rows)
+    env = dict(run.learner_env)
+    models = train_fold(fold, seed, run.budget, folder, with_bc="bc" in run.rows, env_options=env)
     times = ", ".join(f"{k} {v:.0f} s" for k, v in models["seconds"].items())
     log(f"{fold.name} seed {seed}: trained {times}")
     seqgail = models["seqgail"]
     if "bc" in run.rows:
-        rows.append(policy_row("BC", models["bc"]))
+        rows.append(policy_row("BC", models["bc"], env_options=env))
     if "bc-lstm" in run.rows:
-        rows.append(policy_row("BC-LSTM", models["bc-lstm"]))
+        rows.append(policy_row("BC-LSTM", models["bc-lstm"], env_options=env))
     if "seqgail" in run.rows:
-        rows.append(policy_row("SeqGAIL", seqgail))
+        rows.append(policy_row("SeqGAIL", seqgail, env_options=env))
     if "seqgail+plan" in run.rows:
-        rows.append(policy_row("SeqGAIL+plan", seqgail, planner={}))
+        rows.append(policy_row("SeqGAIL+plan", seqgail, planner={}, env_options=env))
     if "seqgail+plan-rrt" in run.rows:
-        rows.append(policy_row("SeqGAIL+plan-rrt", seqgail, planner=dict(PLAN_RRT_SETTINGS)))
+        rows.append(
+            policy_row(
+                "SeqGAIL+plan-rrt", seqgail, planner=dict(PLAN_RRT_SETTINGS), env_options=env
+            )
+        )
     if "seqgail+plan-rrt-irl" in run.rows:
         settings = {**PLAN_RRT_SETTINGS, "weights": irl}
-        rows.append(policy_row("SeqGAIL+plan-rrt (IRL weights)", seqgail, planner=settings))
+        rows.append(
+            policy_row("SeqGAIL+plan-rrt (IRL weights)", seqgail, planner=settings, env_options=env)
+        )
     return rows
 
 
@@ -266,6 +277,7 @@ def run_upo(run: UpoRun, out: Path, log: Callable[..., None] = print) -> Path:
         "max_test": run.max_test,
         "fold_indices": None if run.fold_indices is None else list(run.fold_indices),
         "budget": run.budget.to_dict(),
+        "learner_env": dict(run.learner_env),
         "command": run.command,
         "notes": run.notes,
         "seconds": seconds,
@@ -289,6 +301,8 @@ def rewrite_report(out: Path) -> Path:
         budget=budget,
         max_test=meta["max_test"],
         fold_indices=meta.get("fold_indices"),
+        # runs before 2026-12-24 did not record it: their learners saw the flat observation
+        learner_env=meta.get("learner_env", {}),
         command=meta["command"],
         notes=list(meta["notes"]),
     )

@@ -156,6 +156,7 @@ def test_learned_rows_train_per_seed_and_plan_with_the_folds_irl_weights(tmp_pat
     ]
     assert sum("IRL weights [" in line for line in lines) == 1
     assert "| SeqGAIL+plan-rrt (IRL weights) - RRT* (IRL weights) | mu |" in text
+    assert "env options: cost_to_go=True, predicted_gaps=True (the candidate slots)" in text
     saved = tmp_path / "models" / "upo-human" / "fold1" / "seed1" / "seqgail.zip"
     assert saved.is_file()
     # the learners train and act with the candidate slots (LEARNER_ENV), not the plain env
@@ -169,3 +170,12 @@ def test_learned_rows_train_per_seed_and_plan_with_the_folds_irl_weights(tmp_pat
     assert space == with_slots.observation_space != plain.observation_space
     with_slots.close()
     plain.close()
+    # a run.json from before the option was recorded: its learners saw the flat observation
+    import json
+
+    from seqgail_algo.benchmark.upo_run import rewrite_report
+
+    meta = json.loads((tmp_path / "run.json").read_text())
+    del meta["learner_env"]
+    (tmp_path / "run.json").write_text(json.dumps(meta))
+    assert "env options: none (the flat observation)" in rewrite_report(tmp_path).read_text()
