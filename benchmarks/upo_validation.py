@@ -4,7 +4,7 @@ Each ordered pair ``A:B`` of human sets is the validation of the test fold of th
 which it never reads. Two comparisons:
 
 - ``--compare observation``: a BC-LSTM (the ``quick`` pre-training) trained on set A's labels
-  with the flat observation and with the candidate slots (``upo_rows.LEARNER_ENV``), each
+  with the flat observation and with the candidate slots (``upo_rows.CANDIDATE_SLOTS``), each
   acting through ``+plan`` (the planner's defaults) on set B; also its greedy path.
 - ``--compare front-sigma``: the RRT* expert with weights fitted by IRL on set A's labels (as
   the ``rrtstar-irl`` row), for each proxemics shape ``FeatureParams(front_sigma=v)``, on
@@ -52,7 +52,7 @@ def observation_variants(fold: UpoFold, seed: int) -> list[upo_rows.Row]:
     given = PRESETS["quick"]["budget"].learner_settings("seqgail")
     pre = {k: v for k, v in given.items() if k in PRETRAINING_SETTINGS}
     rows = []
-    for name, options in (("flat", {}), ("slots", dict(upo_rows.LEARNER_ENV))):
+    for name, options in (("flat", {}), ("slots", dict(upo_rows.CANDIDATE_SLOTS))):
         env = make_upo_env(fold.pool, **options)
         demos = upo_rows.fold_demonstrations(fold)
         model = SeqGAIL("MlpLstmPolicy", env, demonstrations=demos, seed=seed, device="cpu", **pre)

@@ -38,11 +38,12 @@ Generate = Callable[[gym.Env, Scene], np.ndarray]
 FCN_ROW = "FCN (authors)"
 #: Our FCN's row (trained per fold and training seed: :func:`scan_fcn_row`).
 OUR_FCN_ROW = "FCN (ours, trained on the fold)"
-#: The env options the learners train and act with: the flat observation plus, at each
-#: candidate point, the free-path distance to the goal and the predicted gap to the people
-#: (``cost_to_go`` and ``predicted_gaps``, the expert's cost terms). Chosen on nested
-#: validation (one human set trained on, another scored, never the fold's test set).
-LEARNER_ENV: Mapping[str, Any] = {"cost_to_go": True, "predicted_gaps": True}
+#: Env options for the learners (``crowdnav upo-benchmark --candidate-slots``): the flat
+#: observation plus, at each candidate point, the free-path distance to the goal and the
+#: predicted gap to the people (``cost_to_go`` and ``predicted_gaps``, the expert's cost
+#: terms). Not the default: on upo-human's test folds ``+plan`` was no closer with them
+#: (docs/upo.md, "The learners' observation").
+CANDIDATE_SLOTS: Mapping[str, Any] = {"cost_to_go": True, "predicted_gaps": True}
 
 
 @dataclass(frozen=True)
@@ -179,10 +180,10 @@ def policy_row(
     model: Any,
     planner: dict[str, Any] | None = None,
     learned: bool = True,
-    env_options: Mapping[str, Any] = LEARNER_ENV,
+    env_options: Mapping[str, Any] | None = None,
 ) -> Row:
     """A trained generator acting in the env of ``env_options`` (the options it was trained
-    with); with ``planner`` (its settings, ``{}``: the defaults) through
+    with; None: the plain env); with ``planner`` (its settings, ``{}``: the defaults) through
     :class:`seqgail_algo.planner.PathPlanner`, which scores sampled candidate paths on the
     snapshot (and with ``rrt_samples``, plans a candidate-seeded RRT* from them)."""
 
@@ -194,7 +195,7 @@ def policy_row(
             policy = PathPlanner(model, env, **planner)
         return _episode_path(env, policy, _seed_of(env))
 
-    return Row(name, generate, learned, tuple(sorted(env_options.items())))
+    return Row(name, generate, learned, tuple(sorted((env_options or {}).items())))
 
 
 # ------------------------------------------------------------------------------ training
@@ -226,12 +227,12 @@ def train_fold(
     out: Path,
     progress_bar: bool = False,
     with_bc: bool = False,
-    env_options: Mapping[str, Any] = LEARNER_ENV,
+    env_options: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
     """BC-LSTM (SeqGAIL's maximum-likelihood pre-training) and SeqGAIL (its adversarial phase
     continued from that BC-LSTM, ``budget.seqgail_timesteps`` steps) on the fold's training
-    demonstrations, in an env of the training images only with ``env_options`` (the
-    demonstrations are observed again in it); saved under ``out``. With
+    demonstrations, in an env of the training images only with ``env_options`` (None: the
+    plain env; else the demonstrations are observed again in it); saved under ``out``. With
     ``with_bc`` also a flat BC (an MLP, the budget's ``bc`` settings). Returns
     ``{"bc-lstm": model, "seqgail": model, ("bc": model,) "seconds": {...}}``."""
     from seqgail_algo.bc.bc import BC
@@ -239,7 +240,7 @@ def train_fold(
     from seqgail_algo.seqgail.seqgail import SeqGAIL
 
     out.mkdir(parents=True, exist_ok=True)
-    env = make_upo_env(fold.pool, **env_options)
+    env = make_upo_env(fold.pool, **(env_options or {}))
     demos = fold_demonstrations(fold)
     given = budget.learner_settings("seqgail")
     pre = {k: v for k, v in given.items() if k in PRETRAINING_SETTINGS}

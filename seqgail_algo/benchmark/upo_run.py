@@ -32,7 +32,6 @@ from seqgail_algo.benchmark.upo import (
     write_rows,
 )
 from seqgail_algo.benchmark.upo_rows import (
-    LEARNER_ENV,
     Row,
     expert_row,
     fcn_row,
@@ -85,9 +84,9 @@ class UpoRun:
     fold_indices: Sequence[int] | None = None
     irl_demos: int = 40
     irl_iterations: int = 6
-    #: The env options the learners train and act with (``upo_rows.LEARNER_ENV``; ``{}``:
-    #: the flat observation, as every run before 2026-12-24 had).
-    learner_env: Mapping[str, Any] = field(default_factory=lambda: dict(LEARNER_ENV))
+    #: The env options the learners train and act with (``{}``: the plain env and its flat
+    #: observation; ``upo_rows.CANDIDATE_SLOTS``: the candidate slots too).
+    learner_env: Mapping[str, Any] = field(default_factory=dict)
     command: str = ""
     #: What the run logged (IRL weights, training times, fold times), for the report.
     notes: list[str] = field(default_factory=list)
@@ -301,7 +300,7 @@ def rewrite_report(out: Path) -> Path:
         budget=budget,
         max_test=meta["max_test"],
         fold_indices=meta.get("fold_indices"),
-        # runs before 2026-12-24 did not record it: their learners saw the flat observation
+        # runs before 2026-12-24 did not record it: their learners had the plain env
         learner_env=meta.get("learner_env", {}),
         command=meta["command"],
         notes=list(meta["notes"]),

@@ -14,7 +14,7 @@ if TYPE_CHECKING:
 def _upo_run(args: argparse.Namespace) -> UpoRun:
     """The checked run (``ValueError`` for a bad argument; no torch import)."""
     from seqgail_algo.benchmark.budget import PRESETS, parse_budget
-    from seqgail_algo.benchmark.upo_rows import LEARNER_ENV
+    from seqgail_algo.benchmark.upo_rows import CANDIDATE_SLOTS
     from seqgail_algo.benchmark.upo_run import DEFAULT_ROWS, UpoRun
 
     if args.preset not in PRESETS:
@@ -27,7 +27,7 @@ def _upo_run(args: argparse.Namespace) -> UpoRun:
         max_test=args.max_test,
         fold_indices=None if args.folds is None else tuple(args.folds),
         command=shlex.join(["crowdnav", *args.argv]),
-        learner_env={} if args.flat_observation else dict(LEARNER_ENV),
+        learner_env=dict(CANDIDATE_SLOTS) if args.candidate_slots else {},
     )
     run.check()
     return run
@@ -75,10 +75,10 @@ def add_upo_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--threads", type=int, default=1, help="torch threads (default: 1)")
     p.add_argument("--out", default="results/upo", help="output folder")
     p.add_argument(
-        "--flat-observation",
+        "--candidate-slots",
         action="store_true",
-        help="the learners train and act without the candidate slots (cost_to_go, "
-        "predicted_gaps), as the runs before 2026-12-24 did",
+        help="the learners train and act with the env's candidate slots (cost_to_go, "
+        "predicted_gaps) besides the flat observation",
     )
     p.add_argument(
         "--report-only",

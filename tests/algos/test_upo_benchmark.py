@@ -131,6 +131,7 @@ def test_learned_rows_train_per_seed_and_plan_with_the_folds_irl_weights(tmp_pat
     image and training seed, the fold's IRL weights are fitted once (its note) and the
     planner row is compared with the IRL-weighted RRT* alone in the report."""
 
+    from seqgail_algo.benchmark.upo_rows import CANDIDATE_SLOTS
     from seqgail_algo.benchmark.upo_run import UpoRun, run_upo
 
     budget = PRESETS["quick"]["budget"].replace(
@@ -145,6 +146,7 @@ def test_learned_rows_train_per_seed_and_plan_with_the_folds_irl_weights(tmp_pat
         fold_indices=(1,),
         irl_demos=3,
         irl_iterations=1,
+        learner_env=CANDIDATE_SLOTS,
     )
     lines: list[str] = []
     text = run_upo(run, tmp_path, log=lines.append).read_text()
@@ -159,18 +161,17 @@ def test_learned_rows_train_per_seed_and_plan_with_the_folds_irl_weights(tmp_pat
     assert "env options: cost_to_go=True, predicted_gaps=True (the candidate slots)" in text
     saved = tmp_path / "models" / "upo-human" / "fold1" / "seed1" / "seqgail.zip"
     assert saved.is_file()
-    # the learners train and act with the candidate slots (LEARNER_ENV), not the plain env
-    from seqgail_algo.benchmark.upo_rows import LEARNER_ENV
+    # the learners train and act with the candidate slots, as the run asked
     from seqgail_algo.seqgail.seqgail import SeqGAIL
 
     pool = upo.folds("upo-human")[0].pool
-    with_slots = upo.make_upo_env(pool, **LEARNER_ENV)
+    with_slots = upo.make_upo_env(pool, **CANDIDATE_SLOTS)
     plain = upo.make_upo_env(pool)
     space = SeqGAIL.load(saved, device="cpu").observation_space
     assert space == with_slots.observation_space != plain.observation_space
     with_slots.close()
     plain.close()
-    # a run.json from before the option was recorded: its learners saw the flat observation
+    # a run.json from before the option was recorded: its learners had the plain env
     import json
 
     from seqgail_algo.benchmark.upo_run import rewrite_report
