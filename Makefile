@@ -44,9 +44,10 @@ lint: setup
 typecheck: setup
 	$(VENV)/bin/mypy
 
-# The documentation site (mkdocs.yml, docs/), warnings as errors: broken links and anchors fail.
+# The documentation site (mkdocs.yml, docs/), warnings as errors: broken links and anchors, and
+# pages left out of the nav, fail. (Not -q: with it mkdocs does not count the warnings.)
 docs: setup
-	$(VENV)/bin/mkdocs build --strict -q -d site
+	$(VENV)/bin/mkdocs build --strict -d site
 
 format: setup
 	$(VENV)/bin/ruff format .

@@ -95,6 +95,9 @@ nav:
           - UPO scans, upo-rrt: benchmark/upo/upo-rrt/report.md
           - UPO scans, upo-rrt with IRL: benchmark/upo/upo-rrt-irl/report.md
           - UPO scans, upo-human FCN-RRT*: benchmark/upo/upo-human-fcn-rrtstar/report.md
+          - UPO scans, upo-human our FCN: benchmark/upo/upo-human-fcn-ours/report.md
+          - UPO scans, upo-human +plan-rrt at 1,200 samples: benchmark/upo/upo-human-plan-rrt-1200/report.md
+          - UPO scans, upo-human with the candidate slots: benchmark/upo/upo-human-slots/report.md
   - API reference:
       - The environment: api/env.md
       - The expert and planning: api/planning.md
