@@ -1,7 +1,9 @@
 """Nested validation on upo-human: trained on one human set, scored on another.
 
 Each ordered pair ``A:B`` of human sets is the validation of the test fold of the third set,
-which it never reads. Two comparisons:
+which it never reads; ``--within K`` splits test fold K's own training images instead (a
+third scored, by scene number), so that about as many labels are trained on as in the fold.
+Two comparisons:
 
 - ``--compare observation``: a BC-LSTM (the ``quick`` pre-training) trained on set A's labels
   with the flat observation and with the candidate slots (``upo_rows.CANDIDATE_SLOTS``), each
@@ -15,6 +17,7 @@ Prints mean mu, success and the paired difference to the first variant of the sa
 
     python benchmarks/upo_validation.py --compare observation --pairs 2:3 3:2
     python benchmarks/upo_validation.py --compare front-sigma --values 1.2 2.0 --pairs 2:3
+    python benchmarks/upo_validation.py --compare observation --within 1 2 3
 """
 
 from __future__ import annotations
@@ -47,6 +50,22 @@ def inner_fold(train: str, test: str) -> UpoFold:
     )
 
 
+def within_fold(k: int, share: float = 1 / 3, seed: int = 0) -> UpoFold:
+    """Test fold ``k``'s training images split in two: about ``share`` of them scored, the
+    rest trained on, grouped by scene number (``sc<N>-...``: a scene number driven on several
+    days stays on one side). The fold's test set is never read."""
+    from seqgail_algo.benchmark.upo import human_folds
+
+    outer = human_folds()[k - 1]
+    scene = [name.split("-")[0] for _, name in outer.train]
+    groups = sorted(set(scene))
+    rng = np.random.default_rng(seed)
+    held = set(rng.permutation(groups)[: max(1, round(len(groups) * share))].tolist())
+    train = tuple(i for i, g in zip(outer.train, scene, strict=True) if g not in held)
+    val = tuple(i for i, g in zip(outer.train, scene, strict=True) if g in held)
+    return UpoFold("upo-human", 0, train, val, outer.network)
+
+
 def observation_variants(fold: UpoFold, seed: int) -> list[upo_rows.Row]:
     """BC-LSTM with the flat observation and with the candidate slots, greedy and +plan."""
     given = PRESETS["quick"]["budget"].learner_settings("seqgail")
@@ -76,7 +95,7 @@ def front_sigma_variants(fold: UpoFold, values: list[float]) -> list[upo_rows.Ro
 
 def score(rows: list[upo_rows.Row], fold: UpoFold) -> dict[str, dict[str, list[float]]]:
     """mu and success of every row on every image of the fold's test side."""
-    pool = fold.test[0][0]
+    pool = "+".join(dict.fromkeys(s for s, _ in fold.test))
     envs: dict[Any, Any] = {}
     out: dict[str, dict[str, list[float]]] = {r.name: {"mu": [], "success": []} for r in rows}
     for image in fold.test:
@@ -98,6 +117,14 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--compare", choices=["observation", "front-sigma"], required=True)
     ap.add_argument("--pairs", nargs="+", default=["2:3", "3:2", "1:2", "1:3", "2:1", "3:1"])
+    ap.add_argument(
+        "--within",
+        type=int,
+        nargs="+",
+        choices=[1, 2, 3],
+        help="instead of --pairs: for these test folds, a third of each fold's own training "
+        "images (by scene number) scored, the rest trained on",
+    )
     ap.add_argument("--values", type=float, nargs="+", default=[1.2, 2.0, 2.5, 3.0])
     ap.add_argument("--seed", type=int, default=0, help="the BC-LSTM's training seed")
     args = ap.parse_args()
@@ -107,14 +134,21 @@ def main() -> None:
         make = lambda fold: observation_variants(fold, args.seed)  # noqa: E731
     else:
         make = lambda fold: front_sigma_variants(fold, args.values)  # noqa: E731
-    for pair in args.pairs:
+    folds: list[tuple[str, UpoFold]] = []
+    if args.within:
+        folds = [
+            (f"test fold {k}, within its training images", within_fold(k)) for k in args.within
+        ]
+    for pair in [] if args.within else args.pairs:
         a, _, b = pair.partition(":")
         if {a, b} - {"1", "2", "3"} or a == b:
             raise SystemExit(f"a pair is two different human sets, A:B of 1-3; got {pair!r}")
+        folds.append((f"set {a} -> set {b}", inner_fold(a, b)))
+    for title, fold in folds:
         t0 = time.perf_counter()
-        fold = inner_fold(a, b)
         scores = score(make(fold), fold)
-        print(f"\nset {a} -> set {b} ({len(fold.test)} images, {time.perf_counter() - t0:.0f} s)")
+        seconds = time.perf_counter() - t0
+        print(f"\n{title} ({len(fold.train)} trained on, {len(fold.test)} scored, {seconds:.0f} s)")
         firsts: dict[str, np.ndarray] = {}
         for name, s in scores.items():
             mu = np.array(s["mu"])
