@@ -22,6 +22,7 @@ import numpy as np
 
 from seqgail_algo.benchmark.budget import PRESETS, Budget
 from seqgail_algo.benchmark.upo import (
+    HUMAN_SETS,
     Scene,
     UpoFold,
     check_disjoint,
@@ -101,6 +102,8 @@ class UpoRun:
             raise ValueError("need at least one training seed")
         for s in self.sets:
             folds(s)  # raises for an unknown set
+        if self.learner_env:  # an unknown or bad option fails here, before any work
+            make_upo_env(HUMAN_SETS[0], **dict(self.learner_env)).close()
 
 
 def test_images(fold: UpoFold, max_test: int | None) -> list[Any]:

@@ -106,6 +106,8 @@ def test_tiny_run_writes_a_report(tmp_path: Path) -> None:
         th.set_num_threads(threads)
     with pytest.raises(ValueError, match="unknown UPO rows"):
         UpoRun(rows=("nothing",)).check()
+    with pytest.raises(ValueError, match="unknown CrowdNav option"):
+        UpoRun(learner_env={"costtogo": True}).check()
 
 
 def test_a_pool_of_sets_plays_their_images_in_order() -> None:
