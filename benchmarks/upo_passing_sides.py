@@ -11,12 +11,16 @@ images where every side agrees and where one does not.
 
     python benchmarks/upo_passing_sides.py                 # all 145 images, about 5 min
     python benchmarks/upo_passing_sides.py --max-test 10   # 10 images per fold
+    python benchmarks/upo_passing_sides.py --paths results/upo-human/paths.json  # a run's rows
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import time
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -55,12 +59,29 @@ def passing(path: np.ndarray, person: np.ndarray, heading: float) -> tuple[float
     return float(d[j]), side, front, True
 
 
+def played_rows(fold: Any) -> list[upo_rows.Row]:
+    """The straight line, the authors' FCN and RRT* with the fold's IRL weights."""
+    irl, _ = upo_rows.irl_weights(fold)
+    return [
+        upo_rows.Row("straight line", upo_rows.straight),
+        upo_rows.fcn_row(fold.network),
+        upo_rows.expert_row("RRT* (IRL weights)", weights=irl),
+    ]
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--folds", type=int, nargs="+", default=[1, 2, 3], choices=[1, 2, 3])
     ap.add_argument("--max-test", type=int, default=None, help="test images per fold")
     ap.add_argument("--near", type=float, default=1.5, help="a person the label passes (m)")
+    ap.add_argument(
+        "--paths",
+        default=None,
+        help="a finished upo-benchmark run's paths.json: score its upo-human paths (the "
+        "first training seed's) instead of playing the three rows",
+    )
     args = ap.parse_args()
+    saved = None if args.paths is None else json.loads(Path(args.paths).read_text())
     torch.set_num_threads(1)
     t0 = time.perf_counter()
     people = []  # (row, image, person, same side as the label, crosses in front)
@@ -69,12 +90,7 @@ def main() -> None:
     for fold in human_folds():
         if fold.index not in args.folds:
             continue
-        irl, _ = upo_rows.irl_weights(fold)
-        rows = [
-            upo_rows.Row("straight line", upo_rows.straight),
-            upo_rows.fcn_row(fold.network),
-            upo_rows.expert_row("RRT* (IRL weights)", weights=irl),
-        ]
+        rows = [] if saved is not None else played_rows(fold)
         pool = fold.test[0][0]
         env = make_upo_env(pool)
         images = test_images(fold, args.max_test)
@@ -88,13 +104,22 @@ def main() -> None:
                 if inside and d <= args.near:
                     passed.append((k, side))
                     label_passes.append((front, side))
+            found: list[tuple[str, np.ndarray]] = []
             for row in rows:
                 reset_to(env, pool, image)
-                path = row.generate(env, scene)
-                scores[(row.name, image)] = score_path(path, scene)["mu"]
+                found.append((row.name, row.generate(env, scene)))
+            if saved is not None:
+                tail = f"|{image[0]}/{image[1]}"
+                found = [
+                    (key.split("|")[1], np.asarray(p))
+                    for key, p in saved.items()
+                    if key.startswith(f"{fold.name}|") and key.endswith(tail)
+                ]
+            for name, path in found:
+                scores[(name, image)] = score_path(path, scene)["mu"]
                 for k, side in passed:
                     _, s, front, _ = passing(path, scene.people[k], float(headings[k]))
-                    people.append((row.name, image, k, s == side, front > 0))
+                    people.append((name, image, k, s == side, front > 0))
         env.close()
         print(f"fold {fold.index}: {len(images)} images, {time.perf_counter() - t0:.0f} s")
     lp = np.array(label_passes).reshape(-1, 2)
