@@ -114,9 +114,9 @@ def add_benchmark_parser(sub: argparse._SubParsersAction) -> None:
         default="quick",
         help="quick: small budgets, 20 scenarios per set, 1 training seed (about 10 min on "
         "2 shared cores, training included); full: 1,000 demonstrations per set, larger "
-        "budgets, 100 scenarios, training seeds 0 1 2 (about 107 min on 2 quiet workers, "
-        "estimated 2026-12-24 from a quiet run of its room jobs, plus about 11 min to generate "
-        "the demonstrations once) (default: quick)",
+        "budgets, 100 scenarios, training seeds 0 1 2 (about 110 min on 2 quiet workers, "
+        "estimated 2026-12-24 from quiet runs of its room and corridor jobs, plus about 11 min "
+        "to generate the demonstrations once) (default: quick)",
     )
     b.add_argument(
         "--methods",
