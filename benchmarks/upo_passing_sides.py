@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
@@ -29,7 +30,7 @@ from crowdnav_env.env import unwrapped_crowdnav
 from crowdnav_env.scenarios.upo import scenario_headings
 from seqgail_algo.benchmark import upo_rows
 from seqgail_algo.benchmark.upo import Scene, human_folds, make_upo_env, reset_to, score_path
-from seqgail_algo.benchmark.upo_run import test_images
+from seqgail_algo.benchmark.upo_run import score_rows, test_images
 
 
 def densify(path: np.ndarray, step: float = 0.02) -> np.ndarray:
@@ -69,6 +70,17 @@ def played_rows(fold: Any) -> list[upo_rows.Row]:
     ]
 
 
+def fold_paths(saved: dict[str, Any], fold_name: str) -> dict[tuple[str, Any], Any]:
+    """A run's paths.json entries of one fold (``fold|row|set/file``), keyed as
+    :func:`~seqgail_algo.benchmark.upo_run.score_rows` keys its paths: ``(row, (set, file))``."""
+    out: dict[tuple[str, Any], Any] = {}
+    for key, path in saved.items():
+        fold, row, image = key.split("|")
+        if fold == fold_name:
+            out[(row, tuple(image.split("/", 1)))] = path
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--folds", type=int, nargs="+", default=[1, 2, 3], choices=[1, 2, 3])
@@ -90,10 +102,16 @@ def main() -> None:
     for fold in human_folds():
         if fold.index not in args.folds:
             continue
-        rows = [] if saved is not None else played_rows(fold)
+        images = test_images(fold, args.max_test)
+        if saved is None:
+            _, found = score_rows(played_rows(fold), fold, images, None)
+        else:
+            found = fold_paths(saved, fold.name)
+        by_image: dict[tuple[str, str], list[tuple[str, np.ndarray]]] = defaultdict(list)
+        for (name, image), path in found.items():
+            by_image[image].append((name, np.asarray(path)))
         pool = fold.test[0][0]
         env = make_upo_env(pool)
-        images = test_images(fold, args.max_test)
         for image in images:
             reset_to(env, pool, image)
             scene = Scene.of(env, image)
@@ -104,18 +122,7 @@ def main() -> None:
                 if inside and d <= args.near:
                     passed.append((k, side))
                     label_passes.append((front, side))
-            found: list[tuple[str, np.ndarray]] = []
-            for row in rows:
-                reset_to(env, pool, image)
-                found.append((row.name, row.generate(env, scene)))
-            if saved is not None:
-                tail = f"|{image[0]}/{image[1]}"
-                found = [
-                    (key.split("|")[1], np.asarray(p))
-                    for key, p in saved.items()
-                    if key.startswith(f"{fold.name}|") and key.endswith(tail)
-                ]
-            for name, path in found:
+            for name, path in by_image[image]:
                 scores[(name, image)] = score_path(path, scene)["mu"]
                 for k, side in passed:
                     _, s, front, _ = passing(path, scene.people[k], float(headings[k]))

@@ -25,7 +25,6 @@ from __future__ import annotations
 import argparse
 import time
 from collections.abc import Callable
-from typing import Any
 
 import numpy as np
 import torch
@@ -35,7 +34,8 @@ from crowdnav_env.scenarios import upo as upo_scenes
 from seqgail_algo.benchmark import upo_rows
 from seqgail_algo.benchmark.budget import PRESETS
 from seqgail_algo.benchmark.trainers import PRETRAINING_SETTINGS
-from seqgail_algo.benchmark.upo import Scene, UpoFold, make_upo_env, reset_to, score_path
+from seqgail_algo.benchmark.upo import UpoFold, make_upo_env
+from seqgail_algo.benchmark.upo_run import score_rows
 from seqgail_algo.seqgail.seqgail import SeqGAIL
 
 
@@ -70,10 +70,10 @@ def observation_variants(fold: UpoFold, seed: int) -> list[upo_rows.Row]:
     """BC-LSTM with the flat observation and with the candidate slots, greedy and +plan."""
     given = PRESETS["quick"]["budget"].learner_settings("seqgail")
     pre = {k: v for k, v in given.items() if k in PRETRAINING_SETTINGS}
+    demos = upo_rows.fold_demonstrations(fold)
     rows = []
     for name, options in (("flat", {}), ("slots", dict(upo_rows.CANDIDATE_SLOTS))):
         env = make_upo_env(fold.pool, **options)
-        demos = upo_rows.fold_demonstrations(fold)
         model = SeqGAIL("MlpLstmPolicy", env, demonstrations=demos, seed=seed, device="cpu", **pre)
         model.learn(0)
         env.close()
@@ -95,21 +95,11 @@ def front_sigma_variants(fold: UpoFold, values: list[float]) -> list[upo_rows.Ro
 
 def score(rows: list[upo_rows.Row], fold: UpoFold) -> dict[str, dict[str, list[float]]]:
     """mu and success of every row on every image of the fold's test side."""
-    pool = "+".join(dict.fromkeys(s for s, _ in fold.test))
-    envs: dict[Any, Any] = {}
+    results, _ = score_rows(rows, fold, list(fold.test), None)
     out: dict[str, dict[str, list[float]]] = {r.name: {"mu": [], "success": []} for r in rows}
-    for image in fold.test:
-        for row in rows:
-            if row.env_options not in envs:
-                envs[row.env_options] = make_upo_env(pool, **dict(row.env_options))
-            env = envs[row.env_options]
-            reset_to(env, pool, image)
-            scene = Scene.of(env, image)
-            r = score_path(row.generate(env, scene), scene)
-            out[row.name]["mu"].append(r["mu"])
-            out[row.name]["success"].append(float(r["success"]))
-    for env in envs.values():
-        env.close()
+    for r in results:
+        out[r["row"]]["mu"].append(r["mu"])
+        out[r["row"]]["success"].append(float(r["success"]))
     return out
 
 

@@ -139,7 +139,6 @@ def _fixed_rows(run: UpoRun, fold: UpoFold, irl: np.ndarray | None) -> list[Row]
                 "SeqGAIL room (sim-to-real)",
                 SeqGAIL.load("crowdnav/room/seqgail", device="cpu"),
                 learned=False,
-                env_options={},
             )
         )
     return rows
@@ -188,12 +187,13 @@ def _learned_rows(
     return rows
 
 
-def _score_rows(
+def score_rows(
     rows: list[Row], fold: UpoFold, images: list[Any], seed: int | None
 ) -> tuple[list[dict[str, Any]], dict[tuple[str, Any], Any]]:
-    """Every row's path on every image, scored (an env of the test images' set per set of
-    env options the rows ask for; the scene is read from the plain one)."""
-    pool = fold.test[0][0]
+    """Every row's path on every image, scored: ``(results, paths)``, a result dict per row
+    and image and the paths by ``(row name, image)``. One env of the test images' sets per
+    set of env options the rows ask for; each image's scene is read once, from the plain one."""
+    pool = "+".join(dict.fromkeys(s for s, _ in fold.test))
     envs = {
         options: make_upo_env(pool, **dict(options))
         for options in {(), *(r.env_options for r in rows)}
@@ -201,9 +201,9 @@ def _score_rows(
     out: list[dict[str, Any]] = []
     paths: dict[tuple[str, Any], Any] = {}
     for image in images:
+        reset_to(envs[()], pool, image)
+        scene = Scene.of(envs[()], image)
         for row in rows:
-            reset_to(envs[()], pool, image)
-            scene = Scene.of(envs[()], image)
             env = envs[row.env_options]
             reset_to(env, pool, image)
             t0 = time.perf_counter()
@@ -229,12 +229,12 @@ def _run_fold(
     if IRL_ROWS & set(run.rows):
         irl, sec = irl_weights(fold, run.irl_demos, run.irl_iterations)
         log(f"{fold.name}: IRL weights {np.round(irl, 3).tolist()} in {sec:.0f} s")
-    results, p = _score_rows(_fixed_rows(run, fold, irl), fold, images, None)
+    results, p = score_rows(_fixed_rows(run, fold, irl), fold, images, None)
     paths = {_key(fold, k): v for k, v in p.items()}
     for seed in run.seeds:
         learned = _learned_rows(run, fold, seed, irl, out, log)
         if learned:
-            rows, p = _score_rows(learned, fold, images, seed)
+            rows, p = score_rows(learned, fold, images, seed)
             results += rows
             if seed == run.seeds[0]:
                 paths.update({_key(fold, k): v for k, v in p.items()})
