@@ -52,12 +52,21 @@ def episode_scenario(
     """An episode's scenario seed and scenario: ``scenario_seed`` (a checked int) or, when
     None, one drawn from ``rng`` in the config's seed split."""
     c = config
-    if scenario_seed is None:
-        split = SPLITS[c.seed_split]
-        scenario_seed = int(rng.integers(split.start, split.stop))
+    scenario_seed = episode_seed(c, rng, scenario_seed)
     return scenario_seed, make_scenario(
         c.scenario, scenario_seed, c.human_params, c.scenario_options
     )
+
+
+def episode_seed(
+    config: CrowdNavConfig, rng: np.random.Generator, scenario_seed: int | None = None
+) -> int:
+    """An episode's scenario seed: ``scenario_seed`` (a checked int) or, when None, one
+    drawn from ``rng`` in the config's seed split (:func:`episode_scenario`'s draw)."""
+    if scenario_seed is not None:
+        return scenario_seed
+    split = SPLITS[config.seed_split]
+    return int(rng.integers(split.start, split.stop))
 
 
 def new_crowd(scenario: Scenario, config: CrowdNavConfig) -> tuple[CrowdSimulator, CrowdTape]:

@@ -33,9 +33,10 @@ def main() -> None:
     env = gym.make("CrowdNav-v0")
     obs, _ = env.reset(seed=1)
     RRTStarExpert(env).predict(obs)  # the expert's planner and cost features
-    vec = CrowdNavVectorEnv(2)  # the batched crowds
-    vec.reset(seed=0)
-    vec.step(np.zeros(2, dtype=np.int64))
+    for scenario in ("room", "circle_crossing"):  # the batched crowds; the open families'
+        vec = CrowdNavVectorEnv(2, scenario=scenario)  # batched resets
+        vec.reset(seed=0)
+        vec.step(np.zeros(2, dtype=np.int64))
     print(f"kernels compiled in {time.perf_counter() - start:.0f} s", flush=True)
 
 

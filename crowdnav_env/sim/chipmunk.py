@@ -69,6 +69,19 @@ DISC_CALLS = tuple(
 #: which has only the original.
 CONTACT_SOLVER: int | None = getattr(lib, "CP_CONTACT_SOLVER_BASELINE", None)
 FREE_CALLS = tuple(_address(f) for f in ("cpSpaceFree", "cpShapeFree", "cpBodyFree"))
+#: Addresses of the C calls that make an empty space (:func:`chipmunk_kernels.new_space`):
+#: ``cpSpaceNew``, ``cpSpaceSetContactSolver`` (0 before pymunk 7.4: none),
+#: ``cpSpaceSetIterations``, ``cpBodyNewStatic`` and ``cpSpaceAddBody``.
+SPACE_CALLS = np.array(
+    [
+        _address("cpSpaceNew"),
+        _address("cpSpaceSetContactSolver") if CONTACT_SOLVER is not None else 0,
+        _address("cpSpaceSetIterations"),
+        _address("cpBodyNewStatic"),
+        _address("cpSpaceAddBody"),
+    ],
+    dtype=np.int64,
+)
 NATIVE_DISCS = platform.system() != "Windows" and platform.machine().lower() in (
     "x86_64",
     "amd64",
@@ -99,6 +112,27 @@ assert ffi.sizeof("void *") == 8 and all(v % 8 == 0 for v in _POINTER_AT.values(
 BLOCK_WORDS = -(-(_DATA + ffi.sizeof("pmBatchedData")) // 8)
 #: Index of the float array's element count in a block viewed as int32.
 COUNTER_INDEX = _INT32_AT["floats.num"] // 4
+#: Where :meth:`CrowdSpace.attach` writes a block's fields, for compiled code
+#: (:func:`chipmunk_kernels.point_block`): int32 indices of floats.num, floats.max, ints.num,
+#: ints.max and fields, int64 indices of floats.arr, ints.arr, data.floatArray and
+#: data.intArray, then the byte offsets of the int array struct and of the batched data.
+BLOCK_LAYOUT = np.array(
+    [
+        *(
+            _INT32_AT[k] // 4
+            for k in ("floats.num", "floats.max", "ints.num", "ints.max", "fields")
+        ),
+        *(
+            _POINTER_AT[k] // 8
+            for k in ("floats.arr", "ints.arr", "data.floatArray", "data.intArray")
+        ),
+        _F_SIZE,
+        _DATA,
+    ],
+    dtype=np.int64,
+)
+#: The batch fields a crowd reads and writes (positions, velocities), and the body ids'.
+FIELDS, BODY_ID_FIELD = _FIELDS, _BODY_ID
 
 
 def record_rows(n_discs: int) -> int:

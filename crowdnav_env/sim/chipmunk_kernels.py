@@ -65,3 +65,42 @@ def free_space(space, shapes, bodies, space_free, shape_free, body_free):
 def each_body(space, iterator, data, each_body_address):
     """``cpSpaceEachBody(space, iterator, data)``."""
     call_each_body(each_body_address, (space, iterator, data))
+
+
+_space_new = c_function(_P)
+_set_solver = c_function(types.uint8, _P, types.int32)
+_set_iterations = c_function(_VOID, _P, types.int32)
+
+
+@jit
+def new_space(iterations, solver, calls):
+    """An empty space and its static body, as :class:`~crowdnav_env.sim.chipmunk.CrowdSpace`
+    makes them (``cpSpaceNew``, the contact solver ``solver`` unless ``calls[1]`` is 0, the
+    solver's ``iterations``, ``cpBodyNewStatic``, ``cpSpaceAddBody``): ``calls`` is
+    :data:`~crowdnav_env.sim.chipmunk.SPACE_CALLS`. Returns (space, static body)."""
+    space = _space_new(calls[0], ())
+    if calls[1] != 0:
+        _set_solver(calls[1], (space, solver))
+    _set_iterations(calls[2], (space, iterations))
+    static = _space_new(calls[3], ())
+    _add(calls[4], (space, static))
+    return space, static
+
+
+@jit
+def point_block(block, records, ids, layout, fields):
+    """Lay out the batch structs in ``block`` (int64 words) over ``records`` ((R, 4)
+    float64) and ``ids`` (uintp), as ``CrowdSpace.attach`` does (``layout``:
+    :data:`~crowdnav_env.sim.chipmunk.BLOCK_LAYOUT`); returns the batched data's address."""
+    words = block.view(np.int32)
+    base = block.ctypes.data
+    words[layout[0]] = 0
+    words[layout[1]] = records.size
+    words[layout[2]] = 0
+    words[layout[3]] = ids.size
+    words[layout[4]] = fields
+    block[layout[5]] = records.ctypes.data
+    block[layout[6]] = ids.ctypes.data
+    block[layout[7]] = base
+    block[layout[8]] = base + layout[9]
+    return base + layout[10]

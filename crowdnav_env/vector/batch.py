@@ -11,16 +11,24 @@ env that needs them, straight into the packed frames: the same kernel and C call
 frame, as a single env's :class:`~crowdnav_env.sim.tape.CrowdTape` makes, so the crowd is
 the same bit for bit. With ``robot_visible=True`` people react to the robot: each env keeps
 its simulator and recorded tape and is stepped one frame a step.
+
+The open families (``circle_crossing``, ``square_crossing``) are reset in batch as well:
+:meth:`WorldBatch.load_open` makes every resetting env's people, world arrays and chipmunk
+space in one compiled call (:func:`~crowdnav_env.vector.kernels.load_open_many`), and an
+env's :class:`Scenario` object is only made (from its seed) when asked for.
 """
 
 from __future__ import annotations
+
+import weakref
 
 import numpy as np
 
 from crowdnav_env.config import CrowdNavConfig
 from crowdnav_env.env import new_crowd
-from crowdnav_env.scenarios import Scenario
-from crowdnav_env.sim import chipmunk
+from crowdnav_env.scenarios import Scenario, ScenarioGenerationError, make_scenario
+from crowdnav_env.scenarios.open_kernels import OPEN_FAMILIES, open_family_arguments
+from crowdnav_env.sim import chipmunk, chipmunk_kernels
 from crowdnav_env.sim.chipmunk import CrowdSpace
 from crowdnav_env.sim.crowd import (
     CROWD_ITERATIONS,
@@ -105,6 +113,48 @@ class WorldBatch:
         self.edge_a = self.edge_b = self.record_rows = self.records = np.zeros(0)
         for name, (dims, dtype) in _LAYOUT.items():
             setattr(self, name, np.zeros((n, *(self._size(d) for d in dims)), dtype=dtype))
+        #: People ignore the robot in an open family: resets in batch (module doc).
+        self.open = not self.recorded and config.scenario in OPEN_FAMILIES
+        self._seeds = np.zeros(n, dtype=np.int64)  # the scenario seeds of load_open's envs
+        self._lazy = np.zeros(n, dtype=np.bool_)  # env's Scenario not made yet (load_open)
+        if self.open:
+            self._init_open(n)
+
+    def _init_open(self, n: int) -> None:
+        c, p = self.config, self.config.human_params
+        kind, key, size, arena = open_family_arguments(c.scenario, p, dict(c.scenario_options))
+        h = int(p.n_humans)
+        self._people = (
+            kind,
+            key,
+            bool(p.randomize_attributes),
+            float(p.human_radius),
+            float(p.human_speed),
+            float(p.robot_radius),
+            size,
+            arena,
+            float(self._params.max_speed_factor),
+            h,
+        )
+        self._cycle = (p.on_goal or "stop") == "new_goal"
+        # the spaces load_open builds are this batch's: their bodies' and shapes' addresses
+        self._ids = np.zeros((n, chipmunk.record_rows(h)), dtype=np.uintp)
+        self._bodies = np.zeros((n, h + 1), dtype=np.int64)
+        self._shapes = np.zeros((n, h), dtype=np.int64)
+        self._owned = np.zeros(n, dtype=np.bool_)
+        self._calls = (
+            CROWD_ITERATIONS,
+            chipmunk.CONTACT_SOLVER or 0,
+            chipmunk.SPACE_CALLS,
+            np.array(chipmunk.DISC_CALLS, dtype=np.int64),
+            np.array(chipmunk.FREE_CALLS, dtype=np.int64),
+            chipmunk.BLOCK_LAYOUT,
+            chipmunk.FIELDS,
+            chipmunk.BODY_ID_FIELD,
+            chipmunk.EACH_BODY,
+            chipmunk.GET_BODIES,
+        )
+        weakref.finalize(self, _free_owned, self.space, self._shapes, self._bodies, self._owned, h)
 
     def _size(self, dim: str | int) -> int:
         return dim if isinstance(dim, int) else self._sizes[dim]
@@ -116,7 +166,9 @@ class WorldBatch:
         s = len(smap.seg_a)
         w = scenario.human_waypoints.shape[1]
         self._fit(H=h, W=w, S=s, E=len(smap.edge_a), R=chipmunk.record_rows(h))
+        self._release(env)
         self.scenarios[env] = scenario
+        self._lazy[env] = False
         self._worlds[env] = None
         self.goals[env] = scenario.robot_goal
         self.robot_r[env] = scenario.robot_radius
@@ -160,15 +212,101 @@ class WorldBatch:
         self.space[env], self.data[env] = space.space, space.data
         self.filled[env] = 1
 
+    def load_open(self, rows: np.ndarray, seeds: np.ndarray) -> None:
+        """Start the episodes of envs ``rows`` of an open family in scenarios ``seeds``
+        (int64, one per row) in one compiled call; the same world as :meth:`load` of each
+        seed's scenario. ``ScenarioGenerationError`` (as the family raises it) when a
+        scenario's people cannot be placed: the envs before it are loaded, it and the ones
+        after it are not."""
+        h = self._people[-1]
+        self._fit(H=h, W=2, S=4, E=0, R=chipmunk.record_rows(h))
+        rows = np.asarray(rows, dtype=np.int64)
+        for env in rows.tolist():
+            if self.spaces[env] is not None:  # built by load: freed by its own finaliser
+                self.spaces[env] = None
+        world = (
+            self.goals,
+            self.robot_r,
+            self.n_humans,
+            self.human_r,
+            self.n_segments,
+            self.seg_a,
+            self.seg_b,
+            self.n_edges,
+            self.n_waypoints,
+        )
+        crowd = (
+            self.tape_pos,
+            self.tape_vel,
+            self.crowd_pos,
+            self.crowd_vel,
+            self.crowd_head,
+            self.waypoints,
+            self.waypoint_index,
+            self.speeds,
+            self.stopped,
+            self.speed_cap,
+            self.filled,
+        )
+        chip = (
+            self.records,
+            self.record_rows,
+            self._ids,
+            self.blocks,
+            self.space,
+            self.data,
+            self._bodies,
+            self._shapes,
+            self._owned,
+        )
+        loaded, placed = kernels.load_open_many(
+            rows, seeds, self._people, world, crowd, chip, self._calls
+        )
+        done = rows[:loaded]
+        for env in done.tolist():
+            self.scenarios[env] = None
+            self._worlds[env] = None
+        self._seeds[done] = seeds[:loaded]
+        self._lazy[done] = True
+        self.cycle[done] = self._cycle
+        if loaded < len(rows):
+            raise ScenarioGenerationError(
+                f"could not place {h} people in {self.config.scenario} without overlaps "
+                f"(placed {placed}); use fewer people or a larger space"
+            )
+
+    def scenario(self, env: int) -> Scenario:
+        """Env ``env``'s scenario (made from its seed on first use after :meth:`load_open`)."""
+        scenario = self.scenarios[env]
+        if scenario is None:
+            if not self._lazy[env]:
+                raise RuntimeError(f"env {env} has not been reset")
+            c = self.config
+            scenario = make_scenario(
+                c.scenario, int(self._seeds[env]), c.human_params, c.scenario_options
+            )
+            self.scenarios[env] = scenario
+        return scenario
+
+    def _release(self, env: int) -> None:
+        """Free env ``env``'s space if :meth:`load_open` built it (before :meth:`load`)."""
+        if self.open and self._owned[env]:
+            h = int(self.n_humans[env])
+            chipmunk_kernels.free_space(
+                int(self.space[env]),
+                self._shapes[env, :h],
+                self._bodies[env, : h + 1],
+                *chipmunk.FREE_CALLS,
+            )
+            self._owned[env] = False
+
     def world(self, env: int) -> CrowdWorld[CrowdTape]:
         """Env ``env``'s :class:`CrowdWorld` (built on first use: the vector env's own steps
         do not need it). Its tape is its own (a recorded crowd's, or simulated afresh from
         the scenario: the same frames as the packed ones)."""
         world = self._worlds[env]
         if world is None:
-            scenario = self.scenarios[env]
-            if scenario is None:
-                raise RuntimeError(f"env {env} has not been reset")
+            scenario = self.scenario(env)
             tape = self.tapes[env] if self.recorded else new_crowd(scenario, self.config)[1]
             assert tape is not None
             world = CrowdWorld(scenario, tape, self.config, self.horizon)
@@ -263,3 +401,22 @@ class WorldBatch:
                 if space is not None:
                     space.attach(self.records[env], self.blocks[env])
                     self.data[env] = space.data
+            for env in np.flatnonzero(self._owned).tolist() if self.open else []:
+                self.data[env] = chipmunk_kernels.point_block(
+                    self.blocks[env],
+                    self.records[env],
+                    self._ids[env],
+                    chipmunk.BLOCK_LAYOUT,
+                    chipmunk.FIELDS,
+                )
+
+
+def _free_owned(
+    space: np.ndarray, shapes: np.ndarray, bodies: np.ndarray, owned: np.ndarray, h: int
+) -> None:
+    """Free the spaces a batch's :meth:`WorldBatch.load_open` built (its finaliser)."""
+    for env in np.flatnonzero(owned).tolist():
+        chipmunk_kernels.free_space(
+            int(space[env]), shapes[env, :h], bodies[env, : h + 1], *chipmunk.FREE_CALLS
+        )
+    owned[:] = False

@@ -20,7 +20,9 @@ from crowdnav_env.env import (
     check_reset_options,
     check_scenario_seed,
     episode_scenario,
+    episode_seed,
 )
+from crowdnav_env.scenarios.crossing import ROBOT_START as OPEN_ROBOT_START
 from crowdnav_env.sim.world import (
     COLLISION_NAMES,
     REWARD_TERMS,
@@ -163,7 +165,7 @@ class CrowdNavVectorEnv(VectorEnv):
         if name == "step_count":
             return int(self._t[env])
         if name == "scenario":
-            return self.worlds.scenarios[env]
+            return self.worlds.scenario(env)
         if name == "robot_path":
             return self._path[env, : self._t[env] + 1].copy()
         if name == "last_displacement":
@@ -257,7 +259,20 @@ class CrowdNavVectorEnv(VectorEnv):
             for j, env in enumerate(rows.tolist())
             if seeds[j] is not None or self._rngs[env] is None
         }
-        for env in rows.tolist():
+        if self.worlds.open:  # one compiled call for every env's world
+            drawn = np.empty(len(rows), dtype=np.int64)
+            for j, env in enumerate(rows.tolist()):
+                rng = fresh[env] if env in fresh else self._rngs[env]
+                assert rng is not None
+                self._rngs[env] = rng
+                given = scenario_seeds[env] if scenario_seeds is not None else None
+                drawn[j] = episode_seed(self.config, rng, given)
+            self.worlds.load_open(rows, drawn)
+            self._scenario_seeds[rows] = drawn
+            self._pos[rows] = OPEN_ROBOT_START
+            self._path[rows, 0] = OPEN_ROBOT_START
+            seed_out[rows], family_out[rows], has[rows] = drawn, self.config.scenario, True
+        for env in [] if self.worlds.open else rows.tolist():
             rng = fresh[env] if env in fresh else self._rngs[env]
             assert rng is not None
             self._rngs[env] = rng

@@ -6,11 +6,24 @@ step gives bit for bit what one env per world gives."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from crowdnav_env.geometry_kernels import jit
+from crowdnav_env.scenarios.crossing import ROBOT_GOAL
+from crowdnav_env.scenarios.open_kernels import open_people
+from crowdnav_env.sim.chipmunk_kernels import (
+    add_discs,
+    each_body,
+    free_space,
+    new_space,
+    point_block,
+)
 from crowdnav_env.sim.crowd_kernels import advance
 from crowdnav_env.sim.world_kernels import observe_row, transition_row
+
+ROBOT_GOAL_X, ROBOT_GOAL_Y = float(ROBOT_GOAL[0]), float(ROBOT_GOAL[1])
 
 
 @jit
@@ -241,3 +254,118 @@ def out_of_range(actions, n):
         if a < 0 or a >= n:
             return True
     return False
+
+
+@jit
+def load_open_many(
+    rows,
+    seeds,
+    people,
+    world,
+    crowd,
+    chip,
+    calls,
+):
+    """Start a new episode in envs ``rows`` of an open family, each in scenario ``seeds[j]``:
+    its people from :func:`~crowdnav_env.scenarios.open_kernels.open_people`, the world's
+    padded arrays written as ``WorldBatch.load`` writes them (the crowd's start state as
+    ``crowd_start`` makes it) and a fresh chipmunk space built by the calls ``CrowdSpace``
+    makes, the env's previous one freed first.
+
+    ``people``: (kind, family key, randomize, human radius, human speed, robot radius,
+    layout size, arena option, max speed factor, n people); ``world``, ``crowd`` and
+    ``chip`` the batch's arrays (see ``WorldBatch.load_open``); ``calls`` the C addresses.
+    Returns ``(loaded, placed)``: the rows loaded, fewer than ``len(rows)`` when row
+    ``loaded``'s people could not be placed (that env is left as it was, and the rows after
+    it are not loaded), and how many of its people were."""
+    kind, key, randomize, h_radius, h_speed, r_radius, size, arena, factor, h = people
+    goals, robot_r, n_humans, human_r, n_segments, seg_a, seg_b, n_edges, n_waypoints = world
+    tape_pos, tape_vel, pos, vel, head, waypoints, wp_index, speeds, stopped, cap, filled = crowd
+    records, record_rows, ids, blocks, space, data, bodies, shapes, owned = chip
+    iterations, solver, space_calls, disc_calls, free_calls, layout, fields, body_id = calls[:8]
+    each_body_address, get_bodies = calls[8], calls[9]
+    starts, ends = np.empty((h, 2)), np.empty((h, 2))
+    radii, pref = np.empty(h), np.empty(h)
+    for j in range(rows.shape[0]):
+        e = rows[j]
+        half, placed = open_people(
+            kind,
+            seeds[j],
+            key,
+            randomize,
+            h_radius,
+            h_speed,
+            r_radius,
+            size,
+            arena,
+            starts,
+            ends,
+            radii,
+            pref,
+        )
+        if placed < h:
+            return j, placed
+        if owned[e]:
+            free_space(
+                space[e],
+                shapes[e, : n_humans[e]],
+                bodies[e, : n_humans[e] + 1],
+                free_calls[0],
+                free_calls[1],
+                free_calls[2],
+            )
+            owned[e] = False
+        goals[e, 0], goals[e, 1] = ROBOT_GOAL_X, ROBOT_GOAL_Y
+        robot_r[e] = r_radius
+        n_humans[e] = h
+        human_r[e, :h] = radii
+        box = ((-half, -half), (half, -half), (half, half), (-half, half))
+        n_segments[e] = 4
+        for k in range(4):
+            seg_a[e, k, 0], seg_a[e, k, 1] = box[k][0], box[k][1]
+            seg_b[e, k, 0], seg_b[e, k, 1] = box[(k + 1) % 4][0], box[(k + 1) % 4][1]
+        n_edges[e] = 0
+        n_waypoints[e] = 2
+        for i in range(h):
+            pos[e, i, 0], pos[e, i, 1] = starts[i, 0], starts[i, 1]
+            tape_pos[e, 0, i, 0], tape_pos[e, 0, i, 1] = starts[i, 0], starts[i, 1]
+            vel[e, i, 0] = vel[e, i, 1] = 0.0
+            tape_vel[e, 0, i, 0] = tape_vel[e, 0, i, 1] = 0.0
+            waypoints[e, i, 0, 0], waypoints[e, i, 0, 1] = ends[i, 0], ends[i, 1]
+            waypoints[e, i, 1, 0], waypoints[e, i, 1, 1] = starts[i, 0], starts[i, 1]
+            head[e, i] = math.atan2(ends[i, 1] - starts[i, 1], ends[i, 0] - starts[i, 0])
+            wp_index[e, i] = 0
+            speeds[e, i] = pref[i]
+            stopped[e, i] = pref[i] <= 0.0
+            cap[e, i] = factor * pref[i]
+        # the space: empty, then the discs, then the batch structs and the row markers
+        sp, static = new_space(iterations, solver, space_calls)
+        bodies[e, 0] = static
+        add_discs(
+            sp,
+            starts,
+            radii,
+            bodies[e, 1 : h + 1],
+            shapes[e, :h],
+            disc_calls[0],
+            disc_calls[1],
+            disc_calls[2],
+            disc_calls[3],
+            disc_calls[4],
+            disc_calls[5],
+        )
+        space[e], owned[e] = sp, True
+        data[e] = point_block(blocks[e], records[e], ids[e], layout, body_id)
+        each_body(sp, get_bodies, data[e], each_body_address)
+        words = blocks[e].view(np.int32)
+        if words[layout[2]] != h + 1:
+            raise RuntimeError("chipmunk iterated another number of bodies than were added")
+        for b in range(h + 1):
+            marker = np.int64(ids[e, b])
+            if marker > 0:  # the static body's marker is 0
+                record_rows[e, marker - 1] = b
+        words[layout[4]] = fields
+        words[layout[0]] = 0
+        each_body(sp, get_bodies, data[e], each_body_address)
+        filled[e] = 1
+    return rows.shape[0], h

@@ -89,8 +89,14 @@ def test_crowd_spaces_use_chipmunks_original_contact_solver():
     # 60 frames); under SolverMode.AUTO it is chosen by CPU.
     env = gym.make("CrowdNav-DenseCrossing-v0")
     env.reset(seed=0)
-    vec = CrowdNavVectorEnv(2, scenario="circle_crossing", n_humans=20)
-    vec.reset(seed=0)
-    spaces = [env.unwrapped.world.tape.simulator.space, *vec.worlds.spaces]
-    got = [lib.cpSpaceGetContactSolver(ffi.cast("cpSpace *", s.space)) for s in spaces]
-    assert got == [lib.CP_CONTACT_SOLVER_BASELINE] * 3
+    open_vec = CrowdNavVectorEnv(2, scenario="circle_crossing", n_humans=20)  # batched resets
+    open_vec.reset(seed=0)
+    room_vec = CrowdNavVectorEnv(2, scenario="room")  # one CrowdSpace an env
+    room_vec.reset(seed=0)
+    spaces = [
+        env.unwrapped.world.tape.simulator.space.space,
+        *open_vec.worlds.space.tolist(),
+        *room_vec.worlds.space.tolist(),
+    ]
+    got = [lib.cpSpaceGetContactSolver(ffi.cast("cpSpace *", s)) for s in spaces]
+    assert got == [lib.CP_CONTACT_SOLVER_BASELINE] * 5

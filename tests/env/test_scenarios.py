@@ -411,3 +411,45 @@ def test_valid_options_are_remembered_by_value_and_type():
             validate_scenario_options("room", bad)
     with pytest.raises(ValueError, match="scenario_options must be a dict"):
         validate_scenario_options("room", [("room_size", 8)])  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("family", "options"),
+    [
+        ("circle_crossing", {}),
+        ("circle_crossing", {"circle_radius": 1.0, "arena_half_size": 5.5}),  # grown
+        ("square_crossing", {}),
+        ("square_crossing", {"square_width": 6.0, "arena_half_size": 9.0}),
+    ],
+)
+@pytest.mark.parametrize("randomize", [False, True])
+def test_open_people_equal_the_familys_scenarios(family, options, randomize):
+    """The compiled open families' people (a vector env's batched resets) are the family's
+    scenario's, bit for bit, and fail where it fails, with as many people placed."""
+    from crowdnav_env.scenarios import ScenarioGenerationError
+    from crowdnav_env.scenarios.open_kernels import open_family_arguments, open_people
+
+    compared = failures = 0
+    for n in (0, 1, 5, 20, 50):
+        params = HumanParams(n_humans=n, randomize_attributes=randomize, human_speed=1.2)
+        kind, key, size, arena = open_family_arguments(family, params, options)
+        for seed in range(0, 3000, 211):
+            out = np.zeros((n, 2)), np.zeros((n, 2)), np.zeros(n), np.zeros(n)
+            half, placed = open_people(
+                kind, seed, key, randomize, params.human_radius, params.human_speed,
+                params.robot_radius, size, arena, *out,
+            )  # fmt: skip
+            try:
+                s = make_scenario(family, seed, params, options)
+            except ScenarioGenerationError as err:
+                assert placed < n and f"(placed {placed})" in str(err), (n, seed)
+                failures += 1
+                continue
+            assert placed == n, (n, seed)
+            np.testing.assert_array_equal(out[0], s.human_starts)
+            np.testing.assert_array_equal(out[1], s.human_waypoints[:, 0])
+            np.testing.assert_array_equal(out[2], s.human_radii)
+            np.testing.assert_array_equal(out[3], s.human_speeds)
+            assert half == s.bounds[2] == -s.bounds[0]
+            compared += 1
+    assert compared >= 45 and compared + failures == 75  # most scenarios are made

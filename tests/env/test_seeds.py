@@ -40,3 +40,33 @@ def test_mixed_seed_rejects_what_numpy_rejects():
         MixedSeed(-1)
     with pytest.raises(ValueError, match="uint32 and uint64"):
         MixedSeed(1).generate_state(2, np.float64)
+
+
+def test_compiled_pcg64_equals_numpys_pcg64():
+    """The compiled generator's seeded state and doubles equal numpy's PCG64 seeded by the
+    same SeedSequence (the scenarios' generator)."""
+    from crowdnav_env.scenarios import pcg64
+    from crowdnav_env.scenarios.seeds import entropy_words
+
+    for entropy in _entropies():
+        ref = np.random.PCG64(np.random.SeedSequence(list(entropy)))
+        state = np.zeros(4, dtype=np.uint64)
+        pcg64.entropy_state(entropy_words(entropy), state)
+        want = ref.state["state"]
+        assert (int(state[0]) << 64 | int(state[1])) == want["state"], entropy
+        assert (int(state[2]) << 64 | int(state[3])) == want["inc"], entropy
+        got = np.empty(257)
+        pcg64.fill_doubles(state, got)
+        np.testing.assert_array_equal(got, np.random.Generator(ref).random(257), str(entropy))
+
+
+def test_seed_words_split_a_seed_and_key_as_seed_sequence_does():
+    from crowdnav_env.scenarios import pcg64
+    from crowdnav_env.scenarios.seeds import entropy_words
+
+    out = np.zeros(4, dtype=np.uint64)
+    for seed in (0, 1, 2**32 - 1, 2**32, 2**40 + 3, 2**63 - 1):
+        for family in ("circle_crossing", "square_crossing", "room"):
+            key = _family_key(family)
+            n = pcg64.seed_words(seed, key, out)
+            np.testing.assert_array_equal(out[:n], entropy_words((seed, key)))

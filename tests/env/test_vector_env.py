@@ -42,6 +42,20 @@ def _sync_of(env_id: str, n: int, **options) -> gym.vector.SyncVectorEnv:
         ),
         ("CrowdNav-CircleCrossing-v0", {"max_episode_steps": 12}, 60),
         ("CrowdNav-DenseCrossing-v0", {}, 150),
+        (
+            "CrowdNav-SquareCrossing-v0",
+            {"randomize_attributes": True, "on_goal": "new_goal", "max_episode_steps": 30},
+            90,
+        ),
+        (
+            "CrowdNav-CircleCrossing-v0",
+            {
+                "randomize_attributes": True,
+                "scenario_options": {"circle_radius": 2.0, "arena_half_size": 6.0},
+                "max_episode_steps": 20,
+            },
+            60,
+        ),
         ("CrowdNav-Corridor-v0", {"observation": "dict", "costmap_size": 8}, 40),
         ("CrowdNav-Mixed-v0", {"robot_visible": True, "max_episode_steps": 20}, 60),
     ],
@@ -325,3 +339,36 @@ def test_gymnasium_make_vec_builds_the_native_vector_env(env_id):
     assert ends >= n  # through the 10-step limit and the autoreset
     vec.close()
     ref.close()
+
+
+def test_open_families_reset_in_batch_to_the_single_envs_worlds():
+    """The open families' batched resets: each env's scenario (made from its seed when
+    asked), world and candidates are a single env's; a scenario that cannot be made raises
+    the single env's error; the batch's own chipmunk spaces are freed with it."""
+    import gc
+
+    from crowdnav_env.scenarios import ScenarioGenerationError
+
+    vec = make_vec("CrowdNav-CircleCrossing-v0", num_envs=3)
+    assert vec.worlds.open and not make_vec("CrowdNav-v0", num_envs=1).worlds.open
+    vec.reset(seed=5)
+    for e in range(3):
+        single = gym.make("CrowdNav-CircleCrossing-v0")
+        single.reset(seed=5 + e)
+        want, got = single.unwrapped.scenario, vec.env_attr(e, "scenario")
+        assert got.seed == want.seed and got.family == want.family == "circle_crossing"
+        for name in ("human_starts", "human_waypoints", "human_radii", "bounds"):
+            np.testing.assert_array_equal(getattr(got, name), getattr(want, name))
+        np.testing.assert_array_equal(vec.candidate_points(e), single.unwrapped.candidate_points())
+    crowded = {"n_humans": 20, "scenario_options": {"square_width": 2.0, "arena_half_size": 5.0}}
+    with pytest.raises(ScenarioGenerationError) as single_error:
+        gym.make("CrowdNav-SquareCrossing-v0", **crowded).reset(seed=0)
+    with pytest.raises(ScenarioGenerationError) as vector_error:
+        make_vec("CrowdNav-SquareCrossing-v0", num_envs=2, **crowded).reset(seed=0)
+    assert str(vector_error.value) == str(single_error.value)
+    for _ in range(30):  # build and free many batches' spaces
+        v = make_vec("CrowdNav-DenseCrossing-v0", num_envs=8)
+        v.reset(seed=1)
+        v.step(np.zeros(8, dtype=np.int64))
+        del v
+    gc.collect()
