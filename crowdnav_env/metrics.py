@@ -54,19 +54,36 @@ def episode_metrics(
     """The env's ``info["episode_metrics"]`` of an episode whose robot went along ``path``
     (t + 1, 2) in steps of ``dt`` s, with smallest gap ``min_gap`` (m) and
     ``discomfort_steps`` steps closer than the discomfort distance."""
-    t = len(path) - 1
     length, turning, jerk = shape_of(path, dt, MIN_HEADING_STEP)  # one compiled pass
+    shape = (length, turning, jerk)
+    return metrics_of_episode(
+        len(path) - 1, dt, success, collision, min_gap, discomfort_steps, shape
+    )
+
+
+def metrics_of_episode(
+    steps: int,
+    dt: float,
+    success: bool,
+    collision: str | None,
+    min_gap: float,
+    discomfort_steps: int,
+    shape: tuple[float, float, float],
+) -> dict[str, Any]:
+    """:func:`episode_metrics` of an episode of ``steps`` steps whose path's
+    (length, heading change, jerk) is ``shape`` (``metrics_kernels.path_shape``'s)."""
+    length, turning, jerk = shape
     return {
         "success": success,
         "collision": collision,
         "timeout": not success and collision is None,
-        "time_to_goal": t * dt if success else float("nan"),
+        "time_to_goal": steps * dt if success else float("nan"),
         "path_length": length,
         "min_human_distance": min_gap,
-        "discomfort_frequency": discomfort_steps / max(t, 1),
+        "discomfort_frequency": discomfort_steps / max(steps, 1),
         "heading_change": turning,
         "jerk": jerk,
-        "steps": t,
+        "steps": steps,
     }
 
 

@@ -53,6 +53,18 @@ def path_shape(path, dt, min_step):  # pragma: no cover - compiled
     return length, turning, jerk
 
 
+@jit
+def path_shapes(envs, paths, steps, dt, min_step):  # pragma: no cover - compiled
+    """:func:`path_shape` of ``paths[e, : steps[e] + 1]`` for each env ``e`` of ``envs``:
+    (lengths, heading changes, mean jerks), one per env (a vector env's ended episodes)."""
+    k = envs.shape[0]
+    lengths, turning, jerks = np.empty(k), np.empty(k), np.empty(k)
+    for j in range(k):
+        e = envs[j]
+        lengths[j], turning[j], jerks[j] = path_shape(paths[e, : steps[e] + 1], dt, min_step)
+    return lengths, turning, jerks
+
+
 def shape_of(path: np.ndarray, dt: float, min_step: float) -> tuple[float, float, float]:
     """:func:`path_shape` of any (T, 2) array-like."""
     p = np.ascontiguousarray(path, dtype=np.float64).reshape(-1, 2)

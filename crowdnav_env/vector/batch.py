@@ -117,6 +117,7 @@ class WorldBatch:
         self.open = not self.recorded and config.scenario in OPEN_FAMILIES
         self._seeds = np.zeros(n, dtype=np.int64)  # the scenario seeds of load_open's envs
         self._lazy = np.zeros(n, dtype=np.bool_)  # env's Scenario not made yet (load_open)
+        self._open_arrays: tuple[tuple[np.ndarray, ...], ...] | None = None
         if self.open:
             self._init_open(n)
 
@@ -135,8 +136,8 @@ class WorldBatch:
             arena,
             float(self._params.max_speed_factor),
             h,
+            (p.on_goal or "stop") == "new_goal",
         )
-        self._cycle = (p.on_goal or "stop") == "new_goal"
         # the spaces load_open builds are this batch's: their bodies' and shapes' addresses
         self._ids = np.zeros((n, chipmunk.record_rows(h)), dtype=np.uintp)
         self._bodies = np.zeros((n, h + 1), dtype=np.int64)
@@ -213,17 +214,34 @@ class WorldBatch:
         self.filled[env] = 1
 
     def load_open(self, rows: np.ndarray, seeds: np.ndarray) -> None:
-        """Start the episodes of envs ``rows`` of an open family in scenarios ``seeds``
-        (int64, one per row) in one compiled call; the same world as :meth:`load` of each
+        """Start the episodes of envs ``rows`` (int64) of an open family in scenarios
+        ``seeds`` (int64, one per row) in one compiled call; the same world as :meth:`load` of each
         seed's scenario. ``ScenarioGenerationError`` (as the family raises it) when a
         scenario's people cannot be placed: the envs before it are loaded, it and the ones
         after it are not."""
-        h = self._people[-1]
+        h = self._people[-2]
         self._fit(H=h, W=2, S=4, E=0, R=chipmunk.record_rows(h))
-        rows = np.asarray(rows, dtype=np.int64)
-        for env in rows.tolist():
+        listed = rows.tolist()
+        for env in listed:
             if self.spaces[env] is not None:  # built by load: freed by its own finaliser
                 self.spaces[env] = None
+        if self._open_arrays is None:  # (re)made after the padded arrays grow
+            self._open_arrays = self._open_tuples()
+        world, crowd, chip = self._open_arrays
+        loaded, placed = kernels.load_open_many(
+            rows, seeds, self._people, world, crowd, chip, self._calls
+        )
+        for env in listed[:loaded]:
+            self.scenarios[env] = None
+            self._worlds[env] = None
+        if loaded < len(rows):
+            raise ScenarioGenerationError(
+                f"could not place {h} people in {self.config.scenario} without overlaps "
+                f"(placed {placed}); use fewer people or a larger space"
+            )
+
+    def _open_tuples(self) -> tuple[tuple[np.ndarray, ...], ...]:
+        """The arrays :func:`~crowdnav_env.vector.kernels.load_open_many` writes, grouped."""
         world = (
             self.goals,
             self.robot_r,
@@ -258,22 +276,11 @@ class WorldBatch:
             self._bodies,
             self._shapes,
             self._owned,
+            self._seeds,
+            self._lazy,
+            self.cycle,
         )
-        loaded, placed = kernels.load_open_many(
-            rows, seeds, self._people, world, crowd, chip, self._calls
-        )
-        done = rows[:loaded]
-        for env in done.tolist():
-            self.scenarios[env] = None
-            self._worlds[env] = None
-        self._seeds[done] = seeds[:loaded]
-        self._lazy[done] = True
-        self.cycle[done] = self._cycle
-        if loaded < len(rows):
-            raise ScenarioGenerationError(
-                f"could not place {h} people in {self.config.scenario} without overlaps "
-                f"(placed {placed}); use fewer people or a larger space"
-            )
+        return world, crowd, chip
 
     def scenario(self, env: int) -> Scenario:
         """Env ``env``'s scenario (made from its seed on first use after :meth:`load_open`)."""
@@ -389,6 +396,7 @@ class WorldBatch:
         if not grown:
             return
         self._sizes.update(grown)
+        self._open_arrays = None
         for name, (dims, dtype) in _LAYOUT.items():
             if not grown.keys() & set(dims):
                 continue

@@ -22,6 +22,7 @@ from crowdnav_env.env import (
     episode_scenario,
     episode_seed,
 )
+from crowdnav_env.metrics_kernels import path_shapes
 from crowdnav_env.scenarios.crossing import ROBOT_START as OPEN_ROBOT_START
 from crowdnav_env.sim.world import (
     COLLISION_NAMES,
@@ -123,6 +124,8 @@ class CrowdNavVectorEnv(VectorEnv):
         self._lattice, self._reach = lattice_and_reach(c)
         self._ray_local = ray_directions(c.n_rays)
         self._reward_params = reward_params(c)
+        #: The open families' robot start, a row per env (``reset_rows``'s starts).
+        self._open_starts = np.tile(OPEN_ROBOT_START, (n, 1))
 
     # ------------------------------------------------------------------------ queries
     def action_masks(self) -> np.ndarray:
@@ -269,10 +272,11 @@ class CrowdNavVectorEnv(VectorEnv):
                 drawn[j] = episode_seed(self.config, rng, given)
             self.worlds.load_open(rows, drawn)
             self._scenario_seeds[rows] = drawn
-            self._pos[rows] = OPEN_ROBOT_START
-            self._path[rows, 0] = OPEN_ROBOT_START
+            starts = self._open_starts[: len(rows)]
             seed_out[rows], family_out[rows], has[rows] = drawn, self.config.scenario, True
-        for env in [] if self.worlds.open else rows.tolist():
+        else:
+            starts = np.empty((len(rows), 2))
+        for j, env in enumerate([] if self.worlds.open else rows.tolist()):
             rng = fresh[env] if env in fresh else self._rngs[env]
             assert rng is not None
             self._rngs[env] = rng
@@ -280,15 +284,19 @@ class CrowdNavVectorEnv(VectorEnv):
             s, scenario = episode_scenario(self.config, rng, given)
             self.worlds.load(env, scenario)
             self._scenario_seeds[env] = s
-            self._pos[env] = scenario.robot_start
-            self._path[env, 0] = self._pos[env]
+            starts[j] = scenario.robot_start
             seed_out[env], family_out[env], has[env] = s, scenario.family, True
-        self._disp[rows] = 0.0
-        self._t[rows] = 0
-        self._min_gap[rows] = np.inf
-        self._discomfort[rows] = 0
-        self._ready[rows] = True
-        self._all_ready = bool(self._ready.all())
+        self._all_ready = kernels.begin_rows(
+            rows,
+            starts,
+            self._pos,
+            self._path,
+            self._disp,
+            self._t,
+            self._min_gap,
+            self._discomfort,
+            self._ready,
+        )
         return {
             "scenario_seed": seed_out,
             "_scenario_seed": has,
@@ -327,16 +335,20 @@ class CrowdNavVectorEnv(VectorEnv):
         )
         collision = _COLLISIONS[code]
         ended = {}
-        for j in np.flatnonzero(terminated | truncated).tolist():
-            env = int(rows[j])
-            ended[env] = metrics.episode_metrics(
-                self._path[env, : self._t[env] + 1],
-                c.dt,
-                bool(success[j]),
-                collision[j],
-                float(self._min_gap[env]),
-                int(self._discomfort[env]),
-            )
+        done = np.flatnonzero(terminated | truncated)
+        if len(done):  # the ended episodes' path shapes in one compiled call
+            envs = rows[done]
+            shapes = path_shapes(envs, self._path, self._t, float(c.dt), metrics.MIN_HEADING_STEP)
+            for k, (j, env) in enumerate(zip(done.tolist(), envs.tolist(), strict=True)):
+                ended[env] = metrics.metrics_of_episode(
+                    int(self._t[env]),
+                    c.dt,
+                    bool(success[j]),
+                    collision[j],
+                    float(self._min_gap[env]),
+                    int(self._discomfort[env]),
+                    (float(shapes[0][k]), float(shapes[1][k]), float(shapes[2][k])),
+                )
         return StepRows(rows, reward, terminated, truncated, success, collision, gap, terms, ended)
 
     def observe_rows(self, rows: np.ndarray) -> Any:
@@ -482,9 +494,29 @@ class CrowdNavVectorEnv(VectorEnv):
             "reward_terms": terms,
             "_reward_terms": has.copy(),
         }
-        for env, m in res.episode_metrics.items():
-            infos = self._add_info(infos, {"episode_metrics": m}, env)
+        if res.episode_metrics:
+            infos["episode_metrics"], infos["_episode_metrics"] = self._metrics_infos(
+                res.episode_metrics
+            )
         return infos
+
+    def _metrics_infos(self, ended: dict[int, dict[str, Any]]) -> tuple[dict[str, Any], Any]:
+        """The ended episodes' ``episode_metrics`` laid out as Gymnasium's ``_add_info``
+        lays out a dict info (each key an array typed by the first env's value, its mask)
+        and the envs' mask."""
+        envs = list(ended)
+        has = np.zeros(self.num_envs, dtype=bool)
+        has[envs] = True
+        out: dict[str, Any] = {}
+        for key, value in ended[envs[0]].items():
+            if type(value) in (int, float, bool):
+                column = np.zeros(self.num_envs, dtype=type(value))
+            else:
+                column = np.full(self.num_envs, None, dtype=object)
+            for env in envs:
+                column[env] = ended[env][key]
+            out[key], out["_" + key] = column, has.copy()
+        return out, has
 
     def _merge(self, infos: dict[str, Any], other: dict[str, Any]) -> dict[str, Any]:
         """Infos of disjoint envs merged (keys absent on one side are added)."""

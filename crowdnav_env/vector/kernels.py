@@ -248,6 +248,26 @@ def advance_many(
 
 
 @jit
+def begin_rows(rows, starts, positions, paths, displacements, steps, min_gap, discomfort, ready):
+    """The robot's side of a new episode in envs ``rows``: at ``starts[j]`` (the path's first
+    point), not moved, step 0, no gap or discomfort yet, ready. Returns whether every env
+    is ready."""
+    for j in range(rows.shape[0]):
+        e = rows[j]
+        positions[e, 0], positions[e, 1] = starts[j, 0], starts[j, 1]
+        paths[e, 0, 0], paths[e, 0, 1] = starts[j, 0], starts[j, 1]
+        displacements[e, 0] = displacements[e, 1] = 0.0
+        steps[e] = 0
+        min_gap[e] = np.inf
+        discomfort[e] = 0
+        ready[e] = True
+    for e in range(ready.shape[0]):  # noqa: SIM110 (a plain loop: numba compiles it)
+        if not ready[e]:
+            return False
+    return True
+
+
+@jit
 def out_of_range(actions, n):
     """Whether any of ``actions`` (int64) lies outside [0, n)."""
     for a in actions:  # noqa: SIM110 (a plain loop: numba compiles it)
@@ -273,15 +293,17 @@ def load_open_many(
     makes, the env's previous one freed first.
 
     ``people``: (kind, family key, randomize, human radius, human speed, robot radius,
-    layout size, arena option, max speed factor, n people); ``world``, ``crowd`` and
-    ``chip`` the batch's arrays (see ``WorldBatch.load_open``); ``calls`` the C addresses.
+    layout size, arena option, max speed factor, n people, people walk on); ``world``,
+    ``crowd`` and ``chip`` the batch's arrays (see ``WorldBatch.load_open``); ``calls``
+    the C addresses.
     Returns ``(loaded, placed)``: the rows loaded, fewer than ``len(rows)`` when row
     ``loaded``'s people could not be placed (that env is left as it was, and the rows after
     it are not loaded), and how many of its people were."""
-    kind, key, randomize, h_radius, h_speed, r_radius, size, arena, factor, h = people
+    kind, key, randomize, h_radius, h_speed, r_radius, size, arena, factor, h, cyc = people
     goals, robot_r, n_humans, human_r, n_segments, seg_a, seg_b, n_edges, n_waypoints = world
     tape_pos, tape_vel, pos, vel, head, waypoints, wp_index, speeds, stopped, cap, filled = crowd
-    records, record_rows, ids, blocks, space, data, bodies, shapes, owned = chip
+    records, record_rows, ids, blocks, space, data, bodies, shapes, owned = chip[:9]
+    scenario_seeds, lazy, cycle = chip[9], chip[10], chip[11]
     iterations, solver, space_calls, disc_calls, free_calls, layout, fields, body_id = calls[:8]
     each_body_address, get_bodies = calls[8], calls[9]
     starts, ends = np.empty((h, 2)), np.empty((h, 2))
@@ -368,4 +390,5 @@ def load_open_many(
         words[layout[0]] = 0
         each_body(sp, get_bodies, data[e], each_body_address)
         filled[e] = 1
+        scenario_seeds[e], lazy[e], cycle[e] = seeds[j], True, cyc
     return rows.shape[0], h
