@@ -24,7 +24,10 @@ Per env-step it does the work a CrowdNav step does:
 Against it (one process, CPU time, cells taken in turn ``--repeats`` times, medians):
 ``CrowdNavVectorEnv`` at ``N`` envs and one ``gym.make`` env, both with random allowed
 actions drawn as ``vector_env_throughput.py`` draws them. Printed: env-steps/s of each, the
-vector env's and the single env's rates as fractions of the floor, and N / one env.
+vector env's and the single env's rates as fractions of the floor, and N / one env. Then,
+in a separate run with the vector env's compiled calls timed, where its time goes: the
+share inside each compiled call and the rest ("glue": Python and numpy, and the resets of
+the families whose scenarios are made in Python, such as the room).
 
     python benchmarks/vector_env_floor.py [--envs 64] [--humans 5 20]
         [--scenarios circle_crossing room] [--seconds 1.0] [--repeats 3]
@@ -51,6 +54,7 @@ from crowdnav_env.sim.crowd_kernels import social_force_velocity
 from crowdnav_env.sim.world import lattice_and_reach, ray_directions, reward_params
 from crowdnav_env.sim.world_kernels import observe_row, transition_row
 from crowdnav_env.vector import CrowdNavVectorEnv
+from crowdnav_env.vector import kernels as vector_kernels
 
 HORIZON = 100  # steps of an episode (the envs' default)
 SUBSTEPS = 2  # position steps a frame (SocialForceParams.substeps)
@@ -630,6 +634,47 @@ def vector_cell(family: str, humans: int, n: int) -> Callable[[float], float]:
     return lambda seconds: _timed(step, seconds)
 
 
+#: The vector env's compiled calls, by what they do (the split after the table).
+KERNELS = {
+    "step_observe_all": "crowd + robot + observation",
+    "load_open_many": "open-family resets",
+    "begin_rows": "resets (robot)",
+}
+
+
+def kernel_split(family: str, humans: int, n: int, seconds: float) -> dict[str, float]:
+    """Shares of the vector env's CPU time inside each of its compiled calls (KERNELS),
+    and the rest ("glue": Python, numpy, the room's Python resets), over ``seconds``."""
+    spent = dict.fromkeys([*KERNELS, "glue"], 0.0)
+    originals = {name: getattr(vector_kernels, name) for name in KERNELS}
+
+    def timed(name: str, f: Callable[..., object]) -> Callable[..., object]:
+        def call(*args: object) -> object:
+            start = time.process_time()
+            result = f(*args)
+            spent[name] += time.process_time() - start
+            return result
+
+        return call
+
+    env = CrowdNavVectorEnv(n, max_episode_steps=HORIZON, scenario=family, n_humans=humans)
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    for _ in range(WARM_UP_STEPS):
+        env.step(_valid(env.action_masks(), rng))
+    try:
+        for name, f in originals.items():
+            setattr(vector_kernels, name, timed(name, f))
+        start = time.process_time()
+        while (total := time.process_time() - start) < seconds:
+            env.step(_valid(env.action_masks(), rng))
+    finally:
+        for name, f in originals.items():
+            setattr(vector_kernels, name, f)
+    spent["glue"] = total - sum(spent[k] for k in KERNELS)
+    return {k: v / total for k, v in spent.items()}
+
+
 def single_cell(family: str, humans: int) -> Callable[[float], float]:
     env = gym.make("CrowdNav-v0", scenario=family, n_humans=humans)
     env.reset(seed=0)
@@ -665,6 +710,7 @@ def main() -> None:
         f"{'scenario':<16}{'people':>7}{'floor /s':>11}{'vector /s':>11}{'one env /s':>11}"
         f"{'vector/floor':>13}{'one/floor':>10}{'N/one':>7}{'floor us':>9}"
     )
+    splits: dict[tuple[str, int], dict[str, float]] = {}
     for family in args.scenarios:
         for humans in args.humans:
             cells = {
@@ -683,6 +729,19 @@ def main() -> None:
                 f"{m['one'] / m['floor']:>10.3f}{m['vector'] / m['one']:>7.1f}"
                 f"{1e6 / m['floor']:>9.2f}"
             )
+            splits[(family, humans)] = kernel_split(family, humans, args.envs, args.seconds)
+    print("\nwhere the vector env's time goes (share of its CPU time, a separate run):")
+    print(
+        f"{'scenario':<16}{'people':>7}"
+        + "".join(f"{v:>30}" for v in KERNELS.values())
+        + f"{'glue':>8}"
+    )
+    for (family, humans), split in splits.items():
+        print(
+            f"{family:<16}{humans:>7}"
+            + "".join(f"{split[k]:>30.2f}" for k in KERNELS)
+            + f"{split['glue']:>8.2f}"
+        )
 
 
 if __name__ == "__main__":

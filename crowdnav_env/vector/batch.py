@@ -118,6 +118,8 @@ class WorldBatch:
         self._seeds = np.zeros(n, dtype=np.int64)  # the scenario seeds of load_open's envs
         self._lazy = np.zeros(n, dtype=np.bool_)  # env's Scenario not made yet (load_open)
         self._open_arrays: tuple[tuple[np.ndarray, ...], ...] | None = None
+        #: Counts the padded arrays' growths (cached argument tuples check it).
+        self.layout_version = 0
         if self.open:
             self._init_open(n)
 
@@ -397,6 +399,7 @@ class WorldBatch:
             return
         self._sizes.update(grown)
         self._open_arrays = None
+        self.layout_version += 1
         for name, (dims, dtype) in _LAYOUT.items():
             if not grown.keys() & set(dims):
                 continue

@@ -24,6 +24,7 @@ from crowdnav_env.env import (
 )
 from crowdnav_env.metrics_kernels import path_shapes
 from crowdnav_env.scenarios.crossing import ROBOT_START as OPEN_ROBOT_START
+from crowdnav_env.sim import chipmunk
 from crowdnav_env.sim.world import (
     COLLISION_NAMES,
     REWARD_TERMS,
@@ -126,6 +127,9 @@ class CrowdNavVectorEnv(VectorEnv):
         self._reward_params = reward_params(c)
         #: The open families' robot start, a row per env (``reset_rows``'s starts).
         self._open_starts = np.tile(OPEN_ROBOT_START, (n, 1))
+        #: Width of the kernels' flat observations (before the candidate slots).
+        self._kernel_obs_dim = 4 + 6 * c.k_nearest + c.n_rays + len(self._lattice)
+        self._fused_cache: tuple[int, tuple[tuple[Any, ...], ...]] | None = None
 
     # ------------------------------------------------------------------------ queries
     def action_masks(self) -> np.ndarray:
@@ -220,6 +224,8 @@ class CrowdNavVectorEnv(VectorEnv):
         """Step every env (next-step autoreset: envs whose episode ended last step reset)."""
         self._check_ready()
         a = self.check_actions(actions)
+        if not self.config.robot_visible:
+            return self._step_fused(a)
         n = self.num_envs
         resetting = self._autoreset
         any_reset = bool(resetting.any())
@@ -379,6 +385,12 @@ class CrowdNavVectorEnv(VectorEnv):
             self._reach,
         )
         self._mask[rows] = masks
+        return self._finish_observations(vec, rows)
+
+    def _finish_observations(self, vec: np.ndarray, rows: np.ndarray) -> Any:
+        """Envs ``rows``' observations from their kernel part ``vec``: the candidate slots
+        appended and, for ``observation="dict"``, the costmaps (one call per env)."""
+        c, w = self.config, self.worlds
         vec = append_candidate_slots(  # cost_to_go: one call per env (its own goal distance)
             vec,
             c,
@@ -391,6 +403,118 @@ class CrowdNavVectorEnv(VectorEnv):
             w.world(e).costmap(self._pos[e][None], self._t[e][None])[0] for e in rows.tolist()
         ]
         return {"vector": vec, "costmap": np.stack(costmaps)}
+
+    # --------------------------------------------------------------------- fused step
+    def _step_fused(self, a: np.ndarray) -> tuple[Any, np.ndarray, np.ndarray, np.ndarray, dict]:
+        """:meth:`step` for crowds that ignore the robot: the envs that reset first (their
+        worlds do not touch the others'), then one compiled call steps the others and
+        observes every env (:func:`~crowdnav_env.vector.kernels.step_observe_all`). The same
+        episodes, observations and infos as stepping by rows, bit for bit."""
+        n = self.num_envs
+        resetting = self._autoreset
+        reset_infos = None
+        if resetting.any():
+            rows = np.flatnonzero(resetting)
+            reset_infos = self.reset_rows(rows, [None] * len(rows), None)
+        stepping = ~resetting
+        out = (
+            np.empty(n),
+            np.empty(n, dtype=bool),
+            np.empty(n, dtype=bool),
+            np.empty(n, dtype=bool),
+            np.empty(n, dtype=np.int8),
+            np.empty(n),
+            np.empty((n, len(REWARD_TERMS))),
+            np.empty((n, 3)),
+            np.empty((n, self._kernel_obs_dim), dtype=np.float32),
+            self._mask,
+        )
+        robot, world, crowd, chip, consts = self._fused_arguments()
+        kernels.step_observe_all(stepping, a, robot, world, crowd, chip, consts, out)
+        reward, terminated, truncated, success, code, gap, terms, shapes, vec, _ = out
+        infos: dict[str, Any] = {}
+        stepped = np.flatnonzero(stepping)
+        if len(stepped):
+            collision = _COLLISIONS[code]
+            ended = {}
+            for env in stepped[(terminated | truncated)[stepped]].tolist():
+                ended[env] = metrics.metrics_of_episode(
+                    int(self._t[env]),
+                    self.config.dt,
+                    bool(success[env]),
+                    collision[env],
+                    float(self._min_gap[env]),
+                    int(self._discomfort[env]),
+                    (float(shapes[env, 0]), float(shapes[env, 1]), float(shapes[env, 2])),
+                )
+            infos = self._infos_of(stepping.copy(), success, collision, gap, terms, ended)
+        if reset_infos is not None:
+            infos = self._merge(infos, reset_infos)
+        obs = self._finish_observations(vec, self._all)
+        self._autoreset = terminated | truncated
+        return obs, reward, terminated, truncated, infos
+
+    def _fused_arguments(self) -> tuple[tuple[Any, ...], ...]:
+        """:func:`~crowdnav_env.vector.kernels.step_observe_all`'s grouped arguments (made
+        again after the world batch's padded arrays grow)."""
+        w = self.worlds
+        if self._fused_cache is not None and self._fused_cache[0] == w.layout_version:
+            return self._fused_cache[1]
+        c = self.config
+        robot = (self._pos, self._disp, self._t, self._path, self._min_gap, self._discomfort)
+        world = (
+            w.goals,
+            w.tape_pos,
+            w.tape_vel,
+            w.human_r,
+            w.n_humans,
+            w.robot_r,
+            w.seg_a,
+            w.seg_b,
+            w.n_segments,
+            w.filled,
+            w.n_waypoints,
+            w.n_edges,
+            w.edge_a,
+            w.edge_b,
+            w.cycle,
+        )
+        crowd = (
+            w.crowd_pos,
+            w.crowd_vel,
+            w.crowd_head,
+            w.waypoints,
+            w.waypoint_index,
+            w.speeds,
+            w.stopped,
+            w.speed_cap,
+        )
+        chip = (w.records, w.record_rows, w.blocks.view(np.int32), w.space, w.data)
+        consts = (
+            self.horizon,
+            w.chunk,
+            w.frames,
+            float(c.discomfort_dist),
+            self._lattice,
+            self._reach,
+            self._ray_local,
+            float(c.ray_range),
+            float(c.sensor_range),
+            c.k_nearest,
+            self._reward_params,
+            w.constants,
+            w.substeps,
+            chipmunk.COUNTER_INDEX,
+            chipmunk.SET_BODIES,
+            chipmunk.GET_BODIES,
+            chipmunk.EACH_BODY,
+            chipmunk.SPACE_STEP,
+            float(c.dt),
+            metrics.MIN_HEADING_STEP,
+        )
+        args = (robot, world, crowd, chip, consts)
+        self._fused_cache = (w.layout_version, args)
+        return args
 
     # ------------------------------------------------------------------------- helpers
     def check_actions(self, actions: Any) -> np.ndarray:
@@ -481,9 +605,24 @@ class CrowdNavVectorEnv(VectorEnv):
             gap[rows] = res.min_gap
             columns = np.zeros((len(REWARD_TERMS), n))
             columns[:, rows] = res.reward_terms.T
-        terms: dict[str, Any] = {}
+        return self._infos_of(has, success, collision, gap, columns.T, res.episode_metrics)
+
+    def _infos_of(
+        self,
+        has: np.ndarray,
+        success: np.ndarray,
+        collision: np.ndarray,
+        gap: np.ndarray,
+        terms: np.ndarray,
+        ended: dict[int, dict[str, Any]],
+    ) -> dict[str, Any]:
+        """A step's infos as a vector env lays them out: the stepped envs ``has`` (bool),
+        their success, collision, gap and reward terms (N, 4), per env (zeros elsewhere),
+        and the ended episodes' metrics."""
+        columns = terms.T.copy()
+        reward_terms: dict[str, Any] = {}
         for k, name in enumerate(REWARD_TERMS):
-            terms[name], terms["_" + name] = columns[k], has.copy()
+            reward_terms[name], reward_terms["_" + name] = columns[k], has.copy()
         infos: dict[str, Any] = {
             "is_success": success,
             "_is_success": has,
@@ -491,13 +630,11 @@ class CrowdNavVectorEnv(VectorEnv):
             "_collision": has.copy(),
             "min_human_distance": gap,
             "_min_human_distance": has.copy(),
-            "reward_terms": terms,
+            "reward_terms": reward_terms,
             "_reward_terms": has.copy(),
         }
-        if res.episode_metrics:
-            infos["episode_metrics"], infos["_episode_metrics"] = self._metrics_infos(
-                res.episode_metrics
-            )
+        if ended:
+            infos["episode_metrics"], infos["_episode_metrics"] = self._metrics_infos(ended)
         return infos
 
     def _metrics_infos(self, ended: dict[int, dict[str, Any]]) -> tuple[dict[str, Any], Any]:

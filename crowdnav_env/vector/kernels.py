@@ -11,6 +11,7 @@ import math
 import numpy as np
 
 from crowdnav_env.geometry_kernels import jit
+from crowdnav_env.metrics_kernels import path_shape
 from crowdnav_env.scenarios.crossing import ROBOT_GOAL
 from crowdnav_env.scenarios.open_kernels import open_people
 from crowdnav_env.sim.chipmunk_kernels import (
@@ -244,6 +245,139 @@ def advance_many(
             get_bodies,
             each_body,
             space_step,
+        )
+
+
+@jit
+def step_observe_all(stepping, actions, robot, world, crowd, chip, consts, out):
+    """One step of every env ``e`` with ``stepping[e]`` and the observation of every env,
+    in one call: for each stepping env, its crowd's missing frames simulated in whole
+    chunks (as :meth:`WorldBatch.ensure`), its robot moved (as :func:`step_many`) and,
+    when its episode ended, its path's shape (``metrics_kernels.path_shape``); then every
+    env observed (as :func:`observe_many`). The same operations in the same order per env
+    as ``step_rows`` then ``observe_rows``, so the same numbers.
+
+    ``robot``, ``world``, ``crowd``, ``chip`` and ``consts`` are the vector env's and its
+    :class:`~crowdnav_env.vector.batch.WorldBatch`'s arrays and constants, grouped (see
+    ``CrowdNavVectorEnv._fused_arguments``); ``out`` the per-env outputs, written in place:
+    reward, terminated, truncated, success, collision code, gap, reward terms (N, 4), path
+    shapes (N, 3), observations (N, D) float32 and action masks (N, n)."""
+    positions, displacements, steps, paths, min_gap, discomfort = robot
+    goals, tape_pos, tape_vel, human_r, n_humans, robot_r, seg_a, seg_b, n_segments = world[:9]
+    filled, n_waypoints, n_edges, edge_a, edge_b, cycle = world[9:]
+    pos, vel, heading, waypoints, waypoint_index, speeds, stopped, cap = crowd
+    records, record_rows, blocks32, space, data = chip
+    horizon, chunk, frames, discomfort_dist, lattice, reach, ray_local = consts[:7]
+    ray_range, sensor_range, k_nearest, reward_params, params, substeps = consts[7:13]
+    counter_index, set_bodies, get_bodies, each_body, space_step, dt, min_step = consts[13:]
+    reward, terminated, truncated, success, code, gap, terms, shapes, obs, masks = out
+    n = stepping.shape[0]
+    robot0 = np.zeros(2)
+    head_out = np.empty((tape_pos.shape[1], pos.shape[1]))
+    best_d = np.empty(max(k_nearest, 1))
+    best_i = np.empty(max(k_nearest, 1), dtype=np.int64)
+    for e in range(n):
+        reward[e], terminated[e], truncated[e], success[e] = 0.0, False, False, False
+        code[e], gap[e] = 0, 0.0
+        terms[e, :] = 0.0
+        if not stepping[e]:
+            continue
+        t0 = steps[e]
+        h, n_seg = n_humans[e], n_segments[e]
+        if filled[e] <= t0 + 1:  # the crowd's frames up to the end of the chunk
+            last = min(t0 + 1, horizon)
+            stop = min(1 + chunk * -(-last // chunk), frames)
+            if h > 0 and stop > filled[e]:
+                n_e, w = n_edges[e], n_waypoints[e]
+                advance(
+                    stop - filled[e],
+                    tape_pos[e, :, :h],
+                    tape_vel[e, :, :h],
+                    head_out[:, :h],
+                    filled[e],
+                    pos[e, :h],
+                    vel[e, :h],
+                    heading[e, :h],
+                    waypoints[e, :h, :w],
+                    waypoint_index[e, :h],
+                    speeds[e, :h],
+                    stopped[e, :h],
+                    cap[e, :h],
+                    human_r[e, :h],
+                    robot0,
+                    0.3,
+                    False,
+                    edge_a[e, :n_e],
+                    edge_b[e, :n_e],
+                    params,
+                    cycle[e],
+                    substeps,
+                    records[e],
+                    record_rows[e, :h],
+                    blocks32[e, counter_index : counter_index + 1],
+                    space[e],
+                    data[e],
+                    set_bodies,
+                    get_bodies,
+                    each_body,
+                    space_step,
+                )
+            filled[e] = stop
+        x0, y0 = positions[e, 0], positions[e, 1]
+        x1, y1, code[e], gap[e], success[e], _, reward[e] = transition_row(
+            x0,
+            y0,
+            actions[e],
+            t0,
+            goals[e],
+            lattice,
+            tape_pos[e],
+            human_r[e, :h],
+            robot_r[e],
+            seg_a[e, :n_seg],
+            seg_b[e, :n_seg],
+            reward_params,
+            terms[e],
+        )
+        displacements[e, 0], displacements[e, 1] = x1 - x0, y1 - y0
+        positions[e, 0], positions[e, 1] = x1, y1
+        t = t0 + 1
+        steps[e] = t
+        paths[e, t, 0], paths[e, t, 1] = x1, y1
+        if not min_gap[e] <= gap[e]:  # np.minimum
+            min_gap[e] = gap[e]
+        if gap[e] < discomfort_dist:
+            discomfort[e] += 1
+        terminated[e] = success[e] or code[e] != 0
+        truncated[e] = t >= horizon
+        if terminated[e] or truncated[e]:
+            shapes[e, 0], shapes[e, 1], shapes[e, 2] = path_shape(paths[e, : t + 1], dt, min_step)
+    for e in range(n):
+        n_seg = n_segments[e]
+        observe_row(
+            obs[e],
+            masks[e],
+            positions[e, 0],
+            positions[e, 1],
+            displacements[e, 0],
+            displacements[e, 1],
+            steps[e],
+            float(horizon),
+            goals[e],
+            tape_pos[e],
+            tape_vel[e],
+            human_r[e, : n_humans[e]],
+            robot_r[e],
+            sensor_range,
+            k_nearest,
+            ray_local,
+            ray_range,
+            seg_a[e, :n_seg],
+            seg_b[e, :n_seg],
+            lattice,
+            reach,
+            best_d,
+            best_i,
         )
 
 
