@@ -5,8 +5,11 @@ Steps ``CrowdNav-v0`` (default options) with random actions among the allowed on
 reward for NaN / inf (it stops at the first). Every ``--every`` steps it prints the resident
 set size (``VmRSS`` of ``/proc/self/status``; the peak from ``resource`` elsewhere), then
 whether the RSS levelled off: its growth over the second half of the run, against the first.
+With ``--num-envs N`` it soaks the batched vector env instead (``make_vec``, its autoresets:
+the open families build and free their chipmunk spaces themselves), counting env-steps.
 
     python benchmarks/soak.py [--steps 1000000] [--every 100000] [--env CrowdNav-v0]
+        [--num-envs 1]
 """
 
 from __future__ import annotations
@@ -68,16 +71,53 @@ def soak(env_id: str, steps: int, every: int, seed: int = 0) -> list[tuple[int, 
     return checkpoints
 
 
+def soak_vector(
+    env_id: str, num_envs: int, steps: int, every: int, seed: int = 0
+) -> list[tuple[int, float]]:
+    """:func:`soak` of a ``num_envs`` vector env: ``steps`` env-steps in all, the RSS every
+    ``every`` env-steps (rounded to whole vector steps)."""
+    from crowdnav_env.vector import make_vec
+
+    env = make_vec(env_id, num_envs=num_envs)
+    rng = np.random.default_rng(seed)
+    obs, _ = env.reset(seed=seed)
+    episodes, done, started = 0, 0, time.perf_counter()
+    checkpoints = [(0, rss_mb())]
+    print(f"{'steps':>9} {'episodes':>8} {'RSS MB':>8} {'steps/s':>8}")
+    print(f"{0:>9} {0:>8} {checkpoints[0][1]:>8.1f} {'':>8}")
+    next_report = every
+    while done < steps:
+        masks = env.action_masks()
+        obs, reward, terminated, truncated, _ = env.step(
+            (rng.random(masks.shape) * masks).argmax(1)
+        )
+        done += num_envs
+        episodes += int((terminated | truncated).sum())
+        if not (np.all(np.isfinite(obs)) and np.all(np.isfinite(reward))):
+            raise RuntimeError(f"env-step {done}: non-finite observation or reward")
+        if done >= next_report or done >= steps:
+            next_report += every
+            checkpoints.append((done, rss_mb()))
+            rate = done / (time.perf_counter() - started)
+            print(f"{done:>9} {episodes:>8} {checkpoints[-1][1]:>8.1f} {rate:>8,.0f}", flush=True)
+    env.close()
+    return checkpoints
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=1_000_000, help="env steps in all")
     parser.add_argument("--every", type=int, default=100_000, help="steps between RSS reports")
     parser.add_argument("--env", default="CrowdNav-v0", help="env id")
     parser.add_argument("--seed", type=int, default=0, help="seed of the env and the actions")
+    parser.add_argument("--num-envs", type=int, default=1, help="> 1: soak the vector env")
     args = parser.parse_args()
-    if args.steps < 1 or args.every < 1:
-        parser.error("--steps and --every must be >= 1")
-    points = soak(args.env, args.steps, args.every, args.seed)
+    if args.steps < 1 or args.every < 1 or args.num_envs < 1:
+        parser.error("--steps, --every and --num-envs must be >= 1")
+    if args.num_envs > 1:
+        points = soak_vector(args.env, args.num_envs, args.steps, args.every, args.seed)
+    else:
+        points = soak(args.env, args.steps, args.every, args.seed)
     mid = points[len(points) // 2]
     first, second = mid[1] - points[1][1], points[-1][1] - mid[1]
     print(
