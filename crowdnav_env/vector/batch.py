@@ -80,6 +80,7 @@ class WorldBatch:
         self.chunk = int(config.tape_chunk)
         #: People react to the robot: per-env simulators and recorded tapes (module doc).
         self.recorded = bool(config.robot_visible)
+        #: Each env's scenario; None until :meth:`scenario` makes a ``load_open`` env's.
         self.scenarios: list[Scenario | None] = [None] * n
         self.simulators: list[CrowdSimulator | None] = [None] * n
         self.tapes: list[CrowdTape | None] = [None] * n
@@ -217,8 +218,8 @@ class WorldBatch:
 
     def load_open(self, rows: np.ndarray, seeds: np.ndarray) -> None:
         """Start the episodes of envs ``rows`` (int64) of an open family in scenarios
-        ``seeds`` (int64, one per row) in one compiled call; the same world as :meth:`load` of each
-        seed's scenario. ``ScenarioGenerationError`` (as the family raises it) when a
+        ``seeds`` (int64, one per row) in one compiled call; the same world as :meth:`load`
+        of each seed's scenario. ``ScenarioGenerationError`` (as the family raises it) when a
         scenario's people cannot be placed: the envs before it are loaded, it and the ones
         after it are not."""
         h = self._people[-2]

@@ -56,8 +56,11 @@ class StepRows(NamedTuple):
 
 
 class CrowdNavVectorEnv(VectorEnv):
-    """``num_envs`` CrowdNav envs stepped together: one compiled call moves every robot
-    (continuous collisions, rewards) and one observes them all (observations, masks).
+    """``num_envs`` CrowdNav envs stepped together: one compiled call a step advances the
+    crowds that need frames, moves every robot (continuous collisions, rewards) and observes
+    every env (observations, masks); the open families' resets are one more (the module
+    docs of :mod:`crowdnav_env.vector.batch`). With ``robot_visible=True`` each env's crowd
+    is stepped in Python first.
 
     Each env's trajectory is bit for bit that of a ``gym.make(id)`` env reset with the same
     seed (``reset(seed=s)`` seeds env ``i`` with ``s + i``, as ``SyncVectorEnv`` does), and
@@ -280,18 +283,18 @@ class CrowdNavVectorEnv(VectorEnv):
             self._scenario_seeds[rows] = drawn
             starts = self._open_starts[: len(rows)]
             seed_out[rows], family_out[rows], has[rows] = drawn, self.config.scenario, True
-        else:
+        else:  # the scenario objects made in Python, an env at a time
             starts = np.empty((len(rows), 2))
-        for j, env in enumerate([] if self.worlds.open else rows.tolist()):
-            rng = fresh[env] if env in fresh else self._rngs[env]
-            assert rng is not None
-            self._rngs[env] = rng
-            given = scenario_seeds[env] if scenario_seeds is not None else None
-            s, scenario = episode_scenario(self.config, rng, given)
-            self.worlds.load(env, scenario)
-            self._scenario_seeds[env] = s
-            starts[j] = scenario.robot_start
-            seed_out[env], family_out[env], has[env] = s, scenario.family, True
+            for j, env in enumerate(rows.tolist()):
+                rng = fresh[env] if env in fresh else self._rngs[env]
+                assert rng is not None
+                self._rngs[env] = rng
+                given = scenario_seeds[env] if scenario_seeds is not None else None
+                s, scenario = episode_scenario(self.config, rng, given)
+                self.worlds.load(env, scenario)
+                self._scenario_seeds[env] = s
+                starts[j] = scenario.robot_start
+                seed_out[env], family_out[env], has[env] = s, scenario.family, True
         self._all_ready = kernels.begin_rows(
             rows,
             starts,

@@ -269,7 +269,7 @@ def step_observe_all(stepping, actions, robot, world, crowd, chip, consts, out):
     records, record_rows, blocks32, space, data = chip
     horizon, chunk, frames, discomfort_dist, lattice, reach, ray_local = consts[:7]
     ray_range, sensor_range, k_nearest, reward_params, params, substeps = consts[7:13]
-    counter_index, set_bodies, get_bodies, each_body, space_step, dt, min_step = consts[13:]
+    counter_index, set_bodies, get_bodies, each_body_at, space_step, dt, min_step = consts[13:]
     reward, terminated, truncated, success, code, gap, terms, shapes, obs, masks = out
     n = stepping.shape[0]
     robot0 = np.zeros(2)
@@ -319,7 +319,7 @@ def step_observe_all(stepping, actions, robot, world, crowd, chip, consts, out):
                     data[e],
                     set_bodies,
                     get_bodies,
-                    each_body,
+                    each_body_at,
                     space_step,
                 )
             filled[e] = stop
