@@ -429,7 +429,7 @@ class CrowdNavVectorEnv(VectorEnv):
             np.empty(n),
             np.empty((n, len(REWARD_TERMS))),
             np.empty((n, 3)),
-            np.empty((n, self._kernel_obs_dim), dtype=np.float32),
+            np.zeros((n, self._kernel_obs_dim), dtype=np.float32),  # empty slots stay 0
             self._mask,
         )
         robot, world, crowd, chip, consts = self._fused_arguments()

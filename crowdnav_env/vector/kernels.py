@@ -208,44 +208,61 @@ def advance_many(
     ``blocks32[e, counter_index]``)."""
     robot = np.zeros(2)
     head_out = np.empty((tape_pos.shape[1], pos.shape[1]))
+    tapes = (tape_pos, tape_vel, radii, n_humans)
+    crowd = (pos, vel, heading, waypoints, n_waypoints, waypoint_index, speeds, stopped, cap, cycle)
+    walls = (edge_a, edge_b, n_edges)
+    chip = (records, record_rows, blocks32, counter_index, space, data)
+    sim = (params, substeps, set_bodies, get_bodies, each_body, space_step)
     for j in range(rows.shape[0]):
-        e = rows[j]
-        h, w, n_e = n_humans[e], n_waypoints[e], n_edges[e]
-        if h == 0 or stops[j] <= starts[j]:
-            continue
-        advance(
-            stops[j] - starts[j],
-            tape_pos[e, :, :h],
-            tape_vel[e, :, :h],
-            head_out[:, :h],
-            starts[j],
-            pos[e, :h],
-            vel[e, :h],
-            heading[e, :h],
-            waypoints[e, :h, :w],
-            waypoint_index[e, :h],
-            speeds[e, :h],
-            stopped[e, :h],
-            cap[e, :h],
-            radii[e, :h],
-            robot,
-            0.3,
-            False,
-            edge_a[e, :n_e],
-            edge_b[e, :n_e],
-            params,
-            cycle[e],
-            substeps,
-            records[e],
-            record_rows[e, :h],
-            blocks32[e, counter_index : counter_index + 1],
-            space[e],
-            data[e],
-            set_bodies,
-            get_bodies,
-            each_body,
-            space_step,
-        )
+        advance_env(rows[j], starts[j], stops[j], tapes, crowd, walls, chip, sim, head_out, robot)
+
+
+@jit
+def advance_env(e, start, stop, tapes, crowd, walls, chip, sim, head_out, robot):
+    """Frames ``start..stop - 1`` of env ``e``'s crowd into its tape: ``crowd_kernels.advance``
+    on the env's rows of the padded arrays (grouped as :func:`advance_many` groups them;
+    ``head_out`` a (frames, people) scratch, ``robot`` an unused robot position)."""
+    tape_pos, tape_vel, radii, n_humans = tapes
+    pos, vel, heading, waypoints, n_waypoints, waypoint_index, speeds, stopped, cap, cycle = crowd
+    edge_a, edge_b, n_edges = walls
+    records, record_rows, blocks32, counter_index, space, data = chip
+    params, substeps, set_bodies, get_bodies, each_body_at, space_step = sim
+    h, w, n_e = n_humans[e], n_waypoints[e], n_edges[e]
+    if h == 0 or stop <= start:
+        return
+    advance(
+        stop - start,
+        tape_pos[e, :, :h],
+        tape_vel[e, :, :h],
+        head_out[:, :h],
+        start,
+        pos[e, :h],
+        vel[e, :h],
+        heading[e, :h],
+        waypoints[e, :h, :w],
+        waypoint_index[e, :h],
+        speeds[e, :h],
+        stopped[e, :h],
+        cap[e, :h],
+        radii[e, :h],
+        robot,
+        0.3,
+        False,
+        edge_a[e, :n_e],
+        edge_b[e, :n_e],
+        params,
+        cycle[e],
+        substeps,
+        records[e],
+        record_rows[e, :h],
+        blocks32[e, counter_index : counter_index + 1],
+        space[e],
+        data[e],
+        set_bodies,
+        get_bodies,
+        each_body_at,
+        space_step,
+    )
 
 
 @jit
@@ -276,6 +293,13 @@ def step_observe_all(stepping, actions, robot, world, crowd, chip, consts, out):
     head_out = np.empty((tape_pos.shape[1], pos.shape[1]))
     best_d = np.empty(max(k_nearest, 1))
     best_i = np.empty(max(k_nearest, 1), dtype=np.int64)
+    tapes = (tape_pos, tape_vel, human_r, n_humans)
+    crowd_rows = (
+        pos, vel, heading, waypoints, n_waypoints, waypoint_index, speeds, stopped, cap, cycle
+    )  # fmt: skip
+    walls = (edge_a, edge_b, n_edges)
+    chip_rows = (records, record_rows, blocks32, counter_index, space, data)
+    sim = (params, substeps, set_bodies, get_bodies, each_body_at, space_step)
     for e in range(n):
         reward[e], terminated[e], truncated[e], success[e] = 0.0, False, False, False
         code[e], gap[e] = 0, 0.0
@@ -287,41 +311,9 @@ def step_observe_all(stepping, actions, robot, world, crowd, chip, consts, out):
         if filled[e] <= t0 + 1:  # the crowd's frames up to the end of the chunk
             last = min(t0 + 1, horizon)
             stop = min(1 + chunk * -(-last // chunk), frames)
-            if h > 0 and stop > filled[e]:
-                n_e, w = n_edges[e], n_waypoints[e]
-                advance(
-                    stop - filled[e],
-                    tape_pos[e, :, :h],
-                    tape_vel[e, :, :h],
-                    head_out[:, :h],
-                    filled[e],
-                    pos[e, :h],
-                    vel[e, :h],
-                    heading[e, :h],
-                    waypoints[e, :h, :w],
-                    waypoint_index[e, :h],
-                    speeds[e, :h],
-                    stopped[e, :h],
-                    cap[e, :h],
-                    human_r[e, :h],
-                    robot0,
-                    0.3,
-                    False,
-                    edge_a[e, :n_e],
-                    edge_b[e, :n_e],
-                    params,
-                    cycle[e],
-                    substeps,
-                    records[e],
-                    record_rows[e, :h],
-                    blocks32[e, counter_index : counter_index + 1],
-                    space[e],
-                    data[e],
-                    set_bodies,
-                    get_bodies,
-                    each_body_at,
-                    space_step,
-                )
+            advance_env(
+                e, filled[e], stop, tapes, crowd_rows, walls, chip_rows, sim, head_out, robot0
+            )
             filled[e] = stop
         x0, y0 = positions[e, 0], positions[e, 1]
         x1, y1, code[e], gap[e], success[e], _, reward[e] = transition_row(

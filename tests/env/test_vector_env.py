@@ -42,6 +42,9 @@ def _sync_of(env_id: str, n: int, **options) -> gym.vector.SyncVectorEnv:
         ),
         ("CrowdNav-CircleCrossing-v0", {"max_episode_steps": 12}, 60),
         ("CrowdNav-DenseCrossing-v0", {}, 150),
+        # fewer people in sight than observation slots: the empty slots are zeros
+        ("CrowdNav-CircleCrossing-v0", {"n_humans": 2, "sensor_range": 3.0}, 120),
+        ("CrowdNav-v0", {"n_humans": 3, "sensor_range": 2.5, "max_episode_steps": 30}, 60),
         (
             "CrowdNav-SquareCrossing-v0",
             {"randomize_attributes": True, "on_goal": "new_goal", "max_episode_steps": 30},
