@@ -64,35 +64,48 @@ def observe_many(
     masks = np.empty((b, n_act), dtype=np.bool_)
     best_d = np.empty(max(k_nearest, 1))
     best_i = np.empty(max(k_nearest, 1), dtype=np.int64)
+    robot = (positions, displacements, steps)
+    world = (goals, tape_pos, tape_vel, human_r, n_humans, robot_r, seg_a, seg_b, n_segments)
+    sense = (horizon, sensor_range, k_nearest, ray_local, ray_range, lattice, reach)
     for j in range(b):
-        e = rows[j]
-        n_seg = n_segments[e]
-        observe_row(
-            out[j],
-            masks[j],
-            positions[e, 0],
-            positions[e, 1],
-            displacements[e, 0],
-            displacements[e, 1],
-            steps[e],
-            horizon,
-            goals[e],
-            tape_pos[e],
-            tape_vel[e],
-            human_r[e, : n_humans[e]],
-            robot_r[e],
-            sensor_range,
-            k_nearest,
-            ray_local,
-            ray_range,
-            seg_a[e, :n_seg],
-            seg_b[e, :n_seg],
-            lattice,
-            reach,
-            best_d,
-            best_i,
-        )
+        observe_env(rows[j], out[j], masks[j], robot, world, sense, best_d, best_i)
     return out, masks
+
+
+@jit
+def observe_env(e, out_row, mask_row, robot, world, sense, best_d, best_i):
+    """Env ``e``'s observation into ``out_row`` (zeros on entry) and its action mask into
+    ``mask_row``: ``world_kernels.observe_row`` on the env's rows of the padded arrays
+    (grouped as :func:`observe_many` groups them; ``best_d`` / ``best_i`` its scratch)."""
+    positions, displacements, steps = robot
+    goals, tape_pos, tape_vel, human_r, n_humans, robot_r, seg_a, seg_b, n_segments = world
+    horizon, sensor_range, k_nearest, ray_local, ray_range, lattice, reach = sense
+    n_seg = n_segments[e]
+    observe_row(
+        out_row,
+        mask_row,
+        positions[e, 0],
+        positions[e, 1],
+        displacements[e, 0],
+        displacements[e, 1],
+        steps[e],
+        horizon,
+        goals[e],
+        tape_pos[e],
+        tape_vel[e],
+        human_r[e, : n_humans[e]],
+        robot_r[e],
+        sensor_range,
+        k_nearest,
+        ray_local,
+        ray_range,
+        seg_a[e, :n_seg],
+        seg_b[e, :n_seg],
+        lattice,
+        reach,
+        best_d,
+        best_i,
+    )
 
 
 @jit
@@ -133,37 +146,51 @@ def step_many(
     terms = np.zeros((b, 4))
     terminated = np.empty(b, dtype=np.bool_)
     truncated = np.empty(b, dtype=np.bool_)
+    robot = (positions, displacements, steps, paths, min_gap, discomfort)
+    world = (goals, tape_pos, human_r, n_humans, robot_r, seg_a, seg_b, n_segments)
+    rules = (lattice, reward_params, discomfort_dist, horizon)
     for j in range(b):
-        e = rows[j]
-        n_seg = n_segments[e]
-        x0, y0 = positions[e, 0], positions[e, 1]
-        x1, y1, code[j], gap[j], success[j], _, reward[j] = transition_row(
-            x0,
-            y0,
-            actions[j],
-            steps[e],
-            goals[e],
-            lattice,
-            tape_pos[e],
-            human_r[e, : n_humans[e]],
-            robot_r[e],
-            seg_a[e, :n_seg],
-            seg_b[e, :n_seg],
-            reward_params,
-            terms[j],
+        code[j], gap[j], success[j], reward[j], terminated[j], truncated[j] = step_env(
+            rows[j], actions[j], robot, world, rules, terms[j]
         )
-        displacements[e, 0], displacements[e, 1] = x1 - x0, y1 - y0
-        positions[e, 0], positions[e, 1] = x1, y1
-        t = steps[e] + 1
-        steps[e] = t
-        paths[e, t, 0], paths[e, t, 1] = x1, y1
-        if not min_gap[e] <= gap[j]:  # np.minimum
-            min_gap[e] = gap[j]
-        if gap[j] < discomfort_dist:
-            discomfort[e] += 1
-        terminated[j] = success[j] or code[j] != 0
-        truncated[j] = t >= horizon
     return code, gap, success, reward, terms, terminated, truncated
+
+
+@jit
+def step_env(e, action, robot, world, rules, terms_row):
+    """Move env ``e``'s robot along ``action`` for one step (``world_kernels.transition_row``,
+    its reward terms into ``terms_row``) and update its state (grouped as :func:`step_many`
+    groups it). Returns the collision code, gap, success, reward, terminated, truncated."""
+    positions, displacements, steps, paths, min_gap, discomfort = robot
+    goals, tape_pos, human_r, n_humans, robot_r, seg_a, seg_b, n_segments = world
+    lattice, reward_params, discomfort_dist, horizon = rules
+    n_seg = n_segments[e]
+    x0, y0 = positions[e, 0], positions[e, 1]
+    x1, y1, code, gap, success, _, reward = transition_row(
+        x0,
+        y0,
+        action,
+        steps[e],
+        goals[e],
+        lattice,
+        tape_pos[e],
+        human_r[e, : n_humans[e]],
+        robot_r[e],
+        seg_a[e, :n_seg],
+        seg_b[e, :n_seg],
+        reward_params,
+        terms_row,
+    )
+    displacements[e, 0], displacements[e, 1] = x1 - x0, y1 - y0
+    positions[e, 0], positions[e, 1] = x1, y1
+    t = steps[e] + 1
+    steps[e] = t
+    paths[e, t, 0], paths[e, t, 1] = x1, y1
+    if not min_gap[e] <= gap:  # np.minimum
+        min_gap[e] = gap
+    if gap < discomfort_dist:
+        discomfort[e] += 1
+    return code, gap, success, reward, success or code != 0, t >= horizon
 
 
 @jit
@@ -278,8 +305,9 @@ def step_observe_all(stepping, actions, robot, world, crowd, chip, consts, out):
     :class:`~crowdnav_env.vector.batch.WorldBatch`'s arrays and constants, grouped (see
     ``CrowdNavVectorEnv._fused_arguments``); ``out`` the per-env outputs, written in place:
     reward, terminated, truncated, success, collision code, gap, reward terms (N, 4), path
-    shapes (N, 3), observations (N, D) float32 and action masks (N, n)."""
-    positions, displacements, steps, paths, min_gap, discomfort = robot
+    shapes (N, 3), observations (N, D) float32 (zeros on entry: slots of people out of
+    sight stay 0) and action masks (N, n)."""
+    steps, paths = robot[2], robot[3]
     goals, tape_pos, tape_vel, human_r, n_humans, robot_r, seg_a, seg_b, n_segments = world[:9]
     filled, n_waypoints, n_edges, edge_a, edge_b, cycle = world[9:]
     pos, vel, heading, waypoints, waypoint_index, speeds, stopped, cap = crowd
@@ -300,6 +328,10 @@ def step_observe_all(stepping, actions, robot, world, crowd, chip, consts, out):
     walls = (edge_a, edge_b, n_edges)
     chip_rows = (records, record_rows, blocks32, counter_index, space, data)
     sim = (params, substeps, set_bodies, get_bodies, each_body_at, space_step)
+    step_world = (goals, tape_pos, human_r, n_humans, robot_r, seg_a, seg_b, n_segments)
+    rules = (lattice, reward_params, discomfort_dist, horizon)
+    sight_world = (goals, tape_pos, tape_vel, human_r, n_humans, robot_r, seg_a, seg_b, n_segments)
+    sense = (float(horizon), sensor_range, k_nearest, ray_local, ray_range, lattice, reach)
     for e in range(n):
         reward[e], terminated[e], truncated[e], success[e] = 0.0, False, False, False
         code[e], gap[e] = 0, 0.0
@@ -307,7 +339,6 @@ def step_observe_all(stepping, actions, robot, world, crowd, chip, consts, out):
         if not stepping[e]:
             continue
         t0 = steps[e]
-        h, n_seg = n_humans[e], n_segments[e]
         if filled[e] <= t0 + 1:  # the crowd's frames up to the end of the chunk
             last = min(t0 + 1, horizon)
             stop = min(1 + chunk * -(-last // chunk), frames)
@@ -315,62 +346,14 @@ def step_observe_all(stepping, actions, robot, world, crowd, chip, consts, out):
                 e, filled[e], stop, tapes, crowd_rows, walls, chip_rows, sim, head_out, robot0
             )
             filled[e] = stop
-        x0, y0 = positions[e, 0], positions[e, 1]
-        x1, y1, code[e], gap[e], success[e], _, reward[e] = transition_row(
-            x0,
-            y0,
-            actions[e],
-            t0,
-            goals[e],
-            lattice,
-            tape_pos[e],
-            human_r[e, :h],
-            robot_r[e],
-            seg_a[e, :n_seg],
-            seg_b[e, :n_seg],
-            reward_params,
-            terms[e],
+        code[e], gap[e], success[e], reward[e], terminated[e], truncated[e] = step_env(
+            e, actions[e], robot, step_world, rules, terms[e]
         )
-        displacements[e, 0], displacements[e, 1] = x1 - x0, y1 - y0
-        positions[e, 0], positions[e, 1] = x1, y1
-        t = t0 + 1
-        steps[e] = t
-        paths[e, t, 0], paths[e, t, 1] = x1, y1
-        if not min_gap[e] <= gap[e]:  # np.minimum
-            min_gap[e] = gap[e]
-        if gap[e] < discomfort_dist:
-            discomfort[e] += 1
-        terminated[e] = success[e] or code[e] != 0
-        truncated[e] = t >= horizon
         if terminated[e] or truncated[e]:
-            shapes[e, 0], shapes[e, 1], shapes[e, 2] = path_shape(paths[e, : t + 1], dt, min_step)
+            done = paths[e, : t0 + 2]  # the path up to the step's end point
+            shapes[e, 0], shapes[e, 1], shapes[e, 2] = path_shape(done, dt, min_step)
     for e in range(n):
-        n_seg = n_segments[e]
-        observe_row(
-            obs[e],
-            masks[e],
-            positions[e, 0],
-            positions[e, 1],
-            displacements[e, 0],
-            displacements[e, 1],
-            steps[e],
-            float(horizon),
-            goals[e],
-            tape_pos[e],
-            tape_vel[e],
-            human_r[e, : n_humans[e]],
-            robot_r[e],
-            sensor_range,
-            k_nearest,
-            ray_local,
-            ray_range,
-            seg_a[e, :n_seg],
-            seg_b[e, :n_seg],
-            lattice,
-            reach,
-            best_d,
-            best_i,
-        )
+        observe_env(e, obs[e], masks[e], robot[:3], sight_world, sense, best_d, best_i)
 
 
 @jit
