@@ -21,6 +21,7 @@ env's :class:`Scenario` object is only made (from its seed) when asked for.
 from __future__ import annotations
 
 import weakref
+from typing import NoReturn
 
 import numpy as np
 
@@ -159,6 +160,15 @@ class WorldBatch:
             chipmunk.GET_BODIES,
         )
         weakref.finalize(self, _free_owned, self.space, self._shapes, self._bodies, self._owned, h)
+
+    def _no_copies(self, *_: object) -> NoReturn:
+        raise TypeError(
+            "a vector env's world batch cannot be copied or pickled: its crowds live in "
+            "chipmunk spaces that it frees itself (a copy would step freed memory); make a "
+            "new vector env with the same options and seeds instead"
+        )
+
+    __copy__ = __deepcopy__ = __reduce_ex__ = _no_copies
 
     def _size(self, dim: str | int) -> int:
         return dim if isinstance(dim, int) else self._sizes[dim]

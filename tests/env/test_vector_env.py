@@ -375,3 +375,19 @@ def test_open_families_reset_in_batch_to_the_single_envs_worlds():
         v.step(np.zeros(8, dtype=np.int64))
         del v
     gc.collect()
+
+
+def test_a_vector_env_cannot_be_copied_or_pickled():
+    """Its crowds' chipmunk spaces are freed by the batch itself: a copy would step freed
+    memory (it crashed the interpreter), so copying and pickling fail with a clear error."""
+    import copy
+    import pickle
+
+    for env_id in ("CrowdNav-CircleCrossing-v0", "CrowdNav-v0"):
+        vec = make_vec(env_id, num_envs=2)
+        vec.reset(seed=0)
+        for attempt in (copy.deepcopy, copy.copy, pickle.dumps):
+            target = vec.worlds if attempt is copy.copy else vec
+            with pytest.raises(TypeError, match="cannot be copied or pickled"):
+                attempt(target)
+        vec.step(np.zeros(2, dtype=np.int64))  # the original is untouched
