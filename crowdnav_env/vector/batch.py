@@ -115,8 +115,10 @@ class WorldBatch:
         self.edge_a = self.edge_b = self.record_rows = self.records = np.zeros(0)
         for name, (dims, dtype) in _LAYOUT.items():
             setattr(self, name, np.zeros((n, *(self._size(d) for d in dims)), dtype=dtype))
-        #: People ignore the robot in an open family: resets in batch (module doc).
-        self.open = not self.recorded and config.scenario in OPEN_FAMILIES
+        #: People ignore the robot in an open family: resets in batch (module doc). The batched
+        #: spaces add their discs in compiled code, so only where that ABI holds
+        #: (``chipmunk.NATIVE_DISCS``; elsewhere each env is loaded as by :meth:`load`).
+        self.open = not self.recorded and config.scenario in OPEN_FAMILIES and chipmunk.NATIVE_DISCS
         self._seeds = np.zeros(n, dtype=np.int64)  # the scenario seeds of load_open's envs
         self._lazy = np.zeros(n, dtype=np.bool_)  # env's Scenario not made yet (load_open)
         self._open_arrays: tuple[tuple[np.ndarray, ...], ...] | None = None

@@ -353,7 +353,9 @@ def test_open_families_reset_in_batch_to_the_single_envs_worlds():
     from crowdnav_env.scenarios import ScenarioGenerationError
 
     vec = make_vec("CrowdNav-CircleCrossing-v0", num_envs=3)
-    assert vec.worlds.open and not make_vec("CrowdNav-v0", num_envs=1).worlds.open
+    from crowdnav_env.sim.chipmunk import NATIVE_DISCS  # batched where compiled discs run
+
+    assert vec.worlds.open == NATIVE_DISCS and not make_vec("CrowdNav-v0", num_envs=1).worlds.open
     vec.reset(seed=5)
     for e in range(3):
         single = gym.make("CrowdNav-CircleCrossing-v0")
