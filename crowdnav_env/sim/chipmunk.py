@@ -180,21 +180,17 @@ class CrowdSpace:
         block: np.ndarray | None = None,
         native_discs: bool = NATIVE_DISCS,
     ) -> None:
-        space = lib.cpSpaceNew()
-        if CONTACT_SOLVER is not None:
-            lib.cpSpaceSetContactSolver(space, CONTACT_SOLVER)
-        lib.cpSpaceSetIterations(space, iterations)
-        static = lib.cpBodyNewStatic()
-        lib.cpSpaceAddBody(space, static)
+        space, static = chipmunk_kernels.new_space(iterations, CONTACT_SOLVER or 0, SPACE_CALLS)
         identity = (1.0, 0.0, 0.0, 1.0, 0.0, 0.0)
-        polys = [lib.cpPolyShapeNew(static, len(v), v.tolist(), identity, 0.0) for v in obstacles]
+        body = ffi.cast("cpBody *", static)
+        polys = [lib.cpPolyShapeNew(body, len(v), v.tolist(), identity, 0.0) for v in obstacles]
         for poly in polys:
-            lib.cpSpaceAddShape(space, poly)
-        self.space = _as_int(space)
+            lib.cpSpaceAddShape(ffi.cast("cpSpace *", space), poly)
+        self.space: int = space
         h = len(positions)
         bodies = np.empty(h + 1, dtype=np.int64)
         shapes = np.empty(len(polys) + h, dtype=np.int64)
-        bodies[0] = _as_int(static)
+        bodies[0] = static
         shapes[: len(polys)] = [_as_int(p) for p in polys]
         add = chipmunk_kernels.add_discs if native_discs else _add_discs_cffi
         add(
@@ -221,19 +217,14 @@ class CrowdSpace:
             n_bodies,
         )
         # One read of the row markers, then of positions and velocities.
-        words = self._block.view(np.int32)
-        words[_INT32_AT["fields"] // 4] = _BODY_ID
-        chipmunk_kernels.each_body(self.space, GET_BODIES, self.data, EACH_BODY)
-        if words[_INT32_AT["ints.num"] // 4] != n_bodies:
-            got = words[_INT32_AT["ints.num"] // 4]
+        rows = np.full(n_discs, -1, dtype=np.int64)
+        got = chipmunk_kernels.index_bodies(
+            self.space, self._block, self._ids, rows, BLOCK_LAYOUT, _FIELDS, _BODY_ID,
+            GET_BODIES, EACH_BODY,
+        )  # fmt: skip
+        if got != n_bodies:
             raise RuntimeError(f"chipmunk iterated {got} bodies, {n_bodies} were added")
-        markers = self._ids[:n_bodies].astype(np.int64)
-        words[_INT32_AT["fields"] // 4] = _FIELDS
-        words[COUNTER_INDEX] = 0
-        chipmunk_kernels.each_body(self.space, GET_BODIES, self.data, EACH_BODY)
-        row = np.full(n_discs + 1, -1, dtype=np.int64)
-        row[markers] = np.arange(n_bodies)  # the static body's marker is 0
-        self.rows = row[1:]
+        self.rows = rows
 
     def attach(self, records: np.ndarray, block: np.ndarray, n_bodies: int | None = None) -> None:
         """Keep the batch records in ``records`` ((capacity, 4) float64, C-contiguous,
@@ -249,29 +240,12 @@ class CrowdSpace:
             raise ValueError(f"block must be ({BLOCK_WORDS},) int64, got {block.shape}")
         if n_bodies is None:
             records[:n] = self.records
-        base = block.ctypes.data
-        words, pointers = block.view(np.int32), block.view(np.int64)
-        values = {
-            "floats.num": 0,
-            "floats.max": records.size,
-            "ints.num": 0,
-            "ints.max": self._ids.size,
-            "fields": _FIELDS,
-        }
-        for name, value in values.items():
-            words[_INT32_AT[name] // 4] = value
-        addresses = {
-            "floats.arr": records.ctypes.data,
-            "ints.arr": self._ids.ctypes.data,
-            "data.floatArray": base,
-            "data.intArray": base + _F_SIZE,
-        }
-        for name, address in addresses.items():
-            pointers[_POINTER_AT[name] // 8] = address
+        self.data: int = chipmunk_kernels.point_block(
+            block, records, self._ids, BLOCK_LAYOUT, _FIELDS
+        )
         self._block = block
         self.records: np.ndarray = records[:n]  # a view: it keeps the caller's memory alive
-        self.data: int = base + _DATA
-        self.counter: np.ndarray = words[COUNTER_INDEX : COUNTER_INDEX + 1]
+        self.counter: np.ndarray = block.view(np.int32)[COUNTER_INDEX : COUNTER_INDEX + 1]
 
     def friction_and_elasticity(self) -> list[tuple[float, float]]:
         """(friction, elasticity) of every shape."""

@@ -104,3 +104,25 @@ def point_block(block, records, ids, layout, fields):
     block[layout[7]] = base
     block[layout[8]] = base + layout[9]
     return base + layout[10]
+
+
+@jit
+def index_bodies(space, block, ids, rows, layout, fields, body_id, get_bodies, each_body_address):
+    """The batch rows of a new space's discs: one batch read of the bodies' markers (user
+    data ``i + 1`` for disc ``i``, 0 for the static body) into ``ids``, disc ``i``'s row into
+    ``rows[i]``, then one read of every body's position and velocity into the records and
+    the batch fields set to ``fields``, as a crowd's kernels read them. ``block`` is the
+    space's batch structs laid out by :func:`point_block`. Returns the bodies iterated."""
+    words = block.view(np.int32)
+    data = block.ctypes.data + layout[10]
+    words[layout[4]] = body_id
+    each_body(space, get_bodies, data, each_body_address)
+    n = words[layout[2]]
+    for b in range(n):
+        marker = np.int64(ids[b])
+        if marker > 0:
+            rows[marker - 1] = b
+    words[layout[4]] = fields
+    words[layout[0]] = 0
+    each_body(space, get_bodies, data, each_body_address)
+    return n

@@ -16,8 +16,8 @@ from crowdnav_env.scenarios.crossing import ROBOT_GOAL
 from crowdnav_env.scenarios.open_kernels import open_people
 from crowdnav_env.sim.chipmunk_kernels import (
     add_discs,
-    each_body,
     free_space,
+    index_bodies,
     new_space,
     point_block,
 )
@@ -486,18 +486,13 @@ def load_open_many(
             disc_calls[5],
         )
         space[e], owned[e] = sp, True
-        data[e] = point_block(blocks[e], records[e], ids[e], layout, body_id)
-        each_body(sp, get_bodies, data[e], each_body_address)
-        words = blocks[e].view(np.int32)
-        if words[layout[2]] != h + 1:
+        data[e] = point_block(blocks[e], records[e], ids[e], layout, fields)
+        n_bodies = index_bodies(
+            sp, blocks[e], ids[e], record_rows[e], layout, fields, body_id, get_bodies,
+            each_body_address,
+        )  # fmt: skip
+        if n_bodies != h + 1:
             raise RuntimeError("chipmunk iterated another number of bodies than were added")
-        for b in range(h + 1):
-            marker = np.int64(ids[e, b])
-            if marker > 0:  # the static body's marker is 0
-                record_rows[e, marker - 1] = b
-        words[layout[4]] = fields
-        words[layout[0]] = 0
-        each_body(sp, get_bodies, data[e], each_body_address)
         filled[e] = 1
         scenario_seeds[e], lazy[e], cycle[e] = seeds[j], True, cyc
     return rows.shape[0], h
