@@ -19,10 +19,10 @@ from crowdnav_env.env import (
     CrowdNavEnv,
     check_reset_options,
     check_scenario_seed,
-    episode_scenario,
     episode_seed,
 )
 from crowdnav_env.metrics_kernels import path_shapes
+from crowdnav_env.scenarios import make_scenario
 from crowdnav_env.scenarios.crossing import ROBOT_START as OPEN_ROBOT_START
 from crowdnav_env.sim import chipmunk
 from crowdnav_env.sim.world import (
@@ -272,25 +272,20 @@ class CrowdNavVectorEnv(VectorEnv):
             if seeds[j] is not None or self._rngs[env] is None
         }
         if self.worlds.open:  # one compiled call for every env's world
-            drawn = np.empty(len(rows), dtype=np.int64)
-            for j, env in enumerate(rows.tolist()):
-                rng = fresh[env] if env in fresh else self._rngs[env]
-                assert rng is not None
-                self._rngs[env] = rng
-                given = scenario_seeds[env] if scenario_seeds is not None else None
-                drawn[j] = episode_seed(self.config, rng, given)
+            drawn = np.array(
+                [self._next_seed(env, fresh, scenario_seeds) for env in rows.tolist()],
+                dtype=np.int64,
+            )
             self.worlds.load_open(rows, drawn)
             self._scenario_seeds[rows] = drawn
             starts = self._open_starts[: len(rows)]
             seed_out[rows], family_out[rows], has[rows] = drawn, self.config.scenario, True
         else:  # the scenario objects made in Python, an env at a time
             starts = np.empty((len(rows), 2))
+            c = self.config
             for j, env in enumerate(rows.tolist()):
-                rng = fresh[env] if env in fresh else self._rngs[env]
-                assert rng is not None
-                self._rngs[env] = rng
-                given = scenario_seeds[env] if scenario_seeds is not None else None
-                s, scenario = episode_scenario(self.config, rng, given)
+                s = self._next_seed(env, fresh, scenario_seeds)
+                scenario = make_scenario(c.scenario, s, c.human_params, c.scenario_options)
                 self.worlds.load(env, scenario)
                 self._scenario_seeds[env] = s
                 starts[j] = scenario.robot_start
@@ -312,6 +307,35 @@ class CrowdNavVectorEnv(VectorEnv):
             "scenario": family_out,
             "_scenario": has.copy(),
         }
+
+    def _next_seed(
+        self,
+        env: int,
+        fresh: dict[int, np.random.Generator],
+        scenario_seeds: Sequence[int | None] | None,
+    ) -> int:
+        """Env ``env``'s next scenario seed: given in ``scenario_seeds``, or drawn from its
+        generator (``fresh[env]`` replaces it first), as a single env's reset draws it."""
+        rng = fresh[env] if env in fresh else self._rngs[env]
+        assert rng is not None
+        self._rngs[env] = rng
+        given = scenario_seeds[env] if scenario_seeds is not None else None
+        return episode_seed(self.config, rng, given)
+
+    def _episode_metrics(
+        self, env: int, success: bool, collision: str | None, shape: Any
+    ) -> dict[str, Any]:
+        """Env ``env``'s ``episode_metrics`` at the end of its episode, its path's
+        (length, heading change, jerk) being ``shape``."""
+        return metrics.metrics_of_episode(
+            int(self._t[env]),
+            self.config.dt,
+            bool(success),
+            collision,
+            float(self._min_gap[env]),
+            int(self._discomfort[env]),
+            (float(shape[0]), float(shape[1]), float(shape[2])),
+        )
 
     def step_rows(self, rows: np.ndarray, actions: np.ndarray) -> StepRows:
         """Move the robots of envs ``rows`` along ``actions`` (validated ints), one kernel
@@ -349,15 +373,8 @@ class CrowdNavVectorEnv(VectorEnv):
             envs = rows[done]
             shapes = path_shapes(envs, self._path, self._t, float(c.dt), metrics.MIN_HEADING_STEP)
             for k, (j, env) in enumerate(zip(done.tolist(), envs.tolist(), strict=True)):
-                ended[env] = metrics.metrics_of_episode(
-                    int(self._t[env]),
-                    c.dt,
-                    bool(success[j]),
-                    collision[j],
-                    float(self._min_gap[env]),
-                    int(self._discomfort[env]),
-                    (float(shapes[0][k]), float(shapes[1][k]), float(shapes[2][k])),
-                )
+                shape = (shapes[0][k], shapes[1][k], shapes[2][k])
+                ended[env] = self._episode_metrics(env, success[j], collision[j], shape)
         return StepRows(rows, reward, terminated, truncated, success, collision, gap, terms, ended)
 
     def observe_rows(self, rows: np.ndarray) -> Any:
@@ -441,15 +458,7 @@ class CrowdNavVectorEnv(VectorEnv):
             collision = _COLLISIONS[code]
             ended = {}
             for env in stepped[(terminated | truncated)[stepped]].tolist():
-                ended[env] = metrics.metrics_of_episode(
-                    int(self._t[env]),
-                    self.config.dt,
-                    bool(success[env]),
-                    collision[env],
-                    float(self._min_gap[env]),
-                    int(self._discomfort[env]),
-                    (float(shapes[env, 0]), float(shapes[env, 1]), float(shapes[env, 2])),
-                )
+                ended[env] = self._episode_metrics(env, success[env], collision[env], shapes[env])
             infos = self._infos_of(stepping.copy(), success, collision, gap, terms, ended)
         if reset_infos is not None:
             infos = self._merge(infos, reset_infos)
