@@ -44,10 +44,11 @@ from collections.abc import Callable
 
 import gymnasium as gym
 import numpy as np
+from vector_env_throughput import valid_actions
 
 import crowdnav_env  # noqa: F401  (registers the ids)
 from crowdnav_env.config import CrowdNavConfig
-from crowdnav_env.geometry_kernels import EPS, jit
+from crowdnav_env.geometry_kernels import EPS, jit, min_point_distance
 from crowdnav_env.scenarios import HumanParams, make_scenario
 from crowdnav_env.sim.crowd import SocialForceParams, kernel_constants
 from crowdnav_env.sim.crowd_kernels import social_force_velocity
@@ -185,20 +186,6 @@ def _clear(x, y, r, pts, pr, k, gap):
 
 
 @jit
-def _edge_clearance(x, y, ea, eb):
-    best = np.inf
-    for g in range(ea.shape[0]):
-        ax, ay = ea[g, 0], ea[g, 1]
-        sx, sy = eb[g, 0] - ax, eb[g, 1] - ay
-        den = sx * sx + sy * sy
-        u = ((x - ax) * sx + (y - ay) * sy) / den if den > EPS else 0.0
-        u = min(max(u, 0.0), 1.0)
-        dx, dy = x - (ax + u * sx), y - (ay + u * sy)
-        best = min(best, math.sqrt(dx * dx + dy * dy))
-    return best
-
-
-@jit
 def _reset(
     e,
     kind,
@@ -267,7 +254,7 @@ def _reset(
                 gx = x0 + (x1 - x0) * rng.random()
                 gy = y0 + (y1 - y0) * rng.random()
                 ea, eb = edge_a[e, : n_edges[e]], edge_b[e, : n_edges[e]]
-                if _edge_clearance(sx, sy, ea, eb) < radii[e, i] + 0.1:
+                if min_point_distance(sx, sy, ea, eb) < radii[e, i] + 0.1:
                     continue
             r = radii[e, i]
             if not _clear(sx, sy, r, starts, radii[e], i, 0.2):
@@ -616,17 +603,13 @@ def floor_cell(family: str, humans: int, n: int) -> Callable[[float], float]:
     return cell
 
 
-def _valid(masks: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    return (rng.random(masks.shape) * masks).argmax(1)
-
-
 def vector_cell(family: str, humans: int, n: int) -> Callable[[float], float]:
     env = CrowdNavVectorEnv(n, max_episode_steps=HORIZON, scenario=family, n_humans=humans)
     env.reset(seed=0)
     rng = np.random.default_rng(0)
 
     def step() -> int:
-        env.step(_valid(env.action_masks(), rng))
+        env.step(valid_actions(env.action_masks(), rng))
         return n
 
     for _ in range(WARM_UP_STEPS):
@@ -661,13 +644,13 @@ def kernel_split(family: str, humans: int, n: int, seconds: float) -> dict[str, 
     env.reset(seed=0)
     rng = np.random.default_rng(0)
     for _ in range(WARM_UP_STEPS):
-        env.step(_valid(env.action_masks(), rng))
+        env.step(valid_actions(env.action_masks(), rng))
     try:
         for name, f in originals.items():
             setattr(vector_kernels, name, timed(name, f))
         start = time.process_time()
         while (total := time.process_time() - start) < seconds:
-            env.step(_valid(env.action_masks(), rng))
+            env.step(valid_actions(env.action_masks(), rng))
     finally:
         for name, f in originals.items():
             setattr(vector_kernels, name, f)
@@ -682,7 +665,7 @@ def single_cell(family: str, humans: int) -> Callable[[float], float]:
     rng = np.random.default_rng(0)
 
     def step() -> int:
-        a = int(_valid(base.action_masks()[None], rng)[0])  # type: ignore[attr-defined]
+        a = int(valid_actions(base.action_masks()[None], rng)[0])  # type: ignore[attr-defined]
         _, _, term, trunc, _ = env.step(a)
         if term or trunc:
             env.reset()

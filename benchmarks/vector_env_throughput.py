@@ -37,7 +37,7 @@ from crowdnav_env.vector import CrowdNavVectorEnv
 VECTOR_OF_SINGLES = 16  # envs in the SyncVectorEnv / DummyVecEnv of single envs
 
 
-def _valid(masks: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+def valid_actions(masks: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """A random allowed action per row (action 0 where none is allowed)."""
     return (rng.random(masks.shape) * masks).argmax(1)
 
@@ -63,7 +63,7 @@ def batched_rate(options: dict, n: int, seconds: float) -> float:
     rng = np.random.default_rng(0)
 
     def step() -> int:
-        env.step(_valid(env.action_masks(), rng))
+        env.step(valid_actions(env.action_masks(), rng))
         return n
 
     return _rate(step, seconds)
@@ -75,7 +75,7 @@ def sync_rate(options: dict, n: int, seconds: float) -> float:
     rng = np.random.default_rng(0)
 
     def step() -> int:
-        env.step(_valid(np.stack(env.call("action_masks")), rng))
+        env.step(valid_actions(np.stack(env.call("action_masks")), rng))
         return n
 
     return _rate(step, seconds)
@@ -88,7 +88,7 @@ def dummy_rate(options: dict, n: int, seconds: float) -> float:
     rng = np.random.default_rng(0)
 
     def step() -> int:
-        env.step(_valid(np.stack(env.env_method("action_masks")), rng))
+        env.step(valid_actions(np.stack(env.env_method("action_masks")), rng))
         return n
 
     return _rate(step, seconds)
@@ -101,7 +101,7 @@ def single_rate(options: dict, seconds: float) -> float:
     rng = np.random.default_rng(0)
 
     def step() -> int:
-        a = int(_valid(base.action_masks()[None], rng)[0])  # type: ignore[attr-defined]
+        a = int(valid_actions(base.action_masks()[None], rng)[0])  # type: ignore[attr-defined]
         _, _, term, trunc, _ = env.step(a)
         if term or trunc:
             env.reset()
