@@ -155,10 +155,12 @@ def polygon_edges(polygons: tuple[np.ndarray, ...]) -> tuple[np.ndarray, np.ndar
 
 def box_polygon(cx: float, cy: float, w: float, h: float, angle: float = 0.0) -> np.ndarray:
     """Counter-clockwise corners (4, 2) of a ``w`` x ``h`` rectangle centred at (cx, cy)."""
-    corners = np.array([[-w, -h], [w, -h], [w, h], [-w, h]]) * 0.5
+    # Elementwise products, not ``@``: a matrix product goes to BLAS, whose kernel (chosen
+    # by CPU) may fuse the multiply and the add, so its last bit depended on the machine.
+    x = np.array([-w, w, w, -w]) * 0.5
+    y = np.array([-h, -h, h, h]) * 0.5
     c, s = (float(v) for v in libm.cos_sin(angle))
-    rot = np.array([[c, -s], [s, c]])
-    return corners @ rot.T + np.array([cx, cy])
+    return np.stack((x * c - y * s + cx, x * s + y * c + cy), axis=1)
 
 
 def rotate(v: np.ndarray, cos: np.ndarray, sin: np.ndarray) -> np.ndarray:

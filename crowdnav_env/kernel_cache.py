@@ -17,6 +17,7 @@ from collections.abc import Sequence
 FIRST_STEP_MODULES: tuple[str, ...] = (
     "crowdnav_env.geometry_kernels",
     "crowdnav_env.scenarios.kernels",
+    "crowdnav_env.scenarios.room_kernels",
     "crowdnav_env.scenarios.seeds",
     "crowdnav_env.sim.chipmunk_kernels",
     "crowdnav_env.sim.crowd_kernels",

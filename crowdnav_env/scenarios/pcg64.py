@@ -119,3 +119,66 @@ def seed_words(seed, key, out):
             n += 1
             v >>= np.uint64(32)
     return n
+
+
+#: Slots of the (2,) uint64 buffer of a 32-bit half: whether one is held, and its value.
+HAS_UINT32, UINTEGER = 0, 1
+
+
+@inline
+def next_uint32(state, half):
+    """The next uint32, as numpy's ``PCG64`` gives it to bounded integers: the low half of a
+    new 64-bit draw, whose high half is kept in ``half`` (2,) for the next call."""
+    if half[HAS_UINT32]:
+        half[HAS_UINT32] = np.uint64(0)
+        return half[UINTEGER]
+    word = next64(state)
+    half[HAS_UINT32] = np.uint64(1)
+    half[UINTEGER] = word >> np.uint64(32)
+    return word & _MASK32
+
+
+@jit
+def integer(state, half, low, high):
+    """``Generator.integers(low, high)`` (int64, ``high - low`` < 2**32): Lemire's bounded
+    draw from 32-bit halves, as numpy's ``buffered_bounded_lemire_uint32`` makes it (no draw
+    when the range holds one value)."""
+    span = np.uint64(high - 1 - low)  # numpy's inclusive range
+    if span == np.uint64(0):
+        return low
+    excl = span + np.uint64(1)
+    m = next_uint32(state, half) * excl
+    leftover = m & _MASK32
+    if leftover < excl:
+        threshold = (_MASK32 - span) % excl
+        while leftover < threshold:
+            m = next_uint32(state, half) * excl
+            leftover = m & _MASK32
+    return low + np.int64(m >> np.uint64(32))
+
+
+_WORD = (1 << 64) - 1
+
+
+def state_of(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """A numpy PCG64 generator's state as the kernels hold it: ((4,) words, (2,) half)."""
+    st = rng.bit_generator.state
+    if st["bit_generator"] != "PCG64":
+        raise TypeError(
+            f"scenarios made in compiled code draw from a PCG64 generator (make_scenario's), "
+            f"got {st['bit_generator']}"
+        )
+    s, inc = int(st["state"]["state"]), int(st["state"]["inc"])
+    words = np.array([s >> 64, s & _WORD, inc >> 64, inc & _WORD], dtype=np.uint64)
+    return words, np.array([st["has_uint32"], st["uinteger"]], dtype=np.uint64)
+
+
+def set_state(rng: np.random.Generator, words: np.ndarray, half: np.ndarray) -> None:
+    """Hand ``words`` and ``half`` (stepped by a kernel) back to ``rng``."""
+    w = [int(v) for v in words]
+    rng.bit_generator.state = {
+        "bit_generator": "PCG64",
+        "state": {"state": (w[0] << 64) | w[1], "inc": (w[2] << 64) | w[3]},
+        "has_uint32": int(half[HAS_UINT32]),
+        "uinteger": int(half[UINTEGER]),
+    }

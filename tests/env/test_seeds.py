@@ -70,3 +70,30 @@ def test_seed_words_split_a_seed_and_key_as_seed_sequence_does():
             key = _family_key(family)
             n = pcg64.seed_words(seed, key, out)
             np.testing.assert_array_equal(out[:n], entropy_words((seed, key)))
+
+
+def test_compiled_bounded_integers_equal_numpys_with_doubles_between():
+    """``pcg64.integer`` draws what ``Generator.integers`` draws (Lemire's method on buffered
+    32-bit halves, rejections included), interleaved with doubles; ``state_of`` and
+    ``set_state`` carry a generator's state, half-word included, there and back."""
+    from crowdnav_env.scenarios import pcg64
+
+    ranges = np.random.default_rng(5)
+    for seed in range(60):
+        rng = seeded_generator(seed, _family_key("room"))
+        rng.integers(0, 3)  # a buffered half to start from (as the mixed family leaves)
+        ref = np.random.Generator(np.random.PCG64())
+        ref.bit_generator.state = rng.bit_generator.state
+        words, half = pcg64.state_of(rng)
+        one = np.empty(1)
+        for k in range(40):
+            low = int(ranges.integers(-5, 10))
+            span = int(ranges.integers(1, 5)) if k % 5 else int(ranges.integers(1, 2**32))
+            assert pcg64.integer(words, half, low, low + span) == ref.integers(low, low + span)
+            if k % 3 == 0:
+                pcg64.fill_doubles(words, one)
+                assert one[0] == ref.random()
+        pcg64.set_state(rng, words, half)
+        assert rng.bit_generator.state == ref.bit_generator.state
+    with pytest.raises(TypeError, match="PCG64"):
+        pcg64.state_of(np.random.Generator(np.random.MT19937(1)))
