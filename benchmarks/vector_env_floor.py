@@ -621,6 +621,7 @@ def vector_cell(family: str, humans: int, n: int) -> Callable[[float], float]:
 KERNELS = {
     "step_observe_all": "crowd + robot + observation",
     "load_open_many": "open-family resets",
+    "load_room_many": "room resets",
     "begin_rows": "resets (robot)",
 }
 

@@ -13,6 +13,7 @@ from crowdnav_env.scenarios import pcg64, room_kernels
 from crowdnav_env.scenarios.base import (
     HumanParams,
     Scenario,
+    _family_key,
     number_error,
     range_error,
     register_scenario,
@@ -64,6 +65,33 @@ def scene_attributes(params: HumanParams, n_standing: int) -> tuple[bool, float,
         float(params.human_speed),
         float(params.robot_radius),
         int(n_standing),
+    )
+
+
+def room_arguments(
+    params: HumanParams, options: dict[str, Any]
+) -> tuple[int, tuple[bool, float, float, float, int], tuple[Any, ...], np.ndarray]:
+    """What a vector env's batched room resets hand
+    :func:`~crowdnav_env.scenarios.room_kernels.room_scene` for ``params`` and scenario
+    ``options`` (defaults filled in): the family key, the attributes, the options and the
+    walls (4, 4, 2)."""
+    import inspect
+
+    given = {
+        k: p.default
+        for k, p in inspect.signature(room).parameters.items()
+        if p.kind is inspect.Parameter.KEYWORD_ONLY
+    }
+    given.update(options)
+    half = given["room_size"] / 2
+    lo, hi = (int(v) for v in given["n_furniture"])
+    size = (float(given["furniture_size"][0]), float(given["furniture_size"][1]))
+    n_standing = round(given["group_fraction"] * params.n_humans)
+    return (
+        _family_key("room"),
+        scene_attributes(params, n_standing),
+        (half, (lo, hi), size, float(given["min_separation"])),
+        np.array(_walls(half)),
     )
 
 
@@ -123,7 +151,12 @@ def room(
         state,
         half_buf,
         scene_attributes(params, n_standing),
-        (half, (lo, hi), (float(furniture_size[0]), float(furniture_size[1])), min_separation),
+        (
+            half,
+            (lo, hi),
+            (float(furniture_size[0]), float(furniture_size[1])),
+            float(min_separation),
+        ),
         robot,
         furniture,
         starts,

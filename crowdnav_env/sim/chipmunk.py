@@ -68,6 +68,8 @@ DISC_CALLS = tuple(
 #: orders contacts differently, so a crowd would differ between CPUs. None before pymunk 7.4,
 #: which has only the original.
 CONTACT_SOLVER: int | None = getattr(lib, "CP_CONTACT_SOLVER_BASELINE", None)
+#: ``cpPolyShapeNewRaw`` and ``cpSpaceAddShape``: :func:`chipmunk_kernels.add_boxes`.
+BOX_CALLS = (_address("cpPolyShapeNewRaw"), _address("cpSpaceAddShape"))
 FREE_CALLS = tuple(_address(f) for f in ("cpSpaceFree", "cpShapeFree", "cpBodyFree"))
 #: Addresses of the C calls that make an empty space (:func:`chipmunk_kernels.new_space`):
 #: ``cpSpaceNew``, ``cpSpaceSetContactSolver`` (0 before pymunk 7.4: none),

@@ -67,6 +67,36 @@ def each_body(space, iterator, data, each_body_address):
     call_each_body(each_body_address, (space, iterator, data))
 
 
+_poly_new_raw = c_function(_P, _P, types.int32, _P, _D)  # body, count, cpVect *, radius
+
+
+@jit
+def add_boxes(space, static, corners, shapes, poly_new_raw, space_add_shape):
+    """Add each box ``corners[k]`` (4, 2), counter-clockwise, to ``static`` and ``space``:
+    the shape pymunk's ``Poly(static, corners)`` makes. Its ``cpPolyShapeNew`` (which takes
+    the transform by value) maps the corners by the identity transform and orders them by
+    their convex hull, which for a counter-clockwise convex quadrilateral is the same corners
+    from the one with the least x (then y): that is done here and the corners handed to
+    ``cpPolyShapeNewRaw``. Writes the shapes' addresses."""
+    verts = np.empty((4, 2))
+    for k in range(corners.shape[0]):
+        first = 0
+        for i in range(4):
+            x, y = corners[k, i, 0], corners[k, i, 1]
+            verts[i, 0] = 1.0 * x + 0.0 * y + 0.0  # cpTransformPoint(identity, corner)
+            verts[i, 1] = 0.0 * x + 1.0 * y + 0.0
+            if verts[i, 0] < verts[first, 0] or (
+                verts[i, 0] == verts[first, 0] and verts[i, 1] < verts[first, 1]
+            ):
+                first = i
+        hull = np.empty((4, 2))
+        for i in range(4):
+            hull[i, 0], hull[i, 1] = verts[(first + i) % 4, 0], verts[(first + i) % 4, 1]
+        poly = _poly_new_raw(poly_new_raw, (static, 4, hull.ctypes.data, 0.0))
+        _add(space_add_shape, (space, poly))
+        shapes[k] = poly
+
+
 _space_new = c_function(_P)
 _set_solver = c_function(types.uint8, _P, types.int32)
 _set_iterations = c_function(_VOID, _P, types.int32)

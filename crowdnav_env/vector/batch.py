@@ -12,23 +12,25 @@ frame, as a single env's :class:`~crowdnav_env.sim.tape.CrowdTape` makes, so the
 the same bit for bit. With ``robot_visible=True`` people react to the robot: each env keeps
 its simulator and recorded tape and is stepped one frame a step.
 
-The open families (``circle_crossing``, ``square_crossing``) are reset in batch as well:
-:meth:`WorldBatch.load_open` makes every resetting env's people, world arrays and chipmunk
-space in one compiled call (:func:`~crowdnav_env.vector.kernels.load_open_many`), and an
-env's :class:`Scenario` object is only made (from its seed) when asked for.
+The open families (``circle_crossing``, ``square_crossing``) and the room are reset in batch
+as well: :meth:`WorldBatch.load_batched` makes every resetting env's scenario, world arrays
+and chipmunk space in one compiled call (:func:`~crowdnav_env.vector.kernels.load_open_many`,
+``load_room_many``), and an env's :class:`Scenario` object is only made (from its seed)
+when asked for.
 """
 
 from __future__ import annotations
 
 import weakref
-from typing import NoReturn
+from typing import Any, NoReturn
 
 import numpy as np
 
 from crowdnav_env.config import CrowdNavConfig
 from crowdnav_env.env import new_crowd
-from crowdnav_env.scenarios import Scenario, ScenarioGenerationError, make_scenario
+from crowdnav_env.scenarios import Scenario, ScenarioGenerationError, make_scenario, room_kernels
 from crowdnav_env.scenarios.open_kernels import OPEN_FAMILIES, open_family_arguments
+from crowdnav_env.scenarios.room import failure, room_arguments
 from crowdnav_env.sim import chipmunk, chipmunk_kernels
 from crowdnav_env.sim.chipmunk import CrowdSpace
 from crowdnav_env.sim.crowd import (
@@ -115,40 +117,58 @@ class WorldBatch:
         self.edge_a = self.edge_b = self.record_rows = self.records = np.zeros(0)
         for name, (dims, dtype) in _LAYOUT.items():
             setattr(self, name, np.zeros((n, *(self._size(d) for d in dims)), dtype=dtype))
-        #: People ignore the robot in an open family: resets in batch (module doc). The batched
-        #: spaces add their discs in compiled code, so only where that ABI holds
-        #: (``chipmunk.NATIVE_DISCS``; elsewhere each env is loaded as by :meth:`load`).
-        self.open = not self.recorded and config.scenario in OPEN_FAMILIES and chipmunk.NATIVE_DISCS
-        self._seeds = np.zeros(n, dtype=np.int64)  # the scenario seeds of load_open's envs
-        self._lazy = np.zeros(n, dtype=np.bool_)  # env's Scenario not made yet (load_open)
-        self._open_arrays: tuple[tuple[np.ndarray, ...], ...] | None = None
+        #: People ignore the robot in an open family or the room: resets in batch (module
+        #: doc). The batched spaces add their discs in compiled code, so only where that ABI
+        #: holds (``chipmunk.NATIVE_DISCS``; elsewhere each env is loaded as by :meth:`load`).
+        self.batched = (
+            not self.recorded
+            and (config.scenario in OPEN_FAMILIES or config.scenario == "room")
+            and chipmunk.NATIVE_DISCS
+        )
+        self._seeds = np.zeros(n, dtype=np.int64)  # the scenario seeds of load_batched's envs
+        self._lazy = np.zeros(n, dtype=np.bool_)  # env's Scenario not made yet (load_batched)
+        self._batch_arrays: tuple[tuple[Any, ...], ...] | None = None
         #: Counts the padded arrays' growths (cached argument tuples check it).
         self.layout_version = 0
-        if self.open:
-            self._init_open(n)
+        if self.batched:
+            self._init_batched(n)
 
-    def _init_open(self, n: int) -> None:
+    def _init_batched(self, n: int) -> None:
         c, p = self.config, self.config.human_params
-        kind, key, size, arena = open_family_arguments(c.scenario, p, dict(c.scenario_options))
         h = int(p.n_humans)
-        self._people = (
-            kind,
-            key,
-            bool(p.randomize_attributes),
-            float(p.human_radius),
-            float(p.human_speed),
-            float(p.robot_radius),
-            size,
-            arena,
-            float(self._params.max_speed_factor),
-            h,
-            (p.on_goal or "stop") == "new_goal",
-        )
-        # the spaces load_open builds are this batch's: their bodies' and shapes' addresses
+        cycle = (p.on_goal or ("new_goal" if c.scenario == "room" else "stop")) == "new_goal"
+        self._people: tuple[Any, ...]
+        if c.scenario == "room":
+            key, attributes, options, walls = room_arguments(p, dict(c.scenario_options))
+            self._people = (key, attributes, options, h, cycle)
+            self._walls = walls
+            boxes = 4 + options[1][1]
+            self._shapes_of = boxes + h
+            sizes = {"W": room_kernels.N_WAYPOINTS, "S": 4 * boxes + 4, "E": 4 * boxes}
+        else:
+            kind, key, size, arena = open_family_arguments(c.scenario, p, dict(c.scenario_options))
+            self._people = (
+                kind,
+                key,
+                bool(p.randomize_attributes),
+                float(p.human_radius),
+                float(p.human_speed),
+                float(p.robot_radius),
+                size,
+                arena,
+                h,
+                cycle,
+            )
+            self._shapes_of = h
+            sizes = {"W": 2, "S": 4, "E": 0}
+        self.robot_starts = np.zeros((n, 2))  # load_batched's robot starts, row by row
+        # the spaces load_batched builds are this batch's: their bodies' and shapes' addresses
         self._ids = np.zeros((n, chipmunk.record_rows(h)), dtype=np.uintp)
         self._bodies = np.zeros((n, h + 1), dtype=np.int64)
-        self._shapes = np.zeros((n, h), dtype=np.int64)
+        self._shapes = np.zeros((n, self._shapes_of), dtype=np.int64)
+        self._n_shapes = np.zeros(n, dtype=np.int64)
         self._owned = np.zeros(n, dtype=np.bool_)
+        self._fit(H=h, R=chipmunk.record_rows(h), **sizes)
         self._calls = (
             CROWD_ITERATIONS,
             chipmunk.CONTACT_SOLVER or 0,
@@ -160,8 +180,12 @@ class WorldBatch:
             chipmunk.BODY_ID_FIELD,
             chipmunk.EACH_BODY,
             chipmunk.GET_BODIES,
+            chipmunk.BOX_CALLS,
         )
-        weakref.finalize(self, _free_owned, self.space, self._shapes, self._bodies, self._owned, h)
+        weakref.finalize(
+            self, _free_owned, self.space, self._shapes, self._n_shapes, self._bodies,
+            self.n_humans, self._owned,
+        )  # fmt: skip
 
     def _no_copies(self, *_: object) -> NoReturn:
         raise TypeError(
@@ -228,35 +252,51 @@ class WorldBatch:
         self.space[env], self.data[env] = space.space, space.data
         self.filled[env] = 1
 
-    def load_open(self, rows: np.ndarray, seeds: np.ndarray) -> None:
-        """Start the episodes of envs ``rows`` (int64) of an open family in scenarios
-        ``seeds`` (int64, one per row) in one compiled call; the same world as :meth:`load`
-        of each seed's scenario. ``ScenarioGenerationError`` (as the family raises it) when a
-        scenario's people cannot be placed: the envs before it are loaded, it and the ones
-        after it are not."""
-        h = self._people[-2]
-        self._fit(H=h, W=2, S=4, E=0, R=chipmunk.record_rows(h))
+    def load_batched(self, rows: np.ndarray, seeds: np.ndarray) -> np.ndarray:
+        """Start the episodes of envs ``rows`` (int64) of an open family or the room in
+        scenarios ``seeds`` (int64, one per row) in one compiled call; the same world as
+        :meth:`load` of each seed's scenario. Returns the robot's starts (len(rows), 2), a
+        view valid until the next call. ``ScenarioGenerationError`` (as the family raises it)
+        when a scenario cannot be made: the envs before it are loaded, it and the ones after
+        it are not."""
         listed = rows.tolist()
         for env in listed:
             if self.spaces[env] is not None:  # built by load: freed by its own finaliser
                 self.spaces[env] = None
-        if self._open_arrays is None:  # (re)made after the padded arrays grow
-            self._open_arrays = self._open_tuples()
-        world, crowd, chip = self._open_arrays
-        loaded, placed = kernels.load_open_many(
-            rows, seeds, self._people, world, crowd, chip, self._calls
-        )
+        if self._batch_arrays is None:  # (re)made after the padded arrays grow
+            self._batch_arrays = self._batch_tuples()
+        world, crowd, chip = self._batch_arrays
+        starts = self.robot_starts[: len(rows)]
+        if self.config.scenario == "room":
+            loaded, outcome, placed = kernels.load_room_many(
+                rows, seeds, self._people, self._walls, world, crowd, chip, self._calls, starts
+            )
+        else:
+            loaded, placed = kernels.load_open_many(
+                rows, seeds, self._people, world, crowd, chip, self._calls, starts
+            )
         for env in listed[:loaded]:
             self.scenarios[env] = None
             self._worlds[env] = None
         if loaded < len(rows):
             raise ScenarioGenerationError(
-                f"could not place {h} people in {self.config.scenario} without overlaps "
-                f"(placed {placed}); use fewer people or a larger space"
+                self._failure(outcome if self.config.scenario == "room" else -1, placed)
             )
+        return starts
 
-    def _open_tuples(self) -> tuple[tuple[np.ndarray, ...], ...]:
-        """The arrays :func:`~crowdnav_env.vector.kernels.load_open_many` writes, grouped."""
+    def _failure(self, outcome: int, placed: int) -> str:
+        """Why a batched scenario could not be made (the family's message)."""
+        h = int(self.config.human_params.n_humans)
+        if outcome >= 0:  # the room
+            return failure(outcome, h, self._people[1][4], placed)
+        return (
+            f"could not place {h} people in {self.config.scenario} without overlaps "
+            f"(placed {placed}); use fewer people or a larger space"
+        )
+
+    def _batch_tuples(self) -> tuple[tuple[Any, ...], ...]:
+        """The arrays :meth:`load_batched`'s kernels write, grouped (and the crowd's speed
+        factor)."""
         world = (
             self.goals,
             self.robot_r,
@@ -266,6 +306,8 @@ class WorldBatch:
             self.seg_a,
             self.seg_b,
             self.n_edges,
+            self.edge_a,
+            self.edge_b,
             self.n_waypoints,
         )
         crowd = (
@@ -280,6 +322,7 @@ class WorldBatch:
             self.stopped,
             self.speed_cap,
             self.filled,
+            float(self._params.max_speed_factor),
         )
         chip = (
             self.records,
@@ -291,6 +334,7 @@ class WorldBatch:
             self._bodies,
             self._shapes,
             self._owned,
+            self._n_shapes,
             self._seeds,
             self._lazy,
             self.cycle,
@@ -298,7 +342,7 @@ class WorldBatch:
         return world, crowd, chip
 
     def scenario(self, env: int) -> Scenario:
-        """Env ``env``'s scenario (made from its seed on first use after :meth:`load_open`)."""
+        """Env ``env``'s scenario (made from its seed on first use after :meth:`load_batched`)."""
         scenario = self.scenarios[env]
         if scenario is None:
             if not self._lazy[env]:
@@ -311,12 +355,12 @@ class WorldBatch:
         return scenario
 
     def _release(self, env: int) -> None:
-        """Free env ``env``'s space if :meth:`load_open` built it (before :meth:`load`)."""
-        if self.open and self._owned[env]:
+        """Free env ``env``'s space if :meth:`load_batched` built it (before :meth:`load`)."""
+        if self.batched and self._owned[env]:
             h = int(self.n_humans[env])
             chipmunk_kernels.free_space(
                 int(self.space[env]),
-                self._shapes[env, :h],
+                self._shapes[env, : self._n_shapes[env]],
                 self._bodies[env, : h + 1],
                 *chipmunk.FREE_CALLS,
             )
@@ -411,7 +455,7 @@ class WorldBatch:
         if not grown:
             return
         self._sizes.update(grown)
-        self._open_arrays = None
+        self._batch_arrays = None
         self.layout_version += 1
         for name, (dims, dtype) in _LAYOUT.items():
             if not grown.keys() & set(dims):
@@ -425,7 +469,7 @@ class WorldBatch:
                 if space is not None:
                     space.attach(self.records[env], self.blocks[env])
                     self.data[env] = space.data
-            for env in np.flatnonzero(self._owned).tolist() if self.open else []:
+            for env in np.flatnonzero(self._owned).tolist() if self.batched else []:
                 self.data[env] = chipmunk_kernels.point_block(
                     self.blocks[env],
                     self.records[env],
@@ -436,11 +480,19 @@ class WorldBatch:
 
 
 def _free_owned(
-    space: np.ndarray, shapes: np.ndarray, bodies: np.ndarray, owned: np.ndarray, h: int
+    space: np.ndarray,
+    shapes: np.ndarray,
+    n_shapes: np.ndarray,
+    bodies: np.ndarray,
+    n_humans: np.ndarray,
+    owned: np.ndarray,
 ) -> None:
-    """Free the spaces a batch's :meth:`WorldBatch.load_open` built (its finaliser)."""
+    """Free the spaces a batch's :meth:`WorldBatch.load_batched` built (its finaliser)."""
     for env in np.flatnonzero(owned).tolist():
         chipmunk_kernels.free_space(
-            int(space[env]), shapes[env, :h], bodies[env, : h + 1], *chipmunk.FREE_CALLS
+            int(space[env]),
+            shapes[env, : n_shapes[env]],
+            bodies[env, : n_humans[env] + 1],
+            *chipmunk.FREE_CALLS,
         )
     owned[:] = False

@@ -23,7 +23,6 @@ from crowdnav_env.env import (
 )
 from crowdnav_env.metrics_kernels import path_shapes
 from crowdnav_env.scenarios import make_scenario
-from crowdnav_env.scenarios.crossing import ROBOT_START as OPEN_ROBOT_START
 from crowdnav_env.sim import chipmunk
 from crowdnav_env.sim.world import (
     COLLISION_NAMES,
@@ -129,7 +128,6 @@ class CrowdNavVectorEnv(VectorEnv):
         self._ray_local = ray_directions(c.n_rays)
         self._reward_params = reward_params(c)
         #: The open families' robot start, a row per env (``reset_rows``'s starts).
-        self._open_starts = np.tile(OPEN_ROBOT_START, (n, 1))
         #: Width of the kernels' flat observations (before the candidate slots).
         self._kernel_obs_dim = 4 + 6 * c.k_nearest + c.n_rays + len(self._lattice)
         self._fused_cache: tuple[int, tuple[tuple[Any, ...], ...]] | None = None
@@ -271,14 +269,13 @@ class CrowdNavVectorEnv(VectorEnv):
             for j, env in enumerate(rows.tolist())
             if seeds[j] is not None or self._rngs[env] is None
         }
-        if self.worlds.open:  # one compiled call for every env's world
+        if self.worlds.batched:  # one compiled call for every env's world
             drawn = np.array(
                 [self._next_seed(env, fresh, scenario_seeds) for env in rows.tolist()],
                 dtype=np.int64,
             )
-            self.worlds.load_open(rows, drawn)
+            starts = self.worlds.load_batched(rows, drawn)
             self._scenario_seeds[rows] = drawn
-            starts = self._open_starts[: len(rows)]
             seed_out[rows], family_out[rows], has[rows] = drawn, self.config.scenario, True
         else:  # the scenario objects made in Python, an env at a time
             starts = np.empty((len(rows), 2))

@@ -10,11 +10,14 @@ import math
 
 import numpy as np
 
-from crowdnav_env.geometry_kernels import jit
+from crowdnav_env.geometry_kernels import jit, map_segments
 from crowdnav_env.metrics_kernels import path_shape
-from crowdnav_env.scenarios.crossing import ROBOT_GOAL
+from crowdnav_env.scenarios import pcg64
+from crowdnav_env.scenarios.crossing import ROBOT_GOAL, ROBOT_START
 from crowdnav_env.scenarios.open_kernels import open_people
+from crowdnav_env.scenarios.room_kernels import MAX_FURNITURE, N_WAYPOINTS, room_scene
 from crowdnav_env.sim.chipmunk_kernels import (
+    add_boxes,
     add_discs,
     free_space,
     index_bodies,
@@ -25,6 +28,7 @@ from crowdnav_env.sim.crowd_kernels import advance
 from crowdnav_env.sim.world_kernels import observe_row, transition_row
 
 ROBOT_GOAL_X, ROBOT_GOAL_Y = float(ROBOT_GOAL[0]), float(ROBOT_GOAL[1])
+ROBOT_START_X, ROBOT_START_Y = float(ROBOT_START[0]), float(ROBOT_START[1])
 
 
 @jit
@@ -386,70 +390,124 @@ def out_of_range(actions, n):
 
 
 @jit
-def load_open_many(
-    rows,
-    seeds,
-    people,
-    world,
-    crowd,
-    chip,
-    calls,
-):
+def _load_crowd(e, starts, waypoints_in, radii, pref, boxes, world, crowd, chip, calls):
+    """Env ``e``'s crowd from its people (``starts`` (h, 2), ``waypoints_in`` (h, W, 2),
+    ``radii``, preferred speeds ``pref``) and static ``boxes`` (P, 4, 2): the padded arrays
+    written as ``WorldBatch.load`` writes them (the start state as ``crowd_start`` makes it)
+    and a fresh chipmunk space built by the calls ``CrowdSpace`` makes (the boxes, then the
+    discs), the env's previous space freed first."""
+    n_humans, human_r = world[2], world[3]
+    tape_pos, tape_vel, pos, vel, head, waypoints, wp_index, speeds, stopped, cap = crowd[:10]
+    filled, factor = crowd[10], crowd[11]
+    records, record_rows, ids, blocks, space, data, bodies, shapes, owned, n_shapes = chip[:10]
+    iterations, solver, space_calls, disc_calls, free_calls, layout, fields, body_id = calls[:8]
+    each_body_address, get_bodies, box_calls = calls[8], calls[9], calls[10]
+    h, w, p = radii.shape[0], waypoints_in.shape[1], boxes.shape[0]
+    if owned[e]:
+        free_space(
+            space[e],
+            shapes[e, : n_shapes[e]],
+            bodies[e, : n_humans[e] + 1],
+            free_calls[0],
+            free_calls[1],
+            free_calls[2],
+        )
+        owned[e] = False
+    n_humans[e] = h
+    human_r[e, :h] = radii
+    for i in range(h):
+        pos[e, i, 0], pos[e, i, 1] = starts[i, 0], starts[i, 1]
+        tape_pos[e, 0, i, 0], tape_pos[e, 0, i, 1] = starts[i, 0], starts[i, 1]
+        vel[e, i, 0] = vel[e, i, 1] = 0.0
+        tape_vel[e, 0, i, 0] = tape_vel[e, 0, i, 1] = 0.0
+        for k in range(w):
+            waypoints[e, i, k, 0], waypoints[e, i, k, 1] = (
+                waypoints_in[i, k, 0],
+                waypoints_in[i, k, 1],
+            )
+        dx, dy = waypoints_in[i, 0, 0] - starts[i, 0], waypoints_in[i, 0, 1] - starts[i, 1]
+        head[e, i] = math.atan2(dy, dx)
+        wp_index[e, i] = 0
+        speeds[e, i] = pref[i]
+        stopped[e, i] = pref[i] <= 0.0
+        cap[e, i] = factor * pref[i]
+    # the space: empty, then the boxes and the discs, then the batch structs and row markers
+    sp, static = new_space(iterations, solver, space_calls)
+    bodies[e, 0] = static
+    add_boxes(sp, static, boxes, shapes[e, :p], box_calls[0], box_calls[1])
+    add_discs(
+        sp,
+        starts,
+        radii,
+        bodies[e, 1 : h + 1],
+        shapes[e, p : p + h],
+        disc_calls[0],
+        disc_calls[1],
+        disc_calls[2],
+        disc_calls[3],
+        disc_calls[4],
+        disc_calls[5],
+    )
+    space[e], owned[e], n_shapes[e] = sp, True, p + h
+    data[e] = point_block(blocks[e], records[e], ids[e], layout, fields)
+    n_bodies = index_bodies(
+        sp, blocks[e], ids[e], record_rows[e], layout, fields, body_id, get_bodies,
+        each_body_address,
+    )  # fmt: skip
+    if n_bodies != h + 1:
+        raise RuntimeError("chipmunk iterated another number of bodies than were added")
+    filled[e] = 1
+
+
+@jit
+def _segments(e, bounds, corners, sizes, world):
+    """Env ``e``'s static segments and obstacle edges: the scenario's ``StaticMap`` of the
+    polygons ``corners`` (C, 2) laid end to end (``sizes`` corners each) in ``bounds``."""
+    n_segments, seg_a, seg_b, n_edges, edge_a, edge_b = world[4:10]
+    ea, eb, _, _, sa, sb = map_segments(corners, sizes, bounds)
+    s, k = sa.shape[0], ea.shape[0]
+    n_segments[e], n_edges[e] = s, k
+    seg_a[e, :s], seg_b[e, :s] = sa, sb
+    edge_a[e, :k], edge_b[e, :k] = ea, eb
+
+
+@jit
+def load_open_many(rows, seeds, people, world, crowd, chip, calls, robot_starts):
     """Start a new episode in envs ``rows`` of an open family, each in scenario ``seeds[j]``:
-    its people from :func:`~crowdnav_env.scenarios.open_kernels.open_people`, the world's
-    padded arrays written as ``WorldBatch.load`` writes them (the crowd's start state as
-    ``crowd_start`` makes it) and a fresh chipmunk space built by the calls ``CrowdSpace``
-    makes, the env's previous one freed first.
+    its people from :func:`~crowdnav_env.scenarios.open_kernels.open_people`, the world as
+    :func:`_load_crowd` loads it, the robot's start into ``robot_starts[j]``.
 
     ``people``: (kind, family key, randomize, human radius, human speed, robot radius,
-    layout size, arena option, max speed factor, n people, people walk on); ``world``,
-    ``crowd`` and ``chip`` the batch's arrays (see ``WorldBatch.load_open``); ``calls``
-    the C addresses.
+    layout size, arena option, n people, people walk on); ``world``, ``crowd`` and ``chip``
+    the batch's arrays (see ``WorldBatch._batch_tuples``); ``calls`` the C addresses.
     Returns ``(loaded, placed)``: the rows loaded, fewer than ``len(rows)`` when row
     ``loaded``'s people could not be placed (that env is left as it was, and the rows after
     it are not loaded), and how many of its people were."""
-    kind, key, randomize, h_radius, h_speed, r_radius, size, arena, factor, h, cyc = people
-    goals, robot_r, n_humans, human_r, n_segments, seg_a, seg_b, n_edges, n_waypoints = world
-    tape_pos, tape_vel, pos, vel, head, waypoints, wp_index, speeds, stopped, cap, filled = crowd
-    records, record_rows, ids, blocks, space, data, bodies, shapes, owned = chip[:9]
-    scenario_seeds, lazy, cycle = chip[9], chip[10], chip[11]
-    iterations, solver, space_calls, disc_calls, free_calls, layout, fields, body_id = calls[:8]
-    each_body_address, get_bodies = calls[8], calls[9]
+    kind, key, randomize, h_radius, h_speed, r_radius, size, arena, h, cyc = people
+    goals, robot_r = world[0], world[1]
+    n_segments, seg_a, seg_b, n_edges, n_waypoints = (
+        world[4],
+        world[5],
+        world[6],
+        world[7],
+        world[10],
+    )
+    scenario_seeds, lazy, cycle = chip[10], chip[11], chip[12]
     starts, ends = np.empty((h, 2)), np.empty((h, 2))
     radii, pref = np.empty(h), np.empty(h)
+    legs = np.empty((h, 2, 2))
+    no_boxes = np.zeros((0, 4, 2))
     for j in range(rows.shape[0]):
         e = rows[j]
         half, placed = open_people(
-            kind,
-            seeds[j],
-            key,
-            randomize,
-            h_radius,
-            h_speed,
-            r_radius,
-            size,
-            arena,
-            starts,
-            ends,
-            radii,
-            pref,
-        )
+            kind, seeds[j], key, randomize, h_radius, h_speed, r_radius, size, arena, starts,
+            ends, radii, pref,
+        )  # fmt: skip
         if placed < h:
             return j, placed
-        if owned[e]:
-            free_space(
-                space[e],
-                shapes[e, : n_humans[e]],
-                bodies[e, : n_humans[e] + 1],
-                free_calls[0],
-                free_calls[1],
-                free_calls[2],
-            )
-            owned[e] = False
         goals[e, 0], goals[e, 1] = ROBOT_GOAL_X, ROBOT_GOAL_Y
+        robot_starts[j, 0], robot_starts[j, 1] = ROBOT_START_X, ROBOT_START_Y
         robot_r[e] = r_radius
-        n_humans[e] = h
-        human_r[e, :h] = radii
         box = ((-half, -half), (half, -half), (half, half), (-half, half))
         n_segments[e] = 4
         for k in range(4):
@@ -457,42 +515,55 @@ def load_open_many(
             seg_b[e, k, 0], seg_b[e, k, 1] = box[(k + 1) % 4][0], box[(k + 1) % 4][1]
         n_edges[e] = 0
         n_waypoints[e] = 2
-        for i in range(h):
-            pos[e, i, 0], pos[e, i, 1] = starts[i, 0], starts[i, 1]
-            tape_pos[e, 0, i, 0], tape_pos[e, 0, i, 1] = starts[i, 0], starts[i, 1]
-            vel[e, i, 0] = vel[e, i, 1] = 0.0
-            tape_vel[e, 0, i, 0] = tape_vel[e, 0, i, 1] = 0.0
-            waypoints[e, i, 0, 0], waypoints[e, i, 0, 1] = ends[i, 0], ends[i, 1]
-            waypoints[e, i, 1, 0], waypoints[e, i, 1, 1] = starts[i, 0], starts[i, 1]
-            head[e, i] = math.atan2(ends[i, 1] - starts[i, 1], ends[i, 0] - starts[i, 0])
-            wp_index[e, i] = 0
-            speeds[e, i] = pref[i]
-            stopped[e, i] = pref[i] <= 0.0
-            cap[e, i] = factor * pref[i]
-        # the space: empty, then the discs, then the batch structs and the row markers
-        sp, static = new_space(iterations, solver, space_calls)
-        bodies[e, 0] = static
-        add_discs(
-            sp,
-            starts,
-            radii,
-            bodies[e, 1 : h + 1],
-            shapes[e, :h],
-            disc_calls[0],
-            disc_calls[1],
-            disc_calls[2],
-            disc_calls[3],
-            disc_calls[4],
-            disc_calls[5],
-        )
-        space[e], owned[e] = sp, True
-        data[e] = point_block(blocks[e], records[e], ids[e], layout, fields)
-        n_bodies = index_bodies(
-            sp, blocks[e], ids[e], record_rows[e], layout, fields, body_id, get_bodies,
-            each_body_address,
-        )  # fmt: skip
-        if n_bodies != h + 1:
-            raise RuntimeError("chipmunk iterated another number of bodies than were added")
-        filled[e] = 1
+        for i in range(h):  # walk to the goal, then back to the start
+            legs[i, 0, 0], legs[i, 0, 1] = ends[i, 0], ends[i, 1]
+            legs[i, 1, 0], legs[i, 1, 1] = starts[i, 0], starts[i, 1]
+        _load_crowd(e, starts, legs, radii, pref, no_boxes, world, crowd, chip, calls)
         scenario_seeds[e], lazy[e], cycle[e] = seeds[j], True, cyc
     return rows.shape[0], h
+
+
+@jit
+def load_room_many(rows, seeds, people, walls, world, crowd, chip, calls, robot_starts):
+    """:func:`load_open_many` for the room family: each scenario from
+    :func:`~crowdnav_env.scenarios.room_kernels.room_scene` on the state seeded by
+    ``(seeds[j], family key)``, its ``walls`` (4, 4, 2) and furniture as chipmunk boxes.
+
+    ``people``: (family key, ``room_scene``'s attributes and options, n people, people walk
+    on). Returns ``(loaded, outcome, placed)``: the rows loaded and, when fewer than
+    ``len(rows)``, ``room_scene``'s outcome and walkers placed for row ``loaded``."""
+    key, attributes, options, h, cyc = people
+    goals, robot_r, n_waypoints = world[0], world[1], world[10]
+    scenario_seeds, lazy, cycle = chip[10], chip[11], chip[12]
+    half = options[0]
+    bounds = np.array([-half, -half, half, half])
+    entropy = np.empty(4, dtype=np.uint64)
+    state = np.empty(4, dtype=np.uint64)
+    half_buf = np.zeros(2, dtype=np.uint64)
+    robot = np.empty((2, 2))
+    furniture = np.empty((MAX_FURNITURE, 4, 2))
+    starts, waypoints = np.zeros((h, 2)), np.zeros((h, N_WAYPOINTS, 2))
+    radii, pref = np.zeros(h), np.zeros(h)
+    boxes = np.empty((4 + MAX_FURNITURE, 4, 2))
+    boxes[:4] = walls
+    for j in range(rows.shape[0]):
+        e = rows[j]
+        pcg64.entropy_state(entropy[: pcg64.seed_words(seeds[j], key, entropy)], state)
+        half_buf[:] = 0
+        outcome, n_boxes, placed = room_scene(
+            state, half_buf, attributes, options, robot, furniture, starts, waypoints, radii,
+            pref,
+        )  # fmt: skip
+        if outcome != 0:
+            return j, outcome, placed
+        goals[e, 0], goals[e, 1] = robot[1, 0], robot[1, 1]
+        robot_starts[j, 0], robot_starts[j, 1] = robot[0, 0], robot[0, 1]
+        robot_r[e] = attributes[3]
+        boxes[4 : 4 + n_boxes] = furniture[:n_boxes]
+        p = 4 + n_boxes
+        corners = boxes[:p].copy().reshape(4 * p, 2)
+        _segments(e, bounds, corners, np.full(p, 4, dtype=np.int64), world)
+        n_waypoints[e] = N_WAYPOINTS
+        _load_crowd(e, starts, waypoints, radii, pref, boxes[:p], world, crowd, chip, calls)
+        scenario_seeds[e], lazy[e], cycle[e] = seeds[j], True, cyc
+    return rows.shape[0], 0, 0

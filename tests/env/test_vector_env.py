@@ -344,38 +344,75 @@ def test_gymnasium_make_vec_builds_the_native_vector_env(env_id):
     ref.close()
 
 
-def test_open_families_reset_in_batch_to_the_single_envs_worlds():
-    """The open families' batched resets: each env's scenario (made from its seed when
-    asked), world and candidates are a single env's; a scenario that cannot be made raises
-    the single env's error; the batch's own chipmunk spaces are freed with it."""
+@pytest.mark.parametrize(
+    ("env_id", "options"),
+    [
+        ("CrowdNav-CircleCrossing-v0", {}),
+        ("CrowdNav-v0", {}),  # the room
+        ("CrowdNav-v0", {"n_humans": 9, "scenario_options": {"group_fraction": 0.5}}),
+    ],
+)
+def test_batched_resets_make_the_single_envs_worlds(env_id, options):
+    """The open families' and the room's batched resets: each env's scenario (made from its
+    seed when asked), world, robot start and candidates are a single env's."""
+    from crowdnav_env.sim.chipmunk import NATIVE_DISCS  # batched where compiled discs run
+
+    vec = make_vec(env_id, num_envs=3, **options)
+    assert vec.worlds.batched == NATIVE_DISCS
+    assert not make_vec("CrowdNav-Corridor-v0", num_envs=1).worlds.batched
+    vec.reset(seed=5)
+    for e in range(3):
+        single = gym.make(env_id, **options)
+        single.reset(seed=5 + e)
+        want, got = single.unwrapped.scenario, vec.env_attr(e, "scenario")
+        assert got.seed == want.seed and got.family == want.family
+        for name in ("human_starts", "human_waypoints", "human_radii", "bounds", "robot_start"):
+            np.testing.assert_array_equal(getattr(got, name), getattr(want, name))
+        for mine, theirs in zip(got.obstacles, want.obstacles, strict=True):
+            np.testing.assert_array_equal(mine, theirs)
+        np.testing.assert_array_equal(vec.candidate_points(e), single.unwrapped.candidate_points())
+        np.testing.assert_array_equal(vec.worlds.goals[e], want.robot_goal)
+
+
+def test_batched_resets_fail_and_free_as_the_single_envs():
+    """A scenario that cannot be made raises the single env's error (open families and each
+    way a room fails); the batch's own chipmunk spaces are freed with it."""
     import gc
 
     from crowdnav_env.scenarios import ScenarioGenerationError
 
-    vec = make_vec("CrowdNav-CircleCrossing-v0", num_envs=3)
-    from crowdnav_env.sim.chipmunk import NATIVE_DISCS  # batched where compiled discs run
-
-    assert vec.worlds.open == NATIVE_DISCS and not make_vec("CrowdNav-v0", num_envs=1).worlds.open
-    vec.reset(seed=5)
-    for e in range(3):
-        single = gym.make("CrowdNav-CircleCrossing-v0")
-        single.reset(seed=5 + e)
-        want, got = single.unwrapped.scenario, vec.env_attr(e, "scenario")
-        assert got.seed == want.seed and got.family == want.family == "circle_crossing"
-        for name in ("human_starts", "human_waypoints", "human_radii", "bounds"):
-            np.testing.assert_array_equal(getattr(got, name), getattr(want, name))
-        np.testing.assert_array_equal(vec.candidate_points(e), single.unwrapped.candidate_points())
     crowded = {"n_humans": 20, "scenario_options": {"square_width": 2.0, "arena_half_size": 5.0}}
     with pytest.raises(ScenarioGenerationError) as single_error:
         gym.make("CrowdNav-SquareCrossing-v0", **crowded).reset(seed=0)
     with pytest.raises(ScenarioGenerationError) as vector_error:
         make_vec("CrowdNav-SquareCrossing-v0", num_envs=2, **crowded).reset(seed=0)
     assert str(vector_error.value) == str(single_error.value)
+    rooms = [
+        {
+            "n_humans": 50,
+            "scenario_options": {"room_size": 4.0, "n_furniture": (0, 0), "min_separation": 2.0},
+        },
+        {
+            "n_humans": 40,
+            "scenario_options": {"room_size": 5.0, "group_fraction": 1.0, "min_separation": 2.0},
+        },
+        {
+            "n_humans": 3,
+            "scenario_options": {"room_size": 4.0, "n_furniture": (50, 50), "min_separation": 2.0},
+        },
+    ]
+    for room in rooms:
+        with pytest.raises(ScenarioGenerationError) as single_error:
+            gym.make("CrowdNav-v0", **room).reset(seed=0)
+        with pytest.raises(ScenarioGenerationError) as vector_error:
+            make_vec("CrowdNav-v0", num_envs=2, **room).reset(seed=0)
+        assert str(vector_error.value) == str(single_error.value)
     for _ in range(30):  # build and free many batches' spaces
-        v = make_vec("CrowdNav-DenseCrossing-v0", num_envs=8)
-        v.reset(seed=1)
-        v.step(np.zeros(8, dtype=np.int64))
-        del v
+        for env_id in ("CrowdNav-DenseCrossing-v0", "CrowdNav-v0"):
+            v = make_vec(env_id, num_envs=8)
+            v.reset(seed=1)
+            v.step(np.zeros(8, dtype=np.int64))
+            del v
     gc.collect()
 
 
