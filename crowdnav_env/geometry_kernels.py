@@ -258,3 +258,15 @@ def map_segments(corners, sizes, bounds):
         seg_a[n_edges + k, 0], seg_a[n_edges + k, 1] = box[k][0], box[k][1]
         seg_b[n_edges + k, 0], seg_b[n_edges + k, 1] = box[(k + 1) % 4][0], box[(k + 1) % 4][1]
     return edge_a, edge_b, ids, poly_start, seg_a, seg_b
+
+
+@jit
+def box_corners(cx, cy, w, h, angle, out):
+    """``geometry.box_polygon(cx, cy, w, h, angle)`` into ``out`` (4, 2)."""
+    c, s = math.cos(angle), math.sin(angle)
+    hw, hh = w * 0.5, h * 0.5
+    xs = (-hw, hw, hw, -hw)
+    ys = (-hh, -hh, hh, hh)
+    for k in range(4):
+        out[k, 0] = xs[k] * c - ys[k] * s + cx
+        out[k, 1] = xs[k] * s + ys[k] * c + cy

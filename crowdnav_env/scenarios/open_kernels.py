@@ -1,4 +1,4 @@
-"""The open families' people (``circle_crossing``, ``square_crossing``) made in compiled code.
+"""The open families' and the corridor's people made in compiled code.
 
 :func:`open_people` gives the people :func:`~crowdnav_env.scenarios.make_scenario` gives for
 a seed, bit for bit, without a Python object on the way: the scenario's generator is
@@ -21,7 +21,18 @@ from crowdnav_env.scenarios.crossing import ROBOT_GOAL, ROBOT_START
 from crowdnav_env.scenarios.sampling import BATCH, MAX_TRIES, SPAWN_GAP
 
 #: The families :func:`open_people` makes, and their proposal layouts.
-OPEN_FAMILIES = {"circle_crossing": kernels.CIRCLE, "square_crossing": kernels.SQUARE}
+OPEN_FAMILIES = {
+    "circle_crossing": kernels.CIRCLE,
+    "square_crossing": kernels.SQUARE,
+    "corridor": kernels.CORRIDOR,
+}
+
+
+@jit
+def corridor_size(length, width, n):
+    """The corridor's length (grown so that ``n`` people fit) and its half length and width."""
+    length = max(length, 4.0 + 1.6 * n / max(width - 0.8, 0.7))
+    return length, length / 2, width / 2
 
 
 @jit
@@ -35,16 +46,18 @@ def open_people(
     robot_radius,
     layout_size,
     arena_half_size,
+    separate_goals,
     starts,
     goals,
     radii,
     speeds,
 ):
     """Family ``kind``'s people for scenario ``seed`` (family key ``key``) into ``starts``,
-    ``goals``, ``radii`` and ``speeds`` (n people): ``layout_size`` is the circle's radius
-    or the square's width, ``arena_half_size`` the option's value. Returns the arena's half
-    size (the circle's grows it, as its family does) and the people placed: fewer than n
-    when one found no pair in ``MAX_TRIES`` proposals (the family raises then)."""
+    ``goals``, ``radii`` and ``speeds`` (n people): ``layout_size`` is the circle's radius,
+    the square's width or the corridor's width, ``arena_half_size`` the arena option's value
+    (the corridor's: its length). Returns the arena's half size (the circle's grows it, as
+    its family does; the corridor's length, grown likewise) and the people placed: fewer
+    than n when one found no pair in ``MAX_TRIES`` proposals (the family raises then)."""
     n = radii.shape[0]
     entropy = np.empty(4, dtype=np.uint64)
     state = np.empty(4, dtype=np.uint64)
@@ -67,12 +80,22 @@ def open_people(
         prm = np.array([radius, human_speed])
     else:
         prm = np.array([layout_size])
-    per_round = kernels.DRAWS_PER_PROPOSAL[kind] * BATCH
-    draws = np.empty(per_round)
-    sides = np.zeros(n)
-    min_clear = np.full(n, -np.inf)
     robot_start = np.array([ROBOT_START[0], ROBOT_START[1]])
     robot_goal = np.array([ROBOT_GOAL[0], ROBOT_GOAL[1]])
+    sides = np.zeros(n)
+    if kind == kernels.CORRIDOR:  # the corridor family's proposals and robot
+        arena_half_size, half_l, half_w = corridor_size(arena_half_size, layout_size, n)
+        r_max = 0.3
+        for i in range(n):
+            r_max = max(r_max, radii[i])
+            sides[i] = 1.0 if i % 2 == 0 else -1.0
+        y0, y1 = -half_w + r_max + 0.05, half_w - r_max - 0.05
+        prm = np.array([y0, y1, -half_l + 0.5, half_l - 0.5, half_l])
+        robot_start[0], robot_start[1] = -half_l + 1.0, 0.0
+        robot_goal[0], robot_goal[1] = half_l - 1.0, 0.0
+    per_round = kernels.DRAWS_PER_PROPOSAL[kind] * BATCH
+    draws = np.empty(per_round)
+    min_clear = np.full(n, -np.inf)
     no_points, no_radii, no_polys = np.zeros((0, 2)), np.zeros(0), np.zeros(1, dtype=np.int64)
     for i in range(n):
         placed = i
@@ -94,7 +117,7 @@ def open_people(
                 SPAWN_GAP,
                 no_points,
                 no_radii,
-                True,
+                separate_goals,
                 min_clear,
                 np.zeros(4),
                 no_points,
@@ -112,9 +135,9 @@ def open_people(
 
 def open_family_arguments(
     family: str, params: HumanParams, options: dict[str, Any]
-) -> tuple[int, int, float, float]:
-    """:func:`open_people`'s kind, family key, layout size and arena option for ``family``
-    with scenario ``options`` (their defaults filled in)."""
+) -> tuple[int, int, float, float, bool]:
+    """:func:`open_people`'s kind, family key, layout size, arena option and goal rule for
+    ``family`` with scenario ``options`` (their defaults filled in)."""
     import inspect
 
     defaults = {
@@ -123,10 +146,20 @@ def open_family_arguments(
         if p.kind is inspect.Parameter.KEYWORD_ONLY
     }
     given = {**defaults, **options}
+    if family == "corridor":  # people who walk on may share goal areas
+        separate = (params.on_goal or "new_goal") == "stop"
+        return (
+            OPEN_FAMILIES[family],
+            _family_key(family),
+            float(given["width"]),
+            float(given["length"]),
+            separate,
+        )
     size = given["circle_radius"] if family == "circle_crossing" else given["square_width"]
     return (
         OPEN_FAMILIES[family],
         _family_key(family),
         float(size),
         float(given["arena_half_size"]),
+        True,
     )

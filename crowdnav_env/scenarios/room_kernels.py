@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from crowdnav_env.geometry_kernels import free_cells, inline, jit, map_segments
+from crowdnav_env.geometry_kernels import box_corners, free_cells, inline, jit, map_segments
 from crowdnav_env.scenarios import kernels, pcg64
 from crowdnav_env.scenarios.sampling import BATCH, MAX_TRIES, SPAWN_GAP
 
@@ -37,18 +37,6 @@ OK, NO_LAYOUT, NO_GROUP_SPACE, NO_GROUPS, NO_WALKERS = 0, 1, 2, 3, 4
 def uniform(state, low, high):
     """``Generator.uniform(low, high)``: ``low + (high - low) * random()``."""
     return low + (high - low) * pcg64.next_double(state)
-
-
-@jit
-def box_corners(cx, cy, w, h, angle, out):
-    """``geometry.box_polygon(cx, cy, w, h, angle)`` into ``out`` (4, 2)."""
-    c, s = math.cos(angle), math.sin(angle)
-    hw, hh = w * 0.5, h * 0.5
-    xs = (-hw, hw, hw, -hw)
-    ys = (-hh, -hh, hh, hh)
-    for k in range(4):
-        out[k, 0] = xs[k] * c - ys[k] * s + cx
-        out[k, 1] = xs[k] * s + ys[k] * c + cy
 
 
 @jit

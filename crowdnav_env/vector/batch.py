@@ -12,11 +12,11 @@ frame, as a single env's :class:`~crowdnav_env.sim.tape.CrowdTape` makes, so the
 the same bit for bit. With ``robot_visible=True`` people react to the robot: each env keeps
 its simulator and recorded tape and is stepped one frame a step.
 
-The open families (``circle_crossing``, ``square_crossing``) and the room are reset in batch
-as well: :meth:`WorldBatch.load_batched` makes every resetting env's scenario, world arrays
-and chipmunk space in one compiled call (:func:`~crowdnav_env.vector.kernels.load_open_many`,
-``load_room_many``), and an env's :class:`Scenario` object is only made (from its seed)
-when asked for.
+The open families (``circle_crossing``, ``square_crossing``), the corridor and the room are
+reset in batch as well: :meth:`WorldBatch.load_batched` makes every resetting env's scenario,
+world arrays and chipmunk space in one compiled call
+(:func:`~crowdnav_env.vector.kernels.load_open_many`, ``load_room_many``), and an env's
+:class:`Scenario` object is only made (from its seed) when asked for.
 """
 
 from __future__ import annotations
@@ -117,9 +117,10 @@ class WorldBatch:
         self.edge_a = self.edge_b = self.record_rows = self.records = np.zeros(0)
         for name, (dims, dtype) in _LAYOUT.items():
             setattr(self, name, np.zeros((n, *(self._size(d) for d in dims)), dtype=dtype))
-        #: People ignore the robot in an open family or the room: resets in batch (module
-        #: doc). The batched spaces add their discs in compiled code, so only where that ABI
-        #: holds (``chipmunk.NATIVE_DISCS``; elsewhere each env is loaded as by :meth:`load`).
+        #: People ignore the robot in an open family, the corridor or the room: resets in
+        #: batch (module doc). The batched spaces add their discs in compiled code, so only
+        #: where that ABI holds (``chipmunk.NATIVE_DISCS``; elsewhere each env is loaded as
+        #: by :meth:`load`).
         self.batched = (
             not self.recorded
             and (config.scenario in OPEN_FAMILIES or config.scenario == "room")
@@ -136,17 +137,19 @@ class WorldBatch:
     def _init_batched(self, n: int) -> None:
         c, p = self.config, self.config.human_params
         h = int(p.n_humans)
-        cycle = (p.on_goal or ("new_goal" if c.scenario == "room" else "stop")) == "new_goal"
+        walks_on = c.scenario in ("room", "corridor")  # the families' on_goal defaults
+        cycle = (p.on_goal or ("new_goal" if walks_on else "stop")) == "new_goal"
         self._people: tuple[Any, ...]
         if c.scenario == "room":
             key, attributes, options, walls = room_arguments(p, dict(c.scenario_options))
             self._people = (key, attributes, options, h, cycle)
             self._walls = walls
             boxes = 4 + options[1][1]
-            self._shapes_of = boxes + h
-            sizes = {"W": room_kernels.N_WAYPOINTS, "S": 4 * boxes + 4, "E": 4 * boxes}
+            sizes = {"W": room_kernels.N_WAYPOINTS}
         else:
-            kind, key, size, arena = open_family_arguments(c.scenario, p, dict(c.scenario_options))
+            kind, key, size, arena, separate = open_family_arguments(
+                c.scenario, p, dict(c.scenario_options)
+            )
             self._people = (
                 kind,
                 key,
@@ -156,11 +159,14 @@ class WorldBatch:
                 float(p.robot_radius),
                 size,
                 arena,
+                separate,
                 h,
                 cycle,
             )
-            self._shapes_of = h
-            sizes = {"W": 2, "S": 4, "E": 0}
+            boxes = 2 if c.scenario == "corridor" else 0
+            sizes = {"W": 2}
+        self._shapes_of = boxes + h
+        sizes.update(S=4 * boxes + 4, E=4 * boxes)
         self.robot_starts = np.zeros((n, 2))  # load_batched's robot starts, row by row
         # the spaces load_batched builds are this batch's: their bodies' and shapes' addresses
         self._ids = np.zeros((n, chipmunk.record_rows(h)), dtype=np.uintp)
@@ -253,8 +259,8 @@ class WorldBatch:
         self.filled[env] = 1
 
     def load_batched(self, rows: np.ndarray, seeds: np.ndarray) -> np.ndarray:
-        """Start the episodes of envs ``rows`` (int64) of an open family or the room in
-        scenarios ``seeds`` (int64, one per row) in one compiled call; the same world as
+        """Start the episodes of envs ``rows`` (int64) of an open family, the corridor or the
+        room in scenarios ``seeds`` (int64, one per row) in one compiled call; the same world as
         :meth:`load` of each seed's scenario. Returns the robot's starts (len(rows), 2), a
         view valid until the next call. ``ScenarioGenerationError`` (as the family raises it)
         when a scenario cannot be made: the envs before it are loaded, it and the ones after

@@ -10,11 +10,13 @@ import math
 
 import numpy as np
 
-from crowdnav_env.geometry_kernels import jit, map_segments
+from crowdnav_env.geometry_kernels import box_corners, jit, map_segments
 from crowdnav_env.metrics_kernels import path_shape
 from crowdnav_env.scenarios import pcg64
+from crowdnav_env.scenarios.corridor import WALL_THICKNESS
 from crowdnav_env.scenarios.crossing import ROBOT_GOAL, ROBOT_START
-from crowdnav_env.scenarios.open_kernels import open_people
+from crowdnav_env.scenarios.kernels import CORRIDOR
+from crowdnav_env.scenarios.open_kernels import corridor_size, open_people
 from crowdnav_env.scenarios.room_kernels import MAX_FURNITURE, N_WAYPOINTS, room_scene
 from crowdnav_env.sim.chipmunk_kernels import (
     add_boxes,
@@ -473,52 +475,56 @@ def _segments(e, bounds, corners, sizes, world):
 
 @jit
 def load_open_many(rows, seeds, people, world, crowd, chip, calls, robot_starts):
-    """Start a new episode in envs ``rows`` of an open family, each in scenario ``seeds[j]``:
-    its people from :func:`~crowdnav_env.scenarios.open_kernels.open_people`, the world as
-    :func:`_load_crowd` loads it, the robot's start into ``robot_starts[j]``.
+    """Start a new episode in envs ``rows`` of an open family or the corridor, each in
+    scenario ``seeds[j]``: its people from
+    :func:`~crowdnav_env.scenarios.open_kernels.open_people`, the world as
+    :func:`_load_crowd` loads it (the corridor's walls as boxes), the robot's start into
+    ``robot_starts[j]``.
 
     ``people``: (kind, family key, randomize, human radius, human speed, robot radius,
-    layout size, arena option, n people, people walk on); ``world``, ``crowd`` and ``chip``
-    the batch's arrays (see ``WorldBatch._batch_tuples``); ``calls`` the C addresses.
-    Returns ``(loaded, placed)``: the rows loaded, fewer than ``len(rows)`` when row
-    ``loaded``'s people could not be placed (that env is left as it was, and the rows after
-    it are not loaded), and how many of its people were."""
-    kind, key, randomize, h_radius, h_speed, r_radius, size, arena, h, cyc = people
-    goals, robot_r = world[0], world[1]
-    n_segments, seg_a, seg_b, n_edges, n_waypoints = (
-        world[4],
-        world[5],
-        world[6],
-        world[7],
-        world[10],
-    )
+    layout size, arena option, goals kept apart, n people, people walk on); ``world``,
+    ``crowd`` and ``chip`` the batch's arrays (see ``WorldBatch._batch_tuples``); ``calls``
+    the C addresses. Returns ``(loaded, placed)``: the rows loaded, fewer than ``len(rows)``
+    when row ``loaded``'s people could not be placed (that env is left as it was, and the
+    rows after it are not loaded), and how many of its people were."""
+    kind, key, randomize, h_radius, h_speed, r_radius, size, arena, separate, h, cyc = people
+    goals, robot_r, n_waypoints = world[0], world[1], world[10]
     scenario_seeds, lazy, cycle = chip[10], chip[11], chip[12]
     starts, ends = np.empty((h, 2)), np.empty((h, 2))
     radii, pref = np.empty(h), np.empty(h)
     legs = np.empty((h, 2, 2))
-    no_boxes = np.zeros((0, 4, 2))
+    corridor = kind == CORRIDOR
+    walls = np.empty((2 if corridor else 0, 4, 2))
+    sizes = np.full(walls.shape[0], 4, dtype=np.int64)
     for j in range(rows.shape[0]):
         e = rows[j]
         half, placed = open_people(
-            kind, seeds[j], key, randomize, h_radius, h_speed, r_radius, size, arena, starts,
-            ends, radii, pref,
+            kind, seeds[j], key, randomize, h_radius, h_speed, r_radius, size, arena, separate,
+            starts, ends, radii, pref,
         )  # fmt: skip
         if placed < h:
             return j, placed
-        goals[e, 0], goals[e, 1] = ROBOT_GOAL_X, ROBOT_GOAL_Y
-        robot_starts[j, 0], robot_starts[j, 1] = ROBOT_START_X, ROBOT_START_Y
+        if corridor:  # ``half`` is the corridor's length
+            _, half_l, half_w = corridor_size(half, size, h)
+            box_corners(0.0, half_w + WALL_THICKNESS / 2, half, WALL_THICKNESS, 0.0, walls[0])
+            box_corners(0.0, -half_w - WALL_THICKNESS / 2, half, WALL_THICKNESS, 0.0, walls[1])
+            bounds = np.array([-half_l, -half_w, half_l, half_w])
+            robot_starts[j, 0], robot_starts[j, 1] = -half_l + 1.0, 0.0
+            goals[e, 0], goals[e, 1] = half_l - 1.0, 0.0
+        else:
+            bounds = np.array([-half, -half, half, half])
+            robot_starts[j, 0], robot_starts[j, 1] = ROBOT_START_X, ROBOT_START_Y
+            goals[e, 0], goals[e, 1] = ROBOT_GOAL_X, ROBOT_GOAL_Y
         robot_r[e] = r_radius
-        box = ((-half, -half), (half, -half), (half, half), (-half, half))
-        n_segments[e] = 4
-        for k in range(4):
-            seg_a[e, k, 0], seg_a[e, k, 1] = box[k][0], box[k][1]
-            seg_b[e, k, 0], seg_b[e, k, 1] = box[(k + 1) % 4][0], box[(k + 1) % 4][1]
-        n_edges[e] = 0
+        _segments(e, bounds, walls.reshape(4 * walls.shape[0], 2), sizes, world)
         n_waypoints[e] = 2
-        for i in range(h):  # walk to the goal, then back to the start
+        for i in range(h):  # the goal, then back: the start (the corridor's: the other end)
             legs[i, 0, 0], legs[i, 0, 1] = ends[i, 0], ends[i, 1]
-            legs[i, 1, 0], legs[i, 1, 1] = starts[i, 0], starts[i, 1]
-        _load_crowd(e, starts, legs, radii, pref, no_boxes, world, crowd, chip, calls)
+            if corridor:
+                legs[i, 1, 0], legs[i, 1, 1] = -ends[i, 0], ends[i, 1]
+            else:
+                legs[i, 1, 0], legs[i, 1, 1] = starts[i, 0], starts[i, 1]
+        _load_crowd(e, starts, legs, radii, pref, walls, world, crowd, chip, calls)
         scenario_seeds[e], lazy[e], cycle[e] = seeds[j], True, cyc
     return rows.shape[0], h
 

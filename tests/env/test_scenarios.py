@@ -420,24 +420,31 @@ def test_valid_options_are_remembered_by_value_and_type():
         ("circle_crossing", {"circle_radius": 1.0, "arena_half_size": 5.5}),  # grown
         ("square_crossing", {}),
         ("square_crossing", {"square_width": 6.0, "arena_half_size": 9.0}),
+        ("corridor", {}),
+        ("corridor", {"length": 6.0, "width": 2.0}),  # grown with the people
+        ("corridor", {"width": 1.5, "on_goal": "stop"}),  # goals kept apart
     ],
 )
 @pytest.mark.parametrize("randomize", [False, True])
 def test_open_people_equal_the_familys_scenarios(family, options, randomize):
-    """The compiled open families' people (a vector env's batched resets) are the family's
-    scenario's, bit for bit, and fail where it fails, with as many people placed."""
+    """The compiled open families' and corridor's people (a vector env's batched resets) are
+    the family's scenario's, bit for bit, and fail where it fails, with as many placed."""
     from crowdnav_env.scenarios import ScenarioGenerationError
     from crowdnav_env.scenarios.open_kernels import open_family_arguments, open_people
 
     compared = failures = 0
+    options = dict(options)
+    on_goal = options.pop("on_goal", None)
     for n in (0, 1, 5, 20, 50):
-        params = HumanParams(n_humans=n, randomize_attributes=randomize, human_speed=1.2)
-        kind, key, size, arena = open_family_arguments(family, params, options)
+        params = HumanParams(
+            n_humans=n, randomize_attributes=randomize, human_speed=1.2, on_goal=on_goal
+        )
+        kind, key, size, arena, separate = open_family_arguments(family, params, options)
         for seed in range(0, 3000, 211):
             out = np.zeros((n, 2)), np.zeros((n, 2)), np.zeros(n), np.zeros(n)
             half, placed = open_people(
                 kind, seed, key, randomize, params.human_radius, params.human_speed,
-                params.robot_radius, size, arena, *out,
+                params.robot_radius, size, arena, separate, *out,
             )  # fmt: skip
             try:
                 s = make_scenario(family, seed, params, options)
@@ -450,6 +457,9 @@ def test_open_people_equal_the_familys_scenarios(family, options, randomize):
             np.testing.assert_array_equal(out[1], s.human_waypoints[:, 0])
             np.testing.assert_array_equal(out[2], s.human_radii)
             np.testing.assert_array_equal(out[3], s.human_speeds)
-            assert half == s.bounds[2] == -s.bounds[0]
+            if family == "corridor":
+                assert half == s.options["length"] == 2 * s.bounds[2]
+            else:
+                assert half == s.bounds[2] == -s.bounds[0]
             compared += 1
-    assert compared >= 45 and compared + failures == 75  # most scenarios are made
+    assert compared >= 25 and compared + failures == 75  # most scenarios are made

@@ -349,17 +349,19 @@ def test_gymnasium_make_vec_builds_the_native_vector_env(env_id):
     [
         ("CrowdNav-CircleCrossing-v0", {}),
         ("CrowdNav-v0", {}),  # the room
+        ("CrowdNav-Corridor-v0", {"n_humans": 12}),
+        ("CrowdNav-Corridor-v0", {"on_goal": "stop", "scenario_options": {"width": 2.0}}),
         ("CrowdNav-v0", {"n_humans": 9, "scenario_options": {"group_fraction": 0.5}}),
     ],
 )
 def test_batched_resets_make_the_single_envs_worlds(env_id, options):
-    """The open families' and the room's batched resets: each env's scenario (made from its
-    seed when asked), world, robot start and candidates are a single env's."""
+    """The open families', the corridor's and the room's batched resets: each env's scenario
+    (made from its seed when asked), world, robot start and candidates are a single env's."""
     from crowdnav_env.sim.chipmunk import NATIVE_DISCS  # batched where compiled discs run
 
     vec = make_vec(env_id, num_envs=3, **options)
     assert vec.worlds.batched == NATIVE_DISCS
-    assert not make_vec("CrowdNav-Corridor-v0", num_envs=1).worlds.batched
+    assert not make_vec("CrowdNav-Mixed-v0", num_envs=1).worlds.batched
     vec.reset(seed=5)
     for e in range(3):
         single = gym.make(env_id, **options)
