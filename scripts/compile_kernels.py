@@ -33,8 +33,8 @@ def main() -> None:
     env = gym.make("CrowdNav-v0")
     obs, _ = env.reset(seed=1)
     RRTStarExpert(env).predict(obs)  # the expert's planner and cost features
-    for scenario in ("room", "circle_crossing"):  # the batched crowds; the open families'
-        vec = CrowdNavVectorEnv(2, scenario=scenario)  # batched resets
+    for scenario in ("room", "circle_crossing", "corridor", "mixed"):  # batched crowds, resets
+        vec = CrowdNavVectorEnv(2, scenario=scenario)
         vec.reset(seed=0)
         vec.step(np.zeros(2, dtype=np.int64))
     print(f"kernels compiled in {time.perf_counter() - start:.0f} s", flush=True)

@@ -58,10 +58,33 @@ def open_people(
     (the corridor's: its length). Returns the arena's half size (the circle's grows it, as
     its family does; the corridor's length, grown likewise) and the people placed: fewer
     than n when one found no pair in ``MAX_TRIES`` proposals (the family raises then)."""
-    n = radii.shape[0]
     entropy = np.empty(4, dtype=np.uint64)
     state = np.empty(4, dtype=np.uint64)
     pcg64.entropy_state(entropy[: pcg64.seed_words(seed, key, entropy)], state)
+    return open_people_from(
+        kind, state, randomize, human_radius, human_speed, robot_radius, layout_size,
+        arena_half_size, separate_goals, starts, goals, radii, speeds,
+    )  # fmt: skip
+
+
+@jit
+def open_people_from(
+    kind,
+    state,
+    randomize,
+    human_radius,
+    human_speed,
+    robot_radius,
+    layout_size,
+    arena_half_size,
+    separate_goals,
+    starts,
+    goals,
+    radii,
+    speeds,
+):
+    """:func:`open_people` drawing from the PCG64 ``state`` (4,) (stepped in place)."""
+    n = radii.shape[0]
     if randomize:  # rng.uniform(0.3, 0.5, n), then rng.uniform(0.5, 1.5, n)
         for i in range(n):
             radii[i] = 0.3 + (0.5 - 0.3) * pcg64.next_double(state)

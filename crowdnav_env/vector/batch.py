@@ -29,6 +29,8 @@ import numpy as np
 from crowdnav_env.config import CrowdNavConfig
 from crowdnav_env.env import new_crowd
 from crowdnav_env.scenarios import Scenario, ScenarioGenerationError, make_scenario, room_kernels
+from crowdnav_env.scenarios.base import _family_key
+from crowdnav_env.scenarios.mixed import MIXED_FAMILIES
 from crowdnav_env.scenarios.open_kernels import OPEN_FAMILIES, open_family_arguments
 from crowdnav_env.scenarios.room import failure, room_arguments
 from crowdnav_env.sim import chipmunk, chipmunk_kernels
@@ -123,7 +125,7 @@ class WorldBatch:
         #: by :meth:`load`).
         self.batched = (
             not self.recorded
-            and (config.scenario in OPEN_FAMILIES or config.scenario == "room")
+            and (config.scenario in OPEN_FAMILIES or config.scenario in ("room", "mixed"))
             and chipmunk.NATIVE_DISCS
         )
         self._seeds = np.zeros(n, dtype=np.int64)  # the scenario seeds of load_batched's envs
@@ -137,37 +139,25 @@ class WorldBatch:
     def _init_batched(self, n: int) -> None:
         c, p = self.config, self.config.human_params
         h = int(p.n_humans)
-        walks_on = c.scenario in ("room", "corridor")  # the families' on_goal defaults
-        cycle = (p.on_goal or ("new_goal" if walks_on else "stop")) == "new_goal"
         self._people: tuple[Any, ...]
-        if c.scenario == "room":
-            key, attributes, options, walls = room_arguments(p, dict(c.scenario_options))
-            self._people = (key, attributes, options, h, cycle)
-            self._walls = walls
-            boxes = 4 + options[1][1]
-            sizes = {"W": room_kernels.N_WAYPOINTS}
+        self._walls = np.zeros((4, 4, 2))
+        if c.scenario == "mixed":
+            self._init_mixed(h, dict(c.scenario_options))
+            boxes, sizes = self._mixed_boxes, {"W": self._mixed_waypoints}
+        elif c.scenario == "room":
+            key, room = self._room_people(h, dict(c.scenario_options))
+            self._people = (key, *room)
+            boxes, sizes = 4 + room[1][1][1], {"W": room_kernels.N_WAYPOINTS}
         else:
             kind, key, size, arena, separate = open_family_arguments(
                 c.scenario, p, dict(c.scenario_options)
             )
-            self._people = (
-                kind,
-                key,
-                bool(p.randomize_attributes),
-                float(p.human_radius),
-                float(p.human_speed),
-                float(p.robot_radius),
-                size,
-                arena,
-                separate,
-                h,
-                cycle,
-            )
-            boxes = 2 if c.scenario == "corridor" else 0
-            sizes = {"W": 2}
+            self._people = (kind, key, *self._open_people(size, arena, separate, c.scenario))
+            boxes, sizes = (2 if c.scenario == "corridor" else 0), {"W": 2}
         self._shapes_of = boxes + h
         sizes.update(S=4 * boxes + 4, E=4 * boxes)
         self.robot_starts = np.zeros((n, 2))  # load_batched's robot starts, row by row
+        self._drawn = np.zeros(n, dtype=np.int64)  # the mixed family's drawn families
         # the spaces load_batched builds are this batch's: their bodies' and shapes' addresses
         self._ids = np.zeros((n, chipmunk.record_rows(h)), dtype=np.uintp)
         self._bodies = np.zeros((n, h + 1), dtype=np.int64)
@@ -192,6 +182,68 @@ class WorldBatch:
             self, _free_owned, self.space, self._shapes, self._n_shapes, self._bodies,
             self.n_humans, self._owned,
         )  # fmt: skip
+
+    def _cycle(self, family: str) -> bool:
+        """Whether ``family``'s people walk on through their waypoints (its on_goal)."""
+        default = "new_goal" if family in ("room", "corridor") else "stop"
+        return (self.config.human_params.on_goal or default) == "new_goal"
+
+    def _open_people(
+        self, size: float, arena: float, separate: bool, family: str
+    ) -> tuple[Any, ...]:
+        """``kernels._open_row``'s people of ``family`` (its layout size, arena option and
+        goal rule)."""
+        p = self.config.human_params
+        return (
+            bool(p.randomize_attributes),
+            float(p.human_radius),
+            float(p.human_speed),
+            float(p.robot_radius),
+            size,
+            arena,
+            separate,
+            int(p.n_humans),
+            self._cycle(family),
+        )
+
+    def _room_people(self, h: int, options: dict[str, Any]) -> tuple[int, tuple[Any, ...]]:
+        """The room's family key and ``kernels._room_row``'s ``room`` (its walls kept)."""
+        key, attributes, room_options, walls = room_arguments(self.config.human_params, options)
+        self._walls = walls
+        return key, (attributes, room_options, h, self._cycle("room"))
+
+    def _init_mixed(self, h: int, options: dict[str, Any]) -> None:
+        """The mixed family's arguments: per listed family its kind and numbers (the
+        families' default options, as ``mixed`` makes them)."""
+        p = self.config.human_params
+        self._families = tuple(options.get("families", MIXED_FAMILIES))
+        rows = []
+        for family in self._families:
+            if family == "room":
+                rows.append((kernels.ROOM, 0.0, 0.0, False, self._cycle(family)))
+            else:
+                kind, _, size, arena, separate = open_family_arguments(family, p, {})
+                rows.append((kind, size, arena, separate, self._cycle(family)))
+        kinds, sizes, arenas, separates, cycles = zip(*rows, strict=True)
+        self._mixed = (
+            np.array(kinds, dtype=np.int64),
+            np.array(sizes),
+            np.array(arenas),
+            np.array(separates, dtype=np.bool_),
+            np.array(cycles, dtype=np.bool_),
+        )
+        _, self._room = self._room_people(h, {})
+        self._people = (
+            _family_key("mixed"),
+            bool(p.randomize_attributes),
+            float(p.human_radius),
+            float(p.human_speed),
+            float(p.robot_radius),
+            h,
+        )
+        room = "room" in self._families
+        self._mixed_boxes = 4 + self._room[1][1][1] if room else 2 * ("corridor" in self._families)
+        self._mixed_waypoints = room_kernels.N_WAYPOINTS if room else 2
 
     def _no_copies(self, *_: object) -> NoReturn:
         raise TypeError(
@@ -258,13 +310,13 @@ class WorldBatch:
         self.space[env], self.data[env] = space.space, space.data
         self.filled[env] = 1
 
-    def load_batched(self, rows: np.ndarray, seeds: np.ndarray) -> np.ndarray:
-        """Start the episodes of envs ``rows`` (int64) of an open family, the corridor or the
-        room in scenarios ``seeds`` (int64, one per row) in one compiled call; the same world as
-        :meth:`load` of each seed's scenario. Returns the robot's starts (len(rows), 2), a
-        view valid until the next call. ``ScenarioGenerationError`` (as the family raises it)
-        when a scenario cannot be made: the envs before it are loaded, it and the ones after
-        it are not."""
+    def load_batched(self, rows: np.ndarray, seeds: np.ndarray) -> tuple[np.ndarray, list[str]]:
+        """Start the episodes of envs ``rows`` (int64) of an open family, the corridor, the
+        room or the mixed family in scenarios ``seeds`` (int64, one per row) in one compiled
+        call; the same world as :meth:`load` of each seed's scenario. Returns the robot's
+        starts (len(rows), 2), a view valid until the next call, and each row's family.
+        ``ScenarioGenerationError`` (as the family raises it) when a scenario cannot be
+        made: the envs before it are loaded, it and the ones after it are not."""
         listed = rows.tolist()
         for env in listed:
             if self.spaces[env] is not None:  # built by load: freed by its own finaliser
@@ -273,30 +325,40 @@ class WorldBatch:
             self._batch_arrays = self._batch_tuples()
         world, crowd, chip = self._batch_arrays
         starts = self.robot_starts[: len(rows)]
-        if self.config.scenario == "room":
+        family = self.config.scenario
+        outcome = -1
+        if family == "mixed":
+            drawn = self._drawn[: len(rows)]
+            loaded, outcome, placed = kernels.load_mixed_many(
+                rows, seeds, self._people, self._mixed, self._room, self._walls, world, crowd,
+                chip, self._calls, starts, drawn,
+            )  # fmt: skip
+            families = [self._families[k] for k in drawn[: min(loaded + 1, len(rows))].tolist()]
+        elif family == "room":
             loaded, outcome, placed = kernels.load_room_many(
                 rows, seeds, self._people, self._walls, world, crowd, chip, self._calls, starts
             )
+            families = [family] * len(rows)
         else:
             loaded, placed = kernels.load_open_many(
                 rows, seeds, self._people, world, crowd, chip, self._calls, starts
             )
+            families = [family] * len(rows)
         for env in listed[:loaded]:
             self.scenarios[env] = None
             self._worlds[env] = None
         if loaded < len(rows):
-            raise ScenarioGenerationError(
-                self._failure(outcome if self.config.scenario == "room" else -1, placed)
-            )
-        return starts
+            raise ScenarioGenerationError(self._failure(families[loaded], outcome, placed))
+        return starts, families
 
-    def _failure(self, outcome: int, placed: int) -> str:
-        """Why a batched scenario could not be made (the family's message)."""
+    def _failure(self, family: str, outcome: int, placed: int) -> str:
+        """Why a batched scenario of ``family`` could not be made (the family's message)."""
         h = int(self.config.human_params.n_humans)
-        if outcome >= 0:  # the room
-            return failure(outcome, h, self._people[1][4], placed)
+        if family == "room":
+            attributes = self._room[0] if self.config.scenario == "mixed" else self._people[1]
+            return failure(outcome, h, attributes[4], placed)
         return (
-            f"could not place {h} people in {self.config.scenario} without overlaps "
+            f"could not place {h} people in {family} without overlaps "
             f"(placed {placed}); use fewer people or a larger space"
         )
 

@@ -274,9 +274,9 @@ class CrowdNavVectorEnv(VectorEnv):
                 [self._next_seed(env, fresh, scenario_seeds) for env in rows.tolist()],
                 dtype=np.int64,
             )
-            starts = self.worlds.load_batched(rows, drawn)
+            starts, families = self.worlds.load_batched(rows, drawn)
             self._scenario_seeds[rows] = drawn
-            seed_out[rows], family_out[rows], has[rows] = drawn, self.config.scenario, True
+            seed_out[rows], family_out[rows], has[rows] = drawn, families, True
         else:  # the scenario objects made in Python, an env at a time
             starts = np.empty((len(rows), 2))
             c = self.config

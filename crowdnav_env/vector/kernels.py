@@ -10,13 +10,13 @@ import math
 
 import numpy as np
 
-from crowdnav_env.geometry_kernels import box_corners, jit, map_segments
+from crowdnav_env.geometry_kernels import box_corners, inline, jit, map_segments
 from crowdnav_env.metrics_kernels import path_shape
-from crowdnav_env.scenarios import pcg64
+from crowdnav_env.scenarios import pcg64, room_kernels
 from crowdnav_env.scenarios.corridor import WALL_THICKNESS
 from crowdnav_env.scenarios.crossing import ROBOT_GOAL, ROBOT_START
 from crowdnav_env.scenarios.kernels import CORRIDOR
-from crowdnav_env.scenarios.open_kernels import corridor_size, open_people
+from crowdnav_env.scenarios.open_kernels import corridor_size, open_people_from
 from crowdnav_env.scenarios.room_kernels import MAX_FURNITURE, N_WAYPOINTS, room_scene
 from crowdnav_env.sim.chipmunk_kernels import (
     add_boxes,
@@ -31,6 +31,9 @@ from crowdnav_env.sim.world_kernels import observe_row, transition_row
 
 ROBOT_GOAL_X, ROBOT_GOAL_Y = float(ROBOT_GOAL[0]), float(ROBOT_GOAL[1])
 ROBOT_START_X, ROBOT_START_Y = float(ROBOT_START[0]), float(ROBOT_START[1])
+#: The mixed family's kind of the room (the open families' and corridor's are
+#: ``scenarios.kernels``' proposal kinds).
+ROOM = 4
 
 
 @jit
@@ -474,102 +477,180 @@ def _segments(e, bounds, corners, sizes, world):
 
 
 @jit
-def load_open_many(rows, seeds, people, world, crowd, chip, calls, robot_starts):
-    """Start a new episode in envs ``rows`` of an open family or the corridor, each in
-    scenario ``seeds[j]``: its people from
-    :func:`~crowdnav_env.scenarios.open_kernels.open_people`, the world as
-    :func:`_load_crowd` loads it (the corridor's walls as boxes), the robot's start into
-    ``robot_starts[j]``.
-
-    ``people``: (kind, family key, randomize, human radius, human speed, robot radius,
-    layout size, arena option, goals kept apart, n people, people walk on); ``world``,
-    ``crowd`` and ``chip`` the batch's arrays (see ``WorldBatch._batch_tuples``); ``calls``
-    the C addresses. Returns ``(loaded, placed)``: the rows loaded, fewer than ``len(rows)``
-    when row ``loaded``'s people could not be placed (that env is left as it was, and the
-    rows after it are not loaded), and how many of its people were."""
-    kind, key, randomize, h_radius, h_speed, r_radius, size, arena, separate, h, cyc = people
-    goals, robot_r, n_waypoints = world[0], world[1], world[10]
-    scenario_seeds, lazy, cycle = chip[10], chip[11], chip[12]
+def _open_row(e, j, kind, state, people, world, crowd, chip, calls, robot_starts):
+    """Env ``e``'s new episode in an open family or the corridor (``kind``), its people drawn
+    from ``state``: the world as :func:`_load_crowd` loads it (the corridor's walls as
+    boxes), the robot's start into ``robot_starts[j]``. ``people``: (randomize, human
+    radius, human speed, robot radius, layout size, arena option, goals kept apart, n
+    people, people walk on). Returns the people placed (fewer than n: nothing is loaded)."""
+    randomize, h_radius, h_speed, r_radius, size, arena, separate, h, cyc = people
+    goals, robot_r, n_waypoints, cycle = world[0], world[1], world[10], chip[12]
     starts, ends = np.empty((h, 2)), np.empty((h, 2))
     radii, pref = np.empty(h), np.empty(h)
-    legs = np.empty((h, 2, 2))
+    half, placed = open_people_from(
+        kind, state, randomize, h_radius, h_speed, r_radius, size, arena, separate, starts,
+        ends, radii, pref,
+    )  # fmt: skip
+    if placed < h:
+        return placed
     corridor = kind == CORRIDOR
     walls = np.empty((2 if corridor else 0, 4, 2))
+    if corridor:  # ``half`` is the corridor's length
+        _, half_l, half_w = corridor_size(half, size, h)
+        box_corners(0.0, half_w + WALL_THICKNESS / 2, half, WALL_THICKNESS, 0.0, walls[0])
+        box_corners(0.0, -half_w - WALL_THICKNESS / 2, half, WALL_THICKNESS, 0.0, walls[1])
+        bounds = np.array([-half_l, -half_w, half_l, half_w])
+        robot_starts[j, 0], robot_starts[j, 1] = -half_l + 1.0, 0.0
+        goals[e, 0], goals[e, 1] = half_l - 1.0, 0.0
+    else:
+        bounds = np.array([-half, -half, half, half])
+        robot_starts[j, 0], robot_starts[j, 1] = ROBOT_START_X, ROBOT_START_Y
+        goals[e, 0], goals[e, 1] = ROBOT_GOAL_X, ROBOT_GOAL_Y
+    robot_r[e] = r_radius
     sizes = np.full(walls.shape[0], 4, dtype=np.int64)
-    for j in range(rows.shape[0]):
-        e = rows[j]
-        half, placed = open_people(
-            kind, seeds[j], key, randomize, h_radius, h_speed, r_radius, size, arena, separate,
-            starts, ends, radii, pref,
-        )  # fmt: skip
-        if placed < h:
-            return j, placed
-        if corridor:  # ``half`` is the corridor's length
-            _, half_l, half_w = corridor_size(half, size, h)
-            box_corners(0.0, half_w + WALL_THICKNESS / 2, half, WALL_THICKNESS, 0.0, walls[0])
-            box_corners(0.0, -half_w - WALL_THICKNESS / 2, half, WALL_THICKNESS, 0.0, walls[1])
-            bounds = np.array([-half_l, -half_w, half_l, half_w])
-            robot_starts[j, 0], robot_starts[j, 1] = -half_l + 1.0, 0.0
-            goals[e, 0], goals[e, 1] = half_l - 1.0, 0.0
+    _segments(e, bounds, walls.reshape(4 * walls.shape[0], 2), sizes, world)
+    n_waypoints[e] = 2
+    legs = np.empty((h, 2, 2))
+    for i in range(h):  # the goal, then back: the start (the corridor's: the other end)
+        legs[i, 0, 0], legs[i, 0, 1] = ends[i, 0], ends[i, 1]
+        if corridor:
+            legs[i, 1, 0], legs[i, 1, 1] = -ends[i, 0], ends[i, 1]
         else:
-            bounds = np.array([-half, -half, half, half])
-            robot_starts[j, 0], robot_starts[j, 1] = ROBOT_START_X, ROBOT_START_Y
-            goals[e, 0], goals[e, 1] = ROBOT_GOAL_X, ROBOT_GOAL_Y
-        robot_r[e] = r_radius
-        _segments(e, bounds, walls.reshape(4 * walls.shape[0], 2), sizes, world)
-        n_waypoints[e] = 2
-        for i in range(h):  # the goal, then back: the start (the corridor's: the other end)
-            legs[i, 0, 0], legs[i, 0, 1] = ends[i, 0], ends[i, 1]
-            if corridor:
-                legs[i, 1, 0], legs[i, 1, 1] = -ends[i, 0], ends[i, 1]
-            else:
-                legs[i, 1, 0], legs[i, 1, 1] = starts[i, 0], starts[i, 1]
-        _load_crowd(e, starts, legs, radii, pref, walls, world, crowd, chip, calls)
-        scenario_seeds[e], lazy[e], cycle[e] = seeds[j], True, cyc
-    return rows.shape[0], h
+            legs[i, 1, 0], legs[i, 1, 1] = starts[i, 0], starts[i, 1]
+    _load_crowd(e, starts, legs, radii, pref, walls, world, crowd, chip, calls)
+    cycle[e] = cyc
+    return h
 
 
 @jit
-def load_room_many(rows, seeds, people, walls, world, crowd, chip, calls, robot_starts):
-    """:func:`load_open_many` for the room family: each scenario from
-    :func:`~crowdnav_env.scenarios.room_kernels.room_scene` on the state seeded by
-    ``(seeds[j], family key)``, its ``walls`` (4, 4, 2) and furniture as chipmunk boxes.
-
-    ``people``: (family key, ``room_scene``'s attributes and options, n people, people walk
-    on). Returns ``(loaded, outcome, placed)``: the rows loaded and, when fewer than
-    ``len(rows)``, ``room_scene``'s outcome and walkers placed for row ``loaded``."""
-    key, attributes, options, h, cyc = people
-    goals, robot_r, n_waypoints = world[0], world[1], world[10]
-    scenario_seeds, lazy, cycle = chip[10], chip[11], chip[12]
+def _room_row(e, j, state, half_buf, room, walls, world, crowd, chip, calls, robot_starts):
+    """Env ``e``'s new episode in the room, its scenario from
+    :func:`~crowdnav_env.scenarios.room_kernels.room_scene` on ``state`` and ``half_buf``,
+    its ``walls`` (4, 4, 2) and furniture as chipmunk boxes. ``room``: (``room_scene``'s
+    attributes and options, n people, people walk on). Returns ``room_scene``'s outcome and
+    walkers placed (nothing is loaded unless the outcome is 0)."""
+    attributes, options, h, cyc = room
+    goals, robot_r, n_waypoints, cycle = world[0], world[1], world[10], chip[12]
     half = options[0]
-    bounds = np.array([-half, -half, half, half])
-    entropy = np.empty(4, dtype=np.uint64)
-    state = np.empty(4, dtype=np.uint64)
-    half_buf = np.zeros(2, dtype=np.uint64)
     robot = np.empty((2, 2))
     furniture = np.empty((MAX_FURNITURE, 4, 2))
     starts, waypoints = np.zeros((h, 2)), np.zeros((h, N_WAYPOINTS, 2))
     radii, pref = np.zeros(h), np.zeros(h)
-    boxes = np.empty((4 + MAX_FURNITURE, 4, 2))
+    outcome, n_boxes, placed = room_scene(
+        state, half_buf, attributes, options, robot, furniture, starts, waypoints, radii, pref
+    )
+    if outcome != 0:
+        return outcome, placed
+    goals[e, 0], goals[e, 1] = robot[1, 0], robot[1, 1]
+    robot_starts[j, 0], robot_starts[j, 1] = robot[0, 0], robot[0, 1]
+    robot_r[e] = attributes[3]
+    p = 4 + n_boxes
+    boxes = np.empty((p, 4, 2))
     boxes[:4] = walls
+    boxes[4:] = furniture[:n_boxes]
+    bounds = np.array([-half, -half, half, half])
+    _segments(e, bounds, boxes.reshape(4 * p, 2), np.full(p, 4, dtype=np.int64), world)
+    n_waypoints[e] = N_WAYPOINTS
+    _load_crowd(e, starts, waypoints, radii, pref, boxes, world, crowd, chip, calls)
+    cycle[e] = cyc
+    return 0, placed
+
+
+@inline
+def _seeded(seed, key, entropy, state):
+    """``state`` seeded as ``seeded_generator(seed, key)`` seeds its PCG64."""
+    pcg64.entropy_state(entropy[: pcg64.seed_words(seed, key, entropy)], state)
+
+
+@jit
+def load_open_many(rows, seeds, people, world, crowd, chip, calls, robot_starts):
+    """Start a new episode in envs ``rows`` of an open family or the corridor, each in
+    scenario ``seeds[j]``: its people from
+    :func:`~crowdnav_env.scenarios.open_kernels.open_people`, loaded by :func:`_open_row`.
+
+    ``people``: (kind, family key, then :func:`_open_row`'s people); ``world``, ``crowd``
+    and ``chip`` the batch's arrays (see ``WorldBatch._batch_tuples``); ``calls`` the C
+    addresses. Returns ``(loaded, placed)``: the rows loaded, fewer than ``len(rows)`` when
+    row ``loaded``'s people could not be placed (that env is left as it was, and the rows
+    after it are not loaded), and how many of its people were."""
+    kind, key, row_people = people[0], people[1], people[2:]
+    scenario_seeds, lazy = chip[10], chip[11]
+    entropy = np.empty(4, dtype=np.uint64)
+    state = np.empty(4, dtype=np.uint64)
     for j in range(rows.shape[0]):
         e = rows[j]
-        pcg64.entropy_state(entropy[: pcg64.seed_words(seeds[j], key, entropy)], state)
+        _seeded(seeds[j], key, entropy, state)
+        placed = _open_row(e, j, kind, state, row_people, world, crowd, chip, calls, robot_starts)
+        if placed < row_people[7]:
+            return j, placed
+        scenario_seeds[e], lazy[e] = seeds[j], True
+    return rows.shape[0], row_people[7]
+
+
+@jit
+def load_room_many(rows, seeds, people, walls, world, crowd, chip, calls, robot_starts):
+    """:func:`load_open_many` for the room family (:func:`_room_row`), each scenario drawn
+    from the state seeded by ``(seeds[j], family key)``. ``people``: (family key, then
+    :func:`_room_row`'s ``room``). Returns ``(loaded, outcome, placed)``: the rows loaded
+    and, when fewer than ``len(rows)``, ``room_scene``'s outcome and walkers placed for row
+    ``loaded``."""
+    key, room = people[0], people[1:]
+    scenario_seeds, lazy = chip[10], chip[11]
+    entropy = np.empty(4, dtype=np.uint64)
+    state = np.empty(4, dtype=np.uint64)
+    half_buf = np.zeros(2, dtype=np.uint64)
+    for j in range(rows.shape[0]):
+        e = rows[j]
+        _seeded(seeds[j], key, entropy, state)
         half_buf[:] = 0
-        outcome, n_boxes, placed = room_scene(
-            state, half_buf, attributes, options, robot, furniture, starts, waypoints, radii,
-            pref,
-        )  # fmt: skip
+        outcome, placed = _room_row(
+            e, j, state, half_buf, room, walls, world, crowd, chip, calls, robot_starts
+        )
         if outcome != 0:
             return j, outcome, placed
-        goals[e, 0], goals[e, 1] = robot[1, 0], robot[1, 1]
-        robot_starts[j, 0], robot_starts[j, 1] = robot[0, 0], robot[0, 1]
-        robot_r[e] = attributes[3]
-        boxes[4 : 4 + n_boxes] = furniture[:n_boxes]
-        p = 4 + n_boxes
-        corners = boxes[:p].copy().reshape(4 * p, 2)
-        _segments(e, bounds, corners, np.full(p, 4, dtype=np.int64), world)
-        n_waypoints[e] = N_WAYPOINTS
-        _load_crowd(e, starts, waypoints, radii, pref, boxes[:p], world, crowd, chip, calls)
-        scenario_seeds[e], lazy[e], cycle[e] = seeds[j], True, cyc
+        scenario_seeds[e], lazy[e] = seeds[j], True
+    return rows.shape[0], 0, 0
+
+
+@jit
+def load_mixed_many(rows, seeds, people, families, room, walls, world, crowd, chip, calls,
+                    robot_starts, drawn):  # fmt: skip
+    """:func:`load_open_many` for the mixed family: each scenario's family drawn first from
+    the state seeded by ``(seeds[j], mixed key)`` (``Generator.integers``, as ``mixed``
+    draws it) into ``drawn[j]``, then made from the same state by :func:`_open_row` or
+    :func:`_room_row`.
+
+    ``people``: (mixed key, randomize, human radius, human speed, robot radius, n people);
+    ``families``: per listed family, (kind (``ROOM`` for the room), layout size, arena
+    option, goals kept apart, people walk on) as arrays; ``room``: :func:`_room_row`'s.
+    Returns ``(loaded, outcome, placed)``: ``outcome`` is the room's, or 4 when an open
+    family's or the corridor's people could not all be placed."""
+    key, randomize, h_radius, h_speed, r_radius, h = people
+    kinds, sizes, arenas, separates, cycles = families
+    scenario_seeds, lazy = chip[10], chip[11]
+    entropy = np.empty(4, dtype=np.uint64)
+    state = np.empty(4, dtype=np.uint64)
+    half_buf = np.zeros(2, dtype=np.uint64)
+    for j in range(rows.shape[0]):
+        e = rows[j]
+        _seeded(seeds[j], key, entropy, state)
+        half_buf[:] = 0
+        k = pcg64.integer(state, half_buf, 0, kinds.shape[0])
+        drawn[j] = k
+        if kinds[k] == ROOM:
+            outcome, placed = _room_row(
+                e, j, state, half_buf, room, walls, world, crowd, chip, calls, robot_starts
+            )
+        else:
+            row_people = (
+                randomize, h_radius, h_speed, r_radius, sizes[k], arenas[k], separates[k], h,
+                cycles[k],
+            )  # fmt: skip
+            placed = _open_row(
+                e, j, kinds[k], state, row_people, world, crowd, chip, calls, robot_starts
+            )
+            outcome = 0 if placed == h else room_kernels.NO_WALKERS
+        if outcome != 0:
+            return j, outcome, placed
+        scenario_seeds[e], lazy[e] = seeds[j], True
     return rows.shape[0], 0, 0

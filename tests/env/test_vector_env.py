@@ -61,6 +61,7 @@ def _sync_of(env_id: str, n: int, **options) -> gym.vector.SyncVectorEnv:
         ),
         ("CrowdNav-Corridor-v0", {"observation": "dict", "costmap_size": 8}, 40),
         ("CrowdNav-Mixed-v0", {"robot_visible": True, "max_episode_steps": 20}, 60),
+        ("CrowdNav-Mixed-v0", {"randomize_attributes": True, "max_episode_steps": 25}, 100),
     ],
 )
 def test_trajectories_match_single_envs_across_autoresets(env_id, options, steps):
@@ -351,21 +352,23 @@ def test_gymnasium_make_vec_builds_the_native_vector_env(env_id):
         ("CrowdNav-v0", {}),  # the room
         ("CrowdNav-Corridor-v0", {"n_humans": 12}),
         ("CrowdNav-Corridor-v0", {"on_goal": "stop", "scenario_options": {"width": 2.0}}),
+        ("CrowdNav-Mixed-v0", {"randomize_attributes": True}),
         ("CrowdNav-v0", {"n_humans": 9, "scenario_options": {"group_fraction": 0.5}}),
     ],
 )
 def test_batched_resets_make_the_single_envs_worlds(env_id, options):
-    """The open families', the corridor's and the room's batched resets: each env's scenario
-    (made from its seed when asked), world, robot start and candidates are a single env's."""
+    """The batched resets of every family but the UPO scenes: each env's scenario (made
+    from its seed when asked), world, robot start and candidates are a single env's."""
     from crowdnav_env.sim.chipmunk import NATIVE_DISCS  # batched where compiled discs run
 
     vec = make_vec(env_id, num_envs=3, **options)
     assert vec.worlds.batched == NATIVE_DISCS
-    assert not make_vec("CrowdNav-Mixed-v0", num_envs=1).worlds.batched
-    vec.reset(seed=5)
+    assert not make_vec(env_id, num_envs=1, robot_visible=True, **options).worlds.batched
+    _, infos = vec.reset(seed=5)
     for e in range(3):
         single = gym.make(env_id, **options)
-        single.reset(seed=5 + e)
+        _, info = single.reset(seed=5 + e)
+        assert infos["scenario"][e] == info["scenario"]
         want, got = single.unwrapped.scenario, vec.env_attr(e, "scenario")
         assert got.seed == want.seed and got.family == want.family
         for name in ("human_starts", "human_waypoints", "human_radii", "bounds", "robot_start"):
@@ -403,7 +406,9 @@ def test_batched_resets_fail_and_free_as_the_single_envs():
             "scenario_options": {"room_size": 4.0, "n_furniture": (50, 50), "min_separation": 2.0},
         },
     ]
-    for room in rooms:
+    mixed = {"scenario": "mixed", "n_humans": 50, "human_radius": 0.5}  # the family's message
+    mixes = [{**mixed, "scenario_options": {"families": [f]}} for f in ("room", "corridor")]
+    for room in [*rooms, *mixes, {**mixed, "scenario_options": {"families": ["square_crossing"]}}]:
         with pytest.raises(ScenarioGenerationError) as single_error:
             gym.make("CrowdNav-v0", **room).reset(seed=0)
         with pytest.raises(ScenarioGenerationError) as vector_error:
