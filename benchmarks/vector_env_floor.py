@@ -26,8 +26,7 @@ Against it (one process, CPU time, cells taken in turn ``--repeats`` times, medi
 actions drawn as ``vector_env_throughput.py`` draws them. Printed: env-steps/s of each, the
 vector env's and the single env's rates as fractions of the floor, and N / one env. Then,
 in a separate run with the vector env's compiled calls timed, where its time goes: the
-share inside each compiled call and the rest ("glue": Python and numpy, and the resets of
-the families whose scenarios are made in Python, such as the room).
+share inside each compiled call and the rest ("glue": Python and numpy).
 
     python benchmarks/vector_env_floor.py [--envs 64] [--humans 5 20]
         [--scenarios circle_crossing room] [--seconds 1.0] [--repeats 3]
@@ -628,7 +627,7 @@ KERNELS = {
 
 def kernel_split(family: str, humans: int, n: int, seconds: float) -> dict[str, float]:
     """Shares of the vector env's CPU time inside each of its compiled calls (KERNELS),
-    and the rest ("glue": Python, numpy, the room's Python resets), over ``seconds``."""
+    and the rest ("glue": Python and numpy), over ``seconds``."""
     spent = dict.fromkeys([*KERNELS, "glue"], 0.0)
     originals = {name: getattr(vector_kernels, name) for name in KERNELS}
 

@@ -135,7 +135,10 @@ def room(
         [0, 0.9 * room_size * sqrt(2)].
     :param group_fraction: fraction of the people standing still in groups of 2-3, in [0, 1].
 
-    The options are checked (``ValueError``) by ``make_scenario`` and ``gym.make``.
+    The options are checked (``ValueError``) by ``make_scenario`` and ``gym.make``. The
+    scenario is made in one compiled call
+    (:func:`~crowdnav_env.scenarios.room_kernels.room_scene`) from ``rng``'s PCG64 state,
+    which it then hands back to ``rng``.
     """
     lo, hi = (int(n) for n in n_furniture)
     half = room_size / 2

@@ -57,9 +57,9 @@ class StepRows(NamedTuple):
 class CrowdNavVectorEnv(VectorEnv):
     """``num_envs`` CrowdNav envs stepped together: one compiled call a step advances the
     crowds that need frames, moves every robot (continuous collisions, rewards) and observes
-    every env (observations, masks); the open families' resets are one more (the module
-    docs of :mod:`crowdnav_env.vector.batch`). With ``robot_visible=True`` each env's crowd
-    is stepped in Python first.
+    every env (observations, masks); the resets are one more for every family but the UPO
+    scenes (the module docs of :mod:`crowdnav_env.vector.batch`). With
+    ``robot_visible=True`` each env's crowd is stepped in Python first.
 
     Each env's trajectory is bit for bit that of a ``gym.make(id)`` env reset with the same
     seed (``reset(seed=s)`` seeds env ``i`` with ``s + i``, as ``SyncVectorEnv`` does), and
@@ -277,7 +277,7 @@ class CrowdNavVectorEnv(VectorEnv):
             starts, families = self.worlds.load_batched(rows, drawn)
             self._scenario_seeds[rows] = drawn
             seed_out[rows], family_out[rows], has[rows] = drawn, families, True
-        else:  # the scenario objects made in Python, an env at a time
+        else:  # the scenario objects made in Python, an env at a time (UPO, robot_visible)
             starts = np.empty((len(rows), 2))
             c = self.config
             for j, env in enumerate(rows.tolist()):
