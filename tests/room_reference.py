@@ -163,27 +163,13 @@ def reference_room(
     seed: int,
     params: HumanParams,
     *,
-    room_size: float = 10.0,
-    n_furniture: tuple[int, int] = (2, 5),
-    furniture_size: tuple[float, float] = (0.4, 2.0),
-    min_separation: float = 6.0,
-    group_fraction: float = 0.0,
+    room_size: float,
+    n_furniture: tuple[int, int],
+    furniture_size: tuple[float, float],
+    min_separation: float,
+    group_fraction: float,
 ) -> Scenario:
-    """Square walled room, random boxes (furniture), random robot start and goal.
-
-    Layouts are redrawn until a path for the robot (a disc of its radius) exists from start
-    to goal. Walking people move in straight, obstacle-free legs between random free
-    waypoints (``on_goal="new_goal"`` by default: they keep walking).
-
-    :param room_size: inner side of the room, m, in [4, 50].
-    :param n_furniture: inclusive range (lo, hi) of the number of boxes, 0 <= lo <= hi <= 50.
-    :param furniture_size: range (lo, hi) of box side lengths, m, 0 < lo <= hi <= room_size.
-    :param min_separation: minimum robot start-to-goal distance, m, in
-        [0, 0.9 * room_size * sqrt(2)].
-    :param group_fraction: fraction of the people standing still in groups of 2-3, in [0, 1].
-
-    The options are checked (``ValueError``) by ``make_scenario`` and ``gym.make``.
-    """
+    """The room family's scenario as the numpy generator made it (every option given)."""
     lo, hi = (int(n) for n in n_furniture)
     half = room_size / 2
     bounds = np.array([-half, -half, half, half])

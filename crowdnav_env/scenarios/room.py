@@ -68,6 +68,23 @@ def scene_attributes(params: HumanParams, n_standing: int) -> tuple[bool, float,
     )
 
 
+def scene_options(
+    room_size: float,
+    n_furniture: tuple[int, int],
+    furniture_size: tuple[float, float],
+    min_separation: float,
+) -> tuple[float, tuple[int, int], tuple[float, float], float]:
+    """:func:`~crowdnav_env.scenarios.room_kernels.room_scene`'s options: (half side,
+    (lo, hi) boxes, (lo, hi) box sides, min separation)."""
+    lo, hi = (int(v) for v in n_furniture)
+    return (
+        room_size / 2,
+        (lo, hi),
+        (float(furniture_size[0]), float(furniture_size[1])),
+        float(min_separation),
+    )
+
+
 def room_arguments(
     params: HumanParams, options: dict[str, Any]
 ) -> tuple[int, tuple[bool, float, float, float, int], tuple[Any, ...], np.ndarray]:
@@ -83,15 +100,17 @@ def room_arguments(
         if p.kind is inspect.Parameter.KEYWORD_ONLY
     }
     given.update(options)
-    half = given["room_size"] / 2
-    lo, hi = (int(v) for v in given["n_furniture"])
-    size = (float(given["furniture_size"][0]), float(given["furniture_size"][1]))
     n_standing = round(given["group_fraction"] * params.n_humans)
     return (
         _family_key("room"),
         scene_attributes(params, n_standing),
-        (half, (lo, hi), size, float(given["min_separation"])),
-        np.array(_walls(half)),
+        scene_options(
+            given["room_size"],
+            given["n_furniture"],
+            given["furniture_size"],
+            given["min_separation"],
+        ),
+        np.array(_walls(given["room_size"] / 2)),
     )
 
 
@@ -140,7 +159,6 @@ def room(
     (:func:`~crowdnav_env.scenarios.room_kernels.room_scene`) from ``rng``'s PCG64 state,
     which it then hands back to ``rng``.
     """
-    lo, hi = (int(n) for n in n_furniture)
     half = room_size / 2
     bounds = np.array([-half, -half, half, half])
     n = params.n_humans
@@ -154,12 +172,7 @@ def room(
         state,
         half_buf,
         scene_attributes(params, n_standing),
-        (
-            half,
-            (lo, hi),
-            (float(furniture_size[0]), float(furniture_size[1])),
-            float(min_separation),
-        ),
+        scene_options(room_size, n_furniture, furniture_size, min_separation),
         robot,
         furniture,
         starts,

@@ -12,11 +12,12 @@ frame, as a single env's :class:`~crowdnav_env.sim.tape.CrowdTape` makes, so the
 the same bit for bit. With ``robot_visible=True`` people react to the robot: each env keeps
 its simulator and recorded tape and is stepped one frame a step.
 
-The open families (``circle_crossing``, ``square_crossing``), the corridor and the room are
-reset in batch as well: :meth:`WorldBatch.load_batched` makes every resetting env's scenario,
-world arrays and chipmunk space in one compiled call
-(:func:`~crowdnav_env.vector.kernels.load_open_many`, ``load_room_many``), and an env's
-:class:`Scenario` object is only made (from its seed) when asked for.
+The open families (``circle_crossing``, ``square_crossing``), the corridor, the room and the
+mixed family of them are reset in batch as well: :meth:`WorldBatch.load_batched` makes every
+resetting env's scenario, world arrays and chipmunk space in one compiled call
+(:func:`~crowdnav_env.vector.kernels.load_open_many`, ``load_room_many``,
+``load_mixed_many``), and an env's :class:`Scenario` object is only made (from its seed)
+when asked for.
 """
 
 from __future__ import annotations
@@ -119,13 +120,16 @@ class WorldBatch:
         self.edge_a = self.edge_b = self.record_rows = self.records = np.zeros(0)
         for name, (dims, dtype) in _LAYOUT.items():
             setattr(self, name, np.zeros((n, *(self._size(d) for d in dims)), dtype=dtype))
-        #: People ignore the robot in an open family, the corridor or the room: resets in
-        #: batch (module doc). The batched spaces add their discs in compiled code, so only
-        #: where that ABI holds (``chipmunk.NATIVE_DISCS``; elsewhere each env is loaded as
-        #: by :meth:`load`).
+        #: People ignore the robot in an open family, the corridor, the room or a mix of
+        #: them: resets in batch (module doc). The batched spaces add their discs in
+        #: compiled code, so only where that ABI holds (``chipmunk.NATIVE_DISCS``; elsewhere
+        #: each env is loaded as by :meth:`load`).
+        families = [config.scenario]
+        if config.scenario == "mixed":
+            families = list(dict(config.scenario_options).get("families", MIXED_FAMILIES))
         self.batched = (
             not self.recorded
-            and (config.scenario in OPEN_FAMILIES or config.scenario in ("room", "mixed"))
+            and all(f in OPEN_FAMILIES or f == "room" for f in families)
             and chipmunk.NATIVE_DISCS
         )
         self._seeds = np.zeros(n, dtype=np.int64)  # the scenario seeds of load_batched's envs

@@ -364,6 +364,8 @@ def test_batched_resets_make_the_single_envs_worlds(env_id, options):
     vec = make_vec(env_id, num_envs=3, **options)
     assert vec.worlds.batched == NATIVE_DISCS
     assert not make_vec(env_id, num_envs=1, robot_visible=True, **options).worlds.batched
+    upo = {"scenario": "mixed", "scenario_options": {"families": ["upo", "room"]}}
+    assert not make_vec("CrowdNav-v0", num_envs=1, **upo).worlds.batched  # UPO: in Python
     _, infos = vec.reset(seed=5)
     for e in range(3):
         single = gym.make(env_id, **options)
