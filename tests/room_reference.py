@@ -9,17 +9,13 @@ now does), and the standing groups' distances are ``sqrt(dx * dx + dy * dy)`` (n
 
 from __future__ import annotations
 
-import functools
-
 import numpy as np
 
 from crowdnav_env import libm
 from crowdnav_env.geometry import box_polygon
 from crowdnav_env.scenarios import kernels
-from crowdnav_env.scenarios.base import (
-    HumanParams,
-    Scenario,
-)
+from crowdnav_env.scenarios.base import HumanParams, Scenario
+from crowdnav_env.scenarios.room import _walls  # the walls are not the generator's draws
 from crowdnav_env.scenarios.sampling import (
     MAX_TRIES,
     SPAWN_GAP,
@@ -32,31 +28,10 @@ from crowdnav_env.scenarios.sampling import (
 )
 from crowdnav_env.static_map import StaticMap
 
-WALL_THICKNESS = 0.2
 N_WAYPOINTS = 6
 GROUP_RADIUS = 0.6
 PATH_GRID = 0.15  # m, resolution of the path-existence check
-#: Bounds of room_size, m: a 50 m room takes ~12 ms a reset and ~0.25 s a first expert plan
-#: (100 m: ~1 s; 1e5 m asked for a 3.2 TiB path-existence grid).
-ROOM_SIZE = (4.0, 50.0)
-MAX_FURNITURE = 50
 _NOWHERE = np.zeros(0)
-
-
-@functools.lru_cache(maxsize=16)
-def _walls(half: float) -> tuple[np.ndarray, ...]:
-    """The four wall boxes around a room of half side ``half`` (cached, so read-only;
-    Scenario copies them)."""
-    t, size = WALL_THICKNESS, 2 * half + 2 * WALL_THICKNESS
-    walls = (
-        box_polygon(0.0, half + t / 2, size, t),
-        box_polygon(0.0, -half - t / 2, size, t),
-        box_polygon(half + t / 2, 0.0, t, size),
-        box_polygon(-half - t / 2, 0.0, t, size),
-    )
-    for wall in walls:
-        wall.setflags(write=False)
-    return walls
 
 
 def _free_point(
