@@ -814,6 +814,44 @@ def test_discs_added_in_one_kernel_call_equal_cffi_calls():
     assert np.abs(np.diff(frames[0][1], axis=0)).max() > 0.05  # people moved
 
 
+def test_boxes_added_in_one_kernel_call_equal_pymunks_polygons():
+    """``chipmunk_kernels.add_boxes`` (``cpPolyShapeNewRaw`` on corners it orders itself)
+    makes the shapes ``cpPolyShapeNew`` makes from counter-clockwise boxes: the same
+    vertices in the same order, bounding boxes, friction and elasticity (random rotated
+    boxes, axis-aligned ones with tied corners, and the room's walls)."""
+    from pymunk._chipmunk import ffi, lib
+
+    from crowdnav_env.scenarios.room import _walls
+    from crowdnav_env.sim import chipmunk, chipmunk_kernels
+
+    rng = np.random.default_rng(7)
+    boxes = [
+        geometry.box_polygon(*rng.uniform(-5, 5, 2), *rng.uniform(0.1, 3, 2), angle)
+        for angle in [*rng.uniform(0, 2 * np.pi, 400), *[0.0, np.pi / 2, np.pi, np.pi / 4] * 25]
+    ]
+    corners = np.array([*boxes, *_walls(5.0)])
+    space, static = chipmunk_kernels.new_space(
+        10, chipmunk.CONTACT_SOLVER or 0, chipmunk.SPACE_CALLS
+    )
+    shapes = np.zeros(len(corners), dtype=np.int64)
+    chipmunk_kernels.add_boxes(space, static, corners, shapes, *chipmunk.BOX_CALLS)
+    body, identity = ffi.cast("cpBody *", static), (1.0, 0.0, 0.0, 1.0, 0.0, 0.0)
+    for box, address in zip(corners, shapes.tolist(), strict=True):
+        want = lib.cpPolyShapeNew(body, 4, box.tolist(), identity, 0.0)
+        got = ffi.cast("cpShape *", address)
+        lib.cpShapeCacheBB(want)
+        assert lib.cpPolyShapeGetCount(got) == lib.cpPolyShapeGetCount(want) == 4
+        for i in range(4):
+            v, w = lib.cpPolyShapeGetVert(got, i), lib.cpPolyShapeGetVert(want, i)
+            assert (v.x, v.y) == (w.x, w.y)
+        a, b = lib.cpShapeGetBB(got), lib.cpShapeGetBB(want)
+        assert (a.l, a.b, a.r, a.t) == (b.l, b.b, b.r, b.t)
+        assert lib.cpShapeGetFriction(got) == lib.cpShapeGetFriction(want) == 0.0
+        assert lib.cpShapeGetElasticity(got) == lib.cpShapeGetElasticity(want) == 0.0
+        lib.cpShapeFree(want)
+    chipmunk_kernels.free_space(space, shapes, np.array([static]), *chipmunk.FREE_CALLS)
+
+
 @pytest.mark.parametrize("family", ["circle_crossing", "room", "corridor"])
 def test_crowd_run_equals_frame_by_frame_steps(family):
     """``CrowdSimulator.run`` (many frames in one compiled call) equals as many ``step``
