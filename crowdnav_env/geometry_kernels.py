@@ -169,6 +169,17 @@ def _cell_range(lo, hi, centres):
 
 
 @jit
+def cell_centres(lo, hi, resolution):
+    """The centres of ``max(int((hi - lo) / resolution), 1)`` equal cells spanning
+    [lo, hi]: ``lo + (np.arange(n) + 0.5) * (hi - lo) / n``, element by element."""
+    n = max(int((hi - lo) / resolution), 1)
+    out = np.empty(n)
+    for i in range(n):
+        out[i] = lo + (i + 0.5) * (hi - lo) / n
+    return out
+
+
+@jit
 def free_cells(xs, ys, inflate, bounds, edge_a, edge_b, poly_start, seg_a, seg_b):
     """(ny, nx) bool: ``static_clearance(cell centre) >= inflate`` for ``inflate > 0`` on the
     grid of centres ``xs`` x ``ys`` (uniformly spaced), visiting for each segment and polygon

@@ -65,10 +65,8 @@ class StaticMap:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Cells whose centre a disc of radius ``inflate`` may occupy: (free (ny, nx), xs, ys)."""
         x0, y0, x1, y1 = (float(v) for v in self.bounds)
-        nx = max(int((x1 - x0) / resolution), 1)
-        ny = max(int((y1 - y0) / resolution), 1)
-        xs = x0 + (np.arange(nx) + 0.5) * (x1 - x0) / nx
-        ys = y0 + (np.arange(ny) + 0.5) * (y1 - y0) / ny
+        xs = geometry_kernels.cell_centres(x0, x1, float(resolution))
+        ys = geometry_kernels.cell_centres(y0, y1, float(resolution))
         if not inflate > 0:  # blocked cells (clearance 0) count as free
             pts = np.stack(np.meshgrid(xs, ys), axis=-1)
             return self.clearance(pts) >= inflate, xs, ys

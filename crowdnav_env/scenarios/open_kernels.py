@@ -29,6 +29,22 @@ OPEN_FAMILIES = {
 
 
 @jit
+def human_attributes(state, randomize, human_radius, human_speed, radii, speeds):
+    """``sampling.human_attributes`` from ``state``: with ``randomize``,
+    ``rng.uniform(0.3, 0.5, n)`` into ``radii`` then ``rng.uniform(0.5, 1.5, n)`` into
+    ``speeds``; else the given radius and speed."""
+    n = radii.shape[0]
+    if randomize:
+        for i in range(n):
+            radii[i] = pcg64.uniform(state, 0.3, 0.5)
+        for i in range(n):
+            speeds[i] = pcg64.uniform(state, 0.5, 1.5)
+    else:
+        radii[:] = human_radius
+        speeds[:] = human_speed
+
+
+@jit
 def corridor_size(length, width, n):
     """The corridor's length (grown so that ``n`` people fit) and its half length and width."""
     length = max(length, 4.0 + 1.6 * n / max(width - 0.8, 0.7))
@@ -85,14 +101,7 @@ def open_people_from(
 ):
     """:func:`open_people` drawing from the PCG64 ``state`` (4,) (stepped in place)."""
     n = radii.shape[0]
-    if randomize:  # rng.uniform(0.3, 0.5, n), then rng.uniform(0.5, 1.5, n)
-        for i in range(n):
-            radii[i] = 0.3 + (0.5 - 0.3) * pcg64.next_double(state)
-        for i in range(n):
-            speeds[i] = 0.5 + (1.5 - 0.5) * pcg64.next_double(state)
-    else:
-        radii[:] = human_radius
-        speeds[:] = human_speed
+    human_attributes(state, randomize, human_radius, human_speed, radii, speeds)
     if kind == kernels.CIRCLE:
         r_max = 0.3
         for i in range(n):

@@ -85,6 +85,12 @@ def next_double(state):
     return np.float64(next64(state) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
 
 
+@inline
+def uniform(state, low, high):
+    """``Generator.uniform(low, high)``: ``low + (high - low) * random()``."""
+    return low + (high - low) * next_double(state)
+
+
 @jit
 def fill_doubles(state, out):
     """``out[:] = Generator.random(len(out))``: the next doubles of ``state``."""

@@ -17,8 +17,16 @@ import math
 
 import numpy as np
 
-from crowdnav_env.geometry_kernels import box_corners, free_cells, inline, jit, map_segments
+from crowdnav_env.geometry_kernels import (
+    box_corners,
+    cell_centres,
+    free_cells,
+    inline,
+    jit,
+    map_segments,
+)
 from crowdnav_env.scenarios import kernels, pcg64
+from crowdnav_env.scenarios.open_kernels import human_attributes
 from crowdnav_env.scenarios.sampling import BATCH, MAX_TRIES, SPAWN_GAP
 
 N_WAYPOINTS = 6
@@ -34,9 +42,13 @@ OK, NO_LAYOUT, NO_GROUP_SPACE, NO_GROUPS, NO_WALKERS = 0, 1, 2, 3, 4
 
 
 @inline
-def uniform(state, low, high):
-    """``Generator.uniform(low, high)``: ``low + (high - low) * random()``."""
-    return low + (high - low) * pcg64.next_double(state)
+def uniform_points(state, bounds, out):
+    """``sampling.uniform_points``: ``out`` (k, 2) uniform in ``bounds`` (x0, y0, x1, y1),
+    x then y of each point, as ``rng.random((k, 2))`` draws them."""
+    span_x, span_y = bounds[2] - bounds[0], bounds[3] - bounds[1]
+    for k in range(out.shape[0]):
+        out[k, 0] = bounds[0] + span_x * pcg64.next_double(state)
+        out[k, 1] = bounds[1] + span_y * pcg64.next_double(state)
 
 
 @jit
@@ -46,11 +58,8 @@ def free_point(state, bounds, clearance, away, min_distance, static, points):
     blocked-point and segment arrays) and ``min_distance`` from ``away`` (2,) or (0,),
     written to ``points[0]``; False after ``MAX_TRIES // 32`` rounds."""
     s_bounds, edge_a, edge_b, poly_start, seg_a, seg_b = static
-    span_x, span_y = bounds[2] - bounds[0], bounds[3] - bounds[1]
     for _ in range(MAX_TRIES // 32):
-        for k in range(32):
-            points[k, 0] = bounds[0] + span_x * pcg64.next_double(state)
-            points[k, 1] = bounds[1] + span_y * pcg64.next_double(state)
+        uniform_points(state, bounds, points)
         hit = kernels.first_free_point(
             points, clearance, away, min_distance, s_bounds, edge_a, edge_b, poly_start,
             seg_a, seg_b,
@@ -66,15 +75,8 @@ def _path_exists(static, inflate, start, goal):
     """Whether a disc reaches ``goal`` from ``start`` on the room's ``PATH_GRID`` grid of
     cells with clearance ``inflate`` (``StaticMap.free_grid`` and ``path_exists``)."""
     bounds = static[0]
-    x0, y0, x1, y1 = bounds[0], bounds[1], bounds[2], bounds[3]
-    nx = max(int((x1 - x0) / PATH_GRID), 1)
-    ny = max(int((y1 - y0) / PATH_GRID), 1)
-    xs = np.empty(nx)
-    ys = np.empty(ny)
-    for i in range(nx):
-        xs[i] = x0 + (i + 0.5) * (x1 - x0) / nx
-    for j in range(ny):
-        ys[j] = y0 + (j + 0.5) * (y1 - y0) / ny
+    xs = cell_centres(bounds[0], bounds[2], PATH_GRID)
+    ys = cell_centres(bounds[1], bounds[3], PATH_GRID)
     free = free_cells(xs, ys, inflate, *static)
     return kernels.grid_reachable(free, xs, ys, start, goal)
 
@@ -94,11 +96,11 @@ def layout(state, half_buf, n_range, size_range, half, robot_radius, min_separat
         n = pcg64.integer(state, half_buf, lo, hi + 1)
         corners = np.empty((n * 4, 2))
         for f in range(n):
-            w = uniform(state, size_range[0], size_range[1])
-            h = uniform(state, size_range[0], size_range[1])
-            cx = uniform(state, -half + 1.0, half - 1.0)
-            cy = uniform(state, -half + 1.0, half - 1.0)
-            box_corners(cx, cy, w, h, uniform(state, 0.0, np.pi), furniture[f])
+            w = pcg64.uniform(state, size_range[0], size_range[1])
+            h = pcg64.uniform(state, size_range[0], size_range[1])
+            cx = pcg64.uniform(state, -half + 1.0, half - 1.0)
+            cy = pcg64.uniform(state, -half + 1.0, half - 1.0)
+            box_corners(cx, cy, w, h, pcg64.uniform(state, 0.0, np.pi), furniture[f])
             corners[4 * f : 4 * f + 4] = furniture[f]
         edge_a, edge_b, _, poly_start, seg_a, seg_b = map_segments(
             corners, np.full(n, 4, dtype=np.int64), bounds
@@ -148,7 +150,7 @@ def standing_groups(state, half_buf, n, static, robot, robot_radius, out):
                 near = min(near, math.sqrt(dx * dx + dy * dy))
             if count and near < 2 * GROUP_RADIUS + 0.8:
                 continue
-            phase = uniform(state, 0.0, 2 * np.pi)
+            phase = pcg64.uniform(state, 0.0, 2 * np.pi)
             radius = GROUP_RADIUS if size > 1 else 0.0
             for k in range(size):
                 angle = phase + 2 * np.pi * k / max(size, 1)
@@ -204,14 +206,7 @@ def room_scene(state, half_buf, attributes, options, robot, furniture, starts, w
     randomize, h_radius, h_speed, robot_radius, n_standing = attributes
     half, n_range, size_range, min_separation = options
     n = radii.shape[0]
-    if randomize:  # rng.uniform(0.3, 0.5, n), then rng.uniform(0.5, 1.5, n)
-        for i in range(n):
-            radii[i] = uniform(state, 0.3, 0.5)
-        for i in range(n):
-            speeds[i] = uniform(state, 0.5, 1.5)
-    else:
-        radii[:] = h_radius
-        speeds[:] = h_speed
+    human_attributes(state, randomize, h_radius, h_speed, radii, speeds)
     n_boxes, static = layout(
         state, half_buf, n_range, size_range, half, robot_radius, min_separation, furniture,
         robot,
@@ -238,11 +233,8 @@ def room_scene(state, half_buf, attributes, options, robot, furniture, starts, w
     bounds = static[0]
     w = n - n_standing
     candidates = np.empty((w, CHAIN_CANDIDATES, 2))
-    span_x, span_y = bounds[2] - bounds[0], bounds[3] - bounds[1]
     for i in range(w):
-        for k in range(CHAIN_CANDIDATES):
-            candidates[i, k, 0] = bounds[0] + span_x * pcg64.next_double(state)
-            candidates[i, k, 1] = bounds[1] + span_y * pcg64.next_double(state)
+        uniform_points(state, bounds, candidates[i])
     _, edge_a, edge_b, poly_start, seg_a, seg_b = static
     waypoints[n_standing:] = kernels.waypoint_chains(
         candidates, w_starts, N_WAYPOINTS, 2.0, walkers + 0.05, seg_a, seg_b, walkers + 0.1,
